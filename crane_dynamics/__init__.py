@@ -1,0 +1,19 @@
+"""crane_dynamics: the hook block of a polar crane, rope by rope and pulley by pulley.
+
+The public API: :func:`load_crane` reads a crane YAML into a frozen :class:`Crane`;
+:class:`Simulator` steps it and returns :class:`CraneState` records. Errors derive from
+:class:`CraneError`; model faults from :class:`CraneFault`.
+"""
+
+from crane_dynamics.errors import (ConfigError, CraneError, CraneFault, DrumLimitFault,
+                                   SlackRopeFault, SolverFault, TwoBlockFault)
+from crane_dynamics.model.config import Crane, load_crane
+from crane_dynamics.model.simulator import Simulator
+from crane_dynamics.model.state import CraneState
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConfigError", "Crane", "CraneError", "CraneFault", "CraneState", "DrumLimitFault",
+    "Simulator", "SlackRopeFault", "SolverFault", "TwoBlockFault", "load_crane", "__version__",
+]
