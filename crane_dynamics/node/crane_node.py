@@ -1,0 +1,487 @@
+"""``crane_node``: the ROS 2 adapter between drum-speed commands and the crane model.
+
+This module owns the node's behaviour over time: when the model steps, which command each
+step uses (timeout, clamping, rejection of non-finite values), what happens on a model fault,
+the reset service, run-time parameter changes, diagnostics, and the process entry point
+:func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
+message itself (that is :mod:`crane_dynamics.node.messages`).
+
+Timing: one steady-clock timer steps the model in fixed ``internal_step`` steps. The number
+of steps due is computed from a monotonic start time (``(now - start) * real_time_factor``),
+never by adding up timer periods, so simulated time cannot drift from the wall clock; a late
+tick catches up. With ``use_sim_time`` and no ``publish_clock``, the steps follow the ROS
+clock instead (e.g. ``/clock`` from a bag or another simulator). Callbacks only store
+commands; everything else happens on the tick.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from diagnostic_msgs.msg import DiagnosticStatus
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+import crane_dynamics
+from crane_dynamics.errors import ConfigError, CraneError, CraneFault
+from crane_dynamics.model.config import Crane, with_load_mass
+from crane_dynamics.model.simulator import Simulator
+from crane_dynamics.model.state import CraneState
+from crane_dynamics.node import messages
+from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
+
+# A tick never steps more than this much simulated time: beyond it the node is overloaded
+# (or was suspended) and drops the time instead of freezing the executor while catching up.
+MAX_CATCH_UP_S = 1.0
+# Throttle for repeated warnings (clamped or rejected commands), seconds.
+WARN_THROTTLE_S = 5.0
+# Tick durations kept for the figures in diagnostics and the benchmark.
+TIMING_WINDOW = 3000
+
+
+@dataclass
+class _Command:
+    value: float
+    received_ns: int  # node simulation time at receipt
+
+
+@dataclass
+class _Fault:
+    code: str
+    message: str
+    sim_ns: int
+
+
+class TickStats:
+    """Durations of the step-and-publish work per tick, and the missed publish periods."""
+
+    def __init__(self, window: int = TIMING_WINDOW):
+        self.tick_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.step_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.ticks = 0
+        self.missed_periods = 0
+        self.dropped_s = 0.0
+
+    def percentile_ms(self, which: str, q: float) -> float:
+        data = sorted(getattr(self, which))
+        if not data:
+            return 0.0
+        return 1e3 * data[min(len(data) - 1, int(q / 100.0 * len(data)))]
+
+
+class CraneNode(Node):
+    """The crane simulation node. See docs/node.md for the interface.
+
+    ``simulator_factory`` builds the model from the crane (default: :class:`Simulator`);
+    keyword arguments are passed to :class:`rclpy.node.Node` (context, namespace,
+    parameter_overrides, cli_args, ...). Raises ConfigError for a bad parameter or crane.
+    """
+
+    def __init__(self, node_name: str = "crane_node", *,
+                 simulator_factory: Callable[..., Any] | None = None, **node_kwargs: Any):
+        super().__init__(node_name, **node_kwargs)
+        try:
+            self._setup(simulator_factory or Simulator)
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # ---------------------------------------------------------------------------- set-up
+
+    def _setup(self, simulator_factory: Callable[..., Any]) -> None:
+        settings, crane = declare_and_read(self)
+        self.settings: NodeSettings = settings
+        self.crane: Crane = crane
+        self._sim = simulator_factory(crane, track_equilibrium=settings.track_equilibrium)
+        self._sim.set_drum_limits(max_speed=settings.drum_max_speed,
+                                  max_acceleration=settings.drum_max_acceleration)
+        self._state: CraneState = self._reset_model()
+        self._builder = messages.StateMessages(crane, settings.frame_id, settings.block_frame_id)
+
+        self._step_ns = settings.step_ns
+        self._dt = self._step_ns * 1e-9
+        self._steps = 0                   # internal steps since start: node simulation time
+        self._publishes = 0
+        self._marker_every = (0 if settings.marker_rate <= 0.0 else
+                              max(1, round(settings.publish_rate / settings.marker_rate)))
+        self._command_timeout = settings.command_timeout
+        self._drum_max_speed = settings.drum_max_speed
+        self._command: _Command | None = None
+        self._applied = 0.0
+        self._fault: _Fault | None = None
+        self._rejected_nonfinite = 0
+        self._clamped = 0
+        self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
+        self._last_clamp_log = -math.inf
+        self._last_reject_log = -math.inf
+        self.stats = TickStats()
+
+        use_sim_time = self.get_parameter("use_sim_time").value
+        self._follow_ros_clock = bool(use_sim_time) and not settings.publish_clock
+        self._rtf = settings.real_time_factor
+        # Stamps are epoch + steps * step. Following the wall clock, the epoch is the system
+        # time at start, so stamps match it; publishing /clock, the simulation starts at 0;
+        # following an external clock, the epoch is its first reading.
+        if settings.publish_clock:
+            self._epoch_ns: int | None = 0
+        elif self._follow_ros_clock:
+            self._epoch_ns = None
+        else:
+            self._epoch_ns = self.get_clock().now().nanoseconds
+
+        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos)
+                      for t in messages.OUTPUT_TOPICS
+                      if t.name != "/clock" or settings.publish_clock}
+        command = messages.COMMAND_TOPIC
+        self.create_subscription(command.msg_type, command.name, self._on_command, command.qos)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._recorder = self._open_recorder()
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        tick_period = max(1.0 / (settings.publish_rate * self._rtf), 1e-3)
+        self._start_mono_ns = time.monotonic_ns()
+        self._tick_timer = self.create_timer(tick_period, self._on_tick, clock=steady)
+        self._diag_timer = self.create_timer(1.0 / settings.diagnostics_rate,
+                                             self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"crane '{crane.name}' from {settings.crane_config}: step {settings.internal_step:g} s"
+            f", publishing at {settings.publish_rate:g} Hz"
+            + (f", /clock at {self._rtf:g}x real time" if settings.publish_clock else "")
+            + (", following /clock" if self._follow_ros_clock else ""))
+
+    def _reset_model(self) -> CraneState:
+        state = self._sim.reset(hook_position=self.settings.start_position,
+                                at_equilibrium=self.settings.start_at_equilibrium)
+        if not state.is_finite():
+            raise ConfigError("start_position", self.settings.start_position,
+                              "the model's start state is not finite", "crane_node")
+        return state
+
+    # ------------------------------------------------------------------------------ time
+
+    def _sim_now_ns(self) -> int | None:
+        """Node simulation time now (ns since the epoch), None while waiting for a clock."""
+        if self._follow_ros_clock:
+            now = self.get_clock().now().nanoseconds
+            if self._epoch_ns is None:
+                if now == 0:
+                    return None
+                self._epoch_ns = now
+            return now - self._epoch_ns
+        return int((time.monotonic_ns() - self._start_mono_ns) * self._rtf)
+
+    def stamp_ns(self) -> int:
+        """The stamp of the current simulation time (ns)."""
+        return (self._epoch_ns or 0) + self._steps * self._step_ns
+
+    # -------------------------------------------------------------------------- callbacks
+
+    def _on_command(self, msg: Float64) -> None:
+        value = msg.data
+        if not math.isfinite(value):
+            self._rejected_nonfinite += 1
+            now = time.monotonic()
+            if now - self._last_reject_log > WARN_THROTTLE_S:
+                self._last_reject_log = now
+                self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
+                                       f"({self._rejected_nonfinite} so far)")
+            return
+        if abs(value) > self._drum_max_speed:
+            self._clamped += 1
+            now = time.monotonic()
+            if now - self._last_clamp_log > WARN_THROTTLE_S:
+                self._last_clamp_log = now
+                self.get_logger().warn(f"drum_speed_cmd {value:g} rad/s beyond the limit "
+                                       f"{self._drum_max_speed:g} rad/s: clamped")
+        received = self._sim_now_ns()
+        self._command = _Command(value, received if received is not None else 0)
+
+    def _on_tick(self) -> None:
+        start = time.perf_counter()
+        now_ns = self._sim_now_ns()
+        if now_ns is None:
+            return
+        due = now_ns // self._step_ns - self._steps
+        if due <= 0:
+            if due < -1 and self._follow_ros_clock:
+                # The external clock jumped back (a looping bag): continue from here.
+                self._epoch_ns = self.get_clock().now().nanoseconds - self._steps * self._step_ns
+            return
+        limit = max(1, int(MAX_CATCH_UP_S / self._dt))
+        if due > limit:
+            self.stats.dropped_s += (due - limit) * self._dt
+            if self._follow_ros_clock:
+                self._epoch_ns += (due - limit) * self._step_ns
+            else:
+                self._start_mono_ns += int((due - limit) * self._step_ns / self._rtf)
+            due = limit
+        per_publish = self.settings.steps_per_publish
+        boundaries = (self._steps + due) // per_publish - self._steps // per_publish
+        self.stats.missed_periods += max(0, boundaries - 1)
+        for _ in range(due):
+            self._step_once()
+            self._steps += 1
+            if self._steps % per_publish == 0:
+                self._publish_state()
+        self.stats.ticks += 1
+        self.stats.tick_s.append(time.perf_counter() - start)
+
+    def _command_for_step(self, step_start_ns: int) -> float:
+        command = self._command
+        if command is None or step_start_ns - command.received_ns > self._command_timeout * 1e9:
+            # No command or a stale one: command zero, which the model's drum follows within
+            # its acceleration limit, i.e. a ramp to a stop.
+            return 0.0
+        return max(-self._drum_max_speed, min(self._drum_max_speed, command.value))
+
+    def _step_once(self) -> None:
+        if self._fault is not None:
+            return  # halted: time runs on, the model stays at the last good state
+        step_start_ns = self._steps * self._step_ns
+        command = self._command_for_step(step_start_ns)
+        self._applied = command
+        self._publish("~/applied_drum_speed", self._builder.applied_drum_speed(
+            command, messages.stamp_from_ns(self.stamp_ns())))
+        started = time.perf_counter()
+        try:
+            state = self._sim.step(command, self._dt)
+        except CraneFault as fault:
+            self._enter_fault(fault.code, str(fault))
+            return
+        except Exception as exc:  # noqa: BLE001 - a model bug must not take the node down
+            self.get_logger().error(f"model step raised {type(exc).__name__}: {exc}")
+            self._enter_fault("internal", f"{type(exc).__name__}: {exc}")
+            return
+        self.stats.step_s.append(time.perf_counter() - started)
+        if not state.is_finite():
+            self._enter_fault("non_finite", "the model returned a non-finite state")
+            return
+        self._state = state
+
+    def _enter_fault(self, code: str, message: str) -> None:
+        self._fault = _Fault(code, message, self._steps * self._step_ns)
+        self._applied = 0.0
+        self.get_logger().error(f"model fault {code}: {message}; drum stopped, state frozen at "
+                                f"t = {self._state.t:.3f} s; call ~/reset to recover")
+        self._publish_diagnostics()
+
+    def _publish(self, name: str, msg: Any) -> None:
+        self._pubs[name].publish(msg)
+        if self._recorder is not None:
+            self._record(name, msg)
+
+    def _publish_state(self) -> None:
+        stamp_ns = self.stamp_ns()
+        stamp = messages.stamp_from_ns(stamp_ns)
+        if self.settings.publish_clock:
+            self._publish("/clock", ClockMsg(clock=stamp))
+        if self._fault is not None:
+            return  # no live state while halted; diagnostics say why
+        self._publishes += 1
+        # Markers on the first publish and every marker_every-th after it.
+        with_markers = self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0
+        for name, msg in self._builder.state_messages(self._state, stamp,
+                                                      with_markers=with_markers).items():
+            self._publish(name, msg)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        try:
+            self._state = self._reset_model()
+        except CraneError as exc:
+            response.success = False
+            response.message = f"reset failed: {exc}"
+            return response
+        previous = self._fault
+        self._fault = None
+        # A command from before the reset must not restart the drum.
+        self._command = None
+        self._applied = 0.0
+        position = ", ".join(f"{v:.3f}" for v in self._state.hook_position)
+        response.success = True
+        response.message = (f"reset to hook at ({position})"
+                            + (f"; cleared fault {previous.code}" if previous else ""))
+        self.get_logger().info(response.message)
+        return response
+
+    def _check_parameters(self, params: list) -> SetParametersResult:
+        for param in params:
+            if param.name == "use_sim_time":
+                continue
+            reason = check_runtime_update(param.name, param.value, self.crane)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list) -> None:
+        for param in params:
+            if param.name == "load_mass":
+                self._sim.set_load_mass(param.value)
+                self.crane = with_load_mass(self.crane, param.value)
+                self.get_logger().info(f"load mass now {param.value:g} kg")
+            elif param.name == "drum_max_speed":
+                self._drum_max_speed = param.value
+                self._sim.set_drum_limits(max_speed=param.value)
+            elif param.name == "drum_max_acceleration":
+                self._sim.set_drum_limits(max_acceleration=param.value)
+            elif param.name == "command_timeout":
+                self._command_timeout = param.value
+
+    # ------------------------------------------------------------------------ diagnostics
+
+    def diagnostic_status(self) -> DiagnosticStatus:
+        """The node's status now: level, a one-line message, and its figures."""
+        errors: list[str] = []
+        warnings: list[str] = []
+        now_ns = self._steps * self._step_ns
+        values: dict[str, Any] = {"sim_time": now_ns * 1e-9, "model_time": self._state.t}
+        if self._fault is not None:
+            errors.append(f"fault {self._fault.code}: {self._fault.message}")
+        values["fault"] = self._fault.code if self._fault else "none"
+        command = self._command
+        if command is None:
+            values["command_age"] = "none received"
+        else:
+            age = max(0.0, (now_ns - command.received_ns) * 1e-9)
+            values["command_age"] = age
+            values["command"] = command.value
+            if age > self._command_timeout:
+                warnings.append(f"command timed out ({age:.2f} s > {self._command_timeout:g} s)"
+                                ": drum stopping")
+        values["applied_drum_speed"] = self._applied
+        values["drum_speed"] = float(self._state.drum_speed)
+        tensions = self._state.span_tensions
+        index = int(tensions.argmax()) if len(tensions) else 0
+        limit = self.crane.limits.max_tension
+        values["max_tension"] = float(tensions[index]) if len(tensions) else 0.0
+        values["max_tension_span"] = self.crane.span_names[index] if len(tensions) else ""
+        values["max_tension_limit"] = limit
+        if len(tensions) and tensions[index] > limit:
+            warnings.append(f"span {self.crane.span_names[index]} tension "
+                            f"{tensions[index]:.0f} N above the limit {limit:.0f} N")
+        values["load_mass"] = self.crane.load.mass
+        values["step_time_last_ms"] = 1e3 * self.stats.step_s[-1] if self.stats.step_s else 0.0
+        values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
+        values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
+        counters = {"rejected": self._rejected_nonfinite, "clamped": self._clamped,
+                    "missed": self.stats.missed_periods, "dropped": self.stats.dropped_s}
+        values["rejected_nonfinite"] = counters["rejected"]
+        values["clamped_commands"] = counters["clamped"]
+        values["missed_periods"] = counters["missed"]
+        values["dropped_time"] = counters["dropped"]
+        news = {k: counters[k] - self._reported[k] for k in counters}
+        if news["rejected"]:
+            warnings.append(f"{news['rejected']} non-finite command(s) rejected")
+        if news["clamped"]:
+            warnings.append(f"{news['clamped']} command(s) clamped to ±{self._drum_max_speed:g}"
+                            " rad/s")
+        if news["missed"]:
+            warnings.append(f"{news['missed']} publish period(s) missed")
+        if news["dropped"] > 0.0:
+            warnings.append(f"overloaded: {news['dropped']:.2f} s of simulation time dropped")
+        values["real_time_factor"] = self._rtf
+        values["version"] = crane_dynamics.__version__
+        if self._follow_ros_clock and self._epoch_ns is None:
+            warnings.append("waiting for /clock")
+        recorder_error = self._recorder_error()
+        values["record_path"] = self.settings.record_path or "off"
+        if recorder_error:
+            errors.append(recorder_error)
+        self._reported = counters
+        if errors:
+            level, text = DiagnosticStatus.ERROR, "; ".join(errors + warnings)
+        elif warnings:
+            level, text = DiagnosticStatus.WARN, "; ".join(warnings)
+        else:
+            level, text = DiagnosticStatus.OK, "running"
+        return messages.diagnostic_status(level, f"{self.get_fully_qualified_name()}: simulation",
+                                          text, self.crane.name, values)
+
+    def _publish_diagnostics(self) -> None:
+        status = self.diagnostic_status()
+        self._publish("/diagnostics", messages.diagnostic_array(
+            messages.stamp_from_ns(self.stamp_ns()), [status]))
+
+    # -------------------------------------------------------------------------- recording
+
+    def _open_recorder(self) -> Any:
+        """INTEGRATION POINT (issue 4): open the MCAP recorder when ``record_path`` is set.
+
+        Until :mod:`crane_dynamics.recording` provides the recorder, a set ``record_path`` is
+        reported as an ERROR in diagnostics and nothing is recorded.
+        """
+        self._recording_problem: str | None = None
+        if not self.settings.record_path:
+            return None
+        self._recording_problem = (f"recording to {self.settings.record_path} not available: "
+                                   "crane_dynamics.recording is not integrated yet")
+        self.get_logger().error(self._recording_problem)
+        return None
+
+    def _record(self, name: str, msg: Any) -> None:
+        """INTEGRATION POINT (issue 4): hand one published message to the recorder."""
+
+    def _recorder_error(self) -> str | None:
+        return self._recording_problem
+
+    def destroy_node(self) -> None:
+        recorder = getattr(self, "_recorder", None)
+        if recorder is not None:
+            recorder.close()
+            self._recorder = None
+        super().destroy_node()
+
+
+def _usage() -> str:
+    return ("usage: crane_node [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]\n"
+            "Simulates a polar crane's hook block; see docs/node.md.")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input."""
+    argv = list(sys.argv if args is None else args)
+    own = rclpy.utilities.remove_ros_args(argv)[1:]
+    if own:
+        print(_usage() if own[0] in ("-h", "--help") else
+              f"crane_node: unexpected argument {own[0]!r}\n{_usage()}", file=sys.stderr)
+        return 0 if own[0] in ("-h", "--help") else 2
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # rclpy raises its RCLError for a bad --params-file or --ros-args
+        reason = str(exc).split(", at ")[0].replace("failed to initialize rcl: ", "")
+        print(f"crane_node: {reason}", file=sys.stderr)
+        return 2
+    node = None
+    try:
+        node = CraneNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except ConfigError as exc:
+        print(f"crane_node: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

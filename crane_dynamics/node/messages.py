@@ -1,0 +1,300 @@
+"""Every conversion from a :class:`~crane_dynamics.model.state.CraneState` to ROS 2 messages.
+
+This module owns the node's output interface: topic names, message types, QoS, frame ids,
+joint names and the layout of ``rope_tensions``. The node publishes what
+:class:`StateMessages` builds, and the recording tools use the same builder (and
+:data:`OUTPUT_TOPICS`), so a recorded file and a live run hold identical messages.
+
+No physics here: the only computation is placing the pulley, drum and rope markers, which are
+rigid-body placements of the crane description at the state's pose (visualisation only).
+
+Conventions (documented in docs/node.md):
+
+- All poses, twists and markers are in the world frame ``frame_id`` (REP 103, SI units).
+  ``hook_pose`` is the pose of the block frame (``block_frame_id``, origin at the block's
+  centroid) in ``frame_id``; ``hook_twist`` is the centroid velocity and the block's angular
+  velocity, both in world axes.
+- ``joint_states`` names are ``drum`` then ``pulley_<id>`` in reeving order; position is the
+  angle (rad), velocity the angular speed (rad/s). Pulley angles are relative to their carrier.
+- ``rope_tensions`` holds one value per span in reeving order (N). Its layout has one
+  dimension whose label is ``spans:`` followed by the comma-separated span names
+  (e.g. ``spans:left-1,1-2,...,11-right``); :func:`span_names_from_layout` parses it.
+- ``~/applied_drum_speed`` is a ``sensor_msgs/JointState`` with the single joint ``drum`` whose
+  velocity is the command the model was actually stepped with over the step that starts at
+  the header stamp (after timeout, clamping and NaN rejection). It exists for exact
+  re-simulation; its stamp makes every step's input self-describing.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TwistStamped, Vector3
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Float64, Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import MultiArrayLayout
+from visualization_msgs.msg import Marker, MarkerArray
+
+from crane_dynamics.model.config import Crane
+from crane_dynamics.model.state import CraneState
+
+DRUM_JOINT = "drum"
+SPANS_LABEL_PREFIX = "spans:"
+DEFAULT_FRAME_ID = "crane_trolley"
+DEFAULT_BLOCK_FRAME_ID = "hook_block"
+
+# Reliable, keep-last: a reliable publisher matches both reliable and best-effort
+# subscribers, so controllers with default QoS and sensor-data QoS both connect.
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+# Only the newest clock matters; rclpy's own /clock subscription is best effort, depth 1.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the node's interface. ``name`` is as passed to rclpy (relative or ``~/``)."""
+
+    name: str
+    msg_type: type
+    qos: QoSProfile
+    description: str
+
+
+COMMAND_TOPIC = Topic("drum_speed_cmd", Float64, COMMAND_QOS,
+                      "drum speed command (rad/s, positive hoists)")
+
+OUTPUT_TOPICS: tuple[Topic, ...] = (
+    Topic("hook_pose", PoseStamped, STATE_QOS, "hook block centroid and orientation"),
+    Topic("hook_twist", TwistStamped, STATE_QOS, "centroid velocity and angular velocity"),
+    Topic("static_pose", PoseStamped, STATE_QOS, "static equilibrium at the current drum angle"),
+    Topic("joint_states", JointState, STATE_QOS, "drum and pulley angles and speeds"),
+    Topic("rope_tensions", Float64MultiArray, STATE_QOS, "span tensions in reeving order (N)"),
+    Topic("markers", MarkerArray, STATE_QOS, "pulleys, drum and rope spans for RViz/Foxglove"),
+    Topic("~/applied_drum_speed", JointState, STATE_QOS,
+          "the drum speed command the model was stepped with, per internal step"),
+    Topic("/diagnostics", DiagnosticArray, STATE_QOS, "OK/WARN/ERROR and the node's figures"),
+    Topic("/clock", Clock, CLOCK_QOS, "simulation time (only with publish_clock)"),
+)
+
+
+def topic(name: str) -> Topic:
+    """The :class:`Topic` named ``name`` (as listed in :data:`OUTPUT_TOPICS`)."""
+    for item in (COMMAND_TOPIC, *OUTPUT_TOPICS):
+        if item.name == name:
+            return item
+    raise KeyError(name)
+
+
+def pulley_joint_name(pulley_id: str) -> str:
+    """The joint name of a pulley in ``joint_states``."""
+    return f"pulley_{pulley_id}"
+
+
+def tensions_label(span_names: Sequence[str]) -> str:
+    """The layout label of ``rope_tensions``: ``spans:`` and the span names, comma-separated."""
+    return SPANS_LABEL_PREFIX + ",".join(span_names)
+
+
+def span_names_from_layout(msg: Float64MultiArray) -> tuple[str, ...]:
+    """The span names from a ``rope_tensions`` message's layout (inverse of the label)."""
+    if len(msg.layout.dim) != 1 or not msg.layout.dim[0].label.startswith(SPANS_LABEL_PREFIX):
+        raise ValueError(f"not a rope_tensions layout: {msg.layout}")
+    return tuple(msg.layout.dim[0].label[len(SPANS_LABEL_PREFIX):].split(","))
+
+
+def stamp_from_ns(nanoseconds: int) -> Time:
+    """A ``builtin_interfaces/Time`` from integer nanoseconds (exact, no float rounding)."""
+    sec, nanosec = divmod(int(nanoseconds), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Integer nanoseconds of a ``builtin_interfaces/Time``."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _point(vec: Any) -> Point:
+    return Point(x=float(vec[0]), y=float(vec[1]), z=float(vec[2]))
+
+
+def _vector(vec: Any) -> Vector3:
+    return Vector3(x=float(vec[0]), y=float(vec[1]), z=float(vec[2]))
+
+
+def _quaternion(xyzw: Any) -> Quaternion:
+    return Quaternion(x=float(xyzw[0]), y=float(xyzw[1]), z=float(xyzw[2]), w=float(xyzw[3]))
+
+
+def _z_to(direction: Any) -> Rotation:
+    """The rotation taking +z (a cylinder marker's axis) onto ``direction``."""
+    rotation, _ = Rotation.align_vectors([direction], [[0.0, 0.0, 1.0]])
+    return rotation
+
+
+def tension_colour(tension: float, max_tension: float) -> ColorRGBA:
+    """Green at zero tension, red at ``max_tension`` and above (a finite limit); grey if none."""
+    if not math.isfinite(max_tension) or max_tension <= 0.0:
+        return ColorRGBA(r=0.6, g=0.6, b=0.6, a=1.0)
+    ratio = min(max(tension / max_tension, 0.0), 1.0)
+    return ColorRGBA(r=float(ratio), g=float(1.0 - ratio), b=0.0, a=1.0)
+
+
+class StateMessages:
+    """Builds the node's messages from crane states, for one crane and one pair of frames.
+
+    Everything that depends only on the crane (joint names, tension layout, marker shapes,
+    fixed-pulley placements) is computed once here.
+    """
+
+    ROPE_WIDTH = 0.03     # m, drawn width of a rope span (visual only)
+    SHEAVE_WIDTH = 0.08   # m, drawn thickness of a sheave (visual only)
+
+    def __init__(self, crane: Crane, frame_id: str = DEFAULT_FRAME_ID,
+                 block_frame_id: str = DEFAULT_BLOCK_FRAME_ID):
+        self.crane = crane
+        self.frame_id = frame_id
+        self.block_frame_id = block_frame_id
+        self.span_names = crane.span_names
+        self.joint_names = [DRUM_JOINT] + [pulley_joint_name(p) for p in crane.pulley_ids]
+        self.tension_layout = MultiArrayLayout(
+            dim=[MultiArrayDimension(label=tensions_label(self.span_names),
+                                     size=len(self.span_names), stride=len(self.span_names))],
+            data_offset=0)
+        # Marker placement: a sheave's cylinder axis is its shaft; the shaft's orientation is
+        # fixed in its carrier (trolley or block), so it is precomputed per carrier.
+        self._pulleys = [crane.pulley(pid) for pid in crane.pulley_ids]
+        self._pulley_local_rotation = [_z_to(p.shaft) for p in self._pulleys]
+        drum = crane.drum
+        half_length = max(max(abs(lo), abs(hi)) for lo, hi in
+                          (end.groove_limits for end in drum.ends))
+        self._drum_pose = (drum.centre, _z_to(drum.axis).as_quat())
+        self._drum_scale = (2.0 * drum.pitch_radius, 2.0 * drum.pitch_radius, 2.0 * half_length)
+
+    def header(self, stamp: Time) -> Header:
+        return Header(stamp=stamp, frame_id=self.frame_id)
+
+    def hook_pose(self, state: CraneState, stamp: Time) -> PoseStamped:
+        return PoseStamped(header=self.header(stamp),
+                           pose=Pose(position=_point(state.hook_position),
+                                     orientation=_quaternion(state.hook_orientation)))
+
+    def hook_twist(self, state: CraneState, stamp: Time) -> TwistStamped:
+        msg = TwistStamped(header=self.header(stamp))
+        msg.twist.linear = _vector(state.hook_velocity)
+        msg.twist.angular = _vector(state.hook_angular_velocity)
+        return msg
+
+    def static_pose(self, state: CraneState, stamp: Time) -> PoseStamped | None:
+        """The static equilibrium pose, or None when the model did not compute it (NaN)."""
+        if not (np.all(np.isfinite(state.static_position))
+                and np.all(np.isfinite(state.static_orientation))):
+            return None
+        return PoseStamped(header=self.header(stamp),
+                           pose=Pose(position=_point(state.static_position),
+                                     orientation=_quaternion(state.static_orientation)))
+
+    def joint_states(self, state: CraneState, stamp: Time) -> JointState:
+        return JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=list(self.joint_names),
+            position=[float(state.drum_angle), *map(float, state.pulley_angles)],
+            velocity=[float(state.drum_speed), *map(float, state.pulley_speeds)],
+            effort=[])
+
+    def rope_tensions(self, state: CraneState) -> Float64MultiArray:
+        return Float64MultiArray(layout=self.tension_layout,
+                                 data=[float(t) for t in state.span_tensions])
+
+    def applied_drum_speed(self, command: float, stamp: Time) -> JointState:
+        """The command a model step used, stamped with the simulation time the step starts."""
+        return JointState(header=Header(stamp=stamp, frame_id=""), name=[DRUM_JOINT],
+                          position=[], velocity=[float(command)], effort=[])
+
+    def markers(self, state: CraneState, stamp: Time) -> MarkerArray:
+        """Pulleys as cylinders (ns ``pulleys``), the drum (``drum``), spans (``rope``)."""
+        header = self.header(stamp)
+        block_rotation = Rotation.from_quat(state.hook_orientation)
+        block_origin = np.asarray(state.hook_position, dtype=float)
+        markers = []
+        for index, (pulley, local) in enumerate(zip(self._pulleys,
+                                                    self._pulley_local_rotation)):
+            if pulley.on_block:
+                centre = block_origin + block_rotation.apply(pulley.centre)
+                rotation = block_rotation * local
+            else:
+                centre, rotation = np.asarray(pulley.centre), local
+            markers.append(Marker(
+                header=header, ns="pulleys", id=index, type=Marker.CYLINDER, action=Marker.ADD,
+                pose=Pose(position=_point(centre), orientation=_quaternion(rotation.as_quat())),
+                scale=_vector((2.0 * pulley.radius, 2.0 * pulley.radius, self.SHEAVE_WIDTH)),
+                color=(ColorRGBA(r=0.9, g=0.6, b=0.1, a=1.0) if pulley.on_block
+                       else ColorRGBA(r=0.5, g=0.5, b=0.5, a=1.0))))
+        markers.append(Marker(
+            header=header, ns="drum", id=0, type=Marker.CYLINDER, action=Marker.ADD,
+            pose=Pose(position=_point(self._drum_pose[0]),
+                      orientation=_quaternion(self._drum_pose[1])),
+            scale=_vector(self._drum_scale), color=ColorRGBA(r=0.3, g=0.3, b=0.8, a=0.8)))
+        rope = Marker(header=header, ns="rope", id=0, type=Marker.LINE_LIST, action=Marker.ADD,
+                      pose=Pose(orientation=Quaternion(w=1.0)),
+                      scale=Vector3(x=self.ROPE_WIDTH))
+        limit = self.crane.limits.max_tension
+        for start, end, tension in zip(state.span_starts, state.span_ends, state.span_tensions):
+            colour = tension_colour(float(tension), limit)
+            rope.points.extend((_point(start), _point(end)))
+            rope.colors.extend((colour, colour))
+        markers.append(rope)
+        return MarkerArray(markers=markers)
+
+    def state_messages(self, state: CraneState, stamp: Time,
+                       with_markers: bool = True) -> dict[str, Any]:
+        """Every state topic's message for ``state``, keyed by topic name.
+
+        ``static_pose`` is left out when the equilibrium was not computed.
+        """
+        out: dict[str, Any] = {
+            "hook_pose": self.hook_pose(state, stamp),
+            "hook_twist": self.hook_twist(state, stamp),
+            "joint_states": self.joint_states(state, stamp),
+            "rope_tensions": self.rope_tensions(state),
+        }
+        static = self.static_pose(state, stamp)
+        if static is not None:
+            out["static_pose"] = static
+        if with_markers:
+            out["markers"] = self.markers(state, stamp)
+        return out
+
+
+def diagnostic_array(stamp: Time, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
+    return DiagnosticArray(header=Header(stamp=stamp), status=list(statuses))
+
+
+def diagnostic_status(level: bytes, name: str, message: str, hardware_id: str,
+                      values: dict[str, Any]) -> DiagnosticStatus:
+    """A DiagnosticStatus (``level`` is ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``).
+
+    Values become strings, floats with 6 significant digits.
+    """
+    def fmt(value: Any) -> str:
+        if isinstance(value, float):
+            return f"{value:.6g}"
+        return str(value)
+
+    return DiagnosticStatus(level=level, name=name, message=message,
+                            hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=fmt(v)) for k, v in values.items()])
