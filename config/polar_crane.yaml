@@ -18,19 +18,19 @@ load:
   mass: 100000.0
   mount_point: [0.0, 0.0, -0.439]         # block frame
 
-# Fixed pulleys: centre in world. Movable pulleys (on: block): centre in the block frame.
+# Fixed pulleys: centre in world. Movable pulleys (body: block): centre in the block frame.
 pulleys:
-  - {id: 2,  diameter: 0.710, centre: [0.0,  0.415, 0.0],  shaft: [0, 1, 0], on: trolley}
-  - {id: 4,  diameter: 0.710, centre: [0.0,  0.210, 0.0],  shaft: [0, 1, 0], on: trolley}
-  - {id: 6,  diameter: 0.710, centre: [0.0,  0.000, 0.0],  shaft: [0, 1, 0], on: trolley}
-  - {id: 8,  diameter: 0.710, centre: [0.0, -0.210, 0.0],  shaft: [0, 1, 0], on: trolley}
-  - {id: 10, diameter: 0.710, centre: [0.0, -0.415, 0.0],  shaft: [0, 1, 0], on: trolley}
-  - {id: 1,  diameter: 0.800, centre: [0.0,  0.515, 0.55], shaft: [0, 1, 0], on: block}
-  - {id: 3,  diameter: 0.710, centre: [0.0,  0.315, 0.55], shaft: [0, 1, 0], on: block}
-  - {id: 5,  diameter: 0.710, centre: [0.0,  0.105, 0.55], shaft: [0, 1, 0], on: block}
-  - {id: 7,  diameter: 0.710, centre: [0.0, -0.105, 0.55], shaft: [0, 1, 0], on: block}
-  - {id: 9,  diameter: 0.710, centre: [0.0, -0.315, 0.55], shaft: [0, 1, 0], on: block}
-  - {id: 11, diameter: 0.800, centre: [0.0, -0.515, 0.55], shaft: [0, 1, 0], on: block}
+  - {id: 2,  diameter: 0.710, centre: [0.0,  0.415, 0.0],  shaft: [0, 1, 0], body: trolley}
+  - {id: 4,  diameter: 0.710, centre: [0.0,  0.210, 0.0],  shaft: [0, 1, 0], body: trolley}
+  - {id: 6,  diameter: 0.710, centre: [0.0,  0.000, 0.0],  shaft: [0, 1, 0], body: trolley}
+  - {id: 8,  diameter: 0.710, centre: [0.0, -0.210, 0.0],  shaft: [0, 1, 0], body: trolley}
+  - {id: 10, diameter: 0.710, centre: [0.0, -0.415, 0.0],  shaft: [0, 1, 0], body: trolley}
+  - {id: 1,  diameter: 0.800, centre: [0.0,  0.515, 0.55], shaft: [0, 1, 0], body: block}
+  - {id: 3,  diameter: 0.710, centre: [0.0,  0.315, 0.55], shaft: [0, 1, 0], body: block}
+  - {id: 5,  diameter: 0.710, centre: [0.0,  0.105, 0.55], shaft: [0, 1, 0], body: block}
+  - {id: 7,  diameter: 0.710, centre: [0.0, -0.105, 0.55], shaft: [0, 1, 0], body: block}
+  - {id: 9,  diameter: 0.710, centre: [0.0, -0.315, 0.55], shaft: [0, 1, 0], body: block}
+  - {id: 11, diameter: 0.800, centre: [0.0, -0.515, 0.55], shaft: [0, 1, 0], body: block}
 
 # Assumed drum (the paper's Table 1 is missing): duplex, both rope ends leave on the +x side.
 drum:

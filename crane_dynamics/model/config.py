@@ -314,7 +314,7 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
             radius=0.5 * diameter,
             centre=reader.vector(get(raw_p, "centre", path), f"{path}.centre"),
             shaft=reader.vector(get(raw_p, "shaft", path), f"{path}.shaft", unit=True),
-            on_block=reader.choice(get(raw_p, "on", path), f"{path}.on", BODIES) == "block",
+            on_block=reader.choice(get(raw_p, "body", path), f"{path}.body", BODIES) == "block",
         ))
 
     drum = _drum(reader, reader.mapping(get(raw, "drum", ""), "drum"))
@@ -329,7 +329,7 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
         anchors.append(Anchor(
             id=reader.ident(get(raw_a, "id", path), f"{path}.id"),
             point=reader.vector(get(raw_a, "point", path), f"{path}.point"),
-            on_block=reader.choice(get(raw_a, "on", path), f"{path}.on", BODIES) == "block",
+            on_block=reader.choice(get(raw_a, "body", path), f"{path}.body", BODIES) == "block",
         ))
 
     end_ids = [e.id for e in drum.ends] + [a.id for a in anchors]
