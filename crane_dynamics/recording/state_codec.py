@@ -1,0 +1,116 @@
+"""The complete :class:`CraneState` as one flat float64 vector, and back.
+
+The node's topics carry what a controller needs, not every field of the state (no tangent-point
+angles, no energies). For analysis and exact re-simulation the recorder also writes the whole
+state on ``~/crane_state`` as a ``std_msgs/Float64MultiArray``: one dimension labelled
+``crane_state``, and the fields concatenated in :class:`StateLayout` order (C order within a
+field). The layout (field names and shapes) is stored once in the file's ``crane_dynamics``
+metadata record; a file alone is therefore decodable. Values are the float64 of the state,
+bit for bit.
+"""
+
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass, fields
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from crane_dynamics.model.state import CraneState
+
+LABEL = "crane_state"
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Field names and shapes, in vector order. ``width`` is the vector length."""
+
+    fields: tuple[tuple[str, tuple[int, ...]], ...]
+
+    @classmethod
+    def from_state(cls, state: CraneState) -> "StateLayout":
+        return cls(tuple((f.name, tuple(int(n) for n in np.shape(getattr(state, f.name))))
+                         for f in fields(state)))
+
+    @property
+    def width(self) -> int:
+        return sum(int(np.prod(shape)) for _, shape in self.fields)
+
+    def slices(self) -> dict[str, tuple[slice, tuple[int, ...]]]:
+        out: dict[str, tuple[slice, tuple[int, ...]]] = {}
+        start = 0
+        for name, shape in self.fields:
+            size = int(np.prod(shape))
+            out[name] = (slice(start, start + size), shape)
+            start += size
+        return out
+
+    def encode(self, state: CraneState) -> np.ndarray:
+        """The state as a (width,) float64 vector."""
+        return np.concatenate([np.ravel(np.asarray(getattr(state, name), dtype=np.float64))
+                               for name, _ in self.fields])
+
+    def decode(self, vector: Sequence[float] | np.ndarray) -> dict[str, Any]:
+        """The fields of one vector (floats for scalars, arrays otherwise)."""
+        vec = np.asarray(vector, dtype=np.float64)
+        if vec.shape != (self.width,):
+            raise ValueError(f"state vector has {vec.size} values, layout needs {self.width}")
+        out: dict[str, Any] = {}
+        for name, (where, shape) in self.slices().items():
+            out[name] = float(vec[where][0]) if shape == () else vec[where].reshape(shape)
+        return out
+
+    def decode_many(self, matrix: np.ndarray) -> dict[str, np.ndarray]:
+        """Columns of an (n, width) matrix as arrays of shape (n, *field shape)."""
+        mat = np.asarray(matrix, dtype=np.float64).reshape(-1, self.width)
+        return {name: mat[:, where].reshape((mat.shape[0], *shape))
+                for name, (where, shape) in self.slices().items()}
+
+    def to_state(self, vector: Sequence[float] | np.ndarray) -> CraneState:
+        """A CraneState from a vector (the layout must name exactly CraneState's fields)."""
+        return CraneState(**self.decode(vector))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump([[name, list(shape)] for name, shape in self.fields],
+                              default_flow_style=True, width=1 << 16).strip()
+
+    @classmethod
+    def from_yaml(cls, text: str) -> "StateLayout":
+        raw = yaml.safe_load(text)
+        return cls(tuple((str(name), tuple(int(n) for n in shape)) for name, shape in raw))
+
+
+def to_message(vector: np.ndarray) -> Any:
+    """A Float64MultiArray holding ``vector``."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+
+    width = int(vector.size)
+    data = array.array("d")
+    data.frombytes(np.ascontiguousarray(vector, dtype=np.float64).tobytes())
+    return Float64MultiArray(
+        layout=MultiArrayLayout(dim=[MultiArrayDimension(label=LABEL, size=width, stride=width)],
+                                data_offset=0),
+        data=data)
+
+
+def vectors_to_matrix(vectors: Iterable[Sequence[float]], width: int) -> np.ndarray:
+    """Stack vectors into an (n, width) float64 matrix."""
+    rows = [np.asarray(v, dtype=np.float64) for v in vectors]
+    if not rows:
+        return np.zeros((0, width))
+    return np.vstack(rows)
+
+
+def max_abs_difference(a: Mapping[str, Any], b: Mapping[str, Any]) -> dict[str, float]:
+    """Per field, the largest |a - b| (NaN in both places counts as equal, NaN in one as inf)."""
+    out: dict[str, float] = {}
+    for name in a:
+        x = np.asarray(a[name], dtype=np.float64)
+        y = np.asarray(b[name], dtype=np.float64)
+        both_nan = np.isnan(x) & np.isnan(y)
+        diff = np.where(both_nan, 0.0, np.abs(x - y))
+        diff = np.where(np.isnan(diff), np.inf, diff)
+        out[name] = float(np.max(diff)) if diff.size else 0.0
+    return out
