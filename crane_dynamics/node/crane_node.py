@@ -164,11 +164,17 @@ class CraneNode(Node):
             + (", following /clock" if self._follow_ros_clock else ""))
 
     def _reset_model(self) -> CraneState:
-        state = self._sim.reset(hook_position=self.settings.start_position,
-                                at_equilibrium=self.settings.start_at_equilibrium)
+        """Reset the model to the start; a start the model cannot take is a ConfigError."""
+        start = self.settings.start_position
+        value = list(start) if start is not None else "crane config block.start_position"
+        try:
+            state = self._sim.reset(hook_position=start,
+                                    at_equilibrium=self.settings.start_at_equilibrium)
+        except CraneFault as fault:
+            raise ConfigError("start_position", value,
+                              f"the model cannot start there ({fault.code}: {fault})") from None
         if not state.is_finite():
-            raise ConfigError("start_position", self.settings.start_position,
-                              "the model's start state is not finite", "crane_node")
+            raise ConfigError("start_position", value, "the model's start state is not finite")
         return state
 
     # ------------------------------------------------------------------------------ time
@@ -454,17 +460,20 @@ def _usage() -> str:
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input."""
     argv = list(sys.argv if args is None else args)
-    own = rclpy.utilities.remove_ros_args(argv)[1:]
+    try:
+        own = rclpy.utilities.remove_ros_args(argv)[1:]
+        if not own:
+            rclpy.init(args=argv)
+    except Exception as exc:  # rclpy's RCL errors for a bad --params-file or --ros-args
+        reason = str(exc).split(", at ")[0]
+        for prefix in ("failed to initialize rcl: ", "Failed to parse ROS arguments: "):
+            reason = reason.replace(prefix, "")
+        print(f"crane_node: {reason}", file=sys.stderr)
+        return 2
     if own:
         print(_usage() if own[0] in ("-h", "--help") else
               f"crane_node: unexpected argument {own[0]!r}\n{_usage()}", file=sys.stderr)
         return 0 if own[0] in ("-h", "--help") else 2
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # rclpy raises its RCLError for a bad --params-file or --ros-args
-        reason = str(exc).split(", at ")[0].replace("failed to initialize rcl: ", "")
-        print(f"crane_node: {reason}", file=sys.stderr)
-        return 2
     node = None
     try:
         node = CraneNode()

@@ -27,7 +27,7 @@ from crane_dynamics.model.config import Crane, load_crane, with_load_mass
 
 PACKAGE = "crane_dynamics"
 DEFAULT_CRANE_FILE = "polar_crane.yaml"
-SOURCE = "crane_node parameters"
+SOURCE = None  # a parameter error names the parameter alone: "publish_rate = 50: ..."
 
 # Parameters that a set-parameters request may change while the node runs.
 RUNTIME_PARAMETERS = ("load_mass", "drum_max_speed", "drum_max_acceleration", "command_timeout")
@@ -187,7 +187,12 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
     """
     crane_value = _declare(node, _CRANE_SPEC, _CRANE_SPEC.default)
     crane_path = resolve_crane_config(crane_value)
-    crane = load_crane(crane_path)
+    try:
+        crane = load_crane(crane_path)
+    except ConfigError as exc:
+        if exc.field != "config":
+            raise
+        raise ConfigError("crane_config", str(crane_path), exc.reason, SOURCE) from None
     crane_defaults = {"load_mass": crane.load.mass, "drum_max_speed": crane.drum.max_speed,
                       "drum_max_acceleration": crane.drum.max_acceleration}
     values = {spec.name: _declare(node, spec, crane_defaults.get(spec.name, spec.default))

@@ -1,0 +1,397 @@
+"""crane_node against the real model, in-process: lift rate, layouts, safety, reset, namespaces.
+
+Every test runs the node on its wall-clock timer in a private context, with a probe node in the
+same executor that publishes commands and records what the node publishes. Waits are bounded
+by deadlines (conftest.spin_until). Physical expectations are derived from the crane file.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+
+import crane_dynamics as cd
+from crane_dynamics.model.config import with_load_mass
+from crane_dynamics.node import messages
+from crane_dynamics.node.crane_node import CraneNode
+
+from conftest import spin_until
+
+DEEP = QoSProfile(depth=200)  # the probe must not lose any message of a burst
+
+
+class Probe:
+    """A node that commands one crane and keeps everything it publishes, in arrival order."""
+
+    def __init__(self, context, namespace="/", name="probe"):
+        self.node = rclpy.create_node(name, namespace=namespace, context=context)
+        self.poses: list[PoseStamped] = []
+        self.joints: list[JointState] = []
+        self.tensions: list[Float64MultiArray] = []
+        self.applied: list[JointState] = []
+        self.diagnostics: list[DiagnosticStatus] = []
+        self.clock: list[Clock] = []
+        sub = self.node.create_subscription
+        sub(PoseStamped, "hook_pose", self.poses.append, DEEP)
+        sub(JointState, "joint_states", self.joints.append, DEEP)
+        sub(Float64MultiArray, "rope_tensions", self.tensions.append, DEEP)
+        sub(JointState, "crane_node/applied_drum_speed", self.applied.append, DEEP)
+        sub(Clock, "/clock", self.clock.append, DEEP)
+        sub(DiagnosticArray, "/diagnostics", self._on_diagnostics, DEEP)
+        self.command = self.node.create_publisher(Float64, "drum_speed_cmd", 10)
+        self.reset = self.node.create_client(Trigger, "crane_node/reset")
+        self.namespace = self.node.get_namespace().rstrip("/")
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.startswith(f"{self.namespace}/crane_node"):
+                self.diagnostics.append(status)
+
+    def send(self, value: float) -> None:
+        self.command.publish(Float64(data=value))
+
+    def last_diagnostic(self) -> dict:
+        status = self.diagnostics[-1]
+        return {"level": status.level, "message": status.message,
+                **{kv.key: kv.value for kv in status.values}}
+
+
+def stamp_s(msg) -> float:
+    return messages.stamp_to_ns(msg.header.stamp) * 1e-9
+
+
+@pytest.fixture
+def world(ros_context):
+    """Builds nodes and probes in one executor; cleans them up after the test."""
+    executor = SingleThreadedExecutor(context=ros_context)
+    made = []
+
+    class World:
+        context = ros_context
+
+        def crane(self, namespace="/", **params) -> CraneNode:
+            node = CraneNode(context=ros_context, namespace=namespace,
+                             parameter_overrides=[Parameter(k, value=v)
+                                                  for k, v in params.items()])
+            made.append(node)
+            executor.add_node(node)
+            return node
+
+        def probe(self, namespace="/") -> Probe:
+            probe = Probe(ros_context, namespace)
+            made.append(probe.node)
+            executor.add_node(probe.node)
+            return probe
+
+        def spin(self, done, timeout, every=None) -> bool:
+            return spin_until(executor, done, timeout, every)
+
+        def connect(self, node: CraneNode) -> None:
+            """Wait (bounded) until each state topic of ``node`` has a subscriber."""
+            deadline = time.monotonic() + 5.0
+            names = ("hook_pose", "joint_states", "rope_tensions", "~/applied_drum_speed")
+            while time.monotonic() < deadline:
+                if all(node._pubs[n].get_subscription_count() > 0 for n in names):
+                    return
+                time.sleep(0.005)
+            raise AssertionError("probe did not discover the node within 5 s")
+
+        def call(self, client, request, timeout=5.0):
+            assert client.wait_for_service(timeout_sec=timeout)
+            future = client.call_async(request)
+            assert self.spin(future.done, timeout), "service call timed out"
+            return future.result()
+
+    yield World()
+    for node in made:
+        executor.remove_node(node)
+        node.destroy_node()
+
+
+def rise_rate_per_drum_speed(crane) -> float:
+    """Hook rise per unit drum speed (m/rad): each drum end winds r per radian, shared by the
+    falls (spans joining the block to the trolley or drum)."""
+    on_block = {p.id for p in crane.pulleys if p.on_block}
+    on_block |= {a.id for a in crane.anchors if a.on_block}
+    nodes = (crane.reeving.start, *crane.pulley_ids, crane.reeving.end)
+    falls = sum((a in on_block) != (b in on_block) for a, b in zip(nodes[:-1], nodes[1:]))
+    return len(crane.drum.ends) * crane.drum.pitch_radius / falls
+
+
+# ------------------------------------------------------------------------------ the lift run
+
+LIFT = dict(start_at_equilibrium=True, track_equilibrium=False, drum_max_acceleration=5.0)
+LIFT_SPEED = 1.0  # rad/s
+
+
+@pytest.fixture(scope="module")
+def lift_run():
+    """One 2.4 s lift at 1 rad/s, shared by the tests that look at its messages."""
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        probe = Probe(context)
+        node = CraneNode(context=context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in LIFT.items()])
+        executor.add_node(probe.node)
+        executor.add_node(node)
+        start = time.monotonic()
+        # Discovery before the first tick, so that the probe sees every step from step 0.
+        deadline = start + 5.0
+        while time.monotonic() < deadline and node._pubs["~/applied_drum_speed"] \
+                .get_subscription_count() == 0:
+            time.sleep(0.005)
+        spin_until(executor, lambda: len(probe.poses) >= 120, 10.0,
+                   every=lambda: probe.send(LIFT_SPEED))
+        wall = time.monotonic() - node._start_mono_ns * 1e-9
+        sim = node._steps * node._dt
+        # Stop stepping, then collect the messages still in flight.
+        node._tick_timer.cancel()
+        spin_until(executor, lambda: len(probe.poses) == len(probe.joints) == len(
+            probe.tensions) and len(probe.applied) >= node._steps, 2.0)
+        yield {"probe": probe, "node": node, "wall": wall, "sim": sim,
+               "epoch_ns": node._epoch_ns, "step_ns": node._step_ns}
+        executor.remove_node(node)
+        node.destroy_node()
+        probe.node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_command_stream_lifts_hook_at_the_drum_kinematic_rate(lift_run, example_crane):
+    probe = lift_run["probe"]
+    assert len(probe.poses) == len(probe.joints)
+    # Keep the poses where the drum turns at the commanded speed (after its 0.2 s ramp).
+    steady = [(stamp_s(p), p.pose.position.z) for p, j in zip(probe.poses, probe.joints)
+              if abs(j.velocity[0] - LIFT_SPEED) < 1e-9]
+    assert len(steady) >= 60, "the drum did not reach the commanded speed for 1.2 s"
+    t, z = np.array(steady).T
+    rate = np.polyfit(t - t[0], z, 1)[0]
+    expected = LIFT_SPEED * rise_rate_per_drum_speed(example_crane)   # 0.1083 m/s
+    # 1 %: the block's vertical bounce modulates the instantaneous rate by < 0.3 %, and the
+    # fleet angles and the helix lead change the winding by < 0.01 %; averaged over > 1.2 s.
+    assert rate == pytest.approx(expected, rel=0.01)
+
+
+def test_tensions_and_joint_states_have_the_documented_layout(lift_run, example_crane):
+    probe = lift_run["probe"]
+    names = ["drum"] + [f"pulley_{p}" for p in example_crane.pulley_ids]
+    for joints, tensions in zip(probe.joints, probe.tensions):
+        assert joints.name == names
+        assert len(joints.position) == len(joints.velocity) == len(names)
+        assert messages.span_names_from_layout(tensions) == example_crane.span_names
+        assert len(tensions.data) == len(example_crane.span_names)
+        assert all(map(math.isfinite, [*joints.position, *joints.velocity, *tensions.data]))
+
+
+def test_tensions_equal_the_core_model_for_the_applied_commands(lift_run, example_crane):
+    """Re-simulate from the applied commands: the model is deterministic, so equal to 1e-12."""
+    probe, step_ns, epoch = lift_run["probe"], lift_run["step_ns"], lift_run["epoch_ns"]
+    applied = [(messages.stamp_to_ns(m.header.stamp), m.velocity[0]) for m in probe.applied]
+    assert applied[0][0] == epoch, "the probe missed the first steps"
+    assert [s for s, _ in applied] == [epoch + k * step_ns for k in range(len(applied))]
+    crane = example_crane
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.set_drum_limits(max_speed=crane.drum.max_speed, max_acceleration=5.0)
+    sim.reset(at_equilibrium=True)
+    expected = {}
+    for k, (_, command) in enumerate(applied):
+        state = sim.step(command, step_ns * 1e-9)
+        expected[epoch + (k + 1) * step_ns] = state
+    compared = 0
+    for joints, tensions in zip(probe.joints, probe.tensions):
+        state = expected.get(messages.stamp_to_ns(joints.header.stamp))
+        if state is None:
+            continue
+        assert joints.position[0] == pytest.approx(state.drum_angle, rel=1e-12, abs=1e-12)
+        np.testing.assert_allclose(tensions.data, state.span_tensions, rtol=1e-12)
+        compared += 1
+    assert compared >= 100
+    # The lift tensions are the weight shared by 12 falls, within friction (eta = 0.98 per
+    # sheave gives a spread of about 1.02^6 = 13 % around the mean).
+    mean = np.mean(probe.tensions[-1].data)
+    weight_share = crane.total_mass * crane.gravity / 12
+    assert mean == pytest.approx(weight_share, rel=0.02)
+
+
+def test_simulated_time_keeps_to_the_wall_clock(lift_run):
+    # Steps are due by (monotonic now - start): the simulation lags by at most one tick
+    # (20 ms) plus the last tick's own duration, whatever the timer's jitter was.
+    assert lift_run["wall"] - lift_run["sim"] == pytest.approx(0.0, abs=0.05)
+
+
+# --------------------------------------------------------------------------------- safety
+
+
+def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
+    node = world.crane(command_timeout=0.3, drum_max_acceleration=5.0, diagnostics_rate=10.0)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: len(probe.joints) > 0 and probe.joints[-1].velocity[0] == 1.0, 5.0,
+                      every=lambda: probe.send(1.0))
+    received_ns = node._command.received_ns
+    assert world.spin(lambda: abs(probe.joints[-1].velocity[0]) < 1e-9, 3.0)
+    timeout_ns = 0.3e9
+    for msg in probe.applied:
+        step_start = messages.stamp_to_ns(msg.header.stamp) - node._epoch_ns
+        if step_start - received_ns > timeout_ns:
+            assert msg.velocity[0] == 0.0
+        elif step_start >= received_ns:
+            assert msg.velocity[0] == 1.0
+    # The stop is a ramp at the drum's acceleration limit (5 rad/s^2: 0.2 s from 1 rad/s).
+    speeds = [j.velocity[0] for j in probe.joints]
+    falling = [s for s in speeds[speeds.index(1.0):] if 1e-9 < s < 1.0]
+    assert len(falling) >= 5
+    assert world.spin(lambda: "timed out" in probe.last_diagnostic()["message"], 2.0)
+    assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
+
+
+def test_non_finite_commands_are_rejected_and_counted(world):
+    node = world.crane(diagnostics_rate=10.0)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: probe.applied and probe.applied[-1].velocity[0] == 0.5, 5.0,
+                      every=lambda: probe.send(0.5))
+    for bad in (math.nan, math.inf, -math.inf):
+        probe.send(bad)
+    assert world.spin(lambda: probe.diagnostics
+                      and probe.last_diagnostic()["rejected_nonfinite"] == "3", 3.0)
+    assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
+    assert "non-finite" in probe.last_diagnostic()["message"]
+    assert all(math.isfinite(m.velocity[0]) for m in probe.applied)
+    assert probe.applied[-1].velocity[0] == 0.5   # the last good command still applies
+    assert all(math.isfinite(p.pose.position.z) for p in probe.poses)
+
+
+def test_commands_beyond_the_limit_are_clamped(world, example_crane):
+    node = world.crane(diagnostics_rate=10.0, drum_max_acceleration=10.0)
+    probe = world.probe()
+    world.connect(node)
+    limit = example_crane.drum.max_speed
+    assert world.spin(lambda: probe.joints and probe.joints[-1].velocity[0] == limit, 5.0,
+                      every=lambda: probe.send(5 * limit))
+    assert max(m.velocity[0] for m in probe.applied) == limit
+    assert world.spin(lambda: probe.diagnostics and "clamped" in probe.last_diagnostic()["message"],
+                      2.0)
+
+
+def test_load_mass_changes_at_run_time_and_tensions_follow(world, example_crane):
+    node = world.crane(load_mass=50000.0, start_at_equilibrium=True, track_equilibrium=False)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: len(probe.tensions) >= 60, 5.0)
+    before = np.mean([sum(m.data) for m in probe.tensions[-50:]])
+    client = AsyncParameterClient(probe.node, "crane_node")
+    assert client.wait_for_services(timeout_sec=5.0)
+    refused = client.set_parameters([Parameter("load_mass", value=-3.0)])
+    assert world.spin(refused.done, 5.0)
+    assert not refused.result().results[0].successful
+    assert "load_mass" in refused.result().results[0].reason
+    future = client.set_parameters([Parameter("load_mass", value=100000.0)])
+    assert world.spin(future.done, 5.0) and future.result().results[0].successful
+    count = len(probe.tensions)
+    assert world.spin(lambda: len(probe.tensions) >= count + 60, 5.0)
+    after = np.mean([sum(m.data) for m in probe.tensions[-50:]])
+    # At rest the falls carry the weight: the sum of tensions scales with block + load mass.
+    # 2 %: the block bounces after the step change (< 2 % peak), averaged over 1 s.
+    block = example_crane.block.mass
+    assert after / before == pytest.approx((block + 100000.0) / (block + 50000.0), rel=0.02)
+
+
+def test_reset_returns_to_the_start_and_waits_for_a_new_command(world, example_crane):
+    node = world.crane(drum_max_acceleration=5.0)
+    probe = world.probe()
+    world.connect(node)
+    start_z = example_crane.block.start_position[2]
+    assert world.spin(lambda: probe.poses and probe.poses[-1].pose.position.z > start_z + 0.03,
+                      5.0, every=lambda: probe.send(1.2))
+    world.spin(lambda: False, 0.1)   # let the commands in flight arrive: the controller stopped
+    response = world.call(probe.reset, Trigger.Request())
+    assert response.success, response.message
+    count = len(probe.poses)
+    assert world.spin(lambda: len(probe.poses) >= count + 10, 3.0)
+    after = probe.poses[count:]
+    # Right after the reset the block is at the start, at rest, with the drum stopped: the
+    # command from before the reset does not restart it.
+    assert after[0].pose.position.z == pytest.approx(start_z, abs=1e-3)
+    since_reset = [j for j in probe.joints if stamp_s(j) >= stamp_s(after[0])]
+    assert len(since_reset) >= 9
+    assert all(abs(j.velocity[0]) < 1e-9 for j in since_reset)
+    # Stamps go on increasing through the reset.
+    stamps = [stamp_s(p) for p in probe.poses]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+
+
+def test_model_fault_stops_the_drum_with_error_and_reset_recovers(world, example_crane):
+    # Start 0.2 m below the two-block limit (rims 0.3 m apart at z = -1.605) and hoist.
+    node = world.crane(start_position=[0.0, 0.0, -1.8], drum_max_acceleration=5.0,
+                       diagnostics_rate=10.0, track_equilibrium=False)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: probe.diagnostics
+                      and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR, 6.0,
+                      every=lambda: probe.send(1.2))
+    status = probe.last_diagnostic()
+    assert status["fault"] == "two_block" and "two_block" in status["message"]
+    # Halted: no more state messages, but the node serves its reset.
+    count = len(probe.poses)
+    world.spin(lambda: False, 0.2)
+    assert len(probe.poses) == count
+    assert all(p.pose.position.z < -1.59 for p in probe.poses)
+    response = world.call(probe.reset, Trigger.Request())
+    assert response.success and "two_block" in response.message
+    assert world.spin(lambda: len(probe.poses) > count + 5
+                      and probe.last_diagnostic()["level"] != DiagnosticStatus.ERROR, 3.0)
+    assert probe.poses[count].pose.position.z == pytest.approx(-1.8, abs=1e-3)
+
+
+# ---------------------------------------------------------------------------- side by side
+
+
+def test_two_cranes_run_in_two_namespaces(world, example_crane):
+    one, two = world.crane("/crane1"), world.crane("/crane2")
+    probe1, probe2 = world.probe("/crane1"), world.probe("/crane2")
+    world.connect(one)
+    world.connect(two)
+    start_z = example_crane.block.start_position[2]
+    assert one.get_fully_qualified_name() == "/crane1/crane_node"
+    assert world.spin(lambda: probe1.poses and probe1.poses[-1].pose.position.z > start_z + 0.01
+                      and len(probe2.joints) > 20, 5.0, every=lambda: probe1.send(1.2))
+    assert all(abs(j.velocity[0]) < 1e-9 for j in probe2.joints)
+    assert all(p.pose.position.z < start_z + 0.005 for p in probe2.poses)
+    assert world.call(probe2.reset, Trigger.Request()).success
+
+
+def test_publish_clock_runs_at_the_real_time_factor(world):
+    node = world.crane(publish_clock=True, real_time_factor=4.0, track_equilibrium=False,
+                       marker_rate=0.0)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: len(probe.clock) > 0, 3.0)
+    first_wall, first = time.monotonic(), messages.stamp_to_ns(probe.clock[-1].clock)
+    world.spin(lambda: False, 1.0)
+    wall = time.monotonic() - first_wall
+    sim = (messages.stamp_to_ns(probe.clock[-1].clock) - first) * 1e-9
+    # Within 10 %: the two readings are each up to one tick (5 ms) and one spin (10 ms) late.
+    assert sim / wall == pytest.approx(4.0, rel=0.1)
+    # The clock starts at 0 and stamps are the simulation time on that clock.
+    assert messages.stamp_to_ns(probe.clock[0].clock) < 5e9
+    clock_times = {messages.stamp_to_ns(c.clock) for c in probe.clock}
+    stamps = [messages.stamp_to_ns(p.header.stamp) for p in probe.poses]
+    assert set(s for s in stamps if s <= max(clock_times)) <= clock_times

@@ -1,0 +1,147 @@
+"""CraneState -> ROS messages (crane_dynamics.node.messages), from hand-built states.
+
+No simulation here: each test builds a state whose values are known and checks that the
+messages carry them in the documented frames, orders and layouts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from crane_dynamics.model.state import CraneState
+from crane_dynamics.node import messages
+
+
+def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> CraneState:
+    n_spans, n_pulleys = len(crane.span_names), len(crane.pulley_ids)
+    rng = np.random.default_rng(3)
+    starts = rng.normal(size=(n_spans, 3))
+    return CraneState(
+        t=1.25,
+        hook_position=np.array([0.1, -0.2, -29.5]),
+        hook_orientation=np.array(orientation, dtype=float),
+        hook_velocity=np.array([0.01, 0.02, 0.108]),
+        hook_angular_velocity=np.array([0.001, -0.002, 0.003]),
+        static_position=np.array([0.0, 0.0, -29.4]) if static else np.full(3, np.nan),
+        static_orientation=np.array([0.0, 0.0, 0.0, 1.0]) if static else np.full(4, np.nan),
+        drum_angle=2.5, drum_speed=1.0,
+        drum_entry_points=np.zeros((2, 3)), drum_entry_angles=np.zeros(2),
+        wound_length=np.zeros(2),
+        span_tensions=np.linspace(80e3, 91e3, n_spans),
+        span_starts=starts, span_ends=starts + 1.0, span_lengths=np.full(n_spans, math.sqrt(3)),
+        pulley_angles=np.arange(n_pulleys, dtype=float),
+        pulley_speeds=-np.arange(n_pulleys, dtype=float) / 10.0,
+        pulley_tight_angles=np.zeros(n_pulleys), pulley_slack_angles=np.zeros(n_pulleys),
+        kinetic_energy=0.0, potential_energy=0.0, drum_work=0.0, friction_loss=0.0,
+        rope_length_error=0.0, hoist_height=0.5)
+
+
+@pytest.fixture
+def builder(example_crane):
+    return messages.StateMessages(example_crane, frame_id="world_test", block_frame_id="blk")
+
+
+def test_stamp_round_trip_is_exact():
+    # Simulation time is counted in integer nanoseconds; one hour of 0.02 s steps.
+    ns = 1_797_000_000_123_456_789 + 180_000 * 20_000_000
+    stamp = messages.stamp_from_ns(ns)
+    assert stamp.nanosec < 1_000_000_000
+    assert messages.stamp_to_ns(stamp) == ns
+
+
+def test_pose_and_twist_carry_the_state_in_the_world_frame(builder, example_crane):
+    state = make_state(example_crane)
+    stamp = messages.stamp_from_ns(5_000_000_000)
+    pose = builder.hook_pose(state, stamp)
+    assert pose.header.frame_id == "world_test" and pose.header.stamp == stamp
+    assert [pose.pose.position.x, pose.pose.position.y, pose.pose.position.z] == [0.1, -0.2, -29.5]
+    assert pose.pose.orientation.w == 1.0
+    twist = builder.hook_twist(state, stamp)
+    assert twist.header.frame_id == "world_test"
+    assert twist.twist.linear.z == 0.108 and twist.twist.angular.z == 0.003
+
+
+def test_static_pose_is_left_out_when_not_computed(builder, example_crane):
+    stamp = messages.stamp_from_ns(0)
+    assert builder.static_pose(make_state(example_crane, static=False), stamp) is None
+    out = builder.state_messages(make_state(example_crane, static=False), stamp)
+    assert "static_pose" not in out
+    assert builder.static_pose(make_state(example_crane), stamp).pose.position.z == -29.4
+
+
+def test_joint_states_name_drum_then_pulleys_in_reeving_order(builder, example_crane):
+    state = make_state(example_crane)
+    msg = builder.joint_states(state, messages.stamp_from_ns(0))
+    assert msg.name == ["drum"] + [f"pulley_{p}" for p in example_crane.pulley_ids]
+    assert list(msg.position) == [2.5, *state.pulley_angles]
+    assert list(msg.velocity) == [1.0, *state.pulley_speeds]
+
+
+def test_tension_layout_names_every_span(builder, example_crane):
+    state = make_state(example_crane)
+    msg = builder.rope_tensions(state)
+    assert messages.span_names_from_layout(msg) == example_crane.span_names
+    dim = msg.layout.dim[0]
+    assert dim.size == dim.stride == len(msg.data) == 12
+    assert dim.label.startswith("spans:left-1,1-2,") and dim.label.endswith(",11-right")
+    assert list(msg.data) == list(state.span_tensions)
+
+
+def test_rope_markers_join_span_ends_and_pulley_markers_ride_the_block(builder, example_crane):
+    # A quarter turn of the block about z: a block-frame point (x, y, z) is at (-y, x, z).
+    quarter = (0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4))
+    state = make_state(example_crane, orientation=quarter)
+    array = builder.markers(state, messages.stamp_from_ns(0))
+    by_ns = {}
+    for marker in array.markers:
+        by_ns.setdefault(marker.ns, []).append(marker)
+        assert marker.header.frame_id == "world_test"
+    assert len(by_ns["pulleys"]) == len(example_crane.pulleys)
+    assert len(by_ns["drum"]) == 1
+    (rope,) = by_ns["rope"]
+    assert rope.type == rope.LINE_LIST and len(rope.points) == 2 * len(example_crane.span_names)
+    np.testing.assert_array_equal([[p.x, p.y, p.z] for p in rope.points[0::2]], state.span_starts)
+    np.testing.assert_array_equal([[p.x, p.y, p.z] for p in rope.points[1::2]], state.span_ends)
+
+    ids = example_crane.pulley_ids
+    one = by_ns["pulleys"][ids.index("1")]       # movable, centre (0, 0.515, 0.55) on the block
+    np.testing.assert_allclose([one.pose.position.x, one.pose.position.y, one.pose.position.z],
+                               [0.1 - 0.515, -0.2 + 0.0, -29.5 + 0.55], atol=1e-12)
+    assert one.scale.x == pytest.approx(0.8)
+    two = by_ns["pulleys"][ids.index("2")]       # fixed at (0, 0.415, 0) on the trolley
+    assert [two.pose.position.x, two.pose.position.y, two.pose.position.z] == [0.0, 0.415, 0.0]
+    # The cylinder's axis (marker z) is the shaft +y for the fixed pulley; on the block it is
+    # turned with the block, to world -x.
+    from scipy.spatial.transform import Rotation
+
+    def axis(marker):
+        o = marker.pose.orientation
+        return Rotation.from_quat([o.x, o.y, o.z, o.w]).apply([0.0, 0.0, 1.0])
+
+    np.testing.assert_allclose(axis(two), [0.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(axis(one), [-1.0, 0.0, 0.0], atol=1e-12)
+    (drum,) = by_ns["drum"]
+    np.testing.assert_allclose(axis(drum), example_crane.drum.axis, atol=1e-12)
+    assert drum.scale.x == pytest.approx(2 * example_crane.drum.pitch_radius)
+
+
+def test_rope_colour_runs_from_green_to_red_at_the_limit():
+    assert messages.tension_colour(0.0, 100.0).g == 1.0
+    assert messages.tension_colour(150.0, 100.0).r == 1.0
+    assert messages.tension_colour(50.0, math.inf).r == messages.tension_colour(50.0, math.inf).g
+
+
+def test_applied_command_is_stamped_with_the_step_start(builder):
+    msg = builder.applied_drum_speed(-0.75, messages.stamp_from_ns(42))
+    assert msg.name == ["drum"] and list(msg.velocity) == [-0.75]
+    assert messages.stamp_to_ns(msg.header.stamp) == 42
+
+
+def test_every_output_topic_is_relative_or_a_global_ros_topic():
+    # Relative names (and ~/ private ones) follow -r __ns:=...; only ROS-wide topics are absolute.
+    for item in messages.OUTPUT_TOPICS:
+        assert not item.name.startswith("/") or item.name in ("/diagnostics", "/clock")
+    assert not messages.COMMAND_TOPIC.name.startswith("/")
