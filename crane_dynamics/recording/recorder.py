@@ -94,6 +94,8 @@ class RunRecorder:
         namespace, node_name: to resolve relative and ``~/`` topic names like the node's.
         drive: ``"drum_speed"`` (node runs) or ``"hoist_height"`` (prescribed-height scenarios).
         dt: the fixed model step (s) each :meth:`record_applied` call stands for.
+        simulator: how the Simulator was set up, for re-simulation: ``track_equilibrium``
+            (bool), ``drum_max_speed``, ``drum_max_acceleration`` (for ``set_drum_limits``).
         time_offset_ns: log time of ``t = 0``; a state's stamp is this plus round(t * 1e9) ns.
         marker_period_ns: when :meth:`record_state` builds the messages itself, markers are
             recorded at most this often (None: with every state).
@@ -104,7 +106,8 @@ class RunRecorder:
                  run_info: Mapping[str, Any], *, frame_id: str | None = None,
                  block_frame: str | None = None, namespace: str = "",
                  node_name: str = "crane_node", drive: str = "drum_speed",
-                 dt: float | None = None, time_offset_ns: int = 0,
+                 dt: float | None = None, simulator: Mapping[str, Any] | None = None,
+                 time_offset_ns: int = 0,
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
                  max_chunk_interval: float = 1.0):
         from crane_dynamics.node import messages
@@ -115,6 +118,7 @@ class RunRecorder:
         self.crane = crane
         self.drive = drive
         self.dt = dt
+        self.simulator = plain(dict(simulator or {}))
         self.namespace = namespace
         self.node_name = node_name
         self.time_offset_ns = int(time_offset_ns)
@@ -264,6 +268,8 @@ class RunRecorder:
         """Write the summary and close the file; safe to call twice."""
         self._guard(self._writer.finish)
 
+    close = finish
+
     def __enter__(self) -> "RunRecorder":
         return self
 
@@ -325,6 +331,8 @@ class RunRecorder:
             "run_info": self._dump(self._run_info),
             "drive": self.drive,
             "dt": "" if self.dt is None else repr(float(self.dt)),
+            "load_mass": repr(float(crane.load.mass)),
+            "simulator": self._dump(self.simulator),
             "time_offset_ns": str(self.time_offset_ns),
             "frame_id": self.frame_id,
             "block_frame": self.block_frame,

@@ -1,0 +1,151 @@
+"""RunRecorder with the real model: load_run arrays, embedded config, exact re-simulation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import crane_dynamics as cd
+from crane_dynamics.recording.reader import load_run, scan_file
+from crane_dynamics.recording.recorder import RunRecorder
+from crane_dynamics.recording.resimulate import resimulate
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config" / "polar_crane.yaml"
+DT = 0.01
+STEPS = 120          # 1.2 s, states published every 2 steps (50 Hz)
+EVERY = 2
+
+
+def record_drum_run(path: Path, crane: cd.Crane, steps: int = STEPS) -> list[cd.CraneState]:
+    """Drive the model like the node does and record it; return the recorded states."""
+    sim = cd.Simulator(crane)
+    states = []
+    with RunRecorder(path, crane, CONFIG.read_text(), {"source": "test", "steps": steps},
+                     dt=DT, simulator={"track_equilibrium": True}) as rec:
+        state = sim.reset(at_equilibrium=True)
+        rec.record_reset(0, None, True)
+        rec.record_state(state)
+        states.append(state)
+        for k in range(steps):
+            stamp = rec.stamp_ns(k * DT)
+            command = 0.6 if k < steps // 2 else -0.3
+            if k % 10 == 0:
+                rec.record_command(stamp, command)
+            rec.record_applied(stamp, command)
+            state = sim.step(command, DT)
+            if (k + 1) % EVERY == 0:
+                rec.record_state(state, rec.stamp_ns((k + 1) * DT))
+                states.append(state)
+    return states
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[cd.CraneState]]:
+    crane = cd.load_crane(CONFIG)
+    path = tmp_path_factory.mktemp("run") / "run.mcap"
+    return path, record_drum_run(path, crane)
+
+
+def test_load_run_arrays_equal_the_states(recorded: tuple[Path, list[cd.CraneState]]) -> None:
+    path, states = recorded
+    run = load_run(path)
+    assert run.complete and len(run) == len(states) == STEPS // EVERY + 1
+    np.testing.assert_array_equal(run.t, [s.t for s in states])
+    np.testing.assert_array_equal(run.hook_position, np.array([s.hook_position for s in states]))
+    np.testing.assert_array_equal(run.static_position,
+                                  np.array([s.static_position for s in states]))
+    np.testing.assert_array_equal(run.span_tensions, np.array([s.span_tensions for s in states]))
+    np.testing.assert_array_equal(run.pulley_speeds, np.array([s.pulley_speeds for s in states]))
+    np.testing.assert_array_equal(run.drum_angle, [s.drum_angle for s in states])
+    assert run.span_names == cd.load_crane(CONFIG).span_names
+    np.testing.assert_array_equal(run.tension("left-1"), run.span_tensions[:, 0])
+    np.testing.assert_array_equal(run.pulley("6"), run.pulley_speeds[:, 5])
+    rebuilt = run.state(3)
+    for name, value in states[3].as_dict().items():
+        np.testing.assert_array_equal(getattr(rebuilt, name), value)
+    # stamps: integer nanoseconds of the simulation time
+    assert run.stamp_ns.dtype == np.int64
+    np.testing.assert_array_equal(run.stamp_ns, [round(s.t * 1e9) for s in states])
+    stamps, values = run.inputs["applied"]
+    assert len(values) == STEPS and values[0] == 0.6 and values[-1] == -0.3
+    assert len(run.inputs["command"][1]) == STEPS // 10
+    assert run.events[0][1] == {"event": "reset", "hook_position": None, "at_equilibrium": True}
+
+
+def test_embedded_config_parameters_and_version(recorded: tuple[Path, list]) -> None:
+    path, _ = recorded
+    run = load_run(path)
+    assert run.crane_config == CONFIG.read_text()
+    assert run.scan.attachments["crane.yaml"].data.decode() == CONFIG.read_text()
+    assert yaml.safe_load(run.scan.attachments["run_info.yaml"].data) == {"source": "test",
+                                                                         "steps": STEPS}
+    assert run.run_info == {"source": "test", "steps": STEPS}
+    assert run.package_version == cd.__version__
+    assert run.crane() == cd.load_crane(CONFIG)
+    assert run.dt == DT and run.drive == "drum_speed"
+
+
+def test_every_node_topic_is_recorded_and_decodes_with_rosbags(recorded: tuple[Path, list]
+                                                                ) -> None:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    path, states = recorded
+    counts = {k: v.count for k, v in scan_file(path).topics.items()}
+    n = len(states)
+    assert counts["/hook_pose"] == counts["/hook_twist"] == counts["/joint_states"] == n
+    assert counts["/rope_tensions"] == counts["/static_pose"] == n
+    assert counts["/crane_node/applied_drum_speed"] == STEPS
+    assert counts["/crane_node/crane_state"] == n
+    assert 1 <= counts["/markers"] < n       # markers at 10 Hz
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([path], default_typestore=store) as reader:
+        decoded = {c.topic: 0 for c in reader.connections}
+        for conn, _, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            decoded[conn.topic] += 1
+            if conn.topic == "/joint_states" and decoded[conn.topic] == n:
+                assert msg.name[0] == "drum"
+                assert msg.position[0] == states[-1].drum_angle
+            if conn.topic == "/hook_pose" and decoded[conn.topic] == n:
+                assert msg.pose.position.z == states[-1].hook_position[2]
+    assert {k: v for k, v in decoded.items() if v} == {k: v for k, v in counts.items() if v}
+
+
+def test_resimulate_reproduces_exactly(recorded: tuple[Path, list]) -> None:
+    path, states = recorded
+    result = resimulate(path)
+    assert result.steps == STEPS and result.states_compared == len(states)
+    assert result.max_difference == 0.0 and result.identical, result.report()
+
+
+def test_resimulate_detects_a_different_model(recorded: tuple[Path, list]) -> None:
+    """The comparison can fail: a model with a lossless rope does not reproduce the run."""
+    import dataclasses
+
+    path, _ = recorded
+
+    def lossless(crane: cd.Crane, **kwargs: object) -> cd.Simulator:
+        return cd.Simulator(dataclasses.replace(crane, efficiency=1.0), **kwargs)
+
+    result = resimulate(path, simulator_factory=lossless)
+    assert result.max_difference > 1.0   # tensions differ by ~1 % of ~85 kN
+    assert not result.identical
+
+
+def test_full_disk_raises_once_then_recorder_is_inert(tmp_path: Path) -> None:
+    from crane_dynamics.recording.errors import RecordingError
+
+    crane = cd.load_crane(CONFIG)
+    with pytest.raises(RecordingError) as info:
+        RunRecorder(tmp_path / "missing" / "run.mcap", crane, CONFIG.read_text(), {})
+    assert "missing" in str(info.value)
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    with pytest.raises(RecordingError) as info:
+        RunRecorder("/dev/full", crane, CONFIG.read_text(), {})
+    assert "/dev/full" in str(info.value)
