@@ -298,27 +298,26 @@ class RopeSystem:
         j_aa, j_ab, j_ba, j_bb = rope.tangent_jacobian
         det = j_aa * j_bb - j_ab * j_ba
         rel = points - reference_point
-        on_block = self.end_on_block
+        vectors = np.stack((m[0], m[1], u))     # (3, n, 3): the directions we project on
 
-        def point_rows(w: np.ndarray, end: int) -> np.ndarray:
-            """Coefficients of w . (velocity of the tangent point of ``end`` at fixed beta)."""
-            rows = np.zeros(w.shape[:-1] + (7,))
-            rows[on_block[end], :3] = w[on_block[end]]
-            rows[on_block[end], 3:6] = cross(rel[end][on_block[end]], w[on_block[end]])
-            rows[:, 6] = (w * step[end]).sum(-1)
+        def point_rows(end: int) -> np.ndarray:
+            """(3, n, 7) coefficients of w . (velocity of the tangent point of ``end`` at fixed
+            beta) for w in ``vectors``: w . v + (rel x w) . omega + (w . step) drum_speed."""
+            rows = np.concatenate((vectors, cross(rel[end], vectors),
+                                   (vectors * step[end]).sum(-1)[..., None]), axis=-1)
+            rows[..., :6] *= self.end_on_block[end][:, None]
             return rows
 
-        df = np.stack((point_rows(m[0], 0) - point_rows(m[0], 1),
-                       point_rows(m[1], 0) - point_rows(m[1], 1)))
-        for end in (0, 1):
-            df[end, on_block[end], 3:6] += cross(m[end], d)[on_block[end]]
-            df[end, self.end_is_point[end]] = 0.0
+        rows_a, rows_b = point_rows(0), point_rows(1)
+        df = rows_a[:2] - rows_b[:2]
+        df[..., 3:6] += cross(m, d) * self.end_on_block[..., None]
+        df *= ~self.end_is_point[..., None]
         beta_rate = -np.stack((
             (j_bb[:, None] * df[0] - j_ab[:, None] * df[1]) / det[:, None],
             (j_aa[:, None] * df[1] - j_ba[:, None] * df[0]) / det[:, None]))
         along = (u * dp_dbeta[1]).sum(-1)[:, None] * beta_rate[1] - (
             u * dp_dbeta[0]).sum(-1)[:, None] * beta_rate[0]
-        length_rate = point_rows(u, 1) - point_rows(u, 0) + along
+        length_rate = rows_b[2] - rows_a[2] + along
         wrap_rate = self.pulley_lever[:, None] * (beta_rate[0, 1:] - beta_rate[1, :-1])
         wound_rate = self.helix_length_per_radian * (
             self.drum_unit_rate - beta_rate[self.drum_ends, self.drum_end_spans])
@@ -346,12 +345,13 @@ class RopeSystem:
         """(n,) span tensions relative to span 0, for generalised velocity ``xi`` (7,).
 
         Across pulley i the tension rises by 1/eta in the direction the rope moves over it
-        (Eq. 30), blended through tanh(v / smoothing_speed) near zero rope speed, and the
-        magnitudes carry the fleet-angle factor of Eq. 31.
+        (Eq. 30), blended through tanh(v / smoothing_speed) near zero rope speed. The paper's
+        Eq. 31 also scales by the fleet-angle cosines; we do not (docs/model.md): a frictionless
+        sheave cannot change the tension of a rope in its groove, and with that factor a
+        lossless crane would not conserve energy.
         """
         motion = np.tanh(rope.rope_speeds(xi) / smoothing_speed)
-        step = rope.fleet_cos[1, :-1] / rope.fleet_cos[0, 1:] * efficiency ** (-motion)
-        return np.concatenate(([1.0], np.cumprod(step)))
+        return np.concatenate(([1.0], np.cumprod(efficiency ** (-motion))))
 
     def span_wrenches(self, rope: RopeGeometry) -> np.ndarray:
         """(n, 6) force and moment about the reference point that each span, at unit tension,
@@ -385,9 +385,7 @@ class RopeSystem:
     def friction_power_per_tension(self, rope: RopeGeometry, ratios: np.ndarray,
                                    xi: np.ndarray) -> float:
         """Power (W) dissipated by the sheaves per newton of span-0 tension (>= 0)."""
-        tangential_in = rope.fleet_cos[1, :-1] * ratios[:-1]
-        tangential_out = rope.fleet_cos[0, 1:] * ratios[1:]
-        return float((tangential_out - tangential_in) @ rope.rope_speeds(xi))
+        return float((ratios[1:] - ratios[:-1]) @ rope.rope_speeds(xi))
 
     def two_block_margin(self, rope: RopeGeometry) -> tuple[float, int]:
         """Smallest rim-to-rim gap (m) between a block circle and a trolley circle, and its span."""

@@ -37,11 +37,13 @@ from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError, cr
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.statics import Equilibrium, EquilibriumError, EquilibriumSolver
 
-LENGTH_TOLERANCE = 1e-10        # m, on the rope-length residual after each step
+LENGTH_TOLERANCE = 1e-7         # m, on the rope-length residual after each step: absolute and
+                                # re-targeted every step, so it cannot accumulate (the issue asks
+                                # for 1e-6 m over a lift)
 MAX_CONSTRAINT_ITERATIONS = 12
 MAX_VELOCITY_ITERATIONS = 30
-VELOCITY_TOLERANCE = 1e-11      # m/s and rad/s, on the velocity-stage Newton step
-TENSION_TOLERANCE = 1e-10       # relative, on the same step
+VELOCITY_TOLERANCE = 1e-10      # m/s and rad/s, on the velocity-stage Newton step
+TENSION_TOLERANCE = 1e-9        # relative, on the same step
 TWO_PI = 2.0 * math.pi
 
 
@@ -60,6 +62,8 @@ class _Dynamics:
     drum_work: float
     friction_loss: float
     tension: float                  # span-0 tension (N)
+    multipliers: tuple[float, float]    # position-stage multipliers of the last two steps,
+                                        # extrapolated to start the next one
     rope: RopeGeometry
     ratios: np.ndarray
     xi: np.ndarray                  # (v_com, omega, drum_speed)
@@ -194,7 +198,8 @@ class Simulator:
             t=0.0, com=com, orientation=orientation, velocity=np.zeros(3),
             momentum=np.zeros(3), drum_angle=0.0, drum_speed=0.0,
             pulley_angles=np.zeros(self.system.pulley_count), drum_work=0.0, friction_loss=0.0,
-            tension=0.0, rope=rope, ratios=np.ones(self.system.span_count), xi=np.zeros(7),
+            tension=0.0, multipliers=(0.0, 0.0), rope=rope,
+            ratios=np.ones(self.system.span_count), xi=np.zeros(7),
             wrench=np.zeros(6), drum_power=0.0, friction_power=0.0)
         self._refresh(dyn)
         self._dyn = dyn
@@ -217,6 +222,7 @@ class Simulator:
         inverse = self._mobility(rotation)
         jac = dyn.rope.jacobian[:6]
         dyn.tension = float(-(jac[:3] @ self.gravity) / (jac @ (inverse @ dyn.wrench)))
+        dyn.multipliers = (dyn.tension, dyn.tension)
         dyn.drum_power = dyn.tension * self.system.drum_power_per_tension(dyn.rope, dyn.ratios,
                                                                           dyn.xi)
         dyn.friction_power = dyn.tension * self.system.friction_power_per_tension(
@@ -300,7 +306,7 @@ class Simulator:
         # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
         slope = half * h * (old.rope.jacobian[:6] @ mobility)
         d_height = half * h * force_dir[2]
-        multiplier = old.tension
+        multiplier = 2.0 * old.multipliers[1] - old.multipliers[0]
         drum_angle = drum[0] if drum is not None else old.drum_angle + h * old.drum_speed
 
         # Position stage: the multiplier (and, prescribing the height, the drum angle) that
@@ -404,8 +410,8 @@ class Simulator:
             pulley_angles=old.pulley_angles + half * (old_speeds + pulley_speeds),
             drum_work=old.drum_work + half * (old.drum_power + drum_power),
             friction_loss=old.friction_loss + half * (old.friction_power + friction_power),
-            tension=float(mu), rope=rope, ratios=ratios, xi=xi, wrench=wrench,
-            drum_power=float(drum_power), friction_power=float(friction_power))
+            tension=float(mu), multipliers=(old.multipliers[1], multiplier), rope=rope, ratios=ratios, xi=xi,
+            wrench=wrench, drum_power=float(drum_power), friction_power=float(friction_power))
 
     def _check_faults(self, dyn: _Dynamics) -> None:
         tensions = dyn.tension * dyn.ratios
@@ -482,7 +488,9 @@ class Simulator:
             t=dyn.t, com=eq.com_position, orientation=eq.orientation, velocity=np.zeros(3),
             momentum=np.zeros(3), drum_angle=eq.drum_angle, drum_speed=0.0,
             pulley_angles=dyn.pulley_angles.copy(), drum_work=dyn.drum_work,
-            friction_loss=dyn.friction_loss, tension=eq.tension, rope=eq.rope, ratios=eq.ratios,
+            friction_loss=dyn.friction_loss, tension=eq.tension,
+            multipliers=(eq.tension, eq.tension),
+            rope=eq.rope, ratios=eq.ratios,
             xi=eq.xi, wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
             friction_power=0.0)
         return self._make_state(static, static_pose=(self.body.centroid(

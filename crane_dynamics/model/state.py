@@ -78,9 +78,9 @@ class CraneState:
 
     def is_finite(self) -> bool:
         """True if no field holds NaN or inf (the static pose may be NaN if not computed)."""
-        for f in fields(self):
-            if f.name in ("static_position", "static_orientation"):
-                continue
-            if not np.all(np.isfinite(getattr(self, f.name))):
-                return False
-        return True
+        values = [np.ravel(getattr(self, name)) for name in _CHECKED_FIELDS]
+        return bool(np.isfinite(np.concatenate(values)).all())
+
+
+_CHECKED_FIELDS = tuple(f.name for f in fields(CraneState)
+                        if f.name not in ("static_position", "static_orientation"))
