@@ -9,7 +9,7 @@
     crane_config: ""
     publish_rate: 50.0            # Hz of simulation time
     internal_step: 0.02           # s; the publish period must be a whole number of steps
-    # start_position: [0.0, 0.0, -30.0]   # unset = the crane config's block.start_position
+    # start_position: [0.0, 0.0, -30.0]   # default: the crane config's block.start_position
     start_at_equilibrium: false
     track_equilibrium: true       # compute static_pose every step
     # load_mass, drum_max_speed, drum_max_acceleration default to the crane config's values;

@@ -50,7 +50,7 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
         # Crane-dependent defaults show the crane file's values, so `param get` is truthful.
         assert node.get_parameter("load_mass").value == example_crane.load.mass
         assert node.get_parameter("drum_max_speed").value == example_crane.drum.max_speed
-        assert node.settings.start_position is None
+        assert node.settings.start_position == example_crane.block.start_position
         assert Path(node.settings.crane_config).name == "polar_crane.yaml"
         assert Path(node.settings.crane_config).is_file()
     finally:
@@ -63,7 +63,7 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
     ([("internal_step", 0.015)], "internal_step", "whole number"),
     ([("real_time_factor", 10.0)], "real_time_factor", "publish_clock"),
     ([("start_position", [0.0, 1.0])], "start_position", "3 finite numbers"),
-    ([("crane_config", "/nonexistent/crane.yaml")], "config", "cannot be read"),
+    ([("crane_config", "/nonexistent/crane.yaml")], "crane_config", "cannot be read"),
     ([("load_mass", -5.0)], "load_mass", "[0, 1e+07]"),
     ([("frame_id", "")], "frame_id", "must not be empty"),
 ])

@@ -21,6 +21,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -149,6 +150,7 @@ class CraneNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
+        self._recorder: Any = None
         self._recorder = self._open_recorder()
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -166,7 +168,7 @@ class CraneNode(Node):
     def _reset_model(self) -> CraneState:
         """Reset the model to the start; a start the model cannot take is a ConfigError."""
         start = self.settings.start_position
-        value = list(start) if start is not None else "crane config block.start_position"
+        value = list(start)
         try:
             state = self._sim.reset(hook_position=start,
                                     at_equilibrium=self.settings.start_at_equilibrium)
@@ -190,14 +192,18 @@ class CraneNode(Node):
             return now - self._epoch_ns
         return int((time.monotonic_ns() - self._start_mono_ns) * self._rtf)
 
-    def stamp_ns(self) -> int:
-        """The stamp of the current simulation time (ns)."""
-        return (self._epoch_ns or 0) + self._steps * self._step_ns
+    def stamp_ns(self, sim_ns: int | None = None) -> int:
+        """The stamp (ns) of node simulation time ``sim_ns``; default: the current step's."""
+        return (self._epoch_ns or 0) + (self._steps * self._step_ns if sim_ns is None
+                                        else sim_ns)
 
     # -------------------------------------------------------------------------- callbacks
 
     def _on_command(self, msg: Float64) -> None:
         value = msg.data
+        received = self._sim_now_ns()
+        # Recorded as received, before any check: the file shows what the controller sent.
+        self._record("record_command", self.stamp_ns(received or 0), value)
         if not math.isfinite(value):
             self._rejected_nonfinite += 1
             now = time.monotonic()
@@ -213,7 +219,6 @@ class CraneNode(Node):
                 self._last_clamp_log = now
                 self.get_logger().warn(f"drum_speed_cmd {value:g} rad/s beyond the limit "
                                        f"{self._drum_max_speed:g} rad/s: clamped")
-        received = self._sim_now_ns()
         self._command = _Command(value, received if received is not None else 0)
 
     def _on_tick(self) -> None:
@@ -260,8 +265,10 @@ class CraneNode(Node):
         step_start_ns = self._steps * self._step_ns
         command = self._command_for_step(step_start_ns)
         self._applied = command
+        stamp_ns = self.stamp_ns()
         self._publish("~/applied_drum_speed", self._builder.applied_drum_speed(
-            command, messages.stamp_from_ns(self.stamp_ns())))
+            command, messages.stamp_from_ns(stamp_ns)))
+        self._record("record_applied", stamp_ns, command)
         started = time.perf_counter()
         try:
             state = self._sim.step(command, self._dt)
@@ -287,22 +294,23 @@ class CraneNode(Node):
 
     def _publish(self, name: str, msg: Any) -> None:
         self._pubs[name].publish(msg)
-        if self._recorder is not None:
-            self._record(name, msg)
 
     def _publish_state(self) -> None:
         stamp_ns = self.stamp_ns()
         stamp = messages.stamp_from_ns(stamp_ns)
         if self.settings.publish_clock:
-            self._publish("/clock", ClockMsg(clock=stamp))
+            clock = ClockMsg(clock=stamp)
+            self._publish("/clock", clock)
+            self._record("record_message", "/clock", clock, stamp_ns)
         if self._fault is not None:
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
         # Markers on the first publish and every marker_every-th after it.
         with_markers = self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0
-        for name, msg in self._builder.state_messages(self._state, stamp,
-                                                      with_markers=with_markers).items():
+        published = self._builder.state_messages(self._state, stamp, with_markers=with_markers)
+        for name, msg in published.items():
             self._publish(name, msg)
+        self._record("record_state", self._state, stamp_ns, published)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -314,6 +322,7 @@ class CraneNode(Node):
             return response
         previous = self._fault
         self._fault = None
+        self._record_reset()
         # A command from before the reset must not restart the drum.
         self._command = None
         self._applied = 0.0
@@ -338,12 +347,17 @@ class CraneNode(Node):
             if param.name == "load_mass":
                 self._sim.set_load_mass(param.value)
                 self.crane = with_load_mass(self.crane, param.value)
+                self._record("record_event", self.stamp_ns(), "load_mass", value=param.value)
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
                 self._drum_max_speed = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
+                self._record("record_event", self.stamp_ns(), "drum_limits",
+                             max_speed=param.value)
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
+                self._record("record_event", self.stamp_ns(), "drum_limits",
+                             max_acceleration=param.value)
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
 
@@ -403,10 +417,9 @@ class CraneNode(Node):
         values["version"] = crane_dynamics.__version__
         if self._follow_ros_clock and self._epoch_ns is None:
             warnings.append("waiting for /clock")
-        recorder_error = self._recorder_error()
         values["record_path"] = self.settings.record_path or "off"
-        if recorder_error:
-            errors.append(recorder_error)
+        if self._recording_problem:
+            errors.append(self._recording_problem)
         self._reported = counters
         if errors:
             level, text = DiagnosticStatus.ERROR, "; ".join(errors + warnings)
@@ -418,36 +431,73 @@ class CraneNode(Node):
                                           text, self.crane.name, values)
 
     def _publish_diagnostics(self) -> None:
-        status = self.diagnostic_status()
-        self._publish("/diagnostics", messages.diagnostic_array(
-            messages.stamp_from_ns(self.stamp_ns()), [status]))
+        stamp_ns = self.stamp_ns()
+        array = messages.diagnostic_array(messages.stamp_from_ns(stamp_ns),
+                                          [self.diagnostic_status()])
+        self._publish("/diagnostics", array)
+        self._record("record_message", "/diagnostics", array, stamp_ns)
+        # Writes pause while halted: make sure the open chunk still closes within a second.
+        self._record("poll")
 
     # -------------------------------------------------------------------------- recording
 
     def _open_recorder(self) -> Any:
-        """INTEGRATION POINT (issue 4): open the MCAP recorder when ``record_path`` is set.
+        """The run recorder (issue 4) when ``record_path`` is set; None otherwise or on error.
 
-        Until :mod:`crane_dynamics.recording` provides the recorder, a set ``record_path`` is
-        reported as an ERROR in diagnostics and nothing is recorded.
+        An unwritable path does not stop the node: it runs on, with ERROR in diagnostics.
         """
         self._recording_problem: str | None = None
         if not self.settings.record_path:
             return None
-        self._recording_problem = (f"recording to {self.settings.record_path} not available: "
-                                   "crane_dynamics.recording is not integrated yet")
-        self.get_logger().error(self._recording_problem)
-        return None
+        from crane_dynamics.recording.errors import RecordingError
+        from crane_dynamics.recording.recorder import RunRecorder
 
-    def _record(self, name: str, msg: Any) -> None:
-        """INTEGRATION POINT (issue 4): hand one published message to the recorder."""
+        settings = self.settings
+        try:
+            config_text = Path(settings.crane_config).read_text(encoding="utf-8")
+            recorder = RunRecorder(
+                settings.record_path, self.crane, config_text,
+                {"node": self.get_fully_qualified_name(),
+                 "parameters": {p.name: p.value for p in self.get_parameters(
+                     self.list_parameters([], 0).names)}},
+                frame_id=settings.frame_id, block_frame=settings.block_frame_id,
+                namespace=self.get_namespace(), node_name=self.get_name(), drive="drum_speed",
+                dt=self._dt, simulator={"track_equilibrium": settings.track_equilibrium,
+                                        "drum_max_speed": settings.drum_max_speed,
+                                        "drum_max_acceleration": settings.drum_max_acceleration},
+                time_offset_ns=self._epoch_ns or 0)
+        except (RecordingError, OSError) as exc:
+            self._recording_problem = f"recording failed: {exc}"
+            self.get_logger().error(self._recording_problem)
+            return None
+        self._recorder = recorder
+        self._record_reset()
+        self.get_logger().info(f"recording to {recorder.path}")
+        return recorder
 
-    def _recorder_error(self) -> str | None:
-        return self._recording_problem
+    def _record_reset(self) -> None:
+        self._record("record_reset", self.stamp_ns(), self.settings.start_position,
+                     self.settings.start_at_equilibrium)
+
+    def _record(self, method: str, *args: Any, **kwargs: Any) -> None:
+        """Call a recorder method; a recording failure is reported, never raised."""
+        recorder = self._recorder
+        if recorder is None:
+            return
+        from crane_dynamics.recording.errors import RecordingError
+
+        try:
+            getattr(recorder, method)(*args, **kwargs)
+        except RecordingError as exc:
+            self._recorder = None
+            self._recording_problem = f"recording stopped: {exc}"
+            self.get_logger().error(self._recording_problem)
 
     def destroy_node(self) -> None:
+        # Finalise the run file (summary and index) on every way out, SIGINT and SIGTERM too.
         recorder = getattr(self, "_recorder", None)
         if recorder is not None:
-            recorder.close()
+            self._record("finish")
             self._recorder = None
         super().destroy_node()
 

@@ -20,7 +20,6 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.config import Crane, load_crane, with_load_mass
@@ -40,7 +39,7 @@ class NodeSettings:
     crane_config: str
     publish_rate: float
     internal_step: float
-    start_position: tuple[float, float, float] | None
+    start_position: tuple[float, float, float]
     start_at_equilibrium: bool
     track_equilibrium: bool
     load_mass: float
@@ -97,9 +96,9 @@ _SPECS = (
     _Spec("publish_rate", 50.0, "State publish rate (Hz of simulation time).", 1.0, 1000.0),
     _Spec("internal_step", 0.02, "Fixed model step (s). The publish period must be a whole "
           "number of steps.", 0.0005, 0.1),
-    _Spec("start_position", Parameter.Type.DOUBLE_ARRAY, "Hook block centroid at start and "
-          "after reset, [x, y, z] in frame_id (m). Unset: the crane config's "
-          "block.start_position.", constraints="3 floating-point numbers"),
+    _Spec("start_position", None, "Hook block centroid at start and after reset, [x, y, z] in "
+          "frame_id (m). Default: the crane config's block.start_position.",
+          constraints="3 floating-point numbers"),
     _Spec("start_at_equilibrium", False, "Start (and reset) at rest at the static equilibrium "
           "below the start position, instead of at the start position."),
     _Spec("track_equilibrium", True, "Compute the static equilibrium every step (static_pose). "
@@ -194,14 +193,13 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
             raise
         raise ConfigError("crane_config", str(crane_path), exc.reason, SOURCE) from None
     crane_defaults = {"load_mass": crane.load.mass, "drum_max_speed": crane.drum.max_speed,
-                      "drum_max_acceleration": crane.drum.max_acceleration}
+                      "drum_max_acceleration": crane.drum.max_acceleration,
+                      "start_position": [float(v) for v in crane.block.start_position]}
     values = {spec.name: _declare(node, spec, crane_defaults.get(spec.name, spec.default))
               for spec in _SPECS}
 
-    start = None if values["start_position"] is None else list(values["start_position"])
-    if start is None:
-        start_position = None
-    elif len(start) == 3 and all(math.isfinite(v) for v in start):
+    start = list(values["start_position"])
+    if len(start) == 3 and all(math.isfinite(v) for v in start):
         start_position = (start[0], start[1], start[2])
     else:
         raise ConfigError("start_position", values["start_position"],
@@ -254,16 +252,16 @@ def check_runtime_update(name: str, value: Any, crane: Crane) -> str | None:
 
 def parameter_types() -> dict[str, int]:
     """The ParameterType of each declared parameter (for documentation and tests)."""
-    def kind(default: Any) -> int:
+    def kind(spec: _Spec, default: Any) -> int:
         if isinstance(default, bool):
             return ParameterType.PARAMETER_BOOL
         if isinstance(default, str):
             return ParameterType.PARAMETER_STRING
-        if default is Parameter.Type.DOUBLE_ARRAY:
+        if spec.name == "start_position":
             return ParameterType.PARAMETER_DOUBLE_ARRAY
         return ParameterType.PARAMETER_DOUBLE
 
-    return {spec.name: kind(spec.default) for spec in (_CRANE_SPEC, *_SPECS)}
+    return {spec.name: kind(spec, spec.default) for spec in (_CRANE_SPEC, *_SPECS)}
 
 
 def specs() -> tuple[_Spec, ...]:
