@@ -1,0 +1,133 @@
+"""Replay: republish a run file's topics with their recorded timing, like ``ros2 bag play``.
+
+The CDR bytes are published as recorded (rclpy ``Publisher.publish(bytes)``), with the QoS the
+file says the topic was offered with, in log-time order. Options: a rate factor, looping, a
+topic filter and a start offset (seconds from the first message). Works without rosbag2; a file
+cut short is replayed up to its last complete chunk.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator
+
+from crane_dynamics.recording.errors import RecordingError
+from crane_dynamics.recording.reader import RawMessage, iter_messages, scan_file
+
+
+@dataclass
+class ReplayStats:
+    """What a replay did: messages per topic, loops, and the wall time it took."""
+
+    published: dict[str, int] = field(default_factory=dict)
+    loops: int = 0
+    wall_s: float = 0.0
+    log_span_s: float = 0.0
+    stopped: bool = False
+
+    @property
+    def total(self) -> int:
+        return sum(self.published.values())
+
+
+def _ordered(path: Path, complete: bool, topics: set[str] | None,
+             start_ns: int | None) -> Iterator[RawMessage]:
+    """Messages in log-time order (indexed read when the file has its summary)."""
+    if complete:
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            schemas = summary.schemas if summary else {}
+            for schema, channel, message in reader.iter_messages(
+                    topics=None if topics is None else list(topics), starting_at=start_ns,
+                    log_time_order=True):
+                name = schema.name if schema is not None else schemas.get(channel.schema_id)
+                yield RawMessage(channel.topic, str(name), message.log_time,
+                                 message.publish_time, message.data)
+        return
+    buffered = [m for m in iter_messages(path, topics)
+                if start_ns is None or m.log_time_ns >= start_ns]
+    buffered.sort(key=lambda m: m.log_time_ns)
+    yield from buffered
+
+
+def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False,
+           topics: Iterable[str] | None = None, start_offset: float = 0.0,
+           delay: float = 0.0, should_stop: Callable[[], bool] | None = None,
+           sleep: Callable[[float], Any] | None = None) -> ReplayStats:
+    """Republish ``path`` on ``node`` (an rclpy Node); returns when done or stopped.
+
+    ``rate`` scales time (2.0 = twice as fast); ``start_offset`` skips that many seconds from
+    the first message; ``delay`` waits after creating the publishers (for discovery);
+    ``should_stop()`` is polled between messages; ``sleep(seconds)`` waits (interruptibly,
+    e.g. ``stop.wait``; default ``time.sleep``).
+    """
+    from crane_dynamics.recording.ros import message_class, qos_to_rclpy
+    from crane_dynamics.recording.qos import Qos
+
+    if not rate > 0.0:
+        raise ValueError(f"rate = {rate!r}: must be > 0")
+    if start_offset < 0.0:
+        raise ValueError(f"start_offset = {start_offset!r}: must be >= 0")
+    path = Path(path)
+    stop = should_stop or (lambda: False)
+    wait = sleep or time.sleep
+    scan = scan_file(path)
+    wanted = None if topics is None else set(topics)
+    if wanted is not None:
+        unknown = wanted - set(scan.topics)
+        if unknown:
+            raise RecordingError(path, f"has no topic {', '.join(sorted(unknown))} (it has "
+                                 f"{', '.join(sorted(scan.topics))})")
+    selected = {name: info for name, info in scan.topics.items()
+                if (wanted is None or name in wanted) and info.count > 0}
+    firsts = [info.first_ns for info in scan.topics.values() if info.first_ns is not None]
+    if not selected or not firsts:
+        raise RecordingError(path, "has no messages to replay")
+    start_ns = min(firsts) + int(round(start_offset * 1e9))
+    publishers = {}
+    for name, info in selected.items():
+        try:
+            cls = message_class(info.type_name)
+        except LookupError as exc:
+            raise RecordingError(path, str(exc)) from None
+        qos = qos_to_rclpy(info.qos[0] if info.qos else Qos())
+        publishers[name] = node.create_publisher(cls, name, qos)
+    if delay > 0.0:
+        wait(delay)
+    stats = ReplayStats(published={name: 0 for name in publishers})
+    begin = time.monotonic()
+    while not stop():
+        first_log: int | None = None
+        loop_start = time.monotonic()
+        last_log = start_ns
+        for msg in _ordered(path, scan.complete, set(publishers), start_ns):
+            if first_log is None:
+                first_log = msg.log_time_ns
+            target = loop_start + (msg.log_time_ns - first_log) * 1e-9 / rate
+            while True:
+                if stop():
+                    stats.stopped = True
+                    break
+                remaining = target - time.monotonic()
+                if remaining <= 0.0:
+                    break
+                wait(min(remaining, 0.1))
+            if stats.stopped:
+                break
+            publishers[msg.topic].publish(msg.data)
+            stats.published[msg.topic] += 1
+            last_log = msg.log_time_ns
+        stats.loops += 1
+        stats.log_span_s = max(stats.log_span_s,
+                               (last_log - (first_log if first_log is not None else last_log))
+                               * 1e-9)
+        if stats.stopped or not loop:
+            break
+    stats.stopped = stats.stopped or stop()
+    stats.wall_s = time.monotonic() - begin
+    return stats

@@ -1,0 +1,112 @@
+"""Replay republishes a recorded run with its timing; a subscriber receives the hook poses."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+import crane_dynamics as cd
+from crane_dynamics.recording.reader import load_run, scan_file
+from crane_dynamics.recording.replay import replay
+
+from test_recording_run import CONFIG, record_drum_run
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("replay") / "run.mcap"
+    record_drum_run(path, cd.load_crane(CONFIG))
+    return path
+
+
+def _replay_into_subscriber(ros_context, path: Path, **options):
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    listener = Node("listener", context=ros_context)
+    player = Node("player", context=ros_context)
+    received: list[tuple[float, PoseStamped]] = []
+    listener.create_subscription(PoseStamped, "/hook_pose",
+                                 lambda m: received.append((time.monotonic(), m)), 100)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(listener)
+    done = threading.Event()
+
+    def spin() -> None:
+        while not done.is_set() and ros_context.ok():
+            executor.spin_once(timeout_sec=0.01)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
+    try:
+        stats = replay(path, player, delay=0.5, sleep=done.wait, **options)
+        deadline = time.monotonic() + 5.0
+        expected = stats.published.get("/hook_pose", 0)
+        while len(received) < expected and time.monotonic() < deadline:
+            done.wait(0.01)
+    finally:
+        done.set()
+        spinner.join(timeout=5.0)
+        executor.shutdown()
+        listener.destroy_node()
+        player.destroy_node()
+    return stats, received
+
+
+def test_replay_republishes_hook_poses_with_timing(ros_context, run_file: Path) -> None:
+    run = load_run(run_file)
+    stats, received = _replay_into_subscriber(ros_context, run_file, rate=2.0)
+    counts = {k: v.count for k, v in scan_file(run_file).topics.items() if v.count}
+    assert stats.published == counts and stats.loops == 1 and not stats.stopped
+    assert len(received) == len(run)
+    # The poses are the recorded ones, in order.
+    assert [m.pose.position.z for _, m in received] == list(run.hook_position[:, 2])
+    # At rate 2 the 1.2 s run takes 0.6 s of wall time (tolerance: scheduling, 0.15 s).
+    assert stats.log_span_s == pytest.approx(run.t[-1] - run.t[0], abs=1e-9)
+    assert stats.wall_s == pytest.approx(stats.log_span_s / 2.0, abs=0.15)
+    span = received[-1][0] - received[0][0]
+    assert span == pytest.approx((run.t[-1] - run.t[0]) / 2.0, abs=0.15)
+
+
+def test_replay_filter_and_start_offset(ros_context, run_file: Path) -> None:
+    run = load_run(run_file)
+    stats, received = _replay_into_subscriber(ros_context, run_file, rate=8.0,
+                                              topics=["/hook_pose"], start_offset=0.6)
+    assert set(stats.published) == {"/hook_pose"}
+    later = int((run.t >= 0.6 - 1e-9).sum())
+    assert 0 < later < len(run)
+    assert stats.published["/hook_pose"] == later == len(received)
+    assert received[0][1].pose.position.z == run.hook_position[len(run) - later, 2]
+
+
+def test_replay_loops_until_stopped(ros_context, run_file: Path) -> None:
+    from rclpy.node import Node
+
+    run = load_run(run_file)
+    player = Node("looper", context=ros_context)
+    end = time.monotonic() + 0.6          # a loop at rate 20 takes 0.06 s
+    try:
+        stats = replay(run_file, player, rate=20.0, loop=True, topics=["/hook_pose"],
+                       should_stop=lambda: time.monotonic() > end)
+    finally:
+        player.destroy_node()
+    assert stats.stopped and stats.loops >= 3
+    per_loop = len(run)
+    assert (stats.loops - 1) * per_loop <= stats.published["/hook_pose"] <= stats.loops * per_loop
+
+
+def test_replay_rejects_unknown_topic(ros_context, run_file: Path) -> None:
+    from rclpy.node import Node
+
+    from crane_dynamics.recording.errors import RecordingError
+
+    player = Node("bad", context=ros_context)
+    try:
+        with pytest.raises(RecordingError, match="/no_such_topic"):
+            replay(run_file, player, topics=["/no_such_topic"])
+    finally:
+        player.destroy_node()
