@@ -1,0 +1,49 @@
+"""The state as a flat table: documented column names and one row per CraneState.
+
+Columns (SI units; spans and pulleys in reeving order, named as in the crane config):
+
+- ``t`` (s), ``hoist_height`` (m, centroid rise since the start)
+- ``hook_x, hook_y, hook_z`` (m), ``hook_qx, hook_qy, hook_qz, hook_qw`` (orientation)
+- ``hook_vx, hook_vy, hook_vz`` (m/s), ``hook_wx, hook_wy, hook_wz`` (rad/s)
+- ``static_x, static_y, static_z`` (m): equilibrium at the same drum angle
+- ``drum_angle`` (rad), ``drum_speed`` (rad/s)
+- ``entry_angle_<end>`` (rad): orientation angle of each rope entry on the drum
+- ``tension_<span>`` (N), one per span, e.g. ``tension_left-1``
+- ``speed_pulley_<id>`` (rad/s), ``angle_pulley_<id>`` (rad), one per pulley
+- ``tight_angle_pulley_<id>``, ``slack_angle_pulley_<id>`` (rad)
+- ``kinetic_energy, potential_energy, drum_work, friction_loss`` (J)
+- ``rope_length_error`` (m)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crane_dynamics.model.config import Crane
+from crane_dynamics.model.state import CraneState
+
+
+def columns(crane: Crane) -> list[str]:
+    """The column names for this crane, in row order."""
+    names = ["t", "hoist_height", "hook_x", "hook_y", "hook_z", "hook_qx", "hook_qy", "hook_qz",
+             "hook_qw", "hook_vx", "hook_vy", "hook_vz", "hook_wx", "hook_wy", "hook_wz",
+             "static_x", "static_y", "static_z", "drum_angle", "drum_speed"]
+    names += [f"entry_angle_{end.id}" for end in crane.drum.ends]
+    names += [f"tension_{span}" for span in crane.span_names]
+    for prefix in ("speed", "angle", "tight_angle", "slack_angle"):
+        names += [f"{prefix}_pulley_{pid}" for pid in crane.pulley_ids]
+    names += ["kinetic_energy", "potential_energy", "drum_work", "friction_loss",
+              "rope_length_error"]
+    return names
+
+
+def row(state: CraneState) -> np.ndarray:
+    """One row of floats in :func:`columns` order."""
+    return np.concatenate((
+        [state.t, state.hoist_height], state.hook_position, state.hook_orientation,
+        state.hook_velocity, state.hook_angular_velocity, state.static_position,
+        [state.drum_angle, state.drum_speed], state.drum_entry_angles, state.span_tensions,
+        state.pulley_speeds, state.pulley_angles, state.pulley_tight_angles,
+        state.pulley_slack_angles,
+        [state.kinetic_energy, state.potential_energy, state.drum_work, state.friction_loss,
+         state.rope_length_error]))
