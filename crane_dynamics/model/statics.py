@@ -104,7 +104,9 @@ class EquilibriumSolver:
         fresh = False
         previous_step = np.inf
         for iteration in range(1, MAX_ITERATIONS + 1):
-            step = np.linalg.solve(self._jacobian, -residual)
+            # Least squares: a neutral direction (e.g. pitch when the centre of mass is on the
+            # pulley axles) gets no step instead of a singular-matrix failure.
+            step = np.linalg.lstsq(self._jacobian, -residual, rcond=1e-12)[0]
             scale = np.ones(size)
             scale[6] = self.weight
             step_size = float(np.max(np.abs(step / scale)))
