@@ -106,7 +106,11 @@ def resimulate(path: str | Path, *, progress: bool = False,
         options = yaml.safe_load(meta.get("simulator", "")) or {}
         factory = simulator_factory or Simulator
         kwargs = {}
-        if "track_equilibrium" in options:
+        nonlocal per_output
+        if options.get("track_equilibrium") == "recorded_states":
+            per_output = True
+            kwargs["track_equilibrium"] = True
+        elif "track_equilibrium" in options:
             kwargs["track_equilibrium"] = bool(options["track_equilibrium"])
         sim = factory(crane, **kwargs)
         limits = {k: options[k] for k in ("drum_max_speed", "drum_max_acceleration")
@@ -116,6 +120,25 @@ def resimulate(path: str | Path, *, progress: bool = False,
                                 max_acceleration=limits.get("drum_max_acceleration"))
 
     classes: dict[str, Any] = {}
+    pending: list[Any] = []      # an applied input waiting to know if its state was recorded
+    per_output = False           # track the equilibrium only at recorded states (scenarios)
+
+    def run_step(decoded: Any, is_output: bool) -> None:
+        nonlocal state
+        if state is None:
+            state = sim.reset()
+        if per_output:
+            sim.track_equilibrium = is_output
+        try:
+            if drive == "hoist_height":
+                speed = float(decoded.velocity[0]) if len(decoded.velocity) else None
+                state = sim.step_hoist(float(decoded.position[0]), dt, hoist_speed=speed)
+            else:
+                state = sim.step(float(decoded.velocity[0]), dt)
+        except CraneFault:
+            result.faults += 1
+        result.steps += 1
+
     try:
         for msg in iter_messages(path, None, scan, bar.update if bar is not None else None):
             if sim is None:
@@ -128,6 +151,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
             if cls is None:
                 cls = classes[msg.type_name] = ros.message_class(msg.type_name)
             decoded = deserialize_message(msg.data, cls)
+            if pending:
+                run_step(pending.pop(), role == "state")
             if role == "events":
                 event = yaml.safe_load(decoded.data) or {}
                 kind = event.get("event")
@@ -140,18 +165,7 @@ def resimulate(path: str | Path, *, progress: bool = False,
                     sim.set_drum_limits(max_speed=event.get("max_speed"),
                                         max_acceleration=event.get("max_acceleration"))
             elif role == "applied":
-                if state is None:
-                    state = sim.reset()
-                try:
-                    if drive == "hoist_height":
-                        speed = decoded.velocity[0] if len(decoded.velocity) else None
-                        state = sim.step_hoist(float(decoded.position[0]), dt,
-                                               hoist_speed=speed)
-                    else:
-                        state = sim.step(float(decoded.velocity[0]), dt)
-                except CraneFault:
-                    result.faults += 1
-                result.steps += 1
+                pending.append(decoded)
             else:  # a recorded state
                 if layout is None:
                     layout = StateLayout.from_yaml(
@@ -169,6 +183,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
                         result.worst_field = name
                         result.worst_time = float(recorded["t"])
                 result.states_compared += 1
+        if pending:
+            run_step(pending.pop(), False)
     finally:
         if bar is not None:
             bar.close()
