@@ -1,0 +1,78 @@
+"""``colcon build`` installs what ``ros2 run crane_dynamics crane_node`` needs, and it runs.
+
+The package's files are copied to a temporary source folder (so the build neither crawls the
+venv nor writes into the checkout), built with colcon from the venv, and the installed
+executable is started exactly as ``ros2 run`` would after sourcing the install: the installed
+site-packages on PYTHONPATH and the install prefix on AMENT_PREFIX_PATH.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from test_node_process import run_until_publishing, stop
+
+PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "crane_dynamics")
+
+
+@pytest.fixture(scope="module")
+def install(tmp_path_factory, repo_root) -> Path:
+    base = tmp_path_factory.mktemp("colcon")
+    source = base / "src" / "crane_dynamics"
+    source.mkdir(parents=True)
+    for name in PACKAGE_FILES:
+        origin = repo_root / name
+        if origin.is_dir():
+            shutil.copytree(origin, source / name,
+                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        else:
+            shutil.copy2(origin, source / name)
+    result = subprocess.run(
+        [sys.executable, "-m", "colcon", "--log-base", str(base / "log"), "build",
+         "--paths", str(source), "--build-base", str(base / "build"),
+         "--install-base", str(base / "install")],
+        cwd=base, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return base / "install"
+
+
+def test_install_layout_is_what_ros2_run_needs(install):
+    prefix = install / "crane_dynamics"
+    executable = prefix / "lib" / "crane_dynamics" / "crane_node"
+    assert executable.is_file() and os.access(executable, os.X_OK)
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages"
+            / "crane_dynamics").is_file()
+    share = prefix / "share" / "crane_dynamics"
+    assert (share / "package.xml").is_file()
+    assert (share / "config" / "polar_crane.yaml").is_file()
+    assert (share / "config" / "crane_node.yaml").is_file()
+
+
+def test_installed_executable_runs_like_ros2_run(install):
+    prefix = install / "crane_dynamics"
+    (site,) = (prefix / "lib").glob("python3*/site-packages")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(prefix), sys.prefix])
+    executable = prefix / "lib" / "crane_dynamics" / "crane_node"
+    share = prefix / "share" / "crane_dynamics"
+    process, pose = run_until_publishing(
+        [str(executable), "--ros-args", "--params-file", str(share / "config" / "crane_node.yaml")],
+        env=env)
+    code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    # The default crane came from the installed share, found through the ament index, and
+    # the code from the installed site-packages, not from the checkout.
+    assert f"from {share / 'config' / 'polar_crane.yaml'}" in err
+    probe = subprocess.run(
+        [sys.executable, "-c", "import crane_dynamics.node.crane_node as m; print(m.__file__)"],
+        env=env, cwd=install, capture_output=True, text=True, timeout=60)
+    assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
+    assert pose.header.frame_id == "crane_trolley"

@@ -1,0 +1,118 @@
+"""The ``crane_node`` executable as a process: it publishes, it stops cleanly (exit 0) on SIGINT
+and SIGTERM, and bad input stops it at start with one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
+from conftest import spin_until
+
+VENV_EXECUTABLE = Path(sys.prefix) / "bin" / "crane_node"
+
+
+def node_command() -> list[str]:
+    assert VENV_EXECUTABLE.is_file(), f"{VENV_EXECUTABLE} missing: run scripts/setup.sh"
+    return [str(VENV_EXECUTABLE)]
+
+
+def unique_namespace() -> str:
+    # Concurrent runs on the machine share DDS domain 0: keep each test's topics apart.
+    return f"/t{uuid.uuid4().hex[:10]}"
+
+
+def run_until_publishing(command: list[str], env: dict | None = None,
+                         namespace: str | None = None, timeout: float = 30.0):
+    """Start ``command`` in ``namespace``; return (process, first hook_pose) once it publishes."""
+    namespace = namespace or unique_namespace()
+    process = subprocess.Popen([*command, "--ros-args", "-r", f"__ns:={namespace}"],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("listener", namespace=namespace, context=context)
+        poses: list[PoseStamped] = []
+        node.create_subscription(PoseStamped, "hook_pose", poses.append, 10)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        spin_until(executor, lambda: bool(poses) or process.poll() is not None, timeout)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    if not poses:
+        process.kill()
+        out, err = process.communicate()
+        raise AssertionError(f"the node published no hook_pose in {timeout} s "
+                             f"(exit {process.returncode}):\n{err}")
+    return process, poses[0]
+
+
+def stop(process: subprocess.Popen, sig: int, timeout: float = 15.0) -> tuple[int, str]:
+    process.send_signal(sig)
+    try:
+        _, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        _, err = process.communicate()
+        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}")
+    return process.returncode, err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
+    record = tmp_path / "run.mcap"
+    process, pose = run_until_publishing(
+        [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
+    assert pose.header.frame_id == "crane_trolley"
+    code, err = stop(process, sig)
+    assert code == 0, err
+    assert "Traceback" not in err
+    # Shutting down finalised the run file: it has its summary.
+    from crane_dynamics.recording.reader import scan_file
+
+    assert scan_file(record).complete
+
+
+def run_to_exit(args: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess:
+    return subprocess.run([*node_command(), *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_bad_parameter_stops_the_node_with_one_line_and_exit_2(tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    publish_rate: 5000.0\n")
+    result = run_to_exit(["--ros-args", "--params-file", str(params)])
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if line.startswith("crane_node:")]
+    assert lines == ["crane_node: publish_rate = 5000.0: must be in [1, 1000]"], result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_bad_crane_config_stops_the_node_naming_the_field(tmp_path, repo_root):
+    crane = tmp_path / "crane.yaml"
+    crane.write_text((repo_root / "config" / "polar_crane.yaml").read_text()
+                     .replace("max_speed: 1.2", "max_speed: fast"))
+    result = run_to_exit(["--ros-args", "-p", f"crane_config:={crane}"])
+    assert result.returncode == 2
+    assert "drum.max_speed = 'fast': must be a number" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_unparsable_params_file_is_one_line(tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    a: [1, \"x\"\n")
+    result = run_to_exit(["--ros-args", "--params-file", str(params)])
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert f"crane_node: Couldn't parse params file: '--params-file {params}'" in result.stderr
