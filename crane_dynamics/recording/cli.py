@@ -1,0 +1,114 @@
+"""The recording tools' subcommands of ``crane-dynamics``: ``replay``, ``resimulate``, ``analyze``.
+
+``crane_dynamics.cli`` calls :func:`add_commands` with its subparsers; each subcommand sets
+``func(args) -> exit code``. Errors raise :class:`RecordingError` (a CraneError), which the main
+command prints as one line with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def add_commands(subparsers: Any) -> None:
+    """Register ``replay``, ``resimulate`` and ``analyze`` on an argparse subparsers object."""
+    replay = subparsers.add_parser(
+        "replay", help="republish a recorded run's topics with their timing",
+        description="Republish the topics of a run file with the recorded timing, as "
+                    "`ros2 bag play` would (no rosbag2 needed). Ctrl-C stops.")
+    replay.add_argument("file", help="run file (.mcap)")
+    replay.add_argument("--rate", type=float, default=1.0, help="time factor (default 1.0)")
+    replay.add_argument("--loop", action="store_true", help="start again at the end")
+    replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    replay.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                        help="skip the first S seconds")
+    replay.add_argument("--delay", type=float, default=0.0, metavar="S",
+                        help="wait S seconds after creating the publishers (discovery)")
+    replay.add_argument("--node-name", default="crane_replay", help="the replay node's name")
+    replay.set_defaults(func=_replay)
+
+    resim = subparsers.add_parser(
+        "resimulate", help="re-run a recording's inputs and compare with its states",
+        description="Rebuild the model from the crane config embedded in a run file, feed it "
+                    "the recorded inputs at their recorded times and report the largest "
+                    "difference from the recorded states (zero for the same version).")
+    resim.add_argument("file", help="run file (.mcap)")
+    resim.add_argument("--tolerance", type=float, default=0.0,
+                       help="exit 1 if the difference exceeds this (default 0: exact)")
+    resim.add_argument("--quiet", action="store_true", help="no progress bar")
+    resim.set_defaults(func=_resimulate)
+
+    analyze = subparsers.add_parser(
+        "analyze", help="plot a run (the paper's Figs. 12-19), export CSV, print the summary",
+        description="Write PNG plots like the paper's Figs. 12-19, a CSV of every recorded "
+                    "state and the lift summary (lateral deviation per 10 m of lift against "
+                    "the 5 mm requirement) into --out.")
+    analyze.add_argument("file", help="run file (.mcap)")
+    analyze.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    analyze.add_argument("--pulley", help="pulley for the slack/tight angle plots "
+                                          "(default: the equaliser pulley)")
+    analyze.add_argument("--equaliser", help="equaliser pulley id (default: detected)")
+    analyze.add_argument("--no-csv", action="store_true", help="skip the CSV export")
+    analyze.add_argument("--quiet", action="store_true", help="no progress bar")
+    analyze.set_defaults(func=_analyze)
+
+
+def _replay(args: argparse.Namespace) -> int:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    from crane_dynamics.recording.replay import replay
+    from crane_dynamics.recording.signals import StopRequest
+
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with StopRequest() as stop:
+            node = Node(args.node_name, context=context)
+            try:
+                print(f"replaying {args.file} at rate {args.rate:g}"
+                      + (" (looping)" if args.loop else "") + "; Ctrl-C stops",
+                      file=sys.stderr)
+                stats = replay(args.file, node, rate=args.rate, loop=args.loop,
+                               topics=args.topics, start_offset=args.start_offset,
+                               delay=args.delay, should_stop=lambda: stop.requested,
+                               sleep=stop.wait)
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    print(f"published {stats.total} messages on {len(stats.published)} topics in "
+          f"{stats.wall_s:.1f} s ({stats.loops} loop(s))" + (", stopped" if stats.stopped
+                                                               else ""))
+    return 0
+
+
+def _resimulate(args: argparse.Namespace) -> int:
+    from crane_dynamics.recording.resimulate import resimulate
+
+    result = resimulate(args.file, progress=not args.quiet)
+    print(result.report())
+    return 0 if result.max_difference <= args.tolerance and result.states_compared else 1
+
+
+def _analyze(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from crane_dynamics.recording.analysis import analyze
+
+    out = Path(args.out)
+    with tqdm(total=9 + (0 if args.no_csv else 1), unit="file", desc="writing",
+              disable=args.quiet, file=sys.stderr, leave=False) as bar:
+        report = analyze(args.file, out, pulley=args.pulley, equaliser=args.equaliser,
+                         csv=not args.no_csv, progress=not args.quiet,
+                         on_file=lambda _: bar.update(1))
+    for line in report.lines:
+        print(line)
+    for path in report.files:
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,159 @@
+"""The analysis figures of a run, after the paper's Figs. 12-19, as PNG files (matplotlib Agg).
+
+=================================  ==========================================================
+file                               content
+=================================  ==========================================================
+``fig12_fore_aft.png``             hook x (fore-aft) against hoisting height, dynamic/static
+``fig13_lateral.png``              hook y (right-and-left) against hoisting height
+``fig14_pulley_speeds.png``        every pulley's angular speed against time
+``fig15_equaliser_pulley.png``     the equaliser pulley's angular speed (pulley 6 for the
+                                   example crane: the one whose speed stays smallest)
+``fig16_drum_tensions.png``        the tensions of the two spans that end on the drum
+``fig17_drum_entry_angles.png``    the orientation angles of the rope entries on the drum
+``fig18_slack_angle.png``          slack-side tangent-point orientation angle of ``--pulley``
+``fig19_tight_angle.png``          tight-side orientation angle of ``--pulley``
+=================================  ==========================================================
+
+The static curves of Figs. 18-19 are not drawn: the state records the static pose only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from crane_dynamics.recording.errors import RecordingError
+from crane_dynamics.recording.reader import Run
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def equaliser_pulley(run: Run) -> str:
+    """The pulley whose angular speed has the smallest RMS over the run (the equaliser)."""
+    if not run.pulley_ids or len(run) == 0:
+        raise RecordingError(run.path, "has no pulleys or no states")
+    rms = np.sqrt(np.nanmean(np.square(run.pulley_speeds), axis=0))
+    return run.pulley_ids[int(np.argmin(rms))]
+
+
+def drum_spans(run: Run) -> list[str]:
+    """The spans with one end on the drum, in drum-end order."""
+    out = []
+    for end in run.drum_ends:
+        for span in run.span_names:
+            if span.startswith(f"{end}-") or span.endswith(f"-{end}"):
+                out.append(span)
+    return out
+
+
+def _save(plt: Any, fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    try:
+        fig.savefig(path, dpi=110)
+    except OSError as exc:
+        raise RecordingError(path, f"cannot write plot ({exc.strerror or exc})") from None
+    finally:
+        plt.close(fig)
+    return path
+
+
+def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
+                equaliser: str | None = None,
+                on_figure: Callable[[Path], None] | None = None) -> list[Path]:
+    """Write the figures of the module docstring into ``out_dir``; returns their paths."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RecordingError(out, f"cannot create the output directory ({exc.strerror})") \
+            from None
+    if len(run) == 0:
+        raise RecordingError(run.path, "has no recorded states to plot")
+    eq = equaliser or equaliser_pulley(run)
+    chosen = str(pulley) if pulley is not None else eq
+    for pid in (eq, chosen):
+        if pid not in run.pulley_ids:
+            raise RecordingError(run.path, f"has no pulley {pid!r} (pulleys: "
+                                 f"{', '.join(run.pulley_ids)})")
+    t = run.t
+    lift = run.hoist_height
+    written: list[Path] = []
+
+    def done(path: Path) -> None:
+        written.append(path)
+        if on_figure is not None:
+            on_figure(path)
+
+    for axis, name, title in ((0, "fig12_fore_aft.png", "fore-and-aft (x)"),
+                              (1, "fig13_lateral.png", "right-and-left (y)")):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(lift, run.hook_position[:, axis] * 1e3, label="dynamic", lw=1.0)
+        ax.plot(lift, run.static_position[:, axis] * 1e3, label="static (equilibrium)",
+                lw=1.0, ls="--")
+        ax.set_xlabel("hoisting height (m)")
+        ax.set_ylabel(f"hook {title} (mm)")
+        ax.set_title(f"Trajectory of the hook block, {title}")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        done(_save(plt, fig, out / name))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, pid in enumerate(run.pulley_ids):
+        ax.plot(t, run.pulley_speeds[:, i], lw=0.9, label=f"pulley {pid}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("angular speed (rad/s)")
+    ax.set_title("Pulley angular speeds")
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncol=4, fontsize=7)
+    done(_save(plt, fig, out / "fig14_pulley_speeds.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, run.pulley(eq), lw=1.0)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("angular speed (rad/s)")
+    ax.set_title(f"Angular speed of the equaliser pulley {eq}")
+    ax.grid(True, alpha=0.3)
+    done(_save(plt, fig, out / "fig15_equaliser_pulley.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for span in drum_spans(run):
+        ax.plot(t, run.tension(span) / 1e3, lw=1.0, label=f"span {span}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tension (kN)")
+    ax.set_title("Rope tensions at the drum")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    done(_save(plt, fig, out / "fig16_drum_tensions.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, end in enumerate(run.drum_ends):
+        ax.plot(t, np.degrees(run.drum_entry_angles[:, i]), lw=1.0, label=f"drum end {end}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("orientation angle (deg)")
+    ax.set_title("Orientation angles of the rope entries on the drum")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    done(_save(plt, fig, out / "fig17_drum_entry_angles.png"))
+
+    for field, name, side in (("pulley_slack_angles", "fig18_slack_angle.png", "slack"),
+                              ("pulley_tight_angles", "fig19_tight_angle.png", "tight")):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(lift, np.degrees(np.unwrap(run.pulley(chosen, field))), lw=1.0,
+                label="dynamic")
+        ax.set_xlabel("hoisting height (m)")
+        ax.set_ylabel("orientation angle (deg)")
+        ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        done(_save(plt, fig, out / name))
+    return written

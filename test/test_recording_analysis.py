@@ -1,0 +1,86 @@
+"""analyze: plots exist and are not empty, CSV columns, summary; the CLI subcommands."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crane_dynamics.recording.analysis import analyze
+from crane_dynamics.recording.plots import drum_spans, equaliser_pulley
+from crane_dynamics.recording.reader import load_run
+
+from test_recording_scenario import record_scenario
+
+FIGURES = ["fig12_fore_aft.png", "fig13_lateral.png", "fig14_pulley_speeds.png",
+           "fig15_equaliser_pulley.png", "fig16_drum_tensions.png",
+           "fig17_drum_entry_angles.png", "fig18_slack_angle.png", "fig19_tight_angle.png"]
+
+
+@pytest.fixture(scope="module")
+def lift(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out, _ = record_scenario(tmp_path_factory.mktemp("lift"), "hoist_speed")
+    return out
+
+
+def _not_blank_png(path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    assert path.stat().st_size > 5_000
+    image = mpimg.imread(path)
+    assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 300
+    # Something was drawn: the image is not one flat colour (lines, labels, legend).
+    assert np.std(image[..., :3]) > 0.05
+
+
+def test_equaliser_and_drum_spans_of_the_example_crane(lift: Path) -> None:
+    run = load_run(lift)
+    assert equaliser_pulley(run) == "6"
+    assert drum_spans(run) == ["left-1", "11-right"]
+
+
+def test_analyze_writes_plots_csv_and_summary(lift: Path, tmp_path: Path) -> None:
+    run = load_run(lift)
+    report = analyze(lift, tmp_path / "out", pulley="5")
+    names = sorted(p.name for p in report.files)
+    assert names == sorted(FIGURES + ["states.csv", "summary.txt"])
+    for figure in FIGURES:
+        _not_blank_png(tmp_path / "out" / figure)
+    with open(tmp_path / "out" / "states.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    assert len(body) == len(run)
+    assert header[0] == "t" and "hook_position.z" in header
+    assert "span_tensions[left-1]" in header and "pulley_speeds[6]" in header
+    z = [float(r[header.index("hook_position.z")]) for r in body]
+    np.testing.assert_allclose(z, run.hook_position[:, 2], rtol=1e-9)
+    text = (tmp_path / "out" / "summary.txt").read_text()
+    assert "lateral deviation per 10 m of lift" in text and "5 mm requirement" in text
+    assert "equaliser pulley: 6" in text
+
+
+def test_analyze_rejects_unknown_pulley(lift: Path, tmp_path: Path) -> None:
+    from crane_dynamics.recording.errors import RecordingError
+
+    with pytest.raises(RecordingError, match="no pulley '99'"):
+        analyze(lift, tmp_path / "bad", pulley="99")
+
+
+def test_cli_subcommands(lift: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import argparse
+
+    from crane_dynamics.recording.cli import add_commands
+
+    parser = argparse.ArgumentParser(prog="crane-dynamics")
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["resimulate", str(lift), "--quiet"])
+    assert args.func(args) == 0
+    assert "largest difference from the recorded states: 0 (identical)" in \
+        capsys.readouterr().out
+    args = parser.parse_args(["analyze", str(lift), "--out", str(tmp_path / "cli"), "--quiet"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "lateral deviation per 10 m of lift" in out
+    assert (tmp_path / "cli" / "fig13_lateral.png").exists()
