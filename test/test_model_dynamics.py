@@ -1,0 +1,317 @@
+"""Dynamics and statics against physical facts: invariants, analytic limits, symmetry, faults."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import crane_dynamics as cd
+from crane_dynamics.model import rope as rope_module
+from crane_dynamics.model.config import Pulley, crane_from_dict, load_crane
+
+G = 9.80665
+
+
+@pytest.fixture(scope="module")
+def crane(repo_root):
+    return load_crane(repo_root / "config" / "polar_crane.yaml")
+
+
+@pytest.fixture(scope="module")
+def four_fall(repo_root):
+    return load_crane(repo_root / "config" / "single_drum_4fall.yaml")
+
+
+def lift(sim: cd.Simulator, seconds: float, drum_speed: float, dt: float = 0.05):
+    states = []
+    for _ in range(int(round(seconds / dt))):
+        states.append(sim.step(drum_speed, dt))
+    return states
+
+
+def block_wrench(state: cd.CraneState, crane, point: np.ndarray) -> np.ndarray:
+    """Force and moment about ``point`` of the spans on the block, from the state alone."""
+    force, moment = np.zeros(3), np.zeros(3)
+    nodes = [crane.reeving.start, *crane.pulley_ids, crane.reeving.end]
+    on_block = {p.id for p in crane.pulleys if p.on_block} | {a.id for a in crane.anchors
+                                                               if a.on_block}
+    for k, tension in enumerate(state.span_tensions):
+        a, b = state.span_starts[k], state.span_ends[k]
+        u = (b - a) / np.linalg.norm(b - a)
+        if nodes[k] in on_block:
+            force += tension * u
+            moment += np.cross(a - point, tension * u)
+        if nodes[k + 1] in on_block:
+            force -= tension * u
+            moment += np.cross(b - point, -tension * u)
+    return np.concatenate((force, moment))
+
+
+def test_rope_length_is_conserved_over_a_25m_lift(crane):
+    """The issue's bar: |rope length - initial| <= 1e-6 m at every step of a 25 m lift."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    speed = 1.0
+    seconds = 25.0 * 12 / (2 * crane.drum.pitch_radius * speed) + 2.0
+    errors = [abs(s.rope_length_error) for s in lift(sim, seconds, speed)]
+    assert sim.state.hoist_height >= 25.0
+    assert max(errors) < 1e-6
+
+
+def test_static_equilibrium_balances_force_and_moment(crane):
+    """Eq. 5-6 without inertia: the span forces at the tangent points (recomputed here from the
+    state's end points) cancel the weight at the combined centre of mass, to solver precision."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    for drum_speed in (0.0, 0.8, -0.8):
+        eq = sim.equilibrium(drum_angle=2.0, drum_speed=drum_speed)
+        rotation = cd.model.body.matrix(eq.hook_orientation) if hasattr(cd, "model") else None
+        from crane_dynamics.model.body import matrix
+
+        rotation = matrix(eq.hook_orientation)
+        com = eq.hook_position + rotation @ sim.body.centre_of_mass
+        weight = crane.total_mass * crane.gravity
+        wrench = block_wrench(eq, crane, com)
+        wrench[2] -= weight
+        assert np.abs(wrench[:3]).max() < 1e-7 * weight
+        assert np.abs(wrench[3:]).max() < 1e-7 * weight * 1.0  # 1 m lever
+        assert abs(eq.rope_length_error) < 1e-9
+
+
+def test_lossless_crane_balances_energy_with_uniform_tension(crane):
+    """eta = 1: tension is the same in every span, and the drum's work goes into kinetic plus
+    potential energy. The model's one leak is the kink where a span meets its circle at a fleet
+    angle (the rope bends out of the groove plane at a point); the drum falls have the largest
+    angle, and 1 - cos(angle) of the work bounds that leak (docs/model.md)."""
+    lossless = dataclasses.replace(crane, efficiency=1.0)
+    sim = cd.Simulator(lossless, track_equilibrium=False)
+    start = sim.reset(at_equilibrium=True)
+    states = lift(sim, 12.0, 0.9) + lift(sim, 6.0, 0.0)
+    end = states[-1]
+    for state in states[::20]:
+        spread = state.span_tensions.max() / state.span_tensions.min() - 1.0
+        assert spread < 1e-12
+    gained = (end.kinetic_energy + end.potential_energy) - (start.kinetic_energy
+                                                            + start.potential_energy)
+    assert end.drum_work > 5e5
+    fleet_bound = 1.0 - sim._dyn.rope.fleet_cos.min()
+    assert 1e-5 < fleet_bound < 1e-3
+    assert abs(end.drum_work - gained) < fleet_bound * end.drum_work
+    assert end.friction_loss == pytest.approx(0.0, abs=1e-6)
+
+
+def test_lossless_free_swing_conserves_energy(crane):
+    """Drum held, released off equilibrium: the symplectic scheme keeps total energy within a
+    small fraction of the swing's own energy (no secular drift over 40 s, ~4 swing periods)."""
+    lossless = dataclasses.replace(crane, efficiency=1.0)
+    sim = cd.Simulator(lossless, track_equilibrium=False)
+    start = sim.reset()
+    eq = sim.equilibrium(drum_speed=0.0)
+    swing_energy = start.potential_energy - eq.potential_energy
+    assert swing_energy > 10.0
+    energies = np.array([s.kinetic_energy + s.potential_energy for s in lift(sim, 40.0, 0.0,
+                                                                             0.02)])
+    total0 = start.kinetic_energy + start.potential_energy
+    assert np.abs(energies - total0).max() < 0.02 * swing_energy
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_drum_pull_follows_the_multi_fall_formula(crane, four_fall, direction):
+    """eta = 0.98, quasi-static hoisting (lowering): each drum end carries its falls' share of
+    the weight with W_share / T_drum = sum eta^(+-k), k over the falls from that drum end. The
+    falls lean by at most 0.026 rad, so 1 - cos <= 3.4e-4 bounds the error: tolerance 5e-4."""
+    eta = crane.efficiency ** direction
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    eq = sim.equilibrium(drum_speed=0.8 * direction)
+    t = eq.span_tensions
+    u = (eq.span_ends - eq.span_starts)
+    vertical = np.abs(u[:, 2]) / np.linalg.norm(u, axis=1)
+    left_share = (t[:6] * vertical[:6]).sum()
+    right_share = (t[6:] * vertical[6:]).sum()
+    expected = sum(eta ** k for k in range(6))
+    assert left_share / t[0] == pytest.approx(expected, rel=5e-4)
+    assert right_share / t[-1] == pytest.approx(expected, rel=5e-4)
+    # Single drum, 4 falls, dead end: W / T_drum = 1 + eta + eta^2 + eta^3.
+    sim4 = cd.Simulator(four_fall, track_equilibrium=False)
+    eq4 = sim4.equilibrium(drum_speed=0.8 * direction)
+    weight = four_fall.total_mass * four_fall.gravity
+    assert weight / eq4.span_tensions[0] == pytest.approx(sum(eta ** k for k in range(4)),
+                                                           rel=5e-4)
+
+
+def parallel_fall_crane(length: float):
+    """Two vertical falls of length ``length`` (between circle centres) from a drum and a dead
+    end, through one movable pulley whose centre is the block's centre of mass."""
+    return crane_from_dict({
+        "name": "parallel_falls", "efficiency": 1.0,
+        "block": {"mass": 1000.0, "inertia": [100.0, 100.0, 100.0],
+                  "start_position": [0.0, 0.0, -length]},
+        "load": {"mass": 9000.0, "mount_point": [0.0, 0.0, 0.0]},
+        "pulleys": [{"id": 1, "diameter": 0.5, "centre": [0, 0, 0], "shaft": [0, 1, 0],
+                     "body": "block"}],
+        "drum": {"type": "single", "pitch_radius": 0.3, "groove_pitch": 0.015,
+                 "centre": [-0.55, 0.0, 0.0], "axis": [0, -1, 0], "max_speed": 1.0,
+                 "max_acceleration": 1.0,
+                 "ends": [{"id": "drum", "entry": [-0.25, 0.1, 0.0], "travel": "toward_centre",
+                           "groove_limits": [-0.5, -0.05]}]},
+        "anchors": [{"id": "dead_end", "point": [0.25, 0.0, 0.0], "body": "trolley"}],
+        "reeving": {"from": "drum", "via": [{"pulley": 1, "wrap": "cw"}], "to": "dead_end"},
+    })
+
+
+def zero_crossing_period(t: np.ndarray, x: np.ndarray) -> float:
+    """Mean period from linearly interpolated upward zero crossings."""
+    up = np.nonzero((x[:-1] < 0.0) & (x[1:] >= 0.0))[0]
+    crossings = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
+    return float(np.mean(np.diff(crossings)))
+
+
+def test_small_swing_period_is_the_pendulum_period():
+    """Parallel falls of length L hold the block like a pendulum of length L: T = 2 pi sqrt(L/g).
+    Amplitude 0.01 rad adds theta^2/16 = 6e-6; dt = 0.01 s gives (omega dt)^2/24 ~ 4e-6. Each
+    swing is measured to ~1e-5 s: tolerance 1e-3."""
+    length = 10.0
+    crane = parallel_fall_crane(length)
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    rest = sim.equilibrium(drum_speed=0.0)
+    sim.reset(hook_position=rest.hook_position + np.array([0.1, 0.0, 0.0]))
+    # Re-centre: the reset fixed a slightly longer rope; swing about the new equilibrium.
+    centre = sim.equilibrium(drum_speed=0.0).hook_position
+    states = lift(sim, 40.0, 0.0, dt=0.01)
+    t = np.array([s.t for s in states])
+    x = np.array([s.hook_position[0] for s in states]) - centre[0]
+    assert zero_crossing_period(t, x) == pytest.approx(2 * math.pi * math.sqrt(length / G),
+                                                       rel=1e-3)
+
+
+def mirrored(crane):
+    """The crane reflected in the x-z plane (y -> -y): positions and shafts mirror, wrap senses
+    swap, and the drum axis (an axial vector) becomes -M a."""
+    flip = lambda v: (v[0], -v[1], v[2])  # noqa: E731
+    pulleys = tuple(dataclasses.replace(p, centre=flip(p.centre), shaft=flip(p.shaft))
+                    for p in crane.pulleys)
+    axis = crane.drum.axis
+    ends = tuple(dataclasses.replace(e, entry=flip(e.entry),
+                                     groove_limits=(-e.groove_limits[1], -e.groove_limits[0]))
+                 for e in crane.drum.ends)
+    drum = dataclasses.replace(crane.drum, centre=flip(crane.drum.centre),
+                               axis=(-axis[0], axis[1], -axis[2]), ends=ends)
+    swap = {"ccw": "cw", "cw": "ccw"}
+    reeving = dataclasses.replace(crane.reeving, via=tuple((pid, swap[w])
+                                                           for pid, w in crane.reeving.via))
+    block = dataclasses.replace(crane.block, start_position=flip(crane.block.start_position))
+    load = dataclasses.replace(crane.load, mount_point=flip(crane.load.mount_point))
+    return dataclasses.replace(crane, pulleys=pulleys, drum=drum, reeving=reeving, block=block,
+                               load=load)
+
+
+def test_mirror_symmetry(crane):
+    """Reflecting the whole crane reflects the motion: y -> -y, x and z and every tension
+    unchanged, pulley speeds about the mirrored shafts change sign. Exact up to rounding."""
+    start = np.array([0.03, 0.02, -25.0])
+    original = cd.Simulator(crane, track_equilibrium=False)
+    original.reset(hook_position=start)
+    image = cd.Simulator(mirrored(crane), track_equilibrium=False)
+    image.reset(hook_position=start * np.array([1, -1, 1]))
+    for a, b in zip(lift(original, 15.0, 0.9), lift(image, 15.0, 0.9)):
+        assert np.allclose(a.hook_position * [1, -1, 1], b.hook_position, atol=1e-9)
+        assert np.allclose(a.span_tensions, b.span_tensions, rtol=1e-9)
+        assert np.allclose(a.pulley_speeds, -b.pulley_speeds, atol=1e-8)
+
+
+def test_dynamic_path_swings_about_the_static_path(crane):
+    """The paper's Fig. 12-13 finding: started at (0, 0, -30), off its equilibrium, the block
+    swings about the static path with an initial amplitude about the initial offset (the
+    paper: peak-to-peak about twice it). Friction and the lift change it slowly: 25 %."""
+    sim = cd.Simulator(crane, track_equilibrium=True)
+    start = sim.state
+    offset = start.static_position[0] - start.hook_position[0]
+    assert abs(offset) > 0.02
+    states = lift(sim, 12.0, 0.9, dt=0.05)   # about one swing period (11 s at 30 m)
+    swing = np.array([s.hook_position[0] - s.static_position[0] for s in states])
+    amplitude = 0.5 * (swing.max() - swing.min())
+    assert amplitude == pytest.approx(abs(offset), rel=0.25)
+    assert abs(swing.mean()) < 0.25 * abs(offset)
+
+
+def test_hoist_height_drive_follows_the_prescription(crane):
+    """The paper's case: the height is met to the solver tolerance and the drum speed that does
+    it is the multi-fall kinematics, v * 12 falls / (2 ends * r_drum), for near-vertical falls."""
+    from crane_dynamics.scenario import Profile
+
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    start = sim.reset(at_equilibrium=True).hook_position[2]
+    speed, dt = 0.1, 0.05
+    profile = Profile(((0.0, 0.0), (5.0, speed), (100.0, speed)))
+    drum_speeds = []
+    for k in range(1, 401):
+        height = start + profile.distance(k * dt)
+        state = sim.step_hoist(height, dt, hoist_speed=profile.speed(k * dt))
+        assert abs(state.hook_position[2] - height) < 1e-7
+        drum_speeds.append(state.drum_speed)
+    expected = speed * 12 / (2 * crane.drum.pitch_radius)
+    # Averaged over the last 10 s, which the block's fast swings (0.3 s) average out of.
+    assert np.mean(drum_speeds[-200:]) == pytest.approx(expected, rel=2e-3)
+
+
+def test_same_inputs_give_bit_identical_states(crane):
+    runs = []
+    for _ in range(2):
+        sim = cd.Simulator(crane)
+        runs.append(lift(sim, 3.0, 0.7))
+    for a, b in zip(*runs):
+        for name, value in a.as_dict().items():
+            assert np.array_equal(value, b.as_dict()[name], equal_nan=True), name
+
+
+def test_slack_rope_is_a_fault_and_keeps_the_last_state(crane):
+    """Unwinding faster than free fall (drum acceleration lifted) slackens the rope."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.set_drum_limits(max_speed=50.0, max_acceleration=1e4)
+    with pytest.raises(cd.SlackRopeFault) as caught:
+        lift(sim, 1.0, -50.0)
+    assert caught.value.last_good_state is sim.state
+    assert sim.state.span_tensions.min() > 0.0
+
+
+def test_two_blocking_is_a_fault(crane):
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(hook_position=[0.0, 0.0, -2.2], at_equilibrium=True)
+    with pytest.raises(cd.TwoBlockFault):
+        lift(sim, 20.0, 1.0)
+    assert sim.state.hook_position[2] < -1.5
+
+
+def test_running_out_of_rope_and_grooves_are_faults(crane):
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    with pytest.raises(cd.DrumLimitFault, match="out of rope"):
+        lift(sim, 60.0, -1.2)
+    short = dataclasses.replace(crane, drum=dataclasses.replace(crane.drum, ends=(
+        dataclasses.replace(crane.drum.ends[0], groove_limits=(-1.45, -1.2)),
+        crane.drum.ends[1])))
+    sim = cd.Simulator(short, track_equilibrium=False)
+    with pytest.raises(cd.DrumLimitFault, match="out of grooves"):
+        lift(sim, 60.0, 1.2)
+
+
+def test_a_solver_failure_is_a_fault(crane, monkeypatch):
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    before = sim.state
+    monkeypatch.setattr(rope_module, "NEWTON_MAX_ITERATIONS", 0)
+    with pytest.raises(cd.SolverFault):
+        sim.step(0.5, 0.05)
+    assert sim.state is before
+
+
+def test_load_change_scales_the_tension(crane):
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    before = sim.state.span_tensions.sum()
+    sim.set_load_mass(50000.0)
+    after = sim.state.span_tensions.sum()
+    ratio = (crane.block.mass + 50000.0) / crane.total_mass
+    assert after / before == pytest.approx(ratio, rel=1e-3)
+    with pytest.raises(cd.ConfigError, match="load.mass"):
+        sim.set_load_mass(-1.0)
