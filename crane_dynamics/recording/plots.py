@@ -15,6 +15,7 @@ file                               content
 =================================  ==========================================================
 
 The static curves of Figs. 18-19 are not drawn: the state records the static pose only.
+Angles are shown in degrees in [-90, 270).
 """
 
 from __future__ import annotations
@@ -53,6 +54,11 @@ def drum_spans(run: Run) -> list[str]:
             if span.startswith(f"{end}-") or span.endswith(f"-{end}"):
                 out.append(span)
     return out
+
+
+def _degrees(angles: np.ndarray) -> np.ndarray:
+    """Angles in degrees in [-90, 270), so that 0 and 180 degrees never wrap."""
+    return (np.degrees(angles) + 90.0) % 360.0 - 90.0
 
 
 def _save(plt: Any, fig: Any, path: Path) -> Path:
@@ -137,7 +143,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, end in enumerate(run.drum_ends):
-        ax.plot(t, np.degrees(run.drum_entry_angles[:, i]), lw=1.0, label=f"drum end {end}")
+        ax.plot(t, _degrees(run.drum_entry_angles[:, i]), lw=1.0, label=f"drum end {end}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("orientation angle (deg)")
     ax.set_title("Orientation angles of the rope entries on the drum")
@@ -148,7 +154,9 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     for field, name, side in (("pulley_slack_angles", "fig18_slack_angle.png", "slack"),
                               ("pulley_tight_angles", "fig19_tight_angle.png", "tight")):
         fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot(lift, np.degrees(np.unwrap(run.pulley(chosen, field))), lw=1.0,
+        # Dots, not lines: where the pulley's direction of rotation reverses, the tight and
+        # slack sides swap and the angle jumps between the two tangent points.
+        ax.plot(lift, _degrees(run.pulley(chosen, field)), ls="none", marker=".", ms=1.5,
                 label="dynamic")
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel("orientation angle (deg)")
