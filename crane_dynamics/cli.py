@@ -56,7 +56,7 @@ def _simulate(args: argparse.Namespace) -> int:
             writer.writerow(table.columns(crane))
         recorder = None
         if args.out:
-            from crane_dynamics.recording import open_scenario_recorder
+            from crane_dynamics.recording.scenario_recorder import open_scenario_recorder
 
             recorder = stack.enter_context(open_scenario_recorder(args.out, scenario, crane))
         progress = stack.enter_context(tqdm(total=steps, unit="step", disable=args.quiet,
