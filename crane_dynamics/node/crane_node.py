@@ -65,12 +65,18 @@ class _Fault:
 
 
 class TickStats:
-    """Durations of the step-and-publish work per tick, and the missed publish periods."""
+    """Timing of the ticks: work per tick, model step time, latency, missed publish periods.
+
+    ``latency_s`` is, for each publishing tick, the wall time from the publish period's
+    boundary (when the state became due) to the end of its publication.
+    """
 
     def __init__(self, window: int = TIMING_WINDOW):
         self.tick_s: collections.deque[float] = collections.deque(maxlen=window)
         self.step_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.latency_s: collections.deque[float] = collections.deque(maxlen=window)
         self.ticks = 0
+        self.commands = 0
         self.missed_periods = 0
         self.dropped_s = 0.0
 
@@ -202,6 +208,7 @@ class CraneNode(Node):
     def _on_command(self, msg: Float64) -> None:
         value = msg.data
         received = self._sim_now_ns()
+        self.stats.commands += 1
         # Recorded as received, before any check: the file shows what the controller sent.
         self._record("record_command", self.stamp_ns(received or 0), value)
         if not math.isfinite(value):
@@ -248,8 +255,13 @@ class CraneNode(Node):
             self._steps += 1
             if self._steps % per_publish == 0:
                 self._publish_state()
+        done = time.perf_counter()
         self.stats.ticks += 1
-        self.stats.tick_s.append(time.perf_counter() - start)
+        self.stats.tick_s.append(done - start)
+        if boundaries:
+            publish_ns = per_publish * self._step_ns
+            woke_s = (now_ns - (now_ns // publish_ns) * publish_ns) * 1e-9 / self._rtf
+            self.stats.latency_s.append(woke_s + done - start)
 
     def _command_for_step(self, step_start_ns: int) -> float:
         command = self._command
@@ -397,6 +409,8 @@ class CraneNode(Node):
         values["step_time_last_ms"] = 1e3 * self.stats.step_s[-1] if self.stats.step_s else 0.0
         values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
         values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
+        values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
+        values["commands_received"] = self.stats.commands
         counters = {"rejected": self._rejected_nonfinite, "clamped": self._clamped,
                     "missed": self.stats.missed_periods, "dropped": self.stats.dropped_s}
         values["rejected_nonfinite"] = counters["rejected"]

@@ -178,7 +178,11 @@ class StateMessages:
         # Marker placement: a sheave's cylinder axis is its shaft; the shaft's orientation is
         # fixed in its carrier (trolley or block), so it is precomputed per carrier.
         self._pulleys = [crane.pulley(pid) for pid in crane.pulley_ids]
-        self._pulley_local_rotation = [_z_to(p.shaft) for p in self._pulleys]
+        self._on_block = np.array([p.on_block for p in self._pulleys])
+        self._local_centres = np.array([p.centre for p in self._pulleys], dtype=float)
+        # One stacked rotation for all sheaves: the block's pose is applied in one call.
+        self._local_rotations = Rotation.concatenate([_z_to(p.shaft) for p in self._pulleys])
+        self._local_quats = self._local_rotations.as_quat()
         drum = crane.drum
         half_length = max(max(abs(lo), abs(hi)) for lo, hi in
                           (end.groove_limits for end in drum.ends))
@@ -230,17 +234,17 @@ class StateMessages:
         header = self.header(stamp)
         block_rotation = Rotation.from_quat(state.hook_orientation)
         block_origin = np.asarray(state.hook_position, dtype=float)
+        centres = np.where(self._on_block[:, None],
+                           block_origin + block_rotation.apply(self._local_centres),
+                           self._local_centres)
+        quats = np.where(self._on_block[:, None],
+                         (block_rotation * self._local_rotations).as_quat(), self._local_quats)
         markers = []
-        for index, (pulley, local) in enumerate(zip(self._pulleys,
-                                                    self._pulley_local_rotation)):
-            if pulley.on_block:
-                centre = block_origin + block_rotation.apply(pulley.centre)
-                rotation = block_rotation * local
-            else:
-                centre, rotation = np.asarray(pulley.centre), local
+        for index, pulley in enumerate(self._pulleys):
             markers.append(Marker(
                 header=header, ns="pulleys", id=index, type=Marker.CYLINDER, action=Marker.ADD,
-                pose=Pose(position=_point(centre), orientation=_quaternion(rotation.as_quat())),
+                pose=Pose(position=_point(centres[index]),
+                          orientation=_quaternion(quats[index])),
                 scale=_vector((2.0 * pulley.radius, 2.0 * pulley.radius, self.SHEAVE_WIDTH)),
                 color=(ColorRGBA(r=0.9, g=0.6, b=0.1, a=1.0) if pulley.on_block
                        else ColorRGBA(r=0.5, g=0.5, b=0.5, a=1.0))))

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""Benchmark of crane_node: step latency at 50 Hz under a 1 kHz command stream, and CPU.
+
+The node runs in this process (so its own timing figures can be read); a second process
+publishes ``drum_speed_cmd`` at 1 kHz (a slow sine, so the crane moves without faults). After
+the run it prints:
+
+- latency: from each publish period's boundary (the state is due) to the end of its
+  publication, wall time, p50 / p99 / max (the issue's target: p99 < 5 ms);
+- the tick's work and the model step alone (p50 / p99);
+- missed publish periods (target: 0) and simulation time dropped for overload;
+- CPU used by the node's process and by the commander, as a share of one core;
+- commands received against commands sent.
+
+Usage: python bench/bench_node.py [--duration 20] [--rate 50] [--command-rate 1000]
+       [--no-equilibrium] [--record PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import textwrap
+import time
+import uuid
+
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from crane_dynamics.node.crane_node import CraneNode, TickStats  # noqa: E402
+
+COMMANDER = textwrap.dedent("""
+    import math, os, sys, time
+    import rclpy
+    from std_msgs.msg import Float64
+    namespace, rate, duration = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+    rclpy.init()
+    node = rclpy.create_node("bench_commander", namespace=namespace)
+    pub = node.create_publisher(Float64, "drum_speed_cmd", 10)
+    deadline = time.monotonic() + 5.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    start = time.monotonic()
+    sent, period = 0, 1.0 / rate
+    while True:
+        now = time.monotonic() - start
+        if now >= duration:
+            break
+        pub.publish(Float64(data=0.8 * math.sin(2.0 * math.pi * now / 10.0)))
+        sent += 1
+        pause = start + sent * period - time.monotonic()
+        if pause > 0:
+            time.sleep(pause)
+    print(sent)
+    node.destroy_node()
+    rclpy.try_shutdown()
+""")
+
+
+def percentiles(values, qs=(50, 99, 100)) -> list[float]:
+    data = sorted(values)
+    if not data:
+        return [float("nan")] * len(qs)
+    return [1e3 * data[min(len(data) - 1, int(q / 100.0 * len(data)))] for q in qs]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="seconds (default 20)")
+    parser.add_argument("--rate", type=float, default=50.0, help="publish rate, Hz")
+    parser.add_argument("--command-rate", type=float, default=1000.0, help="commands per s")
+    parser.add_argument("--no-equilibrium", action="store_true",
+                        help="track_equilibrium false (no static_pose)")
+    parser.add_argument("--record", default="", help="record_path (MCAP) during the run")
+    parser.add_argument("--executor", choices=("single", "events"), default="single",
+                        help="rclpy SingleThreadedExecutor or the experimental EventsExecutor")
+    args = parser.parse_args()
+
+    namespace = f"/bench{uuid.uuid4().hex[:6]}"
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = CraneNode(context=context, namespace=namespace, parameter_overrides=[
+            Parameter("publish_rate", value=args.rate),
+            Parameter("internal_step", value=1.0 / args.rate),
+            Parameter("track_equilibrium", value=not args.no_equilibrium),
+            Parameter("record_path", value=args.record)])
+        if args.executor == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor(context=context)
+        else:
+            executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        commander = subprocess.Popen(
+            [sys.executable, "-c", COMMANDER, namespace, str(args.command_rate),
+             str(args.duration)], stdout=subprocess.PIPE, text=True)
+        # Warm up (discovery, first allocations), then measure from a clean slate.
+        warm_until = time.monotonic() + 1.0
+        while time.monotonic() < warm_until:
+            executor.spin_once(timeout_sec=0.05)
+        node.stats = TickStats(window=int(args.duration * args.rate * 2) + 100)
+        cpu0, wall0 = time.process_time(), time.monotonic()
+        end = wall0 + args.duration - 1.0
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
+        stats, steps = node.stats, node._steps
+        fault = node._fault
+        sent_text, _ = commander.communicate(timeout=args.duration + 30)
+        children = os.times()
+        commander_cpu = children.children_user + children.children_system
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+    latency = percentiles(stats.latency_s)
+    tick = percentiles(stats.tick_s)
+    step = percentiles(stats.step_s)
+    sent = int(sent_text.strip() or 0)
+    print(f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
+          f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
+          + (f", recording to {args.record}" if args.record else ""))
+    print(f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
+          f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 5 ms)")
+    print(f"  tick work (step + publish):              p50 {tick[0]:.2f} ms  "
+          f"p99 {tick[1]:.2f} ms  max {tick[2]:.2f} ms")
+    print(f"  model step alone:                        p50 {step[0]:.2f} ms  "
+          f"p99 {step[1]:.2f} ms  max {step[2]:.2f} ms")
+    print(f"  publish periods: {len(stats.latency_s)} published, {stats.missed_periods} missed "
+          f"(target 0), {stats.dropped_s:.2f} s dropped; {steps} steps in all")
+    print(f"  CPU: node process {100.0 * cpu / wall:.1f} % of one core; commander "
+          f"{100.0 * commander_cpu / args.duration:.1f} %")
+    print(f"  commands: {sent / args.duration:.0f} /s sent, {stats.commands / wall:.0f} /s "
+          "received during the measurement"
+          + (f"; FAULT {fault.code}: {fault.message}" if fault else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
