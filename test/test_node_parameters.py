@@ -114,3 +114,9 @@ def test_check_runtime_update_refuses_non_runtime_parameters(example_crane):
     assert "restart" in parameters.check_runtime_update("frame_id", "x", example_crane)
     assert parameters.check_runtime_update("command_timeout", 1.0, example_crane) is None
     assert parameters.check_runtime_update("load_mass", 1.0e3, example_crane) is None
+
+
+def test_every_parameter_is_documented(repo_root):
+    text = (repo_root / "docs" / "node.md").read_text()
+    for spec in parameters.specs():
+        assert f"| `{spec.name}` |" in text, spec.name
