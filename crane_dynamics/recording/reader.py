@@ -1,9 +1,14 @@
 """Reading run files: raw messages (robust to files cut short) and the analysis API.
 
-:func:`iter_messages` walks an MCAP file in file order and yields every message of the
-requested topics with its channel's type. A file that was never finished (the process was
-killed) has no summary or footer: every complete chunk is still read, and the partial tail is
-reported in :attr:`ScanResult.truncated` instead of raising.
+:func:`iter_messages` yields every message of the requested topics with its channel's type.
+A finished file (summary and footer present) is read through its index with rosbags' MCAP
+reader, which skips the other topics' messages cheaply, in log-time order (ties in write
+order). A file that was never finished (the process was killed) has no summary or footer: it
+is scanned record by record with the mcap library in write order, every complete chunk is read,
+and the partial tail is reported in :attr:`ScanResult.truncated` instead of raising.
+
+Messages are decoded with rosbags' CDR deserializer (numpy arrays for numeric sequences), so
+the analysis API needs neither rclpy nor a ROS installation.
 
 :func:`load_run` reads a run recorded by :class:`~crane_dynamics.recording.recorder.RunRecorder`
 into numpy arrays by field, e.g.::
@@ -68,6 +73,18 @@ class ScanResult:
     truncated: str | None = None    # why the scan stopped early, for a file cut short
     bytes_read: int = 0
 
+    @property
+    def start_ns(self) -> int | None:
+        """Log time of the first message (None if there is none)."""
+        if self.statistics is not None and self.statistics.message_count:
+            return int(self.statistics.message_start_time)
+        firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
+        return min(firsts) if firsts else None
+
+    @property
+    def message_count(self) -> int:
+        return sum(t.count for t in self.topics.values())
+
     def last_metadata(self, name: str) -> dict[str, str]:
         """The last metadata record named ``name`` (later records supersede earlier ones)."""
         records = self.metadata.get(name, [])
@@ -102,14 +119,103 @@ class _CountingFile:
         return True
 
 
+def _qos_of(metadata: dict[str, str]) -> list[Qos]:
+    try:
+        return load_profiles(metadata.get("offered_qos_profiles", ""))
+    except (ValueError, yaml.YAMLError):
+        return []
+
+
+def read_summary(path: str | Path) -> ScanResult | None:
+    """The file's summary section as a ScanResult, or None if the file was not finished."""
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    try:
+        raw = open(path, "rb")  # noqa: SIM115 - closed below
+    except OSError as exc:
+        raise RecordingError(path, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        reader = make_reader(raw)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        if summary is None or summary.statistics is None:
+            return None
+        scan = ScanResult(path, profile=header.profile, library=header.library,
+                          statistics=summary.statistics, complete=True)
+        scan.schemas = dict(summary.schemas)
+        counts = summary.statistics.channel_message_counts
+        for channel in summary.channels.values():
+            schema = summary.schemas.get(channel.schema_id)
+            scan.topics.setdefault(channel.topic, TopicStats(
+                channel.topic, schema.name if schema else "", _qos_of(channel.metadata),
+                dict(channel.metadata), int(counts.get(channel.id, 0))))
+        for record in reader.iter_metadata():
+            scan.metadata.setdefault(record.name, []).append(dict(record.metadata))
+        for attachment in reader.iter_attachments():
+            scan.attachments[attachment.name] = attachment
+        scan.bytes_read = path.stat().st_size
+        return scan
+    except Exception:  # noqa: BLE001 - no valid footer/summary: not finished
+        return None
+    finally:
+        raw.close()
+
+
+def scan_file(path: str | Path) -> ScanResult:
+    """Topics, counts, metadata, attachments and status: from the summary of a finished file,
+    else by scanning it (without keeping messages)."""
+    summary = read_summary(path)
+    if summary is not None:
+        return summary
+    result = ScanResult(Path(path))
+    for _ in scan_messages(path, topics=(), result=result):
+        pass
+    return result
+
+
 def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
                   result: ScanResult | None = None,
-                  on_bytes: Callable[[int], None] | None = None) -> Iterator[RawMessage]:
-    """Yield the messages of ``topics`` (all if None) in file order.
+                  on_message: Callable[[], None] | None = None) -> Iterator[RawMessage]:
+    """Yield the messages of ``topics`` (all if None); see the module docstring for the order.
 
-    ``result`` (if given) is filled with the schemas, channels, metadata, attachments and
-    statistics seen, and whether the file was complete. ``on_bytes(n)`` reports progress.
-    Raises :class:`RecordingError` if the file cannot be opened or is not MCAP.
+    ``result`` (if given) is filled with what :func:`scan_file` reports. ``on_message()`` is
+    called per message yielded (for progress). Raises :class:`RecordingError` if the file
+    cannot be read or is not MCAP.
+    """
+    path = Path(path)
+    summary = read_summary(path)
+    if summary is None:
+        yield from scan_messages(path, topics, result, on_message)
+        return
+    if result is not None:
+        result.__dict__.update(summary.__dict__)
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    wanted = None if topics is None else set(topics)
+    try:
+        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            connections = [c for c in reader.connections
+                           if wanted is None or c.topic in wanted]
+            if not connections:
+                return
+            for conn, stamp, data in reader.messages(connections=connections):
+                if on_message is not None:
+                    on_message()
+                yield RawMessage(conn.topic, conn.msgtype, int(stamp), int(stamp), bytes(data))
+    except RecordingError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags' own errors, named with the file
+        raise RecordingError(path, f"cannot be read ({type(exc).__name__}: {exc})") from None
+
+
+def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
+                  result: ScanResult | None = None,
+                  on_message: Callable[[], None] | None = None) -> Iterator[RawMessage]:
+    """Yield the messages of ``topics`` (all if None) in write order, scanning every record.
+
+    Works on files that were never finished; fills ``result`` like :func:`scan_file`.
     """
     path = Path(path)
     wanted = None if topics is None else set(topics)
@@ -121,7 +227,7 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
         raise RecordingError(path, f"cannot be read ({exc.strerror or exc})") from None
     by_channel: dict[int, TopicStats] = {}
     try:
-        stream = _CountingFile(raw, on_bytes)
+        stream = _CountingFile(raw, None)
         reader = StreamReader(stream, validate_crcs=True)  # type: ignore[arg-type]
         records = reader.records
         first = True
@@ -150,6 +256,8 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
                 info.first_ns = t if info.first_ns is None else min(info.first_ns, t)
                 info.last_ns = t if info.last_ns is None else max(info.last_ns, t)
                 if wanted is None or info.name in wanted:
+                    if on_message is not None:
+                        on_message()
                     yield RawMessage(info.name, info.type_name, t, record.publish_time,
                                      record.data)
             elif isinstance(record, Schema):
@@ -157,12 +265,8 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
             elif isinstance(record, Channel):
                 if record.id not in by_channel:
                     schema = scan.schemas.get(record.schema_id)
-                    try:
-                        qos = load_profiles(record.metadata.get("offered_qos_profiles", ""))
-                    except (ValueError, yaml.YAMLError):
-                        qos = []
-                    stats = TopicStats(record.topic, schema.name if schema else "", qos,
-                                       dict(record.metadata))
+                    stats = TopicStats(record.topic, schema.name if schema else "",
+                                       _qos_of(record.metadata), dict(record.metadata))
                     by_channel[record.id] = stats
                     scan.topics.setdefault(record.topic, stats)
             elif isinstance(record, Metadata):
@@ -176,14 +280,6 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
         scan.bytes_read = stream.count
     finally:
         raw.close()
-
-
-def scan_file(path: str | Path) -> ScanResult:
-    """One pass over the file without keeping messages: topics, counts, metadata, status."""
-    result = ScanResult(Path(path))
-    for _ in iter_messages(path, topics=(), result=result):
-        pass
-    return result
 
 
 # --------------------------------------------------------------------------------------------
@@ -300,50 +396,56 @@ class Run:
         return path
 
 
+def decoder() -> Callable[[bytes, str], Any]:
+    """``decode(data, type_name)``: rosbags' CDR deserializer for the ROS 2 Jazzy types."""
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    return store.deserialize_cdr  # type: ignore[no-any-return]
+
+
+def run_topics(scan: ScanResult) -> dict[str, str]:
+    """The file's topic roles (``state``, ``command``, ``applied``, ``events``, ...)."""
+    meta = scan.last_metadata(METADATA_NAME)
+    topics = yaml.safe_load(meta.get("topics", "")) if meta else None
+    if not topics:
+        raise RecordingError(scan.path, f"is not a crane_dynamics run (no '{METADATA_NAME}' "
+                             "metadata record)")
+    return dict(topics)
+
+
 def load_run(path: str | Path, progress: bool = False) -> Run:
     """Load a recorded run: every state as arrays by field, the inputs and the events.
 
-    ``progress`` shows a tqdm bar over the file's bytes. Raises :class:`RecordingError` if the
-    file is not a crane run (no ``~/crane_state`` topic and layout).
+    ``progress`` shows a tqdm bar (messages read). Raises :class:`RecordingError` if the file
+    cannot be read or is not a crane run.
     """
-    from rclpy.serialization import deserialize_message
-
-    from crane_dynamics.recording import ros
-
     path = Path(path)
-    scan = ScanResult(path)
+    scan = scan_file(path)
+    topics = run_topics(scan)
+    roles = {topics[r]: r for r in ("state", "command", "applied", "events") if r in topics}
+    layout_text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
+    if not layout_text:
+        raise RecordingError(path, "has no recorded states (no state layout in its metadata)")
+    layout = StateLayout.from_yaml(layout_text)
+    decode = decoder()
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=path.stat().st_size, unit="B", unit_scale=True,
-                   desc=f"reading {path.name}", leave=False)
-    state_type = "std_msgs/msg/Float64MultiArray"
+        total = sum(scan.topics[t].count for t in roles if t in scan.topics)
+        bar = tqdm(total=total or None, unit="msg", unit_scale=True,
+                   desc=f"reading {path.name}", leave=False, mininterval=0.5)
     vectors: list[np.ndarray] = []
     stamps: list[int] = []
     inputs_raw: dict[str, tuple[list[int], list[float]]] = {}
     events: list[tuple[int, dict[str, Any]]] = []
-    topics: dict[str, str] = {}
-    classes: dict[str, Any] = {}
     try:
-        for msg in iter_messages(path, None, scan, bar.update if bar is not None else None):
-            if not topics:
-                topics = yaml.safe_load(scan.last_metadata(METADATA_NAME).get("topics", "")) \
-                    or {}
-                if not topics:
-                    raise RecordingError(path, "is not a crane_dynamics run (no "
-                                         f"'{METADATA_NAME}' metadata before the messages)")
-            role = _role(topics, msg.topic)
-            if role is None:
-                continue
-            cls = classes.get(msg.type_name)
-            if cls is None:
-                cls = classes[msg.type_name] = ros.message_class(msg.type_name)
-            decoded = deserialize_message(msg.data, cls)
+        for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
+            role = roles[msg.topic]
+            decoded = decode(msg.data, msg.type_name)
             if role == "state":
-                if msg.type_name != state_type:
-                    continue
-                vectors.append(np.frombuffer(decoded.data, dtype=np.float64))
+                vectors.append(np.asarray(decoded.data, dtype=np.float64))
                 stamps.append(msg.log_time_ns)
             elif role == "command":
                 ts, vs = inputs_raw.setdefault("command", ([], []))
@@ -354,22 +456,24 @@ def load_run(path: str | Path, progress: bool = False) -> Run:
                 ts.append(msg.log_time_ns)
                 values = decoded.velocity if len(decoded.position) == 0 else decoded.position
                 vs.append(float(values[0]) if len(values) else float("nan"))
-            elif role == "events":
+            else:
                 events.append((msg.log_time_ns, yaml.safe_load(decoded.data) or {}))
     finally:
         if bar is not None:
             bar.close()
-    layout_text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
-    if not layout_text:
-        raise RecordingError(path, "has no recorded states (no state layout in its metadata)")
-    layout = StateLayout.from_yaml(layout_text)
     matrix = np.vstack(vectors) if vectors else np.zeros((0, layout.width))
     if matrix.shape[1] != layout.width:
         raise RecordingError(path, f"state vectors have {matrix.shape[1]} values, the layout "
                              f"{layout.width}")
-    inputs = {k: (np.asarray(ts, dtype=np.int64), np.asarray(vs, dtype=np.float64))
-              for k, (ts, vs) in inputs_raw.items()}
-    return Run(scan, layout, np.asarray(stamps, dtype=np.int64), matrix, inputs, events)
+    order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
+    inputs = {}
+    for key, (ts, vs) in inputs_raw.items():
+        t_arr = np.asarray(ts, dtype=np.int64)
+        keep = np.argsort(t_arr, kind="stable")
+        inputs[key] = (t_arr[keep], np.asarray(vs, dtype=np.float64)[keep])
+    events.sort(key=lambda item: item[0])
+    return Run(scan, layout, np.asarray(stamps, dtype=np.int64)[order], matrix[order], inputs,
+               events)
 
 
 def _role(topics: dict[str, str], topic: str) -> str | None:

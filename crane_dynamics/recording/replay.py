@@ -85,10 +85,10 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
                                  f"{', '.join(sorted(scan.topics))})")
     selected = {name: info for name, info in scan.topics.items()
                 if (wanted is None or name in wanted) and info.count > 0}
-    firsts = [info.first_ns for info in scan.topics.values() if info.first_ns is not None]
-    if not selected or not firsts:
+    first = scan.start_ns
+    if not selected or first is None:
         raise RecordingError(path, "has no messages to replay")
-    start_ns = min(firsts) + int(round(start_offset * 1e9))
+    start_ns = first + int(round(start_offset * 1e9))
     publishers = {}
     for name, info in selected.items():
         try:

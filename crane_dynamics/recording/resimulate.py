@@ -21,7 +21,7 @@ import yaml
 
 from crane_dynamics.errors import CraneFault
 from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.reader import ScanResult, iter_messages
+from crane_dynamics.recording.reader import decoder, iter_messages, run_topics, scan_file
 from crane_dynamics.recording.recorder import METADATA_NAME
 from crane_dynamics.recording.state_codec import StateLayout, max_abs_difference
 
@@ -64,21 +64,22 @@ class ResimResult:
 def resimulate(path: str | Path, *, progress: bool = False,
                simulator_factory: Callable[..., Any] | None = None) -> ResimResult:
     """Re-run the recorded inputs of ``path`` through a fresh model; see the module docstring."""
-    from rclpy.serialization import deserialize_message
-
     from crane_dynamics.model.config import crane_from_dict, with_load_mass
     from crane_dynamics.model.simulator import Simulator
-    from crane_dynamics.recording import ros
 
     path = Path(path)
-    scan = ScanResult(path)
+    scan = scan_file(path)
     result = ResimResult(path)
+    roles = {topic: role for role, topic in run_topics(scan).items()
+             if role in ("state", "applied", "events")}
+    decode = decoder()
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=path.stat().st_size, unit="B", unit_scale=True,
-                   desc=f"resimulating {path.name}", leave=False)
+        total = sum(scan.topics[t].count for t in roles if t in scan.topics)
+        bar = tqdm(total=total or None, unit="msg", unit_scale=True,
+                   desc=f"resimulating {path.name}", leave=False, mininterval=0.5)
     sim: Any = None
     meta: dict[str, str] = {}
     topics: dict[str, str] = {}
@@ -119,7 +120,6 @@ def resimulate(path: str | Path, *, progress: bool = False,
             sim.set_drum_limits(max_speed=limits.get("drum_max_speed"),
                                 max_acceleration=limits.get("drum_max_acceleration"))
 
-    classes: dict[str, Any] = {}
     pending: list[Any] = []      # an applied input waiting to know if its state was recorded
     per_output = False           # track the equilibrium only at recorded states (scenarios)
 
@@ -140,17 +140,11 @@ def resimulate(path: str | Path, *, progress: bool = False,
         result.steps += 1
 
     try:
-        for msg in iter_messages(path, None, scan, bar.update if bar is not None else None):
+        for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
             if sim is None:
                 setup()
-            role = next((r for r in ("state", "applied", "events")
-                         if topics.get(r) == msg.topic), None)
-            if role is None:
-                continue
-            cls = classes.get(msg.type_name)
-            if cls is None:
-                cls = classes[msg.type_name] = ros.message_class(msg.type_name)
-            decoded = deserialize_message(msg.data, cls)
+            role = roles[msg.topic]
+            decoded = decode(msg.data, msg.type_name)
             if pending:
                 run_step(pending.pop(), role == "state")
             if role == "events":
@@ -172,7 +166,7 @@ def resimulate(path: str | Path, *, progress: bool = False,
                         scan.last_metadata(METADATA_NAME).get("state_layout", ""))
                 if state is None:
                     state = sim.reset()
-                recorded = layout.decode(np.frombuffer(decoded.data, dtype=np.float64))
+                recorded = layout.decode(np.asarray(decoded.data, dtype=np.float64))
                 model = {f.name: getattr(state, f.name) for f in dataclasses.fields(state)}
                 diffs = max_abs_difference(recorded, model)
                 for name, value in diffs.items():

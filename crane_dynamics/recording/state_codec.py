@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import array
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -34,23 +35,29 @@ class StateLayout:
         return cls(tuple((f.name, tuple(int(n) for n in np.shape(getattr(state, f.name))))
                          for f in fields(state)))
 
-    @property
+    @cached_property
     def width(self) -> int:
         return sum(int(np.prod(shape)) for _, shape in self.fields)
 
-    def slices(self) -> dict[str, tuple[slice, tuple[int, ...]]]:
-        out: dict[str, tuple[slice, tuple[int, ...]]] = {}
+    @cached_property
+    def _slices(self) -> tuple[tuple[str, int, int, tuple[int, ...]], ...]:
+        out = []
         start = 0
         for name, shape in self.fields:
             size = int(np.prod(shape))
-            out[name] = (slice(start, start + size), shape)
+            out.append((name, start, start + size, shape))
             start += size
-        return out
+        return tuple(out)
+
+    def slices(self) -> dict[str, tuple[slice, tuple[int, ...]]]:
+        return {name: (slice(a, b), shape) for name, a, b, shape in self._slices}
 
     def encode(self, state: CraneState) -> np.ndarray:
         """The state as a (width,) float64 vector."""
-        return np.concatenate([np.ravel(np.asarray(getattr(state, name), dtype=np.float64))
-                               for name, _ in self.fields])
+        out = np.empty(self.width, dtype=np.float64)
+        for name, a, b, _ in self._slices:
+            out[a:b] = np.ravel(getattr(state, name))
+        return out
 
     def decode(self, vector: Sequence[float] | np.ndarray) -> dict[str, Any]:
         """The fields of one vector (floats for scalars, arrays otherwise)."""
@@ -58,15 +65,15 @@ class StateLayout:
         if vec.shape != (self.width,):
             raise ValueError(f"state vector has {vec.size} values, layout needs {self.width}")
         out: dict[str, Any] = {}
-        for name, (where, shape) in self.slices().items():
-            out[name] = float(vec[where][0]) if shape == () else vec[where].reshape(shape)
+        for name, a, b, shape in self._slices:
+            out[name] = float(vec[a]) if shape == () else vec[a:b].reshape(shape)
         return out
 
     def decode_many(self, matrix: np.ndarray) -> dict[str, np.ndarray]:
         """Columns of an (n, width) matrix as arrays of shape (n, *field shape)."""
         mat = np.asarray(matrix, dtype=np.float64).reshape(-1, self.width)
-        return {name: mat[:, where].reshape((mat.shape[0], *shape))
-                for name, (where, shape) in self.slices().items()}
+        return {name: mat[:, a:b].reshape((mat.shape[0], *shape))
+                for name, a, b, shape in self._slices}
 
     def to_state(self, vector: Sequence[float] | np.ndarray) -> CraneState:
         """A CraneState from a vector (the layout must name exactly CraneState's fields)."""
