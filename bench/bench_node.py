@@ -19,6 +19,7 @@ Usage: python bench/bench_node.py [--duration 20] [--rate 50] [--command-rate 10
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import subprocess
 import sys
@@ -77,6 +78,7 @@ def main() -> int:
     parser.add_argument("--command-rate", type=float, default=1000.0, help="commands per s")
     parser.add_argument("--no-equilibrium", action="store_true",
                         help="track_equilibrium false (no static_pose)")
+    parser.add_argument("--marker-rate", type=float, default=10.0, help="markers, Hz")
     parser.add_argument("--record", default="", help="record_path (MCAP) during the run")
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="rclpy SingleThreadedExecutor or the experimental EventsExecutor")
@@ -90,6 +92,7 @@ def main() -> int:
             Parameter("publish_rate", value=args.rate),
             Parameter("internal_step", value=1.0 / args.rate),
             Parameter("track_equilibrium", value=not args.no_equilibrium),
+            Parameter("marker_rate", value=args.marker_rate),
             Parameter("record_path", value=args.record)])
         if args.executor == "events":
             from rclpy.experimental import EventsExecutor
@@ -106,6 +109,8 @@ def main() -> int:
         while time.monotonic() < warm_until:
             executor.spin_once(timeout_sec=0.05)
         node.stats = TickStats(window=int(args.duration * args.rate * 2) + 100)
+        gc.collect()
+        gc.freeze()   # as crane_node's main() does after start-up
         cpu0, wall0 = time.process_time(), time.monotonic()
         end = wall0 + args.duration - 1.0
         while time.monotonic() < end:

@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 import crane_dynamics as cd
 from crane_dynamics.model.config import with_load_mass
@@ -46,12 +47,14 @@ class Probe:
         self.applied: list[JointState] = []
         self.diagnostics: list[DiagnosticStatus] = []
         self.clock: list[Clock] = []
+        self.markers: list[MarkerArray] = []
         sub = self.node.create_subscription
         sub(PoseStamped, "hook_pose", self.poses.append, DEEP)
         sub(JointState, "joint_states", self.joints.append, DEEP)
         sub(Float64MultiArray, "rope_tensions", self.tensions.append, DEEP)
         sub(JointState, "crane_node/applied_drum_speed", self.applied.append, DEEP)
         sub(Clock, "/clock", self.clock.append, DEEP)
+        sub(MarkerArray, "markers", self.markers.append, DEEP)
         sub(DiagnosticArray, "/diagnostics", self._on_diagnostics, DEEP)
         self.command = self.node.create_publisher(Float64, "drum_speed_cmd", 10)
         self.reset = self.node.create_client(Trigger, "crane_node/reset")
@@ -164,7 +167,8 @@ def lift_run():
         # Stop stepping, then collect the messages still in flight.
         node._tick_timer.cancel()
         spin_until(executor, lambda: len(probe.poses) == len(probe.joints) == len(
-            probe.tensions) and len(probe.applied) >= node._steps, 2.0)
+            probe.tensions) and len(probe.applied) >= node._steps
+            and len(probe.markers) >= (len(probe.poses) + 4) // 5, 2.0)
         yield {"probe": probe, "node": node, "wall": wall, "sim": sim,
                "epoch_ns": node._epoch_ns, "step_ns": node._step_ns}
         executor.remove_node(node)
@@ -198,6 +202,13 @@ def test_tensions_and_joint_states_have_the_documented_layout(lift_run, example_
         assert messages.span_names_from_layout(tensions) == example_crane.span_names
         assert len(tensions.data) == len(example_crane.span_names)
         assert all(map(math.isfinite, [*joints.position, *joints.velocity, *tensions.data]))
+    # Markers at marker_rate (10 Hz): every 5th state of 50 Hz, each showing a published state.
+    assert len(probe.markers) == pytest.approx(len(probe.poses) / 5, abs=2)
+    pose_stamps = {messages.stamp_to_ns(p.header.stamp) for p in probe.poses}
+    for array in probe.markers:
+        (rope,) = [m for m in array.markers if m.ns == "rope"]
+        assert messages.stamp_to_ns(rope.header.stamp) in pose_stamps
+        assert len(rope.points) == 2 * len(example_crane.span_names)
 
 
 def test_tensions_equal_the_core_model_for_the_applied_commands(lift_run, example_crane):

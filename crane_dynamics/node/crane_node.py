@@ -17,6 +17,7 @@ commands; everything else happens on the tick.
 from __future__ import annotations
 
 import collections
+import gc
 import math
 import sys
 import time
@@ -156,6 +157,8 @@ class CraneNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
+        self._markers_due: tuple | None = None
+        self._markers_trigger = self.create_guard_condition(self._publish_markers)
         self._recorder: Any = None
         self._recorder = self._open_recorder()
 
@@ -317,12 +320,25 @@ class CraneNode(Node):
         if self._fault is not None:
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
-        # Markers on the first publish and every marker_every-th after it.
-        with_markers = self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0
-        published = self._builder.state_messages(self._state, stamp, with_markers=with_markers)
+        published = self._builder.state_messages(self._state, stamp, with_markers=False)
         for name, msg in published.items():
             self._publish(name, msg)
         self._record("record_state", self._state, stamp_ns, published)
+        # Markers on the first publish and every marker_every-th after it. They are for
+        # display only and the costliest message to build, so they go out from their own
+        # callback, right after this tick, instead of delaying the state.
+        if self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0:
+            self._markers_due = (self._state, stamp, stamp_ns)
+            self._markers_trigger.trigger()
+
+    def _publish_markers(self) -> None:
+        if self._markers_due is None:
+            return
+        state, stamp, stamp_ns = self._markers_due
+        self._markers_due = None
+        markers = self._builder.markers(state, stamp)
+        self._publish("markers", markers)
+        self._record("record_message", "markers", markers, stamp_ns)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -541,6 +557,10 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = CraneNode()
+        # Everything allocated so far lives as long as the process: keep the garbage
+        # collector from scanning it again and again (it shows in the step-time tail).
+        gc.collect()
+        gc.freeze()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
