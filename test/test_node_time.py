@@ -1,0 +1,87 @@
+"""crane_node's time keeping: steps are due by elapsed monotonic time (no drift however late
+the ticks are), and with use_sim_time the node follows an external /clock.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from crane_dynamics.node import crane_node, messages
+from crane_dynamics.node.crane_node import CraneNode
+
+from test_node_behaviour import world  # noqa: F401  (the fixture)
+from test_node_messages import make_state
+
+
+class FakeSimulator:
+    """Stands in for the model where only the node's scheduling is under test."""
+
+    def __init__(self, crane, track_equilibrium=True):
+        self.state = make_state(crane)
+        self.steps = 0
+
+    def reset(self, hook_position=None, at_equilibrium=False):
+        return self.state
+
+    def step(self, drum_speed, dt):
+        self.steps += 1
+        return self.state
+
+    def set_drum_limits(self, max_speed=None, max_acceleration=None):
+        pass
+
+    def set_load_mass(self, mass):
+        pass
+
+
+def test_late_ticks_catch_up_and_never_accumulate_drift(ros_context, monkeypatch):
+    clock = {"ns": 10**12}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
+    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
+                     parameter_overrides=[Parameter("marker_rate", value=0.0)])
+    try:
+        start = clock["ns"]
+        rng = random.Random(7)
+        # Five simulated minutes of ticks, each 20 ms plus 0-15 ms of lateness, some very late
+        # (up to 5 periods): after every tick the node has made exactly the steps due.
+        for _ in range(20000):
+            late = rng.choice((0, 1, 5, 15, 15, 100)) * 1_000_000 * rng.random()
+            clock["ns"] += 20_000_000 + int(late)
+            node._on_tick()
+            elapsed = clock["ns"] - start
+            assert node._steps == elapsed // 20_000_000
+            if clock["ns"] - start > 300e9:
+                break
+        assert node._sim.steps == node._steps
+        assert node.stats.missed_periods > 0 and node.stats.dropped_s == 0.0
+    finally:
+        node.destroy_node()
+
+
+def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
+    node = world.crane(use_sim_time=True, diagnostics_rate=10.0, track_equilibrium=False)
+    probe = world.probe()
+    world.connect(node)
+    clock_pub = probe.node.create_publisher(Clock, "/clock", 10)
+    # No clock yet: the node waits, and says so.
+    assert world.spin(lambda: probe.diagnostics, 3.0)
+    assert "waiting for /clock" in probe.last_diagnostic()["message"]
+    assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
+    assert not probe.poses
+    now = {"ns": 5_000_000_000}
+
+    def advance():   # an external clock at 2 ms per spin: not the wall clock's pace
+        now["ns"] += 2_000_000
+        clock_pub.publish(Clock(clock=messages.stamp_from_ns(now["ns"])))
+
+    assert world.spin(lambda: len(probe.poses) >= 20, 10.0, every=advance)
+    stamps = np.array([messages.stamp_to_ns(p.header.stamp) for p in probe.poses])
+    # Stamps are on the external clock, 20 ms apart, and never ahead of it.
+    assert stamps[0] >= 5_000_000_000
+    assert set(np.diff(stamps)) == {20_000_000}
+    assert stamps[-1] <= now["ns"]
