@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -149,3 +150,50 @@ def test_full_disk_raises_once_then_recorder_is_inert(tmp_path: Path) -> None:
     with pytest.raises(RecordingError) as info:
         RunRecorder("/dev/full", crane, CONFIG.read_text(), {})
     assert "/dev/full" in str(info.value)
+
+
+def test_background_recorder_writes_the_same_run(tmp_path: Path) -> None:
+    """The node's mode: record_* only queue; the file equals a synchronous recording."""
+    crane = cd.load_crane(CONFIG)
+    sim = cd.Simulator(crane)
+    path = tmp_path / "bg.mcap"
+    states = []
+    with RunRecorder(path, crane, CONFIG.read_text(), {}, dt=DT, background=True) as rec:
+        state = sim.reset()
+        rec.record_reset(0)
+        rec.record_state(state)
+        states.append(state)
+        for k in range(40):
+            rec.record_applied(rec.stamp_ns(k * DT), 0.5)
+            state = sim.step(0.5, DT)
+            rec.record_state(state)
+            states.append(state)
+    assert rec.dropped == 0 and rec.error is None
+    run = load_run(path)
+    np.testing.assert_array_equal(run.hook_position, [s.hook_position for s in states])
+    assert resimulate(path).max_difference == 0.0
+
+
+def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> None:
+    from crane_dynamics.recording.errors import RecordingError
+    from crane_dynamics.recording.writer import McapRos2Writer
+
+    crane = cd.load_crane(CONFIG)
+    rec = RunRecorder(tmp_path / "fail.mcap", crane, CONFIG.read_text(), {}, dt=DT,
+                      background=True)
+
+    def full_disk(self, *args, **kwargs):
+        raise RecordingError(self.path, "write failed (No space left on device)")
+
+    monkeypatch.setattr(McapRos2Writer, "write", full_disk)
+    state = cd.Simulator(crane).reset()
+    rec.record_state(state)            # queued; the writer thread hits the error
+    deadline = time.monotonic() + 10.0
+    while rec.error is None and time.monotonic() < deadline:
+        rec._thread.join(0.01)
+    assert isinstance(rec.error, RecordingError) and "No space left" in str(rec.error)
+    with pytest.raises(RecordingError, match="fail.mcap"):
+        rec.record_state(state)        # the owner learns it once...
+    rec.record_state(state)            # ...and then recording is a no-op
+    rec.finish()
+    rec.finish()

@@ -22,13 +22,22 @@ version, the drive kind, the step, the frames and the state layout (metadata rec
 ``crane_dynamics``).
 
 Errors: the constructor raises :class:`RecordingError` (unwritable path, full disk). A later
-failure raises :class:`RecordingError` once, from the call that hit it; after that every call is
-a no-op and :attr:`error` keeps the error for diagnostics, so the owner keeps running.
+failure raises :class:`RecordingError` once, from the call that hit it (in background mode:
+from the next call after the writer thread hit it); after that every call is a no-op and
+:attr:`error` keeps the error for diagnostics, so the owner keeps running.
+
+Background mode (``background=True``, for the node): the ``record_*`` calls only queue the
+work (a few microseconds); a writer thread serialises, writes and closes chunks (also when no
+messages come), in the calls' order. Messages passed in must not be modified afterwards (the
+node builds fresh ones every period). If the queue is full (the disk cannot keep up), new work
+is dropped and counted in :attr:`dropped`. :meth:`finish` drains the queue first.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import queue
+import threading
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Callable, Mapping, Sequence, TypeVar
@@ -53,6 +62,7 @@ APPLIED_TOPICS = {"drum_speed": "~/applied_drum_speed", "hoist_height": "~/appli
 HOIST_JOINT = "hoist"
 
 _T = TypeVar("_T")
+_STOP = object()
 
 
 def resolve_topic(name: str, namespace: str = "", node_name: str = "crane_node") -> str:
@@ -100,6 +110,7 @@ class RunRecorder:
         marker_period_ns: when :meth:`record_state` builds the messages itself, markers are
             recorded at most this often (None: with every state).
         compression, max_chunk_interval: passed to :class:`McapRos2Writer`.
+        background: write from a thread (see the module docstring); ``max_queue`` bounds it.
     """
 
     def __init__(self, path: str | Path, crane: Crane, config_text: str,
@@ -109,7 +120,8 @@ class RunRecorder:
                  dt: float | None = None, simulator: Mapping[str, Any] | None = None,
                  time_offset_ns: int = 0,
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
-                 max_chunk_interval: float = 1.0):
+                 max_chunk_interval: float = 1.0, background: bool = False,
+                 max_queue: int = 100_000):
         from crane_dynamics.node import messages
 
         if drive not in DRIVES:
@@ -151,12 +163,22 @@ class RunRecorder:
         except RecordingError:
             self._writer.finish()
             raise
+        self.dropped = 0
+        self._worker_error: RecordingError | None = None
+        self._queue: "queue.Queue[Any] | None" = None
+        self._thread: threading.Thread | None = None
+        self._poll_period = min(0.25, max_chunk_interval / 4.0)
+        if background:
+            self._queue = queue.Queue(maxsize=max_queue)
+            self._thread = threading.Thread(target=self._work, name="crane-run-recorder",
+                                            daemon=True)
+            self._thread.start()
 
     # -- public API -------------------------------------------------------------------------
     @property
     def error(self) -> RecordingError | None:
         """The failure that stopped the recording, or None while it records."""
-        return self._error or self._writer.error
+        return self._error or self._worker_error or self._writer.error
 
     @property
     def finished(self) -> bool:
@@ -178,7 +200,7 @@ class RunRecorder:
         """A drum-speed command as received (NaN and out-of-range values included)."""
         from std_msgs.msg import Float64
 
-        self._guard(lambda: self._ros.write(self.topic(self._m.COMMAND_TOPIC.name),
+        self._submit(lambda: self._ros.write(self.topic(self._m.COMMAND_TOPIC.name),
                                             Float64(data=float(drum_speed)), int(stamp_ns)))
 
     def record_applied(self, stamp_ns: int, value: float, hoist_speed: float | None = None
@@ -200,7 +222,7 @@ class RunRecorder:
                              position=[float(value)],
                              velocity=[] if hoist_speed is None else [float(hoist_speed)],
                              effort=[])
-        self._guard(lambda: self._ros.write(self.topic(APPLIED_TOPICS[self.drive]), msg,
+        self._submit(lambda: self._ros.write(self.topic(APPLIED_TOPICS[self.drive]), msg,
                                             int(stamp_ns)))
 
     def record_state(self, state: CraneState, stamp_ns: int | None = None,
@@ -230,7 +252,7 @@ class RunRecorder:
             self._ros.write(self.topic(STATE_TOPIC), to_message(self._layout.encode(state)),
                             stamp)
 
-        self._guard(write)
+        self._submit(write)
 
     def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Any = None) -> None:
         """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic."""
@@ -242,14 +264,14 @@ class RunRecorder:
                                     else self._known_qos(topic))
             self._ros.write(name, msg, int(stamp_ns))
 
-        self._guard(write)
+        self._submit(write)
 
     def record_event(self, stamp_ns: int, event: str, **data: Any) -> None:
         """A discrete event, e.g. ``reset`` or ``load_mass`` (value=kg), as a YAML string."""
         from std_msgs.msg import String
 
         text = self._dump({"event": event, **plain(data)})
-        self._guard(lambda: self._ros.write(self.topic(EVENTS_TOPIC), String(data=text),
+        self._submit(lambda: self._ros.write(self.topic(EVENTS_TOPIC), String(data=text),
                                             int(stamp_ns)))
 
     def record_reset(self, stamp_ns: int, hook_position: Sequence[float] | None = None,
@@ -261,11 +283,30 @@ class RunRecorder:
                           at_equilibrium=bool(at_equilibrium))
 
     def poll(self) -> None:
-        """Close an open chunk older than a second; call from a timer if writes may pause."""
-        self._guard(self._writer.poll)
+        """Close an open chunk older than a second; call from a timer if writes may pause.
+
+        (In background mode the writer thread does this by itself.)"""
+        if self._queue is None:
+            self._guard(self._writer.poll)
+        else:
+            self._submit(lambda: None)
 
     def finish(self) -> None:
-        """Write the summary and close the file; safe to call twice."""
+        """Write the queued work, the summary and the index, and close the file.
+
+        Safe to call twice. Raises RecordingError (once) if writing failed."""
+        thread = self._thread
+        if thread is not None and thread.is_alive():
+            assert self._queue is not None
+            self._queue.put(_STOP)
+            thread.join()
+        if self._worker_error is not None and self._error is None:
+            self._error = self._worker_error
+            self._writer.finish()
+            if not self._reported:
+                self._reported = True
+                raise self._worker_error
+            return
         self._guard(self._writer.finish)
 
     close = finish
@@ -278,6 +319,45 @@ class RunRecorder:
         self.finish()
 
     # -- internals --------------------------------------------------------------------------
+    def _submit(self, action: Callable[[], Any]) -> None:
+        """Run ``action`` now (raising once on failure), or queue it for the writer thread."""
+        if self._queue is None:
+            self._guard(action)
+            return
+        if self._error is not None:
+            return
+        if self._worker_error is not None:
+            self._error = self._worker_error
+            if not self._reported:
+                self._reported = True
+                raise self._worker_error
+            return
+        try:
+            self._queue.put_nowait(action)
+        except queue.Full:
+            self.dropped += 1
+
+    def _work(self) -> None:
+        """The writer thread: run queued actions in order; close old chunks when idle."""
+        assert self._queue is not None
+        while True:
+            try:
+                action = self._queue.get(timeout=self._poll_period)
+            except queue.Empty:
+                action = self._writer.poll
+            if action is _STOP:
+                return
+            if self._worker_error is not None:
+                continue  # failed: drain and drop
+            try:
+                action()
+                self._writer.poll()
+            except RecordingError as exc:
+                self._worker_error = exc
+            except Exception as exc:  # noqa: BLE001 - reported to the owner, not raised here
+                self._worker_error = RecordingError(self.path, f"recording failed "
+                                                    f"({type(exc).__name__}: {exc})")
+
     def _guard(self, action: Callable[[], _T]) -> _T | None:
         if self._error is not None:
             return None
