@@ -8,7 +8,7 @@ down so that the hook stops at the target. When to start braking is decided on t
 hook height: the controller estimates the hook rise per drum radian from ``joint_states`` and
 ``hook_pose`` while it lifts, so it needs no crane geometry.
 
-Run it against a node in real time (the 10 m lift takes about 80 s at the example crane's
+Run it against a node in real time (the 10 m lift takes about 95 s at the example crane's
 1.0 rad/s)::
 
     crane_node &
