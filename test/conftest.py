@@ -2,6 +2,7 @@
 
 ament_index_python needs AMENT_PREFIX_PATH; in the project venv the message packages are
 installed under the venv prefix, so default it to that (a ROS install's setup script sets it).
+ROS_DOMAIN_ID defaults to one of 100-199 per test run.
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ from typing import Callable
 import pytest
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+# A DDS domain of this test run's own (inherited by the nodes it starts as processes), so that
+# other ROS processes on the machine (another test run, a developer's node) cannot cross-talk.
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 REPO = Path(__file__).resolve().parents[1]
 
