@@ -35,6 +35,20 @@ def _not_blank_png(path: Path) -> None:
     assert np.std(image[..., :3]) > 0.05
 
 
+def test_min_max_thinning_keeps_the_extremes() -> None:
+    from crane_dynamics.recording.plots import MAX_POINTS, _thin
+
+    x = np.arange(100_000, dtype=float)
+    y = np.sin(x / 50.0) * (1 + x / 1e5)
+    y[12_345] = 7.0
+    y[54_321] = -9.0
+    tx, ty = _thin(x, y)
+    assert tx.size <= MAX_POINTS and np.all(np.diff(tx) > 0)
+    assert ty.max() == 7.0 and ty.min() == -9.0
+    small = np.arange(10.0)
+    assert _thin(small, small)[0] is small
+
+
 def test_equaliser_and_drum_spans_of_the_example_crane(lift: Path) -> None:
     run = load_run(lift)
     assert equaliser_pulley(run) == "6"
@@ -51,11 +65,15 @@ def test_analyze_writes_plots_csv_and_summary(lift: Path, tmp_path: Path) -> Non
     with open(tmp_path / "out" / "states.csv", newline="") as f:
         rows = list(csv.reader(f))
     header, body = rows[0], rows[1:]
+    # The columns of `crane-dynamics simulate --csv` (crane_dynamics/table.py).
+    from crane_dynamics import table
+
+    assert header == table.columns(run.crane())
     assert len(body) == len(run)
-    assert header[0] == "t" and "hook_position.z" in header
-    assert "span_tensions[left-1]" in header and "pulley_speeds[6]" in header
-    z = [float(r[header.index("hook_position.z")]) for r in body]
-    np.testing.assert_allclose(z, run.hook_position[:, 2], rtol=1e-9)
+    z = [float(r[header.index("hook_z")]) for r in body]
+    np.testing.assert_allclose(z, run.hook_position[:, 2], rtol=1e-8)
+    tension = [float(r[header.index("tension_left-1")]) for r in body]
+    np.testing.assert_allclose(tension, run.tension("left-1"), rtol=1e-8)
     text = (tmp_path / "out" / "summary.txt").read_text()
     assert "lateral deviation per 10 m of lift" in text and "5 mm requirement" in text
     assert "equaliser pulley: 6" in text

@@ -37,7 +37,7 @@ def analyze(path: str | Path, out_dir: str | Path, *, pulley: str | None = None,
             equaliser: str | None = None, csv: bool = True, progress: bool = False,
             on_file: Callable[[Path], None] | None = None) -> AnalysisReport:
     """Load ``path``, write the plots (and CSV, and ``summary.txt``) into ``out_dir``."""
-    run = load_run(path, progress=progress)
+    run = load_run(path, progress=progress, inputs=False)
     if len(run) == 0:
         raise RecordingError(path, "has no recorded states")
     out = Path(out_dir)

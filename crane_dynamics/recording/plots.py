@@ -56,6 +56,30 @@ def drum_spans(run: Run) -> list[str]:
     return out
 
 
+MAX_POINTS = 8000   # per curve: far more than the figure's pixel columns
+
+
+def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Min-max decimation for drawing: per bucket of samples keep its lowest and highest
+    point (in time order), so peaks and oscillation envelopes stay exactly as drawn in full."""
+    n = int(x.size)
+    if n <= MAX_POINTS:
+        return x, y
+    buckets = MAX_POINTS // 2
+    size = -(-n // buckets)
+    pad = buckets * size - n
+    filled = np.concatenate([y, np.full(pad, np.nan)]) if pad else y
+    blocks = filled.reshape(buckets, size)
+    valid = ~np.all(np.isnan(blocks), axis=1)
+    safe = np.where(np.isnan(blocks), 0.0, blocks)
+    lo = np.argmin(np.where(np.isnan(blocks), np.inf, safe), axis=1)
+    hi = np.argmax(np.where(np.isnan(blocks), -np.inf, safe), axis=1)
+    base = np.arange(buckets) * size
+    idx = np.sort(np.concatenate([(base + lo)[valid], (base + hi)[valid]]))
+    idx = idx[idx < n]
+    return x[idx], y[idx]
+
+
 def _degrees(angles: np.ndarray) -> np.ndarray:
     """Angles in degrees in [-90, 270), so that 0 and 180 degrees never wrap."""
     return (np.degrees(angles) + 90.0) % 360.0 - 90.0
@@ -103,8 +127,8 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     for axis, name, title in ((0, "fig12_fore_aft.png", "fore-and-aft (x)"),
                               (1, "fig13_lateral.png", "right-and-left (y)")):
         fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot(lift, run.hook_position[:, axis] * 1e3, label="dynamic", lw=1.0)
-        ax.plot(lift, run.static_position[:, axis] * 1e3, label="static (equilibrium)",
+        ax.plot(*_thin(lift, run.hook_position[:, axis] * 1e3), label="dynamic", lw=1.0)
+        ax.plot(*_thin(lift, run.static_position[:, axis] * 1e3), label="static (equilibrium)",
                 lw=1.0, ls="--")
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel(f"hook {title} (mm)")
@@ -115,7 +139,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, pid in enumerate(run.pulley_ids):
-        ax.plot(t, run.pulley_speeds[:, i], lw=0.9, label=f"pulley {pid}")
+        ax.plot(*_thin(t, run.pulley_speeds[:, i]), lw=0.9, label=f"pulley {pid}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("angular speed (rad/s)")
     ax.set_title("Pulley angular speeds")
@@ -124,7 +148,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     done(_save(plt, fig, out / "fig14_pulley_speeds.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(t, run.pulley(eq), lw=1.0)
+    ax.plot(*_thin(t, run.pulley(eq)), lw=1.0)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("angular speed (rad/s)")
     ax.set_title(f"Angular speed of the equaliser pulley {eq}")
@@ -133,7 +157,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for span in drum_spans(run):
-        ax.plot(t, run.tension(span) / 1e3, lw=1.0, label=f"span {span}")
+        ax.plot(*_thin(t, run.tension(span) / 1e3), lw=1.0, label=f"span {span}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tension (kN)")
     ax.set_title("Rope tensions at the drum")
@@ -143,7 +167,8 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, end in enumerate(run.drum_ends):
-        ax.plot(t, _degrees(run.drum_entry_angles[:, i]), lw=1.0, label=f"drum end {end}")
+        ax.plot(*_thin(t, _degrees(run.drum_entry_angles[:, i])), lw=1.0,
+                label=f"drum end {end}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("orientation angle (deg)")
     ax.set_title("Orientation angles of the rope entries on the drum")
@@ -156,8 +181,8 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
         fig, ax = plt.subplots(figsize=(7, 4))
         # Dots, not lines: where the pulley's direction of rotation reverses, the tight and
         # slack sides swap and the angle jumps between the two tangent points.
-        ax.plot(lift, _degrees(run.pulley(chosen, field)), ls="none", marker=".", ms=1.5,
-                label="dynamic")
+        ax.plot(*_thin(lift, _degrees(run.pulley(chosen, field))), ls="none", marker=".",
+                ms=1.5, label="dynamic")
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel("orientation angle (deg)")
         ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")

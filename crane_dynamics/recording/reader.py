@@ -350,47 +350,35 @@ class Run:
         """The CraneState of one recorded state."""
         return self.layout.to_state(self.matrix[index])
 
-    def columns(self) -> list[tuple[str, np.ndarray]]:
-        """Flat named columns (``hook_position.x``, ``span_tensions[left-1]``, ...)."""
-        out: list[tuple[str, np.ndarray]] = []
-        axes3, axes4 = ("x", "y", "z"), ("x", "y", "z", "w")
-        for name, shape in self.layout.fields:
-            values = self.fields[name]
-            if shape == ():
-                out.append((name, values))
-            elif len(shape) == 1:
-                n = shape[0]
-                labels = self._labels(n, axes3 if n == 3 and name.startswith("hook")
-                                      or name.startswith("static_position") else
-                                      axes4 if n == 4 and "orientation" in name else None)
-                for i, label in enumerate(labels):
-                    sep = "." if label in axes4 else ""
-                    out.append((f"{name}{sep}{label}" if sep else f"{name}[{label}]",
-                                values[:, i]))
-            else:
-                labels = self._labels(shape[0], None)
-                for i, label in enumerate(labels):
-                    for j in range(shape[1]):
-                        out.append((f"{name}[{label}].{axes3[j] if shape[1] == 3 else j}",
-                                    values[:, i, j]))
-        return out
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """The state table of ``crane-dynamics simulate --csv`` (:mod:`crane_dynamics.table`):
+        its column names and an (n, n_columns) matrix, one row per recorded state."""
+        from types import SimpleNamespace
 
-    def _labels(self, n: int, axes: tuple[str, ...] | None) -> list[str]:
-        if axes is not None:
-            return list(axes)
-        for names in (self.span_names, self.pulley_ids, self.drum_ends):
-            if len(names) == n:
-                return list(names)
-        return [str(i) for i in range(n)]
+        from crane_dynamics import table
 
-    def to_csv(self, path: str | Path, fmt: str = "%.10g") -> Path:
-        """Write every field as CSV (one row per state, header = :meth:`columns` names)."""
-        path = Path(path)
-        cols = self.columns()
-        table = np.column_stack([c for _, c in cols]) if cols else np.zeros((0, 0))
+        names = table.columns(self.crane())
+        # table.row concatenates per-state fields; fed with whole columns (scalars as (n,),
+        # vectors transposed to (k, n)) it builds the transposed table in one call.
+        proxy = SimpleNamespace(**{name: (values if values.ndim == 1 else
+                                          values.reshape(values.shape[0], -1).T)
+                                   for name, values in self.fields.items()})
         try:
-            np.savetxt(path, table, delimiter=",", fmt=fmt,
-                       header=",".join(name for name, _ in cols), comments="")
+            matrix = np.asarray(table.row(proxy), dtype=np.float64).T  # type: ignore[arg-type]
+        except (ValueError, TypeError):
+            matrix = np.empty((0, len(names)))
+        if matrix.shape != (len(self), len(names)):
+            matrix = np.array([table.row(self.state(i)) for i in range(len(self))],
+                              dtype=np.float64).reshape(len(self), len(names))
+        return names, matrix
+
+    def to_csv(self, path: str | Path, fmt: str = "%.9g") -> Path:
+        """Write the state table as CSV: the columns and format of ``simulate --csv``."""
+        path = Path(path)
+        names, matrix = self.table()
+        try:
+            np.savetxt(path, matrix, delimiter=",", fmt=fmt, header=",".join(names),
+                       comments="")
         except OSError as exc:
             raise RecordingError(path, f"cannot write CSV ({exc.strerror or exc})") from None
         return path
@@ -414,16 +402,18 @@ def run_topics(scan: ScanResult) -> dict[str, str]:
     return dict(topics)
 
 
-def load_run(path: str | Path, progress: bool = False) -> Run:
+def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> Run:
     """Load a recorded run: every state as arrays by field, the inputs and the events.
 
-    ``progress`` shows a tqdm bar (messages read). Raises :class:`RecordingError` if the file
-    cannot be read or is not a crane run.
+    ``progress`` shows a tqdm bar (messages read); ``inputs=False`` skips the commands and
+    applied inputs (faster). Raises :class:`RecordingError` if the file cannot be read or is
+    not a crane run.
     """
     path = Path(path)
     scan = scan_file(path)
     topics = run_topics(scan)
-    roles = {topics[r]: r for r in ("state", "command", "applied", "events") if r in topics}
+    wanted = ("state", "command", "applied", "events") if inputs else ("state", "events")
+    roles = {topics[r]: r for r in wanted if r in topics}
     layout_text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
     if not layout_text:
         raise RecordingError(path, "has no recorded states (no state layout in its metadata)")
@@ -466,13 +456,13 @@ def load_run(path: str | Path, progress: bool = False) -> Run:
         raise RecordingError(path, f"state vectors have {matrix.shape[1]} values, the layout "
                              f"{layout.width}")
     order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
-    inputs = {}
+    loaded = {}
     for key, (ts, vs) in inputs_raw.items():
         t_arr = np.asarray(ts, dtype=np.int64)
         keep = np.argsort(t_arr, kind="stable")
-        inputs[key] = (t_arr[keep], np.asarray(vs, dtype=np.float64)[keep])
+        loaded[key] = (t_arr[keep], np.asarray(vs, dtype=np.float64)[keep])
     events.sort(key=lambda item: item[0])
-    return Run(scan, layout, np.asarray(stamps, dtype=np.int64)[order], matrix[order], inputs,
+    return Run(scan, layout, np.asarray(stamps, dtype=np.int64)[order], matrix[order], loaded,
                events)
 
 
