@@ -448,8 +448,15 @@ class CraneNode(Node):
         if self._follow_ros_clock and self._epoch_ns is None:
             warnings.append("waiting for /clock")
         values["record_path"] = self.settings.record_path or "off"
+        recorder = self._recorder
+        if recorder is not None and recorder.error is not None and not self._recording_problem:
+            # The writer thread failed (full disk): report it now; the next call raises it.
+            self._recording_problem = f"recording stopped: {recorder.error}"
+            self.get_logger().error(self._recording_problem)
         if self._recording_problem:
             errors.append(self._recording_problem)
+        if recorder is not None and getattr(recorder, "dropped", 0):
+            warnings.append(f"recording dropped {recorder.dropped} message(s): the disk is slow")
         self._reported = counters
         if errors:
             level, text = DiagnosticStatus.ERROR, "; ".join(errors + warnings)
@@ -495,7 +502,9 @@ class CraneNode(Node):
                 dt=self._dt, simulator={"track_equilibrium": settings.track_equilibrium,
                                         "drum_max_speed": settings.drum_max_speed,
                                         "drum_max_acceleration": settings.drum_max_acceleration},
-                time_offset_ns=self._epoch_ns or 0)
+                time_offset_ns=self._epoch_ns or 0,
+                # The writer thread serialises and writes; the tick only queues the messages.
+                background=True)
         except (RecordingError, OSError) as exc:
             self._recording_problem = f"recording failed: {exc}"
             self.get_logger().error(self._recording_problem)
