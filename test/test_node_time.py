@@ -85,3 +85,20 @@ def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
     assert stamps[0] >= 5_000_000_000
     assert set(np.diff(stamps)) == {20_000_000}
     assert stamps[-1] <= now["ns"]
+
+
+def test_several_internal_steps_per_publish_period(ros_context, monkeypatch):
+    clock = {"ns": 10**12}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
+    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
+                     parameter_overrides=[Parameter("internal_step", value=0.005),
+                                          Parameter("marker_rate", value=0.0)])
+    try:
+        for _ in range(40):
+            clock["ns"] += 20_000_000
+            node._on_tick()
+        # 0.8 s: 160 model steps of 5 ms, published every 4th (50 Hz).
+        assert node._sim.steps == 160 and node._publishes == 40
+        assert node.stats.missed_periods == 0
+    finally:
+        node.destroy_node()
