@@ -400,6 +400,8 @@ class CraneNode(Node):
         if self._fault is not None:
             errors.append(f"fault {self._fault.code}: {self._fault.message}")
         values["fault"] = self._fault.code if self._fault else "none"
+        if self._fault is not None:
+            values["fault_sim_time"] = self._fault.sim_ns * 1e-9
         command = self._command
         if command is None:
             values["command_age"] = "none received"

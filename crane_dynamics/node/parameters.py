@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
@@ -248,20 +248,6 @@ def check_runtime_update(name: str, value: Any, crane: Crane) -> str | None:
     elif not (isinstance(value, float) and math.isfinite(value) and value > 0.0):
         return f"{name} = {value!r}: must be a finite number > 0"
     return None
-
-
-def parameter_types() -> dict[str, int]:
-    """The ParameterType of each declared parameter (for documentation and tests)."""
-    def kind(spec: _Spec, default: Any) -> int:
-        if isinstance(default, bool):
-            return ParameterType.PARAMETER_BOOL
-        if isinstance(default, str):
-            return ParameterType.PARAMETER_STRING
-        if spec.name == "start_position":
-            return ParameterType.PARAMETER_DOUBLE_ARRAY
-        return ParameterType.PARAMETER_DOUBLE
-
-    return {spec.name: kind(spec, spec.default) for spec in (_CRANE_SPEC, *_SPECS)}
 
 
 def specs() -> tuple[_Spec, ...]:
