@@ -30,7 +30,7 @@ _PREV = np.array([2, 0, 1])
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product over the last axis; np.cross costs ~40 us on these tiny arrays (profiled)."""
     return a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT]
-NEWTON_CONVERGED_STEP = 1e-7  # rad: a Newton step this small leaves an O(1e-14) error
+NEWTON_CONVERGED_STEP = 1e-9  # rad: a remaining Newton step this small is accepted
 NEWTON_MAX_ITERATIONS = 30
 
 
@@ -154,6 +154,9 @@ class RopeSystem:
         # Local frames: world for fixed ends, block frame (origin at the centroid) for movable.
         self.local_frames = np.stack([centre[ends], e1[ends], e2[ends], normal[ends]], axis=2)
         self.end_on_block = on_block[ends]
+        self._block_frames = self.local_frames[self.end_on_block]
+        self._block_weight = self.end_on_block.astype(float)[..., None]    # (2, n, 1)
+        self._span_weight = np.array([1.0, -1.0])[:, None, None] * self._block_weight
         self.end_is_point = is_point[ends]
         self.end_radius = radius[ends]
         self.end_sense = sense[ends]
@@ -180,9 +183,11 @@ class RopeSystem:
 
     def world_frames(self, rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
         """(2, n, 4, 3) centre, e1, e2, normal of every end in the world at this block pose."""
-        moved = self.local_frames @ rotation.T
-        moved[:, :, 0, :] += position
-        return np.where(self.end_on_block[:, :, None, None], moved, self.local_frames)
+        frames = self.local_frames.copy()
+        moved = self._block_frames @ rotation.T
+        moved[:, 0, :] += position
+        frames[self.end_on_block] = moved
+        return frames
 
     def initial_angles(self, frames: np.ndarray) -> np.ndarray:
         """(2, n) closed-form tangent angles (exact for parallel circles). Raises ValueError."""
@@ -245,9 +250,6 @@ class RopeSystem:
             j_bb = np.where(point_b, 1.0, (t[1] * d).sum(-1))
             j_ab = np.where(any_point, 0.0, -(m[0] * dp_dbeta[1]).sum(-1))
             j_ba = np.where(any_point, 0.0, (m[1] * dp_dbeta[0]).sum(-1))
-            # Quadratic convergence: after a step of size s the error is O(s^2).
-            if last_step < NEWTON_CONVERGED_STEP:
-                break
             f = (m * d).sum(-1)
             f_a = np.where(point_a, 0.0, f[0])
             f_b = np.where(point_b, 0.0, f[1])
@@ -257,6 +259,10 @@ class RopeSystem:
             last_step = max(np.abs(delta_a).max(), np.abs(delta_b).max())
             if not np.isfinite(last_step):
                 raise TangentError("tangent Newton produced a non-finite step")
+            if last_step < NEWTON_CONVERGED_STEP:
+                # The angles are within this step of the root: the tangent points are within
+                # 1e-9 rad * r of it, and span plus wrap length is stationary in beta.
+                break
             beta = beta - np.stack((delta_a, delta_b))
         else:
             raise TangentError(f"tangent Newton did not converge (last step {last_step:.3g} rad)")
@@ -303,14 +309,13 @@ class RopeSystem:
         def point_rows(end: int) -> np.ndarray:
             """(3, n, 7) coefficients of w . (velocity of the tangent point of ``end`` at fixed
             beta) for w in ``vectors``: w . v + (rel x w) . omega + (w . step) drum_speed."""
-            rows = np.concatenate((vectors, cross(rel[end], vectors),
+            on_block = self._block_weight[end]
+            return np.concatenate((vectors * on_block, cross(rel[end] * on_block, vectors),
                                    (vectors * step[end]).sum(-1)[..., None]), axis=-1)
-            rows[..., :6] *= self.end_on_block[end][:, None]
-            return rows
 
         rows_a, rows_b = point_rows(0), point_rows(1)
         df = rows_a[:2] - rows_b[:2]
-        df[..., 3:6] += cross(m, d) * self.end_on_block[..., None]
+        df[..., 3:6] += cross(m * self._block_weight, d)
         df *= ~self.end_is_point[..., None]
         beta_rate = -np.stack((
             (j_bb[:, None] * df[0] - j_ab[:, None] * df[1]) / det[:, None],
@@ -356,12 +361,11 @@ class RopeSystem:
     def span_wrenches(self, rope: RopeGeometry) -> np.ndarray:
         """(n, 6) force and moment about the reference point that each span, at unit tension,
         puts on the block: a span pulls both its tangent points towards each other."""
-        rel = rope.points - rope.reference_point
+        weight = self._span_weight           # +1 at a block end A, -1 at a block end B, else 0
         u = rope.direction
-        on_a, on_b = self.end_on_block[..., None]
-        force = np.where(on_a, u, 0.0) - np.where(on_b, u, 0.0)
-        moment = np.where(on_a, cross(rel[0], u), 0.0) - np.where(on_b, cross(rel[1], u), 0.0)
-        return np.concatenate((force, moment), axis=1)
+        force = weight * u
+        moment = cross(rope.points - rope.reference_point, force)
+        return np.concatenate((force.sum(0), moment.sum(0)), axis=1)
 
     def wrench_per_tension(self, rope: RopeGeometry, ratios: np.ndarray) -> np.ndarray:
         """(6,) force (N) and moment about the reference point (N m) on the block per newton

@@ -37,13 +37,12 @@ from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError, cr
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.statics import Equilibrium, EquilibriumError, EquilibriumSolver
 
-LENGTH_TOLERANCE = 1e-7         # m, on the rope-length residual after each step: absolute and
+LENGTH_TOLERANCE = 5e-7         # m, on the rope-length residual after each step: absolute and
                                 # re-targeted every step, so it cannot accumulate (the issue asks
                                 # for 1e-6 m over a lift)
 MAX_CONSTRAINT_ITERATIONS = 12
 MAX_VELOCITY_ITERATIONS = 30
-VELOCITY_TOLERANCE = 1e-10      # m/s and rad/s, on the velocity-stage Newton step
-TENSION_TOLERANCE = 1e-9        # relative, on the same step
+VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to velocities
 TWO_PI = 2.0 * math.pi
 
 
@@ -62,11 +61,10 @@ class _Dynamics:
     drum_work: float
     friction_loss: float
     tension: float                  # span-0 tension (N)
-    multipliers: tuple[float, float]    # position-stage multipliers of the last two steps,
-                                        # extrapolated to start the next one
     rope: RopeGeometry
     ratios: np.ndarray
     xi: np.ndarray                  # (v_com, omega, drum_speed)
+    beta_speed: np.ndarray          # (2, n) tangent-angle rates at this instant (rad/s)
     wrench: np.ndarray              # (6,) per newton of span-0 tension
     drum_power: float               # W, at this instant
     friction_power: float
@@ -198,8 +196,9 @@ class Simulator:
             t=0.0, com=com, orientation=orientation, velocity=np.zeros(3),
             momentum=np.zeros(3), drum_angle=0.0, drum_speed=0.0,
             pulley_angles=np.zeros(self.system.pulley_count), drum_work=0.0, friction_loss=0.0,
-            tension=0.0, multipliers=(0.0, 0.0), rope=rope,
+            tension=0.0, rope=rope,
             ratios=np.ones(self.system.span_count), xi=np.zeros(7),
+            beta_speed=np.zeros_like(rope.beta),
             wrench=np.zeros(6), drum_power=0.0, friction_power=0.0)
         self._refresh(dyn)
         self._dyn = dyn
@@ -222,7 +221,6 @@ class Simulator:
         inverse = self._mobility(rotation)
         jac = dyn.rope.jacobian[:6]
         dyn.tension = float(-(jac[:3] @ self.gravity) / (jac @ (inverse @ dyn.wrench)))
-        dyn.multipliers = (dyn.tension, dyn.tension)
         dyn.drum_power = dyn.tension * self.system.drum_power_per_tension(dyn.rope, dyn.ratios,
                                                                           dyn.xi)
         dyn.friction_power = dyn.tension * self.system.friction_power_per_tension(
@@ -300,13 +298,17 @@ class Simulator:
         force_dir = old.wrench[:3] / body.mass
         moment_dir = old.wrench[3:]
         base_velocity = old.velocity + half * self.gravity
-        # Predict the tangent angles forward to start each Newton close to its root.
-        beta_guess = old.rope.beta + h * (old.rope.beta_rate @ old.xi)
+        # Predict the tangent angles forward (second order, from the last two rates) to start
+        # each Newton close to its root.
+        beta_speed = old.rope.beta_rate @ old.xi
+        beta_guess = old.rope.beta + h * (1.5 * beta_speed - 0.5 * old.beta_speed)
         mobility = np.concatenate((force_dir, inverse_old @ moment_dir))
         # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
         slope = half * h * (old.rope.jacobian[:6] @ mobility)
         d_height = half * h * force_dir[2]
-        multiplier = 2.0 * old.multipliers[1] - old.multipliers[0]
+        # The last tension predicts the multiplier best (measured: extrapolations chase the
+        # block's fast swings, which the step barely resolves).
+        multiplier = old.tension
         drum_angle = drum[0] if drum is not None else old.drum_angle + h * old.drum_speed
 
         # Position stage: the multiplier (and, prescribing the height, the drum angle) that
@@ -392,8 +394,7 @@ class Simulator:
             xi = xi + update[:7]
             mu = mu + update[7]
             residual, ratios, wrench, norm = trial_residual, trial_ratios, trial_wrench, trial_norm
-            if np.abs(update[:7]).max() < VELOCITY_TOLERANCE and abs(update[7]) < (
-                    TENSION_TOLERANCE * abs(mu)):
+            if norm < VELOCITY_TOLERANCE:
                 break
         else:
             raise SolverFault("velocity stage did not converge")
@@ -410,8 +411,8 @@ class Simulator:
             pulley_angles=old.pulley_angles + half * (old_speeds + pulley_speeds),
             drum_work=old.drum_work + half * (old.drum_power + drum_power),
             friction_loss=old.friction_loss + half * (old.friction_power + friction_power),
-            tension=float(mu), multipliers=(old.multipliers[1], multiplier), rope=rope, ratios=ratios, xi=xi,
-            wrench=wrench, drum_power=float(drum_power), friction_power=float(friction_power))
+            tension=float(mu), rope=rope, ratios=ratios, xi=xi, beta_speed=beta_speed, wrench=wrench,
+            drum_power=float(drum_power), friction_power=float(friction_power))
 
     def _check_faults(self, dyn: _Dynamics) -> None:
         tensions = dyn.tension * dyn.ratios
@@ -489,9 +490,9 @@ class Simulator:
             momentum=np.zeros(3), drum_angle=eq.drum_angle, drum_speed=0.0,
             pulley_angles=dyn.pulley_angles.copy(), drum_work=dyn.drum_work,
             friction_loss=dyn.friction_loss, tension=eq.tension,
-            multipliers=(eq.tension, eq.tension),
             rope=eq.rope, ratios=eq.ratios,
-            xi=eq.xi, wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
+            xi=eq.xi, beta_speed=np.zeros_like(eq.rope.beta),
+            wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
             friction_power=0.0)
         return self._make_state(static, static_pose=(self.body.centroid(
             eq.com_position, matrix(eq.orientation)), eq.orientation))

@@ -103,13 +103,15 @@ class EquilibriumSolver:
             self._jacobian_mode = height_mode
         fresh = False
         previous_step = np.inf
+        column_scale = np.ones(size)
+        column_scale[6] = self.weight
         for iteration in range(1, MAX_ITERATIONS + 1):
-            # Least squares: a neutral direction (e.g. pitch when the centre of mass is on the
-            # pulley axles) gets no step instead of a singular-matrix failure.
-            step = np.linalg.lstsq(self._jacobian, -residual, rcond=1e-12)[0]
-            scale = np.ones(size)
-            scale[6] = self.weight
-            step_size = float(np.max(np.abs(step / scale)))
+            # Least squares on weight-scaled unknowns: a neutral direction (e.g. pitch when the
+            # centre of mass is on the pulley axles) gets no step rather than one that inverts
+            # numerical noise.
+            scaled = np.linalg.lstsq(self._jacobian * column_scale, -residual, rcond=1e-9)[0]
+            step = scaled * column_scale
+            step_size = float(np.max(np.abs(scaled)))
             y = y + step
             residual, state = self._residual(y, *args, state[4].beta)
             if step_size < POSITION_TOLERANCE and np.max(np.abs(residual)) < FORCE_TOLERANCE:
