@@ -100,6 +100,8 @@ def test_runtime_changes_are_validated_with_a_reason(ros_context):
         assert not result.successful and "load_mass" in result.reason
         (result,) = node.set_parameters([Parameter("publish_rate", value=10.0)])
         assert not result.successful and "read-only" in result.reason.lower()
+        (result,) = node.set_parameters([Parameter("use_sim_time", value=True)])
+        assert not result.successful and "restart" in result.reason
         (result,) = node.set_parameters([Parameter("load_mass", value="heavy")])
         assert not result.successful
         (result,) = node.set_parameters([Parameter("load_mass", value=50000.0)])

@@ -363,8 +363,7 @@ class CraneNode(Node):
 
     def _check_parameters(self, params: list) -> SetParametersResult:
         for param in params:
-            if param.name == "use_sim_time":
-                continue
+            # use_sim_time too is refused: the node chooses its time source at start.
             reason = check_runtime_update(param.name, param.value, self.crane)
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
