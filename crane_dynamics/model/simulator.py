@@ -388,7 +388,8 @@ class Simulator:
                 trial_residual, trial_ratios, trial_wrench = velocity_residual(
                     xi + update[:7], mu + update[7])
                 trial_norm = np.abs(trial_residual * row_scale).max()
-                if trial_norm <= norm or trial_norm < VELOCITY_TOLERANCE:
+                # Near the root rounding, not overshoot, decides which norm is smaller.
+                if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:
                     break
                 update = 0.5 * update
             xi = xi + update[:7]
