@@ -315,3 +315,32 @@ def test_load_change_scales_the_tension(crane):
     assert after / before == pytest.approx(ratio, rel=1e-3)
     with pytest.raises(cd.ConfigError, match="load.mass"):
         sim.set_load_mass(-1.0)
+
+
+def test_equaliser_friction_does_not_chatter(crane):
+    """The equaliser pulley (6) turns at ~mm/s of rope speed, inside the friction smoothing
+    band. In a steady lift its tension step must evolve with the block's swings (seconds), not
+    flip from step to step: successive changes may alternate in sign on at most 10 % of steps
+    (an explicit friction update alternates on nearly every step)."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    states = lift(sim, 30.0, 0.9)[100:]          # after the 2 s drum ramp and its transient
+    step6 = np.array([s.span_tensions[6] / s.span_tensions[5] for s in states])
+    changes = np.diff(step6)
+    alternations = np.count_nonzero(changes[1:] * changes[:-1] < 0.0)
+    assert alternations < 0.1 * len(changes)
+
+
+def test_holding_gives_uniform_tension(crane):
+    """At rest no sheave turns, every friction step is zero, and the spans share one tension."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    state = sim.reset(at_equilibrium=True)
+    assert state.span_tensions.max() / state.span_tensions.min() - 1.0 < 1e-12
+    held = lift(sim, 2.0, 0.0)[-1]
+    assert held.span_tensions.max() / held.span_tensions.min() - 1.0 < 1e-6
+
+
+def test_orientation_stays_a_unit_quaternion(crane):
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    for state in lift(sim, 20.0, 0.9):
+        assert abs(np.linalg.norm(state.hook_orientation) - 1.0) < 1e-14
