@@ -122,6 +122,7 @@ def test_resimulate_reproduces_exactly(recorded: tuple[Path, list]) -> None:
     result = resimulate(path)
     assert result.steps == STEPS and result.states_compared == len(states)
     assert result.max_difference == 0.0 and result.identical, result.report()
+    assert result.same_model_code is True
 
 
 def test_resimulate_detects_a_different_model(recorded: tuple[Path, list]) -> None:

@@ -75,6 +75,21 @@ def resolve_topic(name: str, namespace: str = "", node_name: str = "crane_node")
     return f"{ns}/{name}"
 
 
+def model_source_hash() -> str:
+    """SHA-256 over the model's source files (``crane_dynamics/model/*.py``), so that a
+    re-simulation can tell whether it runs the code that made the recording."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1] / "model"
+    digest = hashlib.sha256()
+    for path in sorted(root.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(b"\0")
+        digest.update(path.read_bytes())
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
 def plain(value: Any) -> Any:
     """A YAML-safe copy of ``value`` (numpy scalars and arrays, tuples, paths -> plain types)."""
     if isinstance(value, Mapping):
@@ -148,6 +163,7 @@ class RunRecorder:
         from crane_dynamics import __version__
 
         self.version = str(__version__)
+        self._model_hash = model_source_hash()
         self._writer = McapRos2Writer(path, compression=compression,
                                       max_chunk_interval=max_chunk_interval,
                                       custom_data={"crane_dynamics_version": self.version})
@@ -405,6 +421,7 @@ class RunRecorder:
         data = {
             "format_version": FORMAT_VERSION,
             "package_version": self.version,
+            "model_source_sha256": self._model_hash,
             "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "crane_name": crane.name,
             "crane_config": self._config_text,

@@ -39,6 +39,7 @@ class ResimResult:
     worst_field: str = ""
     worst_time: float = float("nan")
     recorded_version: str = ""
+    same_model_code: bool | None = None   # None: the file does not say
     complete_file: bool = True
 
     @property
@@ -48,6 +49,11 @@ class ResimResult:
     def report(self) -> str:
         lines = [f"{self.path}: {self.steps} model steps, {self.states_compared} recorded states "
                  f"compared (recorded with crane_dynamics {self.recorded_version or '?'})"]
+        if self.same_model_code is False:
+            lines.append("  the model's source differs from the one that recorded the file: "
+                         "differences are expected")
+        elif self.same_model_code:
+            lines.append("  the model's source is the one that recorded the file")
         if not self.complete_file:
             lines.append("  the file was not finished (cut short); compared what it holds")
         if self.faults:
@@ -100,6 +106,10 @@ def resimulate(path: str | Path, *, progress: bool = False,
             raise RecordingError(path, "does not record the model step (dt)")
         dt = float(meta["dt"])
         result.recorded_version = meta.get("package_version", "")
+        if meta.get("model_source_sha256"):
+            from crane_dynamics.recording.recorder import model_source_hash
+
+            result.same_model_code = meta["model_source_sha256"] == model_source_hash()
         crane = crane_from_dict(yaml.safe_load(meta["crane_config"]),
                                 source=f"{path}:crane.yaml")
         if meta.get("load_mass") and float(meta["load_mass"]) != crane.load.mass:
