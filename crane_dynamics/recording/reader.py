@@ -46,7 +46,8 @@ from crane_dynamics.recording.state_codec import StateLayout
 
 @dataclass
 class TopicStats:
-    """A channel of the file: type, QoS, message count and log-time span (ns)."""
+    """A channel of the file: type, QoS, message count; for a scanned (unfinished) file also
+    its log-time span (ns), which a finished file's summary does not give per channel."""
 
     name: str
     type_name: str
@@ -101,18 +102,15 @@ class RawMessage:
 
 
 class _CountingFile:
-    """A read-only file wrapper that counts bytes (for progress)."""
+    """A read-only file wrapper that counts the bytes read (how far a scan got)."""
 
-    def __init__(self, raw: Any, on_read: Callable[[int], None] | None):
+    def __init__(self, raw: Any):
         self._raw = raw
-        self._on_read = on_read
         self.count = 0
 
     def read(self, size: int = -1) -> bytes:
         data = self._raw.read(size)
         self.count += len(data)
-        if self._on_read is not None and data:
-            self._on_read(len(data))
         return data  # type: ignore[no-any-return]
 
     def readable(self) -> bool:
@@ -227,7 +225,7 @@ def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
         raise RecordingError(path, f"cannot be read ({exc.strerror or exc})") from None
     by_channel: dict[int, TopicStats] = {}
     try:
-        stream = _CountingFile(raw, None)
+        stream = _CountingFile(raw)
         reader = StreamReader(stream, validate_crcs=True)  # type: ignore[arg-type]
         records = reader.records
         first = True
