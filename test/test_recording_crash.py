@@ -31,6 +31,7 @@ class Child:
                                      env=env)
         self.lines: "queue.Queue[str | None]" = queue.Queue()
         self.written = 0
+        self.history: list[tuple[float, int]] = []   # (monotonic time, messages written)
         self.finished: int | None = None
         self.first_line_at: float | None = None
         threading.Thread(target=self._pump, daemon=True).start()
@@ -42,13 +43,14 @@ class Child:
         self.lines.put(None)
 
     def _take(self, line: str) -> None:
-        word, _, number = line.partition(" ")
+        word, *values = line.split()
         if word == "wrote":
-            self.written = int(number)
+            self.written = int(values[0])
+            self.history.append((float(values[1]), self.written))
             if self.first_line_at is None:
                 self.first_line_at = time.monotonic()
         elif word == "finished":
-            self.finished = int(number)
+            self.finished = int(values[0])
 
     def run_for(self, seconds: float) -> float:
         """Consume progress until ``seconds`` after the first state; returns that duration."""
@@ -83,19 +85,23 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
     out = tmp_path / "killed.mcap"
     child = Child(out)
     elapsed = child.run_for(3.5)
+    killed_at = time.monotonic()
     child.proc.send_signal(signal.SIGKILL)
     assert child.proc.wait(timeout=DEADLINE_S) == -signal.SIGKILL
     child.drain()
     written = child.written
-    rate = written / elapsed                 # messages per second of wall time
     scan = scan_file(out)
     assert not scan.complete                 # no footer: the process died
     in_file = sum(t.count for t in scan.topics.values())
     assert 0 < in_file <= written
-    # Chunks close every second of wall time: at most ~1 s of messages (plus the state being
-    # written and scheduling jitter, 25 %) is lost.
-    assert written - in_file <= 1.25 * rate, (written, in_file, rate)
-    print(f"written {written}, in file {in_file}, lost {written - in_file} at {rate:.0f} msg/s")
+    # Chunks close every second of wall time: everything written more than ~1 s before the
+    # kill is in the file (1.1 s: one more 20 ms period, and the kill's own latency).
+    safe = max((n for t, n in child.history if t <= killed_at - 1.1), default=0)
+    assert safe > 0 and in_file >= safe, (safe, in_file, written)
+    # ...and the file is not trivially complete either: the last second is what may be lost.
+    recent = written - safe
+    print(f"written {written}, in file {in_file}, lost {written - in_file}; "
+          f"{recent} written in the last 1.1 s")
     # The complete chunks decode into a contiguous run from t = 0.
     run = load_run(out)
     assert len(run) > 0 and run.t[0] == 0.0

@@ -1,7 +1,8 @@
 """A recording process for the crash tests: records the example crane at 50 Hz of wall time.
 
 Usage: recording_child.py OUT.mcap [max_seconds]. After every recorded state it prints
-``wrote <messages written so far>`` (flushed), so the test knows what the file should hold.
+``wrote <messages written so far> <time.monotonic()>`` (flushed), so the test knows what the
+file should hold and when each count was reached (the monotonic clock is system-wide).
 SIGINT/SIGTERM stop it cleanly (StopRequest); SIGKILL leaves the file unfinished.
 """
 
@@ -36,7 +37,7 @@ def main() -> int:
             state = sim.step(0.3, PERIOD)
             k += 1
             rec.record_state(state)
-            print(f"wrote {rec.message_count}", flush=True)
+            print(f"wrote {rec.message_count} {time.monotonic():.6f}", flush=True)
             # Pace to real time (the node's timer does this in a real run).
             stop.wait(max(0.0, start + k * PERIOD - time.monotonic()))
     print(f"finished {rec.message_count}", flush=True)
