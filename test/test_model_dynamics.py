@@ -177,8 +177,9 @@ def test_small_swing_period_is_the_pendulum_period():
     sim = cd.Simulator(crane, track_equilibrium=False)
     rest = sim.equilibrium(drum_speed=0.0)
     sim.reset(hook_position=rest.hook_position + np.array([0.1, 0.0, 0.0]))
-    # Re-centre: the reset fixed a slightly longer rope; swing about the new equilibrium.
-    centre = sim.equilibrium(drum_speed=0.0).hook_position
+    # Drum entry and dead end are symmetric in x about the pulley: the swing is centred on the
+    # rest x (the reset's slightly longer rope moves the rest point only in z).
+    centre = rest.hook_position
     states = lift(sim, 40.0, 0.0, dt=0.01)
     t = np.array([s.t for s in states])
     x = np.array([s.hook_position[0] for s in states]) - centre[0]

@@ -188,6 +188,7 @@ class Simulator:
         self.system.set_reference(rope.beta, free_length)
         orientation = np.array([0.0, 0.0, 0.0, 1.0])
         self._static = None
+        self.statics.forget()
         if at_equilibrium:
             eq = self._solve_static(com, orientation, 0.0, rope.beta, drum_speed=0.0)
             com, orientation = eq.com_position, eq.orientation
@@ -400,6 +401,9 @@ class Simulator:
         else:
             raise SolverFault("velocity stage did not converge")
         new_momentum = momentum + half * mu * wrench[3:]
+        if hoist is None:
+            # Driven by the drum, its speed is the command exactly, not Newton's rounding of it.
+            xi[6] = drum[1]
         drum_speed = xi[6]
 
         pulley_speeds = rope.pulley_speed_rate @ xi

@@ -19,8 +19,10 @@ from crane_dynamics.model.body import RigidBody, matrix, rotate
 from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError
 
 FORCE_TOLERANCE = 1e-9          # relative to the weight
+STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
 POSITION_TOLERANCE = 1e-10      # m and rad, on the Newton step
 MAX_ITERATIONS = 40
+MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
 
 
 class EquilibriumError(RuntimeError):
@@ -82,6 +84,10 @@ class EquilibriumSolver:
         state = (position, orientation, tension, angle, rope, ratios, xi)
         return np.concatenate(residual), state
 
+    def forget(self) -> None:
+        """Drop the cached Jacobian (after a reset or any jump of the pose)."""
+        self._jacobian = None
+
     def solve(self, com_position: np.ndarray, orientation: np.ndarray, tension: float,
               drum_angle: float, beta: np.ndarray, *, hook_height: float | None = None,
               drum_speed: float = 0.0, hoist_speed: float = 0.0) -> Equilibrium:
@@ -109,12 +115,24 @@ class EquilibriumSolver:
             # Least squares on weight-scaled unknowns: a neutral direction (e.g. pitch when the
             # centre of mass is on the pulley axles) gets no step rather than one that inverts
             # numerical noise.
-            scaled = np.linalg.lstsq(self._jacobian * column_scale, -residual, rcond=1e-9)[0]
+            scaled = np.linalg.lstsq(self._jacobian * column_scale, -residual, rcond=1e-5)[0]
+            largest = float(np.max(np.abs(scaled[:6])))
+            if largest > MAX_POSE_STEP:
+                if not fresh:
+                    # A big step from a chord Jacobian taken elsewhere: rebuild it here first.
+                    self._jacobian = self._finite_difference(y, args, state[4].beta, residual)
+                    fresh = True
+                    continue
+                scaled *= MAX_POSE_STEP / largest
             step = scaled * column_scale
             step_size = float(np.max(np.abs(scaled)))
             y = y + step
             residual, state = self._residual(y, *args, state[4].beta)
-            if step_size < POSITION_TOLERANCE and np.max(np.abs(residual)) < FORCE_TOLERANCE:
+            worst = np.max(np.abs(residual))
+            # Converged; or stalled at a least-squares point whose small remainder lies along a
+            # (near-)neutral direction that no step can remove.
+            if step_size < POSITION_TOLERANCE and (worst < FORCE_TOLERANCE or (
+                    worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * POSITION_TOLERANCE)):
                 position, orientation_q, tension_out, angle, rope, ratios, xi = state
                 return Equilibrium(position, orientation_q, float(tension_out), float(angle),
                                    rope, ratios, xi, iteration)
