@@ -42,6 +42,8 @@ def default_scenario() -> Path:
 def _simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, crane_override=args.config)
     crane = load_crane(scenario.crane_path)
+    if args.csv is None:
+        args.csv = str(Path("out") / f"{scenario.name}.csv")
     builder = SummaryBuilder()
     steps = int(round(scenario.profile.duration / scenario.step))
     print(f"simulating {scenario.name} on {crane.name}: {scenario.profile.duration:.1f} s in "
@@ -102,7 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("scenario", nargs="?", default=str(default_scenario()),
                           help="scenario YAML (default: the paper's lift)")
     simulate.add_argument("--config", metavar="FILE", help="run on this crane file instead")
-    simulate.add_argument("--csv", metavar="FILE", help="write one row per output step")
+    simulate.add_argument("--csv", metavar="FILE",
+                          help="the state table, one row per output step (default: "
+                               "out/<scenario name>.csv; '' for none)")
     simulate.add_argument("--out", metavar="RUN.mcap", help="record the run as MCAP")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=_simulate)
