@@ -20,7 +20,7 @@ from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError
 
 FORCE_TOLERANCE = 1e-9          # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
-POSITION_TOLERANCE = 1e-10      # m and rad, on the Newton step
+POSITION_TOLERANCE = 1e-9       # m and rad, on the Newton step
 MAX_ITERATIONS = 40
 MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
 
@@ -127,7 +127,11 @@ class EquilibriumSolver:
             step = scaled * column_scale
             step_size = float(np.max(np.abs(scaled)))
             y = y + step
+            previous_residual = residual
             residual, state = self._residual(y, *args, state[4].beta)
+            # Broyden's update keeps the reused Jacobian current along the path.
+            change = residual - previous_residual - self._jacobian @ step
+            self._jacobian += np.outer(change, scaled / column_scale) / (scaled @ scaled)
             worst = np.max(np.abs(residual))
             # Converged; or stalled at a least-squares point whose small remainder lies along a
             # (near-)neutral direction that no step can remove.
