@@ -76,12 +76,30 @@ def _trimmer(type_name: str) -> Any:
     return true_length
 
 
+_JOINT_STATE_ENDS: dict[tuple[Any, ...], int] = {}
+
+
+def _joint_state_key(msg: Any) -> tuple[Any, ...] | None:
+    """What a JointState's CDR length depends on: its strings and the array lengths."""
+    if type(msg).__name__ != "JointState" or type(msg).__module__.split(".")[0] != "sensor_msgs":
+        return None
+    return (msg.header.frame_id, tuple(msg.name), len(msg.position), len(msg.velocity),
+            len(msg.effort))
+
+
 def serialize(msg: Any) -> bytes:
     """CDR bytes of an rclpy message (``rclpy.serialization``), without a garbage tail."""
     data: bytes = serialize_message(msg)
     trim = _trimmer(type_name_of(msg))
     if trim is not None:
-        end = trim(data)
+        # The true length depends only on the strings and sequence lengths; for JointState
+        # (the node's type with a string sequence) it is cached per shape.
+        key = _joint_state_key(msg)
+        end = _JOINT_STATE_ENDS.get(key) if key is not None else None
+        if end is None:
+            end = trim(data)
+            if key is not None and len(_JOINT_STATE_ENDS) < 1024:
+                _JOINT_STATE_ENDS[key] = end
         if end < len(data):
             data = data[:end]
     return data

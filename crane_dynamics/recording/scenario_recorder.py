@@ -6,6 +6,9 @@
 every later one as the applied input of that model step (drum speed, or prescribed height and
 hoist speed) and, if it is an output step, its state. The equilibrium is tracked only at output
 steps (as ``run_scenario`` does), which the file records, so re-simulation does the same.
+
+Markers (for Foxglove/RViz) are recorded every ``marker_period`` s of simulation time (default
+0.5 s): they are the costliest message to build and add nothing to the analysis.
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ _DRIVES = {"drum_speed": "drum_speed", "hoist_speed": "hoist_height"}
 class ScenarioRecorder:
     """A RunRecorder fed with scenario step records (see the module docstring)."""
 
-    def __init__(self, path: str | Path, scenario: Any, crane: Any):
+    def __init__(self, path: str | Path, scenario: Any, crane: Any,
+                 marker_period: float = 0.5):
         self.scenario = scenario
         self.step = float(scenario.step)
         run_info = {
@@ -40,7 +44,8 @@ class ScenarioRecorder:
         config_text = Path(scenario.crane_path).read_text(encoding="utf-8")
         self.recorder = RunRecorder(path, crane, config_text, run_info,
                                     drive=_DRIVES[scenario.mode], dt=self.step,
-                                    simulator={"track_equilibrium": "recorded_states"})
+                                    simulator={"track_equilibrium": "recorded_states"},
+                                    marker_period_ns=int(round(marker_period * 1e9)))
         self._steps = -1
 
     @property
@@ -75,6 +80,7 @@ class ScenarioRecorder:
         self.finish()
 
 
-def open_scenario_recorder(path: str | Path, scenario: Any, crane: Any) -> ScenarioRecorder:
+def open_scenario_recorder(path: str | Path, scenario: Any, crane: Any,
+                           marker_period: float = 0.5) -> ScenarioRecorder:
     """The recorder ``crane-dynamics simulate --out`` uses (a context manager)."""
-    return ScenarioRecorder(path, scenario, crane)
+    return ScenarioRecorder(path, scenario, crane, marker_period)
