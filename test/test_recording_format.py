@@ -279,3 +279,27 @@ def test_definitions_of_every_node_type_resolve() -> None:
         text = full_definition(name)
         top, deps = parse_full_definition(text)
         assert top and all(body for body in deps.values())
+
+
+def test_joint_state_bytes_are_exact_for_every_shape() -> None:
+    """rmw's serialize leaves a tail after JointState; ros.serialize cuts it (cached per shape),
+    so rosbags' strict reader accepts every shape and the values survive."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from crane_dynamics.recording.ros import serialize
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    shapes = [(["drum"], 0, 1), (["drum"], 1, 1), (["drum", "pulley_6"], 2, 2),
+              ([f"pulley_{i}" for i in range(12)], 12, 12), (["a", "bb", "ccc"], 3, 0)]
+    for round_ in range(2):                       # the second round uses the cached lengths
+        for names, n_pos, n_vel in shapes:
+            msg = JointState(name=names, position=[0.5 + round_] * n_pos,
+                             velocity=[-1.5] * n_vel, effort=[])
+            msg.header.frame_id = "f" * (len(names) + round_ * 3)
+            data = serialize(msg)
+            assert len(serialize_message(msg)) >= len(data)
+            decoded = store.deserialize_cdr(data, "sensor_msgs/msg/JointState")
+            assert list(decoded.name) == names
+            assert decoded.header.frame_id == msg.header.frame_id
+            assert list(decoded.position) == list(msg.position)
+            assert list(decoded.velocity) == list(msg.velocity)
