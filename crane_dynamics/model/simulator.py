@@ -65,6 +65,7 @@ class _Dynamics:
     ratios: np.ndarray
     xi: np.ndarray                  # (v_com, omega, drum_speed)
     beta_speed: np.ndarray          # (2, n) tangent-angle rates at this instant (rad/s)
+    curvature: float                # last step's rope-length residual beyond its linearisation
     wrench: np.ndarray              # (6,) per newton of span-0 tension
     drum_power: float               # W, at this instant
     friction_power: float
@@ -199,7 +200,7 @@ class Simulator:
             pulley_angles=np.zeros(self.system.pulley_count), drum_work=0.0, friction_loss=0.0,
             tension=0.0, rope=rope,
             ratios=np.ones(self.system.span_count), xi=np.zeros(7),
-            beta_speed=np.zeros_like(rope.beta),
+            beta_speed=np.zeros_like(rope.beta), curvature=0.0,
             wrench=np.zeros(6), drum_power=0.0, friction_power=0.0)
         self._refresh(dyn)
         self._dyn = dyn
@@ -307,10 +308,27 @@ class Simulator:
         # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
         slope = half * h * (old.rope.jacobian[:6] @ mobility)
         d_height = half * h * force_dir[2]
-        # The last tension predicts the multiplier best (measured: extrapolations chase the
-        # block's fast swings, which the step barely resolves).
-        multiplier = old.tension
-        drum_angle = drum[0] if drum is not None else old.drum_angle + h * old.drum_speed
+        # Predict the multiplier from the rope length linearised about the old pose, plus last
+        # step's remainder (the length's curvature, which changes slowly): this follows the
+        # block's fast swings, which plain extrapolation of the tension chases.
+        jac_old = old.rope.jacobian
+        free_drift = jac_old[:6] @ np.concatenate((h * base_velocity,
+                                                   h * (inverse_old @ old.momentum)))
+
+        def linear_residual(multiplier_: float, drum_angle_: float) -> float:
+            return (old.rope.residual + free_drift + slope * multiplier_
+                    + jac_old[6] * (drum_angle_ - old.drum_angle))
+
+        if hoist is None:
+            drum_angle = drum[0]
+            multiplier = -(linear_residual(0.0, drum_angle) + old.curvature) / slope
+        else:
+            spin = rotate(old.orientation, h * (inverse_old @ old.momentum))
+            free_height = old.com[2] + h * base_velocity[2] - (matrix(spin)
+                                                                @ body.centre_of_mass)[2]
+            multiplier = (hoist[0] - free_height) / d_height
+            drum_angle = old.drum_angle - (linear_residual(multiplier, old.drum_angle)
+                                           + old.curvature) / jac_old[6]
 
         # Position stage: the multiplier (and, prescribing the height, the drum angle) that
         # puts the rope length back to its reference at the new pose.
@@ -337,6 +355,7 @@ class Simulator:
         else:
             raise SolverFault(f"rope-length constraint did not converge (residual "
                               f"{rope.residual:.3g} m)")
+        curvature = rope.residual - linear_residual(multiplier, drum_angle)
         system.add_rates(rope, com)
 
         # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
@@ -416,8 +435,9 @@ class Simulator:
             pulley_angles=old.pulley_angles + half * (old_speeds + pulley_speeds),
             drum_work=old.drum_work + half * (old.drum_power + drum_power),
             friction_loss=old.friction_loss + half * (old.friction_power + friction_power),
-            tension=float(mu), rope=rope, ratios=ratios, xi=xi, beta_speed=beta_speed, wrench=wrench,
-            drum_power=float(drum_power), friction_power=float(friction_power))
+            tension=float(mu), rope=rope, ratios=ratios, xi=xi, beta_speed=beta_speed,
+            curvature=float(curvature), wrench=wrench, drum_power=float(drum_power),
+            friction_power=float(friction_power))
 
     def _check_faults(self, dyn: _Dynamics) -> None:
         tensions = dyn.tension * dyn.ratios
@@ -496,7 +516,7 @@ class Simulator:
             pulley_angles=dyn.pulley_angles.copy(), drum_work=dyn.drum_work,
             friction_loss=dyn.friction_loss, tension=eq.tension,
             rope=eq.rope, ratios=eq.ratios,
-            xi=eq.xi, beta_speed=np.zeros_like(eq.rope.beta),
+            xi=eq.xi, beta_speed=np.zeros_like(eq.rope.beta), curvature=0.0,
             wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
             friction_power=0.0)
         return self._make_state(static, static_pose=(self.body.centroid(
