@@ -88,7 +88,6 @@ def resimulate(path: str | Path, *, progress: bool = False,
                    desc=f"resimulating {path.name}", leave=False, mininterval=0.5)
     sim: Any = None
     meta: dict[str, str] = {}
-    topics: dict[str, str] = {}
     layout: StateLayout | None = None
     drive = "drum_speed"
     dt = 0.0
@@ -96,11 +95,10 @@ def resimulate(path: str | Path, *, progress: bool = False,
     worst = -1.0
 
     def setup() -> None:
-        nonlocal sim, meta, topics, drive, dt, state
+        nonlocal sim, meta, drive, dt, per_output
         meta = scan.last_metadata(METADATA_NAME)
         if not meta.get("crane_config"):
             raise RecordingError(path, "has no embedded crane config: not a crane_dynamics run")
-        topics = yaml.safe_load(meta.get("topics", "")) or {}
         drive = meta.get("drive", "drum_speed")
         if not meta.get("dt"):
             raise RecordingError(path, "does not record the model step (dt)")
@@ -117,7 +115,6 @@ def resimulate(path: str | Path, *, progress: bool = False,
         options = yaml.safe_load(meta.get("simulator", "")) or {}
         factory = simulator_factory or Simulator
         kwargs = {}
-        nonlocal per_output
         if options.get("track_equilibrium") == "recorded_states":
             per_output = True
             kwargs["track_equilibrium"] = True
@@ -150,9 +147,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
         result.steps += 1
 
     try:
+        setup()
         for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
-            if sim is None:
-                setup()
             role = roles[msg.topic]
             decoded = decode(msg.data, msg.type_name)
             if pending:
@@ -192,8 +188,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
     finally:
         if bar is not None:
             bar.close()
-    if sim is None:
-        raise RecordingError(path, "holds no messages")
+    if result.steps == 0 and result.states_compared == 0:
+        raise RecordingError(path, "holds no recorded inputs or states")
     result.max_difference = max(result.per_field.values(), default=0.0)
     result.complete_file = scan.complete
     return result
