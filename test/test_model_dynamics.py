@@ -10,7 +10,8 @@ import pytest
 
 import crane_dynamics as cd
 from crane_dynamics.model import rope as rope_module
-from crane_dynamics.model.config import Pulley, crane_from_dict, load_crane
+from crane_dynamics.model.config import crane_from_dict, load_crane
+from crane_dynamics.model.simulator import LENGTH_TOLERANCE
 
 G = 9.80665
 
@@ -250,7 +251,7 @@ def test_hoist_height_drive_follows_the_prescription(crane):
     for k in range(1, 401):
         height = start + profile.distance(k * dt)
         state = sim.step_hoist(height, dt, hoist_speed=profile.speed(k * dt))
-        assert abs(state.hook_position[2] - height) < 1e-7
+        assert abs(state.hook_position[2] - height) <= LENGTH_TOLERANCE
         drum_speeds.append(state.drum_speed)
     expected = speed * 12 / (2 * crane.drum.pitch_radius)
     # Averaged over the last 10 s, which the block's fast swings (0.3 s) average out of.
