@@ -110,3 +110,38 @@ def test_replay_rejects_unknown_topic(ros_context, run_file: Path) -> None:
             replay(run_file, player, topics=["/no_such_topic"])
     finally:
         player.destroy_node()
+
+
+def test_replay_publishes_clock(ros_context, run_file: Path) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from crane_dynamics.node.messages import CLOCK_QOS, stamp_to_ns
+
+    listener = Node("clock_listener", context=ros_context)
+    player = Node("clock_player", context=ros_context)
+    ticks: list[int] = []
+    listener.create_subscription(Clock, "/clock", lambda m: ticks.append(stamp_to_ns(m.clock)),
+                                 CLOCK_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(listener)
+
+    def sleep(seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
+
+    try:
+        stats = replay(run_file, player, rate=2.0, topics=["/hook_pose"], clock_rate=10.0,
+                       delay=0.5, sleep=sleep)
+        sleep(0.3)
+    finally:
+        executor.shutdown()
+        listener.destroy_node()
+        player.destroy_node()
+    run = load_run(run_file)
+    # 1.2 s of log time at 10 Hz: ticks at 0, 0.1, ..., 1.2 s (13), in order, on the log times.
+    assert stats.clock_ticks == 13
+    assert ticks == sorted(ticks) and len(ticks) >= 12   # CLOCK_QOS keeps only the newest
+    assert set(ticks) <= set(run.stamp_ns.tolist())

@@ -48,7 +48,7 @@ def analyze(path: str | Path, out_dir: str | Path, *, pulley: str | None = None,
         report.files.append(run.to_csv(out / "states.csv"))
         if on_file is not None:
             on_file(report.files[-1])
-    head = [f"{run.path}: {len(run)} states over {run.t[-1] - run.t[0]:.1f} s"
+    head = [f"{run.path}: {len(run)} states over {run.time[-1]:.1f} s"
             + ("" if run.complete else " (file not finished: read up to its last chunk)"),
             f"equaliser pulley: {eq}"]
     report.lines = head + summary_lines(run)

@@ -27,6 +27,9 @@ def add_commands(subparsers: Any) -> None:
                         help="skip the first S seconds")
     replay.add_argument("--delay", type=float, default=0.0, metavar="S",
                         help="wait S seconds after creating the publishers (discovery)")
+    replay.add_argument("--clock", type=float, default=0.0, metavar="HZ",
+                        help="also publish /clock (the recorded time) at up to HZ, for nodes "
+                             "with use_sim_time (like ros2 bag play --clock)")
     replay.add_argument("--node-name", default="crane_replay", help="the replay node's name")
     replay.set_defaults(func=_replay)
 
@@ -76,7 +79,8 @@ def _replay(args: argparse.Namespace) -> int:
                       file=sys.stderr)
                 stats = replay(args.file, node, rate=args.rate, loop=args.loop,
                                topics=args.topics, start_offset=args.start_offset,
-                               delay=args.delay, should_stop=lambda: stop.requested,
+                               delay=args.delay, clock_rate=args.clock,
+                               should_stop=lambda: stop.requested,
                                sleep=stop.wait)
             finally:
                 node.destroy_node()

@@ -115,7 +115,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
         if pid not in run.pulley_ids:
             raise RecordingError(run.path, f"has no pulley {pid!r} (pulleys: "
                                  f"{', '.join(run.pulley_ids)})")
-    t = run.t
+    t = run.time
     lift = run.hoist_height
     written: list[Path] = []
 

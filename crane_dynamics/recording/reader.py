@@ -14,7 +14,8 @@ the analysis API needs neither rclpy nor a ROS installation.
 into numpy arrays by field, e.g.::
 
     run = load_run("run.mcap")
-    run.t                   # (n,) simulation time, s
+    run.t                   # (n,) the model's time, s (restarts at a reset)
+    run.time                # (n,) s since the first state, from the log times (monotonic)
     run.hook_position       # (n, 3)
     run.static_position     # (n, 3)
     run.span_tensions       # (n, n_spans), columns in run.span_names order
@@ -322,6 +323,14 @@ class Run:
     @property
     def complete(self) -> bool:
         return self.scan.complete
+
+    @property
+    def time(self) -> np.ndarray:
+        """Seconds since the first recorded state, from the log times: monotonic even when the
+        node was reset (``t``, the model's time, starts again at 0 on a reset)."""
+        if self.stamp_ns.size == 0:
+            return np.zeros(0)
+        return (self.stamp_ns - self.stamp_ns[0]) * 1e-9
 
     def column(self, name: str, key: str) -> np.ndarray:
         """One span's, pulley's or drum end's column of a per-span/pulley/end field."""

@@ -3,7 +3,9 @@
 The CDR bytes are published as recorded (rclpy ``Publisher.publish(bytes)``), with the QoS the
 file says the topic was offered with, in log-time order. Options: a rate factor, looping, a
 topic filter and a start offset (seconds from the first message). Works without rosbag2; a file
-cut short is replayed up to its last complete chunk.
+cut short is replayed up to its last complete chunk. With ``clock_rate`` it also publishes
+``/clock`` (the recorded log time, at most that often), like ``ros2 bag play --clock``, so that
+nodes with ``use_sim_time`` follow the replay.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ class ReplayStats:
     wall_s: float = 0.0
     log_span_s: float = 0.0
     stopped: bool = False
+    clock_ticks: int = 0
 
     @property
     def total(self) -> int:
@@ -57,13 +60,15 @@ def _ordered(path: Path, complete: bool, topics: set[str] | None,
 
 def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False,
            topics: Iterable[str] | None = None, start_offset: float = 0.0,
-           delay: float = 0.0, should_stop: Callable[[], bool] | None = None,
+           delay: float = 0.0, clock_rate: float = 0.0,
+           should_stop: Callable[[], bool] | None = None,
            sleep: Callable[[float], Any] | None = None) -> ReplayStats:
     """Republish ``path`` on ``node`` (an rclpy Node); returns when done or stopped.
 
     ``rate`` scales time (2.0 = twice as fast); ``start_offset`` skips that many seconds from
     the first message; ``delay`` waits after creating the publishers (for discovery);
-    ``should_stop()`` is polled between messages; ``sleep(seconds)`` waits (interruptibly,
+    ``clock_rate`` (Hz of log time, 0: off) publishes ``/clock`` with the playback's log time
+    (unless ``/clock`` itself is replayed); ``should_stop()`` is polled between messages; ``sleep(seconds)`` waits (interruptibly,
     e.g. ``stop.wait``; default ``time.sleep``).
     """
     from crane_dynamics.recording.ros import message_class, qos_to_rclpy
@@ -97,9 +102,19 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
             raise RecordingError(path, str(exc)) from None
         qos = qos_to_rclpy(info.qos[0] if info.qos else Qos())
         publishers[name] = node.create_publisher(cls, name, qos)
+    clock_pub = None
+    clock_every_ns = 0
+    if clock_rate > 0.0 and "/clock" not in publishers:
+        from rosgraph_msgs.msg import Clock
+
+        from crane_dynamics.node.messages import CLOCK_QOS, stamp_from_ns
+
+        clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        clock_every_ns = int(1e9 / clock_rate)
     if delay > 0.0:
         wait(delay)
     stats = ReplayStats(published={name: 0 for name in publishers})
+    last_clock: int | None = None
     begin = time.monotonic()
     while not stop():
         first_log: int | None = None
@@ -119,6 +134,11 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
                 wait(min(remaining, 0.1))
             if stats.stopped:
                 break
+            if clock_pub is not None and (last_clock is None or msg.log_time_ns < last_clock
+                                          or msg.log_time_ns - last_clock >= clock_every_ns):
+                clock_pub.publish(Clock(clock=stamp_from_ns(msg.log_time_ns)))
+                last_clock = msg.log_time_ns
+                stats.clock_ticks += 1
             publishers[msg.topic].publish(msg.data)
             stats.published[msg.topic] += 1
             last_log = msg.log_time_ns
