@@ -6,6 +6,7 @@ Messages here are built by hand (no model), so these tests pin the file format a
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import pytest
@@ -25,7 +26,7 @@ from crane_dynamics.recording.reader import iter_messages, scan_file
 from crane_dynamics.recording.ros import RosWriter
 from crane_dynamics.recording.writer import McapRos2Writer
 
-SHARE = Path(__file__).resolve().parents[1] / ".venv" / "share"
+SHARE = Path(sys.prefix) / "share"   # where the venv installs the message packages
 
 
 def _pose(i: int) -> PoseStamped:
