@@ -82,12 +82,16 @@ def model_source_hash() -> str:
 
     root = Path(__file__).resolve().parents[1] / "model"
     digest = hashlib.sha256()
-    for path in sorted(root.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(b"\0")
-        digest.update(path.read_bytes())
-        digest.update(b"\0")
-    return digest.hexdigest()
+    try:
+        sources = sorted(root.glob("*.py"))
+        for path in sources:
+            digest.update(path.name.encode())
+            digest.update(b"\0")
+            digest.update(path.read_bytes())
+            digest.update(b"\0")
+    except OSError:
+        return ""  # sources not readable (e.g. a zipped install): unknown
+    return digest.hexdigest() if sources else ""
 
 
 def plain(value: Any) -> Any:
