@@ -51,14 +51,14 @@ def main() -> None:
         sim = cd.Simulator(crane, track_equilibrium=False)
         z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
         profile = scenario.profile
-        run(f"dynamic, prescribed hoist height", lambda k, s=sim, d=dt: s.step_hoist(
+        run("dynamic, prescribed hoist height", lambda k, s=sim, d=dt: s.step_hoist(
             z0 + profile.distance((k + 1) * d), d, hoist_speed=profile.speed((k + 1) * d)),
             int(duration / dt), dt)
     drum_rate = 12 / (2 * crane.drum.pitch_radius)   # rad of drum per metre of lift
     for dt in (scenario.step, 0.02):
         sim = cd.Simulator(crane, track_equilibrium=False)
         sim.reset(hook_position=scenario.hook_position)
-        run(f"dynamic, drum speed", lambda k, s=sim, d=dt: s.step(
+        run("dynamic, drum speed", lambda k, s=sim, d=dt: s.step(
             drum_rate * profile.speed((k + 1) * d), d), int(duration / dt), dt)
     sim = cd.Simulator(crane, track_equilibrium=False)
     z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]

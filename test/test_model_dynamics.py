@@ -317,6 +317,10 @@ def test_load_change_scales_the_tension(crane):
     assert after / before == pytest.approx(ratio, rel=1e-3)
     with pytest.raises(cd.ConfigError, match="load.mass"):
         sim.set_load_mass(-1.0)
+    # A load change keeps drum limits set at run time.
+    sim.set_drum_limits(max_speed=0.3)
+    sim.set_load_mass(60000.0)
+    assert sim.max_drum_speed == 0.3
 
 
 def test_equaliser_friction_does_not_chatter(crane):

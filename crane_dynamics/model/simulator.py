@@ -23,7 +23,6 @@ Faults (slack rope, two-blocking, drum limits, solver failure) raise a
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -96,17 +95,17 @@ class Simulator:
         previous = getattr(self, "system", None)
         self.crane = crane
         self.body = RigidBody.from_crane(crane)
+        self.system = RopeSystem(crane)
         if previous is None:
-            self.system = RopeSystem(crane)
+            self.max_drum_speed = crane.drum.max_speed
+            self.max_drum_acceleration = crane.drum.max_acceleration
         else:
-            # Same reeving: keep the rope's reference (its length and drum entry angles).
-            self.system = RopeSystem(crane)
+            # Same reeving (a load change): keep the rope's reference, its length and drum
+            # entry angles, and any drum limits set since.
             self.system.set_reference(previous.beta_reference, previous.length_reference)
         self.gravity = np.array([0.0, 0.0, -crane.gravity])
         self.statics = EquilibriumSolver(self.system, self.body, crane.gravity, crane.efficiency,
                                          crane.friction_smoothing_speed)
-        self.max_drum_speed = crane.drum.max_speed
-        self.max_drum_acceleration = crane.drum.max_acceleration
 
     @property
     def span_names(self) -> tuple[str, ...]:
