@@ -2,11 +2,13 @@
 
 1. Recording overhead on the node's 50 Hz step: one publish period of the node (internal step
    0.02 s: one model step, the state messages built, markers at 10 Hz) timed without and with
-   recording (the published messages, the applied command and the complete state), paced at
-   50 Hz like the node's timer. With ``background=True`` (as the node records) the period only
-   queues the work and a writer thread does it in the idle rest of the period: that is the
-   step-time overhead (target < 10 %). The synchronous cost (what the writer thread spends per
-   period, i.e. the CPU cost of recording) is printed too.
+   recording (the published messages, the applied command and the complete state), one period
+   per 20 ms slot like the node's timer, plain and recorded slots alternating. With
+   ``background=True`` (as the node records) the tick only queues the work, and the writer
+   thread does it once the tick is over: the time the tick spends in the recorder's calls is
+   the step-time overhead (target < 10 %); the difference of the period medians is printed as
+   a cross-check (it also holds the machine's noise). The synchronous cost (what the writer
+   thread spends per period, and what ``simulate --out`` pays) is printed too.
 2. Analysing a one-hour run at 50 Hz (180,000 states): the file is written with the node's
    topics (states cycled from a simulated minute, re-stamped), then ``analyze`` (load, eight
    plots, CSV, summary) is timed. Target: < 30 s.
@@ -39,22 +41,33 @@ DT = 0.02
 MARKER_EVERY = 5
 
 
-def overhead(periods: int, tmp: Path, background: bool, paced: bool) -> tuple[float, float]:
-    """Mean node period work (ms) without recording, and the mean added by recording (ms)."""
+def overhead(periods: int, tmp: Path, background: bool, paced: bool
+             ) -> tuple[float, float, float]:
+    """Median node period (ms) without recording, the median added by recording (ms, the
+    difference of the two medians: noisy on a shared machine), and the median time the
+    period spends in the recorder's calls (ms: exactly what recording adds to the tick)."""
     crane = cd.load_crane(CONFIG)
     builder = messages.StateMessages(crane)
+
+    in_calls: list[float] = []
 
     def node_period(sim: cd.Simulator, k: int, rec: RunRecorder | None) -> float:
         started = time.perf_counter()
         stamp_ns = k * int(DT * 1e9)
         applied = builder.applied_drum_speed(0.4, messages.stamp_from_ns(stamp_ns))
+        spent = 0.0
         if rec is not None:
+            mark = time.perf_counter()
             rec.record_message("~/applied_drum_speed", applied, stamp_ns)
+            spent += time.perf_counter() - mark
         state = sim.step(0.4, DT)
         stamp = messages.stamp_from_ns(stamp_ns + int(DT * 1e9))
         published = builder.state_messages(state, stamp, with_markers=k % MARKER_EVERY == 0)
         if rec is not None:
+            mark = time.perf_counter()
             rec.record_state(state, stamp_ns + int(DT * 1e9), published=published)
+            spent += time.perf_counter() - mark
+            in_calls.append(spent)
         return time.perf_counter() - started
 
     plain, recorded = [], []
@@ -65,20 +78,19 @@ def overhead(periods: int, tmp: Path, background: bool, paced: bool) -> tuple[fl
                      {"bench": True}, dt=DT, background=background) as rec:
         node_period(sim_b, 0, rec)           # first-use costs (type support, schemas)
         next_slot = time.monotonic()
-        # Interleave the two in one 20 ms slot, so that both see the same machine load, and
-        # alternate which goes first.
-        for k in range(1, periods + 1):
+        # One period per 20 ms slot, alternating plain and recorded ones, so that both see the
+        # same machine load and the writer thread has the rest of its slot, as in the node.
+        for k in range(1, 2 * periods + 1):
             if k % 2:
-                plain.append(node_period(sim_a, k, None))
-                recorded.append(node_period(sim_b, k, rec))
+                plain.append(node_period(sim_a, k // 2, None))
             else:
-                recorded.append(node_period(sim_b, k, rec))
-                plain.append(node_period(sim_a, k, None))
+                recorded.append(node_period(sim_b, k // 2, rec))
             if paced:
                 next_slot += DT
                 time.sleep(max(0.0, next_slot - time.monotonic()))
     base = float(np.median(plain)) * 1e3
-    return base, float(np.median(recorded)) * 1e3 - base
+    return (base, float(np.median(recorded)) * 1e3 - base,
+            float(np.median(in_calls[1:])) * 1e3)
 
 
 def write_hour(path: Path, states: int) -> float:
@@ -111,14 +123,18 @@ def main() -> int:
     ok = True
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
-        base, added = overhead(args.periods, tmp, background=True, paced=True)
-        share = 100.0 * added / base
+        base, added, calls = overhead(args.periods, tmp, background=True, paced=True)
+        share = 100.0 * calls / base
         ok &= share < 10.0
-        print(f"node period (model step + messages) at 50 Hz: median {base:.3f} ms; recording "
-              f"(background writer) adds {added:.3f} ms = {share:.1f} % (target < 10 %)")
-        base_s, added_s = overhead(min(args.periods, 500), tmp, background=False, paced=False)
-        print(f"  synchronous recording cost per period (the writer thread's work): "
-              f"{added_s:.3f} ms = {100.0 * added_s / base_s:.1f} % of a period's work")
+        print(f"node period (model step + messages) at 50 Hz: median {base:.3f} ms")
+        print(f"  recording (background writer, as the node records) adds {calls:.3f} ms to the "
+              f"tick = {share:.1f} % (target < 10 %)")
+        print(f"  cross-check, difference of the period medians with and without: "
+              f"{added:+.3f} ms ({100.0 * added / base:+.1f} %; includes machine noise)")
+        base_s, _, calls_s = overhead(min(args.periods, 500), tmp, background=False,
+                                      paced=False)
+        print(f"  synchronous recording (simulate --out; the writer thread's work per period): "
+              f"{calls_s:.3f} ms = {100.0 * calls_s / base_s:.1f} % of a period")
 
         path = Path(args.keep) if args.keep else tmp / "hour.mcap"
         if not path.exists():

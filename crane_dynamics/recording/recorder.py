@@ -28,7 +28,9 @@ from the next call after the writer thread hit it); after that every call is a n
 
 Background mode (``background=True``, for the node): the ``record_*`` calls only queue the
 work (a few microseconds); a writer thread serialises, writes and closes chunks (also when no
-messages come), in the calls' order. Messages passed in must not be modified afterwards (the
+messages come), in the calls' order, starting once the owner has been quiet for a few
+milliseconds (between the node's ticks), so that it does not compete with the step for the
+interpreter lock. Messages passed in must not be modified afterwards (the
 node builds fresh ones every period). If the queue is full (the disk cannot keep up), new work
 is dropped and counted in :attr:`dropped`. :meth:`finish` drains the queue first.
 """
@@ -38,6 +40,7 @@ from __future__ import annotations
 import datetime as _dt
 import queue
 import threading
+import time
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Callable, Mapping, Sequence, TypeVar
@@ -129,7 +132,9 @@ class RunRecorder:
         marker_period_ns: when :meth:`record_state` builds the messages itself, markers are
             recorded at most this often (None: with every state).
         compression, max_chunk_interval: passed to :class:`McapRos2Writer`.
-        background: write from a thread (see the module docstring); ``max_queue`` bounds it.
+        background: write from a thread (see the module docstring); ``max_queue`` bounds its
+            queue; the thread starts on queued work once none has come for ``batch_quiet`` s
+            (default 6 ms, shorter than the node's idle time between 50 Hz ticks).
     """
 
     def __init__(self, path: str | Path, crane: Crane, config_text: str,
@@ -140,7 +145,7 @@ class RunRecorder:
                  time_offset_ns: int = 0,
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
                  max_chunk_interval: float = 1.0, background: bool = False,
-                 max_queue: int = 100_000):
+                 max_queue: int = 100_000, batch_quiet: float = 0.006):
         from crane_dynamics.node import messages
 
         if drive not in DRIVES:
@@ -188,6 +193,8 @@ class RunRecorder:
         self._queue: "queue.Queue[Any] | None" = None
         self._thread: threading.Thread | None = None
         self._poll_period = min(0.25, max_chunk_interval / 4.0)
+        self._batch_quiet = float(batch_quiet)
+        self._max_batch_delay = self._poll_period
         if background:
             self._queue = queue.Queue(maxsize=max_queue)
             self._thread = threading.Thread(target=self._work, name="crane-run-recorder",
@@ -358,25 +365,45 @@ class RunRecorder:
             self.dropped += 1
 
     def _work(self) -> None:
-        """The writer thread: run queued actions in order; close old chunks when idle."""
+        """The writer thread: run queued actions in order, in batches.
+
+        A batch starts when work arrives and is run once no more has come for
+        ``batch_quiet`` seconds (or ``max_batch_delay`` has passed): the owner's tick (queue a
+        command, step the model, queue the state) finishes before the writer takes the
+        interpreter lock, so the recording does not lengthen the step. Idle, it closes old
+        chunks every ``poll_period``.
+        """
         assert self._queue is not None
+        q = self._queue
         while True:
             try:
-                action = self._queue.get(timeout=self._poll_period)
+                first = q.get(timeout=self._poll_period)
             except queue.Empty:
-                action = self._writer.poll
-            if action is _STOP:
-                return
-            if self._worker_error is not None:
-                continue  # failed: drain and drop
-            try:
-                action()
-                self._writer.poll()
-            except RecordingError as exc:
-                self._worker_error = exc
-            except Exception as exc:  # noqa: BLE001 - reported to the owner, not raised here
-                self._worker_error = RecordingError(self.path, f"recording failed "
-                                                    f"({type(exc).__name__}: {exc})")
+                self._run_action(self._writer.poll)
+                continue
+            batch = [first]
+            deadline = time.monotonic() + self._max_batch_delay
+            while batch[-1] is not _STOP and time.monotonic() < deadline:
+                try:
+                    batch.append(q.get(timeout=self._batch_quiet))
+                except queue.Empty:
+                    break
+            for action in batch:
+                if action is _STOP:
+                    return
+                self._run_action(action)
+            self._run_action(self._writer.poll)
+
+    def _run_action(self, action: Callable[[], Any]) -> None:
+        if self._worker_error is not None:
+            return  # failed: drain and drop
+        try:
+            action()
+        except RecordingError as exc:
+            self._worker_error = exc
+        except Exception as exc:  # noqa: BLE001 - reported to the owner, not raised here
+            self._worker_error = RecordingError(self.path, f"recording failed "
+                                                f"({type(exc).__name__}: {exc})")
 
     def _guard(self, action: Callable[[], _T]) -> _T | None:
         if self._error is not None:
