@@ -23,15 +23,16 @@ DEADLINE_S = 60.0
 class Child:
     """The recording child process and a reader thread for its progress lines."""
 
-    def __init__(self, out: Path):
+    def __init__(self, out: Path, background: bool = False):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-        self.proc = subprocess.Popen([sys.executable, str(CHILD), str(out), "30"],
+        self.proc = subprocess.Popen([sys.executable, str(CHILD), str(out), "30",
+                                      "background" if background else "sync"],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                      env=env)
         self.lines: "queue.Queue[str | None]" = queue.Queue()
         self.written = 0
-        self.history: list[tuple[float, int]] = []   # (monotonic time, messages written)
+        self.history: list[tuple[float, int, int]] = []  # (monotonic time, messages, states)
         self.finished: int | None = None
         self.first_line_at: float | None = None
         threading.Thread(target=self._pump, daemon=True).start()
@@ -46,7 +47,7 @@ class Child:
         word, *values = line.split()
         if word == "wrote":
             self.written = int(values[0])
-            self.history.append((float(values[1]), self.written))
+            self.history.append((float(values[2]), self.written, int(values[1])))
             if self.first_line_at is None:
                 self.first_line_at = time.monotonic()
         elif word == "finished":
@@ -81,9 +82,10 @@ class Child:
             self._take(line)
 
 
-def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
+@pytest.mark.parametrize("background", [False, True], ids=["sync", "background"])
+def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, background: bool) -> None:
     out = tmp_path / "killed.mcap"
-    child = Child(out)
+    child = Child(out, background)
     elapsed = child.run_for(3.5)
     killed_at = time.monotonic()
     child.proc.send_signal(signal.SIGKILL)
@@ -96,15 +98,19 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
     assert 0 < in_file <= written
     # Chunks close every second of wall time: everything written more than ~1 s before the
     # kill is in the file (1.1 s: one more 20 ms period, and the kill's own latency).
-    safe = max((n for t, n in child.history if t <= killed_at - 1.1), default=0)
+    safe = max((n for t, n, _ in child.history if t <= killed_at - 1.1), default=0)
     assert safe > 0 and in_file >= safe, (safe, in_file, written)
+    # The same for the states submitted (in background mode they were queued, not yet
+    # written, when the count was printed): all but the last ~second are in the file.
+    states_safe = max((k for t, _, k in child.history if t <= killed_at - 1.1), default=0)
+    run = load_run(out)
+    assert len(run) >= states_safe + 1 > 1      # + the start state
     # ...and the file is not trivially complete either: the last second is what may be lost.
     recent = written - safe
     print(f"written {written}, in file {in_file}, lost {written - in_file}; "
           f"{recent} written in the last 1.1 s")
     # The complete chunks decode into a contiguous run from t = 0.
-    run = load_run(out)
-    assert len(run) > 0 and run.t[0] == 0.0
+    assert run.t[0] == 0.0
     assert run.t[-1] >= elapsed - 1.5
     steps = (run.t[1:] - run.t[:-1]).round(9)
     assert set(steps.tolist()) == {0.02}

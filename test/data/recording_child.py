@@ -1,8 +1,10 @@
 """A recording process for the crash tests: records the example crane at 50 Hz of wall time.
 
-Usage: recording_child.py OUT.mcap [max_seconds]. After every recorded state it prints
-``wrote <messages written so far> <time.monotonic()>`` (flushed), so the test knows what the
-file should hold and when each count was reached (the monotonic clock is system-wide).
+Usage: recording_child.py OUT.mcap [max_seconds] [background]. With ``background`` it records
+like the node (RunRecorder(background=True)). After every recorded state it prints
+``wrote <messages written so far> <states recorded so far> <time.monotonic()>`` (flushed), so
+the test knows what the file should hold and when (the monotonic clock is system-wide). In
+background mode the message count is the writer thread's, the state count the submitted one.
 SIGINT/SIGTERM stop it cleanly (StopRequest); SIGKILL leaves the file unfinished.
 """
 
@@ -23,10 +25,11 @@ PERIOD = 0.02
 def main() -> int:
     out = Path(sys.argv[1])
     limit = float(sys.argv[2]) if len(sys.argv) > 2 else 60.0
+    background = len(sys.argv) > 3 and sys.argv[3] == "background"
     crane = cd.load_crane(CONFIG)
     sim = cd.Simulator(crane)
     with StopRequest() as stop, RunRecorder(out, crane, CONFIG.read_text(), {"child": True},
-                                            dt=PERIOD) as rec:
+                                            dt=PERIOD, background=background) as rec:
         state = sim.reset(at_equilibrium=True)
         rec.record_reset(0, None, True)
         rec.record_state(state)
@@ -37,7 +40,7 @@ def main() -> int:
             state = sim.step(0.3, PERIOD)
             k += 1
             rec.record_state(state)
-            print(f"wrote {rec.message_count} {time.monotonic():.6f}", flush=True)
+            print(f"wrote {rec.message_count} {k + 1} {time.monotonic():.6f}", flush=True)
             # Pace to real time (the node's timer does this in a real run).
             stop.wait(max(0.0, start + k * PERIOD - time.monotonic()))
     print(f"finished {rec.message_count}", flush=True)
