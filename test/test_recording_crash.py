@@ -105,8 +105,7 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, background: bool)
     states_safe = max((k for t, _, k in child.history if t <= killed_at - 1.1), default=0)
     run = load_run(out)
     assert len(run) >= states_safe + 1 > 1      # + the start state
-    # ...and the file is not trivially complete either: the last second is what may be lost.
-    recent = written - safe
+    recent = written - safe                 # (what the last 1.1 s may lose; reported with -s)
     print(f"written {written}, in file {in_file}, lost {written - in_file}; "
           f"{recent} written in the last 1.1 s")
     # The complete chunks decode into a contiguous run from t = 0.

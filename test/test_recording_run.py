@@ -198,3 +198,4 @@ def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> Non
     rec.record_state(state)            # ...and then recording is a no-op
     rec.finish()
     rec.finish()
+    assert rec.finished                # the file was released

@@ -329,10 +329,11 @@ class RunRecorder:
             thread.join()
         if self._worker_error is not None and self._error is None:
             self._error = self._worker_error
-            self._writer.finish()
+        if self._error is not None:
+            self._writer.finish()  # after a failure: only releases the file
             if not self._reported:
                 self._reported = True
-                raise self._worker_error
+                raise self._error
             return
         self._guard(self._writer.finish)
 
