@@ -34,7 +34,8 @@ from crane_dynamics.model.body import RigidBody, matrix, rotate
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError, cross
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.model.statics import Equilibrium, EquilibriumError, EquilibriumSolver
+from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, Equilibrium,
+                                          EquilibriumError, EquilibriumSolver)
 
 LENGTH_TOLERANCE = 5e-7         # m, on the rope-length residual after each step: absolute and
                                 # re-targeted every step, so it cannot accumulate (the issue asks
@@ -43,6 +44,9 @@ MAX_CONSTRAINT_ITERATIONS = 12
 MAX_VELOCITY_ITERATIONS = 30
 VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to velocities
 TWO_PI = 2.0 * math.pi
+# The equilibrium tracked after every step (CraneState.static_position) is for display and
+# control: 1e-7 m and 1e-8 of the weight, where an explicit equilibrium() call defaults to 1e-9.
+TRACKING_TOLERANCES = (1e-7, 1e-8)
 
 
 @dataclass
@@ -470,24 +474,30 @@ class Simulator:
     # ---------------------------------------------------------------- statics
 
     def _solve_static(self, com, orientation, drum_angle, beta, *, hook_height=None,
-                      drum_speed=0.0, hoist_speed=0.0, tension=None) -> Equilibrium:
+                      drum_speed=0.0, hoist_speed=0.0, tension=None,
+                      tolerances=(POSITION_TOLERANCE, FORCE_TOLERANCE)) -> Equilibrium:
         if tension is None:
             tension = self.body.mass * self.crane.gravity / max(self.system.span_count, 1)
         try:
             return self.statics.solve(com, orientation, tension, drum_angle, beta,
                                       hook_height=hook_height, drum_speed=drum_speed,
-                                      hoist_speed=hoist_speed)
+                                      hoist_speed=hoist_speed, position_tolerance=tolerances[0],
+                                      force_tolerance=tolerances[1])
         except (EquilibriumError, TangentError, np.linalg.LinAlgError) as exc:
             raise SolverFault(f"static equilibrium failed: {exc}", self._state) from None
 
     def equilibrium(self, drum_angle: float | None = None, hook_height: float | None = None,
-                    drum_speed: float | None = None) -> CraneState:
+                    drum_speed: float | None = None, *,
+                    tolerances: tuple[float, float] = (POSITION_TOLERANCE, FORCE_TOLERANCE)
+                    ) -> CraneState:
         """The static equilibrium at ``drum_angle`` (default: the current one) or at the hook
         centroid height ``hook_height``, as a CraneState at rest.
 
         The friction steps are those of a quasi-static lift at ``drum_speed`` (default: the
         current drum speed); with a hook height, of a lift at the drum speed that gives the
-        current hoist speed. Raises SolverFault if no equilibrium is found.
+        current hoist speed. ``tolerances`` are the Newton step (m, rad) and the force
+        residual (relative to the weight) at which it stops. Raises SolverFault if no
+        equilibrium is found.
         """
         dyn = self._dyn
         speed = dyn.drum_speed if drum_speed is None else float(drum_speed)
@@ -499,7 +509,8 @@ class Simulator:
             hoist_speed = -speed * dyn.rope.jacobian[6] / dyn.rope.jacobian[2]
             eq = self._solve_static(com, orientation, dyn.drum_angle if guess is None
                                     else guess.drum_angle, beta, hook_height=float(hook_height),
-                                    hoist_speed=hoist_speed, tension=tension)
+                                    hoist_speed=hoist_speed, tension=tension,
+                                    tolerances=tolerances)
         else:
             angle = dyn.drum_angle if drum_angle is None else float(drum_angle)
             if guess is not None:
@@ -507,7 +518,7 @@ class Simulator:
                 jac = guess.rope.jacobian
                 com = com + np.array([0.0, 0.0, -jac[6] * (angle - guess.drum_angle) / jac[2]])
             eq = self._solve_static(com, orientation, angle, beta, drum_speed=speed,
-                                    tension=tension)
+                                    tension=tension, tolerances=tolerances)
         self._static = eq
         static = _Dynamics(
             t=dyn.t, com=eq.com_position, orientation=eq.orientation, velocity=np.zeros(3),
@@ -561,7 +572,7 @@ class Simulator:
         saved = self._dyn
         self._dyn = dyn
         try:
-            eq_state = self.equilibrium()
+            eq_state = self.equilibrium(tolerances=TRACKING_TOLERANCES)
         finally:
             self._dyn = saved
         return eq_state.static_position, eq_state.static_orientation

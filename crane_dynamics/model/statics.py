@@ -90,10 +90,14 @@ class EquilibriumSolver:
 
     def solve(self, com_position: np.ndarray, orientation: np.ndarray, tension: float,
               drum_angle: float, beta: np.ndarray, *, hook_height: float | None = None,
-              drum_speed: float = 0.0, hoist_speed: float = 0.0) -> Equilibrium:
+              drum_speed: float = 0.0, hoist_speed: float = 0.0,
+              position_tolerance: float = POSITION_TOLERANCE,
+              force_tolerance: float = FORCE_TOLERANCE) -> Equilibrium:
         """Equilibrium near the guess, at ``drum_angle`` or, if given, at ``hook_height``.
 
-        Raises EquilibriumError (or TangentError from the geometry) if it does not converge.
+        Converged when a Newton step is below ``position_tolerance`` (m, rad) and the force and
+        moment residuals below ``force_tolerance`` (relative to the weight). Raises
+        EquilibriumError (or TangentError from the geometry) if it does not converge.
         """
         height_mode = hook_height is not None
         size = 8 if height_mode else 7
@@ -135,8 +139,8 @@ class EquilibriumSolver:
             worst = np.max(np.abs(residual))
             # Converged; or stalled at a least-squares point whose small remainder lies along a
             # (near-)neutral direction that no step can remove.
-            if step_size < POSITION_TOLERANCE and (worst < FORCE_TOLERANCE or (
-                    worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * POSITION_TOLERANCE)):
+            if step_size < position_tolerance and (worst < force_tolerance or (
+                    worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * position_tolerance)):
                 position, orientation_q, tension_out, angle, rope, ratios, xi = state
                 return Equilibrium(position, orientation_q, float(tension_out), float(angle),
                                    rope, ratios, xi, iteration)
