@@ -55,6 +55,26 @@ def test_equaliser_and_drum_spans_of_the_example_crane(lift: Path) -> None:
     assert drum_spans(run) == ["left-1", "11-right"]
 
 
+def test_static_tangent_angles_match_the_recorded_static_pose(lift: Path) -> None:
+    """The static curves of Figs. 18-19 come from equilibria at the recorded drum angles; the
+    same equilibria reproduce the recorded static pose (so they are the static model's)."""
+    from crane_dynamics.recording.plots import static_tangent_angles
+
+    run = load_run(lift)
+    heights, slack, tight = static_tangent_angles(run, "6", samples=5)
+    assert heights.size == 5
+    for angles in (slack, tight):
+        assert np.all((angles >= 0) & (angles < 2 * np.pi))
+    import crane_dynamics as cd
+
+    sim = cd.Simulator(run.crane())
+    sim.reset()
+    i = len(run) - 1
+    state = sim.equilibrium(drum_angle=float(run.drum_angle[i]),
+                            drum_speed=float(run.drum_speed[i]))
+    np.testing.assert_allclose(state.hook_position, run.static_position[i], atol=1e-6)
+
+
 def test_analyze_writes_plots_csv_and_summary(lift: Path, tmp_path: Path) -> None:
     run = load_run(lift)
     report = analyze(lift, tmp_path / "out", pulley="5")

@@ -14,7 +14,9 @@ file                               content
 ``fig19_tight_angle.png``          tight-side orientation angle of ``--pulley``
 =================================  ==========================================================
 
-The static curves of Figs. 18-19 are not drawn: the state records the static pose only.
+The static curves of Figs. 18-19 are computed here: the state records the static pose but not
+its tangent points, so the equilibrium (``Simulator.equilibrium`` at the recorded drum angle
+and speed) is solved at ``STATIC_SAMPLES`` states spread over the run (about 2 ms each).
 Angles are shown in degrees in [-90, 270).
 """
 
@@ -57,6 +59,35 @@ def drum_spans(run: Run) -> list[str]:
 
 
 MAX_POINTS = 8000   # per curve: far more than the figure's pixel columns
+STATIC_SAMPLES = 100
+
+
+def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hoisting height, slack- and tight-side angles of ``pulley`` at static equilibrium, at
+    ``samples`` recorded states spread over the run (states where it fails are left out)."""
+    from crane_dynamics.errors import CraneFault
+    from crane_dynamics.model.config import with_load_mass
+    from crane_dynamics.model.simulator import Simulator
+
+    crane = run.crane()
+    mass = run.meta.get("load_mass")
+    if mass and float(mass) != crane.load.mass:
+        crane = with_load_mass(crane, float(mass))
+    sim = Simulator(crane)
+    sim.reset()
+    column = run.pulley_ids.index(pulley)
+    heights, slack, tight = [], [], []
+    for i in np.unique(np.linspace(0, len(run) - 1, samples).astype(int)):
+        try:
+            state = sim.equilibrium(drum_angle=float(run.drum_angle[i]),
+                                    drum_speed=float(run.drum_speed[i]))
+        except CraneFault:
+            continue
+        heights.append(run.hoist_height[i])
+        slack.append(state.pulley_slack_angles[column])
+        tight.append(state.pulley_tight_angles[column])
+    return np.asarray(heights), np.asarray(slack), np.asarray(tight)
 
 
 def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,13 +207,18 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     ax.legend()
     done(_save(plt, fig, out / "fig17_drum_entry_angles.png"))
 
-    for field, name, side in (("pulley_slack_angles", "fig18_slack_angle.png", "slack"),
-                              ("pulley_tight_angles", "fig19_tight_angle.png", "tight")):
+    static_h, static_slack, static_tight = static_tangent_angles(run, chosen)
+    for field, name, side, static in (
+            ("pulley_slack_angles", "fig18_slack_angle.png", "slack", static_slack),
+            ("pulley_tight_angles", "fig19_tight_angle.png", "tight", static_tight)):
         fig, ax = plt.subplots(figsize=(7, 4))
         # Dots, not lines: where the pulley's direction of rotation reverses, the tight and
         # slack sides swap and the angle jumps between the two tangent points.
         ax.plot(*_thin(lift, _degrees(run.pulley(chosen, field))), ls="none", marker=".",
                 ms=1.5, label="dynamic")
+        if static.size:
+            ax.plot(static_h, _degrees(static), ls="none", marker="x", ms=4, color="C1",
+                    label=f"static (equilibrium, {static.size} points)")
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel("orientation angle (deg)")
         ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")
