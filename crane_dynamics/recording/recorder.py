@@ -2,19 +2,15 @@
 
 One file per run, holding (topic names resolved under ``namespace``; ``~`` is ``node_name``):
 
-========================  =============================  ==========================================
-topic                     type                           what
-========================  =============================  ==========================================
-``drum_speed_cmd``        std_msgs/Float64               commands as received (:meth:`record_command`)
-``hook_pose`` ...         as the node publishes          every state topic of
-                                                         :class:`crane_dynamics.node.messages.StateMessages`
-``~/applied_drum_speed``  sensor_msgs/JointState         the command each model step used
-``~/applied_hoist_height`` sensor_msgs/JointState        (hoist-driven runs) the prescribed height
-``~/crane_state``         std_msgs/Float64MultiArray     the complete state (:mod:`.state_codec`)
-``~/events``              std_msgs/String (YAML)         resets, load-mass changes, ...
-``/diagnostics``          diagnostic_msgs/DiagnosticArray whatever the owner passes to
-                                                         :meth:`record_message`
-========================  =============================  ==========================================
+- ``drum_speed_cmd`` (std_msgs/Float64): commands as received (:meth:`record_command`);
+- ``hook_pose``, ``hook_twist``, ``static_pose``, ``joint_states``, ``rope_tensions``,
+  ``markers``: as the node publishes them (built by
+  :class:`crane_dynamics.node.messages.StateMessages`);
+- ``~/applied_drum_speed`` (sensor_msgs/JointState): the command each model step used; or
+  ``~/applied_hoist_height`` (JointState ``hoist``) for hoist-driven scenarios;
+- ``~/crane_state`` (std_msgs/Float64MultiArray): the complete state (:mod:`.state_codec`);
+- ``~/events`` (std_msgs/String, YAML): resets, load-mass and drum-limit changes;
+- anything else the owner passes to :meth:`record_message`, e.g. ``/diagnostics``.
 
 Embedded, so that the file alone reproduces the run: the crane config YAML text (attachment
 ``crane.yaml`` and metadata), the run parameters (attachment ``run_info.yaml``), the package

@@ -68,8 +68,8 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
     ``rate`` scales time (2.0 = twice as fast); ``start_offset`` skips that many seconds from
     the first message; ``delay`` waits after creating the publishers (for discovery);
     ``clock_rate`` (Hz of log time, 0: off) publishes ``/clock`` with the playback's log time
-    (unless ``/clock`` itself is replayed); ``should_stop()`` is polled between messages; ``sleep(seconds)`` waits (interruptibly,
-    e.g. ``stop.wait``; default ``time.sleep``).
+    (unless ``/clock`` itself is replayed); ``should_stop()`` is polled between messages;
+    ``sleep(seconds)`` waits (interruptibly, e.g. ``stop.wait``; default ``time.sleep``).
     """
     from crane_dynamics.recording.ros import message_class, qos_to_rclpy
     from crane_dynamics.recording.qos import Qos

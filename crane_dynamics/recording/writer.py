@@ -43,8 +43,8 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
 from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.msgdefs import (MESSAGE_ENCODING, SCHEMA_ENCODING, DefinitionNotFound,
-                                              full_definition, type_hash)
+from crane_dynamics.recording.msgdefs import (MESSAGE_ENCODING, SCHEMA_ENCODING,
+                                              DefinitionNotFound, full_definition, type_hash)
 from crane_dynamics.recording.qos import RELIABLE, Qos, dump_profiles
 
 PROFILE = "ros2"
