@@ -46,15 +46,22 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
 
 
 def share_directories(package: str) -> list[Path]:
-    """Candidate ``share/<package>`` directories, ament index first."""
+    """Candidate ``share/<package>`` directories: the ament index's, then every prefix of
+    ``AMENT_PREFIX_PATH``, then the interpreter's prefix (where the venv installs them)."""
+    found: list[Path] = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        found.append(Path(get_package_share_directory(package)))
+    except (ImportError, LookupError, OSError, ValueError):
+        pass  # no index (AMENT_PREFIX_PATH unset) or the package is not registered in it
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     prefixes.append(sys.prefix)
-    seen: list[Path] = []
     for prefix in prefixes:
         candidate = Path(prefix) / "share" / package
-        if candidate not in seen:
-            seen.append(candidate)
-    return seen
+        if candidate not in found:
+            found.append(candidate)
+    return found
 
 
 @lru_cache(maxsize=None)
