@@ -199,3 +199,45 @@ def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> Non
     rec.finish()
     rec.finish()
     assert rec.finished                # the file was released
+
+
+@pytest.mark.parametrize("fraction", [0.1, 0.5, 0.9])
+def test_a_file_cut_short_still_loads_and_resimulates(tmp_path: Path, fraction: float) -> None:
+    """A file cut at an arbitrary byte (as by a crash or a full disk) has no summary: its
+    complete chunks still load, in order, and re-simulate exactly."""
+    crane = cd.load_crane(CONFIG)
+    sim = cd.Simulator(crane)
+    path = tmp_path / "many_chunks.mcap"
+    states = []
+    # A tiny chunk interval closes a chunk at almost every write: many chunks to cut between.
+    with RunRecorder(path, crane, CONFIG.read_text(), {}, dt=DT,
+                     max_chunk_interval=1e-6) as rec:
+        state = sim.reset()
+        rec.record_reset(0)
+        rec.record_state(state)
+        states.append(state)
+        for k in range(30):
+            rec.record_applied(rec.stamp_ns(k * DT), 0.5)
+            state = sim.step(0.5, DT)
+            rec.record_state(state)
+            states.append(state)
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        first_chunk = min(c.chunk_start_offset for c in reader.get_summary().chunk_indexes)
+        data_end = max(c.chunk_start_offset + c.chunk_length
+                       for c in reader.get_summary().chunk_indexes)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    # Cut inside the chunks: at a fraction of the way from the first to the end of the last.
+    cut.write_bytes(data[: first_chunk + int((data_end - first_chunk) * fraction)])
+    scan = scan_file(cut)
+    assert not scan.complete and scan.truncated
+    run = load_run(cut)
+    assert 0 < len(run) < len(states)
+    np.testing.assert_array_equal(run.hook_position,
+                                  [s.hook_position for s in states[:len(run)]])
+    result = resimulate(cut)
+    assert not result.complete_file and result.states_compared == len(run)
+    assert result.max_difference == 0.0, result.report()
