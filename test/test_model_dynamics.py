@@ -350,3 +350,37 @@ def test_orientation_stays_a_unit_quaternion(crane):
     sim = cd.Simulator(crane, track_equilibrium=False)
     for state in lift(sim, 20.0, 0.9):
         assert abs(np.linalg.norm(state.hook_orientation) - 1.0) < 1e-14
+
+
+def test_swing_amplitude_follows_the_adiabatic_invariant(crane):
+    """A pendulum shortened slowly keeps E / omega: its swing amplitude scales as L^(1/4) (the
+    paper's Fig. 12: the amplitude shrinks near the fixed pulleys). Lossless crane (friction
+    couples the fore-aft swing into the lateral one), released 67 mm off its equilibrium,
+    hoisted 24 m at 0.1 m/s: adiabatic, since dL/dt / (omega L) <= 0.015. L is the axles'
+    depth below the fixed pulleys plus the 0.97 m from the axles down to the centre of mass;
+    that choice, and sampling one swing per window, are worth a few per cent: tolerance 10 %."""
+    from crane_dynamics.scenario import Profile
+
+    lossless = dataclasses.replace(crane, efficiency=1.0)
+    sim = cd.Simulator(lossless, track_equilibrium=False)
+    z0 = sim.reset().hook_position[2]
+    profile = Profile(((0.0, 0.0), (5.0, 0.1), (240.0, 0.1)))
+    dt = 0.05
+    t, x, z = [], [], []
+    for k in range(1, int(240.0 / dt) + 1):
+        state = sim.step_hoist(z0 + profile.distance(k * dt), dt, hoist_speed=profile.speed(k * dt))
+        t.append(state.t), x.append(state.hook_position[0]), z.append(state.hook_position[2])
+    t, x, z = np.array(t), np.array(x), np.array(z)
+    axle_to_com = 0.55 + 0.419
+
+    def amplitude_and_length(start: float) -> tuple[float, float]:
+        depth = -np.interp(start, t, z) - 0.55 + axle_to_com
+        period = 2 * math.pi * math.sqrt(depth / G)
+        window = (t >= start) & (t < start + period)
+        return 0.5 * np.ptp(x[window]), float(-z[window].mean() - 0.55 + axle_to_com)
+
+    first, first_length = amplitude_and_length(6.0)
+    last_start = t[-1] - 2 * math.pi * math.sqrt((-z[-1] - 0.55 + axle_to_com) / G)
+    last, last_length = amplitude_and_length(last_start)
+    assert first > 0.05
+    assert last / first == pytest.approx((last_length / first_length) ** 0.25, rel=0.10)
