@@ -409,6 +409,15 @@ def run_topics(scan: ScanResult) -> dict[str, str]:
     return dict(topics)
 
 
+
+def message_progress(scan: Any, topics: Any, description: str) -> Any:
+    """A tqdm bar over the messages a scan counted on ``topics`` (for long files)."""
+    from tqdm import tqdm
+
+    total = sum(scan.topics[t].count for t in topics if t in scan.topics)
+    return tqdm(total=total or None, unit="msg", unit_scale=True, desc=description,
+                leave=False, mininterval=0.5)
+
 def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> Run:
     """Load a recorded run: every state as arrays by field, the inputs and the events.
 
@@ -426,13 +435,7 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
         raise RecordingError(path, "has no recorded states (no state layout in its metadata)")
     layout = StateLayout.from_yaml(layout_text)
     decode = decoder()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        total = sum(scan.topics[t].count for t in roles if t in scan.topics)
-        bar = tqdm(total=total or None, unit="msg", unit_scale=True,
-                   desc=f"reading {path.name}", leave=False, mininterval=0.5)
+    bar = message_progress(scan, roles, f"reading {path.name}") if progress else None
     vectors: list[np.ndarray] = []
     stamps: list[int] = []
     inputs_raw: dict[str, tuple[list[int], list[float]]] = {}

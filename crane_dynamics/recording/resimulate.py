@@ -21,7 +21,8 @@ import yaml
 
 from crane_dynamics.errors import CraneFault
 from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.reader import decoder, iter_messages, run_topics, scan_file
+from crane_dynamics.recording.reader import (decoder, iter_messages, message_progress,
+                                            run_topics, scan_file)
 from crane_dynamics.recording.recorder import METADATA_NAME
 from crane_dynamics.recording.state_codec import StateLayout, max_abs_difference
 
@@ -79,13 +80,7 @@ def resimulate(path: str | Path, *, progress: bool = False,
     roles = {topic: role for role, topic in run_topics(scan).items()
              if role in ("state", "applied", "events")}
     decode = decoder()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        total = sum(scan.topics[t].count for t in roles if t in scan.topics)
-        bar = tqdm(total=total or None, unit="msg", unit_scale=True,
-                   desc=f"resimulating {path.name}", leave=False, mininterval=0.5)
+    bar = message_progress(scan, roles, f"resimulating {path.name}") if progress else None
     sim: Any = None
     meta: dict[str, str] = {}
     layout: StateLayout | None = None
