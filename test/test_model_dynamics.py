@@ -384,3 +384,11 @@ def test_swing_amplitude_follows_the_adiabatic_invariant(crane):
     last, last_length = amplitude_and_length(last_start)
     assert first > 0.05
     assert last / first == pytest.approx((last_length / first_length) ** 0.25, rel=0.10)
+
+
+@pytest.mark.parametrize("name", ["polar_crane.yaml", "single_drum_4fall.yaml"])
+def test_reset_starts_with_the_exact_rope_length(repo_root, name):
+    """The rope's length is defined by the start pose: the first state has no length error."""
+    sim = cd.Simulator(load_crane(repo_root / "config" / name), track_equilibrium=False)
+    assert abs(sim.state.rope_length_error) < 1e-12
+    assert abs(sim.reset(at_equilibrium=True).rope_length_error) < 1e-9

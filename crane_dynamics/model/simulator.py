@@ -182,10 +182,15 @@ class Simulator:
             beta = self.system.initial_angles(frames)
         except ValueError as exc:
             raise ConfigError("hook_position", centroid.tolist(), str(exc)) from None
-        self.system.set_reference(np.zeros_like(beta), 0.0)
         com = self.body.com(centroid, rotation)
         try:
-            rope = self.system.evaluate(rotation, centroid, 0.0, beta, com)
+            # The drum entries' axial positions depend on their angles relative to the
+            # reference: solve from the closed form's angles, then once more from the solution,
+            # so that the reference is the solved entry itself.
+            for _ in range(2):
+                self.system.set_reference(beta, 0.0)
+                rope = self.system.evaluate(rotation, centroid, 0.0, beta, com)
+                beta = rope.beta
         except TangentError as exc:
             raise ConfigError("hook_position", centroid.tolist(), str(exc)) from None
         free_length = rope.lengths.sum() + (self.system.pulley_radius * rope.wraps).sum()
