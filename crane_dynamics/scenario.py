@@ -234,7 +234,7 @@ class Summary:
             f"lift: {self.lift:.3f} m in {self.final_time:.1f} s",
             f"lateral deviation per 10 m of lift, dynamic path: "
             f"{self.dynamic_deviation_per_10m * 1e3:.2f} mm ({verdict(self.dynamic_deviation_per_10m)}"
-            f" the {limit_mm:g} mm requirement)",
+            f" the {limit_mm:g} mm requirement; includes the swing about the static path)",
             f"lateral deviation per 10 m of lift, static path:  "
             f"{self.static_deviation_per_10m * 1e3:.2f} mm ({verdict(self.static_deviation_per_10m)}"
             f" the {limit_mm:g} mm requirement)",
