@@ -27,7 +27,6 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 import crane_dynamics as cd
-from crane_dynamics.model.config import with_load_mass
 from crane_dynamics.node import messages
 from crane_dynamics.node.crane_node import CraneNode
 

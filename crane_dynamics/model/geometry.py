@@ -91,14 +91,3 @@ def angle_of(m: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> float:
     """Orientation angle of the unit in-plane vector m in the frame (e1, e2), in [0, 2 pi)."""
     return float(np.arctan2(m @ e2, m @ e1) % (2.0 * np.pi))
 
-
-def tangent_residuals(beta: np.ndarray, centre: np.ndarray, e1: np.ndarray, e2: np.ndarray,
-                      radius: np.ndarray) -> np.ndarray:
-    """Eq. 12 residuals (2, n) for tangent angles ``beta`` (2, n); other arrays (2, n, ...).
-
-    Index 0 is end A, 1 is end B. Used by tests; :meth:`RopeSystem.evaluate` inlines it.
-    """
-    m = np.cos(beta)[..., None] * e1 + np.sin(beta)[..., None] * e2
-    p = centre + radius[..., None] * m
-    d = p[0] - p[1]
-    return np.stack([(m[0] * d).sum(-1), (m[1] * d).sum(-1)])

@@ -505,6 +505,24 @@ class Simulator:
         equilibrium is found.
         """
         dyn = self._dyn
+        eq = self._solve_equilibrium(dyn, drum_angle, hook_height, drum_speed, tolerances)
+        static = _Dynamics(
+            t=dyn.t, com=eq.com_position, orientation=eq.orientation, velocity=np.zeros(3),
+            momentum=np.zeros(3), drum_angle=eq.drum_angle, drum_speed=0.0,
+            pulley_angles=dyn.pulley_angles.copy(), drum_work=dyn.drum_work,
+            friction_loss=dyn.friction_loss, tension=eq.tension,
+            rope=eq.rope, ratios=eq.ratios,
+            xi=eq.xi, beta_speed=np.zeros_like(eq.rope.beta), curvature=0.0,
+            wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
+            friction_power=0.0)
+        return self._make_state(static, static_pose=self._centroid_pose(eq))
+
+    def _centroid_pose(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
+        return self.body.centroid(eq.com_position, matrix(eq.orientation)), eq.orientation
+
+    def _solve_equilibrium(self, dyn: _Dynamics, drum_angle, hook_height, drum_speed,
+                           tolerances) -> Equilibrium:
+        """The equilibrium near dyn (warm-started from the last one); see :meth:`equilibrium`."""
         speed = dyn.drum_speed if drum_speed is None else float(drum_speed)
         guess = self._static
         com, orientation, tension, beta = (dyn.com, dyn.orientation, None, dyn.rope.beta) \
@@ -525,17 +543,7 @@ class Simulator:
             eq = self._solve_static(com, orientation, angle, beta, drum_speed=speed,
                                     tension=tension, tolerances=tolerances)
         self._static = eq
-        static = _Dynamics(
-            t=dyn.t, com=eq.com_position, orientation=eq.orientation, velocity=np.zeros(3),
-            momentum=np.zeros(3), drum_angle=eq.drum_angle, drum_speed=0.0,
-            pulley_angles=dyn.pulley_angles.copy(), drum_work=dyn.drum_work,
-            friction_loss=dyn.friction_loss, tension=eq.tension,
-            rope=eq.rope, ratios=eq.ratios,
-            xi=eq.xi, beta_speed=np.zeros_like(eq.rope.beta), curvature=0.0,
-            wrench=self.system.wrench_per_tension(eq.rope, eq.ratios), drum_power=0.0,
-            friction_power=0.0)
-        return self._make_state(static, static_pose=(self.body.centroid(
-            eq.com_position, matrix(eq.orientation)), eq.orientation))
+        return eq
 
     # ---------------------------------------------------------------- output
 
@@ -552,8 +560,9 @@ class Simulator:
         tensions = dyn.tension * dyn.ratios
         beta_in, beta_out = rope.beta[1, :-1] % TWO_PI, rope.beta[0, 1:] % TWO_PI
         out_is_tight = tensions[1:] >= tensions[:-1]
-        drum_points = np.array([rope.points[e, s] for e, s in self.system.drum_end_index])
-        drum_angles = np.array([rope.beta[e, s] % TWO_PI for e, s in self.system.drum_end_index])
+        drum_index = (self.system.drum_ends, self.system.drum_end_spans)
+        drum_points = rope.points[drum_index]
+        drum_angles = rope.beta[drum_index] % TWO_PI
         kinetic = 0.5 * self.body.mass * float(dyn.velocity @ dyn.velocity) + 0.5 * float(
             omega @ dyn.momentum)
         return CraneState(
@@ -574,13 +583,8 @@ class Simulator:
             rope_length_error=rope.residual, hoist_height=float(centroid[2] - self._start_height))
 
     def _static_pose_at(self, dyn: _Dynamics):
-        saved = self._dyn
-        self._dyn = dyn
-        try:
-            eq_state = self.equilibrium(tolerances=TRACKING_TOLERANCES)
-        finally:
-            self._dyn = saved
-        return eq_state.static_position, eq_state.static_orientation
+        return self._centroid_pose(self._solve_equilibrium(dyn, None, None, None,
+                                                           TRACKING_TOLERANCES))
 
 
 __all__ = ["Simulator"]
