@@ -131,8 +131,6 @@ class CraneNode(Node):
         self._rejected_nonfinite = 0
         self._clamped = 0
         self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
-        self._last_clamp_log = -math.inf
-        self._last_reject_log = -math.inf
         self.stats = TickStats()
 
         use_sim_time = self.get_parameter("use_sim_time").value
@@ -216,19 +214,15 @@ class CraneNode(Node):
         self._record("record_command", self.stamp_ns(received or 0), value)
         if not math.isfinite(value):
             self._rejected_nonfinite += 1
-            now = time.monotonic()
-            if now - self._last_reject_log > WARN_THROTTLE_S:
-                self._last_reject_log = now
-                self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
-                                       f"({self._rejected_nonfinite} so far)")
+            self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
+                                   f"({self._rejected_nonfinite} so far)",
+                                   throttle_duration_sec=WARN_THROTTLE_S)
             return
         if abs(value) > self._drum_max_speed:
             self._clamped += 1
-            now = time.monotonic()
-            if now - self._last_clamp_log > WARN_THROTTLE_S:
-                self._last_clamp_log = now
-                self.get_logger().warn(f"drum_speed_cmd {value:g} rad/s beyond the limit "
-                                       f"{self._drum_max_speed:g} rad/s: clamped")
+            self.get_logger().warn(f"drum_speed_cmd {value:g} rad/s beyond the limit "
+                                   f"{self._drum_max_speed:g} rad/s: clamped",
+                                   throttle_duration_sec=WARN_THROTTLE_S)
         self._command = _Command(value, received if received is not None else 0)
 
     def _on_tick(self) -> None:
