@@ -7,7 +7,8 @@ The public API: :func:`load_crane` reads a crane YAML into a frozen :class:`Cran
 
 from crane_dynamics.errors import (ConfigError, CraneError, CraneFault, DrumLimitFault,
                                    SlackRopeFault, SolverFault, TwoBlockFault)
-from crane_dynamics.model.config import Crane, load_crane
+from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.config import Crane
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 

@@ -8,8 +8,10 @@ position reported is the block's centroid.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -56,37 +58,51 @@ def _point_inertia(mass: float, offset: np.ndarray) -> np.ndarray:
     return mass * ((offset @ offset) * np.eye(3) - np.outer(offset, offset))
 
 
-# The two quaternion operations below run several times per step; scipy's Rotation objects cost
-# ~10 us each to build (profiled), so the hot path uses these closed forms. test_body checks them
-# against scipy.
+# The quaternion operations run several times per step inside the compiled kernel; they are
+# written on scalars so that numba compiles them without temporaries, and they run unchanged as
+# plain Python with the JIT disabled. test_body checks them against scipy.
 
 
+@numba.njit(cache=True)
 def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     """The unit quaternion (x, y, z, w) after a world-frame rotation by ``rotation_vector``.
 
     Exact: the increment is the exponential map, so the result stays a unit quaternion.
     """
-    angle = float(np.sqrt(rotation_vector @ rotation_vector))
+    rx, ry, rz = rotation_vector[0], rotation_vector[1], rotation_vector[2]
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     half = 0.5 * angle
     # sin(x)/x with its series near 0, so tiny rotations are exact to rounding.
-    scale = 0.5 - angle * angle / 48.0 if angle < 1e-4 else np.sin(half) / angle
-    dx, dy, dz = scale * rotation_vector
-    dw = np.cos(half)
-    x, y, z, w = quaternion
-    q = np.array([dw * x + dx * w + dy * z - dz * y,
-                  dw * y - dx * z + dy * w + dz * x,
-                  dw * z + dx * y - dy * x + dz * w,
-                  dw * w - dx * x - dy * y - dz * z])
-    return q / np.sqrt(q @ q)
+    scale = 0.5 - angle * angle / 48.0 if angle < 1e-4 else math.sin(half) / angle
+    dx, dy, dz = scale * rx, scale * ry, scale * rz
+    dw = math.cos(half)
+    x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
+    q = np.empty(4)
+    q[0] = dw * x + dx * w + dy * z - dz * y
+    q[1] = dw * y - dx * z + dy * w + dz * x
+    q[2] = dw * z + dx * y - dy * x + dz * w
+    q[3] = dw * w - dx * x - dy * y - dz * z
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for i in range(4):
+        q[i] /= norm
+    return q
 
 
+@numba.njit(cache=True)
 def matrix(quaternion: np.ndarray) -> np.ndarray:
     """(3, 3) rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quaternion
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
+    x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
+    r = np.empty((3, 3))
+    r[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    r[0, 1] = 2.0 * (x * y - z * w)
+    r[0, 2] = 2.0 * (x * z + y * w)
+    r[1, 0] = 2.0 * (x * y + z * w)
+    r[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    r[1, 2] = 2.0 * (y * z - x * w)
+    r[2, 0] = 2.0 * (x * z - y * w)
+    r[2, 1] = 2.0 * (y * z + x * w)
+    r[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    return r
 
 
 def rotation_vector(quaternion: np.ndarray) -> np.ndarray:

@@ -1,8 +1,9 @@
 """The crane description: frozen dataclasses built from YAML and validated once, at load.
 
 A :class:`Crane` is plain data (tuples and floats, SI units, REP 103 world frame: x forward, y
-left, z up). The physics compiles it into arrays (:mod:`crane_dynamics.model.rope`). Every
-validation error is a :class:`~crane_dynamics.errors.ConfigError` whose one-line message names
+left, z up). The physics compiles it into arrays and checks its geometry there
+(:mod:`crane_dynamics.model.compiled`), so that a crane made with ``dataclasses.replace`` is
+checked like one read from a file (``crane_dynamics.load_crane`` reads and compiles). Every validation error is a :class:`~crane_dynamics.errors.ConfigError` whose one-line message names
 the field as a dotted path and its value.
 
 YAML layout (see ``config/polar_crane.yaml`` for a complete, commented example)::
@@ -22,6 +23,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from crane_dynamics.errors import ConfigError
+from crane_dynamics.model.tension import efficiency_from_resistances
 
 Vector = tuple[float, float, float]
 Matrix = tuple[Vector, Vector, Vector]
@@ -167,11 +169,6 @@ class Crane:
     def total_mass(self) -> float:
         """Block plus load (kg)."""
         return self.block.mass + self.load.mass
-
-
-def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) -> float:
-    """The sheave efficiency of Eq. 30 from eta_f (bearing) and eta_e (rope stiffness)."""
-    return 2.0 / ((2.0 + rope_stiffness) * bearing_friction + 2.0 * (1.0 + rope_stiffness))
 
 
 # --------------------------------------------------------------------------------------------
@@ -381,7 +378,6 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
                   pulleys=tuple(pulleys), drum=drum, anchors=tuple(anchors),
                   reeving=Reeving(start=start, via=tuple(via), end=end), limits=limits,
                   source=source)
-    _check_geometry(crane, reader)
     return crane
 
 
@@ -433,20 +429,6 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
                 max_acceleration=reader.number(get(raw, "max_acceleration", "drum"),
                                                "drum.max_acceleration", low=0.0, low_open=True),
                 ends=tuple(ends))
-
-
-def _check_geometry(crane: Crane, reader: _Reader) -> None:
-    """Reject reevings whose tangents cannot exist: overlapping circles, anchors inside circles.
-
-    The check is made at the start pose (block axes parallel to world).
-    """
-    from crane_dynamics.model.rope import RopeSystem
-
-    try:
-        RopeSystem(crane).check_start_geometry()
-    except ValueError as exc:
-        field_path, value, reason = exc.args
-        raise reader.fail(field_path, value, reason) from None
 
 
 def load_crane(path: str | Path) -> Crane:

@@ -8,8 +8,21 @@ order (``Crane.pulley_ids``), drum ends in ``Crane.drum.ends`` order.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from crane_dynamics.model.layout import (BETA, COM, DRUM_ANGLE, DRUM_END, DRUM_SPAN,
+                                         DRUM_SPEED_NOW, DRUM_WORK, FIXED_SIZE, FRICTION_LOSS,
+                                         LENGTH, MOMENTUM, ORIENTATION, POINT, PULLEY_ANGLE,
+                                         PULLEY_SPEED, RATIOS, STATIC_COM, STATIC_ORIENTATION,
+                                         STATIC_VALID, TENSION, VELOCITY, WOUND, XI_NOW, T,
+                                         rope_views)
+
+if TYPE_CHECKING:
+    from crane_dynamics.model.compiled import CompiledCrane
+
+TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -84,3 +97,197 @@ class CraneState:
 
 _CHECKED_FIELDS = tuple(f.name for f in fields(CraneState)
                         if f.name not in ("static_position", "static_orientation"))
+FIELD_NAMES = tuple(f.name for f in fields(CraneState))
+
+
+@dataclass(frozen=True)
+class StateConstants:
+    """What turning the kernel's buffers into a CraneState needs of the crane (immutable: a
+    load change makes new constants, so states made before it keep theirs)."""
+
+    spans: int
+    drum_ends: int
+    mass: float
+    gravity: float
+    centre_of_mass: np.ndarray      # (3,) block frame
+    drum_end: np.ndarray            # (d,) end (0 = A, 1 = B) of each drum rope end
+    drum_span: np.ndarray           # (d,) span of each drum rope end
+
+    @classmethod
+    def from_compiled(cls, compiled: "CompiledCrane") -> "StateConstants":
+        drum = compiled.views().drum
+        return cls(spans=compiled.spans, drum_ends=compiled.drum_ends, mass=compiled.body.mass,
+                   gravity=compiled.crane.gravity,
+                   centre_of_mass=compiled.body.centre_of_mass.copy(),
+                   drum_end=drum[DRUM_END].astype(np.int64),
+                   drum_span=drum[DRUM_SPAN].astype(np.int64))
+
+
+def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+class _Source:
+    """The buffers behind one state, and the few quantities several fields share."""
+
+    __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_rotation",
+                 "_rope_views")
+
+    def __init__(self, constants: StateConstants, state_buffer: np.ndarray,
+                 rope_buffer: np.ndarray, show_static: bool, start_height: float):
+        self.constants = constants
+        self.state = state_buffer
+        self.rope = rope_buffer
+        self.show_static = show_static
+        self.start_height = start_height
+        self._rotation: np.ndarray | None = None
+        self._rope_views: Any = None
+
+    def rotation(self) -> np.ndarray:
+        if self._rotation is None:
+            self._rotation = _quaternion_matrix(self.state[ORIENTATION:ORIENTATION + 4])
+        return self._rotation
+
+    def offset(self) -> np.ndarray:
+        """The centre of mass from the centroid, world axes."""
+        return self.rotation() @ self.constants.centre_of_mass
+
+    def centroid(self) -> np.ndarray:
+        return self.state[COM:COM + 3] - self.offset()
+
+    def omega(self) -> np.ndarray:
+        return self.state[XI_NOW + 3:XI_NOW + 6].copy()
+
+    def ratios(self) -> np.ndarray:
+        n = self.constants.spans
+        start = FIXED_SIZE + RATIOS * 2 * n
+        return self.state[start:start + n]
+
+    def pulley_values(self, which: int) -> np.ndarray:
+        n = self.constants.spans
+        start = FIXED_SIZE + 3 * 2 * n + which * (n - 1)
+        return self.state[start:start + n - 1].copy()
+
+    def rope_views(self) -> Any:
+        if self._rope_views is None:
+            self._rope_views = rope_views(self.rope, self.constants.spans,
+                                          self.constants.drum_ends)
+        return self._rope_views
+
+    def tensions(self) -> np.ndarray:
+        return self.state[TENSION] * self.ratios()
+
+    def sides(self, tight: bool) -> np.ndarray:
+        beta = self.rope_views().val[BETA]
+        beta_in, beta_out = beta[1, :-1] % TWO_PI, beta[0, 1:] % TWO_PI
+        tensions = self.tensions()
+        out_is_tight = tensions[1:] >= tensions[:-1]
+        return np.where(out_is_tight, beta_out, beta_in) if tight else np.where(
+            out_is_tight, beta_in, beta_out)
+
+    def static(self, which: int) -> np.ndarray:
+        """The tracked equilibrium's centroid (0) or orientation (1), NaN if there is none."""
+        if not (self.show_static and self.state[STATIC_VALID] > 0.5):
+            return np.full(3 if which == 0 else 4, np.nan)
+        orientation = self.state[STATIC_ORIENTATION:STATIC_ORIENTATION + 4].copy()
+        if which == 1:
+            return orientation
+        return self.state[STATIC_COM:STATIC_COM + 3] - _quaternion_matrix(
+            orientation) @ self.constants.centre_of_mass
+
+    def drum_index(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.constants.drum_end, self.constants.drum_span
+
+    def kinetic(self) -> float:
+        velocity = self.state[VELOCITY:VELOCITY + 3]
+        return 0.5 * self.constants.mass * float(velocity @ velocity) + 0.5 * float(
+            self.omega() @ self.state[MOMENTUM:MOMENTUM + 3])
+
+
+# One function per field, so that reading a few fields of a state costs only those.
+_FIELDS: dict[str, Any] = {
+    "t": lambda s: float(s.state[T]),
+    "hook_position": lambda s: s.centroid(),
+    "hook_orientation": lambda s: s.state[ORIENTATION:ORIENTATION + 4].copy(),
+    "hook_velocity": lambda s: s.state[VELOCITY:VELOCITY + 3] - np.cross(s.omega(),
+                                                                          s.offset()),
+    "hook_angular_velocity": lambda s: s.omega(),
+    "static_position": lambda s: s.static(0),
+    "static_orientation": lambda s: s.static(1),
+    "drum_angle": lambda s: float(s.state[DRUM_ANGLE]),
+    "drum_speed": lambda s: float(s.state[DRUM_SPEED_NOW]),
+    "drum_entry_points": lambda s: s.rope_views().vec[POINT][s.drum_index()].copy(),
+    "drum_entry_angles": lambda s: s.rope_views().val[BETA][s.drum_index()] % TWO_PI,
+    "wound_length": lambda s: s.rope_views().drum[WOUND].copy(),
+    "span_tensions": lambda s: s.tensions(),
+    "span_starts": lambda s: s.rope_views().vec[POINT, 0].copy(),
+    "span_ends": lambda s: s.rope_views().vec[POINT, 1].copy(),
+    "span_lengths": lambda s: s.rope_views().val[LENGTH, 0].copy(),
+    "pulley_angles": lambda s: s.pulley_values(PULLEY_ANGLE),
+    "pulley_speeds": lambda s: s.pulley_values(PULLEY_SPEED),
+    "pulley_tight_angles": lambda s: s.sides(True),
+    "pulley_slack_angles": lambda s: s.sides(False),
+    "kinetic_energy": lambda s: s.kinetic(),
+    "potential_energy": lambda s: s.constants.mass * s.constants.gravity * float(
+        s.state[COM + 2]),
+    "drum_work": lambda s: float(s.state[DRUM_WORK]),
+    "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
+    "rope_length_error": lambda s: float(s.rope[-1]),
+    "hoist_height": lambda s: float(s.centroid()[2] - s.start_height),
+}
+assert set(_FIELDS) == set(FIELD_NAMES)
+
+
+class _LazyCraneState(CraneState):
+    """A CraneState whose fields are computed from the kernel's buffers on first access.
+
+    A step returns one of these at the cost of one small object: a node that publishes at a
+    lower rate than it steps, or a study that keeps a few metrics, pays only for the fields it
+    reads. It behaves as a CraneState in every way (fields, equality, ``as_dict``,
+    ``fields()``, ``dataclasses.replace``), and pickles as a plain one.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        if kwargs:      # dataclasses.replace(): an eager state
+            for name, value in kwargs.items():
+                object.__setattr__(self, name, value)
+        else:
+            object.__setattr__(self, "_source", _Source(*args))
+
+    def __getattr__(self, name: str) -> Any:
+        # Only called for a field not yet computed.
+        getter = _FIELDS.get(name)
+        if getter is None:
+            raise AttributeError(name)
+        value = getter(self.__dict__["_source"])
+        object.__setattr__(self, name, value)
+        return value
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CraneState):
+            return NotImplemented
+        return all(_same(getattr(self, f), getattr(other, f)) for f in FIELD_NAMES)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_eager_state, (self.as_dict(),))
+
+
+def _same(a: Any, b: Any) -> bool:
+    return bool(np.array_equal(a, b, equal_nan=True)) if isinstance(a, np.ndarray) else a == b
+
+
+def _eager_state(values: dict[str, Any]) -> CraneState:
+    return CraneState(**values)
+
+
+def lazy_state(constants: StateConstants, state_buffer: np.ndarray, rope_buffer: np.ndarray,
+               show_static: bool, start_height: float) -> CraneState:
+    """A CraneState over buffers that nobody writes again (the simulator allocates new ones
+    for every step). ``show_static``: the state's tracked equilibrium is its static pose."""
+    return _LazyCraneState(constants, state_buffer, rope_buffer, show_static, start_height)

@@ -1,168 +1,333 @@
 """Static equilibrium of the hook block (paper Section 2, Eq. 5-6 without the inertia terms).
 
-Unknowns: the block's centre of mass (3), a rotation vector applied to the guess (3) and the
-span-0 tension; with a prescribed hook height, the drum angle too. Equations: force and moment
-balance about the centre of mass (6), the rope length (1), and the hook height (1).
+Unknowns: the block's centre of mass (3), a rotation vector applied to a base orientation (3)
+and the span-0 tension; with a prescribed hook height, the drum angle too. Equations: force and
+moment balance about the centre of mass (6, relative to the weight), the rope length (1), and
+the hook height (1).
 
 Which side of each sheave is tight depends on where the rope moves, so an equilibrium is
 quasi-static: the friction ratios are those of a vertical hoist at ``drum_speed`` (or
 ``hoist_speed``); zero speed means holding, where every friction step is zero.
+
+The kernel is a damped Newton: a forward-difference Jacobian of the exact residual, kept as
+the pseudo-inverse of its weight-scaled form (a neutral direction, e.g. pitch with the centre
+of mass on the axles, gets no step rather than an amplified one) and reused as a chord while it
+contracts, a cap on the pose step and a backtracking line search. It never divides by a step;
+a solve that stalls returns its residual. Tracking after each step
+(:func:`track_equilibrium`) predicts the next equilibrium from the last two (a secant in the
+drum angle), so that one evaluation of the residual usually confirms it. Guesses from anywhere (the plumb pose under the reeving) and continuation are the
+simulator's (:mod:`crane_dynamics.model.simulator`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
+import numba
 import numpy as np
 
-from crane_dynamics.model.body import RigidBody, matrix, rotate
-from crane_dynamics.model.rope import RopeGeometry, RopeSystem, TangentError
+from crane_dynamics.model.body import matrix, rotate
+from crane_dynamics.model.compiled import evaluate_rope_views
+from crane_dynamics.model.layout import (BETA, COM_OFFSET, EFFICIENCY, FIXED_SIZE, GRAVITY,
+                                         MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
+                                         PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
+                                         RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
+                                         STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
+                                         STATIC_INVERSE_VALID, STATIC_ORIENTATION,
+                                         STATIC_TENSION, STATIC_VALID, XI, model_views,
+                                         rope_size, rope_views)
+from crane_dynamics.model.tangents import TANGENT_OK
+from crane_dynamics.model.tension import block_force, tension_ratios
 
 FORCE_TOLERANCE = 1e-9          # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
 POSITION_TOLERANCE = 1e-9       # m and rad, on the Newton step
-MAX_ITERATIONS = 40
+MAX_ITERATIONS = 60
 MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
+DIFFERENCE_STEP = 1e-7          # m and rad (and of the weight, for the tension)
+
+STATIC_OK = 0
+STATIC_NOT_CONVERGED = 1
+STATIC_TANGENT_FAILED = 2
+STATIC_NOT_FINITE = 3
 
 
-class EquilibriumError(RuntimeError):
-    """The equilibrium Newton did not converge."""
+@numba.njit(cache=True)
+def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
+                    drum_speed, hoist_speed, beta_guess, rope, ratios, xi, residual):
+    """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
+
+    Leaves the rope at that pose (with rates about the centre of mass) in ``rope``, its
+    quasi-static friction ratios in ``ratios`` and generalised velocity in ``xi``.
+    """
+    body = model.body
+    com = base_com + y[:3]
+    orientation = rotate(base_orientation, y[3:6])
+    rotation = matrix(orientation)
+    angle = y[7] if height_mode else drum_angle
+    centroid = np.empty(3)
+    for i in range(3):
+        centroid[i] = com[i] - (rotation[i, 0] * body[COM_OFFSET] + rotation[i, 1] * body[
+            COM_OFFSET + 1] + rotation[i, 2] * body[COM_OFFSET + 2])
+    status, _ = evaluate_rope_views(model, rotation, centroid, angle, beta_guess, com, True,
+                                    rope)
+    if status != TANGENT_OK:
+        return status
+    jac = rope.totals
+    for c in range(XI):
+        xi[c] = 0.0
+    if height_mode:
+        xi[2] = hoist_speed
+        xi[6] = -jac[2] * hoist_speed / jac[6]
+    else:
+        xi[6] = drum_speed
+        xi[2] = -jac[6] * drum_speed / jac[2]
+    tension_ratios(rope, xi, body[EFFICIENCY], body[SMOOTHING], ratios)
+    force = np.empty(6)
+    block_force(rope, ratios, force)
+    weight = body[MASS] * body[GRAVITY]
+    for c in range(6):
+        residual[c] = y[6] * force[c] / weight
+    residual[2] -= 1.0
+    residual[6] = rope.totals[RESIDUAL]
+    if height_mode:
+        residual[7] = centroid[2] - hook_height
+    return TANGENT_OK
 
 
-@dataclass
-class Equilibrium:
-    """A solved equilibrium: pose, tension and the rope there."""
+@numba.njit(cache=True)
+def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
+                         hook_height, drum_speed, hoist_speed, beta, residual, weight, scratch,
+                         jacobian):
+    size = y.shape[0]
+    n = model.end_val.shape[2]
+    ratios = np.empty(n)
+    xi = np.empty(XI)
+    shifted_residual = np.empty(size)
+    for i in range(size):
+        step = DIFFERENCE_STEP * (max(abs(y[6]), weight) if i == 6 else 1.0)
+        shifted = y.copy()
+        shifted[i] += step
+        status = static_residual(model, base_com, base_orientation, shifted, height_mode,
+                                 drum_angle, hook_height, drum_speed, hoist_speed, beta,
+                                 scratch, ratios, xi, shifted_residual)
+        if status != TANGENT_OK:
+            return False
+        for r in range(size):
+            jacobian[r, i] = (shifted_residual[r] - residual[r]) / step
+    return True
 
-    com_position: np.ndarray
-    orientation: np.ndarray     # (4,) x, y, z, w
-    tension: float              # span-0 tension (N)
-    drum_angle: float
-    rope: RopeGeometry
-    ratios: np.ndarray
-    xi: np.ndarray              # the quasi-static generalised velocity used for friction
-    iterations: int
+
+@numba.njit(cache=True)
+def _max_abs(values):
+    worst = 0.0
+    for v in values:
+        if abs(v) > worst or not math.isfinite(v):
+            worst = abs(v) if math.isfinite(v) else math.inf
+    return worst
 
 
-class EquilibriumSolver:
-    """Newton on the equilibrium equations, with a cached (chord) Jacobian between calls."""
+@numba.njit(cache=True)
+def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
+                     hook_height, drum_speed, hoist_speed, beta, residual, weight, scratch,
+                     scale, inverse):
+    """A fresh forward-difference Jacobian at y, stored as the pseudo-inverse of its
+    column-scaled form (a neutral direction gets no step rather than an amplified one)."""
+    size = y.shape[0]
+    jacobian = np.empty((size, size))
+    if not _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
+                                hook_height, drum_speed, hoist_speed, beta, residual, weight,
+                                scratch, jacobian):
+        return False
+    for r in range(size):
+        for c in range(size):
+            jacobian[r, c] *= scale[c]
+    if not np.all(np.isfinite(jacobian)):
+        return False
+    inverse[:size, :size] = np.linalg.pinv(jacobian, 1e-10)
+    return True
 
-    def __init__(self, system: RopeSystem, body: RigidBody, gravity: float, efficiency: float,
-                 smoothing_speed: float):
-        self.system = system
-        self.body = body
-        self.weight = body.mass * gravity
-        self.gravity_force = np.array([0.0, 0.0, -self.weight])
-        self.efficiency = efficiency
-        self.smoothing_speed = smoothing_speed
-        self._jacobian: np.ndarray | None = None
-        self._jacobian_mode: bool | None = None
 
-    def _residual(self, y: np.ndarray, base_position: np.ndarray, base_orientation: np.ndarray,
-                  drum_angle: float | None, hook_height: float | None, drum_speed: float,
-                  hoist_speed: float, beta: np.ndarray):
-        position = base_position + y[:3]
-        orientation = rotate(base_orientation, y[3:6])
-        rotation = matrix(orientation)
-        tension = y[6]
-        angle = drum_angle if hook_height is None else y[7]
-        centroid = self.body.centroid(position, rotation)
-        rope = self.system.evaluate(rotation, centroid, angle, beta, position)
-        jac = rope.jacobian
-        xi = np.zeros(7)
-        if hook_height is None:
-            xi[6] = drum_speed
-            xi[2] = -jac[6] * drum_speed / jac[2]
-        else:
-            xi[2] = hoist_speed
-            xi[6] = -jac[2] * hoist_speed / jac[6]
-        ratios = self.system.tension_ratios(rope, xi, self.efficiency, self.smoothing_speed)
-        wrench = tension * self.system.wrench_per_tension(rope, ratios)
-        wrench[:3] += self.gravity_force
-        residual = [wrench[:3] / self.weight, wrench[3:] / self.weight, [rope.residual]]
-        if hook_height is not None:
-            residual.append([centroid[2] - hook_height])
-        state = (position, orientation, tension, angle, rope, ratios, xi)
-        return np.concatenate(residual), state
+@numba.njit(cache=True)
+def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
+                      drum_angle, hook_height, drum_speed, hoist_speed, position_tolerance,
+                      force_tolerance, inverse, inverse_valid, rope_buffer, ratios, xi,
+                      solution):
+    """Newton from ``y0`` about the base pose; see the module docstring.
 
-    def forget(self) -> None:
-        """Drop the cached Jacobian (after a reset or any jump of the pose)."""
-        self._jacobian = None
-
-    def solve(self, com_position: np.ndarray, orientation: np.ndarray, tension: float,
-              drum_angle: float, beta: np.ndarray, *, hook_height: float | None = None,
-              drum_speed: float = 0.0, hoist_speed: float = 0.0,
-              position_tolerance: float = POSITION_TOLERANCE,
-              force_tolerance: float = FORCE_TOLERANCE) -> Equilibrium:
-        """Equilibrium near the guess, at ``drum_angle`` or, if given, at ``hook_height``.
-
-        Converged when a Newton step is below ``position_tolerance`` (m, rad) and the force and
-        moment residuals below ``force_tolerance`` (relative to the weight). Raises
-        EquilibriumError (or TangentError from the geometry) if it does not converge.
-        """
-        height_mode = hook_height is not None
-        size = 8 if height_mode else 7
-        y = np.zeros(size)
-        y[6] = tension
-        if height_mode:
-            y[7] = drum_angle
-        args = (com_position, orientation, None if height_mode else drum_angle, hook_height,
-                drum_speed, hoist_speed)
-        residual, state = self._residual(y, *args, beta)
-        if self._jacobian is None or self._jacobian_mode != height_mode:
-            self._jacobian = self._finite_difference(y, args, state[4].beta, residual)
-            self._jacobian_mode = height_mode
-        fresh = False
-        previous_step = np.inf
-        column_scale = np.ones(size)
-        column_scale[6] = self.weight
-        for iteration in range(1, MAX_ITERATIONS + 1):
-            # Least squares on weight-scaled unknowns: a neutral direction (e.g. pitch when the
-            # centre of mass is on the pulley axles) gets no step rather than one that inverts
-            # numerical noise.
-            scaled = np.linalg.lstsq(self._jacobian * column_scale, -residual, rcond=1e-5)[0]
-            largest = float(np.max(np.abs(scaled[:6])))
-            if largest > MAX_POSE_STEP:
-                if not fresh:
-                    # A big step from a chord Jacobian taken elsewhere: rebuild it here first.
-                    self._jacobian = self._finite_difference(y, args, state[4].beta, residual)
-                    fresh = True
-                    continue
-                scaled *= MAX_POSE_STEP / largest
-            step = scaled * column_scale
-            step_size = float(np.max(np.abs(scaled)))
-            y = y + step
-            previous_residual = residual
-            residual, state = self._residual(y, *args, state[4].beta)
-            # Broyden's update keeps the reused Jacobian current along the path.
-            change = residual - previous_residual - self._jacobian @ step
-            self._jacobian += np.outer(change, scaled / column_scale) / (scaled @ scaled)
-            worst = np.max(np.abs(residual))
-            # Converged; or stalled at a least-squares point whose small remainder lies along a
-            # (near-)neutral direction that no step can remove.
-            if step_size < position_tolerance and (worst < force_tolerance or (
-                    worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * position_tolerance)):
-                position, orientation_q, tension_out, angle, rope, ratios, xi = state
-                return Equilibrium(position, orientation_q, float(tension_out), float(angle),
-                                   rope, ratios, xi, iteration)
-            if step_size > 0.5 * previous_step and not fresh:
-                # The chord Jacobian is stale: rebuild it at the current point.
-                self._jacobian = self._finite_difference(y, args, state[4].beta, residual)
+    ``y0`` (8,) is the start: offset of the centre of mass from ``base_com``, rotation vector
+    applied to ``base_orientation``, span-0 tension and (with a hook height) the drum angle.
+    ``inverse`` (8, 8) is the pseudo-inverse of the scaled Jacobian: used if
+    ``inverse_valid`` (a chord from a nearby equilibrium), rebuilt when it stops contracting.
+    Converged when the Newton step at the last evaluated point is below the position
+    tolerance and its residual below the force tolerance; that point plus that step is
+    returned in ``solution``, with the rope, ratios and xi at the point. Returns (status, iterations, worst residual,
+    inverse valid).
+    """
+    model = model_views(fm, n, d)
+    weight = model.body[MASS] * model.body[GRAVITY]
+    size = 8 if height_mode else 7
+    y = y0[:size].copy()
+    residual = np.empty(size)
+    trial = np.empty(size)
+    trial_residual = np.empty(size)
+    rope = rope_views(rope_buffer, n, d)
+    trial_buffer = np.empty(rope_buffer.shape[0])
+    trial_rope = rope_views(trial_buffer, n, d)
+    scratch = rope_views(np.empty(rope_size(n, d)), n, d)
+    trial_ratios = np.empty(n)
+    trial_xi = np.empty(XI)
+    beta_now = beta.copy()
+    status = static_residual(model, base_com, base_orientation, y, height_mode, drum_angle,
+                             hook_height, drum_speed, hoist_speed, beta_now, rope, ratios, xi,
+                             residual)
+    if status != TANGENT_OK:
+        return STATIC_TANGENT_FAILED, 0, math.inf, inverse_valid
+    beta_now[:] = rope.val[BETA]
+    scale = np.ones(size)
+    scale[6] = weight
+    fresh = False
+    if not inverse_valid:
+        if not _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
+                                hook_height, drum_speed, hoist_speed, beta_now, residual,
+                                weight, scratch, scale, inverse):
+            return STATIC_NOT_FINITE, 0, _max_abs(residual), False
+        fresh = True
+    worst = _max_abs(residual)
+    previous_step = math.inf
+    scaled = np.empty(size)
+    for iteration in range(1, MAX_ITERATIONS + 1):
+        for r in range(size):
+            value = 0.0
+            for c in range(size):
+                value -= inverse[r, c] * residual[c]
+            scaled[r] = value
+        step_size = _max_abs(scaled)
+        if step_size < position_tolerance and (worst < force_tolerance or (
+                worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * position_tolerance)):
+            # Converged: the root is within one (negligible) Newton step of y; take that step
+            # too, which leaves the chord's error on it (the rope is the one at y).
+            for c in range(size):
+                solution[c] = y[c] + scaled[c] * scale[c]
+            return STATIC_OK, iteration, worst, True
+        if step_size > 0.5 * previous_step and not fresh:
+            # The chord has stopped contracting: rebuild it here.
+            if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
+                                    drum_angle, hook_height, drum_speed, hoist_speed, beta_now,
+                                    residual, weight, scratch, scale, inverse):
+                return STATIC_NOT_FINITE, iteration, worst, False
+            fresh = True
+            previous_step = math.inf
+            continue
+        largest = _max_abs(scaled[:6])
+        if largest > MAX_POSE_STEP:
+            for c in range(size):
+                scaled[c] *= MAX_POSE_STEP / largest
+        # Backtrack until the residual falls (or the step is negligible).
+        accepted = False
+        factor = 1.0
+        for _ in range(12):
+            for c in range(size):
+                trial[c] = y[c] + factor * scaled[c] * scale[c]
+            status = static_residual(model, base_com, base_orientation, trial, height_mode,
+                                     drum_angle, hook_height, drum_speed, hoist_speed, beta_now,
+                                     trial_rope, trial_ratios, trial_xi, trial_residual)
+            if status == TANGENT_OK:
+                trial_worst = _max_abs(trial_residual)
+                if trial_worst < worst or trial_worst < force_tolerance:
+                    accepted = True
+                    break
+            factor *= 0.5
+        if not accepted:
+            if not fresh:
+                # A chord taken elsewhere may point the wrong way: rebuild it here.
+                if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
+                                        drum_angle, hook_height, drum_speed, hoist_speed,
+                                        beta_now, residual, weight, scratch, scale, inverse):
+                    return STATIC_NOT_FINITE, iteration, worst, False
                 fresh = True
-            previous_step = step_size
-        raise EquilibriumError(f"static equilibrium did not converge in {MAX_ITERATIONS} "
-                               f"iterations (last step {step_size:.3g})")
-
-    def _finite_difference(self, y: np.ndarray, args: tuple, beta: np.ndarray,
-                           residual: np.ndarray) -> np.ndarray:
-        size = y.size
-        jacobian = np.zeros((residual.size, size))
-        steps = np.full(size, 1e-6)
-        steps[6] = 1e-6 * max(abs(y[6]), self.weight)
-        for i in range(size):
-            shifted = y.copy()
-            shifted[i] += steps[i]
-            jacobian[:, i] = (self._residual(shifted, *args, beta)[0] - residual) / steps[i]
-        return jacobian
+                previous_step = math.inf
+                continue
+            return STATIC_NOT_CONVERGED, iteration, worst, True
+        y[:] = trial
+        residual[:] = trial_residual
+        rope_buffer[:] = trial_buffer
+        ratios[:] = trial_ratios
+        xi[:] = trial_xi
+        beta_now[:] = rope.val[BETA]
+        worst = _max_abs(residual)
+        previous_step = factor * step_size
+    return STATIC_NOT_CONVERGED, MAX_ITERATIONS, worst, True
 
 
-__all__ = ["Equilibrium", "EquilibriumError", "EquilibriumSolver", "TangentError"]
+@numba.njit(cache=True)
+def _relative_rotation_vector(q_new, q_old):
+    """The world-frame rotation vector taking orientation q_old to q_new (small angles exact
+    to second order, which is all a predictor needs)."""
+    # q_rel = q_new * conj(q_old), quaternions (x, y, z, w).
+    x1, y1, z1, w1 = q_new[0], q_new[1], q_new[2], q_new[3]
+    x2, y2, z2, w2 = -q_old[0], -q_old[1], -q_old[2], q_old[3]
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    sign = 2.0 if w >= 0.0 else -2.0
+    out = np.empty(3)
+    out[0], out[1], out[2] = sign * x, sign * y, sign * z
+    return out
+
+
+@numba.njit(cache=True)
+def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, position_tolerance,
+                      force_tolerance):
+    """The equilibrium at ``drum_angle`` from the two tracked before it (secant predictor in
+    the drum angle, chord Jacobian): usually one evaluation. Updates the state's tracked
+    equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
+    simulator then solves from the plumb guess."""
+    fixed = state_buffer
+    if fixed[STATIC_VALID] < 0.5:
+        return STATIC_NOT_CONVERGED, 0
+    spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
+        (STATE_SPAN_VALUES, 2, n))
+    base_com = fixed[STATIC_COM:STATIC_COM + 3].copy()
+    base_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4].copy()
+    y0 = np.zeros(8)
+    y0[6] = fixed[STATIC_TENSION]
+    last_angle = fixed[STATIC_DRUM_ANGLE]
+    if fixed[PREVIOUS_VALID] > 0.5 and fixed[PREVIOUS_DRUM_ANGLE] != last_angle:
+        ratio = (drum_angle - last_angle) / (last_angle - fixed[PREVIOUS_DRUM_ANGLE])
+        spin = _relative_rotation_vector(base_orientation,
+                                         fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4])
+        for i in range(3):
+            y0[i] = ratio * (base_com[i] - fixed[PREVIOUS_COM + i])
+            y0[3 + i] = ratio * spin[i]
+        y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
+    inverse = fixed[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
+    rope_buffer = np.empty(rope_size(n, d))
+    ratios = np.empty(n)
+    xi = np.empty(XI)
+    solution = np.zeros(8)
+    status, iterations, worst, inverse_valid = solve_equilibrium(
+        fm, n, d, base_com, base_orientation, y0, spans[STATIC_BETA], False, drum_angle, 0.0,
+        drum_speed, 0.0, position_tolerance, force_tolerance, inverse,
+        fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution)
+    fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
+    if status != STATIC_OK:
+        fixed[STATIC_VALID] = 0.0
+        return status, iterations
+    for i in range(3):
+        fixed[PREVIOUS_COM + i] = base_com[i]
+    for i in range(4):
+        fixed[PREVIOUS_ORIENTATION + i] = base_orientation[i]
+    fixed[PREVIOUS_TENSION] = fixed[STATIC_TENSION]
+    fixed[PREVIOUS_DRUM_ANGLE] = last_angle
+    fixed[PREVIOUS_VALID] = 1.0
+    orientation = rotate(base_orientation, solution[3:6])
+    for i in range(3):
+        fixed[STATIC_COM + i] = base_com[i] + solution[i]
+    for i in range(4):
+        fixed[STATIC_ORIENTATION + i] = orientation[i]
+    fixed[STATIC_TENSION] = solution[6]
+    fixed[STATIC_DRUM_ANGLE] = drum_angle
+    spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
+    return STATIC_OK, iterations

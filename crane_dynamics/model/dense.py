@@ -1,0 +1,69 @@
+"""Small dense linear algebra for the compiled step (8 x 8 at most).
+
+LAPACK through numba costs about a microsecond a call in set-up for systems this small; a
+partial-pivoting elimination on scalars is faster and deterministic. Singular systems return
+False, never raise, so that the step can report a solver fault.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def solve_dense(matrix, rhs, out):
+    """Solve ``matrix @ out = rhs`` by Gaussian elimination with partial pivoting.
+
+    ``matrix`` and ``rhs`` are not modified. Returns False if a pivot is zero or not finite.
+    """
+    size = rhs.shape[0]
+    a = matrix.copy()
+    b = rhs.copy()
+    for col in range(size):
+        pivot = col
+        best = abs(a[col, col])
+        for row in range(col + 1, size):
+            if abs(a[row, col]) > best:
+                best = abs(a[row, col])
+                pivot = row
+        if not (best > 0.0 and np.isfinite(best)):
+            return False
+        if pivot != col:
+            for j in range(size):
+                a[col, j], a[pivot, j] = a[pivot, j], a[col, j]
+            b[col], b[pivot] = b[pivot], b[col]
+        for row in range(col + 1, size):
+            factor = a[row, col] / a[col, col]
+            if factor != 0.0:
+                for j in range(col, size):
+                    a[row, j] -= factor * a[col, j]
+                b[row] -= factor * b[col]
+    for row in range(size - 1, -1, -1):
+        value = b[row]
+        for j in range(row + 1, size):
+            value -= a[row, j] * out[j]
+        out[row] = value / a[row, row]
+    return True
+
+
+@numba.njit(cache=True)
+def matvec3(matrix, vector, out):
+    for i in range(3):
+        out[i] = matrix[i, 0] * vector[0] + matrix[i, 1] * vector[1] + matrix[i, 2] * vector[2]
+
+
+@numba.njit(cache=True)
+def world_tensor(rotation, body_tensor):
+    """rotation @ body_tensor @ rotation.T for 3 x 3 matrices."""
+    out = np.empty((3, 3))
+    temp = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            temp[i, j] = (rotation[i, 0] * body_tensor[0, j] + rotation[i, 1] * body_tensor[1, j]
+                          + rotation[i, 2] * body_tensor[2, j])
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = temp[i, 0] * rotation[j, 0] + temp[i, 1] * rotation[j, 1] + temp[
+                i, 2] * rotation[j, 2]
+    return out

@@ -1,0 +1,425 @@
+"""Dynamics of the hook block (paper Section 2, Eq. 5-6): one RATTLE step, compiled.
+
+RATTLE is a constrained velocity Verlet. Per step of length ``h``, with ``G(q)`` the rope's
+force on the block per newton of span-0 tension (minus each span's tension ratio times its part
+of the rope length's gradient, :mod:`crane_dynamics.model.tension`):
+
+1. half kick with the span-0 tension ``lambda`` still unknown: ``v+ = v + h/2 (g + lambda
+   G(q_n) / M)``, angular momentum ``L+ = L + h/2 lambda G_moment(q_n)``;
+2. drift: centre of mass ``p += h v+``; orientation ``q = exp(h omega+) q``, exactly, on the
+   unit quaternions;
+3. ``lambda`` is the root of the rope-length residual at the new pose (Newton, the tangents
+   re-solved at each iterate), so the rope length holds to ``LENGTH_TOLERANCE`` at every step;
+4. second half kick with the multiplier ``mu`` that makes the rope-length rate zero at the new
+   velocity, ``G(q_n+1)`` taken at the new velocity's friction ratios: ``mu`` and the velocity
+   are solved together (Newton on 8 unknowns with a line search), so friction cannot chatter.
+
+With lossless sheaves ``G`` is exactly minus the gradient of the constrained length, so the
+scheme is the symplectic RATTLE of a holonomic constraint: energy is conserved to O(h^2)
+without drift. The drum's work is its torque times its speed, the sheaves' loss the tension
+steps times the rope speeds, both integrated by the trapezoidal rule.
+
+Everything is written into the ``new`` buffers; the old ones are read only, so a fault leaves
+the last good state untouched. Status codes (``STEP_*``) say what went wrong.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from crane_dynamics.model.body import matrix, rotate
+from crane_dynamics.model.compiled import evaluate_rope_views
+from crane_dynamics.model.dense import solve_dense, world_tensor
+from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
+from crane_dynamics.model.kinematics import add_rates, row_dot
+from crane_dynamics.model.layout import (BETA, BETA_RATE_A, BETA_SPEED, BLOCK_PAIR, CENTRE_NOW,
+                                         CLEARANCE, COM, COM_OFFSET, CURVATURE, DRUM_ANGLE,
+                                         DRUM_POWER, DRUM_SPEED_NOW, DRUM_WORK, EFFICIENCY,
+                                         FRICTION_LOSS, FRICTION_POWER, GRADIENT, GRAVITY,
+                                         INERTIA, INERTIA_INVERSE, MASS, MOMENTUM, ORIENTATION,
+                                         PULLEY_ANGLE, PULLEY_SPEED, PULLEY_SPEED_RATE, RADIUS,
+                                         RATIOS, RESIDUAL, SMOOTHING, TENSION, VELOCITY,
+                                         WRENCH, XI, XI_NOW, T, model_views, rope_views,
+                                         state_views)
+from crane_dynamics.model.statics import track_equilibrium
+from crane_dynamics.model.tangents import TANGENT_OK
+from crane_dynamics.model.tension import (block_force, drum_torque, friction_power,
+                                          ratio_derivatives, tension_ratios)
+
+LENGTH_TOLERANCE = 1e-10        # m, on the rope-length residual after each step: absolute and
+                                # re-targeted every step, so it cannot accumulate
+MAX_CONSTRAINT_ITERATIONS = 12
+MAX_VELOCITY_ITERATIONS = 30
+VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to velocities
+
+# Command vector.
+CMD_DT = 0
+CMD_HOIST_MODE = 1              # 0: the drum angle and speed are given; 1: the hook height
+CMD_DRUM_ANGLE = 2
+CMD_DRUM_SPEED = 3
+CMD_HEIGHT = 4
+CMD_HOIST_SPEED = 5
+CMD_TRACK = 6                   # 1: also track the static equilibrium at the new drum angle
+CMD_TRACK_TOLERANCE = 7         # its position and force tolerance
+COMMAND_SIZE = 8
+
+STEP_OK = 0
+STEP_TANGENT_FAILED = 1
+STEP_CONSTRAINT_NOT_CONVERGED = 2
+STEP_VELOCITY_NOT_CONVERGED = 3
+STEP_SINGULAR = 4
+STEP_NOT_FINITE = 5
+STEP_SLACK_ROPE = 6
+STEP_TWO_BLOCK = 7
+STEP_OUT_OF_ROPE = 8
+STEP_OUT_OF_GROOVES = 9
+
+
+@numba.njit(cache=True)
+def _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_row, last_target,
+                       efficiency, smoothing, ratios, force, residual):
+    tension_ratios(rope, xi, efficiency, smoothing, ratios)
+    block_force(rope, ratios, force)
+    for c in range(3):
+        residual[c] = mass * xi[c] - momentum_free[c] - half * mu * force[c]
+    for r in range(3):
+        value = 0.0
+        for c in range(3):
+            value += inertia[r, c] * xi[3 + c]
+        residual[3 + r] = value - momentum_free[3 + r] - half * mu * force[3 + r]
+    jacobian = 0.0
+    last = 0.0
+    for c in range(XI):
+        jacobian += rope.totals[c] * xi[c]
+        last += last_row[c] * xi[c]
+    residual[6] = jacobian
+    residual[7] = last - last_target
+
+
+@numba.njit(cache=True)
+def _scaled_norm(residual, row_scale):
+    worst = 0.0
+    for i in range(residual.shape[0]):
+        value = abs(residual[i] * row_scale[i])
+        if not value <= worst:      # NaN propagates as the worst
+            worst = value
+    return worst
+
+
+@numba.njit(cache=True)
+def _mat3(values, offset):
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = values[offset + 3 * i + j]
+    return out
+
+
+@numba.njit(cache=True)
+def _apply(matrix3, vector, offset, out):
+    """out = matrix3 @ vector[offset:offset + 3]."""
+    for i in range(3):
+        out[i] = (matrix3[i, 0] * vector[offset] + matrix3[i, 1] * vector[offset + 1]
+                  + matrix3[i, 2] * vector[offset + 2])
+
+
+@numba.njit(cache=True)
+def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
+    """One step (see the module docstring). Returns (status, span or drum end, value)."""
+    p = n - 1
+    model = model_views(fm, n, d)
+    body = model.body
+    old = state_views(old_buffer, n, d)
+    old_rope = rope_views(old_rope_buffer, n, d)
+    new_buffer[:] = old_buffer
+    new = state_views(new_buffer, n, d)
+    rope = rope_views(new_rope_buffer, n, d)
+    of, nf = old.fixed, new.fixed
+    mass = body[MASS]
+    gravity_z = -body[GRAVITY]
+    efficiency = body[EFFICIENCY]
+    smoothing = body[SMOOTHING]
+    h = command[CMD_DT]
+    hoist = command[CMD_HOIST_MODE] > 0.5
+    half = 0.5 * h
+
+    rotation = matrix(of[ORIENTATION:ORIENTATION + 4])
+    inverse_old = world_tensor(rotation, _mat3(body, INERTIA_INVERSE))
+    force_dir = np.empty(3)
+    base_velocity = np.empty(3)
+    for i in range(3):
+        force_dir[i] = of[WRENCH + i] / mass
+        base_velocity[i] = of[VELOCITY + i]
+    base_velocity[2] += half * gravity_z
+    # Predict the tangent angles forward (second order, from the last two rates) to start
+    # each Newton close to its root.
+    old_xi = of[XI_NOW:XI_NOW + XI]
+    beta_guess = np.empty((2, n))
+    for e in range(2):
+        for k in range(n):
+            speed = row_dot(old_rope.span_rows[BETA_RATE_A + e], k, old_xi)
+            beta_guess[e, k] = old_rope.val[BETA, e, k] + h * (
+                1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k])
+            new.spans[BETA_SPEED, e, k] = speed
+    moment_mobility = np.empty(3)
+    _apply(inverse_old, of, WRENCH + 3, moment_mobility)
+    spin_old = np.empty(3)
+    _apply(inverse_old, of, MOMENTUM, spin_old)
+    jac_old = old_rope.totals
+    # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
+    slope = 0.0
+    free_drift = 0.0
+    for i in range(3):
+        slope += jac_old[i] * force_dir[i] + jac_old[3 + i] * moment_mobility[i]
+        free_drift += jac_old[i] * base_velocity[i] + jac_old[3 + i] * spin_old[i]
+    slope *= half * h
+    # The rope length linearised about the old pose, plus last step's remainder (the length's
+    # curvature, which changes slowly): this follows the block's fast swings.
+    free_drift *= h
+    d_height = half * h * force_dir[2]
+    old_residual = jac_old[RESIDUAL]
+    old_angle = of[DRUM_ANGLE]
+    offset = np.empty(3)
+    com_offset = body[COM_OFFSET:COM_OFFSET + 3]
+    if not hoist:
+        drum_angle = command[CMD_DRUM_ANGLE]
+        linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
+        multiplier = -(linear + of[CURVATURE]) / slope
+    else:
+        spin = rotate(of[ORIENTATION:ORIENTATION + 4], h * spin_old)
+        _apply(matrix(spin), com_offset, 0, offset)
+        free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
+        multiplier = (command[CMD_HEIGHT] - free_height) / d_height
+        linear = old_residual + free_drift + slope * multiplier
+        drum_angle = old_angle - (linear + of[CURVATURE]) / jac_old[6]
+
+    # Position stage.
+    velocity = np.empty(3)
+    momentum = np.empty(3)
+    com = np.empty(3)
+    spin_new = np.empty(3)
+    centroid = np.empty(3)
+    orientation = of[ORIENTATION:ORIENTATION + 4].copy()
+    new_rotation = rotation
+    converged = False
+    for _ in range(MAX_CONSTRAINT_ITERATIONS):
+        for i in range(3):
+            velocity[i] = base_velocity[i] + half * multiplier * force_dir[i]
+            momentum[i] = of[MOMENTUM + i] + half * multiplier * of[WRENCH + 3 + i]
+            com[i] = of[COM + i] + h * velocity[i]
+        _apply(inverse_old, momentum, 0, spin_new)
+        for i in range(3):
+            spin_new[i] *= h
+        orientation = rotate(of[ORIENTATION:ORIENTATION + 4], spin_new)
+        new_rotation = matrix(orientation)
+        _apply(new_rotation, com_offset, 0, offset)
+        for i in range(3):
+            centroid[i] = com[i] - offset[i]
+        status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle,
+                                           beta_guess, com, False, rope)
+        if status != TANGENT_OK:
+            return STEP_TANGENT_FAILED, span, float(status)
+        beta_guess[:] = rope.val[BETA]
+        residual = rope.totals[RESIDUAL]
+        if not hoist:
+            if abs(residual) < LENGTH_TOLERANCE:
+                converged = True
+                break
+            multiplier -= residual / slope
+        else:
+            height_error = centroid[2] - command[CMD_HEIGHT]
+            if abs(residual) < LENGTH_TOLERANCE and abs(height_error) < LENGTH_TOLERANCE:
+                converged = True
+                break
+            d_multiplier = -height_error / d_height
+            multiplier += d_multiplier
+            drum_angle -= (residual + slope * d_multiplier) / jac_old[6]
+    if not converged:
+        return STEP_CONSTRAINT_NOT_CONVERGED, -1, rope.totals[RESIDUAL]
+    linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
+    nf[CURVATURE] = rope.totals[RESIDUAL] - linear
+    add_rates(model, rope, com)
+
+    # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
+    # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).
+    inertia = world_tensor(new_rotation, _mat3(body, INERTIA))
+    inverse_new = world_tensor(new_rotation, _mat3(body, INERTIA_INVERSE))
+    momentum_free = np.empty(6)
+    for i in range(3):
+        momentum_free[i] = mass * velocity[i]
+        momentum_free[3 + i] = momentum[i]
+    momentum_free[2] += mass * half * gravity_z
+    last_row = np.zeros(XI)
+    if not hoist:
+        last_row[6] = 1.0
+        last_target = command[CMD_DRUM_SPEED]
+    else:
+        last_row[2] = 1.0
+        last_row[3] = -offset[1]
+        last_row[4] = offset[0]
+        last_target = command[CMD_HOIST_SPEED]
+    mu = multiplier
+    xi = np.empty(XI)
+    guess = np.empty(3)
+    for i in range(3):
+        xi[i] = (momentum_free[i] + half * mu * of[WRENCH + i]) / mass
+        guess[i] = momentum_free[3 + i] + half * mu * of[WRENCH + 3 + i]
+    spin_guess = np.empty(3)
+    _apply(inverse_new, guess, 0, spin_guess)
+    for i in range(3):
+        xi[3 + i] = spin_guess[i]
+    xi[6] = command[CMD_DRUM_SPEED] if not hoist else of[DRUM_SPEED_NOW]
+    row_scale = np.empty(8)
+    for i in range(3):
+        row_scale[i] = 1.0 / mass
+        row_scale[3 + i] = 1.0 / inertia[i, i]
+    row_scale[6] = 1.0
+    row_scale[7] = 1.0
+    ratios = new.spans[RATIOS, 0]
+    force = np.empty(6)
+    residual_v = np.empty(8)
+    _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_row, last_target,
+                       efficiency, smoothing, ratios, force, residual_v)
+    norm = _scaled_norm(residual_v, row_scale)
+    d_ratios = np.empty((n, XI))
+    system = np.zeros((8, 8))
+    for c in range(XI):
+        system[6, c] = rope.totals[c]
+        system[7, c] = last_row[c]
+    update = np.empty(8)
+    rhs = np.empty(8)
+    trial_xi = np.empty(XI)
+    trial_ratios = np.empty(n)
+    trial_force = np.empty(6)
+    trial_residual = np.empty(8)
+    converged = norm < VELOCITY_TOLERANCE
+    lossless = efficiency == 1.0
+    for _ in range(MAX_VELOCITY_ITERATIONS):
+        if converged:
+            break
+        if lossless:
+            for k in range(n):
+                for c in range(XI):
+                    d_ratios[k, c] = 0.0
+        else:
+            ratio_derivatives(rope, xi, ratios, efficiency, smoothing, d_ratios)
+        for r in range(6):
+            for c in range(XI):
+                value = 0.0
+                for k in range(n):
+                    value += rope.span_rows[GRADIENT, k, r] * d_ratios[k, c]
+                system[r, c] = half * mu * value
+            system[r, 7] = -half * force[r]
+        for r in range(3):
+            system[r, r] += mass
+            for c in range(3):
+                system[3 + r, 3 + c] += inertia[r, c]
+        for r in range(8):
+            rhs[r] = -residual_v[r]
+        if not solve_dense(system, rhs, update):
+            return STEP_SINGULAR, -1, 0.0
+        # Backtrack: the friction law is a steep tanh, on which a full Newton step can
+        # overshoot into a two-cycle.
+        trial_norm = math.inf
+        for _ in range(30):
+            for c in range(XI):
+                trial_xi[c] = xi[c] + update[c]
+            _velocity_residual(rope, trial_xi, mu + update[7], half, mass, inertia,
+                               momentum_free, last_row, last_target, efficiency, smoothing,
+                               trial_ratios, trial_force, trial_residual)
+            trial_norm = _scaled_norm(trial_residual, row_scale)
+            # Near the root rounding, not overshoot, decides which norm is smaller.
+            if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:
+                break
+            for c in range(8):
+                update[c] *= 0.5
+        for c in range(XI):
+            xi[c] = trial_xi[c]
+        mu += update[7]
+        for k in range(n):
+            ratios[k] = trial_ratios[k]
+        for c in range(6):
+            force[c] = trial_force[c]
+        for c in range(8):
+            residual_v[c] = trial_residual[c]
+        norm = trial_norm
+        converged = norm < VELOCITY_TOLERANCE
+    if not converged:
+        return STEP_VELOCITY_NOT_CONVERGED, -1, norm
+    if not hoist:
+        # Driven by the drum, its speed is the command exactly, not Newton's rounding of it.
+        xi[6] = command[CMD_DRUM_SPEED]
+
+    # Commit.
+    for i in range(3):
+        nf[COM + i] = com[i]
+        nf[VELOCITY + i] = xi[i]
+        nf[MOMENTUM + i] = momentum[i] + half * mu * force[3 + i]
+    for i in range(4):
+        nf[ORIENTATION + i] = orientation[i]
+    for c in range(XI):
+        nf[XI_NOW + c] = xi[c]
+    for c in range(6):
+        nf[WRENCH + c] = force[c]
+    for i in range(p):
+        speed = row_dot(rope.pulley_rows[PULLEY_SPEED_RATE], i, xi)
+        new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
+            old.pulleys[PULLEY_SPEED, i] + speed)
+        new.pulleys[PULLEY_SPEED, i] = speed
+    drum_power = mu * drum_torque(rope, ratios) * xi[6]
+    loss_power = mu * friction_power(rope, ratios, xi)
+    nf[T] = of[T] + h
+    nf[DRUM_ANGLE] = drum_angle
+    nf[DRUM_SPEED_NOW] = xi[6]
+    nf[TENSION] = mu
+    nf[DRUM_WORK] = of[DRUM_WORK] + half * (of[DRUM_POWER] + drum_power)
+    nf[FRICTION_LOSS] = of[FRICTION_LOSS] + half * (of[FRICTION_POWER] + loss_power)
+    nf[DRUM_POWER] = drum_power
+    nf[FRICTION_POWER] = loss_power
+    status, where, value = check_faults(model, new, rope)
+    if status == STEP_OK and command[CMD_TRACK] > 0.5:
+        # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
+        track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], command[CMD_TRACK_TOLERANCE],
+                          command[CMD_TRACK_TOLERANCE])
+    return status, where, value
+
+
+@numba.njit(cache=True)
+def check_faults(model, state, rope):
+    """(status, span or drum end, value) of the first fault of a state, STEP_OK if none."""
+    n = state.spans.shape[2]
+    for value in state.fixed[:COM + 13]:
+        if not math.isfinite(value):
+            return STEP_NOT_FINITE, -1, 0.0
+    ratios = state.spans[RATIOS, 0]
+    lowest = 0
+    for k in range(n):
+        if not math.isfinite(ratios[k]):
+            return STEP_NOT_FINITE, k, 0.0
+        if ratios[k] < ratios[lowest]:
+            lowest = k
+    tension = state.fixed[TENSION] * ratios[lowest]
+    if tension <= 0.0:
+        return STEP_SLACK_ROPE, lowest, tension
+    gap_span = -1
+    gap = math.inf
+    for k in range(n):
+        if model.end_val[BLOCK_PAIR, 0, k] > 0.5:
+            distance = 0.0
+            for i in range(3):
+                delta = rope.vec[CENTRE_NOW, 0, k, i] - rope.vec[CENTRE_NOW, 1, k, i]
+                distance += delta * delta
+            value = math.sqrt(distance) - model.end_val[RADIUS, 0, k] - model.end_val[
+                RADIUS, 1, k]
+            if value < gap:
+                gap = value
+                gap_span = k
+    if gap < model.body[CLEARANCE]:
+        return STEP_TWO_BLOCK, gap_span, gap
+    status, end, value = check_drum(model, rope)
+    if status != DRUM_OK:
+        return STEP_OUT_OF_ROPE if status == DRUM_OUT_OF_ROPE else STEP_OUT_OF_GROOVES, end, value
+    return STEP_OK, -1, 0.0

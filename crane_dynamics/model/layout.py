@@ -1,0 +1,263 @@
+"""The compiled model's memory: flat float64 buffers, and the field-major arrays onto them.
+
+The compiled step (numba, ``nopython``) is called with a few flat arrays rather than many
+objects: numba's dispatcher types every argument on every call (a named tuple of 20 arrays
+costs ~5 us a call, a flat array ~0.2 us), and inside the kernel every array view costs
+~50-150 ns of reference counting (measured). So each buffer is cut, once per call, into a few
+*field-major* arrays whose first index names the field, and the physics indexes scalars:
+``rope.vec[POINT, e, k, i]`` is coordinate i of the tangent point at end e of span k. From
+Python the same functions give the same arrays (views, no copies).
+
+Sizes: ``n`` spans, ``p = n - 1`` pulleys (every node between the two rope ends), ``d`` drum
+ends (1 or 2). Three buffers exist:
+
+- the *model* (:func:`model_views`): the crane compiled into arrays, constant during a run
+  except the rope's reference (``REF_BETA`` and ``LENGTH_REF``), set at reset, and the drum
+  limits;
+- the *rope* (:func:`rope_views`): the rope's geometry and velocity maps at one pose;
+- the *state* (:func:`state_views`): the integrator's state, its last outputs, and the
+  tracked equilibrium.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba
+import numpy as np
+
+# Generalised velocity xi = (v of the centre of mass (3), omega (3), drum speed): 7 columns.
+XI = 7
+
+# ---- model.body: scalars, then the rigid body (fixed offsets)
+LENGTH_REF = 0              # m, rope length (free + wound) at the reference
+HELIX = 1                   # m of rope per radian wound on the drum
+MASS = 2                    # kg, block plus load
+GRAVITY = 3                 # m/s^2
+EFFICIENCY = 4              # per-sheave eta
+SMOOTHING = 5               # m/s, friction smoothing speed
+CLEARANCE = 6               # m, two-block clearance
+PITCH = 7                   # m, groove pitch
+MAX_DRUM_SPEED = 8          # rad/s, the run's drum limits (set_drum_limits)
+MAX_DRUM_ACCELERATION = 9   # rad/s^2
+COM_OFFSET = 10             # (3,) centre of mass in the block frame, from the centroid (m)
+INERTIA = 13                # (3, 3) about the centre of mass, block axes, row-major (kg m^2)
+INERTIA_INVERSE = 22        # (3, 3)
+BODY_SIZE = 31
+
+# ---- model.end_vec (5, 2, n, 3): vectors of each span end's circle (world, or block frame)
+CENTRE = 0
+E1 = 1
+E2 = 2
+NORMAL = 3
+DRUM_STEP = 4               # axial slide of a drum entry per radian of turn (m/rad)
+END_VECTORS = 5
+
+# ---- model.end_val (6, 2, n): values of each span end
+ON_BLOCK = 0                # 1.0 if the circle moves with the block
+IS_POINT = 1                # 1.0 for a dead end (radius 0)
+RADIUS = 2
+SENSE = 3                   # wrap sense, +1 counter-clockwise about the normal
+REF_BETA = 4                # the drum entries' reference angles (rad)
+BLOCK_PAIR = 5              # (at end A) 1.0 if the span joins the block to the trolley
+END_VALUES = 6
+
+# ---- model.pulley (3, p)
+PULLEY_RADIUS = 0
+PULLEY_SENSE = 1
+LEVER = 2                   # sense * radius
+PULLEY_VALUES = 3
+
+# ---- model.drum (8, d)
+AXIAL_START = 0
+AXIAL_PER_RADIAN = 1
+GROOVE_LOW = 2
+GROOVE_HIGH = 3
+TRAVEL = 4                  # +1 or -1: where the entry moves along the axis while hoisting
+DEAD_WRAPS = 5
+DRUM_END = 6                # 0.0: end A of span 0; 1.0: end B of the last span
+DRUM_SPAN = 7
+DRUM_VALUES = 8
+
+Model = namedtuple("Model", ["body", "end_vec", "end_val", "pulley", "drum"])
+
+# ---- rope.vec (5, 2, n, 3)
+RADIAL = 0                  # unit radius vector m at the tangent point
+TANGENT = 1                 # t = n x m
+POINT = 2                   # tangent point (m)
+CENTRE_NOW = 3              # circle centre, drum entries slid along the axis (m)
+DIRECTION = 4               # (at end A) unit span direction, A to B
+ROPE_VECTORS = 5
+
+# ---- rope.val (6, 2, n)
+BETA = 0                    # tangent orientation angle (rad)
+FLEET_COS = 1               # |u . t|
+J_DIAG = 2                  # d f_A / d beta_A at end A, d f_B / d beta_B at end B
+J_CROSS = 3                 # d f_A / d beta_B at end A, d f_B / d beta_A at end B
+LENGTH = 4                  # (at end A) span length (m)
+ROPE_VALUES = 5
+
+# ---- rope.span_rows (4, n, 7)
+BETA_RATE_A = 0
+BETA_RATE_B = 1
+LENGTH_RATE = 2
+GRADIENT = 3                # the span's part of the rope length's gradient
+SPAN_ROWS = 4
+
+# ---- rope.pulley_rows (3, p, 7)
+WRAP_RATE = 0
+PULLEY_SPEED_RATE = 1       # pulley speed relative to its carrier
+ROPE_SPEED_RATE = 2         # rope speed over the pulley along the reeving
+PULLEY_ROWS = 3
+
+# ---- rope.drum (2, d)
+WOUND = 0                   # rope wound on since the reference (m)
+AXIAL = 1                   # axial coordinate of the entry (m)
+ROPE_DRUM_VALUES = 2
+
+# ---- rope.totals (8,)
+RESIDUAL = 7                # rope length minus the reference (m); [0:7] is the jacobian
+
+Rope = namedtuple("Rope", ["vec", "val", "span_rows", "pulley_rows", "drum_rows", "wraps",
+                           "drum", "totals"])
+
+# ---- state.fixed
+T = 0
+DRUM_ANGLE = 1
+DRUM_SPEED_NOW = 2
+DRUM_WORK = 3
+FRICTION_LOSS = 4
+TENSION = 5                 # span-0 tension (N)
+CURVATURE = 6               # last step's rope-length residual beyond its linearisation (m)
+DRUM_POWER = 7
+FRICTION_POWER = 8
+STATIC_VALID = 9            # 1.0 when the tracked equilibrium below is current
+STATIC_TENSION = 10
+STATIC_DRUM_ANGLE = 11
+STATIC_INVERSE_VALID = 12
+COM = 13                    # (3,) centre of mass (m)
+ORIENTATION = 16            # (4,) x, y, z, w
+VELOCITY = 20               # (3,) of the centre of mass
+MOMENTUM = 23               # (3,) angular momentum about the centre of mass, world (N m s)
+XI_NOW = 26                 # (7,)
+WRENCH = 33                 # (6,) force and moment on the block per newton of span-0 tension
+STATIC_COM = 39             # (3,)
+STATIC_ORIENTATION = 42     # (4,)
+STATIC_INVERSE = 46         # (8, 8) row-major: pseudo-inverse of the scaled static Jacobian
+PREVIOUS_COM = 110          # (3,) the equilibrium tracked the step before STATIC_COM's
+PREVIOUS_ORIENTATION = 113  # (4,)
+PREVIOUS_TENSION = 117
+PREVIOUS_DRUM_ANGLE = 118
+PREVIOUS_VALID = 119
+FIXED_SIZE = 120
+
+# ---- state.spans (3, 2, n)
+BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)
+STATIC_BETA = 1
+RATIOS = 2                  # (at end A) span tensions over span 0
+STATE_SPAN_VALUES = 3
+
+# ---- state.pulleys (2, p)
+PULLEY_ANGLE = 0
+PULLEY_SPEED = 1
+STATE_PULLEY_VALUES = 2
+
+State = namedtuple("State", ["fixed", "spans", "pulleys"])
+
+
+@numba.njit(cache=True)
+def model_size(n, d):
+    return BODY_SIZE + END_VECTORS * 2 * n * 3 + END_VALUES * 2 * n + PULLEY_VALUES * (
+        n - 1) + DRUM_VALUES * d
+
+
+@numba.njit(cache=True)
+def model_views(buffer, n, d):
+    p = n - 1
+    o = BODY_SIZE
+    body = buffer[:o]
+    end_vec = buffer[o:o + END_VECTORS * 6 * n].reshape((END_VECTORS, 2, n, 3))
+    o += END_VECTORS * 6 * n
+    end_val = buffer[o:o + END_VALUES * 2 * n].reshape((END_VALUES, 2, n))
+    o += END_VALUES * 2 * n
+    pulley = buffer[o:o + PULLEY_VALUES * p].reshape((PULLEY_VALUES, p))
+    o += PULLEY_VALUES * p
+    drum = buffer[o:o + DRUM_VALUES * d].reshape((DRUM_VALUES, d))
+    return Model(body, end_vec, end_val, pulley, drum)
+
+
+@numba.njit(cache=True)
+def rope_size(n, d):
+    p = n - 1
+    return (ROPE_VECTORS * 6 * n + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
+            + PULLEY_ROWS * p * XI + d * XI + p + ROPE_DRUM_VALUES * d + 8)
+
+
+@numba.njit(cache=True)
+def rope_views(buffer, n, d):
+    p = n - 1
+    o = 0
+    vec = buffer[o:o + ROPE_VECTORS * 6 * n].reshape((ROPE_VECTORS, 2, n, 3))
+    o += ROPE_VECTORS * 6 * n
+    val = buffer[o:o + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
+    o += ROPE_VALUES * 2 * n
+    span_rows = buffer[o:o + SPAN_ROWS * n * XI].reshape((SPAN_ROWS, n, XI))
+    o += SPAN_ROWS * n * XI
+    pulley_rows = buffer[o:o + PULLEY_ROWS * p * XI].reshape((PULLEY_ROWS, p, XI))
+    o += PULLEY_ROWS * p * XI
+    drum_rows = buffer[o:o + d * XI].reshape((d, XI))
+    o += d * XI
+    wraps = buffer[o:o + p]
+    o += p
+    drum = buffer[o:o + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
+    o += ROPE_DRUM_VALUES * d
+    totals = buffer[o:o + 8]
+    return Rope(vec, val, span_rows, pulley_rows, drum_rows, wraps, drum, totals)
+
+
+@numba.njit(cache=True)
+def state_size(n, d):
+    return FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + STATE_PULLEY_VALUES * (n - 1)
+
+
+@numba.njit(cache=True)
+def state_views(buffer, n, d):
+    p = n - 1
+    o = FIXED_SIZE
+    fixed = buffer[:o]
+    spans = buffer[o:o + STATE_SPAN_VALUES * 2 * n].reshape((STATE_SPAN_VALUES, 2, n))
+    o += STATE_SPAN_VALUES * 2 * n
+    pulleys = buffer[o:o + STATE_PULLEY_VALUES * p].reshape((STATE_PULLEY_VALUES, p))
+    return State(fixed, spans, pulleys)
+
+
+def new_rope(n: int, d: int) -> np.ndarray:
+    """A zeroed rope buffer."""
+    return np.zeros(rope_size(n, d))
+
+
+class StateArrays:
+    """Named numpy views of a state buffer, for Python (the simulator's bookkeeping)."""
+
+    def __init__(self, buffer: np.ndarray, n: int, d: int):
+        p = n - 1
+        self.buffer = buffer
+        self.fixed = buffer[:FIXED_SIZE]
+        self.com = buffer[COM:COM + 3]
+        self.orientation = buffer[ORIENTATION:ORIENTATION + 4]
+        self.velocity = buffer[VELOCITY:VELOCITY + 3]
+        self.momentum = buffer[MOMENTUM:MOMENTUM + 3]
+        self.xi = buffer[XI_NOW:XI_NOW + XI]
+        self.wrench = buffer[WRENCH:WRENCH + 6]
+        self.static_com = buffer[STATIC_COM:STATIC_COM + 3]
+        self.static_orientation = buffer[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
+        self.static_inverse = buffer[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
+        spans = buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
+            (STATE_SPAN_VALUES, 2, n))
+        self.beta_speed = spans[BETA_SPEED]
+        self.static_beta = spans[STATIC_BETA]
+        self.ratios = spans[RATIOS, 0]
+        pulleys = buffer[FIXED_SIZE + STATE_SPAN_VALUES * 2 * n:].reshape(
+            (STATE_PULLEY_VALUES, p))
+        self.pulley_angles = pulleys[PULLEY_ANGLE]
+        self.pulley_speeds = pulleys[PULLEY_SPEED]

@@ -1,0 +1,101 @@
+"""Tension transmission through the sheaves (paper Section 4, Eq. 23-31), compiled.
+
+Across pulley i the tension rises by 1/eta in the direction the rope moves over it (Eq. 30),
+blended through ``tanh(v / smoothing_speed)`` near zero rope speed, so that holding gives
+uniform tension and the law is smooth for the implicit velocity stage. The paper's Eq. 31 also
+scales by the fleet-angle cosines; we do not (docs/model.md): a frictionless sheave cannot
+change the tension of a rope in its groove, and with that factor a lossless crane would not
+conserve energy.
+
+Ratios are relative to span 0; the span-0 tension is the step's multiplier. The rope's force on
+the block per newton of span-0 tension is ``-sum_k ratio_k gradient_k`` (the block's six
+columns), the drum's torque ``sum_k ratio_k gradient_k[6]``, and the sheaves dissipate
+``sum_i (ratio_{i+1} - ratio_i) v_i`` with ``v_i`` the rope speed over pulley i.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from crane_dynamics.model.layout import GRADIENT, ROPE_SPEED_RATE, XI
+
+
+def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) -> float:
+    """The sheave efficiency of Eq. 30 from eta_f (bearing) and eta_e (rope stiffness)."""
+    return 2.0 / ((2.0 + rope_stiffness) * bearing_friction + 2.0 * (1.0 + rope_stiffness))
+
+
+@numba.njit(cache=True)
+def rope_speeds(rope, xi, speeds):
+    """(p,) rope speed over each pulley along the reeving direction (m/s)."""
+    for i in range(speeds.shape[0]):
+        value = 0.0
+        for c in range(XI):
+            value += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
+        speeds[i] = value
+
+
+@numba.njit(cache=True)
+def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
+    """Fill ``ratios`` (n,): span tensions relative to span 0 at generalised velocity xi."""
+    log_eta = math.log(efficiency)
+    ratios[0] = 1.0
+    for i in range(ratios.shape[0] - 1):
+        speed = 0.0
+        for c in range(XI):
+            speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
+        ratios[i + 1] = ratios[i] * math.exp(-log_eta * math.tanh(speed / smoothing_speed))
+
+
+@numba.njit(cache=True)
+def ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
+    """Fill ``out`` (n, 7): the derivative of :func:`tension_ratios` with respect to xi."""
+    log_eta = math.log(efficiency)
+    cumulative = np.zeros(XI)
+    for c in range(XI):
+        out[0, c] = 0.0
+    for i in range(ratios.shape[0] - 1):
+        speed = 0.0
+        for c in range(XI):
+            speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
+        motion = math.tanh(speed / smoothing_speed)
+        scale = -log_eta * (1.0 - motion * motion) / smoothing_speed
+        for c in range(XI):
+            cumulative[c] += scale * rope.pulley_rows[ROPE_SPEED_RATE, i, c]
+            out[i + 1, c] = ratios[i + 1] * cumulative[c]
+
+
+@numba.njit(cache=True)
+def block_force(rope, ratios, force):
+    """Fill ``force`` (6,): force (N) and moment about the reference point (N m) the rope puts
+    on the block per newton of span-0 tension: minus each span's tension times its part of the
+    rope length's gradient."""
+    for c in range(6):
+        value = 0.0
+        for k in range(ratios.shape[0]):
+            value -= ratios[k] * rope.span_rows[GRADIENT, k, c]
+        force[c] = value
+
+
+@numba.njit(cache=True)
+def drum_torque(rope, ratios):
+    """Drum torque (N m) per newton of span-0 tension: positive resists winding."""
+    value = 0.0
+    for k in range(ratios.shape[0]):
+        value += ratios[k] * rope.span_rows[GRADIENT, k, 6]
+    return value
+
+
+@numba.njit(cache=True)
+def friction_power(rope, ratios, xi):
+    """Power (W) the sheaves dissipate per newton of span-0 tension (>= 0)."""
+    value = 0.0
+    for i in range(ratios.shape[0] - 1):
+        speed = 0.0
+        for c in range(XI):
+            speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
+        value += (ratios[i + 1] - ratios[i]) * speed
+    return value
