@@ -9,12 +9,13 @@ from crane_dynamics.errors import (ConfigError, CraneError, CraneFault, DrumLimi
                                    SlackRopeFault, SolverFault, TwoBlockFault)
 from crane_dynamics.model.compiled import load_crane
 from crane_dynamics.model.config import Crane
+from crane_dynamics.model.modes import Modes, modes
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "ConfigError", "Crane", "CraneError", "CraneFault", "CraneState", "DrumLimitFault",
-    "Simulator", "SlackRopeFault", "SolverFault", "TwoBlockFault", "load_crane", "__version__",
+    "ConfigError", "Crane", "CraneError", "CraneFault", "CraneState", "DrumLimitFault", "Modes",
+    "Simulator", "SlackRopeFault", "SolverFault", "TwoBlockFault", "load_crane", "modes", "__version__",
 ]

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 import crane_dynamics as cd
-from crane_dynamics.model import rope as rope_module
-from crane_dynamics.model.config import crane_from_dict, load_crane
+from crane_dynamics.model.config import crane_from_dict
 from crane_dynamics.model.simulator import LENGTH_TOLERANCE
+
+load_crane = cd.load_crane
 
 G = 9.80665
 
@@ -63,43 +64,52 @@ def test_rope_length_is_conserved_over_a_25m_lift(crane):
 
 
 def test_static_equilibrium_balances_force_and_moment(crane):
-    """Eq. 5-6 without inertia: the span forces at the tangent points (recomputed here from the
-    state's end points) cancel the weight at the combined centre of mass, to solver precision."""
+    """Eq. 5-6 without inertia, with the rope's exact force: each span's tension times its part
+    of the rope length's gradient, summed, cancels the weight at the combined centre of mass
+    to solver precision. The force taken along the spans at the tangent points (recomputed from
+    the state's end points: the paper's Eq. 5-6) differs from it only where a span leaves its
+    circle at a fleet angle, by less than 1 - cos of the largest one (docs/model.md)."""
+    from crane_dynamics.model.body import matrix
+
     sim = cd.Simulator(crane, track_equilibrium=False)
+    weight = crane.total_mass * crane.gravity
     for drum_speed in (0.0, 0.8, -0.8):
         eq = sim.equilibrium(drum_angle=2.0, drum_speed=drum_speed)
-        rotation = cd.model.body.matrix(eq.hook_orientation) if hasattr(cd, "model") else None
-        from crane_dynamics.model.body import matrix
-
         rotation = matrix(eq.hook_orientation)
         com = eq.hook_position + rotation @ sim.body.centre_of_mass
-        weight = crane.total_mass * crane.gravity
-        wrench = block_wrench(eq, crane, com)
-        wrench[2] -= weight
-        assert np.abs(wrench[:3]).max() < 1e-7 * weight
-        assert np.abs(wrench[3:]).max() < 1e-7 * weight * 1.0  # 1 m lever
+        rope = sim.compiled.evaluate(rotation, eq.hook_position, eq.drum_angle,
+                                     sim.compiled.closed_form(rotation, eq.hook_position), com,
+                                     model=sim.model_buffer)
+        exact = -(eq.span_tensions @ rope.gradient[:, :6])
+        exact[2] -= weight
+        assert np.abs(exact[:3]).max() < 1e-8 * weight
+        assert np.abs(exact[3:]).max() < 1e-8 * weight * 1.0  # 1 m lever
         assert abs(eq.rope_length_error) < 1e-9
+        along = block_wrench(eq, crane, com)
+        along[2] -= weight
+        fleet_bound = 1.0 - rope.fleet_cos.min()
+        assert 1e-6 < np.abs(along).max() / weight < fleet_bound
 
 
 def test_lossless_crane_balances_energy_with_uniform_tension(crane):
-    """eta = 1: tension is the same in every span, and the drum's work goes into kinetic plus
-    potential energy. The model's one leak is the kink where a span meets its circle at a fleet
-    angle (the rope bends out of the groove plane at a point); the drum falls have the largest
-    angle, and 1 - cos(angle) of the work bounds that leak (docs/model.md)."""
+    """eta = 1: tension is the same in every span, and the drum's work (its torque times its
+    speed) goes into kinetic plus potential energy over a 25 m lift. With the exact rope force
+    the scheme is RATTLE for a holonomic constraint: the balance closes to the trapezoidal
+    rule's O(dt^2) error on a smooth power, 1e-6 of the work (the issue's bar)."""
     lossless = dataclasses.replace(crane, efficiency=1.0)
     sim = cd.Simulator(lossless, track_equilibrium=False)
     start = sim.reset(at_equilibrium=True)
-    states = lift(sim, 12.0, 0.9) + lift(sim, 6.0, 0.0)
+    speed = 1.0
+    seconds = 25.0 * 12 / (2 * crane.drum.pitch_radius * speed) + 2.0
+    states = lift(sim, seconds, speed) + lift(sim, 6.0, 0.0)
     end = states[-1]
-    for state in states[::20]:
+    for state in states[::50]:
         spread = state.span_tensions.max() / state.span_tensions.min() - 1.0
         assert spread < 1e-12
     gained = (end.kinetic_energy + end.potential_energy) - (start.kinetic_energy
                                                             + start.potential_energy)
-    assert end.drum_work > 5e5
-    fleet_bound = 1.0 - sim._dyn.rope.fleet_cos.min()
-    assert 1e-5 < fleet_bound < 1e-3
-    assert abs(end.drum_work - gained) < fleet_bound * end.drum_work
+    assert end.hoist_height > 25.0
+    assert abs(end.drum_work - gained) < 1e-6 * end.drum_work
     assert end.friction_loss == pytest.approx(0.0, abs=1e-6)
 
 
@@ -298,12 +308,13 @@ def test_running_out_of_rope_and_grooves_are_faults(crane):
         lift(sim, 60.0, 1.2)
 
 
-def test_a_solver_failure_is_a_fault(crane, monkeypatch):
+def test_a_solver_failure_is_a_fault(crane):
+    """A step far beyond the stable range (20 s against the block's 0.3 s pitch period) makes
+    the constraint Newton diverge: a SolverFault that names the stage, and the state kept."""
     sim = cd.Simulator(crane, track_equilibrium=False)
     before = sim.state
-    monkeypatch.setattr(rope_module, "NEWTON_MAX_ITERATIONS", 0)
-    with pytest.raises(cd.SolverFault):
-        sim.step(0.5, 0.05)
+    with pytest.raises(cd.SolverFault, match="solver failure at t = 20"):
+        sim.step(0.5, 20.0)
     assert sim.state is before
 
 

@@ -37,7 +37,7 @@ from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
 from crane_dynamics.model.kinematics import add_rates, row_dot
 from crane_dynamics.model.layout import (BETA, BETA_RATE_A, BETA_SPEED, BLOCK_PAIR, CENTRE_NOW,
                                          CLEARANCE, COM, COM_OFFSET, CURVATURE, DRUM_ANGLE,
-                                         DRUM_POWER, DRUM_SPEED_NOW, DRUM_WORK, EFFICIENCY,
+                                         DRUM_POWER, DRUM_SPEED_NOW, DRUM_TORQUE, DRUM_WORK, EFFICIENCY,
                                          FRICTION_LOSS, FRICTION_POWER, GRADIENT, GRAVITY,
                                          INERTIA, INERTIA_INVERSE, MASS, MOMENTUM, ORIENTATION,
                                          PULLEY_ANGLE, PULLEY_SPEED, PULLEY_SPEED_RATE, RADIUS,
@@ -369,14 +369,21 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
             old.pulleys[PULLEY_SPEED, i] + speed)
         new.pulleys[PULLEY_SPEED, i] = speed
-    drum_power = mu * drum_torque(rope, ratios) * xi[6]
+    torque = drum_torque(rope, ratios)
+    drum_power = mu * torque * xi[6]
     loss_power = mu * friction_power(rope, ratios, xi)
     nf[T] = of[T] + h
     nf[DRUM_ANGLE] = drum_angle
     nf[DRUM_SPEED_NOW] = xi[6]
     nf[TENSION] = mu
-    nf[DRUM_WORK] = of[DRUM_WORK] + half * (of[DRUM_POWER] + drum_power)
-    nf[FRICTION_LOSS] = of[FRICTION_LOSS] + half * (of[FRICTION_POWER] + loss_power)
+    nf[DRUM_TORQUE] = torque
+    # The drum's work over the step with the multipliers the two half kicks used: the position
+    # stage's on the old geometry, the velocity stage's on the new (the trapezoidal rule with
+    # the old step's velocity multiplier would leave an O(h) error in the energy balance).
+    nf[DRUM_WORK] = of[DRUM_WORK] + half * (multiplier * of[DRUM_TORQUE] * of[DRUM_SPEED_NOW]
+                                            + drum_power)
+    old_loss_rate = of[FRICTION_POWER] / of[TENSION] if of[TENSION] != 0.0 else 0.0
+    nf[FRICTION_LOSS] = of[FRICTION_LOSS] + half * (multiplier * old_loss_rate + loss_power)
     nf[DRUM_POWER] = drum_power
     nf[FRICTION_POWER] = loss_power
     status, where, value = check_faults(model, new, rope)

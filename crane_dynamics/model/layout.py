@@ -149,7 +149,8 @@ PREVIOUS_ORIENTATION = 113  # (4,)
 PREVIOUS_TENSION = 117
 PREVIOUS_DRUM_ANGLE = 118
 PREVIOUS_VALID = 119
-FIXED_SIZE = 120
+DRUM_TORQUE = 120           # drum torque per newton of span-0 tension (N m / N)
+FIXED_SIZE = 121
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

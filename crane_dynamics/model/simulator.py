@@ -40,7 +40,7 @@ from crane_dynamics.model.dynamics import (CMD_DRUM_ANGLE, CMD_DRUM_SPEED, CMD_D
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
                                            STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
                                            STEP_VELOCITY_NOT_CONVERGED, rattle_step)
-from crane_dynamics.model.layout import (CENTRE, COM, DEAD_WRAPS, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
+from crane_dynamics.model.layout import (CENTRE, COM, DEAD_WRAPS, DRUM_TORQUE, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
                                          DRUM_SPEED_NOW, EFFICIENCY, LENGTH_REF,
                                          MAX_DRUM_ACCELERATION, MAX_DRUM_SPEED, REF_BETA,
                                          SMOOTHING, STATIC_DRUM_ANGLE,
@@ -51,7 +51,7 @@ from crane_dynamics.model.layout import PULLEY_RADIUS, StateArrays
 from crane_dynamics.model.state import CraneState, StateConstants, lazy_state
 from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, STATIC_OK,
                                           solve_equilibrium)
-from crane_dynamics.model.tension import block_force, tension_ratios
+from crane_dynamics.model.tension import block_force, drum_torque, tension_ratios
 
 __all__ = ["Simulator", "LENGTH_TOLERANCE"]
 
@@ -271,6 +271,7 @@ class Simulator:
         body = self._model_views.body
         tension_ratios(kernel_rope, views.xi, body[EFFICIENCY], body[SMOOTHING], views.ratios)
         block_force(kernel_rope, views.ratios, views.wrench)
+        views.fixed[DRUM_TORQUE] = drum_torque(kernel_rope, views.ratios)
         views.pulley_speeds[:] = rope.pulley_speed_rate @ views.xi
         views.beta_speed[:] = rope.beta_rate @ views.xi
         # The tension that keeps the rope-length acceleration zero (velocity terms neglected:
@@ -625,6 +626,11 @@ class Simulator:
     def rope(self):
         """The current rope's named views (tangents, lengths, gradient rows; read only)."""
         return self.compiled.rope_arrays(self._rope.copy())
+
+    @property
+    def model_buffer(self) -> np.ndarray:
+        """The run's compiled model (with its rope reference); do not modify."""
+        return self._model
 
     @property
     def t(self) -> float:
