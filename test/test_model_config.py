@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 import crane_dynamics as cd
+from crane_dynamics.model.compiled import compile_crane
 from crane_dynamics.model.config import crane_from_dict, efficiency_from_resistances
 
 
@@ -45,8 +46,10 @@ CASES = [
 
 @pytest.mark.parametrize("name, change, field, reason", CASES, ids=[c[0] for c in CASES])
 def test_bad_config_names_field_and_value(raw, name, change, field, reason):
+    """Fields are checked as the YAML is read, the geometry (tangents that cannot exist) as
+    the crane is compiled into arrays: both give one line naming the field."""
     with pytest.raises(cd.ConfigError) as caught:
-        crane_from_dict(broken(raw, change), source="crane.yaml")
+        compile_crane(crane_from_dict(broken(raw, change), source="crane.yaml"))
     message = str(caught.value)
     assert "\n" not in message
     assert field in message and reason in message
@@ -74,3 +77,15 @@ def test_cli_reports_a_bad_config_in_one_line(tmp_path, raw, repo_root):
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0
     assert "block.mass = -1" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_crane_made_by_replace_gets_the_geometry_checks(example_crane):
+    """The geometry is checked where the crane becomes arrays, so dataclasses.replace cannot
+    smuggle in a reeving without tangents: the Simulator refuses it with the same line."""
+    import dataclasses
+
+    pulleys = list(example_crane.pulleys)
+    pulleys[2] = dataclasses.replace(pulleys[2], centre=(0.0, 0.1, -29.0))
+    bad = dataclasses.replace(example_crane, pulleys=tuple(pulleys))
+    with pytest.raises(cd.ConfigError, match=r"reeving.via\[5\].pulley.*overlap"):
+        cd.Simulator(bad)

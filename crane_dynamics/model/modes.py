@@ -75,11 +75,21 @@ class Modes:
 
 def modes(crane: Crane, hook_height: float) -> Modes:
     """The block's small-oscillation modes about its equilibrium at ``hook_height`` (m), with
-    the drum held and the tension of a resting rope (friction steps zero)."""
+    the drum held and the tension of a resting rope (friction steps zero). The rope is the
+    crane's as reeved at its configured start (``block.start_position``), wound or unwound to
+    that height; :meth:`Simulator.modes` gives them for a simulator's own rope."""
     from crane_dynamics.model.simulator import Simulator
 
-    sim = Simulator(crane, track_equilibrium=False)
-    rest = sim.equilibrium(hook_height=hook_height, drum_speed=0.0)
+    return simulator_modes(Simulator(crane, track_equilibrium=False), hook_height)
+
+
+def simulator_modes(sim, hook_height: float | None = None) -> Modes:
+    """The modes of ``sim``'s rope (its reference is where it was last reset) about the
+    equilibrium at ``hook_height``, or at the current drum angle if None."""
+    if hook_height is None:
+        rest = sim.equilibrium(drum_speed=0.0)
+    else:
+        rest = sim.equilibrium(hook_height=hook_height, drum_speed=0.0)
     compiled = sim.compiled
     body = compiled.body
     rotation = matrix(rest.hook_orientation)

@@ -40,7 +40,9 @@ from crane_dynamics.model.dynamics import (CMD_DRUM_ANGLE, CMD_DRUM_SPEED, CMD_D
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
                                            STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
                                            STEP_VELOCITY_NOT_CONVERGED, rattle_step)
-from crane_dynamics.model.layout import (CENTRE, COM, DEAD_WRAPS, DRUM_TORQUE, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
+from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PAIR, CENTRE, COM,
+                                         DEAD_WRAPS, DRUM_TORQUE, GROOVE_HIGH, GROOVE_LOW,
+                                         RADIUS, TRAVEL, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
                                          DRUM_SPEED_NOW, EFFICIENCY, LENGTH_REF,
                                          MAX_DRUM_ACCELERATION, MAX_DRUM_SPEED, REF_BETA,
                                          SMOOTHING, STATIC_DRUM_ANGLE,
@@ -94,6 +96,17 @@ def _vector3(value: Any, name: str) -> np.ndarray:
     if array.shape != (3,) or not np.all(np.isfinite(array)):
         raise ConfigError(name, value, "must be 3 finite numbers (m)")
     return array
+
+
+def _unit_quaternion(value: Any, name: str) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "must be a unit quaternion [x, y, z, w]") from None
+    norm = float(np.linalg.norm(array)) if array.shape == (4,) else 0.0
+    if array.shape != (4,) or not np.all(np.isfinite(array)) or abs(norm - 1.0) > 1e-6:
+        raise ConfigError(name, value, "must be a unit quaternion [x, y, z, w]")
+    return array / norm
 
 
 class Simulator:
@@ -203,22 +216,27 @@ class Simulator:
 
     # ---------------------------------------------------------------- reset
 
-    def reset(self, hook_position: Any = None, at_equilibrium: bool = False) -> CraneState:
-        """Start at rest with the block axes along the world's, the drum at angle 0.
+    def reset(self, hook_position: Any = None, at_equilibrium: bool = False,
+              hook_orientation: Any = None) -> CraneState:
+        """Start at rest, the drum at angle 0.
 
         The rope's length is fixed by the block at ``hook_position`` (centroid, m; default the
-        config's start). With ``at_equilibrium`` the block starts instead at the equilibrium
-        reached with that rope (holding), which is what a settled crane looks like.
+        config's start) and ``hook_orientation`` (unit quaternion x, y, z, w; default the block
+        axes along the world's). With ``at_equilibrium`` the block starts instead at the
+        equilibrium reached with that rope (holding), which is what a settled crane looks like.
         Raises ConfigError if no rope can be reeved there, SolverFault if no equilibrium.
         """
         if hook_position is None:
             centroid = np.array(self.crane.block.start_position, dtype=float)
         else:
             centroid = _vector3(hook_position, "hook_position")
+        orientation = np.array([0.0, 0.0, 0.0, 1.0])
+        if hook_orientation is not None:
+            orientation = _unit_quaternion(hook_orientation, "hook_orientation")
         compiled = self.compiled
         model = self._model_views
-        rotation = np.eye(3)
-        com = centroid + self.body.centre_of_mass
+        rotation = matrix(orientation)
+        com = centroid + rotation @ self.body.centre_of_mass
         try:
             beta = compiled.closed_form(rotation, centroid)
             model.end_val[REF_BETA][:] = 0.0
@@ -240,7 +258,7 @@ class Simulator:
         buffer = np.zeros(state_size(self._n, self._d))
         views = StateArrays(buffer, self._n, self._d)
         views.com[:] = com
-        views.orientation[:] = (0.0, 0.0, 0.0, 1.0)
+        views.orientation[:] = orientation
         views.ratios[:] = 1.0
         guess = rope.beta.copy()
         if at_equilibrium:
@@ -564,6 +582,63 @@ class Simulator:
                                   eq.drum_angle if drum_angle is None else drum_angle, beta,
                                   hook_height, drum_speed, hoist_speed, tolerances, views)
         return eq
+
+    def modes(self, hook_height: float | None = None):
+        """Small-oscillation modes of this rope about its equilibrium at ``hook_height`` (m), or
+        at the current drum angle (:mod:`crane_dynamics.model.modes`)."""
+        from crane_dynamics.model.modes import simulator_modes
+
+        return simulator_modes(self, hook_height)
+
+    def drum_angle_range(self) -> tuple[float, float]:
+        """The drum angles (rad) between running out of rope (the dead wraps) and out of
+        grooves, for every drum end, from the entries' axial travel of one pitch per turn."""
+        drum = self._model_views.drum
+        low, high = -math.inf, math.inf
+        for j in range(self._d):
+            travel = drum[TRAVEL, j]
+            anchor = drum[GROOVE_LOW, j] if travel > 0 else drum[GROOVE_HIGH, j]
+            free_end = drum[GROOVE_HIGH, j] if travel > 0 else drum[GROOVE_LOW, j]
+            per_radian = abs(drum[AXIAL_PER_RADIAN, j])
+            start = drum[AXIAL_START, j]
+            pitch = self.crane.drum.groove_pitch
+            low = max(low, -(abs(start - anchor) - drum[DEAD_WRAPS, j] * pitch) / per_radian)
+            high = min(high, abs(free_end - start) / per_radian)
+        return low, high
+
+    def reachable_heights(self, margin: float = 0.01) -> tuple[float, float]:
+        """The lowest and highest hook heights (m) at which the block can hang in equilibrium:
+        between the drum's limits (:meth:`drum_angle_range`, ``margin`` rad inside) and, at the
+        top, the two-block clearance (found by bisection to 1 mm)."""
+        low_angle, high_angle = self.drum_angle_range()
+        lowest = float(self.equilibrium(drum_angle=low_angle + margin,
+                                        drum_speed=0.0).hook_position[2])
+        highest = float(self.equilibrium(drum_angle=high_angle - margin,
+                                         drum_speed=0.0).hook_position[2])
+        if self._two_block_gap(highest) >= self.crane.limits.two_block_clearance:
+            return lowest, highest
+        below, above = self._start_height, highest
+        while above - below > 1e-3:
+            middle = 0.5 * (below + above)
+            if self._two_block_gap(middle) >= self.crane.limits.two_block_clearance:
+                below = middle
+            else:
+                above = middle
+        return lowest, below
+
+    def _two_block_gap(self, hook_height: float) -> float:
+        """The smallest rim gap (m) between a block circle and the trolley circle it is reeved
+        to, at the equilibrium at that hook height."""
+        rest = self.equilibrium(hook_height=hook_height, drum_speed=0.0)
+        rotation = matrix(rest.hook_orientation)
+        com = rest.hook_position + rotation @ self.body.centre_of_mass
+        rope = self.compiled.evaluate(rotation, rest.hook_position, rest.drum_angle,
+                                      self.compiled.closed_form(rotation, rest.hook_position),
+                                      com, model=self._model)
+        pairs = self._model_views.end_val[BLOCK_PAIR, 0] > 0.5
+        radii = self._model_views.end_val[RADIUS]
+        gaps = np.linalg.norm(rope.centres[0] - rope.centres[1], axis=-1) - radii.sum(0)
+        return float(gaps[pairs].min()) if pairs.any() else math.inf
 
     def equilibrium(self, drum_angle: float | None = None, hook_height: float | None = None,
                     drum_speed: float | None = None, *,

@@ -45,6 +45,8 @@ POSITION_TOLERANCE = 1e-9       # m and rad, on the Newton step
 MAX_ITERATIONS = 60
 MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
 DIFFERENCE_STEP = 1e-7          # m and rad (and of the weight, for the tension)
+PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
+                                # neutral directions (no step), not noise to amplify
 
 STATIC_OK = 0
 STATIC_NOT_CONVERGED = 1
@@ -144,7 +146,7 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
             jacobian[r, c] *= scale[c]
     if not np.all(np.isfinite(jacobian)):
         return False
-    inverse[:size, :size] = np.linalg.pinv(jacobian, 1e-10)
+    inverse[:size, :size] = np.linalg.pinv(jacobian, PINV_RCOND)
     return True
 
 
@@ -257,6 +259,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         beta_now[:] = rope.val[BETA]
         worst = _max_abs(residual)
         previous_step = factor * step_size
+        fresh = False   # the Jacobian was taken at another point now
     return STATIC_NOT_CONVERGED, MAX_ITERATIONS, worst, True
 
 
