@@ -1,70 +1,106 @@
-"""Benchmark of the core model on the paper's lift: real-time factor and step time.
+"""Benchmark of the compiled model on the paper's lift: real-time factor and step time.
 
 Runs the paper's 25 m lift (config/scenarios/paper_lift.yaml) on one core with
-  - the dynamic model driven by the prescribed hoist height (the paper's case),
-  - the dynamic model driven by drum speed (the node's case), at two step sizes,
+  - the dynamic model driven by drum speed (the node's case) at dt = 0.02 s (50 Hz), with
+    default settings (the static pose tracked every step) and without tracking,
+  - the same at dt = 0.05 s, and driven by the prescribed hoist height (the paper's case),
   - the static model: the equilibrium path, one equilibrium per output step,
-and prints the real-time factor (simulated seconds per wall second), the mean and p99 step time,
-and the rope-length error. Usage: python bench/bench_model.py [--seconds S]
+and prints the real-time factor (simulated seconds per wall second), the mean and p99 step
+time, the tracking's share of the step, and the cold and warm start (first import compiles the
+kernels or loads them from numba's cache). Only the step is timed: reading a state's fields is
+the caller's cost (states are built lazily). Usage: python bench/bench_model.py [--seconds S]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-import crane_dynamics as cd
-from crane_dynamics.scenario import load_scenario
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(label: str, step, count: int, dt: float) -> None:
+def start_time() -> float:
+    """Seconds for a fresh interpreter to import the package and build a Simulator."""
+    code = ("import time; t = time.perf_counter(); import crane_dynamics as cd; "
+            "cd.Simulator(cd.load_crane('config/polar_crane.yaml')).step(0.5, 0.02); "
+            "print(time.perf_counter() - t)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         check=True, env=dict(os.environ))
+    return float(out.stdout.strip())
+
+
+def run(label: str, step, count: int, dt: float) -> float:
     times = np.empty(count)
-    worst = 0.0
+    states = []
     for k in range(count):
-        start = time.perf_counter()
-        state = step(k)
-        times[k] = time.perf_counter() - start
-        worst = max(worst, abs(state.rope_length_error))
+        begin = time.perf_counter()
+        states.append(step(k))
+        times[k] = time.perf_counter() - begin
     wall = times.sum()
-    print(f"{label:<44} RTF {count * dt / wall:7.1f}x  mean step {times.mean() * 1e6:7.0f} us  "
-          f"p99 {np.percentile(times, 99) * 1e6:7.0f} us  dt {dt:g} s  "
+    worst = max(abs(s.rope_length_error) for s in states)
+    print(f"{label:<46} RTF {count * dt / wall:8.1f}x  mean step {times.mean() * 1e6:7.1f} us  "
+          f"p99 {np.percentile(times, 99) * 1e6:7.1f} us  dt {dt:g} s  "
           f"rope-length error {worst:.1e} m")
+    return float(times.mean())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=None,
                         help="simulated seconds per case (default: the whole lift)")
+    parser.add_argument("--no-start", action="store_true", help="skip the start-time runs")
     args = parser.parse_args()
+    if not args.no_start:
+        cold_dir = ROOT / "out" / "bench-numba-cold"
+        env_backup = os.environ.get("NUMBA_CACHE_DIR")
+        os.environ["NUMBA_CACHE_DIR"] = str(cold_dir / str(time.time_ns()))
+        cold = start_time()
+        warm = start_time()
+        if env_backup is None:
+            del os.environ["NUMBA_CACHE_DIR"]
+        else:
+            os.environ["NUMBA_CACHE_DIR"] = env_backup
+        print(f"start: cold (compiling the kernels) {cold:.1f} s, warm (numba's cache) "
+              f"{warm:.2f} s")
+
+    import crane_dynamics as cd
+    from crane_dynamics.scenario import load_scenario
+
     scenario = load_scenario(ROOT / "config" / "scenarios" / "paper_lift.yaml")
     crane = cd.load_crane(scenario.crane_path)
     duration = args.seconds or scenario.profile.duration
+    profile = scenario.profile
     print(f"paper lift: {crane.name}, {len(crane.span_names)} spans, {len(crane.pulley_ids)} "
           f"pulleys, {duration:.0f} s simulated per case")
-
-    for dt in (scenario.step, 0.02):
+    drum_rate = 12 / (2 * crane.drum.pitch_radius)   # rad of drum per metre of lift
+    means = {}
+    for track in (True, False):
+        for dt in (0.02, 0.05):
+            sim = cd.Simulator(crane, track_equilibrium=track)
+            sim.reset(hook_position=scenario.hook_position)
+            label = f"dynamic, drum speed, {'tracking' if track else 'no tracking'}"
+            means[track, dt] = run(label, lambda k, s=sim, d=dt: s.step(
+                drum_rate * profile.speed((k + 1) * d), d), int(duration / dt), dt)
+    for dt in (0.02, 0.05):
         sim = cd.Simulator(crane, track_equilibrium=False)
         z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
-        profile = scenario.profile
-        run("dynamic, prescribed hoist height", lambda k, s=sim, d=dt: s.step_hoist(
+        run("dynamic, prescribed hoist height, no tracking", lambda k, s=sim, d=dt: s.step_hoist(
             z0 + profile.distance((k + 1) * d), d, hoist_speed=profile.speed((k + 1) * d)),
             int(duration / dt), dt)
-    drum_rate = 12 / (2 * crane.drum.pitch_radius)   # rad of drum per metre of lift
-    for dt in (scenario.step, 0.02):
-        sim = cd.Simulator(crane, track_equilibrium=False)
-        sim.reset(hook_position=scenario.hook_position)
-        run("dynamic, drum speed", lambda k, s=sim, d=dt: s.step(
-            drum_rate * profile.speed((k + 1) * d), d), int(duration / dt), dt)
     sim = cd.Simulator(crane, track_equilibrium=False)
     z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
     period = scenario.output_period
     run("static, equilibrium path at each output step", lambda k, s=sim: s.equilibrium(
         hook_height=z0 + profile.distance((k + 1) * period)), int(duration / period), period)
+    for dt in (0.02, 0.05):
+        share = (means[True, dt] - means[False, dt]) / means[True, dt]
+        print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} %")
 
 
 if __name__ == "__main__":

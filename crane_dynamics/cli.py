@@ -110,6 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", metavar="RUN.mcap", help="record the run as MCAP")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=_simulate)
+    from crane_dynamics.modes_cli import add_command as add_modes_command
+
+    add_modes_command(commands)
     try:
         from crane_dynamics.recording.cli import add_commands
     except ImportError:

@@ -23,6 +23,20 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Compile (or load) the model's numba kernels once, before any test: the node and CLI
+    tests start processes that must find them in the cache rather than compile for a minute
+    inside a test's deadline."""
+    import crane_dynamics as cd
+
+    sim = cd.Simulator(cd.load_crane(REPO / "config" / "polar_crane.yaml"))
+    sim.step(0.5, 0.02)
+    sim.step_hoist(-29.9, 0.02)
+    sim.equilibrium(hook_height=-25.0)
+    sim.modes()
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO

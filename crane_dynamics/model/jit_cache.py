@@ -1,20 +1,28 @@
 """Where numba keeps the compiled kernels: one directory per version of the model's sources.
 
-numba invalidates a cached function when its own file changes, not when a function it calls
-in another file does. Keying the whole cache on a hash of every ``.py`` file of this package
-makes a changed model recompile as a whole (a cold start), and never load a stale kernel.
-A user's ``NUMBA_CACHE_DIR`` is respected (then the user owns invalidation).
+numba's own cache locators key a cached function on its file's path and contents, which has
+two faults for this package: a change in a function it calls from another file leaves it
+stale, and every copy of the package (the source tree, a colcon install, a wheel) compiles
+for itself (a minute on this machine's cores). :class:`PackageCacheLocator`, registered through
+numba's ``CACHE_LOCATOR_CLASSES`` setting, keys every kernel of this package on a hash of all
+its ``.py`` files instead: a changed model recompiles as a whole, and identical sources share
+one cache wherever they are installed. A user's ``NUMBA_CACHE_DIR`` or
+``NUMBA_CACHE_LOCATOR_CLASSES`` is respected (then the user owns invalidation).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 
 import numba
+from numba.core.caching import _CacheLocator
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+NUMBA_DEFAULT_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator",
+                          "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator")
 
 
 def source_hash() -> str:
@@ -26,20 +34,52 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
+SOURCE_HASH = source_hash()
+
+
 def cache_root() -> Path:
-    """The per-user cache root (XDG_CACHE_HOME, else ~/.cache), falling back to /tmp."""
+    """The per-user cache root (XDG_CACHE_HOME, else ~/.cache)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "crane_dynamics" / "numba"
 
 
+class PackageCacheLocator(_CacheLocator):
+    """Caches this package's kernels under ``<cache root>/<source hash>/<module>``."""
+
+    root: Path = cache_root() / SOURCE_HASH
+
+    def __init__(self, py_func, py_file):
+        self._lineno = py_func.__code__.co_firstlineno
+        self._path = self.root / Path(py_file).stem
+
+    def ensure_cache_path(self) -> None:
+        self._path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=self._path).close()
+
+    def get_cache_path(self) -> str:
+        return str(self._path)
+
+    def get_source_stamp(self) -> str:
+        return SOURCE_HASH
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not getattr(py_func, "__module__", "").startswith("crane_dynamics.model."):
+            return None
+        try:
+            locator = cls(py_func, py_file)
+            locator.ensure_cache_path()
+        except OSError:
+            return None     # an unwritable home: numba's own locators take over
+        return locator
+
+
 def configure() -> None:
-    """Point numba's cache at the directory of this version of the sources."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
+    """Register the locator, before any kernel of the package is defined."""
+    if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return
-    directory = cache_root() / source_hash()
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        directory = Path("/tmp") / "crane_dynamics-numba" / source_hash()
-        directory.mkdir(parents=True, exist_ok=True)
-    numba.config.CACHE_DIR = str(directory)
+    numba.config.CACHE_LOCATOR_CLASSES = ",".join(
+        (f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS))
