@@ -89,6 +89,27 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _urdf(args: argparse.Namespace) -> int:
+    from crane_dynamics.interface import urdf
+
+    text = urdf.robot_description(load_crane(args.config),
+                                  args.frame_id or urdf.DEFAULT_FRAME_ID,
+                                  args.block_frame_id or urdf.DEFAULT_BLOCK_FRAME_ID)
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    output = Path(args.output)
+    if output.resolve() == Path(args.config).resolve():
+        raise ConfigError("--output", args.output, "is the crane config itself")
+    try:
+        output.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError("--output", args.output, f"cannot be written ({exc.strerror or exc})"
+                          ) from None
+    print(f"robot description: {output}", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crane-dynamics",
@@ -110,6 +131,18 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", metavar="RUN.mcap", help="record the run as MCAP")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=_simulate)
+    urdf = commands.add_parser(
+        "urdf", help="write the crane's robot description (URDF)",
+        description="Print the URDF of a crane file: the trolley with the drum and fixed "
+                    "pulleys, the block on a floating joint, one continuous joint per pulley "
+                    "named as on joint_states (see docs/ros.md).")
+    urdf.add_argument("config", help="crane YAML, e.g. config/polar_crane.yaml")
+    urdf.add_argument("--frame-id", help="root link: the node's frame_id (default "
+                      "crane_trolley)")
+    urdf.add_argument("--block-frame-id", help="block link: the node's block_frame_id "
+                      "(default hook_block)")
+    urdf.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    urdf.set_defaults(func=_urdf)
     try:
         from crane_dynamics.recording.cli import add_commands
     except ImportError:

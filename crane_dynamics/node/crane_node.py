@@ -31,12 +31,16 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Float64
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 import crane_dynamics
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault
+from crane_dynamics.interface import tf
+from crane_dynamics.interface import urdf
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
@@ -115,7 +119,10 @@ class CraneNode(Node):
         self._sim.set_drum_limits(max_speed=settings.drum_max_speed,
                                   max_acceleration=settings.drum_max_acceleration)
         self._state: CraneState = self._reset_model()
-        self._builder = messages.StateMessages(crane, settings.frame_id, settings.block_frame_id)
+        prefix = settings.frame_prefix
+        self._builder = messages.StateMessages(crane, prefix + settings.frame_id,
+                                               prefix + settings.block_frame_id)
+        self._frames = tf.CraneFrames(crane, settings.frame_id, settings.block_frame_id, prefix)
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
@@ -149,8 +156,23 @@ class CraneNode(Node):
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos)
                       for t in messages.OUTPUT_TOPICS
                       if t.name != "/clock" or settings.publish_clock}
+        self._pubs[tf.ODOM_TOPIC] = self.create_publisher(Odometry, tf.ODOM_TOPIC,
+                                                          messages.STATE_QOS)
+        self._pubs[urdf.DESCRIPTION_TOPIC] = self.create_publisher(
+            String, urdf.DESCRIPTION_TOPIC, urdf.DESCRIPTION_QOS)
+        self._tf_type = tf.tf_message_type()
+        if self._tf_type is None:
+            self.get_logger().info("tf2_msgs is not installed: no /tf or /tf_static (hook_odom "
+                                   "and hook_pose carry the block's pose)")
+        else:
+            self._pubs[tf.TF_TOPIC] = self.create_publisher(self._tf_type, tf.TF_TOPIC, tf.TF_QOS)
+            self._pubs[tf.TF_STATIC_TOPIC] = self.create_publisher(
+                self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS)
         command = messages.COMMAND_TOPIC
-        self.create_subscription(command.msg_type, command.name, self._on_command, command.qos)
+        # Reliability, depth and history are overridable at start:
+        # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
+        self.create_subscription(command.msg_type, command.name, self._on_command, command.qos,
+                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -159,6 +181,7 @@ class CraneNode(Node):
         self._markers_trigger = self.create_guard_condition(self._publish_markers)
         self._recorder: Any = None
         self._recorder = self._open_recorder()
+        self._publish_description()
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         tick_period = max(1.0 / (settings.publish_rate * self._rtf), 1e-3)
@@ -315,8 +338,14 @@ class CraneNode(Node):
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
         published = self._builder.state_messages(self._state, stamp, with_markers=False)
+        published[tf.ODOM_TOPIC] = self._frames.odometry(self._state, stamp)
         for name, msg in published.items():
             self._publish(name, msg)
+        if self._tf_type is not None:
+            transforms = tf.tf_message(self._tf_type,
+                                       [self._frames.block_transform(self._state, stamp)])
+            self._publish(tf.TF_TOPIC, transforms)
+            self._record("record_message", tf.TF_TOPIC, transforms, stamp_ns, tf.TF_QOS)
         self._record("record_state", self._state, stamp_ns, published)
         # Markers on the first publish and every marker_every-th after it. They are for
         # display only and the costliest message to build, so they go out from their own
@@ -324,6 +353,22 @@ class CraneNode(Node):
         if self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0:
             self._markers_due = (self._state, stamp, stamp_ns)
             self._markers_trigger.trigger()
+
+    def _publish_description(self) -> None:
+        """The latched messages, once: robot_description and (with tf2_msgs) /tf_static."""
+        stamp_ns = self.stamp_ns()
+        settings = self.settings
+        description = String(data=urdf.robot_description(self.crane, settings.frame_id,
+                                                          settings.block_frame_id))
+        self._publish(urdf.DESCRIPTION_TOPIC, description)
+        self._record("record_message", urdf.DESCRIPTION_TOPIC, description, stamp_ns,
+                     urdf.DESCRIPTION_QOS)
+        if self._tf_type is not None:
+            static = tf.tf_message(self._tf_type,
+                                   self._frames.static_transforms(messages.stamp_from_ns(stamp_ns)))
+            self._publish(tf.TF_STATIC_TOPIC, static)
+            self._record("record_message", tf.TF_STATIC_TOPIC, static, stamp_ns,
+                         tf.TF_STATIC_QOS)
 
     def _publish_markers(self) -> None:
         if self._markers_due is None:
@@ -492,7 +537,7 @@ class CraneNode(Node):
                 {"node": self.get_fully_qualified_name(),
                  "parameters": {p.name: p.value for p in self.get_parameters(
                      self.list_parameters([], 0).names)}},
-                frame_id=settings.frame_id, block_frame=settings.block_frame_id,
+                frame_id=self._builder.frame_id, block_frame=self._builder.block_frame_id,
                 namespace=self.get_namespace(), node_name=self.get_name(), drive="drum_speed",
                 dt=self._dt, simulator={"track_equilibrium": settings.track_equilibrium,
                                         "drum_max_speed": settings.drum_max_speed,

@@ -22,6 +22,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from crane_dynamics.errors import ConfigError
+from crane_dynamics.interface.tf import frame_prefix_for_namespace
 from crane_dynamics.model.config import Crane, load_crane, with_load_mass
 
 PACKAGE = "crane_dynamics"
@@ -48,6 +49,7 @@ class NodeSettings:
     command_timeout: float
     frame_id: str
     block_frame_id: str
+    frame_prefix: str
     record_path: str
     publish_clock: bool
     real_time_factor: float
@@ -113,6 +115,8 @@ _SPECS = (
           "the drum ramps to a stop and diagnostics WARN.", 0.01, 3600.0, read_only=False),
     _Spec("frame_id", "crane_trolley", "World frame of poses, twists and markers (REP 103)."),
     _Spec("block_frame_id", "hook_block", "Frame of the hook block; hook_pose is its pose."),
+    _Spec("frame_prefix", None, "Prepended to every frame id (messages, TF, odometry), e.g. "
+          "'crane1/'. Default: the node's namespace and a '/' (none in the root namespace)."),
     _Spec("record_path", "", "Record the run to this MCAP file. Empty: no recording."),
     _Spec("publish_clock", False, "Publish /clock from the simulation and run at "
           "real_time_factor."),
@@ -194,7 +198,8 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
         raise ConfigError("crane_config", str(crane_path), exc.reason, SOURCE) from None
     crane_defaults = {"load_mass": crane.load.mass, "drum_max_speed": crane.drum.max_speed,
                       "drum_max_acceleration": crane.drum.max_acceleration,
-                      "start_position": [float(v) for v in crane.block.start_position]}
+                      "start_position": [float(v) for v in crane.block.start_position],
+                      "frame_prefix": frame_prefix_for_namespace(node.get_namespace())}
     values = {spec.name: _declare(node, spec, crane_defaults.get(spec.name, spec.default))
               for spec in _SPECS}
 
@@ -217,6 +222,9 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
     for name in ("frame_id", "block_frame_id"):
         if not getattr(settings, name):
             raise ConfigError(name, "", "must not be empty", SOURCE)
+    if settings.frame_prefix.startswith("/"):
+        raise ConfigError("frame_prefix", settings.frame_prefix, "must not start with '/' "
+                          "(TF frame ids are relative)", SOURCE)
     return settings, crane
 
 

@@ -1,0 +1,197 @@
+"""The crane on TF and as odometry: frame names, transforms and ``nav_msgs/Odometry``.
+
+This module owns the node's TF tree and the ``hook_odom`` message. It builds messages only
+(no publishers, no rclpy node); the node publishes them.
+
+The tree (every name carries the node's ``frame_prefix``, e.g. ``crane1/``)::
+
+    crane_trolley                     frame_id: the world frame of every pose (REP 103)
+    ├── hook_block                    /tf at the publish rate: the pose on hook_pose
+    │   └── pulley_<id>_axle          /tf_static: a movable pulley's shaft, fixed in the block
+    ├── pulley_<id>_axle              /tf_static: a fixed pulley's shaft
+    └── drum_axle                     /tf_static: the drum's axis
+
+An ``_axle`` frame has its origin at the pulley's (drum's) centre and its z axis along the shaft,
+so a joint angle on ``joint_states`` is a right-handed rotation about that z axis. The rotating
+sheaves themselves (links ``pulley_<id>``, ``drum``) are frames of the robot description
+(:mod:`crane_dynamics.interface.urdf`); ``robot_state_publisher`` turns ``joint_states`` into
+them.
+
+``hook_odom`` (REP 105): ``header.frame_id`` is ``frame_id``, ``child_frame_id`` the block frame;
+the pose is the block's pose in ``frame_id``; the twist is in the *child* frame (block axes):
+the centroid velocity and the angular velocity rotated into the block's axes. The covariances
+are zero: the simulation knows its state exactly.
+
+``tf2_msgs`` is not in every Python environment (the ROS 2 packages on PyPI lack it), so it is
+imported only by :func:`tf_message_type`, which returns None where it is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from scipy.spatial.transform import Rotation
+from std_msgs.msg import Header
+
+from crane_dynamics.model.config import Crane
+from crane_dynamics.model.state import CraneState
+from crane_dynamics.node.messages import DRUM_JOINT, pulley_joint_name
+
+TF_TOPIC = "/tf"
+TF_STATIC_TOPIC = "/tf_static"
+ODOM_TOPIC = "hook_odom"
+AXLE_SUFFIX = "_axle"
+
+# tf2_ros's own profiles: /tf reliable keep-last 100; /tf_static latched (transient local,
+# depth 1) so that a listener started later still gets the fixed frames.
+TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def frame_prefix_for_namespace(namespace: str) -> str:
+    """The default ``frame_prefix`` of a node in ``namespace``: ``/crane1`` -> ``crane1/``.
+
+    The root namespace gives no prefix. TF frame ids never start with ``/``.
+    """
+    stripped = namespace.strip("/")
+    return f"{stripped}/" if stripped else ""
+
+
+def axle_frame(joint_name: str) -> str:
+    """The fixed frame of a rotating part's shaft: ``pulley_6`` -> ``pulley_6_axle``."""
+    return joint_name + AXLE_SUFFIX
+
+
+def z_onto(direction: Sequence[float]) -> Rotation:
+    """The rotation taking +z onto ``direction`` (the smallest such rotation)."""
+    axis = np.asarray(direction, dtype=float)
+    rotation, _ = Rotation.align_vectors([axis / np.linalg.norm(axis)], [[0.0, 0.0, 1.0]])
+    return rotation
+
+
+@dataclass(frozen=True)
+class Mount:
+    """Where a rotating part sits in its carrier: the axle frame's parent and placement.
+
+    ``joint`` is its name on ``joint_states``; ``carrier`` is ``"trolley"`` or ``"block"``;
+    ``rotation`` takes the axle frame's axes to the carrier's (z onto the shaft).
+    """
+
+    joint: str
+    carrier: str
+    centre: tuple[float, float, float]
+    rotation: Rotation
+    radius: float
+    width: float
+
+
+def mounts(crane: Crane, sheave_width: float) -> list[Mount]:
+    """The drum and every pulley (reeving order) with their axle placements.
+
+    ``sheave_width`` is the drawn thickness of a pulley; the drum's is its grooved length.
+    """
+    drum = crane.drum
+    half_length = max(max(abs(lo), abs(hi)) for lo, hi in
+                      (end.groove_limits for end in drum.ends))
+    out = [Mount(DRUM_JOINT, "trolley", _triple(drum.centre), z_onto(drum.axis),
+                 float(drum.pitch_radius), 2.0 * half_length)]
+    for pulley_id in crane.pulley_ids:
+        pulley = crane.pulley(pulley_id)
+        out.append(Mount(pulley_joint_name(pulley_id), "block" if pulley.on_block else "trolley",
+                         _triple(pulley.centre), z_onto(pulley.shaft), float(pulley.radius),
+                         sheave_width))
+    return out
+
+
+def _triple(values: Sequence[float]) -> tuple[float, float, float]:
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def _quaternion(xyzw: Sequence[float]) -> Quaternion:
+    return Quaternion(x=float(xyzw[0]), y=float(xyzw[1]), z=float(xyzw[2]), w=float(xyzw[3]))
+
+
+def _vector(vec: Sequence[float]) -> Vector3:
+    return Vector3(x=float(vec[0]), y=float(vec[1]), z=float(vec[2]))
+
+
+class CraneFrames:
+    """Builds the crane's transforms and odometry for one crane and one set of frame names.
+
+    Args:
+        crane: the crane (its pulleys and drum give the static frames).
+        frame_id, block_frame_id: the world and block frame names, without the prefix.
+        frame_prefix: prepended to every frame name (see :func:`frame_prefix_for_namespace`).
+        sheave_width: passed to :func:`mounts` (the static frames do not depend on it).
+    """
+
+    def __init__(self, crane: Crane, frame_id: str, block_frame_id: str,
+                 frame_prefix: str = "", sheave_width: float = 0.08):
+        self.prefix = frame_prefix
+        self.frame_id = frame_prefix + frame_id
+        self.block_frame_id = frame_prefix + block_frame_id
+        self.mounts = mounts(crane, sheave_width)
+
+    def frame(self, name: str) -> str:
+        """A frame name with this node's prefix."""
+        return self.prefix + name
+
+    def block_transform(self, state: CraneState, stamp: Time) -> TransformStamped:
+        """``frame_id -> block_frame_id``: the block's pose, exactly as on ``hook_pose``."""
+        position = state.hook_position
+        return TransformStamped(
+            header=Header(stamp=stamp, frame_id=self.frame_id),
+            child_frame_id=self.block_frame_id,
+            transform=Transform(translation=_vector(position),
+                                rotation=_quaternion(state.hook_orientation)))
+
+    def static_transforms(self, stamp: Time) -> list[TransformStamped]:
+        """Every ``_axle`` frame: the drum's and the fixed pulleys' in ``frame_id``, the movable
+        pulleys' in the block frame."""
+        out = []
+        for mount in self.mounts:
+            parent = self.frame_id if mount.carrier == "trolley" else self.block_frame_id
+            out.append(TransformStamped(
+                header=Header(stamp=stamp, frame_id=parent),
+                child_frame_id=self.frame(axle_frame(mount.joint)),
+                transform=Transform(translation=_vector(mount.centre),
+                                    rotation=_quaternion(mount.rotation.as_quat()))))
+        return out
+
+    def odometry(self, state: CraneState, stamp: Time) -> Odometry:
+        """``hook_odom``: pose in ``frame_id``, twist in the block frame (REP 105)."""
+        to_block = Rotation.from_quat(state.hook_orientation).inv()
+        msg = Odometry(header=Header(stamp=stamp, frame_id=self.frame_id),
+                       child_frame_id=self.block_frame_id)
+        msg.pose.pose.position.x = float(state.hook_position[0])
+        msg.pose.pose.position.y = float(state.hook_position[1])
+        msg.pose.pose.position.z = float(state.hook_position[2])
+        msg.pose.pose.orientation = _quaternion(state.hook_orientation)
+        msg.twist.twist.linear = _vector(to_block.apply(state.hook_velocity))
+        msg.twist.twist.angular = _vector(to_block.apply(state.hook_angular_velocity))
+        return msg
+
+
+def tf_message_type() -> type | None:
+    """``tf2_msgs/msg/TFMessage``, or None where ``tf2_msgs`` is not installed."""
+    try:
+        module = importlib.import_module("tf2_msgs.msg")
+    except ImportError:
+        return None
+    message_type: type | None = getattr(module, "TFMessage", None)
+    return message_type
+
+
+def tf_message(message_type: type, transforms: Sequence[TransformStamped]) -> Any:
+    """A ``TFMessage`` (of the class :func:`tf_message_type` returned) holding ``transforms``."""
+    return message_type(transforms=list(transforms))

@@ -1,0 +1,128 @@
+"""The crane's robot description (URDF) built from a :class:`~crane_dynamics.model.config.Crane`.
+
+This module owns the URDF that the node publishes on ``robot_description`` and that
+``crane-dynamics urdf CONFIG`` prints. Its tree matches :mod:`crane_dynamics.interface.tf`:
+
+- the root link is the world frame (``frame_id``, default ``crane_trolley``), the trolley, which
+  carries the drum and the fixed pulleys;
+- the block link (``block_frame_id``) hangs from it on a *floating* joint: its transform is the
+  node's ``/tf`` (``robot_state_publisher`` skips floating joints);
+- each rotating part has a fixed ``<joint>_axle`` link on its carrier (origin at its centre, z
+  along its shaft) and a link named like its joint that turns on a *continuous* joint of the
+  same name as on ``joint_states`` (``drum``, ``pulley_<id>``) about z, so that
+  ``robot_state_publisher`` turns every sheave as the node reports it;
+- visuals are cylinders of the pulleys' pitch diameters and of the drum's pitch diameter and
+  grooved length; the block link carries the block's mass and inertia.
+
+Link names carry no prefix: ``robot_state_publisher``'s ``frame_prefix`` (and RViz's RobotModel
+"TF Prefix") add the node's ``frame_prefix``. The XML is built with :mod:`xml.etree`.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from typing import Sequence
+
+import numpy as np
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from crane_dynamics.interface.tf import Mount, axle_frame, mounts
+from crane_dynamics.model.config import Crane
+from crane_dynamics.node.messages import DEFAULT_BLOCK_FRAME_ID, DEFAULT_FRAME_ID, DRUM_JOINT
+
+DESCRIPTION_TOPIC = "robot_description"
+# Latched, as robot_state_publisher publishes it: a display started later still gets it.
+DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SHEAVE_WIDTH = 0.08     # m, drawn thickness of a sheave (visual only; as the markers draw it)
+BLOCK_MARK_RADIUS = 0.1  # m, a sphere drawn at the block's centroid (visual only)
+MATERIALS = {"fixed_sheave": (0.5, 0.5, 0.5, 1.0), "block_sheave": (0.9, 0.6, 0.1, 1.0),
+             "drum": (0.3, 0.3, 0.8, 0.8), "block": (0.9, 0.8, 0.1, 1.0)}
+
+
+def floating_joint_name(block_frame_id: str) -> str:
+    """The name of the floating joint that carries the block."""
+    return f"{block_frame_id}_floating"
+
+
+def mount_joint_name(joint: str) -> str:
+    """The fixed joint placing ``<joint>_axle`` on its carrier."""
+    return f"{axle_frame(joint)}_mount"
+
+
+def _number(value: float) -> str:
+    """The shortest text that reads back as the same double."""
+    return repr(float(value))
+
+
+def _numbers(values: Sequence[float]) -> str:
+    return " ".join(_number(v) for v in values)
+
+
+def _origin(parent: ET.Element, xyz: Sequence[float] = (0.0, 0.0, 0.0),
+            rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    ET.SubElement(parent, "origin", xyz=_numbers(xyz), rpy=_numbers(rpy))
+
+
+def _cylinder_link(robot: ET.Element, name: str, radius: float, length: float,
+                   material: str) -> None:
+    link = ET.SubElement(robot, "link", name=name)
+    visual = ET.SubElement(link, "visual")
+    _origin(visual)
+    geometry = ET.SubElement(visual, "geometry")
+    ET.SubElement(geometry, "cylinder", radius=_number(radius), length=_number(length))
+    ET.SubElement(visual, "material", name=material)
+
+
+def _add_mount(robot: ET.Element, mount: Mount, carrier_link: str) -> None:
+    axle = axle_frame(mount.joint)
+    ET.SubElement(robot, "link", name=axle)
+    fixed = ET.SubElement(robot, "joint", name=mount_joint_name(mount.joint), type="fixed")
+    ET.SubElement(fixed, "parent", link=carrier_link)
+    ET.SubElement(fixed, "child", link=axle)
+    # URDF rpy is roll about x, then pitch about y, then yaw about z, all about fixed axes:
+    # scipy's extrinsic "xyz" Euler angles.
+    _origin(fixed, mount.centre, mount.rotation.as_euler("xyz"))
+    if mount.joint == DRUM_JOINT:
+        material = "drum"
+    else:
+        material = "block_sheave" if mount.carrier == "block" else "fixed_sheave"
+    _cylinder_link(robot, mount.joint, mount.radius, mount.width, material)
+    turning = ET.SubElement(robot, "joint", name=mount.joint, type="continuous")
+    ET.SubElement(turning, "parent", link=axle)
+    ET.SubElement(turning, "child", link=mount.joint)
+    _origin(turning)
+    ET.SubElement(turning, "axis", xyz="0 0 1")
+
+
+def robot_description(crane: Crane, frame_id: str = DEFAULT_FRAME_ID,
+                      block_frame_id: str = DEFAULT_BLOCK_FRAME_ID) -> str:
+    """The URDF of ``crane`` as an XML string (see the module docstring)."""
+    robot = ET.Element("robot", name=crane.name)
+    for name, rgba in MATERIALS.items():
+        material = ET.SubElement(robot, "material", name=name)
+        ET.SubElement(material, "color", rgba=_numbers(rgba))
+
+    ET.SubElement(robot, "link", name=frame_id)
+    block = ET.SubElement(robot, "link", name=block_frame_id)
+    inertial = ET.SubElement(block, "inertial")
+    _origin(inertial)
+    ET.SubElement(inertial, "mass", value=_number(crane.block.mass))
+    inertia = np.asarray(crane.block.inertia, dtype=float)
+    ET.SubElement(inertial, "inertia", ixx=_number(inertia[0, 0]), ixy=_number(inertia[0, 1]),
+                  ixz=_number(inertia[0, 2]), iyy=_number(inertia[1, 1]),
+                  iyz=_number(inertia[1, 2]), izz=_number(inertia[2, 2]))
+    visual = ET.SubElement(block, "visual")
+    _origin(visual)
+    ET.SubElement(ET.SubElement(visual, "geometry"), "sphere", radius=_number(BLOCK_MARK_RADIUS))
+    ET.SubElement(visual, "material", name="block")
+    floating = ET.SubElement(robot, "joint", name=floating_joint_name(block_frame_id),
+                             type="floating")
+    ET.SubElement(floating, "parent", link=frame_id)
+    ET.SubElement(floating, "child", link=block_frame_id)
+
+    for mount in mounts(crane, SHEAVE_WIDTH):
+        _add_mount(robot, mount, block_frame_id if mount.carrier == "block" else frame_id)
+    ET.indent(robot)
+    return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
