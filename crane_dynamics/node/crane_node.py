@@ -270,6 +270,9 @@ class CraneNode(Node):
         per_publish = self.settings.steps_per_publish
         boundaries = (self._steps + due) // per_publish - self._steps // per_publish
         self.stats.missed_periods += max(0, boundaries - 1)
+        # Everything stamped before this step has been recorded (a command is stamped when it
+        # arrives, never before the step due): the recorder may write it, in log-time order.
+        self._record("release", self.stamp_ns())
         for _ in range(due):
             self._step_once()
             self._steps += 1
@@ -544,7 +547,7 @@ class CraneNode(Node):
                                         "drum_max_acceleration": settings.drum_max_acceleration},
                 time_offset_ns=self._epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
-                background=True)
+                background=True, ordered=True)
         except (RecordingError, OSError) as exc:
             self._recording_problem = f"recording failed: {exc}"
             self.get_logger().error(self._recording_problem)

@@ -131,6 +131,8 @@ class RunRecorder:
         background: write from a thread (see the module docstring); ``max_queue`` bounds its
             queue; the thread starts on queued work once none has come for ``batch_quiet`` s
             (default 6 ms, shorter than the node's idle time between 50 Hz ticks).
+        ordered: messages are held until :meth:`release` and written in log-time order (for
+            owners whose calls come slightly out of log-time order, like the node's).
     """
 
     def __init__(self, path: str | Path, crane: Crane, config_text: str,
@@ -141,7 +143,7 @@ class RunRecorder:
                  time_offset_ns: int = 0,
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
                  max_chunk_interval: float = 1.0, background: bool = False,
-                 max_queue: int = 100_000, batch_quiet: float = 0.006):
+                 max_queue: int = 100_000, batch_quiet: float = 0.006, ordered: bool = False):
         from crane_dynamics.node import messages
 
         if drive not in DRIVES:
@@ -171,7 +173,8 @@ class RunRecorder:
         self._model_hash = model_source_hash()
         self._writer = McapRos2Writer(path, compression=compression,
                                       max_chunk_interval=max_chunk_interval,
-                                      custom_data={"crane_dynamics_version": self.version})
+                                      custom_data={"crane_dynamics_version": self.version},
+                                      ordered=ordered)
         self.path = self._writer.path
         self._ros = RosWriter(self._writer)
         try:
@@ -304,6 +307,10 @@ class RunRecorder:
                           hook_position=None if hook_position is None else
                           [float(v) for v in hook_position],
                           at_equilibrium=bool(at_equilibrium))
+
+    def release(self, stamp_ns: int) -> None:
+        """With ``ordered``: nothing logged before ``stamp_ns`` will follow; write up to it."""
+        self._submit(lambda: self._writer.release(int(stamp_ns)))
 
     def poll(self) -> None:
         """Close an open chunk older than a second; call from a timer if writes may pause.

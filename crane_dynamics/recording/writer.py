@@ -19,6 +19,15 @@ a process killed with SIGKILL loses at most the last second. :meth:`~McapRos2Wri
 writes the summary (schemas, channels, statistics, chunk, attachment and metadata indexes) and
 the footer; it may be called any number of times.
 
+Order. MCAP readers expect log times that never go backwards in the file (``mcap doctor``
+warns otherwise). A producer whose messages reach the writer slightly out of log-time order
+(the node: a command is stamped when it arrives, ahead of the steps still to be taken) opens the
+writer with ``ordered=True`` and calls :meth:`~McapRos2Writer.release` with a time before
+which nothing more will come: messages are held until then and written sorted by log time
+(ties in write order). :meth:`~McapRos2Writer.flush` and :meth:`~McapRos2Writer.finish` write
+everything held. What is held is not yet in the file: SIGKILL also loses it (for the node, one
+tick).
+
 Signals. Do not finish from inside a signal handler: let the handler request a stop (rclpy does
 this for nodes, :class:`crane_dynamics.recording.signals.StopRequest` for plain loops) and call
 ``finish()`` on the way out (``with`` does). If ``finish()`` is nevertheless re-entered from a
@@ -30,6 +39,7 @@ a failure the writer is closed and later calls raise the same error.
 
 from __future__ import annotations
 
+import heapq
 import os
 import threading
 import time
@@ -106,12 +116,13 @@ class McapRos2Writer:
         fsync: also ``os.fsync`` at every chunk close (survives power loss, costs latency).
         custom_data: strings stored in the rosbag2 metadata's ``custom_data``.
         clock: the wall clock used for chunk ageing (seconds; injectable for tests).
+        ordered: hold messages until :meth:`release` (see the module docstring, "Order").
     """
 
     def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
                  max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
                  fsync: bool = False, custom_data: Mapping[str, str] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, ordered: bool = False):
         self.path = Path(path)
         if compression not in _COMPRESSION:
             raise ValueError(f"compression = {compression!r}: must be one of "
@@ -134,6 +145,12 @@ class McapRos2Writer:
         self._span = _Span()
         self._chunk = _ChunkClock()
         self._chunks_closed = 0
+        self._ordered = ordered
+        # (log time, arrival index, topic, data, publish time, sequence): a min-heap by log time
+        # whose arrival index keeps equal log times in write order.
+        self._held: list[tuple[int, int, str, bytes, int, int]] = []
+        self._arrivals = 0
+        self._released_ns: int | None = None
         try:
             self._file = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
         except OSError as exc:
@@ -215,24 +232,56 @@ class McapRos2Writer:
         """Append one CDR-serialised message on a registered topic (times: integer ns)."""
         if not isinstance(log_time_ns, int) or log_time_ns < 0:
             raise ValueError(f"log_time_ns = {log_time_ns!r}: must be a non-negative int")
+        publish_ns = log_time_ns if publish_time_ns is None else publish_time_ns
         with self._guard("write"):
-            info = self._topics.get(topic)
-            if info is None:
+            if topic not in self._topics:
                 raise KeyError(f"topic {topic} is not registered")
-            now = self._clock()
-            if self._chunk.opened_wall is None:
-                self._chunk.opened_wall = now
-                self._chunk.first_log_ns = log_time_ns
-            self._mcap.add_message(
-                channel_id=info.channel_id, log_time=log_time_ns, data=data,
-                publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                sequence=sequence)
-            info.message_count += 1
-            info.first_ns = log_time_ns if info.first_ns is None else min(info.first_ns,
-                                                                          log_time_ns)
-            info.last_ns = log_time_ns if info.last_ns is None else max(info.last_ns, log_time_ns)
-            self._span.add(log_time_ns)
-            self._maybe_close_chunk(now, log_time_ns)
+            if self._ordered:
+                heapq.heappush(self._held, (log_time_ns, self._arrivals, topic, data, publish_ns,
+                                            sequence))
+                self._arrivals += 1
+            else:
+                self._emit(topic, data, log_time_ns, publish_ns, sequence)
+
+    def release(self, until_ns: int) -> None:
+        """Write the held messages logged before ``until_ns``, in log-time order.
+
+        The caller promises that no message logged before ``until_ns`` will follow. A time
+        earlier than the previous release (a clock that jumped back) writes everything held.
+        """
+        with self._guard("release"):
+            if self._released_ns is not None and until_ns < self._released_ns:
+                self._write_held(None)
+            else:
+                self._write_held(until_ns)
+            self._released_ns = until_ns
+
+    @property
+    def held(self) -> int:
+        """Messages waiting for :meth:`release` (with ``ordered=True``)."""
+        return len(self._held)
+
+    def _write_held(self, until_ns: int | None) -> None:
+        held = self._held
+        while held and (until_ns is None or held[0][0] < until_ns):
+            log_time_ns, _, topic, data, publish_ns, sequence = heapq.heappop(held)
+            self._emit(topic, data, log_time_ns, publish_ns, sequence)
+
+    def _emit(self, topic: str, data: bytes, log_time_ns: int, publish_ns: int,
+              sequence: int) -> None:
+        info = self._topics[topic]
+        now = self._clock()
+        if self._chunk.opened_wall is None:
+            self._chunk.opened_wall = now
+            self._chunk.first_log_ns = log_time_ns
+        self._mcap.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
+                               publish_time=publish_ns, sequence=sequence)
+        info.message_count += 1
+        info.first_ns = log_time_ns if info.first_ns is None else min(info.first_ns,
+                                                                      log_time_ns)
+        info.last_ns = log_time_ns if info.last_ns is None else max(info.last_ns, log_time_ns)
+        self._span.add(log_time_ns)
+        self._maybe_close_chunk(now, log_time_ns)
 
     def add_attachment(self, name: str, data: bytes, media_type: str,
                        log_time_ns: int = 0) -> None:
@@ -256,6 +305,7 @@ class McapRos2Writer:
     def flush(self) -> None:
         """Close the open chunk now and flush the file to the operating system."""
         with self._guard("flush"):
+            self._write_held(None)
             self._flush_now()
 
     def finish(self) -> None:
@@ -275,6 +325,7 @@ class McapRos2Writer:
     def _finish_locked(self) -> None:
         try:
             self._depth += 1
+            self._write_held(None)
             self._write_rosbag2_metadata()
             self._mcap.finish()
             self._file.flush()
