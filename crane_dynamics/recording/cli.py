@@ -1,4 +1,5 @@
-"""The recording tools' subcommands of ``crane-dynamics``: ``replay``, ``resimulate``, ``analyze``.
+"""The recording tools' subcommands of ``crane-dynamics``: ``replay``, ``resimulate``, ``analyze``,
+``repair``.
 
 ``crane_dynamics.cli`` calls :func:`add_commands` with its subparsers; each subcommand sets
 ``func(args) -> exit code``. Errors raise :class:`RecordingError` (a CraneError), which the main
@@ -58,6 +59,17 @@ def add_commands(subparsers: Any) -> None:
     analyze.add_argument("--quiet", action="store_true", help="no progress bar")
     analyze.set_defaults(func=_analyze)
 
+    repair = subparsers.add_parser(
+        "repair", help="rewrite a recording cut by a crash into a complete MCAP file",
+        description="Read every complete record of a run file that was never finished (the "
+                    "process was killed) and write them into a complete MCAP file: indexes, "
+                    "summary, statistics, footer and the rosbag2 metadata, so that rosbag2, "
+                    "rosbags, mcap_ros2 and Foxglove open it. The input is not changed.")
+    repair.add_argument("file", help="the cut run file (.mcap)")
+    repair.add_argument("output", nargs="?", help="the repaired file (default: "
+                        "FILE.repaired.mcap beside it; must not exist)")
+    repair.set_defaults(func=_repair)
+
 
 def _replay(args: argparse.Namespace) -> int:
     import rclpy
@@ -98,6 +110,15 @@ def _resimulate(args: argparse.Namespace) -> int:
     result = resimulate(args.file, progress=not args.quiet)
     print(result.report())
     return 0 if result.max_difference <= args.tolerance and result.states_compared else 1
+
+
+def _repair(args: argparse.Namespace) -> int:
+    from crane_dynamics.recording.repair import repair
+
+    report = repair(args.file, args.output)
+    for line in report.lines():
+        print(line)
+    return 0
 
 
 def _analyze(args: argparse.Namespace) -> int:
