@@ -28,7 +28,9 @@ def _drive(context, overrides: list[Parameter], steps: int,
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(controller)
-    send = lambda: publisher.publish(Float64(data=COMMAND))  # noqa: E731
+    def send() -> None:
+        publisher.publish(Float64(data=COMMAND))
+
     try:
         start = node._steps
         if wait_for_commands:

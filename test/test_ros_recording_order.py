@@ -4,6 +4,7 @@ tick) is written in log-time order, as ``mcap doctor`` requires."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
@@ -18,6 +19,10 @@ from crane_dynamics.recording.writer import McapRos2Writer
 from conftest import spin_until
 
 STRING_DEF = "string data\n"
+
+
+def _steps_reached(node: CraneNode, target: int) -> Callable[[], bool]:
+    return lambda: node._steps >= target
 
 
 def _file_order(path: Path) -> list[tuple[str, int, bytes]]:
@@ -69,7 +74,9 @@ def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> Non
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     executor.add_node(controller)
-    send = lambda: command.publish(Float64(data=0.6))  # noqa: E731
+    def send() -> None:
+        command.publish(Float64(data=0.6))
+
     try:
         assert spin_until(executor, lambda: node._steps >= 40, 30.0, every=send)
         for late_steps in (5, 12):
@@ -77,7 +84,7 @@ def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> Non
             # publishing several states (and their markers after it) in one go.
             node._start_mono_ns -= late_steps * node._step_ns
             target = node._steps + late_steps + 20
-            assert spin_until(executor, lambda: node._steps >= target, 30.0, every=send)
+            assert spin_until(executor, _steps_reached(node, target), 30.0, every=send)
         assert node.stats.missed_periods >= 5 + 12 - 2
     finally:
         executor.shutdown()

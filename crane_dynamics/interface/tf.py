@@ -29,8 +29,9 @@ imported only by :func:`tf_message_type`, which returns None where it is missing
 from __future__ import annotations
 
 import importlib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time

@@ -21,7 +21,7 @@ Link names carry no prefix: ``robot_state_publisher``'s ``frame_prefix`` (and RV
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

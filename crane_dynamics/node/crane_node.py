@@ -25,22 +25,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from diagnostic_msgs.msg import DiagnosticStatus
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
-from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 import crane_dynamics
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault
-from crane_dynamics.interface import tf
-from crane_dynamics.interface import urdf
+from crane_dynamics.interface import tf, urdf
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState

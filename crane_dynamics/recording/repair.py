@@ -64,9 +64,9 @@ class RepairReport:
         if self.already_complete:
             return [f"{self.source}: complete (summary and footer present); nothing to repair"]
         span = ((self.end_ns or 0) - (self.start_ns or 0)) * 1e-9
-        out = [f"repaired {self.source} -> {self.output}: {self.messages} messages on "
-               f"{self.channels} topics over {span:.2f} s, {self.attachments} attachment(s), "
-               f"{self.metadata} metadata record(s)"]
+        out = [(f"repaired {self.source} -> {self.output}: {self.messages} messages on "
+                f"{self.channels} topics over {span:.2f} s, {self.attachments} attachment(s), "
+                f"{self.metadata} metadata record(s)")]
         size = self.source.stat().st_size if self.source.exists() else 0
         if self.lost_tail is not None:
             out.append(f"lost: the last {size - self.bytes_read} bytes, an unfinished record "
@@ -79,8 +79,7 @@ class RepairReport:
 def default_output(source: str | Path) -> Path:
     """``RUN.mcap`` -> ``RUN.repaired.mcap`` beside it."""
     path = Path(source)
-    stem = path.name[:-5] if path.name.endswith(".mcap") else path.name
-    return path.with_name(stem + REPAIRED_SUFFIX)
+    return path.with_name(path.name.removesuffix(".mcap") + REPAIRED_SUFFIX)
 
 
 class _CountingReader:
@@ -250,7 +249,7 @@ def _updated_rosbag2(metadata: dict[str, str], report: RepairReport,
         topics.append({**entry, "message_count": report.counts.get(channel.topic, 0)})
     start = report.start_ns or 0
     duration = (report.end_ns - start) if report.end_ns is not None else 0
-    output_name = file_name[:-5] if file_name.endswith(".part") else file_name
+    output_name = file_name.removesuffix(".part")
     bag.update({
         "duration": {"nanoseconds": duration},
         "starting_time": {"nanoseconds_since_epoch": start},
