@@ -19,7 +19,8 @@ import pytest
 
 from test_node_process import run_until_publishing, stop
 
-PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "crane_dynamics")
+PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "launch",
+                 "crane_dynamics")
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +54,10 @@ def test_install_layout_is_what_ros2_run_needs(install):
     assert (share / "package.xml").is_file()
     assert (share / "config" / "polar_crane.yaml").is_file()
     assert (share / "config" / "crane_node.yaml").is_file()
+    # ros2 launch crane_dynamics crane.launch.py, and the saved RViz and Foxglove views.
+    assert (share / "launch" / "crane.launch.py").is_file()
+    assert (share / "config" / "crane.rviz").is_file()
+    assert (share / "config" / "foxglove_layout.json").is_file()
 
 
 def test_installed_executable_runs_like_ros2_run(install):
@@ -75,4 +80,5 @@ def test_installed_executable_runs_like_ros2_run(install):
         [sys.executable, "-c", "import crane_dynamics.node.crane_node as m; print(m.__file__)"],
         env=env, cwd=install, capture_output=True, text=True, timeout=60)
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
-    assert pose.header.frame_id == "crane_trolley"
+    # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
+    assert pose.header.frame_id.endswith("/crane_trolley")

@@ -74,7 +74,8 @@ def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
     record = tmp_path / "run.mcap"
     process, pose = run_until_publishing(
         [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
-    assert pose.header.frame_id == "crane_trolley"
+    # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
+    assert pose.header.frame_id.endswith("/crane_trolley")
     code, err = stop(process, sig)
     assert code == 0, err
     assert "Traceback" not in err
