@@ -256,3 +256,12 @@ def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
     stamps = [messages.stamp_to_ns(m.transforms[0].header.stamp)
               for m in kept["/tf"].published]
     assert stamps == sorted(set(stamps))
+
+
+def test_into_body_axes_is_the_inverse_rotation() -> None:
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        rotation = Rotation.random(random_state=rng)
+        vector = rng.normal(size=3) * 10.0
+        np.testing.assert_allclose(tf.into_body_axes(rotation.as_quat(), vector),
+                                   rotation.inv().apply(vector), rtol=0, atol=1e-12)

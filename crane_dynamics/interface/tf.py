@@ -114,6 +114,23 @@ def mounts(crane: Crane, sheave_width: float) -> list[Mount]:
     return out
 
 
+def into_body_axes(xyzw: Sequence[float], vector: Sequence[float]) -> tuple[float, float, float]:
+    """``vector`` (world axes) in the axes of a body with orientation ``xyzw`` (body to world).
+
+    That is R^T v for the rotation R of the unit quaternion, as the conjugate quaternion
+    applied to v: t = 2 u x v, v' = v + w t + u x t with u = -(x, y, z). In plain floats:
+    scipy's Rotation and numpy's cross cost some 100 us per call on 3-vectors, too much for
+    every publish period.
+    """
+    ux, uy, uz = -float(xyzw[0]), -float(xyzw[1]), -float(xyzw[2])
+    w = float(xyzw[3])
+    vx, vy, vz = float(vector[0]), float(vector[1]), float(vector[2])
+    tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
+    return (vx + w * tx + (uy * tz - uz * ty),
+            vy + w * ty + (uz * tx - ux * tz),
+            vz + w * tz + (ux * ty - uy * tx))
+
+
 def _triple(values: Sequence[float]) -> tuple[float, float, float]:
     return (float(values[0]), float(values[1]), float(values[2]))
 
@@ -171,15 +188,16 @@ class CraneFrames:
 
     def odometry(self, state: CraneState, stamp: Time) -> Odometry:
         """``hook_odom``: pose in ``frame_id``, twist in the block frame (REP 105)."""
-        to_block = Rotation.from_quat(state.hook_orientation).inv()
+        orientation = state.hook_orientation
         msg = Odometry(header=Header(stamp=stamp, frame_id=self.frame_id),
                        child_frame_id=self.block_frame_id)
         msg.pose.pose.position.x = float(state.hook_position[0])
         msg.pose.pose.position.y = float(state.hook_position[1])
         msg.pose.pose.position.z = float(state.hook_position[2])
         msg.pose.pose.orientation = _quaternion(state.hook_orientation)
-        msg.twist.twist.linear = _vector(to_block.apply(state.hook_velocity))
-        msg.twist.twist.angular = _vector(to_block.apply(state.hook_angular_velocity))
+        msg.twist.twist.linear = _vector(into_body_axes(orientation, state.hook_velocity))
+        msg.twist.twist.angular = _vector(into_body_axes(orientation,
+                                                         state.hook_angular_velocity))
         return msg
 
 
