@@ -68,9 +68,11 @@ class RepairReport:
                 f"{self.channels} topics over {span:.2f} s, {self.attachments} attachment(s), "
                 f"{self.metadata} metadata record(s)")]
         size = self.source.stat().st_size if self.source.exists() else 0
-        if self.lost_tail is not None:
-            out.append(f"lost: the last {size - self.bytes_read} bytes, an unfinished record "
-                       f"({self.lost_tail})")
+        lost = size - self.bytes_read
+        if self.lost_tail is not None and lost > 0:
+            out.append(f"lost: the last {lost} bytes, an unfinished record ({self.lost_tail})")
+        elif self.lost_tail is not None:
+            out.append("nothing lost: the file ended after a complete record")
         if self.skipped_messages:
             out.append(f"skipped {self.skipped_messages} message(s) of unknown channels")
         return out
