@@ -123,8 +123,8 @@ def launch_setup(context: Any) -> list[Any]:
              remappings=[("robot_description", "robot_state_publisher/robot_description")]),
     ]
     if _true(arg["rviz"]):
-        view = tempfile.NamedTemporaryFile("w", prefix="crane_", suffix=".rviz", delete=False)
-        with view:
+        with tempfile.NamedTemporaryFile("w", prefix="crane_", suffix=".rviz",
+                                         delete=False) as view:
             view.write(rviz_config_for(namespace, frame_prefix, frame_id, block_frame_id))
         actions.append(Node(package="rviz2", executable="rviz2", namespace=namespace,
                             arguments=["-d", view.name],
