@@ -58,7 +58,12 @@ def params_file_values(path: str, namespace: str) -> dict[str, Any]:
     """The crane_node parameters a params file sets for a node in ``namespace``."""
     if not path:
         return {}
-    raw = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+    try:
+        raw = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        # launch prints this one line ("Caught exception in launch: ...") and stops.
+        raise RuntimeError(f"params_file = {path!r}: cannot be read "
+                           f"({getattr(exc, 'strerror', None) or exc})") from None
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     matching = ("/**", f"/**/{NODE_NAME}", NODE_NAME, f"/{NODE_NAME}", f"{ns}/{NODE_NAME}",
                 f"{ns.lstrip('/')}/{NODE_NAME}")

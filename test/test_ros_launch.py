@@ -164,3 +164,8 @@ def test_crane_config_argument_wins_over_the_params_file(launch_module, tmp_path
     assert node.kwargs["parameters"][-1]["crane_config"] == str(REPO / "config" /
                                                                 "polar_crane.yaml")
     assert rsp.kwargs["parameters"][0]["robot_description"] == robot_description(example_crane)
+
+
+def test_unreadable_params_file_is_one_line(launch_module, tmp_path: Path) -> None:
+    with pytest.raises(RuntimeError, match=r"params_file = .*missing.yaml.*cannot be read"):
+        _run(launch_module, params_file=str(tmp_path / "missing.yaml"))
