@@ -155,6 +155,10 @@ def test_complete_file_is_left_alone_and_outputs_are_not_overwritten(killed: Pat
     assert len(err.splitlines()) == 1 and "exists" in err
     assert main(["repair", str(source), str(source)]) == 2
     assert "is the file to repair" in capsys.readouterr().err
+    assert main(["repair", str(source), str(tmp_path / "no" / "such" / "dir.mcap")]) == 2
+    assert "dir.mcap: cannot be written" in capsys.readouterr().err
+    assert main(["repair", str(tmp_path)]) == 2
+    assert "is not a file" in capsys.readouterr().err
     not_mcap = tmp_path / "notes.mcap"
     not_mcap.write_text("hello")
     assert main(["repair", str(not_mcap)]) == 2

@@ -120,8 +120,10 @@ def repair(source: str | Path, output: str | Path | None = None) -> RepairReport
     """
     source = Path(source)
     target = Path(output) if output is not None else default_output(source)
-    if not source.is_file():
+    if not source.exists():
         raise RecordingError(source, "no such file")
+    if not source.is_file():
+        raise RecordingError(source, "is not a file")
     if target.exists() and target.resolve() == source.resolve():
         raise RecordingError(target, "is the file to repair: give another output")
     if is_complete(source):
@@ -130,7 +132,11 @@ def repair(source: str | Path, output: str | Path | None = None) -> RepairReport
         raise RecordingError(target, "exists: remove it or give another output")
     partial = target.with_name(target.name + ".part")
     try:
-        with open(source, "rb") as raw, open(partial, "wb") as out:
+        raw = open(source, "rb")  # noqa: SIM115 - closed below
+    except OSError as exc:
+        raise RecordingError(source, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        with raw, open(partial, "wb") as out:
             report = _rewrite(source, _CountingReader(raw), out)
             out.flush()
             os.fsync(out.fileno())
