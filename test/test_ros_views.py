@@ -60,6 +60,8 @@ def test_foxglove_layout_plots_every_span_and_joint_by_name(example_crane) -> No
             out.append((match.group(2), int(match.group(3)), entry["label"]))
         return out
 
+    # rope_tensions (Float64MultiArray) has no header: its plot must use the receive (log) time.
+    assert {e["timestampMethod"] for e in panels["Plot!tensions"]["paths"]} == {"receiveTime"}
     tensions = series("Plot!tensions")
     assert [(field, index) for field, index, _ in tensions] == \
         [("data", i) for i in range(len(example_crane.span_names))]
