@@ -58,7 +58,11 @@ def test_best_effort_override_takes_a_best_effort_controller(ros_context) -> Non
         "qos_overrides./crane5/drum_speed_cmd.subscription.reliability",
         value="best_effort")], 30, wait_for_commands=True)
     assert node.stats.commands > 0
-    # Accelerating at the crane's limit (0.5 rad/s^2) from the step after the first command:
-    # the drum turns at limit * (steps or steps - 1) * 0.02 s, far below the 0.8 rad/s command.
+    # The drum follows the command at the crane's acceleration limit (0.5 rad/s^2) from the
+    # step after the first command: limit * (steps - 1) * 0.02 s, far below the 0.8 rad/s
+    # commanded. (On an overloaded machine a tick may catch up past the command timeout and
+    # ramp down for a while: the lower bound is then less, never the upper.)
     limit = node.crane.drum.max_acceleration
-    assert limit * 0.02 * (steps - 1) - 1e-9 <= speed <= limit * 0.02 * steps + 1e-9
+    assert 0.0 < speed <= limit * 0.02 * steps + 1e-9
+    if node.stats.dropped_s == 0.0 and node.stats.missed_periods == 0:
+        assert speed >= limit * 0.02 * (steps - 1) - 1e-9
