@@ -265,3 +265,25 @@ def test_into_body_axes_is_the_inverse_rotation() -> None:
         vector = rng.normal(size=3) * 10.0
         np.testing.assert_allclose(tf.into_body_axes(rotation.as_quat(), vector),
                                    rotation.inv().apply(vector), rtol=0, atol=1e-12)
+
+
+def test_frame_prefix_parameter_overrides_the_namespace(ros_context) -> None:
+    from crane_dynamics.errors import ConfigError
+
+    node = CraneNode(context=ros_context, namespace="/crane8", parameter_overrides=[
+        Parameter("frame_prefix", value="site_a/")])
+    try:
+        assert node.get_parameter("frame_prefix").value == "site_a/"
+        assert node._builder.frame_id == "site_a/crane_trolley"
+        assert node._frames.block_frame_id == "site_a/hook_block"
+    finally:
+        node.destroy_node()
+    bare = CraneNode(context=ros_context, namespace="/crane8", parameter_overrides=[
+        Parameter("frame_prefix", value="")])
+    try:
+        assert bare._builder.frame_id == "crane_trolley"
+    finally:
+        bare.destroy_node()
+    with pytest.raises(ConfigError, match="frame_prefix"):
+        CraneNode(context=ros_context, parameter_overrides=[
+            Parameter("frame_prefix", value="/absolute/")])
