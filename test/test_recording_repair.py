@@ -163,3 +163,23 @@ def test_complete_file_is_left_alone_and_outputs_are_not_overwritten(killed: Pat
     not_mcap.write_text("hello")
     assert main(["repair", str(not_mcap)]) == 2
     assert "is not an MCAP file" in capsys.readouterr().err
+
+
+def test_messages_out_of_order_come_out_sorted(tmp_path: Path) -> None:
+    from crane_dynamics.recording.writer import McapRos2Writer
+
+    source = tmp_path / "unordered.mcap"
+    writer = McapRos2Writer(source)
+    writer.add_topic("/a", "std_msgs/msg/String", definition="string data\n")
+    times = [0, 30, 10, 20, 50, 40, 45, 60]          # ns, as an unordered recorder wrote them
+    for t in times:
+        writer.write("/a", bytes([t]), t)
+    writer.flush()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(source.read_bytes())              # no summary yet: a cut file
+    writer.finish()
+    report = repair(cut)
+    assert report.messages == len(times)
+    with open(report.output, "rb") as f:
+        stored = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+    assert stored == sorted(times)

@@ -9,8 +9,10 @@ their message indexes, the summary (schemas, channels, statistics, chunk, attach
 metadata indexes, summary offsets) and the footer.
 
 Kept: the header's profile, every schema and channel (ids renumbered, metadata such as
-``offered_qos_profiles`` as they were), every message of the complete chunks in the order
-written, attachments and metadata records. The ``rosbag2`` metadata record is written once,
+``offered_qos_profiles`` as they were), every message of the complete chunks, attachments and
+metadata records. Messages are written in log-time order (ties in the order written) when they
+were out of order by less than :data:`REORDER_WINDOW_NS`, as older recordings of the node were;
+farther out of order, they keep their place. The ``rosbag2`` metadata record is written once,
 updated to what the repaired file holds (message counts per topic, start, duration, file name),
 with topics that were registered after the recording began added from their channels. What
 was lost is the partial tail: the chunk being written at the kill.
@@ -22,6 +24,7 @@ naming the file.
 
 from __future__ import annotations
 
+import heapq
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +41,9 @@ from mcap.writer import Writer as McapWriter
 from crane_dynamics.recording.errors import RecordingError
 
 ROSBAG2_METADATA = "rosbag2"
+# Messages less than this much log time out of order are written sorted (older recordings of
+# the node had commands and markers a tick out of order).
+REORDER_WINDOW_NS = 2_000_000_000
 REPAIRED_SUFFIX = ".repaired.mcap"
 
 
@@ -168,6 +174,10 @@ def _rewrite(source: Path, stream: _CountingReader, out: BinaryIO) -> RepairRepo
     channels: dict[int, Channel] = {}     # old channel id -> the old record
     new_channel: dict[int, int] = {}      # old channel id -> new
     rosbag2: dict[str, str] | None = None
+    # Messages wait here until one REORDER_WINDOW_NS later has been read, then go out sorted.
+    held: list[tuple[int, int, int, Message]] = []
+    arrivals = 0
+    newest: int | None = None
     while True:
         try:
             record = next(records)
@@ -182,16 +192,11 @@ def _rewrite(source: Path, stream: _CountingReader, out: BinaryIO) -> RepairRepo
             if channel_id is None:
                 report.skipped_messages += 1
                 continue
-            writer.add_message(channel_id=channel_id, log_time=record.log_time,
-                               data=record.data, publish_time=record.publish_time,
-                               sequence=record.sequence)
-            report.messages += 1
-            topic = channels[record.channel_id].topic
-            report.counts[topic] = report.counts.get(topic, 0) + 1
-            report.start_ns = record.log_time if report.start_ns is None else \
-                min(report.start_ns, record.log_time)
-            report.end_ns = record.log_time if report.end_ns is None else \
-                max(report.end_ns, record.log_time)
+            heapq.heappush(held, (record.log_time, arrivals, channel_id, record))
+            arrivals += 1
+            newest = record.log_time if newest is None else max(newest, record.log_time)
+            while held[0][0] <= newest - REORDER_WINDOW_NS:
+                _write_message(writer, report, channels, *heapq.heappop(held))
         elif isinstance(record, Schema):
             if record.id not in schemas:
                 schemas[record.id] = writer.register_schema(record.name, record.encoding,
@@ -217,6 +222,8 @@ def _rewrite(source: Path, stream: _CountingReader, out: BinaryIO) -> RepairRepo
                 report.metadata += 1
         elif isinstance(record, Footer):
             break  # a footer without a readable summary: everything before it is kept
+    while held:
+        _write_message(writer, report, channels, *heapq.heappop(held))
     report.bytes_read = stream.count
     report.channels = len({c.topic for c in channels.values()})
     if rosbag2 is not None:
@@ -226,6 +233,17 @@ def _rewrite(source: Path, stream: _CountingReader, out: BinaryIO) -> RepairRepo
         report.metadata += 1
     writer.finish()
     return report
+
+
+def _write_message(writer: McapWriter, report: RepairReport, channels: dict[int, Channel],
+                   log_time: int, _arrival: int, channel_id: int, record: Message) -> None:
+    writer.add_message(channel_id=channel_id, log_time=log_time, data=record.data,
+                       publish_time=record.publish_time, sequence=record.sequence)
+    report.messages += 1
+    topic = channels[record.channel_id].topic
+    report.counts[topic] = report.counts.get(topic, 0) + 1
+    report.start_ns = log_time if report.start_ns is None else min(report.start_ns, log_time)
+    report.end_ns = log_time if report.end_ns is None else max(report.end_ns, log_time)
 
 
 def _updated_rosbag2(metadata: dict[str, str], report: RepairReport,
