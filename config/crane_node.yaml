@@ -20,6 +20,7 @@
     command_timeout: 0.5          # s; older commands ramp the drum to a stop (WARN)
     frame_id: crane_trolley
     block_frame_id: hook_block
+    # frame_prefix: "crane1/"     # default: the namespace and '/' (none in the root namespace)
     record_path: ""               # MCAP file to record to; empty = no recording
     publish_clock: false          # publish /clock and run at real_time_factor
     real_time_factor: 1.0
