@@ -32,7 +32,7 @@ def compiled_kernels() -> None:
 
     sim = cd.Simulator(cd.load_crane(REPO / "config" / "polar_crane.yaml"))
     sim.step(0.5, 0.02)
-    sim.step_hoist(-29.9, 0.02)
+    sim.step_hoist(sim.state.hook_position[2] + 1e-3, 0.02, hoist_speed=0.05)
     sim.equilibrium(hook_height=-25.0)
     sim.modes()
 
