@@ -1,4 +1,11 @@
-"""ament_python packaging: `colcon build` installs the executables in lib/crane_dynamics."""
+"""ament_python packaging: `colcon build` installs the executables in lib/crane_dynamics.
+
+The Python dependencies are declared here for pip (``install_requires``; the ``test`` extra is
+what makes ``colcon test`` run pytest) and in package.xml for rosdep; requirements.txt pins the
+versions the project is tested with. ROS 2 itself (rclpy, the message packages,
+ament_index_python) comes from the ROS install (package.xml) or, in the project's venv, from
+the pinned ``ros-jazzy-*`` wheels of requirements.txt: pip must not replace a ROS install's.
+"""
 
 from glob import glob
 
@@ -16,7 +23,25 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
     ],
-    install_requires=["setuptools"],
+    install_requires=[
+        "setuptools",
+        "numpy>=1.26",
+        "scipy>=1.11",
+        "PyYAML>=6.0",
+        "tqdm>=4.60",
+        "matplotlib>=3.8",
+        "mcap>=1.2",
+        "mcap-ros2-support>=0.5",
+        "rosbags>=0.10",
+        "zstandard>=0.22",
+        "lz4>=4.3",
+    ],
+    extras_require={
+        "test": ["pytest>=8", "hypothesis>=6.100"],
+        "dev": ["pytest>=8", "hypothesis>=6.100", "ruff>=0.15", "mypy>=2.0",
+                "import-linter>=2.0", "types-PyYAML", "types-tqdm"],
+    },
+    tests_require=["pytest", "hypothesis"],
     zip_safe=True,
     maintainer="crane_dynamics developers",
     maintainer_email="crane-dynamics@example.com",
@@ -24,7 +49,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "crane_node = crane_dynamics.node.crane_node:main",
+            "crane_node = crane_dynamics.cli:node_main",
             "crane-dynamics = crane_dynamics.cli:main",
         ],
     },

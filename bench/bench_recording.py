@@ -31,7 +31,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 import numpy as np  # noqa: E402
 
 import crane_dynamics as cd  # noqa: E402
-from crane_dynamics.node import messages  # noqa: E402
+from crane_dynamics.interface import messages  # noqa: E402
 from crane_dynamics.recording.analysis import analyze  # noqa: E402
 from crane_dynamics.recording.recorder import RunRecorder  # noqa: E402
 

@@ -1,26 +1,33 @@
 """The ``crane-dynamics`` command: simulate a scenario (and the recording tools' subcommands).
 
-Errors in the user's input end the command with one line on stderr and exit code 2; a model
-fault (slack rope, two-blocking, drum limits, solver) with exit code 3 after writing what was
-computed up to the last good state.
+This is the top of the package: it may dispatch to the recording tools' subcommands
+(:func:`crane_dynamics.recording.cli.add_commands`) and, for the ``crane_node`` executable,
+to the node's entry point with the recorder factory (:func:`node_main`); the node and the
+recording tools never import each other.
+
+Exit codes: 0 done; 2 bad input (one line naming the file, field and value); 3 a model fault
+(what was computed up to the last good state is still written); 4 an output could not be
+written (a full disk): the simulation and the other outputs still finished; 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
 from contextlib import ExitStack
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import Any
 
 from crane_dynamics import __version__, table
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault
 from crane_dynamics.model.config import load_crane
+from crane_dynamics.outputs import check_output, temporary_sibling
 from crane_dynamics.scenario import SummaryBuilder, load_scenario, run_scenario
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
+EXIT_BAD_INPUT, EXIT_FAULT, EXIT_OUTPUT_FAILED, EXIT_INTERRUPTED = 2, 3, 4, 130
 
 
 def default_scenario() -> Path:
@@ -31,62 +38,179 @@ def default_scenario() -> Path:
 
         candidates.append(Path(get_package_share_directory("crane_dynamics")) / "config" /
                           "scenarios" / "paper_lift.yaml")
-    except Exception:  # noqa: BLE001 - no ament index here: the source tree is the answer
-        pass
+    except (ImportError, LookupError, OSError, ValueError):
+        pass  # no ament index here: the source tree is the answer
     for candidate in candidates:
         if candidate.exists():
             return candidate
     return candidates[0]
 
 
+class _CsvOutput:
+    """The state table, written to a temporary name and renamed when the run ends; a write
+    failure (full disk) stops the table, not the run."""
+
+    def __init__(self, path: Path, columns: list[str]):
+        self.path = path
+        self.error: str | None = None
+        self._temp = temporary_sibling(path)
+        self._handle = open(self._temp, "w", newline="", encoding="utf-8")  # noqa: SIM115
+        self._writer = csv.writer(self._handle)
+        self._write(columns)
+
+    def _write(self, row: list[str]) -> None:
+        if self.error is not None:
+            return
+        try:
+            self._writer.writerow(row)
+        except OSError as exc:
+            self.error = f"{self.path}: cannot write ({exc.strerror or exc})"
+
+    def add(self, values: Any) -> None:
+        self._write([f"{v:.9g}" for v in values])
+
+    def close(self) -> None:
+        try:
+            self._handle.close()
+            if self.error is None:
+                os.replace(self._temp, self.path)
+        except OSError as exc:
+            self.error = self.error or f"{self.path}: cannot write ({exc.strerror or exc})"
+        if self.error is not None and self._temp.exists():
+            self._temp.unlink()
+
+
 def _simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, crane_override=args.config)
     crane = load_crane(scenario.crane_path)
-    if args.csv is None:
-        args.csv = str(Path("out") / f"{scenario.name}.csv")
+    inputs = [scenario.path or args.scenario, scenario.crane_path]
+    csv_path = (Path("out") / f"{scenario.name}.csv") if args.csv is None else \
+        (Path(args.csv) if args.csv else None)
+    if csv_path is not None:
+        csv_path = check_output(csv_path, "--csv", inputs)
+    out_path = check_output(args.out, "--out", inputs) if args.out else None
+    if csv_path is not None and out_path is not None and csv_path.resolve() == \
+            out_path.resolve():
+        raise ConfigError("--out", str(args.out), "is the same file as --csv")
     builder = SummaryBuilder()
-    steps = int(round(scenario.profile.duration / scenario.step))
+    steps = scenario.steps
     print(f"simulating {scenario.name} on {crane.name}: {scenario.profile.duration:.1f} s in "
           f"{steps} steps of {scenario.step:g} s ({scenario.mode})", file=sys.stderr)
     fault: CraneFault | None = None
+    output_errors: list[str] = []
     with ExitStack() as stack:
-        writer = None
-        if args.csv:
-            Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
-            handle = stack.enter_context(open(args.csv, "w", newline="", encoding="utf-8"))
-            writer = csv.writer(handle)
-            writer.writerow(table.columns(crane))
-        recorder = None
-        if args.out:
-            from crane_dynamics.recording.scenario_recorder import open_scenario_recorder
+        table_out = None
+        if csv_path is not None:
+            try:
+                csv_path.parent.mkdir(parents=True, exist_ok=True)
+                table_out = _CsvOutput(csv_path, table.columns(crane))
+            except OSError as exc:
+                raise ConfigError("--csv", str(csv_path),
+                                  f"cannot be written ({exc.strerror or exc})") from None
+            stack.callback(table_out.close)
+        recording = _Recording(out_path, scenario, crane) if out_path is not None else None
+        if recording is not None:
+            stack.callback(recording.close)
+        from tqdm import tqdm
 
-            recorder = stack.enter_context(open_scenario_recorder(args.out, scenario, crane))
         progress = stack.enter_context(tqdm(total=steps, unit="step", disable=args.quiet,
                                             file=sys.stderr, mininterval=0.5))
         try:
             for record in run_scenario(scenario, crane):
-                if recorder is not None:
-                    recorder.record_step(record)
+                if recording is not None:
+                    recording.add(record)
                 if record.is_output:
                     builder.add(record.state)
-                    if writer is not None:
-                        writer.writerow([f"{v:.9g}" for v in table.row(record.state)])
-                if record.state.t > 0.0:
+                    if table_out is not None:
+                        table_out.add(table.row(record.state))
+                if record.input is not None:
                     progress.update(1)
         except CraneFault as exc:
             fault = exc
-    for line in builder.build().lines(crane):
-        print(line)
-    if args.csv:
-        print(f"state table: {args.csv}")
-    if args.out:
-        print(f"recording: {args.out}")
+    if table_out is not None and table_out.error:
+        output_errors.append(table_out.error)
+    if recording is not None and recording.error:
+        output_errors.append(recording.error)
+    if not builder.empty:
+        for line in builder.build().lines(crane):
+            print(line)
+    if table_out is not None and not table_out.error:
+        print(f"state table: {csv_path}")
+    if recording is not None and not recording.error:
+        print(f"recording: {out_path}")
+    for line in output_errors:
+        print(f"crane-dynamics: output failed: {line}", file=sys.stderr)
     if fault is not None:
         last = fault.last_good_state
-        print(f"crane-dynamics: fault ({fault.code}): {fault}; stopped at t = "
-              f"{last.t:.3f} s", file=sys.stderr)
-        return 3
-    return 0
+        where = (f"stopped at t = {last.t:.3f} s" if last is not None and builder.empty is False
+                 else "at the start (start.hook_position "
+                      f"{list(scenario.hook_position) if scenario.hook_position else 'default'})")
+        print(f"crane-dynamics: fault ({fault.code}): {fault}; {where}", file=sys.stderr)
+        return EXIT_FAULT
+    return EXIT_OUTPUT_FAILED if output_errors else 0
+
+
+class _Recording:
+    """``simulate --out``: the MCAP recording, to a temporary name renamed at the end. A
+    failure (full disk) ends the recording with a line; the run goes on."""
+
+    def __init__(self, path: Path, scenario: Any, crane: Any):
+        from crane_dynamics.recording.scenario_recorder import open_scenario_recorder
+
+        self.path = path
+        self.error: str | None = None
+        self._temp = temporary_sibling(path)
+        try:
+            self._recorder: Any = open_scenario_recorder(self._temp, scenario, crane)
+        except CraneError as exc:
+            self._temp.unlink(missing_ok=True)
+            raise ConfigError("--out", str(path), f"cannot be recorded ({_reason(exc)})") \
+                from None
+
+    def add(self, record: Any) -> None:
+        if self.error is not None:
+            return
+        try:
+            self._recorder.record_step(record)
+        except CraneError as exc:
+            self.error = f"{self.path}: recording stopped at t = {record.state.t:.3f} s " \
+                         f"({_reason(exc)})"
+
+    def close(self) -> None:
+        try:
+            self._recorder.finish()
+        except CraneError as exc:
+            self.error = self.error or f"{self.path}: recording failed ({_reason(exc)})"
+        if self.error is None:
+            os.replace(self._temp, self.path)
+        else:
+            self._temp.unlink(missing_ok=True)
+
+
+def _reason(exc: Exception) -> str:
+    return str(getattr(exc, "reason", exc))
+
+
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value >= 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number >= 0")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -110,29 +234,33 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", metavar="RUN.mcap", help="record the run as MCAP")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=_simulate)
-    try:
-        from crane_dynamics.recording.cli import add_commands
-    except ImportError:
-        pass
-    else:
-        add_commands(commands)
+    from crane_dynamics.recording.cli import add_commands
+
+    add_commands(commands, positive=_positive_float, non_negative=_non_negative_float)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``crane-dynamics``: see the module docstring for the exit codes."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except ConfigError as exc:
-        print(f"crane-dynamics: error: {exc}", file=sys.stderr)
-        return 2
     except CraneError as exc:
         print(f"crane-dynamics: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("crane-dynamics: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+
+
+def node_main(args: list[str] | None = None) -> int:
+    """The ``crane_node`` executable: the node's entry point, given the recorder factory
+    (so that the node records ``record_path`` without importing the recording tools)."""
+    from crane_dynamics.node.crane_node import main as run_node
+    from crane_dynamics.recording.recorder import open_recorder
+
+    return run_node(args, recorder_factory=open_recorder)
 
 
 if __name__ == "__main__":

@@ -65,3 +65,17 @@ class SolverFault(CraneFault):
     """A nonlinear solve (tangent, constraint or equilibrium) did not converge."""
 
     code = "solver"
+
+
+class RecordingError(CraneError):
+    """Writing or reading a run file failed. ``path`` is the file, ``reason`` the cause.
+
+    Raised by the recording tools (an unwritable path, a full disk, a damaged or foreign
+    file); defined here so that the node, which only sees a recorder through
+    :mod:`crane_dynamics.interface.recorder`, can catch it too. The message names the file.
+    """
+
+    def __init__(self, path: Any, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")

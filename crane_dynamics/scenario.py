@@ -7,7 +7,8 @@ A scenario file (``config/scenarios/paper_lift.yaml`` is the paper's run)::
     step: 0.05                      # s, the model's fixed step
     output_period: 0.1              # s, one output row per period
     drive:
-      mode: hoist_speed             # hoist_speed: prescribed hook height (the paper's case)
+      mode: hook_height             # hook_height: prescribed hook height (the paper's case;
+                                    #   the profile is the hoist speed; "hoist_speed" also works)
                                     # drum_speed: drum-speed command (the node's case)
       profile: trapezoid            # or: points, with [[t, value], ...] piecewise linear
       peak: 0.1                     # m/s (hoist_speed) or rad/s (drum_speed)
@@ -15,52 +16,48 @@ A scenario file (``config/scenarios/paper_lift.yaml`` is the paper's run)::
       distance: 25.0                # m (hoist_speed) or rad (drum_speed) covered
       settle: 10.0                  # s at rest after the move
 
-This module owns the profiles, the run loop and the summary; it does no physics.
+Limits, each refused with one ConfigError line naming the field: ``step`` in
+[1e-4, 1] s and no longer than the profile; ``output_period`` in [step, duration]; every
+duration (``ramp``, ``settle``, profile times) finite, ``ramp`` > 0, ``settle`` >= 0, the whole
+profile at most :data:`MAX_DURATION`; a ``name`` that is a plain file name (it names the
+default CSV under ``out/``). A start the model cannot reach raises the model's fault from
+:func:`run_scenario` before the first record, like any later fault.
+
+This module owns the scenario file, the run loop and the summary; the drive and its profiles
+are :mod:`crane_dynamics.drive`; it does no physics.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
-import yaml
 
+from crane_dynamics.drive import (DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile,
+                                  step as drive_step)
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
+from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
-DRIVE_MODES = ("hoist_speed", "drum_speed")
+# Scenario ``drive.mode`` values: the drive kinds, and the paper's name for hook_height.
+DRIVE_MODES = {DRUM_SPEED: DRUM_SPEED, HOOK_HEIGHT: HOOK_HEIGHT, "hoist_speed": HOOK_HEIGHT}
 LATERAL_LIMIT = 0.005       # m of sideways motion allowed per 10 m of lift (the paper's crane)
+MAX_DURATION = 86_400.0     # s: a day of simulated time; longer is a typo, not a lift
+MIN_STEP, MAX_STEP = 1e-4, 1.0   # s: below, rope forces lose their digits; above, unstable
+MAX_STEPS = 20_000_000
+MAX_SPEED = 1e3             # |peak| in m/s or rad/s: far beyond any hoist or drum
+MAX_DISTANCE = 1e5          # |distance| in m or rad
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
 
-
-@dataclass(frozen=True)
-class Profile:
-    """A speed profile v(t), piecewise linear through ``points`` (t, v), zero outside."""
-
-    points: tuple[tuple[float, float], ...]
-
-    @property
-    def duration(self) -> float:
-        return self.points[-1][0]
-
-    def speed(self, t: float) -> float:
-        times, values = zip(*self.points)
-        return float(np.interp(t, times, values, left=0.0, right=0.0))
-
-    def distance(self, t: float) -> float:
-        """The integral of v from 0 to t (exact for the piecewise-linear profile)."""
-        total = 0.0
-        for (t0, v0), (t1, v1) in zip(self.points[:-1], self.points[1:]):
-            if t <= t0:
-                break
-            end = min(t, t1)
-            v_end = v0 + (v1 - v0) * (end - t0) / (t1 - t0) if t1 > t0 else v1
-            total += 0.5 * (v0 + v_end) * (end - t0)
-        return total
+__all__ = ["DRIVE_MODES", "Profile", "Scenario", "StepRecord", "Summary", "SummaryBuilder",
+           "load_scenario", "run_scenario"]
 
 
 @dataclass(frozen=True)
@@ -73,66 +70,101 @@ class Scenario:
     at_equilibrium: bool
     step: float
     output_period: float
-    mode: str
-    profile: Profile
+    drive: Drive
     source_text: str
+    path: Path | None = None
+
+    @property
+    def mode(self) -> str:
+        """The drive kind (``drum_speed`` or ``hook_height``)."""
+        return self.drive.kind
+
+    @property
+    def profile(self) -> Profile:
+        return self.drive.profile
+
+    @property
+    def steps(self) -> int:
+        """Model steps in the run."""
+        return int(round(self.profile.duration / self.step))
 
 
-def _number(value: Any, field: str, source: str, *, positive: bool = False) -> float:
+def _number(value: Any, field: str, source: str, *, positive: bool = False,
+            low: float | None = None, high: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ConfigError(field, value, "must be a finite number", source)
     if positive and value <= 0:
         raise ConfigError(field, value, "must be > 0", source)
+    if low is not None and value < low:
+        raise ConfigError(field, value, f"must be >= {low:g}", source)
+    if high is not None and value > high:
+        raise ConfigError(field, value, f"must be <= {high:g}", source)
     return float(value)
 
 
 def _profile(raw: Mapping[str, Any], source: str) -> Profile:
     kind = raw.get("profile", "trapezoid")
     if kind == "trapezoid":
-        peak = _number(raw.get("peak"), "drive.peak", source)
-        ramp = _number(raw.get("ramp"), "drive.ramp", source, positive=True)
-        distance = _number(raw.get("distance"), "drive.distance", source)
-        settle = _number(raw.get("settle", 0.0), "drive.settle", source)
-        if peak == 0.0 or distance * peak < 0.0:
+        peak = _number(raw.get("peak"), "drive.peak", source, low=-MAX_SPEED, high=MAX_SPEED)
+        ramp = _number(raw.get("ramp"), "drive.ramp", source, positive=True, high=MAX_DURATION)
+        distance = _number(raw.get("distance"), "drive.distance", source, low=-MAX_DISTANCE,
+                           high=MAX_DISTANCE)
+        settle = _number(raw.get("settle", 0.0), "drive.settle", source, low=0.0,
+                         high=MAX_DURATION)
+        if peak == 0.0 or distance * peak <= 0.0:
             raise ConfigError("drive.peak", peak, "must be non-zero, with the sign of distance",
                               source)
         cruise = distance / peak - ramp
         if cruise < 0.0:
             raise ConfigError("drive.distance", distance,
                               f"is too short to reach the peak with a {ramp:g} s ramp", source)
+        if 2 * ramp + cruise + settle > MAX_DURATION:
+            raise ConfigError("drive.distance", distance, f"makes the run longer than "
+                              f"{MAX_DURATION:g} s at a peak of {peak:g}", source)
         points = ((0.0, 0.0), (ramp, peak), (ramp + cruise, peak), (2 * ramp + cruise, 0.0),
                   (2 * ramp + cruise + settle, 0.0))
         return Profile(points)
     if kind == "points":
         raw_points = raw.get("points")
-        if not isinstance(raw_points, Sequence) or len(raw_points) < 2:
-            raise ConfigError("drive.points", raw_points, "must list at least 2 [t, value] pairs",
-                              source)
-        points = []
+        if isinstance(raw_points, (str, bytes)) or not isinstance(raw_points, Sequence) \
+                or not 2 <= len(raw_points) <= 100_000:
+            raise ConfigError("drive.points", raw_points, "must list 2 to 100000 [t, value] "
+                              "pairs", source)
+        points: list[tuple[float, float]] = []
         for i, pair in enumerate(raw_points):
-            if not isinstance(pair, Sequence) or len(pair) != 2:
+            if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
                 raise ConfigError(f"drive.points[{i}]", pair, "must be [t, value]", source)
-            t = _number(pair[0], f"drive.points[{i}][0]", source)
+            t = _number(pair[0], f"drive.points[{i}][0]", source, low=0.0, high=MAX_DURATION)
             if points and t <= points[-1][0]:
                 raise ConfigError(f"drive.points[{i}][0]", t, "times must increase", source)
-            points.append((t, _number(pair[1], f"drive.points[{i}][1]", source)))
+            points.append((t, _number(pair[1], f"drive.points[{i}][1]", source,
+                                      low=-MAX_SPEED, high=MAX_SPEED)))
         if points[0][0] != 0.0:
             raise ConfigError("drive.points[0][0]", points[0][0], "must be 0", source)
         return Profile(tuple(points))
     raise ConfigError("drive.profile", kind, "must be trapezoid or points", source)
 
 
-def load_scenario(path: str | Path, crane_override: str | Path | None = None) -> Scenario:
-    """Read and validate a scenario file; ``crane_override`` replaces its ``crane`` field."""
-    path = Path(path)
+def _read(path: Path) -> tuple[Any, str]:
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
-        raw = yaml.safe_load(text)
+        return read_yaml(path)
+    except IsADirectoryError:
+        raise ConfigError("scenario", source, "is a directory, not a file") from None
     except OSError as exc:
         raise ConfigError("scenario", source, f"cannot be read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError("scenario", source, f"is not valid YAML ({exc})") from None
+    except YamlSourceError as exc:
+        where = f"line {exc.line}" if exc.line is not None else "scenario"
+        raise ConfigError(where, source, exc.reason, source) from None
+
+
+def load_scenario(path: str | Path, crane_override: str | Path | None = None) -> Scenario:
+    """Read and validate a scenario file; ``crane_override`` replaces its ``crane`` field.
+
+    Raises ConfigError (one line: file, field, value, reason)."""
+    path = Path(path)
+    source = str(path)
+    raw, text = _read(path)
     if not isinstance(raw, Mapping):
         raise ConfigError("<root>", raw, "must be a mapping", source)
     if crane_override is not None:
@@ -140,15 +172,22 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     else:
         if "crane" not in raw:
             raise ConfigError("crane", None, "missing field", source)
-        crane_path = (path.parent / str(raw["crane"])).resolve()
+        if not isinstance(raw["crane"], str) or not raw["crane"]:
+            raise ConfigError("crane", raw["crane"], "must be a file path", source)
+        crane_path = (path.parent / raw["crane"]).resolve()
+    name = raw.get("name", path.stem)
+    if "name" in raw and (not isinstance(name, str) or not _NAME.match(name)):
+        raise ConfigError("name", name, "must be a plain file name (letters, digits, '.', "
+                          "'_', '-'; no '/')", source)
     start = raw.get("start", {}) or {}
     if not isinstance(start, Mapping):
         raise ConfigError("start", start, "must be a mapping", source)
     hook = start.get("hook_position")
     if hook is not None:
-        if not isinstance(hook, Sequence) or len(hook) != 3:
+        if isinstance(hook, (str, bytes)) or not isinstance(hook, Sequence) or len(hook) != 3:
             raise ConfigError("start.hook_position", hook, "must be [x, y, z]", source)
-        hook = tuple(_number(v, f"start.hook_position[{i}]", source) for i, v in enumerate(hook))
+        hook = tuple(_number(v, f"start.hook_position[{i}]", source, low=-1e4, high=1e4)
+                     for i, v in enumerate(hook))
     at_equilibrium = start.get("at_equilibrium", False)
     if not isinstance(at_equilibrium, bool):
         raise ConfigError("start.at_equilibrium", at_equilibrium, "must be true or false", source)
@@ -156,18 +195,24 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     if not isinstance(drive, Mapping):
         raise ConfigError("drive", drive, "must be a mapping", source)
     mode = drive.get("mode")
-    if mode not in DRIVE_MODES:
+    if not isinstance(mode, str) or mode not in DRIVE_MODES:
         raise ConfigError("drive.mode", mode, f"must be one of {', '.join(DRIVE_MODES)}", source)
-    step = _number(raw.get("step", 0.05), "step", source, positive=True)
+    profile = _profile(drive, source)
+    step = _number(raw.get("step", 0.05), "step", source, low=MIN_STEP, high=MAX_STEP)
+    if step > profile.duration:
+        raise ConfigError("step", step, f"is longer than the profile ({profile.duration:g} s)",
+                          source)
+    if profile.duration / step > MAX_STEPS:
+        raise ConfigError("step", step, f"gives more than {MAX_STEPS} steps over "
+                          f"{profile.duration:g} s", source)
     output_period = _number(raw.get("output_period", 0.1), "output_period", source,
                             positive=True)
     if output_period < step:
         raise ConfigError("output_period", output_period, f"must be >= step ({step:g} s)",
                           source)
-    return Scenario(name=str(raw.get("name", path.stem)), crane_path=crane_path,
-                    hook_position=hook, at_equilibrium=at_equilibrium, step=step,
-                    output_period=output_period, mode=mode, profile=_profile(drive, source),
-                    source_text=text)
+    return Scenario(name=name, crane_path=crane_path, hook_position=hook,
+                    at_equilibrium=at_equilibrium, step=step, output_period=output_period,
+                    drive=Drive(DRIVE_MODES[mode], profile), source_text=text, path=path)
 
 
 @dataclass(frozen=True)
@@ -175,39 +220,40 @@ class StepRecord:
     """One model step of a scenario run: the state, the drive input, and if it is an output."""
 
     state: CraneState
-    mode: str
-    command: float          # drum speed (rad/s) or prescribed hook height (m)
-    command_rate: float     # hoist speed (m/s) in hoist_speed mode; the command in drum mode
+    input: DriveInput | None   # None for the start state
     is_output: bool
+
+    @property
+    def mode(self) -> str:
+        return self.input.kind if self.input is not None else ""
+
+    @property
+    def command(self) -> float:
+        """The drum speed (rad/s) or prescribed hook height (m) of the step."""
+        return self.input.value if self.input is not None else 0.0
 
 
 def run_scenario(scenario: Scenario, crane: Crane | None = None) -> Iterator[StepRecord]:
     """Run the scenario step by step; the static equilibrium is computed at output steps.
 
-    Yields the start state first (as an output), then one record per model step. Raises
-    CraneFault subclasses from the model, with the last good state attached.
+    Yields the start state first (as an output, ``input`` None), then one record per model
+    step. Raises CraneFault subclasses from the model, with the last good state attached; a
+    start the model cannot take raises before the first record.
     """
     crane = load_crane(scenario.crane_path) if crane is None else crane
     sim = Simulator(crane, track_equilibrium=True)
     state = sim.reset(hook_position=scenario.hook_position,
                       at_equilibrium=scenario.at_equilibrium)
     start_height = float(state.hook_position[2])
-    yield StepRecord(state, scenario.mode, 0.0 if scenario.mode == "drum_speed"
-                     else start_height, 0.0, True)
-    steps = int(round(scenario.profile.duration / scenario.step))
+    yield StepRecord(state, None, True)
+    steps = scenario.steps
     every = max(1, int(round(scenario.output_period / scenario.step)))
     for k in range(1, steps + 1):
-        t = k * scenario.step
         is_output = k % every == 0 or k == steps
         sim.track_equilibrium = is_output
-        speed = scenario.profile.speed(t)
-        if scenario.mode == "drum_speed":
-            state = sim.step(speed, scenario.step)
-            yield StepRecord(state, scenario.mode, speed, speed, is_output)
-        else:
-            height = start_height + scenario.profile.distance(t)
-            state = sim.step_hoist(height, scenario.step, hoist_speed=speed)
-            yield StepRecord(state, scenario.mode, height, speed, is_output)
+        drive_input = scenario.drive.input_at(k * scenario.step, start_height)
+        state = drive_step(sim, drive_input, scenario.step)
+        yield StepRecord(state, drive_input, is_output)
 
 
 @dataclass(frozen=True)
@@ -285,7 +331,12 @@ class SummaryBuilder:
         self._lift = max(self._lift, lift)
         self._t = state.t
 
+    @property
+    def empty(self) -> bool:
+        return self._start is None
+
     def build(self) -> Summary:
+        """The summary; ValueError if no state was added (check :attr:`empty`)."""
         if self._start is None:
             raise ValueError("no states were added")
         return Summary(self._lift, self._dynamic, self._static, self._tensions, self._speeds,

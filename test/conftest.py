@@ -21,6 +21,11 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 REPO = Path(__file__).resolve().parents[1]
+# Every wait in the tests is bounded by a deadline that only stops a hang; none measures speed.
+# Deadlines are written for an idle machine and stretched by this factor, so that the suite
+# passes on a loaded one (CI beside other jobs, two CPU hogs): a wait that is met returns at
+# once, so this only lengthens a failing run.
+DEADLINE_SCALE = float(os.environ.get("CRANE_TEST_DEADLINE_SCALE", "6"))
 
 
 @pytest.fixture(scope="session")
@@ -57,7 +62,7 @@ def spin_until(executor, done: Callable[[], bool], timeout: float,
     ``every`` runs between spins (e.g. to publish a command stream). Never sleeps blindly: each
     spin waits at most 10 ms for work, and the deadline bounds the whole wait.
     """
-    deadline = time.monotonic() + timeout
+    deadline = time.monotonic() + timeout * DEADLINE_SCALE
     while time.monotonic() < deadline:
         if done():
             return True

@@ -27,10 +27,11 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 import crane_dynamics as cd
-from crane_dynamics.node import messages
+from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
+from crane_dynamics.recording.recorder import open_recorder
 
-from conftest import spin_until
+from conftest import DEADLINE_SCALE, spin_until
 
 DEEP = QoSProfile(depth=200)  # the probe must not lose any message of a burst
 
@@ -87,7 +88,7 @@ def world(ros_context):
         context = ros_context
 
         def crane(self, namespace="/", **params) -> CraneNode:
-            node = CraneNode(context=ros_context, namespace=namespace,
+            node = CraneNode(recorder_factory=open_recorder, context=ros_context, namespace=namespace,
                              parameter_overrides=[Parameter(k, value=v)
                                                   for k, v in params.items()])
             made.append(node)
@@ -105,7 +106,7 @@ def world(ros_context):
 
         def connect(self, node: CraneNode) -> None:
             """Wait (bounded) until each state topic of ``node`` has a subscriber."""
-            deadline = time.monotonic() + 5.0
+            deadline = time.monotonic() + 5.0 * DEADLINE_SCALE
             names = ("hook_pose", "joint_states", "rope_tensions", "~/applied_drum_speed")
             while time.monotonic() < deadline:
                 if all(node._pubs[n].get_subscription_count() > 0 for n in names):

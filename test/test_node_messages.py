@@ -1,4 +1,4 @@
-"""CraneState -> ROS messages (crane_dynamics.node.messages), from hand-built states.
+"""CraneState -> ROS messages (crane_dynamics.interface.messages), from hand-built states.
 
 No simulation here: each test builds a state whose values are known and checks that the
 messages carry them in the documented frames, orders and layouts.
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.node import messages
+from crane_dynamics.interface import messages, topics
 
 
 def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> CraneState:
@@ -142,6 +142,6 @@ def test_applied_command_is_stamped_with_the_step_start(builder):
 
 def test_every_output_topic_is_relative_or_a_global_ros_topic():
     # Relative names (and ~/ private ones) follow -r __ns:=...; only ROS-wide topics are absolute.
-    for item in messages.OUTPUT_TOPICS:
+    for item in topics.OUTPUT_TOPICS:
         assert not item.name.startswith("/") or item.name in ("/diagnostics", "/clock")
-    assert not messages.COMMAND_TOPIC.name.startswith("/")
+    assert not topics.COMMAND_TOPIC.name.startswith("/")

@@ -58,10 +58,11 @@ def test_equaliser_and_drum_spans_of_the_example_crane(lift: Path) -> None:
 def test_static_tangent_angles_match_the_recorded_static_pose(lift: Path) -> None:
     """The static curves of Figs. 18-19 come from equilibria at the recorded drum angles; the
     same equilibria reproduce the recorded static pose (so they are the static model's)."""
-    from crane_dynamics.recording.plots import static_tangent_angles
+    from crane_dynamics.recording.analysis import static_tangent_angles
 
     run = load_run(lift)
-    heights, slack, tight = static_tangent_angles(run, "6", samples=5)
+    curves = static_tangent_angles(run, "6", samples=5)
+    heights, slack, tight = curves.heights, curves.slack, curves.tight
     assert heights.size == 5
     for angles in (slack, tight):
         assert np.all((angles >= 0) & (angles < 2 * np.pi))

@@ -42,7 +42,7 @@ def test_simulate_out_opens_in_rosbags_with_every_topic_decoded(simulated: Path)
             decoded[conn.topic] += 1
     assert decoded == topics
     for name in ("/hook_pose", "/hook_twist", "/static_pose", "/joint_states", "/rope_tensions",
-                 "/markers", "/crane_node/crane_state", "/crane_node/applied_hoist_height"):
+                 "/markers", "/crane_node/crane_state", "/crane_node/applied_hook_height"):
         assert topics[name] > 0, name
 
 

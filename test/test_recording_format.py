@@ -20,10 +20,11 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from crane_dynamics.errors import CraneError
 from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.msgdefs import DELIMITER, full_definition, parse_full_definition
-from crane_dynamics.recording.qos import LATCHED, RELIABLE, Qos, dump_profiles, load_profiles
+from crane_dynamics.interface.msgdefs import DELIMITER, full_definition, parse_full_definition
+from crane_dynamics.interface.qos import LATCHED, RELIABLE, Qos, dump_profiles, load_profiles
 from crane_dynamics.recording.reader import iter_messages, scan_file
-from crane_dynamics.recording.ros import RosWriter
+from crane_dynamics.interface.cdr import serialize
+from crane_dynamics.interface.topics import message_class, type_name_of
 from crane_dynamics.recording.writer import McapRos2Writer
 
 SHARE = Path(sys.prefix) / "share"   # where the venv installs the message packages
@@ -59,17 +60,16 @@ N = 120  # messages per topic
 def sample(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("fmt") / "sample.mcap"
     with McapRos2Writer(path) as writer:
-        ros = RosWriter(writer)
-        ros.add_topic("/hook_pose", PoseStamped)
-        ros.add_topic("/joint_states", JointState)
-        ros.add_topic("/rope_tensions", Float64MultiArray, LATCHED)
-        ros.add_topic("/drum_speed_cmd", Float64)
+        writer.add_topic("/hook_pose", type_name_of(PoseStamped))
+        writer.add_topic("/joint_states", type_name_of(JointState))
+        writer.add_topic("/rope_tensions", type_name_of(Float64MultiArray), (LATCHED,))
+        writer.add_topic("/drum_speed_cmd", type_name_of(Float64))
         for i in range(N):
             t = 1_000_000_000 + i * 20_000_000
-            ros.write("/hook_pose", _pose(i), t)
-            ros.write("/joint_states", _joints(i), t)
-            ros.write("/rope_tensions", _tensions(i), t)
-            ros.write("/drum_speed_cmd", Float64(data=0.01 * i), t + 1)
+            writer.write("/hook_pose", serialize(_pose(i)), t)
+            writer.write("/joint_states", serialize(_joints(i)), t)
+            writer.write("/rope_tensions", serialize(_tensions(i)), t)
+            writer.write("/drum_speed_cmd", serialize(Float64(data=0.01 * i)), t + 1)
         writer.add_attachment("crane.yaml", b"name: test\n", "application/yaml")
         writer.add_metadata("crane_dynamics", {"package_version": "0.1.0"})
     return path
@@ -158,7 +158,10 @@ def test_qos_integer_form_of_older_bags_parses() -> None:
 
 
 def test_round_trip_project_reader(sample: Path) -> None:
-    from crane_dynamics.recording.ros import deserialize
+    from rclpy.serialization import deserialize_message
+
+    def deserialize(data: bytes, type_name: str) -> object:
+        return deserialize_message(data, message_class(type_name))
 
     poses = [m for m in iter_messages(sample, ["/hook_pose"])]
     assert len(poses) == N
@@ -283,22 +286,23 @@ def test_definitions_of_every_node_type_resolve() -> None:
 
 
 def test_joint_state_bytes_are_exact_for_every_shape() -> None:
-    """rmw's serialize leaves a tail after JointState; ros.serialize cuts it (cached per shape),
-    so rosbags' strict reader accepts every shape and the values survive."""
+    """rmw's serialize leaves uninitialised bytes after a JointState; the package's serialiser
+    (mcap_ros2's encoder) gives exactly the message, which rosbags' strict reader consumes
+    byte for byte, for every shape, and the values survive."""
     from rosbags.typesys import Stores, get_typestore
 
-    from crane_dynamics.recording.ros import serialize
-
     store = get_typestore(Stores.ROS2_JAZZY)
+    msgdef = store.get_msgdef("sensor_msgs/msg/JointState")
     shapes = [(["drum"], 0, 1), (["drum"], 1, 1), (["drum", "pulley_6"], 2, 2),
               ([f"pulley_{i}" for i in range(12)], 12, 12), (["a", "bb", "ccc"], 3, 0)]
-    for round_ in range(2):                       # the second round uses the cached lengths
+    for extra in range(2):
         for names, n_pos, n_vel in shapes:
-            msg = JointState(name=names, position=[0.5 + round_] * n_pos,
+            msg = JointState(name=names, position=[0.5 + extra] * n_pos,
                              velocity=[-1.5] * n_vel, effort=[])
-            msg.header.frame_id = "f" * (len(names) + round_ * 3)
+            msg.header.frame_id = "f" * (len(names) + extra * 3)
             data = serialize(msg)
-            assert len(serialize_message(msg)) >= len(data)
+            _, end = msgdef.deserialize_cdr_le(memoryview(data)[4:], 0, msgdef.cls, store)
+            assert end + 4 == len(data)
             decoded = store.deserialize_cdr(data, "sensor_msgs/msg/JointState")
             assert list(decoded.name) == names
             assert decoded.header.frame_id == msg.header.frame_id

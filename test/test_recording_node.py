@@ -13,6 +13,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from crane_dynamics.node.crane_node import CraneNode
+from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.resimulate import resimulate
 
@@ -20,7 +21,7 @@ from conftest import spin_until
 
 
 def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneNode:
-    node = CraneNode(context=context, namespace="/crane1", parameter_overrides=[
+    node = CraneNode(recorder_factory=open_recorder, context=context, namespace="/crane1", parameter_overrides=[
         Parameter("record_path", value=str(out)),
         Parameter("start_at_equilibrium", value=True)])
     probe = rclpy.create_node("recording_probe", namespace="/crane1", context=context)
@@ -80,7 +81,7 @@ def test_node_recording_resimulates_exactly(ros_context, tmp_path: Path) -> None
 
 def test_unwritable_record_path_leaves_the_node_running(ros_context, tmp_path: Path) -> None:
     bad = tmp_path / "missing" / "run.mcap"
-    node = CraneNode(context=ros_context, parameter_overrides=[
+    node = CraneNode(recorder_factory=open_recorder, context=ros_context, parameter_overrides=[
         Parameter("record_path", value=str(bad))])
     try:
         status = node.diagnostic_status()

@@ -83,21 +83,25 @@ def test_replay_filter_and_start_offset(ros_context, run_file: Path) -> None:
     assert received[0][1].pose.position.z == run.hook_position[len(run) - later, 2]
 
 
-def test_replay_loops_until_stopped(ros_context, run_file: Path) -> None:
-    from rclpy.node import Node
-
+def test_replay_loops_until_stopped(run_file: Path) -> None:
+    """Looping replays the file again and again until asked to stop (counted in messages
+    published, not wall time: a stop after 3 loops and 5 messages gives 4 loops)."""
     run = load_run(run_file)
-    player = Node("looper", context=ros_context)
-    end = time.monotonic() + 0.6          # a loop at rate 20 takes 0.06 s
-    try:
-        stats = replay(run_file, player, rate=20.0, loop=True, topics=["/hook_pose"],
-                       should_stop=lambda: time.monotonic() > end)
-    finally:
-        player.destroy_node()
-    assert stats.stopped and stats.loops >= 3
     per_loop = len(run)
-    assert (stats.loops - 1) * per_loop <= stats.published["/hook_pose"] <= stats.loops * per_loop
+    published: list[object] = []
 
+    class Publisher:
+        def publish(self, data: bytes) -> None:
+            published.append(data)
+
+    class CountingNode:
+        def create_publisher(self, *args: object) -> Publisher:
+            return Publisher()
+
+    stats = replay(run_file, CountingNode(), rate=1000.0, loop=True, topics=["/hook_pose"],
+                   should_stop=lambda: len(published) >= 3 * per_loop + 5)
+    assert stats.stopped and stats.loops == 4
+    assert stats.published["/hook_pose"] == len(published) == 3 * per_loop + 5
 
 def test_replay_rejects_unknown_topic(ros_context, run_file: Path) -> None:
     from rclpy.node import Node
@@ -117,13 +121,15 @@ def test_replay_publishes_clock(ros_context, run_file: Path) -> None:
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
 
-    from crane_dynamics.node.messages import CLOCK_QOS, stamp_to_ns
+    from crane_dynamics.interface.messages import stamp_to_ns
+    from crane_dynamics.interface.qos import CLOCK
+    from crane_dynamics.interface.rclpy_qos import to_rclpy
 
     listener = Node("clock_listener", context=ros_context)
     player = Node("clock_player", context=ros_context)
     ticks: list[int] = []
     listener.create_subscription(Clock, "/clock", lambda m: ticks.append(stamp_to_ns(m.clock)),
-                                 CLOCK_QOS)
+                                 to_rclpy(CLOCK))
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(listener)
 
@@ -135,13 +141,18 @@ def test_replay_publishes_clock(ros_context, run_file: Path) -> None:
     try:
         stats = replay(run_file, player, rate=2.0, topics=["/hook_pose"], clock_rate=10.0,
                        delay=0.5, sleep=sleep)
-        sleep(0.3)
+        last = max(load_run(run_file).stamp_ns)
+        deadline = time.monotonic() + 10.0     # a bound, not a rate: the last tick arrives
+        while not (ticks and ticks[-1] == last) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
     finally:
         executor.shutdown()
         listener.destroy_node()
         player.destroy_node()
     run = load_run(run_file)
     # 1.2 s of log time at 10 Hz: ticks at 0, 0.1, ..., 1.2 s (13), in order, on the log times.
+    # The clock's QoS keeps only the newest, so a busy listener may miss some in between: the
+    # count published is exact, the received ones are in order and end with the last.
     assert stats.clock_ticks == 13
-    assert ticks == sorted(ticks) and len(ticks) >= 12   # CLOCK_QOS keeps only the newest
+    assert ticks == sorted(ticks) and ticks[-1] == last
     assert set(ticks) <= set(run.stamp_ns.tolist())

@@ -51,7 +51,7 @@ def test_scenario_recording_resimulates_exactly(tmp_path: Path, mode: str) -> No
     run = load_run(out)
     assert len(run) == len(outputs) == 31          # t = 0, 0.1, ..., 3.0
     np.testing.assert_array_equal(run.hook_position, [s.hook_position for s in outputs])
-    assert run.drive == ("hoist_height" if mode == "hoist_speed" else "drum_speed")
+    assert run.drive == ("hook_height" if mode == "hoist_speed" else "drum_speed")
     assert run.run_info["scenario"] == f"short_{mode}"
     assert "drive:" in run.run_info["scenario_yaml"]
     result = resimulate(out)

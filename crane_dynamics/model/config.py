@@ -19,8 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import yaml
-
 from crane_dynamics.errors import ConfigError
 
 Vector = tuple[float, float, float]
@@ -451,18 +449,16 @@ def _check_geometry(crane: Crane, reader: _Reader) -> None:
 
 def load_crane(path: str | Path) -> Crane:
     """Read and validate a crane YAML file. Raises :class:`ConfigError` with one clear line."""
+    from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw, _ = read_yaml(path)
     except OSError as exc:
         raise ConfigError("config", str(path), f"cannot be read ({exc.strerror})") from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "file"
-        raise ConfigError(where, str(path), f"is not valid YAML ({getattr(exc, 'problem', exc)})",
-                          str(path)) from None
+    except YamlSourceError as exc:
+        where = f"line {exc.line}" if exc.line is not None else "file"
+        raise ConfigError(where, str(path), exc.reason, str(path)) from None
     return crane_from_dict(raw, source=str(path))
 
 

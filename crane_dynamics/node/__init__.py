@@ -1,6 +1,6 @@
-"""The ROS 2 layer: ``crane_node`` (a thin adapter over the model), its parameters, and the
-conversion of crane states to ROS messages (shared with the recording tools).
+"""The ROS 2 node: ``crane_node`` (a thin adapter over the model) and its parameters.
 
-Only this package imports rclpy and message types; the model (:mod:`crane_dynamics.model`)
-does not.
+It builds on the model (:mod:`crane_dynamics.model`) and the ROS interface layer
+(:mod:`crane_dynamics.interface`: topics, QoS, message builders, the recorder protocol); it does
+not import the recording tools, which it reaches only through the recorder factory it is given.
 """

@@ -4,7 +4,10 @@ This module owns the node's behaviour over time: when the model steps, which com
 step uses (timeout, clamping, rejection of non-finite values), what happens on a model fault,
 the reset service, run-time parameter changes, diagnostics, and the process entry point
 :func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
-message itself (that is :mod:`crane_dynamics.node.messages`).
+message itself (that is :mod:`crane_dynamics.interface.messages`), and writes no file: with
+``record_path`` set it hands its states to a recorder built by the ``recorder_factory`` it was
+given (:mod:`crane_dynamics.interface.recorder`; the ``crane_node`` executable passes the
+recording tools' factory), never importing the recording tools itself.
 
 Timing: one steady-clock timer steps the model in fixed ``internal_step`` steps. The number
 of steps due is computed from a monotonic start time (``(now - start) * real_time_factor``),
@@ -36,11 +39,17 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 import crane_dynamics
-from crane_dynamics.errors import ConfigError, CraneError, CraneFault
+from crane_dynamics import drive
+from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
+from crane_dynamics.interface import messages, topics
+from crane_dynamics.interface.format import EQUILIBRIUM_EVERY_STEP, EQUILIBRIUM_OFF
+from crane_dynamics.interface.rclpy_qos import to_rclpy
+from crane_dynamics.interface.recorder import (Recorder, RecorderFactory, RecordingRequest,
+                                               SimulatorSetup)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.node import messages
+from crane_dynamics.model.yaml_source import YamlSourceError, read_text
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
 # A tick never steps more than this much simulated time: beyond it the node is overloaded
@@ -92,13 +101,17 @@ class CraneNode(Node):
     """The crane simulation node. See docs/node.md for the interface.
 
     ``simulator_factory`` builds the model from the crane (default: :class:`Simulator`);
+    ``recorder_factory`` builds the recorder when ``record_path`` is set (without one, a
+    ``record_path`` is reported as an error in diagnostics and the node runs unrecorded);
     keyword arguments are passed to :class:`rclpy.node.Node` (context, namespace,
     parameter_overrides, cli_args, ...). Raises ConfigError for a bad parameter or crane.
     """
 
     def __init__(self, node_name: str = "crane_node", *,
-                 simulator_factory: Callable[..., Any] | None = None, **node_kwargs: Any):
+                 simulator_factory: Callable[..., Any] | None = None,
+                 recorder_factory: RecorderFactory | None = None, **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
+        self._recorder_factory = recorder_factory
         try:
             self._setup(simulator_factory or Simulator)
         except BaseException:
@@ -146,18 +159,19 @@ class CraneNode(Node):
         else:
             self._epoch_ns = self.get_clock().now().nanoseconds
 
-        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos)
-                      for t in messages.OUTPUT_TOPICS
-                      if t.name != "/clock" or settings.publish_clock}
-        command = messages.COMMAND_TOPIC
-        self.create_subscription(command.msg_type, command.name, self._on_command, command.qos)
+        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, to_rclpy(t.qos))
+                      for t in topics.OUTPUT_TOPICS
+                      if t.name != topics.CLOCK or settings.publish_clock}
+        command = topics.COMMAND_TOPIC
+        self.create_subscription(command.msg_type, command.name, self._on_command,
+                                 to_rclpy(command.qos))
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._markers_due: tuple | None = None
+        self._markers_due: tuple[CraneState, Any, int] | None = None
         self._markers_trigger = self.create_guard_condition(self._publish_markers)
-        self._recorder: Any = None
+        self._recorder: Recorder | None = None
         self._recorder = self._open_recorder()
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -211,7 +225,8 @@ class CraneNode(Node):
         received = self._sim_now_ns()
         self.stats.commands += 1
         # Recorded as received, before any check: the file shows what the controller sent.
-        self._record("record_command", self.stamp_ns(received or 0), value)
+        stamp_ns = self.stamp_ns(received or 0)
+        self._record(lambda recorder: recorder.record_command(stamp_ns, value))
         if not math.isfinite(value):
             self._rejected_nonfinite += 1
             self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
@@ -275,12 +290,13 @@ class CraneNode(Node):
         command = self._command_for_step(step_start_ns)
         self._applied = command
         stamp_ns = self.stamp_ns()
-        self._publish("~/applied_drum_speed", self._builder.applied_drum_speed(
+        self._publish(topics.APPLIED_DRUM_SPEED, self._builder.applied_drum_speed(
             command, messages.stamp_from_ns(stamp_ns)))
-        self._record("record_applied", stamp_ns, command)
+        applied = drive.DriveInput(drive.DRUM_SPEED, command)
+        self._record(lambda recorder: recorder.record_applied(stamp_ns, applied))
         started = time.perf_counter()
         try:
-            state = self._sim.step(command, self._dt)
+            state = drive.step(self._sim, applied, self._dt)
         except CraneFault as fault:
             self._enter_fault(fault.code, str(fault))
             return
@@ -309,15 +325,16 @@ class CraneNode(Node):
         stamp = messages.stamp_from_ns(stamp_ns)
         if self.settings.publish_clock:
             clock = ClockMsg(clock=stamp)
-            self._publish("/clock", clock)
-            self._record("record_message", "/clock", clock, stamp_ns)
+            self._publish(topics.CLOCK, clock)
+            self._record(lambda recorder: recorder.record_message(topics.CLOCK, clock, stamp_ns))
         if self._fault is not None:
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
         published = self._builder.state_messages(self._state, stamp, with_markers=False)
         for name, msg in published.items():
             self._publish(name, msg)
-        self._record("record_state", self._state, stamp_ns, published)
+        state = self._state
+        self._record(lambda recorder: recorder.record_state(state, stamp_ns, published))
         # Markers on the first publish and every marker_every-th after it. They are for
         # display only and the costliest message to build, so they go out from their own
         # callback, right after this tick, instead of delaying the state.
@@ -332,7 +349,7 @@ class CraneNode(Node):
         self._markers_due = None
         markers = self._builder.markers(state, stamp)
         self._publish("markers", markers)
-        self._record("record_message", "markers", markers, stamp_ns)
+        self._record(lambda recorder: recorder.record_message("markers", markers, stamp_ns))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -368,17 +385,21 @@ class CraneNode(Node):
             if param.name == "load_mass":
                 self._sim.set_load_mass(param.value)
                 self.crane = with_load_mass(self.crane, param.value)
-                self._record("record_event", self.stamp_ns(), "load_mass", value=param.value)
+                stamp_ns, mass = self.stamp_ns(), param.value
+                self._record(lambda recorder: recorder.record_event(stamp_ns, "load_mass",
+                                                                    value=mass))
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
                 self._drum_max_speed = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
-                self._record("record_event", self.stamp_ns(), "drum_limits",
-                             max_speed=param.value)
+                stamp_ns, speed = self.stamp_ns(), param.value
+                self._record(lambda recorder: recorder.record_event(stamp_ns, "drum_limits",
+                                                                    max_speed=speed))
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
-                self._record("record_event", self.stamp_ns(), "drum_limits",
-                             max_acceleration=param.value)
+                stamp_ns, acceleration = self.stamp_ns(), param.value
+                self._record(lambda recorder: recorder.record_event(
+                    stamp_ns, "drum_limits", max_acceleration=acceleration))
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
 
@@ -450,7 +471,7 @@ class CraneNode(Node):
             self.get_logger().error(self._recording_problem)
         if self._recording_problem:
             errors.append(self._recording_problem)
-        if recorder is not None and getattr(recorder, "dropped", 0):
+        if recorder is not None and recorder.dropped:
             warnings.append(f"recording dropped {recorder.dropped} message(s): the disk is slow")
         self._reported = counters
         if errors:
@@ -466,41 +487,48 @@ class CraneNode(Node):
         stamp_ns = self.stamp_ns()
         array = messages.diagnostic_array(messages.stamp_from_ns(stamp_ns),
                                           [self.diagnostic_status()])
-        self._publish("/diagnostics", array)
-        self._record("record_message", "/diagnostics", array, stamp_ns)
+        self._publish(topics.DIAGNOSTICS, array)
+        self._record(lambda recorder: recorder.record_message(topics.DIAGNOSTICS, array,
+                                                              stamp_ns))
         # Writes pause while halted: make sure the open chunk still closes within a second.
-        self._record("poll")
+        self._record(lambda recorder: recorder.poll())
 
     # -------------------------------------------------------------------------- recording
 
-    def _open_recorder(self) -> Any:
-        """The run recorder (issue 4) when ``record_path`` is set; None otherwise or on error.
+    def _open_recorder(self) -> Recorder | None:
+        """The run recorder when ``record_path`` is set; None otherwise or on error.
 
         An unwritable path does not stop the node: it runs on, with ERROR in diagnostics.
         """
         self._recording_problem: str | None = None
-        if not self.settings.record_path:
-            return None
-        from crane_dynamics.recording.errors import RecordingError
-        from crane_dynamics.recording.recorder import RunRecorder
-
         settings = self.settings
+        if not settings.record_path:
+            return None
+        if self._recorder_factory is None:
+            self._recording_problem = ("recording failed: this node was started without a "
+                                       "recorder (run the crane_node executable)")
+            self.get_logger().error(self._recording_problem)
+            return None
         try:
-            config_text = Path(settings.crane_config).read_text(encoding="utf-8")
-            recorder = RunRecorder(
-                settings.record_path, self.crane, config_text,
-                {"node": self.get_fully_qualified_name(),
-                 "parameters": {p.name: p.value for p in self.get_parameters(
-                     self.list_parameters([], 0).names)}},
+            config_text = read_text(settings.crane_config)
+            request = RecordingRequest(
+                path=settings.record_path, crane=self.crane, config_text=config_text,
+                run_info={"node": self.get_fully_qualified_name(),
+                          "parameters": {p.name: p.value for p in self.get_parameters(
+                              self.list_parameters([], 0).names)}},
+                drive=drive.DRUM_SPEED, dt=self._dt,
+                simulator=SimulatorSetup(
+                    equilibrium=EQUILIBRIUM_EVERY_STEP if settings.track_equilibrium
+                    else EQUILIBRIUM_OFF,
+                    drum_max_speed=settings.drum_max_speed,
+                    drum_max_acceleration=settings.drum_max_acceleration),
                 frame_id=settings.frame_id, block_frame=settings.block_frame_id,
-                namespace=self.get_namespace(), node_name=self.get_name(), drive="drum_speed",
-                dt=self._dt, simulator={"track_equilibrium": settings.track_equilibrium,
-                                        "drum_max_speed": settings.drum_max_speed,
-                                        "drum_max_acceleration": settings.drum_max_acceleration},
+                namespace=self.get_namespace(), node_name=self.get_name(),
                 time_offset_ns=self._epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
                 background=True)
-        except (RecordingError, OSError) as exc:
+            recorder = self._recorder_factory(request)
+        except (RecordingError, OSError, YamlSourceError) as exc:
             self._recording_problem = f"recording failed: {exc}"
             self.get_logger().error(self._recording_problem)
             return None
@@ -510,18 +538,17 @@ class CraneNode(Node):
         return recorder
 
     def _record_reset(self) -> None:
-        self._record("record_reset", self.stamp_ns(), self.settings.start_position,
-                     self.settings.start_at_equilibrium)
+        stamp_ns = self.stamp_ns()
+        start, at_equilibrium = self.settings.start_position, self.settings.start_at_equilibrium
+        self._record(lambda recorder: recorder.record_reset(stamp_ns, start, at_equilibrium))
 
-    def _record(self, method: str, *args: Any, **kwargs: Any) -> None:
-        """Call a recorder method; a recording failure is reported, never raised."""
+    def _record(self, write: Callable[[Recorder], None]) -> None:
+        """Hand something to the recorder; a recording failure is reported, never raised."""
         recorder = self._recorder
         if recorder is None:
             return
-        from crane_dynamics.recording.errors import RecordingError
-
         try:
-            getattr(recorder, method)(*args, **kwargs)
+            write(recorder)
         except RecordingError as exc:
             self._recorder = None
             self._recording_problem = f"recording stopped: {exc}"
@@ -531,7 +558,7 @@ class CraneNode(Node):
         # Finalise the run file (summary and index) on every way out, SIGINT and SIGTERM too.
         recorder = getattr(self, "_recorder", None)
         if recorder is not None:
-            self._record("finish")
+            self._record(lambda active: active.finish())
             self._recorder = None
         super().destroy_node()
 
@@ -541,8 +568,11 @@ def _usage() -> str:
             "Simulates a polar crane's hook block; see docs/node.md.")
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input."""
+def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input.
+
+    ``recorder_factory`` records ``record_path`` (the ``crane_node`` executable,
+    :func:`crane_dynamics.cli.node_main`, passes the recording tools' one)."""
     argv = list(sys.argv if args is None else args)
     try:
         own = rclpy.utilities.remove_ros_args(argv)[1:]
@@ -560,7 +590,7 @@ def main(args: list[str] | None = None) -> int:
         return 0 if own[0] in ("-h", "--help") else 2
     node = None
     try:
-        node = CraneNode()
+        node = CraneNode(recorder_factory=recorder_factory)
         # Everything allocated so far lives as long as the process: keep the garbage
         # collector from scanning it again and again (it shows in the step-time tail).
         gc.collect()

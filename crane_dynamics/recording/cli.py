@@ -10,24 +10,27 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 
-def add_commands(subparsers: Any) -> None:
-    """Register ``replay``, ``resimulate`` and ``analyze`` on an argparse subparsers object."""
+def add_commands(subparsers: Any, positive: Callable[[str], float] = float,
+                 non_negative: Callable[[str], float] = float) -> None:
+    """Register ``replay``, ``resimulate`` and ``analyze`` on an argparse subparsers object;
+    ``positive`` and ``non_negative`` are the argparse types of such numbers."""
     replay = subparsers.add_parser(
         "replay", help="republish a recorded run's topics with their timing",
         description="Republish the topics of a run file with the recorded timing, as "
                     "`ros2 bag play` would (no rosbag2 needed). Ctrl-C stops.")
     replay.add_argument("file", help="run file (.mcap)")
-    replay.add_argument("--rate", type=float, default=1.0, help="time factor (default 1.0)")
+    replay.add_argument("--rate", type=positive, default=1.0, help="time factor (default 1.0)")
     replay.add_argument("--loop", action="store_true", help="start again at the end")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
-    replay.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+    replay.add_argument("--start-offset", type=non_negative, default=0.0, metavar="S",
                         help="skip the first S seconds")
-    replay.add_argument("--delay", type=float, default=0.0, metavar="S",
+    replay.add_argument("--delay", type=non_negative, default=0.0, metavar="S",
                         help="wait S seconds after creating the publishers (discovery)")
-    replay.add_argument("--clock", type=float, default=0.0, metavar="HZ",
+    replay.add_argument("--clock", type=non_negative, default=0.0, metavar="HZ",
                         help="also publish /clock (the recorded time) at up to HZ, for nodes "
                              "with use_sim_time (like ros2 bag play --clock)")
     replay.add_argument("--node-name", default="crane_replay", help="the replay node's name")
@@ -39,7 +42,7 @@ def add_commands(subparsers: Any) -> None:
                     "the recorded inputs at their recorded times and report the largest "
                     "difference from the recorded states (zero for the same version).")
     resim.add_argument("file", help="run file (.mcap)")
-    resim.add_argument("--tolerance", type=float, default=0.0,
+    resim.add_argument("--tolerance", type=non_negative, default=0.0,
                        help="exit 1 if the difference exceeds this (default 0: exact)")
     resim.add_argument("--quiet", action="store_true", help="no progress bar")
     resim.set_defaults(func=_resimulate)
@@ -60,6 +63,9 @@ def add_commands(subparsers: Any) -> None:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from crane_dynamics.recording.reader import scan_file
+
+    scan_file(args.file)  # a damaged or foreign file is refused before rclpy starts
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
@@ -105,7 +111,12 @@ def _analyze(args: argparse.Namespace) -> int:
 
     from crane_dynamics.recording.analysis import analyze
 
+    from crane_dynamics.outputs import check_output
+
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise_bad_output(out)
+    check_output(out / "states.csv", "--out", [args.file])
     with tqdm(total=9 + (0 if args.no_csv else 1), unit="file", desc="writing",
               disable=args.quiet, file=sys.stderr, leave=False) as bar:
         report = analyze(args.file, out, pulley=args.pulley, equaliser=args.equaliser,
@@ -116,3 +127,9 @@ def _analyze(args: argparse.Namespace) -> int:
     for path in report.files:
         print(f"wrote {path}")
     return 0
+
+
+def raise_bad_output(out: Path) -> None:
+    from crane_dynamics.errors import ConfigError
+
+    raise ConfigError("--out", str(out), "is a file, not a directory")

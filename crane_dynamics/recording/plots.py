@@ -14,21 +14,31 @@ file                               content
 ``fig19_tight_angle.png``          tight-side orientation angle of ``--pulley``
 =================================  ==========================================================
 
-The static curves of Figs. 18-19 are computed here: the state records the static pose but not
-its tangent points, so the equilibrium (``Simulator.equilibrium`` at the recorded drum angle
-and speed) is solved at ``STATIC_SAMPLES`` states spread over the run (about 2 ms each).
+The static curves of Figs. 18-19 are passed in (:class:`StaticCurves`, computed by
+:func:`crane_dynamics.recording.analysis.static_tangent_angles`): this module only draws.
 Angles are shown in degrees in [-90, 270).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from crane_dynamics.recording.errors import RecordingError
 from crane_dynamics.recording.reader import Run
+
+
+@dataclass(frozen=True)
+class StaticCurves:
+    """The static equilibrium's tangent-point angles of one pulley against hoisting height."""
+
+    heights: np.ndarray
+    slack: np.ndarray
+    tight: np.ndarray
 
 
 def _pyplot() -> Any:
@@ -59,35 +69,6 @@ def drum_spans(run: Run) -> list[str]:
 
 
 MAX_POINTS = 8000   # per curve: far more than the figure's pixel columns
-STATIC_SAMPLES = 100
-
-
-def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Hoisting height, slack- and tight-side angles of ``pulley`` at static equilibrium, at
-    ``samples`` recorded states spread over the run (states where it fails are left out)."""
-    from crane_dynamics.errors import CraneFault
-    from crane_dynamics.model.config import with_load_mass
-    from crane_dynamics.model.simulator import Simulator
-
-    crane = run.crane()
-    mass = run.meta.get("load_mass")
-    if mass and float(mass) != crane.load.mass:
-        crane = with_load_mass(crane, float(mass))
-    sim = Simulator(crane)
-    sim.reset()
-    column = run.pulley_ids.index(pulley)
-    heights, slack, tight = [], [], []
-    for i in np.unique(np.linspace(0, len(run) - 1, samples).astype(int)):
-        try:
-            state = sim.equilibrium(drum_angle=float(run.drum_angle[i]),
-                                    drum_speed=float(run.drum_speed[i]))
-        except CraneFault:
-            continue
-        heights.append(run.hoist_height[i])
-        slack.append(state.pulley_slack_angles[column])
-        tight.append(state.pulley_tight_angles[column])
-    return np.asarray(heights), np.asarray(slack), np.asarray(tight)
 
 
 def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -129,8 +110,11 @@ def _save(plt: Any, fig: Any, path: Path) -> Path:
 
 def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
                 equaliser: str | None = None,
-                on_figure: Callable[[Path], None] | None = None) -> list[Path]:
-    """Write the figures of the module docstring into ``out_dir``; returns their paths."""
+                on_figure: Callable[[Path], None] | None = None,
+                static: StaticCurves | None = None) -> list[Path]:
+    """Write the figures of the module docstring into ``out_dir``; returns their paths.
+
+    ``static``: the static curves of Figs. 18-19 for the chosen pulley (none drawn if None)."""
     plt = _pyplot()
     out = Path(out_dir)
     try:
@@ -207,7 +191,10 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     ax.legend()
     done(_save(plt, fig, out / "fig17_drum_entry_angles.png"))
 
-    static_h, static_slack, static_tight = static_tangent_angles(run, chosen)
+    empty = np.zeros(0)
+    static_h = static.heights if static is not None else empty
+    static_slack = static.slack if static is not None else empty
+    static_tight = static.tight if static is not None else empty
     for field, name, side, static in (
             ("pulley_slack_angles", "fig18_slack_angle.png", "slack", static_slack),
             ("pulley_tight_angles", "fig19_tight_angle.png", "tight", static_tight)):

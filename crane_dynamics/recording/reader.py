@@ -1,11 +1,13 @@
-"""Reading run files: raw messages (robust to files cut short) and the analysis API.
+"""Reading run files: one scanning path for finished and cut files, and the analysis API.
 
-:func:`iter_messages` yields every message of the requested topics with its channel's type.
-A finished file (summary and footer present) is read through its index with rosbags' MCAP
-reader, which skips the other topics' messages cheaply, in log-time order (ties in write
-order). A file that was never finished (the process was killed) has no summary or footer: it
-is scanned record by record with the mcap library in write order, every complete chunk is read,
-and the partial tail is reported in :attr:`ScanResult.truncated` instead of raising.
+Every file, finished or not, is read the same way: record by record with the mcap library's
+``StreamReader`` (CRCs checked), in write order, which is log-time order for the files this
+package writes. A file that was never finished (the process was killed) has no summary or
+footer: every complete chunk is read and the partial tail is reported in
+:attr:`ScanResult.truncated` instead of raising. Damage in the middle of a file ends the scan
+there too. A file that is not MCAP at all, or not a crane run, raises :class:`RecordingError`
+with one line; where ``crane-dynamics repair`` can help, the line says so. A message's
+``publish_time_ns`` is the one recorded, ``log_time_ns`` the log time.
 
 Messages are decoded with rosbags' CDR deserializer (numpy arrays for numeric sequences), so
 the analysis API needs neither rclpy nor a ROS installation.
@@ -22,7 +24,7 @@ into numpy arrays by field, e.g.::
     run.pulley_speeds       # (n, n_pulleys), columns in run.pulley_ids order
     run.drum_angle          # (n,)
     run.tension("left-1"), run.pulley("6", "pulley_speeds")
-    run.crane()             # the Crane rebuilt from the embedded config
+    run.crane()             # the Crane the run had: the embedded config, the run's load mass
 
 Every CraneState field is available under its own name (see
 :class:`crane_dynamics.model.state.CraneState`).
@@ -35,13 +37,13 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
-import yaml
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader
 
-from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.qos import Qos, load_profiles
-from crane_dynamics.recording.recorder import METADATA_NAME
+from crane_dynamics.errors import ConfigError, RecordingError
+from crane_dynamics.interface.format import METADATA_NAME, REPAIR_HINT, drive_name
+from crane_dynamics.interface.qos import Qos, load_profiles
+from crane_dynamics.model.yaml_source import YamlSourceError, parse_yaml
 from crane_dynamics.recording.state_codec import StateLayout
 
 
@@ -121,8 +123,22 @@ class _CountingFile:
 def _qos_of(metadata: dict[str, str]) -> list[Qos]:
     try:
         return load_profiles(metadata.get("offered_qos_profiles", ""))
-    except (ValueError, yaml.YAMLError):
+    except ValueError:
         return []
+
+
+def parse_metadata_yaml(path: Path, key: str, text: str) -> Any:
+    """A YAML value embedded in the file's metadata, parsed like every YAML of the package;
+    an edited or damaged value is a RecordingError naming the key."""
+    try:
+        return parse_yaml(text, key) if text else None
+    except YamlSourceError as exc:
+        raise RecordingError(path, f"metadata {key!r} {exc}") from None
+
+
+def cut_short_hint(path: Path) -> str:
+    """The line's tail that points to the repair tool."""
+    return f"; to make a finished copy: {REPAIR_HINT.format(path=path)}"
 
 
 def read_summary(path: str | Path) -> ScanResult | None:
@@ -176,37 +192,14 @@ def scan_file(path: str | Path) -> ScanResult:
 def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
                   result: ScanResult | None = None,
                   on_message: Callable[[], None] | None = None) -> Iterator[RawMessage]:
-    """Yield the messages of ``topics`` (all if None); see the module docstring for the order.
+    """Yield the messages of ``topics`` (all if None) in write order (see the module
+    docstring); the one reading path, for finished and cut files alike.
 
     ``result`` (if given) is filled with what :func:`scan_file` reports. ``on_message()`` is
     called per message yielded (for progress). Raises :class:`RecordingError` if the file
     cannot be read or is not MCAP.
     """
-    path = Path(path)
-    summary = read_summary(path)
-    if summary is None:
-        yield from scan_messages(path, topics, result, on_message)
-        return
-    if result is not None:
-        result.__dict__.update(summary.__dict__)
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    wanted = None if topics is None else set(topics)
-    try:
-        with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-            connections = [c for c in reader.connections
-                           if wanted is None or c.topic in wanted]
-            if not connections:
-                return
-            for conn, stamp, data in reader.messages(connections=connections):
-                if on_message is not None:
-                    on_message()
-                yield RawMessage(conn.topic, conn.msgtype, int(stamp), int(stamp), bytes(data))
-    except RecordingError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - rosbags' own errors, named with the file
-        raise RecordingError(path, f"cannot be read ({type(exc).__name__}: {exc})") from None
+    yield from scan_messages(path, topics, result, on_message)
 
 
 def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
@@ -298,18 +291,21 @@ class Run:
         self.matrix = matrix
         self.fields: dict[str, np.ndarray] = layout.decode_many(matrix)
         self.meta = scan.last_metadata(METADATA_NAME)
-        self.span_names = tuple(filter(None, self.meta.get("span_names", "").split(",")))
-        self.pulley_ids = tuple(filter(None, self.meta.get("pulley_ids", "").split(",")))
-        self.drum_ends = tuple(filter(None, self.meta.get("drum_ends", "").split(",")))
-        self.drive = self.meta.get("drive", "drum_speed")
-        dt = self.meta.get("dt", "")
-        self.dt: float | None = float(dt) if dt else None
-        self.crane_config: str = self.meta.get("crane_config", "")
-        self.run_info: dict[str, Any] = yaml.safe_load(self.meta.get("run_info", "")) or {}
-        self.package_version = self.meta.get("package_version", "")
-        self.topic_names: dict[str, str] = yaml.safe_load(self.meta.get("topics", "")) or {}
+        meta = self.meta
+        self.span_names = tuple(filter(None, meta.get("span_names", "").split(",")))
+        self.pulley_ids = tuple(filter(None, meta.get("pulley_ids", "").split(",")))
+        self.drum_ends = tuple(filter(None, meta.get("drum_ends", "").split(",")))
+        self.drive = drive_name(meta.get("drive", "drum_speed"))
+        self.dt: float | None = _float_field(self.path, meta, "dt", positive=True)
+        self.load_mass: float | None = _float_field(self.path, meta, "load_mass")
+        self.crane_config: str = meta.get("crane_config", "")
+        self.run_info: dict[str, Any] = _mapping(
+            parse_metadata_yaml(self.path, "run_info", meta.get("run_info", "")))
+        self.package_version = meta.get("package_version", "")
+        self.topic_names: dict[str, str] = run_topics(scan)
         self.inputs = inputs
         self.events = events
+        self._crane: Any = None
 
     def __len__(self) -> int:
         return int(self.stamp_ns.size)
@@ -348,10 +344,22 @@ class Run:
         return self.column(name, str(pulley_id))
 
     def crane(self) -> Any:
-        """The Crane rebuilt from the embedded config text."""
-        from crane_dynamics.model.config import crane_from_dict
+        """The Crane the run had at its start: the embedded config with the run's load mass
+        (the node's ``load_mass`` parameter may override the file's). Later load changes are
+        in :attr:`events`. Raises RecordingError if the embedded config was damaged."""
+        if self._crane is None:
+            from crane_dynamics.model.config import crane_from_dict, with_load_mass
 
-        return crane_from_dict(yaml.safe_load(self.crane_config), source=f"{self.path}:crane.yaml")
+            source = f"{self.path}:crane.yaml"
+            raw = parse_metadata_yaml(self.path, "crane_config", self.crane_config)
+            try:
+                crane = crane_from_dict(raw, source=source)
+                if self.load_mass is not None and self.load_mass != crane.load.mass:
+                    crane = with_load_mass(crane, self.load_mass)
+            except ConfigError as exc:
+                raise RecordingError(self.path, f"embedded crane config: {exc}") from None
+            self._crane = crane
+        return self._crane
 
     def state(self, index: int) -> Any:
         """The CraneState of one recorded state."""
@@ -360,35 +368,46 @@ class Run:
     def table(self) -> tuple[list[str], np.ndarray]:
         """The state table of ``crane-dynamics simulate --csv`` (:mod:`crane_dynamics.table`):
         its column names and an (n, n_columns) matrix, one row per recorded state."""
-        from types import SimpleNamespace
-
         from crane_dynamics import table
 
         names = table.columns(self.crane())
-        # table.row concatenates per-state fields; fed with whole columns (scalars as (n,),
-        # vectors transposed to (k, n)) it builds the transposed table in one call.
-        proxy = SimpleNamespace(**{name: (values if values.ndim == 1 else
-                                          values.reshape(values.shape[0], -1).T)
-                                   for name, values in self.fields.items()})
-        try:
-            matrix = np.asarray(table.row(proxy), dtype=np.float64).T  # type: ignore[arg-type]
-        except (ValueError, TypeError):
-            matrix = np.empty((0, len(names)))
-        if matrix.shape != (len(self), len(names)):
-            matrix = np.array([table.row(self.state(i)) for i in range(len(self))],
-                              dtype=np.float64).reshape(len(self), len(names))
-        return names, matrix
+        if len(self) == 0:
+            return names, np.empty((0, len(names)))
+        return names, np.vstack([table.row(self.state(i)) for i in range(len(self))])
 
     def to_csv(self, path: str | Path, fmt: str = "%.9g") -> Path:
-        """Write the state table as CSV: the columns and format of ``simulate --csv``."""
+        """Write the state table as CSV (the columns and format of ``simulate --csv``), to a
+        temporary name first, renamed when complete."""
+        from crane_dynamics.outputs import replace_atomically
+
         path = Path(path)
         names, matrix = self.table()
         try:
-            np.savetxt(path, matrix, delimiter=",", fmt=fmt, header=",".join(names),
-                       comments="")
+            with replace_atomically(path) as handle:
+                np.savetxt(handle, matrix, delimiter=",", fmt=fmt, header=",".join(names),
+                           comments="")
         except OSError as exc:
             raise RecordingError(path, f"cannot write CSV ({exc.strerror or exc})") from None
         return path
+
+
+def _float_field(path: Path, meta: dict[str, str], key: str, positive: bool = False
+                 ) -> float | None:
+    text = meta.get(key, "")
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise RecordingError(path, f"metadata {key!r} = {text[:40]!r} is not a number") \
+            from None
+    if not np.isfinite(value) or value < 0.0 or (positive and value == 0.0):
+        raise RecordingError(path, f"metadata {key!r} = {text[:40]!r} is out of range")
+    return value
+
+
+def _mapping(value: Any) -> dict[str, Any]:
+    return dict(value) if isinstance(value, dict) else {}
 
 
 def decoder() -> Callable[[bytes, str], Any]:
@@ -402,15 +421,18 @@ def decoder() -> Callable[[bytes, str], Any]:
 def run_topics(scan: ScanResult) -> dict[str, str]:
     """The file's topic roles (``state``, ``command``, ``applied``, ``events``, ...)."""
     meta = scan.last_metadata(METADATA_NAME)
-    topics = yaml.safe_load(meta.get("topics", "")) if meta else None
-    if not topics:
+    if not meta:
+        hint = cut_short_hint(scan.path) if scan.truncated else ""
         raise RecordingError(scan.path, f"is not a crane_dynamics run (no '{METADATA_NAME}' "
-                             "metadata record)")
+                             f"metadata record){hint}")
+    topics = parse_metadata_yaml(scan.path, "topics", meta.get("topics", ""))
+    if not isinstance(topics, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                               for k, v in topics.items()):
+        raise RecordingError(scan.path, "metadata 'topics' is not a mapping of role to topic")
     return dict(topics)
 
 
-
-def message_progress(scan: Any, topics: Any, description: str) -> Any:
+def message_progress(scan: ScanResult, topics: Iterable[str], description: str) -> Any:
     """A tqdm bar over the messages a scan counted on ``topics`` (for long files)."""
     from tqdm import tqdm
 
@@ -418,22 +440,35 @@ def message_progress(scan: Any, topics: Any, description: str) -> Any:
     return tqdm(total=total or None, unit="msg", unit_scale=True, desc=description,
                 leave=False, mininterval=0.5)
 
+
+def decode_message(path: Path, decode: Callable[[bytes, str], Any], msg: RawMessage) -> Any:
+    """A message decoded, or a RecordingError naming the topic and log time."""
+    try:
+        return decode(msg.data, msg.type_name)
+    except Exception as exc:  # noqa: BLE001 - any decoder error is a damaged message
+        raise RecordingError(path, f"message on {msg.topic} at log time {msg.log_time_ns} ns "
+                             f"cannot be decoded as {msg.type_name} ({type(exc).__name__})") \
+            from None
+
+
+def event_of(path: Path, text: str) -> dict[str, Any]:
+    """An ``~/events`` message's YAML as a mapping (empty if it is not one)."""
+    return _mapping(parse_metadata_yaml(path, "events", text))
+
+
 def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> Run:
     """Load a recorded run: every state as arrays by field, the inputs and the events.
 
     ``progress`` shows a tqdm bar (messages read); ``inputs=False`` skips the commands and
-    applied inputs (faster). Raises :class:`RecordingError` if the file cannot be read or is
-    not a crane run.
+    applied inputs (faster). Raises :class:`RecordingError` (one line) if the file cannot be
+    read, is not a crane run, or was edited or damaged so that it cannot be understood.
     """
     path = Path(path)
     scan = scan_file(path)
     topics = run_topics(scan)
     wanted = ("state", "command", "applied", "events") if inputs else ("state", "events")
     roles = {topics[r]: r for r in wanted if r in topics}
-    layout_text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
-    if not layout_text:
-        raise RecordingError(path, "has no recorded states (no state layout in its metadata)")
-    layout = StateLayout.from_yaml(layout_text)
+    layout = state_layout(scan)
     decode = decoder()
     bar = message_progress(scan, roles, f"reading {path.name}") if progress else None
     vectors: list[np.ndarray] = []
@@ -443,28 +478,29 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
     try:
         for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
             role = roles[msg.topic]
-            decoded = decode(msg.data, msg.type_name)
+            decoded = decode_message(path, decode, msg)
             if role == "state":
-                vectors.append(np.asarray(decoded.data, dtype=np.float64))
+                vector = np.asarray(getattr(decoded, "data", ()), dtype=np.float64)
+                if vector.shape != (layout.width,):
+                    raise RecordingError(path, f"a state at log time {msg.log_time_ns} ns has "
+                                         f"{vector.size} values, the layout {layout.width}")
+                vectors.append(vector)
                 stamps.append(msg.log_time_ns)
             elif role == "command":
                 ts, vs = inputs_raw.setdefault("command", ([], []))
                 ts.append(msg.log_time_ns)
-                vs.append(float(decoded.data))
+                vs.append(float(getattr(decoded, "data", float("nan"))))
             elif role == "applied":
                 ts, vs = inputs_raw.setdefault("applied", ([], []))
                 ts.append(msg.log_time_ns)
-                values = decoded.velocity if len(decoded.position) == 0 else decoded.position
-                vs.append(float(values[0]) if len(values) else float("nan"))
+                values = applied_values(decoded)
+                vs.append(values[0] if values else float("nan"))
             else:
-                events.append((msg.log_time_ns, yaml.safe_load(decoded.data) or {}))
+                events.append((msg.log_time_ns, event_of(path, getattr(decoded, "data", ""))))
     finally:
         if bar is not None:
             bar.close()
     matrix = np.vstack(vectors) if vectors else np.zeros((0, layout.width))
-    if matrix.shape[1] != layout.width:
-        raise RecordingError(path, f"state vectors have {matrix.shape[1]} values, the layout "
-                             f"{layout.width}")
     order = np.argsort(np.asarray(stamps, dtype=np.int64), kind="stable")
     loaded = {}
     for key, (ts, vs) in inputs_raw.items():
@@ -476,8 +512,23 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
                events)
 
 
-def _role(topics: dict[str, str], topic: str) -> str | None:
-    for role in ("state", "command", "applied", "events"):
-        if topics.get(role) == topic:
-            return role
-    return None
+def applied_values(decoded: Any) -> list[float]:
+    """An applied-input JointState's values: the drum speed (velocity) or the hook height
+    (position, then the hoist speed)."""
+    position = list(getattr(decoded, "position", ()))
+    velocity = list(getattr(decoded, "velocity", ()))
+    return [float(v) for v in (position + velocity if position else velocity)]
+
+
+def state_layout(scan: ScanResult) -> StateLayout:
+    """The file's state layout; RecordingError if it has none or it was damaged."""
+    text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
+    if not text:
+        raise RecordingError(scan.path, "has no recorded states (no state layout in its "
+                             "metadata)" + (cut_short_hint(scan.path) if scan.truncated else ""))
+    try:
+        return StateLayout.from_yaml(text)
+    except (ValueError, TypeError) as exc:
+        raise RecordingError(scan.path, f"metadata 'state_layout' is damaged ({exc})") \
+            from None
+

@@ -5,9 +5,10 @@ One file per run, holding (topic names resolved under ``namespace``; ``~`` is ``
 - ``drum_speed_cmd`` (std_msgs/Float64): commands as received (:meth:`record_command`);
 - ``hook_pose``, ``hook_twist``, ``static_pose``, ``joint_states``, ``rope_tensions``,
   ``markers``: as the node publishes them (built by
-  :class:`crane_dynamics.node.messages.StateMessages`);
+  :class:`crane_dynamics.interface.messages.StateMessages`);
 - ``~/applied_drum_speed`` (sensor_msgs/JointState): the command each model step used; or
-  ``~/applied_hoist_height`` (JointState ``hoist``) for hoist-driven scenarios;
+  ``~/applied_hook_height`` (JointState ``hoist``: position = height, velocity = hoist speed)
+  for height-driven scenarios;
 - ``~/crane_state`` (std_msgs/Float64MultiArray): the complete state (:mod:`.state_codec`);
 - ``~/events`` (std_msgs/String, YAML): resets, load-mass and drum-limit changes;
 - anything else the owner passes to :meth:`record_message`, e.g. ``/diagnostics``.
@@ -16,6 +17,11 @@ Embedded, so that the file alone reproduces the run: the crane config YAML text 
 ``crane.yaml`` and metadata), the run parameters (attachment ``run_info.yaml``), the package
 version, the drive kind, the step, the frames and the state layout (metadata record
 ``crane_dynamics``).
+
+Messages are serialised with :func:`crane_dynamics.interface.cdr.serialize` (exact CDR from the
+recorded schema; neither rclpy nor rosbags is needed to write). The node reaches this class
+only through :func:`open_recorder` and the protocol :class:`crane_dynamics.interface.recorder
+.Recorder`.
 
 Errors: the constructor raises :class:`RecordingError` (unwritable path, full disk). A later
 failure raises :class:`RecordingError` once, from the call that hit it (in background mode:
@@ -37,60 +43,31 @@ import datetime as _dt
 import queue
 import threading
 import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Callable, Mapping, Sequence, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import yaml
 
+from crane_dynamics.drive import DRIVE_KINDS, HOOK_HEIGHT, DriveInput
+from crane_dynamics.errors import RecordingError
+from crane_dynamics.interface import messages, topics
+from crane_dynamics.interface.cdr import serialize
+from crane_dynamics.interface.format import (APPLIED_TOPICS, model_source_hash, CRANE_ATTACHMENT, EVENTS_TOPIC,
+                                             FORMAT_VERSION, HOOK_JOINT, METADATA_NAME,
+                                             RUN_INFO_ATTACHMENT, STATE_TOPIC, resolve_topic)
+from crane_dynamics.interface.qos import Qos
+from crane_dynamics.interface.recorder import RecordingRequest, SimulatorSetup
+from crane_dynamics.interface.topics import type_name_of
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.qos import Qos
-from crane_dynamics.recording.ros import RosWriter, qos_from_rclpy
 from crane_dynamics.recording.state_codec import StateLayout, to_message
 from crane_dynamics.recording.writer import McapRos2Writer
 
-FORMAT_VERSION = "1"
-METADATA_NAME = "crane_dynamics"
-DRIVES = ("drum_speed", "hoist_height")
-STATE_TOPIC = "~/crane_state"
-EVENTS_TOPIC = "~/events"
-APPLIED_TOPICS = {"drum_speed": "~/applied_drum_speed", "hoist_height": "~/applied_hoist_height"}
-HOIST_JOINT = "hoist"
-
 _T = TypeVar("_T")
 _STOP = object()
-
-
-def resolve_topic(name: str, namespace: str = "", node_name: str = "crane_node") -> str:
-    """The fully qualified name of a relative, private (``~/``) or absolute topic name."""
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    if name.startswith("/"):
-        return name
-    if name.startswith("~/"):
-        return f"{ns}/{node_name}/{name[2:]}"
-    return f"{ns}/{name}"
-
-
-def model_source_hash() -> str:
-    """SHA-256 over the model's source files (``crane_dynamics/model/*.py``), so that a
-    re-simulation can tell whether it runs the code that made the recording."""
-    import hashlib
-
-    root = Path(__file__).resolve().parents[1] / "model"
-    digest = hashlib.sha256()
-    try:
-        sources = sorted(root.glob("*.py"))
-        for path in sources:
-            digest.update(path.name.encode())
-            digest.update(b"\0")
-            digest.update(path.read_bytes())
-            digest.update(b"\0")
-    except OSError:
-        return ""  # sources not readable (e.g. a zipped install): unknown
-    return digest.hexdigest() if sources else ""
 
 
 def plain(value: Any) -> Any:
@@ -120,14 +97,14 @@ class RunRecorder:
         run_info: the scenario or node parameters (any YAML-able mapping), embedded.
         frame_id, block_frame: the world and hook-block frame ids.
         namespace, node_name: to resolve relative and ``~/`` topic names like the node's.
-        drive: ``"drum_speed"`` (node runs) or ``"hoist_height"`` (prescribed-height scenarios).
+        drive: ``"drum_speed"`` (node runs) or ``"hook_height"`` (prescribed-height scenarios).
         dt: the fixed model step (s) each :meth:`record_applied` call stands for.
-        simulator: how the Simulator was set up, for re-simulation: ``track_equilibrium``
-            (bool), ``drum_max_speed``, ``drum_max_acceleration`` (for ``set_drum_limits``).
+        simulator: how the Simulator was set up, for re-simulation (:class:`SimulatorSetup`).
         time_offset_ns: log time of ``t = 0``; a state's stamp is this plus round(t * 1e9) ns.
         marker_period_ns: when :meth:`record_state` builds the messages itself, markers are
             recorded at most this often (None: with every state).
-        compression, max_chunk_interval: passed to :class:`McapRos2Writer`.
+        compression, max_chunk_interval, max_chunk_log_span_ns: passed to
+            :class:`McapRos2Writer` (a faster-than-real-time owner bounds chunks by log time).
         background: write from a thread (see the module docstring); ``max_queue`` bounds its
             queue; the thread starts on queued work once none has come for ``batch_quiet`` s
             (default 6 ms, shorter than the node's idle time between 50 Hz ticks).
@@ -137,20 +114,22 @@ class RunRecorder:
                  run_info: Mapping[str, Any], *, frame_id: str | None = None,
                  block_frame: str | None = None, namespace: str = "",
                  node_name: str = "crane_node", drive: str = "drum_speed",
-                 dt: float | None = None, simulator: Mapping[str, Any] | None = None,
+                 dt: float | None = None,
+                 simulator: SimulatorSetup | Mapping[str, Any] | None = None,
                  time_offset_ns: int = 0,
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
-                 max_chunk_interval: float = 1.0, background: bool = False,
-                 max_queue: int = 100_000, batch_quiet: float = 0.006):
-        from crane_dynamics.node import messages
-
-        if drive not in DRIVES:
-            raise ValueError(f"drive = {drive!r}: must be one of {', '.join(DRIVES)}")
-        self._m = messages
+                 max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
+                 background: bool = False, max_queue: int = 100_000,
+                 batch_quiet: float = 0.006):
+        if drive not in DRIVE_KINDS:
+            raise ValueError(f"drive = {drive!r}: must be one of {', '.join(DRIVE_KINDS)}")
         self.crane = crane
         self.drive = drive
         self.dt = dt
-        self.simulator = plain(dict(simulator or {}))
+        setup = _setup_of(simulator)
+        self.simulator = {"equilibrium": setup.equilibrium,
+                          "drum_max_speed": setup.drum_max_speed,
+                          "drum_max_acceleration": setup.drum_max_acceleration}
         self.namespace = namespace
         self.node_name = node_name
         self.time_offset_ns = int(time_offset_ns)
@@ -171,14 +150,15 @@ class RunRecorder:
         self._model_hash = model_source_hash()
         self._writer = McapRos2Writer(path, compression=compression,
                                       max_chunk_interval=max_chunk_interval,
+                                      max_chunk_log_span_ns=max_chunk_log_span_ns,
                                       custom_data={"crane_dynamics_version": self.version})
         self.path = self._writer.path
-        self._ros = RosWriter(self._writer)
         try:
             self._register_topics()
-            self._writer.add_attachment("crane.yaml", config_text.encode("utf-8"),
+            self._writer.add_attachment(CRANE_ATTACHMENT, config_text.encode("utf-8"),
                                         "application/yaml", self.time_offset_ns)
-            self._writer.add_attachment("run_info.yaml", self._dump(self._run_info).encode(),
+            self._writer.add_attachment(RUN_INFO_ATTACHMENT,
+                                        self._dump(self._run_info).encode("utf-8"),
                                         "application/yaml", self.time_offset_ns)
             self._write_metadata()
         except RecordingError:
@@ -223,30 +203,34 @@ class RunRecorder:
         """A drum-speed command as received (NaN and out-of-range values included)."""
         from std_msgs.msg import Float64
 
-        self._submit(lambda: self._ros.write(self.topic(self._m.COMMAND_TOPIC.name),
-                                            Float64(data=float(drum_speed)), int(stamp_ns)))
+        msg = Float64(data=float(drum_speed))
+        self._submit(lambda: self._write(self.topic(topics.COMMAND_TOPIC.name), msg,
+                                         int(stamp_ns)))
 
-    def record_applied(self, stamp_ns: int, value: float, hoist_speed: float | None = None
-                       ) -> None:
+    def record_applied(self, stamp_ns: int, drive_input: DriveInput | float) -> None:
         """The input one model step used, stamped with the time the step starts.
 
-        ``value`` is the drum speed command (rad/s) for ``drive="drum_speed"``, or the
-        prescribed hoist height (m) for ``drive="hoist_height"`` (with the ``hoist_speed``
-        passed to ``step_hoist``, if any).
+        Its kind must be the recorder's ``drive``: a drum speed (rad/s), or a prescribed hook
+        height (m) with the hoist speed passed to ``step_hoist``, if any. A bare number is an
+        input of the recorder's drive kind.
         """
-        stamp = self._m.stamp_from_ns(int(stamp_ns))
-        if self.drive == "drum_speed":
-            msg = self.builder.applied_drum_speed(float(value), stamp)
-        else:
+        if not isinstance(drive_input, DriveInput):
+            drive_input = DriveInput(self.drive, float(drive_input))
+        if drive_input.kind != self.drive:
+            raise ValueError(f"a {drive_input.kind} input recorded in a {self.drive} run")
+        stamp = messages.stamp_from_ns(int(stamp_ns))
+        if self.drive == HOOK_HEIGHT:
             from sensor_msgs.msg import JointState
             from std_msgs.msg import Header
 
-            msg = JointState(header=Header(stamp=stamp, frame_id=""), name=[HOIST_JOINT],
-                             position=[float(value)],
-                             velocity=[] if hoist_speed is None else [float(hoist_speed)],
-                             effort=[])
-        self._submit(lambda: self._ros.write(self.topic(APPLIED_TOPICS[self.drive]), msg,
-                                            int(stamp_ns)))
+            msg = JointState(header=Header(stamp=stamp, frame_id=""), name=[HOOK_JOINT],
+                             position=[float(drive_input.value)],
+                             velocity=[] if drive_input.rate is None
+                             else [float(drive_input.rate)], effort=[])
+        else:
+            msg = self.builder.applied_drum_speed(float(drive_input.value), stamp)
+        self._submit(lambda: self._write(self.topic(APPLIED_TOPICS[self.drive]), msg,
+                                         int(stamp_ns)))
 
     def record_state(self, state: CraneState, stamp_ns: int | None = None,
                      published: Mapping[str, Any] | None = None) -> None:
@@ -254,7 +238,7 @@ class RunRecorder:
 
         ``published`` are the messages the owner just published for this state, keyed by the
         node's topic names (as :meth:`StateMessages.state_messages` returns them); without it
-        they are built here with :class:`~crane_dynamics.node.messages.StateMessages`.
+        they are built here with :class:`~crane_dynamics.interface.messages.StateMessages`.
         """
         stamp = self.stamp_ns(state.t) if stamp_ns is None else int(stamp_ns)
 
@@ -262,30 +246,31 @@ class RunRecorder:
             if self._layout is None:
                 self._layout = StateLayout.from_state(state)
                 self._write_metadata()
-            messages = published
-            if messages is None:
+            state_messages = published
+            if state_messages is None:
                 with_markers = (self.marker_period_ns is None or self._last_marker_ns is None
                                 or stamp - self._last_marker_ns >= self.marker_period_ns)
                 if with_markers:
                     self._last_marker_ns = stamp
-                messages = self.builder.state_messages(state, self._m.stamp_from_ns(stamp),
-                                                       with_markers=with_markers)
-            for name, msg in messages.items():
-                self._ros.write(self.topic(name), msg, stamp)
-            self._ros.write(self.topic(STATE_TOPIC), to_message(self._layout.encode(state)),
-                            stamp)
+                state_messages = self.builder.state_messages(
+                    state, messages.stamp_from_ns(stamp), with_markers=with_markers)
+            for name, msg in state_messages.items():
+                self._write(self.topic(name), msg, stamp)
+            self._write(self.topic(STATE_TOPIC), to_message(self._layout.encode(state)), stamp)
 
         self._submit(write)
 
-    def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Any = None) -> None:
-        """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic."""
+    def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None
+                       ) -> None:
+        """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic;
+        ``qos``: the profile it is offered with (default: the node's for a known topic)."""
         name = self.topic(topic)
 
         def write() -> None:
             if name not in self._writer.topics:
-                self._ros.add_topic(name, type(msg), qos if qos is not None
-                                    else self._known_qos(topic))
-            self._ros.write(name, msg, int(stamp_ns))
+                self._writer.add_topic(name, type_name_of(msg),
+                                       (qos or self._known_qos(topic) or Qos(),))
+            self._write(name, msg, int(stamp_ns))
 
         self._submit(write)
 
@@ -294,8 +279,8 @@ class RunRecorder:
         from std_msgs.msg import String
 
         text = self._dump({"event": event, **plain(data)})
-        self._submit(lambda: self._ros.write(self.topic(EVENTS_TOPIC), String(data=text),
-                                            int(stamp_ns)))
+        msg = String(data=text)
+        self._submit(lambda: self._write(self.topic(EVENTS_TOPIC), msg, int(stamp_ns)))
 
     def record_reset(self, stamp_ns: int, hook_position: Sequence[float] | None = None,
                      at_equilibrium: bool = False) -> None:
@@ -419,30 +404,34 @@ class RunRecorder:
     def _dump(value: Any) -> str:
         return yaml.safe_dump(value, default_flow_style=False, sort_keys=False)
 
-    def _known_qos(self, name: str) -> Qos | None:
+    def _write(self, topic: str, msg: Any, log_time_ns: int) -> None:
+        """Serialise ``msg`` and append it on ``topic`` (registered on first use)."""
+        if topic not in self._writer.topics:
+            self._writer.add_topic(topic, type_name_of(msg), (Qos(),))
+        self._writer.write(topic, serialize(msg), log_time_ns)
+
+    @staticmethod
+    def _known_qos(name: str) -> Qos | None:
         try:
-            return qos_from_rclpy(self._m.topic(name).qos)
+            return topics.topic(name).qos
         except KeyError:
             return None
 
     def _register_topics(self) -> None:
         """Register the channels up front, so the file lists them even before data."""
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray, String
-
-        m = self._m
-        self._ros.add_topic(self.topic(m.COMMAND_TOPIC.name), m.COMMAND_TOPIC.msg_type,
-                            m.COMMAND_TOPIC.qos)
-        for item in m.OUTPUT_TOPICS:
-            if item.name in ("/diagnostics", "/clock", "~/applied_drum_speed"):
+        add = self._writer.add_topic
+        command = topics.COMMAND_TOPIC
+        add(self.topic(command.name), command.type_name, (command.qos,))
+        for item in topics.OUTPUT_TOPICS:
+            if item.name in (topics.DIAGNOSTICS, topics.CLOCK, topics.APPLIED_DRUM_SPEED):
                 continue
             if item.name == "markers" and self.marker_period_ns == 0:
                 continue
-            self._ros.add_topic(self.topic(item.name), item.msg_type, item.qos)
-        applied_qos = m.topic("~/applied_drum_speed").qos
-        self._ros.add_topic(self.topic(APPLIED_TOPICS[self.drive]), JointState, applied_qos)
-        self._ros.add_topic(self.topic(STATE_TOPIC), Float64MultiArray, m.STATE_QOS)
-        self._ros.add_topic(self.topic(EVENTS_TOPIC), String, m.STATE_QOS)
+            add(self.topic(item.name), item.type_name, (item.qos,))
+        applied = topics.topic(topics.APPLIED_DRUM_SPEED)
+        add(self.topic(APPLIED_TOPICS[self.drive]), applied.type_name, (applied.qos,))
+        add(self.topic(STATE_TOPIC), "std_msgs/msg/Float64MultiArray", (applied.qos,))
+        add(self.topic(EVENTS_TOPIC), "std_msgs/msg/String", (applied.qos,))
 
     def _write_metadata(self) -> None:
         crane = self.crane
@@ -467,7 +456,7 @@ class RunRecorder:
             "pulley_ids": ",".join(crane.pulley_ids),
             "drum_ends": ",".join(e.id for e in crane.drum.ends),
             "topics": self._dump({
-                "command": self.topic(self._m.COMMAND_TOPIC.name),
+                "command": self.topic(topics.COMMAND_TOPIC.name),
                 "applied": self.topic(APPLIED_TOPICS[self.drive]),
                 "state": self.topic(STATE_TOPIC),
                 "events": self.topic(EVENTS_TOPIC),
@@ -479,3 +468,26 @@ class RunRecorder:
             "state_layout": "" if self._layout is None else self._layout.to_yaml(),
         }
         self._writer.add_metadata(METADATA_NAME, data)
+
+
+def _setup_of(simulator: SimulatorSetup | Mapping[str, Any] | None) -> SimulatorSetup:
+    """A SimulatorSetup from one, or from a mapping of its fields (``track_equilibrium``
+    true/false is read as every step/off)."""
+    if simulator is None:
+        return SimulatorSetup()
+    if isinstance(simulator, SimulatorSetup):
+        return simulator
+    raw = dict(simulator)
+    if "track_equilibrium" in raw:
+        raw["equilibrium"] = "every_step" if raw.pop("track_equilibrium") else "off"
+    return SimulatorSetup(**raw)
+
+
+def open_recorder(request: RecordingRequest) -> RunRecorder:
+    """The :data:`~crane_dynamics.interface.recorder.RecorderFactory` of the node: a
+    RunRecorder for ``request``. Raises RecordingError (unwritable path, full disk)."""
+    return RunRecorder(request.path, request.crane, request.config_text, request.run_info,
+                       frame_id=request.frame_id, block_frame=request.block_frame,
+                       namespace=request.namespace, node_name=request.node_name,
+                       drive=request.drive, dt=request.dt, simulator=request.simulator,
+                       time_offset_ns=request.time_offset_ns, background=request.background)

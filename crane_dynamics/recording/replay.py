@@ -3,7 +3,8 @@
 The CDR bytes are published as recorded (rclpy ``Publisher.publish(bytes)``), with the QoS the
 file says the topic was offered with, in log-time order. Options: a rate factor, looping, a
 topic filter and a start offset (seconds from the first message). Works without rosbag2; a file
-cut short is replayed up to its last complete chunk. With ``clock_rate`` it also publishes
+cut short is replayed up to its last complete chunk (one reading path, write order, which is
+log-time order for the files the package writes). With ``clock_rate`` it also publishes
 ``/clock`` (the recorded log time, at most that often), like ``ros2 bag play --clock``, so that
 nodes with ``use_sim_time`` follow the replay.
 """
@@ -35,27 +36,13 @@ class ReplayStats:
         return sum(self.published.values())
 
 
-def _ordered(path: Path, complete: bool, topics: set[str] | None,
-             start_ns: int | None) -> Iterator[RawMessage]:
-    """Messages in log-time order (indexed read when the file has its summary)."""
-    if complete:
-        from mcap.reader import make_reader
-
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            summary = reader.get_summary()
-            schemas = summary.schemas if summary else {}
-            for schema, channel, message in reader.iter_messages(
-                    topics=None if topics is None else list(topics), starting_at=start_ns,
-                    log_time_order=True):
-                name = schema.name if schema is not None else schemas.get(channel.schema_id)
-                yield RawMessage(channel.topic, str(name), message.log_time,
-                                 message.publish_time, message.data)
-        return
-    buffered = [m for m in iter_messages(path, topics)
-                if start_ns is None or m.log_time_ns >= start_ns]
-    buffered.sort(key=lambda m: m.log_time_ns)
-    yield from buffered
+def _ordered(path: Path, topics: set[str] | None, start_ns: int | None
+             ) -> Iterator[RawMessage]:
+    """The messages from ``start_ns`` on, in write order: the package writes in log-time
+    order, so this is the timing to replay (one reading path for finished and cut files)."""
+    for msg in iter_messages(path, topics):
+        if start_ns is None or msg.log_time_ns >= start_ns:
+            yield msg
 
 
 def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False,
@@ -71,8 +58,9 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
     (unless ``/clock`` itself is replayed); ``should_stop()`` is polled between messages;
     ``sleep(seconds)`` waits (interruptibly, e.g. ``stop.wait``; default ``time.sleep``).
     """
-    from crane_dynamics.recording.ros import message_class, qos_to_rclpy
-    from crane_dynamics.recording.qos import Qos
+    from crane_dynamics.interface.qos import Qos
+    from crane_dynamics.interface.rclpy_qos import to_rclpy
+    from crane_dynamics.interface.topics import message_class
 
     if not rate > 0.0:
         raise ValueError(f"rate = {rate!r}: must be > 0")
@@ -100,16 +88,17 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
             cls = message_class(info.type_name)
         except LookupError as exc:
             raise RecordingError(path, str(exc)) from None
-        qos = qos_to_rclpy(info.qos[0] if info.qos else Qos())
+        qos = to_rclpy(info.qos[0] if info.qos else Qos())
         publishers[name] = node.create_publisher(cls, name, qos)
     clock_pub = None
     clock_every_ns = 0
     if clock_rate > 0.0 and "/clock" not in publishers:
         from rosgraph_msgs.msg import Clock
 
-        from crane_dynamics.node.messages import CLOCK_QOS, stamp_from_ns
+        from crane_dynamics.interface.messages import stamp_from_ns
+        from crane_dynamics.interface.qos import CLOCK
 
-        clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        clock_pub = node.create_publisher(Clock, "/clock", to_rclpy(CLOCK))
         clock_every_ns = int(1e9 / clock_rate)
     if delay > 0.0:
         wait(delay)
@@ -120,7 +109,7 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
         first_log: int | None = None
         loop_start = time.monotonic()
         last_log = start_ns
-        for msg in _ordered(path, scan.complete, set(publishers), start_ns):
+        for msg in _ordered(path, set(publishers), start_ns):
             if first_log is None:
                 first_log = msg.log_time_ns
             target = loop_start + (msg.log_time_ns - first_log) * 1e-9 / rate

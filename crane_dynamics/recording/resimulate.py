@@ -1,30 +1,34 @@
 """Re-simulation: rebuild the model from a run file and replay its recorded inputs.
 
-The model is rebuilt from the embedded crane config (``crane_from_dict`` on the YAML text),
-with the recorded load mass and simulator settings. The file is then walked in write order:
-``reset`` / ``load_mass`` / ``drum_limits`` events are applied as they come, every recorded
-applied input is one model step (``Simulator.step(drum_speed, dt)`` or
-``Simulator.step_hoist(height, dt, hoist_speed)``, whichever the run's drive was), and every
-recorded state is compared, field by field, with the model's state at that point. The model
-is deterministic, so for the same package version the largest difference is exactly zero.
+The model is the crane the run had (:meth:`Run.crane() <crane_dynamics.recording.reader.Run
+.crane>`: the embedded config with the recorded load mass), set up as the file's simulator
+record says. The file is then walked in write order: ``reset`` / ``load_mass`` /
+``drum_limits`` events are applied as they come, every recorded applied input is one model
+step through :func:`crane_dynamics.drive.step` (the function the scenario runner and the node
+step with), and every recorded state is compared, field by field, with the model's state at
+that point. The model is deterministic, so for the same package version the largest
+difference is exactly zero. Needs no rclpy.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-import yaml
 
-from crane_dynamics.errors import CraneFault
-from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.reader import (decoder, iter_messages, message_progress,
-                                            run_topics, scan_file)
-from crane_dynamics.recording.recorder import METADATA_NAME
-from crane_dynamics.recording.state_codec import StateLayout, max_abs_difference
+from crane_dynamics import drive
+from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
+from crane_dynamics.interface.format import (EQUILIBRIUM_AT_RECORDED_STATES, EQUILIBRIUM_OFF,
+                                             METADATA_NAME, drive_name, model_source_hash)
+from crane_dynamics.recording.reader import (Run, applied_values, decode_message, decoder,
+                                            event_of, iter_messages, message_progress,
+                                            parse_metadata_yaml, run_topics, scan_file,
+                                            state_layout)
+from crane_dynamics.recording.state_codec import max_abs_difference
 
 
 @dataclass
@@ -68,10 +72,36 @@ class ResimResult:
         return "\n".join(lines)
 
 
+def _options(path: Path, meta: dict[str, str]) -> tuple[str, float | None, float | None]:
+    """(equilibrium option, drum max speed, drum max acceleration) of the recorded setup."""
+    raw = parse_metadata_yaml(path, "simulator", meta.get("simulator", "")) or {}
+    if not isinstance(raw, dict):
+        raise RecordingError(path, "metadata 'simulator' is not a mapping")
+    if "equilibrium" in raw:
+        equilibrium = str(raw["equilibrium"])
+    else:  # format 1: track_equilibrium true/false, or the string "recorded_states"
+        old = raw.get("track_equilibrium", True)
+        equilibrium = (EQUILIBRIUM_AT_RECORDED_STATES if old == "recorded_states"
+                       else "every_step" if old else EQUILIBRIUM_OFF)
+
+    def limit(key: str) -> float | None:
+        value = raw.get(key)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not np.isfinite(value) or value <= 0:
+            raise RecordingError(path, f"metadata 'simulator' {key} = {value!r} is not a "
+                                 "positive number")
+        return float(value)
+
+    return equilibrium, limit("drum_max_speed"), limit("drum_max_acceleration")
+
+
 def resimulate(path: str | Path, *, progress: bool = False,
                simulator_factory: Callable[..., Any] | None = None) -> ResimResult:
-    """Re-run the recorded inputs of ``path`` through a fresh model; see the module docstring."""
-    from crane_dynamics.model.config import crane_from_dict, with_load_mass
+    """Re-run the recorded inputs of ``path`` through a fresh model; see the module docstring.
+
+    Raises RecordingError (one line) for a file that is not a crane run or was damaged."""
     from crane_dynamics.model.simulator import Simulator
 
     path = Path(path)
@@ -79,98 +109,75 @@ def resimulate(path: str | Path, *, progress: bool = False,
     result = ResimResult(path)
     roles = {topic: role for role, topic in run_topics(scan).items()
              if role in ("state", "applied", "events")}
+    meta = scan.last_metadata(METADATA_NAME)
+    if not meta.get("crane_config"):
+        raise RecordingError(path, "has no embedded crane config: not a crane_dynamics run")
+    kind = drive_name(meta.get("drive", drive.DRUM_SPEED))
+    if kind not in drive.DRIVE_KINDS:
+        raise RecordingError(path, f"metadata 'drive' = {kind!r} is not one of "
+                             f"{', '.join(drive.DRIVE_KINDS)}")
+    layout = state_layout(scan)
+    run_crane = Run(scan, layout, np.zeros(0, dtype=np.int64), np.zeros((0, layout.width)),
+                    {}, []).crane()
+    dt = _step_of(path, meta)
+    result.recorded_version = meta.get("package_version", "")
+    if meta.get("model_source_sha256"):
+        result.same_model_code = meta["model_source_sha256"] == model_source_hash()
+    equilibrium, max_speed, max_acceleration = _options(path, meta)
+    per_output = equilibrium == EQUILIBRIUM_AT_RECORDED_STATES
+    factory = simulator_factory or Simulator
+    sim = factory(run_crane, track_equilibrium=equilibrium != EQUILIBRIUM_OFF)
+    if max_speed is not None or max_acceleration is not None:
+        sim.set_drum_limits(max_speed=max_speed, max_acceleration=max_acceleration)
     decode = decoder()
     bar = message_progress(scan, roles, f"resimulating {path.name}") if progress else None
-    sim: Any = None
-    meta: dict[str, str] = {}
-    layout: StateLayout | None = None
-    drive = "drum_speed"
-    dt = 0.0
     state: Any = None
     worst = -1.0
+    pending: list[drive.DriveInput] = []   # an input waiting to know if its state was recorded
 
-    def setup() -> None:
-        nonlocal sim, meta, drive, dt, per_output
-        meta = scan.last_metadata(METADATA_NAME)
-        if not meta.get("crane_config"):
-            raise RecordingError(path, "has no embedded crane config: not a crane_dynamics run")
-        drive = meta.get("drive", "drum_speed")
-        if not meta.get("dt"):
-            raise RecordingError(path, "does not record the model step (dt)")
-        dt = float(meta["dt"])
-        result.recorded_version = meta.get("package_version", "")
-        if meta.get("model_source_sha256"):
-            from crane_dynamics.recording.recorder import model_source_hash
-
-            result.same_model_code = meta["model_source_sha256"] == model_source_hash()
-        crane = crane_from_dict(yaml.safe_load(meta["crane_config"]),
-                                source=f"{path}:crane.yaml")
-        if meta.get("load_mass") and float(meta["load_mass"]) != crane.load.mass:
-            crane = with_load_mass(crane, float(meta["load_mass"]))
-        options = yaml.safe_load(meta.get("simulator", "")) or {}
-        factory = simulator_factory or Simulator
-        kwargs = {}
-        if options.get("track_equilibrium") == "recorded_states":
-            per_output = True
-            kwargs["track_equilibrium"] = True
-        elif "track_equilibrium" in options:
-            kwargs["track_equilibrium"] = bool(options["track_equilibrium"])
-        sim = factory(crane, **kwargs)
-        limits = {k: options[k] for k in ("drum_max_speed", "drum_max_acceleration")
-                  if options.get(k) is not None}
-        if limits:
-            sim.set_drum_limits(max_speed=limits.get("drum_max_speed"),
-                                max_acceleration=limits.get("drum_max_acceleration"))
-
-    pending: list[Any] = []      # an applied input waiting to know if its state was recorded
-    per_output = False           # track the equilibrium only at recorded states (scenarios)
-
-    def run_step(decoded: Any, is_output: bool) -> None:
+    def run_step(drive_input: drive.DriveInput, is_output: bool) -> None:
         nonlocal state
         if state is None:
             state = sim.reset()
         if per_output:
             sim.track_equilibrium = is_output
         try:
-            if drive == "hoist_height":
-                speed = float(decoded.velocity[0]) if len(decoded.velocity) else None
-                state = sim.step_hoist(float(decoded.position[0]), dt, hoist_speed=speed)
-            else:
-                state = sim.step(float(decoded.velocity[0]), dt)
+            state = drive.step(sim, drive_input, dt)
         except CraneFault:
             result.faults += 1
         result.steps += 1
 
+    def applied_input(decoded: Any, log_time_ns: int) -> drive.DriveInput:
+        values = applied_values(decoded)
+        if not values or not all(np.isfinite(values)):
+            raise RecordingError(path, f"an applied input at log time {log_time_ns} ns holds "
+                                 f"{values!r}, not finite values")
+        if kind == drive.DRUM_SPEED:
+            return drive.DriveInput(kind, values[0])
+        return drive.DriveInput(kind, values[0], values[1] if len(values) > 1 else None)
+
     try:
-        setup()
         for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
             role = roles[msg.topic]
-            decoded = decode(msg.data, msg.type_name)
+            decoded = decode_message(path, decode, msg)
             if pending:
                 run_step(pending.pop(), role == "state")
             if role == "events":
-                event = yaml.safe_load(decoded.data) or {}
-                kind = event.get("event")
-                if kind == "reset":
-                    state = sim.reset(hook_position=event.get("hook_position"),
-                                      at_equilibrium=bool(event.get("at_equilibrium", False)))
-                elif kind == "load_mass":
-                    sim.set_load_mass(float(event["value"]))
-                elif kind == "drum_limits":
-                    sim.set_drum_limits(max_speed=event.get("max_speed"),
-                                        max_acceleration=event.get("max_acceleration"))
+                new_state = _apply_event(path, sim, event_of(path, getattr(decoded, "data", "")))
+                if new_state is not None:
+                    state = new_state
             elif role == "applied":
-                pending.append(decoded)
+                pending.append(applied_input(decoded, msg.log_time_ns))
             else:  # a recorded state
-                if layout is None:
-                    layout = StateLayout.from_yaml(
-                        scan.last_metadata(METADATA_NAME).get("state_layout", ""))
                 if state is None:
                     state = sim.reset()
-                recorded = layout.decode(np.asarray(decoded.data, dtype=np.float64))
+                try:
+                    recorded = layout.decode(np.asarray(decoded.data, dtype=np.float64))
+                except ValueError as exc:
+                    raise RecordingError(path, f"a state at log time {msg.log_time_ns} ns: "
+                                         f"{exc}") from None
                 model = {f.name: getattr(state, f.name) for f in dataclasses.fields(state)}
-                diffs = max_abs_difference(recorded, model)
-                for name, value in diffs.items():
+                for name, value in max_abs_difference(recorded, model).items():
                     if value > result.per_field.get(name, -1.0):
                         result.per_field[name] = value
                     if value > worst:
@@ -188,3 +195,39 @@ def resimulate(path: str | Path, *, progress: bool = False,
     result.max_difference = max(result.per_field.values(), default=0.0)
     result.complete_file = scan.complete
     return result
+
+
+def _step_of(path: Path, meta: dict[str, str]) -> float:
+    text = meta.get("dt", "")
+    try:
+        dt = float(text)
+    except ValueError:
+        raise RecordingError(path, f"metadata 'dt' = {text[:40]!r} is not the model step") \
+            from None
+    if not (np.isfinite(dt) and 0.0 < dt <= 10.0):
+        raise RecordingError(path, f"metadata 'dt' = {text[:40]!r} is not a model step in "
+                             "(0, 10] s")
+    return dt
+
+
+def _apply_event(path: Path, sim: Any, event: dict[str, Any]) -> Any:
+    """Apply a recorded event to ``sim``; returns the new state after a reset, else None."""
+    kind = event.get("event")
+    try:
+        if kind == "reset":
+            position = event.get("hook_position")
+            return sim.reset(hook_position=position,
+                             at_equilibrium=bool(event.get("at_equilibrium", False)))
+        if kind == "load_mass":
+            sim.set_load_mass(float(event["value"]))
+        elif kind == "drum_limits":
+            sim.set_drum_limits(max_speed=event.get("max_speed"),
+                                max_acceleration=event.get("max_acceleration"))
+    except (CraneError, KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, CraneFault):
+            raise RecordingError(path, f"recorded {kind} event cannot be replayed "
+                                 f"({exc.code}: {exc})") from None
+        reason = str(exc) if isinstance(exc, ConfigError) else f"{type(exc).__name__}: {exc}"
+        raise RecordingError(path, f"recorded {kind} event {str(event)[:80]} is damaged "
+                             f"({reason})") from None
+    return None

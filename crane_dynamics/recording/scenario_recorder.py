@@ -3,9 +3,12 @@
 ``open_scenario_recorder(path, scenario, crane)`` returns a context manager whose
 ``record_step(record)`` takes each :class:`crane_dynamics.scenario.StepRecord` of
 ``run_scenario``: the first (the start state) is recorded as a ``reset`` event and a state;
-every later one as the applied input of that model step (drum speed, or prescribed height and
-hoist speed) and, if it is an output step, its state. The equilibrium is tracked only at output
-steps (as ``run_scenario`` does), which the file records, so re-simulation does the same.
+every later one as the applied input of that model step and, if it is an output step, its
+state. The equilibrium is tracked only at output steps (as ``run_scenario`` does), which the
+file records, so re-simulation does the same.
+
+Chunks close every second of *simulated* time (as well as every second of wall time), so a
+file cut at any byte loses at most the last simulated second, however fast the run.
 
 Markers (for Foxglove/RViz) are recorded every ``marker_period`` s of simulation time (default
 0.5 s): they are the costliest message to build and add nothing to the analysis.
@@ -15,18 +18,24 @@ from __future__ import annotations
 
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING
 
+from crane_dynamics.interface.format import EQUILIBRIUM_AT_RECORDED_STATES
+from crane_dynamics.interface.recorder import SimulatorSetup
 from crane_dynamics.recording.recorder import RunRecorder
 
-_DRIVES = {"drum_speed": "drum_speed", "hoist_speed": "hoist_height"}
+if TYPE_CHECKING:
+    from crane_dynamics.model.config import Crane
+    from crane_dynamics.scenario import Scenario, StepRecord
+
+CHUNK_SPAN_NS = 1_000_000_000   # at most 1 s of simulated time per chunk
 
 
 class ScenarioRecorder:
     """A RunRecorder fed with scenario step records (see the module docstring)."""
 
-    def __init__(self, path: str | Path, scenario: Any, crane: Any,
-                 marker_period: float = 0.5):
+    def __init__(self, path: str | Path, scenario: Scenario, crane: Crane,
+                 marker_period: float = 0.5, config_text: str | None = None):
         self.scenario = scenario
         self.step = float(scenario.step)
         run_info = {
@@ -41,30 +50,34 @@ class ScenarioRecorder:
             "crane_path": str(scenario.crane_path),
             "scenario_yaml": scenario.source_text,
         }
-        config_text = Path(scenario.crane_path).read_text(encoding="utf-8")
+        if config_text is None:
+            from crane_dynamics.model.yaml_source import read_text
+
+            config_text = read_text(scenario.crane_path)
         self.recorder = RunRecorder(path, crane, config_text, run_info,
-                                    drive=_DRIVES[scenario.mode], dt=self.step,
-                                    simulator={"track_equilibrium": "recorded_states"},
-                                    marker_period_ns=int(round(marker_period * 1e9)))
+                                    drive=scenario.mode, dt=self.step,
+                                    simulator=SimulatorSetup(EQUILIBRIUM_AT_RECORDED_STATES),
+                                    marker_period_ns=int(round(marker_period * 1e9)),
+                                    max_chunk_log_span_ns=CHUNK_SPAN_NS)
         self._steps = -1
 
     @property
     def path(self) -> Path:
         return self.recorder.path
 
-    def record_step(self, record: Any) -> None:
+    @property
+    def error(self) -> Exception | None:
+        return self.recorder.error
+
+    def record_step(self, record: StepRecord) -> None:
         """Record one StepRecord of ``run_scenario`` (the first is the start state)."""
         rec = self.recorder
-        if self._steps < 0:
+        if self._steps < 0 or record.input is None:
             rec.record_reset(0, self.scenario.hook_position, self.scenario.at_equilibrium)
             rec.record_state(record.state)
             self._steps = 0
             return
-        start_ns = rec.stamp_ns(self._steps * self.step)
-        if rec.drive == "hoist_height":
-            rec.record_applied(start_ns, record.command, hoist_speed=record.command_rate)
-        else:
-            rec.record_applied(start_ns, record.command)
+        rec.record_applied(rec.stamp_ns(self._steps * self.step), record.input)
         self._steps += 1
         if record.is_output:
             rec.record_state(record.state)
@@ -72,7 +85,7 @@ class ScenarioRecorder:
     def finish(self) -> None:
         self.recorder.finish()
 
-    def __enter__(self) -> "ScenarioRecorder":
+    def __enter__(self) -> ScenarioRecorder:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -80,7 +93,8 @@ class ScenarioRecorder:
         self.finish()
 
 
-def open_scenario_recorder(path: str | Path, scenario: Any, crane: Any,
-                           marker_period: float = 0.5) -> ScenarioRecorder:
+def open_scenario_recorder(path: str | Path, scenario: Scenario, crane: Crane,
+                           marker_period: float = 0.5,
+                           config_text: str | None = None) -> ScenarioRecorder:
     """The recorder ``crane-dynamics simulate --out`` uses (a context manager)."""
-    return ScenarioRecorder(path, scenario, crane, marker_period)
+    return ScenarioRecorder(path, scenario, crane, marker_period, config_text)

@@ -85,8 +85,24 @@ class StateLayout:
 
     @classmethod
     def from_yaml(cls, text: str) -> "StateLayout":
-        raw = yaml.safe_load(text)
-        return cls(tuple((str(name), tuple(int(n) for n in shape)) for name, shape in raw))
+        """The layout of :meth:`to_yaml`; ValueError if ``text`` is not one of CraneState."""
+        from crane_dynamics.model.yaml_source import parse_yaml
+
+        raw = parse_yaml(text, "state_layout")
+        known = {f.name for f in fields(CraneState)}
+        if not isinstance(raw, list):
+            raise ValueError("not a list of [field, shape]")
+        out = []
+        for item in raw:
+            if not (isinstance(item, list) and len(item) == 2 and item[0] in known
+                    and isinstance(item[1], list)
+                    and all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 4096
+                            for n in item[1]) and len(item[1]) <= 3):
+                raise ValueError(f"bad entry {str(item)[:60]}")
+            out.append((str(item[0]), tuple(int(n) for n in item[1])))
+        if {name for name, _ in out} != known:
+            raise ValueError("its fields are not CraneState's")
+        return cls(tuple(out))
 
 
 def to_message(vector: np.ndarray) -> Any:

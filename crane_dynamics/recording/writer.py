@@ -5,7 +5,7 @@ MCAP file:
 
 * the header's profile ``ros2``; messages CDR-encoded (the caller serialises them);
 * one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``, holding the complete
-  concatenated definition (:mod:`crane_dynamics.recording.msgdefs`);
+  concatenated definition (:mod:`crane_dynamics.interface.msgdefs`);
 * one channel per topic, encoding ``cdr``, with metadata ``offered_qos_profiles`` (YAML, as
   rosbag2 on Jazzy writes it) and ``topic_type_hash``;
 * a ``rosbag2`` metadata record with ``serialized_metadata`` (bag metadata version 9), written
@@ -42,14 +42,11 @@ import yaml
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
-from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.msgdefs import (MESSAGE_ENCODING, SCHEMA_ENCODING,
-                                              DefinitionNotFound, full_definition, type_hash)
-from crane_dynamics.recording.qos import RELIABLE, Qos, dump_profiles
-
-PROFILE = "ros2"
-ROS_DISTRO = "jazzy"
-ROSBAG2_METADATA_VERSION = 9
+from crane_dynamics.errors import RecordingError
+from crane_dynamics.interface.format import (MESSAGE_ENCODING, PROFILE, ROS_DISTRO,
+                                             ROSBAG2_METADATA_VERSION, SCHEMA_ENCODING)
+from crane_dynamics.interface.msgdefs import DefinitionNotFound, full_definition, type_hash
+from crane_dynamics.interface.qos import RELIABLE, Qos, dump_profiles
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 

@@ -16,8 +16,8 @@ from pathlib import Path
 import crane_dynamics as cd
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from crane_dynamics.node.messages import diagnostic_array, diagnostic_status
-from crane_dynamics.node.messages import stamp_from_ns
+from crane_dynamics.interface.messages import diagnostic_array, diagnostic_status
+from crane_dynamics.interface.messages import stamp_from_ns
 from crane_dynamics.recording.recorder import RunRecorder
 
 HERE = Path(__file__).resolve().parent

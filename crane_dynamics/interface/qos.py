@@ -16,6 +16,10 @@ The policy names are the rmw short names (``rmw_qos_*_policy_to_str``). Version 
 the names only when the file also carries the ``rosbag2`` metadata record saying ``version: 9``
 (without it they assume version 8, integers); the writer writes that record. The YAML is produced
 by PyYAML from plain dicts, never by hand.
+
+The node's profiles (:data:`STATE`, :data:`COMMAND`, :data:`CLOCK`) are defined here as plain
+data; :mod:`crane_dynamics.interface.rclpy_qos` converts them (the one module of the layer
+that imports rclpy).
 """
 
 from __future__ import annotations
@@ -103,6 +107,13 @@ RELIABLE = Qos()
 SENSOR_DATA = Qos(depth=5, reliability="best_effort")
 LATCHED = Qos(depth=1, durability="transient_local")
 
+# The node's profiles. Reliable, keep-last: a reliable publisher matches both reliable and
+# best-effort subscribers, so controllers with default QoS and sensor-data QoS both connect.
+STATE = Qos(history="keep_last", depth=10, reliability="reliable", durability="volatile")
+COMMAND = Qos(history="keep_last", depth=10, reliability="reliable", durability="volatile")
+# Only the newest clock matters; rclpy's own /clock subscription is best effort, depth 1.
+CLOCK = Qos(history="keep_last", depth=1, reliability="reliable", durability="volatile")
+
 
 def dump_profiles(profiles: Sequence[Qos]) -> str:
     """The ``offered_qos_profiles`` string: a YAML block sequence of profile mappings."""
@@ -113,10 +124,20 @@ def dump_profiles(profiles: Sequence[Qos]) -> str:
 
 
 def load_profiles(text: str) -> list[Qos]:
-    """Parse an ``offered_qos_profiles`` string (empty string -> no profiles)."""
+    """Parse an ``offered_qos_profiles`` string (empty string -> no profiles).
+
+    Raises ValueError for anything that is not a list of profile mappings."""
     if not text.strip():
         return []
-    raw = yaml.safe_load(text)
-    if not isinstance(raw, list):
-        raise ValueError("offered_qos_profiles is not a YAML list")
-    return [Qos.from_dict(item) for item in raw]
+    from crane_dynamics.model.yaml_source import YamlSourceError, parse_yaml
+
+    try:
+        raw = parse_yaml(text, "offered_qos_profiles")
+    except YamlSourceError as exc:
+        raise ValueError(str(exc)) from None
+    if not isinstance(raw, list) or not all(isinstance(item, dict) for item in raw):
+        raise ValueError("offered_qos_profiles is not a YAML list of mappings")
+    try:
+        return [Qos.from_dict(item) for item in raw]
+    except (TypeError, AttributeError) as exc:
+        raise ValueError(f"offered_qos_profiles: {exc}") from None

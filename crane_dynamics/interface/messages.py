@@ -1,9 +1,10 @@
 """Every conversion from a :class:`~crane_dynamics.model.state.CraneState` to ROS 2 messages.
 
-This module owns the node's output interface: topic names, message types, QoS, frame ids,
-joint names and the layout of ``rope_tensions``. The node publishes what
-:class:`StateMessages` builds, and the recording tools use the same builder (and
-:data:`OUTPUT_TOPICS`), so a recorded file and a live run hold identical messages.
+This module owns the content of the node's messages: frame ids, joint names and the layout of
+``rope_tensions`` (the topics themselves are in :mod:`crane_dynamics.interface.topics`). The
+node publishes what :class:`StateMessages` builds, and the recording tools use the same
+builder, so a recorded file and a live run hold identical messages. No rclpy: the message
+packages alone.
 
 No physics here: the only computation is placing the pulley, drum and rope markers, which are
 rigid-body placements of the crane description at the state's pose (visualisation only).
@@ -28,18 +29,15 @@ Conventions (documented in docs/node.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TwistStamped, Vector3
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64, Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension
 from std_msgs.msg import MultiArrayLayout
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -50,55 +48,6 @@ DRUM_JOINT = "drum"
 SPANS_LABEL_PREFIX = "spans:"
 DEFAULT_FRAME_ID = "crane_trolley"
 DEFAULT_BLOCK_FRAME_ID = "hook_block"
-
-# Reliable, keep-last: a reliable publisher matches both reliable and best-effort
-# subscribers, so controllers with default QoS and sensor-data QoS both connect.
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-# Only the newest clock matters; rclpy's own /clock subscription is best effort, depth 1.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-
-
-@dataclass(frozen=True)
-class Topic:
-    """One topic of the node's interface. ``name`` is as passed to rclpy (relative or ``~/``)."""
-
-    name: str
-    msg_type: type
-    qos: QoSProfile
-    description: str
-
-
-COMMAND_TOPIC = Topic("drum_speed_cmd", Float64, COMMAND_QOS,
-                      "drum speed command (rad/s, positive hoists)")
-
-OUTPUT_TOPICS: tuple[Topic, ...] = (
-    Topic("hook_pose", PoseStamped, STATE_QOS, "hook block centroid and orientation"),
-    Topic("hook_twist", TwistStamped, STATE_QOS, "centroid velocity and angular velocity"),
-    Topic("static_pose", PoseStamped, STATE_QOS, "static equilibrium at the current drum angle"),
-    Topic("joint_states", JointState, STATE_QOS, "drum and pulley angles and speeds"),
-    Topic("rope_tensions", Float64MultiArray, STATE_QOS, "span tensions in reeving order (N)"),
-    Topic("markers", MarkerArray, STATE_QOS, "pulleys, drum and rope spans for RViz/Foxglove"),
-    Topic("~/applied_drum_speed", JointState, STATE_QOS,
-          "the drum speed command the model was stepped with, per internal step"),
-    Topic("/diagnostics", DiagnosticArray, STATE_QOS, "OK/WARN/ERROR and the node's figures"),
-    Topic("/clock", Clock, CLOCK_QOS, "simulation time (only with publish_clock)"),
-)
-
-
-def topic(name: str) -> Topic:
-    """The :class:`Topic` named ``name`` (as listed in :data:`OUTPUT_TOPICS`)."""
-    for item in (COMMAND_TOPIC, *OUTPUT_TOPICS):
-        if item.name == name:
-            return item
-    raise KeyError(name)
-
 
 def pulley_joint_name(pulley_id: str) -> str:
     """The joint name of a pulley in ``joint_states``."""

@@ -6,7 +6,7 @@ The complete definition of a type is its own ``.msg`` text, then, for every type
 ``share/<pkg>/msg/<Type>.msg`` files, found through the ament index (``AMENT_PREFIX_PATH``) or,
 when that is not set, the running interpreter's prefix (the project venv installs them there).
 
-This module has no ROS dependency beyond the installed ``.msg`` files; it is the format layer.
+This module needs no ROS beyond the installed ``.msg`` files.
 """
 
 from __future__ import annotations
@@ -17,8 +17,7 @@ import sys
 from functools import lru_cache
 from pathlib import Path
 
-SCHEMA_ENCODING = "ros2msg"
-MESSAGE_ENCODING = "cdr"
+
 DELIMITER = "=" * 80
 
 # The first token of a line that is not a comment: a field or constant type, with an optional

@@ -1,0 +1,95 @@
+"""What drives a run, and the one function that steps the model with it.
+
+A run is driven in one of two ways (:data:`DRIVE_KINDS`):
+
+- ``drum_speed``: the drum's speed command (rad/s, positive hoists), the node's case;
+- ``hook_height``: a prescribed height of the hook block's centroid (m, world z) with the hoist
+  speed (m/s) it changes at, the paper's case.
+
+:class:`DriveInput` is what one model step is driven with; :func:`step` applies it to a
+:class:`~crane_dynamics.model.simulator.Simulator`. :class:`Drive` is a kind with a speed
+profile over time (a scenario's drive); :meth:`Drive.input_at` gives the input of the step
+ending at time t. The scenario runner, the node and re-simulation all step through
+:func:`step`, so a recorded input replays exactly. No ROS here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crane_dynamics.errors import ConfigError
+from crane_dynamics.model.state import CraneState
+
+DRUM_SPEED = "drum_speed"
+HOOK_HEIGHT = "hook_height"
+DRIVE_KINDS = (DRUM_SPEED, HOOK_HEIGHT)
+
+
+def check_kind(kind: str, field: str = "drive", source: str | None = None) -> str:
+    """``kind`` if it is a drive kind; else a ConfigError naming ``field``."""
+    if kind not in DRIVE_KINDS:
+        raise ConfigError(field, kind, f"must be one of {', '.join(DRIVE_KINDS)}", source)
+    return kind
+
+
+@dataclass(frozen=True)
+class DriveInput:
+    """The input of one model step: a drum speed (rad/s) or a hook height (m) with the hoist
+    speed (m/s, or None: the model derives it) it is reached at."""
+
+    kind: str
+    value: float
+    rate: float | None = None
+
+
+def step(sim: Any, drive_input: DriveInput, dt: float) -> CraneState:
+    """Step ``sim`` by ``dt`` seconds with ``drive_input``; model faults propagate."""
+    if drive_input.kind == DRUM_SPEED:
+        return sim.step(drive_input.value, dt)  # type: ignore[no-any-return]
+    return sim.step_hoist(drive_input.value, dt,  # type: ignore[no-any-return]
+                          hoist_speed=drive_input.rate)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A speed profile v(t), piecewise linear through ``points`` (t, v), zero outside."""
+
+    points: tuple[tuple[float, float], ...]
+
+    @property
+    def duration(self) -> float:
+        return self.points[-1][0]
+
+    def speed(self, t: float) -> float:
+        times, values = zip(*self.points, strict=True)
+        return float(np.interp(t, times, values, left=0.0, right=0.0))
+
+    def distance(self, t: float) -> float:
+        """The integral of v from 0 to t (exact for the piecewise-linear profile)."""
+        total = 0.0
+        for (t0, v0), (t1, v1) in zip(self.points[:-1], self.points[1:], strict=True):
+            if t <= t0:
+                break
+            end = min(t, t1)
+            v_end = v0 + (v1 - v0) * (end - t0) / (t1 - t0) if t1 > t0 else v1
+            total += 0.5 * (v0 + v_end) * (end - t0)
+        return total
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A drive kind and its speed profile: drum speed (rad/s) or hoist speed (m/s) over time."""
+
+    kind: str
+    profile: Profile
+
+    def input_at(self, t: float, start_height: float) -> DriveInput:
+        """The input of the model step that ends at time ``t`` (s) of a run whose hook started
+        at height ``start_height`` (m)."""
+        speed = self.profile.speed(t)
+        if self.kind == DRUM_SPEED:
+            return DriveInput(DRUM_SPEED, speed)
+        return DriveInput(HOOK_HEIGHT, start_height + self.profile.distance(t), speed)

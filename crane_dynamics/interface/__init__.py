@@ -1,0 +1,18 @@
+"""The ROS interface layer: what the node publishes and the recording tools write and read.
+
+It sits between the model (:mod:`crane_dynamics.model`, below it) and the node, the recording
+tools and the CLI (above it), and imports nothing of the package but the model. Like foxglove's
+``mcap_ros2`` ``well_known`` module it holds the shared vocabulary:
+
+- :mod:`.topics`: topic names, message types and QoS of the node's interface;
+- :mod:`.qos`: QoS profiles as plain data, their rosbag2 YAML form and their rclpy form;
+- :mod:`.messages`: the builders turning a :class:`~crane_dynamics.model.state.CraneState`
+  into ROS messages (used by the node and by the recorder, so both hold identical messages);
+- :mod:`.cdr`: CDR serialisation of those messages (mcap_ros2's encoder, exact bytes);
+- :mod:`.msgdefs`: ``ros2msg`` schema texts as rosbag2 writes them;
+- :mod:`.format`: the run file's constants (metadata names, topics, drive names);
+- :mod:`.recorder`: the typed interface through which the node hands states to a recorder.
+
+Only :func:`crane_dynamics.interface.qos.to_rclpy` imports rclpy (on call): message packages
+and everything else here work where rclpy is absent, e.g. on a laptop analysing a file.
+"""

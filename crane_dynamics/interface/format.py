@@ -1,0 +1,77 @@
+"""The run file's format constants: what a crane_dynamics MCAP file holds and under which names.
+
+Both the recorder (writing) and the reader and re-simulation (reading) use these, so they never
+drift apart; nothing here imports ROS. ``docs/recording.md`` describes the format.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+# Format version of the ``crane_dynamics`` metadata record. 2: drive ``hook_height`` (was
+# ``hoist_height``), simulator option ``equilibrium`` (was ``track_equilibrium``).
+FORMAT_VERSION = "2"
+METADATA_NAME = "crane_dynamics"
+
+# MCAP ``ros2`` profile, as rosbag2 on Jazzy writes it.
+PROFILE = "ros2"
+ROS_DISTRO = "jazzy"
+ROSBAG2_METADATA_VERSION = 9
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
+
+# Topics the recorder adds to the node's own (``~`` is the node's private namespace).
+STATE_TOPIC = "~/crane_state"
+EVENTS_TOPIC = "~/events"
+APPLIED_TOPICS = {"drum_speed": "~/applied_drum_speed", "hook_height": "~/applied_hook_height"}
+HOOK_JOINT = "hoist"
+# Format 1 names, still read.
+LEGACY_DRIVE_NAMES = {"hoist_height": "hook_height"}
+LEGACY_APPLIED_TOPICS = {"hook_height": "~/applied_hoist_height"}
+
+# When the recorded run computed the static equilibrium (simulator option ``equilibrium``).
+EQUILIBRIUM_EVERY_STEP = "every_step"
+EQUILIBRIUM_AT_RECORDED_STATES = "recorded_states"
+EQUILIBRIUM_OFF = "off"
+EQUILIBRIUM_OPTIONS = (EQUILIBRIUM_EVERY_STEP, EQUILIBRIUM_AT_RECORDED_STATES, EQUILIBRIUM_OFF)
+
+# Attachments embedded so that the file alone reproduces the run.
+CRANE_ATTACHMENT = "crane.yaml"
+RUN_INFO_ATTACHMENT = "run_info.yaml"
+
+# The cut-file repair tool that reading errors point to.
+REPAIR_HINT = "crane-dynamics repair {path}"
+
+
+def resolve_topic(name: str, namespace: str = "", node_name: str = "crane_node") -> str:
+    """The fully qualified name of a relative, private (``~/``) or absolute topic name."""
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    if name.startswith("/"):
+        return name
+    if name.startswith("~/"):
+        return f"{ns}/{node_name}/{name[2:]}"
+    return f"{ns}/{name}"
+
+
+def drive_name(raw: str) -> str:
+    """The drive of a file's metadata in today's vocabulary (``drum_speed``/``hook_height``)."""
+    return LEGACY_DRIVE_NAMES.get(raw, raw)
+
+
+def model_source_hash() -> str:
+    """SHA-256 over the model's source files (``crane_dynamics/model/*.py``), so that a
+    re-simulation can tell whether it runs the code that made the recording."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1] / "model"
+    digest = hashlib.sha256()
+    try:
+        sources = sorted(root.glob("*.py"))
+        for path in sources:
+            digest.update(path.name.encode())
+            digest.update(b"\0")
+            digest.update(path.read_bytes())
+            digest.update(b"\0")
+    except OSError:
+        return ""  # sources not readable (e.g. a zipped install): unknown
+    return digest.hexdigest() if sources else ""
