@@ -28,6 +28,13 @@ WRAP_SENSES = ("ccw", "cw")
 DRUM_TYPES = ("duplex", "single")
 TRAVEL_CHOICES = ("toward_centre", "away_from_centre")
 BODIES = ("trolley", "block")
+# Physical ranges of the numbers (issue 10): far beyond any real crane, so that a typo (or a
+# 1e300) is refused with its field instead of overflowing the physics.
+MAX_COORDINATE = 1e4        # m
+MAX_MASS = 1e7              # kg
+MAX_LENGTH = 100.0          # m: pulley diameter, drum radius
+MAX_RATE = 100.0            # rad/s, rad/s^2
+MAX_RESISTANCE = 1.0        # eta_f, eta_e: real sheaves are at 0.01-0.05
 
 
 @dataclass(frozen=True)
@@ -213,7 +220,8 @@ class _Reader:
     def vector(self, value: Any, path: str, *, unit: bool = False) -> Vector:
         if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 3:
             raise self.fail(path, value, "must be a list of 3 numbers")
-        vec = tuple(self.number(v, f"{path}[{i}]") for i, v in enumerate(value))
+        vec = tuple(self.number(v, f"{path}[{i}]", low=-MAX_COORDINATE, high=MAX_COORDINATE)
+                    for i, v in enumerate(value))
         if unit:
             norm = math.sqrt(sum(v * v for v in vec))
             if norm < 1e-9:
@@ -263,10 +271,13 @@ def _symmetric_eigenvalues(matrix: Matrix) -> list[float]:
 def _efficiency(reader: _Reader, value: Any) -> float:
     if isinstance(value, Mapping):
         eta_f = reader.number(reader.get(value, "bearing_friction", "efficiency"),
-                              "efficiency.bearing_friction", low=0.0)
+                              "efficiency.bearing_friction", low=0.0, high=MAX_RESISTANCE)
         eta_e = reader.number(reader.get(value, "rope_stiffness", "efficiency"),
-                              "efficiency.rope_stiffness", low=0.0)
-        return efficiency_from_resistances(eta_f, eta_e)
+                              "efficiency.rope_stiffness", low=0.0, high=MAX_RESISTANCE)
+        # The derived efficiency is checked like a given one.
+        derived = efficiency_from_resistances(eta_f, eta_e)
+        return reader.number(derived, "efficiency (from bearing_friction and rope_stiffness)",
+                             low=0.0, high=1.0, low_open=True)
     return reader.number(value, "efficiency", low=0.0, high=1.0, low_open=True)
 
 
@@ -277,21 +288,23 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     get = reader.get
 
     name = str(get(raw, "name", "", "crane"))
-    gravity = reader.number(get(raw, "gravity", "", 9.80665), "gravity", low=0.0, low_open=True)
+    gravity = reader.number(get(raw, "gravity", "", 9.80665), "gravity", low=0.0, low_open=True,
+                            high=100.0)
     efficiency = _efficiency(reader, get(raw, "efficiency", ""))
     smoothing = reader.number(get(raw, "friction_smoothing_speed", "", 0.01),
                               "friction_smoothing_speed", low=0.0, low_open=True)
 
     raw_block = reader.mapping(get(raw, "block", ""), "block")
     block = Block(
-        mass=reader.number(get(raw_block, "mass", "block"), "block.mass", low=0.0, low_open=True),
+        mass=reader.number(get(raw_block, "mass", "block"), "block.mass", low=0.0, low_open=True,
+                           high=MAX_MASS),
         inertia=_inertia(reader, get(raw_block, "inertia", "block"), "block.inertia"),
         start_position=reader.vector(get(raw_block, "start_position", "block"),
                                      "block.start_position"),
     )
     raw_load = reader.mapping(get(raw, "load", ""), "load")
     load = Load(
-        mass=reader.number(get(raw_load, "mass", "load"), "load.mass", low=0.0),
+        mass=reader.number(get(raw_load, "mass", "load"), "load.mass", low=0.0, high=MAX_MASS),
         mount_point=reader.vector(get(raw_load, "mount_point", "load"), "load.mount_point"),
     )
 
@@ -306,7 +319,7 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
         if any(p.id == pid for p in pulleys):
             raise reader.fail(f"{path}.id", raw_p["id"], "duplicate pulley id")
         diameter = reader.number(get(raw_p, "diameter", path), f"{path}.diameter", low=0.0,
-                                 low_open=True)
+                                 low_open=True, high=MAX_LENGTH)
         pulleys.append(Pulley(
             id=pid,
             radius=0.5 * diameter,
@@ -389,9 +402,9 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
     centre = reader.vector(get(raw, "centre", "drum"), "drum.centre")
     axis = reader.vector(get(raw, "axis", "drum"), "drum.axis", unit=True)
     radius = reader.number(get(raw, "pitch_radius", "drum"), "drum.pitch_radius", low=0.0,
-                           low_open=True)
+                           low_open=True, high=MAX_LENGTH)
     pitch = reader.number(get(raw, "groove_pitch", "drum"), "drum.groove_pitch", low=0.0,
-                          low_open=True)
+                          low_open=True, high=MAX_LENGTH)
     raw_ends = get(raw, "ends", "drum")
     expected = 2 if kind == "duplex" else 1
     if not isinstance(raw_ends, Sequence) or isinstance(raw_ends, str) or len(raw_ends) != expected:
@@ -427,9 +440,10 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
         ))
     return Drum(kind=kind, pitch_radius=radius, groove_pitch=pitch, centre=centre, axis=axis,
                 max_speed=reader.number(get(raw, "max_speed", "drum"), "drum.max_speed", low=0.0,
-                                        low_open=True),
+                                        low_open=True, high=MAX_RATE),
                 max_acceleration=reader.number(get(raw, "max_acceleration", "drum"),
-                                               "drum.max_acceleration", low=0.0, low_open=True),
+                                               "drum.max_acceleration", low=0.0, low_open=True,
+                                               high=MAX_RATE),
                 ends=tuple(ends))
 
 
@@ -464,5 +478,5 @@ def load_crane(path: str | Path) -> Crane:
 
 def with_load_mass(crane: Crane, mass: float) -> Crane:
     """The same crane carrying a load of ``mass`` kg (validated like the file's field)."""
-    _Reader(crane.source).number(mass, "load.mass", low=0.0)
+    _Reader(crane.source).number(mass, "load.mass", low=0.0, high=MAX_MASS)
     return dataclasses.replace(crane, load=dataclasses.replace(crane.load, mass=float(mass)))

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The quality gates and the tests, as the README's test command runs them (and .ci/run).
+# Each gate prints what it found; the first that fails stops the run with its exit code.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=.venv/bin
+echo "== ruff check"
+"$bin/ruff" check crane_dynamics test bench examples
+echo "== ruff format --check (the files formatted so far)"
+"$bin/ruff" format --check crane_dynamics/drive.py crane_dynamics/outputs.py \
+    crane_dynamics/model/yaml_source.py crane_dynamics/interface/recorder.py \
+    crane_dynamics/interface/format.py test/test_packaging.py test/test_drive.py \
+    test/test_hardening.py test/test_fuzz.py
+echo "== mypy"
+"$bin/mypy" crane_dynamics ${CRANE_MYPY_EXCLUDE_MODEL:+--exclude crane_dynamics/model/}
+echo "== lint-imports"
+"$bin/lint-imports" --no-cache
+echo "== pytest"
+set +e
+"$bin/python" -m pytest -q "$@"
+code=$?
+set -e
+if [ "$code" -eq 5 ]; then
+  echo "pytest collected no test: failing" >&2
+  exit 1
+fi
+exit "$code"
