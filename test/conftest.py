@@ -28,6 +28,25 @@ REPO = Path(__file__).resolve().parents[1]
 DEADLINE_SCALE = float(os.environ.get("CRANE_TEST_DEADLINE_SCALE", "6"))
 
 
+# Markers by module (pyproject.toml declares them): ``-m "not ros and not slow"`` is the fast
+# set a developer runs alone.
+ROS_MODULES = {"test_node_behaviour", "test_node_example", "test_node_parameters",
+               "test_node_process", "test_node_recording", "test_node_time",
+               "test_recording_node", "test_recording_replay", "test_recording_crash",
+               "test_colcon_install"}
+SLOW_MODULES = {"test_model_dynamics", "test_colcon_install", "test_fuzz", "test_packaging",
+                "test_recording_crash"}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        if module in ROS_MODULES:
+            item.add_marker(pytest.mark.ros)
+        if module in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     return REPO

@@ -19,7 +19,8 @@ import pytest
 
 from test_node_process import run_until_publishing, stop
 
-PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "crane_dynamics")
+PACKAGE_FILES = ("setup.py", "setup.cfg", "pyproject.toml", "package.xml", "resource", "config",
+                 "crane_dynamics", "test")
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +32,8 @@ def install(tmp_path_factory, repo_root) -> Path:
         origin = repo_root / name
         if origin.is_dir():
             shutil.copytree(origin, source / name,
-                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info",
+                                                          "*.mcap"))
         else:
             shutil.copy2(origin, source / name)
     result = subprocess.run(
@@ -76,3 +78,18 @@ def test_installed_executable_runs_like_ros2_run(install):
         env=env, cwd=install, capture_output=True, text=True, timeout=60)
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
     assert pose.header.frame_id == "crane_trolley"
+
+
+def test_colcon_test_runs_pytest(install):
+    """``colcon test`` runs the package's pytest suite (not unittest, which finds nothing):
+    here the fast, ROS-free part of it, and the result counts its tests."""
+    base = install.parent
+    result = subprocess.run(
+        [sys.executable, "-m", "colcon", "--log-base", str(base / "log"), "test",
+         "--paths", str(base / "src" / "crane_dynamics"), "--build-base", str(base / "build"),
+         "--install-base", str(install), "--test-result-base", str(base / "test_results"),
+         "--pytest-args", "-m", "not ros and not slow", "test/test_drive.py"],
+        cwd=base, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = next((base / "test_results").rglob("pytest.xml")).read_text()
+    assert 'tests="3"' in report and 'failures="0"' in report and 'errors="0"' in report

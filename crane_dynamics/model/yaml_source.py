@@ -92,20 +92,26 @@ def parse_yaml(text: str, what: str = "YAML") -> Any:
         raise YamlSourceError(f"{what} must be text, not {type(text).__name__}")
     if len(text.encode("utf-8", "surrogatepass")) > MAX_BYTES:
         raise YamlSourceError(f"is larger than {MAX_BYTES // 1024} KiB")
-    loader = _StrictLoader(text)
+    loader: _StrictLoader | None = None
     try:
+        loader = _StrictLoader(text)      # PyYAML's reader refuses control characters here
         return loader.get_single_data()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         reason = exc.problem or exc.context or "syntax"
         raise YamlSourceError(f"is not valid YAML ({reason})",
                               None if mark is None else mark.line + 1) from None
+    except yaml.reader.ReaderError as exc:
+        line = text.count("\n", 0, exc.position) + 1
+        raise YamlSourceError(f"is not valid YAML (character {exc.character!r} at offset "
+                              f"{exc.position} is not allowed)", line) from None
     except yaml.YAMLError as exc:
-        raise YamlSourceError(f"is not valid YAML ({exc})") from None
+        raise YamlSourceError(f"is not valid YAML ({' '.join(str(exc).split())})") from None
     except RecursionError:
         raise YamlSourceError(f"nests deeper than {MAX_DEPTH} levels") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def decode_utf8(data: bytes) -> str:
