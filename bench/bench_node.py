@@ -29,12 +29,12 @@ import uuid
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 
-from crane_dynamics.node.crane_node import CraneNode, TickStats  # noqa: E402
+from crane_dynamics.node.crane_node import CraneNode, TickStats
 
 COMMANDER = textwrap.dedent("""
     import math, os, sys, time

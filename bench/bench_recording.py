@@ -28,12 +28,12 @@ from pathlib import Path
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-import crane_dynamics as cd  # noqa: E402
-from crane_dynamics.interface import messages  # noqa: E402
-from crane_dynamics.recording.analysis import analyze  # noqa: E402
-from crane_dynamics.recording.recorder import RunRecorder  # noqa: E402
+import crane_dynamics as cd
+from crane_dynamics.interface import messages
+from crane_dynamics.recording.analysis import analyze
+from crane_dynamics.recording.recorder import RunRecorder
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "polar_crane.yaml"

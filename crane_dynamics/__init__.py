@@ -5,8 +5,15 @@ The public API: :func:`load_crane` reads a crane YAML into a frozen :class:`Cran
 :class:`CraneError`; model faults from :class:`CraneFault`.
 """
 
-from crane_dynamics.errors import (ConfigError, CraneError, CraneFault, DrumLimitFault,
-                                   SlackRopeFault, SolverFault, TwoBlockFault)
+from crane_dynamics.errors import (
+                                   ConfigError,
+                                   CraneError,
+                                   CraneFault,
+                                   DrumLimitFault,
+                                   SlackRopeFault,
+                                   SolverFault,
+                                   TwoBlockFault,
+)
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState

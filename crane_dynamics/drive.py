@@ -47,10 +47,12 @@ class DriveInput:
 
 def step(sim: Any, drive_input: DriveInput, dt: float) -> CraneState:
     """Step ``sim`` by ``dt`` seconds with ``drive_input``; model faults propagate."""
+    state: CraneState
     if drive_input.kind == DRUM_SPEED:
-        return sim.step(drive_input.value, dt)  # type: ignore[no-any-return]
-    return sim.step_hoist(drive_input.value, dt,  # type: ignore[no-any-return]
-                          hoist_speed=drive_input.rate)
+        state = sim.step(drive_input.value, dt)
+    else:
+        state = sim.step_hoist(drive_input.value, dt, hoist_speed=drive_input.rate)
+    return state
 
 
 @dataclass(frozen=True)

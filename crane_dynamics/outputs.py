@@ -35,8 +35,9 @@ def check_output(path: str | Path, option: str, inputs: Iterable[str | Path] = (
         raise ConfigError(option, str(path), "must name a file")
     for given in inputs:
         if same_file(out, Path(given)):
-            raise ConfigError(option, str(path), f"is an input of this run ({given}): "
-                              "refusing to overwrite it")
+            raise ConfigError(
+                option, str(path), f"is an input of this run ({given}): refusing to overwrite it"
+            )
     if out.is_dir():
         raise ConfigError(option, str(path), "is a directory, not a file")
     for parent in out.parents:
@@ -48,8 +49,11 @@ def check_output(path: str | Path, option: str, inputs: Iterable[str | Path] = (
 
 
 @contextlib.contextmanager
-def replace_atomically(path: str | Path, mode: str = "w", newline: str | None = "",
-                       ) -> Iterator[IO[str]]:
+def replace_atomically(
+    path: str | Path,
+    mode: str = "w",
+    newline: str | None = "",
+) -> Iterator[IO[str]]:
     """Open a temporary file beside ``path`` for writing text; on a clean exit it replaces
     ``path``, on an exception it is removed. Raises OSError as the file system does."""
     target = Path(path)

@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from crane_dynamics.drive import (DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile,
-                                  step as drive_step)
+from crane_dynamics.drive import DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile
+from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import Simulator
@@ -121,9 +121,8 @@ def _profile(raw: Mapping[str, Any], source: str) -> Profile:
         if 2 * ramp + cruise + settle > MAX_DURATION:
             raise ConfigError("drive.distance", distance, f"makes the run longer than "
                               f"{MAX_DURATION:g} s at a peak of {peak:g}", source)
-        points = ((0.0, 0.0), (ramp, peak), (ramp + cruise, peak), (2 * ramp + cruise, 0.0),
-                  (2 * ramp + cruise + settle, 0.0))
-        return Profile(points)
+        return Profile(((0.0, 0.0), (ramp, peak), (ramp + cruise, peak),
+                        (2 * ramp + cruise, 0.0), (2 * ramp + cruise + settle, 0.0)))
     if kind == "points":
         raw_points = raw.get("points")
         if isinstance(raw_points, (str, bytes)) or not isinstance(raw_points, Sequence) \

@@ -10,8 +10,8 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
@@ -35,7 +35,9 @@ ROS_MODULES = {"test_node_behaviour", "test_node_example", "test_node_parameters
                "test_recording_node", "test_recording_replay", "test_recording_crash",
                "test_colcon_install"}
 SLOW_MODULES = {"test_model_dynamics", "test_colcon_install", "test_fuzz", "test_packaging",
-                "test_recording_crash"}
+                "test_recording_crash", "test_hardening", "test_recording_analysis",
+                "test_recording_scenario", "test_recording_run", "test_recording_cli",
+                "test_recording_reference", "test_cli_simulate", "test_model_config"}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import REPO
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -19,18 +20,23 @@ from crane_dynamics.errors import ConfigError, CraneError, RecordingError
 from crane_dynamics.model.yaml_source import YamlSourceError, parse_yaml
 from crane_dynamics.scenario import load_scenario
 
-from conftest import REPO
-
 CRANE_TEXT = (REPO / "config" / "polar_crane.yaml").read_text(encoding="utf-8")
 CRANE_RAW = yaml.safe_load(CRANE_TEXT)
-FUZZ = settings(max_examples=60, deadline=None, derandomize=True,
-                suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                       HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 scalars = st.one_of(
-    st.none(), st.booleans(), st.integers(min_value=-(10**30), max_value=10**30),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
-    st.lists(st.floats(allow_nan=True), max_size=4))
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(10**30), max_value=10**30),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=8),
+    st.lists(st.floats(allow_nan=True), max_size=4),
+)
 
 
 def _paths(value: object, prefix: tuple[object, ...] = ()) -> list[tuple[object, ...]]:
@@ -64,8 +70,9 @@ def _replace(value: object, path: tuple[object, ...], new: object) -> object:
 
 @FUZZ
 @given(path=st.sampled_from(CRANE_PATHS), value=scalars)
-def test_any_single_field_change_of_a_crane_is_accepted_or_one_line(tmp_path_factory, path,
-                                                                    value) -> None:
+def test_any_single_field_change_of_a_crane_is_accepted_or_one_line(
+    tmp_path_factory, path, value
+) -> None:
     target = tmp_path_factory.mktemp("crane") / "crane.yaml"
     target.write_text(yaml.safe_dump(_replace(CRANE_RAW, path, value)))
     try:
@@ -95,23 +102,39 @@ def test_any_yaml_text_parses_or_is_refused_in_one_line(text: str) -> None:
         assert "\n" not in str(exc)
 
 
-drive = st.fixed_dictionaries({
-    "mode": st.sampled_from(["drum_speed", "hoist_speed", "hook_height", "x", None]),
-    "profile": st.sampled_from(["trapezoid", "points", "spline"]),
-    "peak": scalars, "ramp": scalars, "distance": scalars, "settle": scalars,
-    "points": st.one_of(scalars, st.lists(st.lists(scalars, max_size=3), max_size=4)),
-})
+drive = st.fixed_dictionaries(
+    {
+        "mode": st.sampled_from(["drum_speed", "hoist_speed", "hook_height", "x", None]),
+        "profile": st.sampled_from(["trapezoid", "points", "spline"]),
+        "peak": scalars,
+        "ramp": scalars,
+        "distance": scalars,
+        "settle": scalars,
+        "points": st.one_of(scalars, st.lists(st.lists(scalars, max_size=3), max_size=4)),
+    }
+)
 
 
 @FUZZ
-@given(step=scalars, output_period=scalars, drive=drive, name=st.one_of(scalars, st.text()),
-       hook=st.one_of(st.none(), st.lists(scalars, max_size=4)))
-def test_any_scenario_is_valid_and_bounded_or_one_line(tmp_path_factory, step, output_period,
-                                                       drive, name, hook) -> None:
+@given(
+    step=scalars,
+    output_period=scalars,
+    drive=drive,
+    name=st.one_of(scalars, st.text()),
+    hook=st.one_of(st.none(), st.lists(scalars, max_size=4)),
+)
+def test_any_scenario_is_valid_and_bounded_or_one_line(
+    tmp_path_factory, step, output_period, drive, name, hook
+) -> None:
     target = tmp_path_factory.mktemp("scenario") / "s.yaml"
-    raw = {"crane": str(REPO / "config" / "polar_crane.yaml"), "step": step,
-           "output_period": output_period, "drive": drive, "name": name,
-           "start": {"hook_position": hook}}
+    raw = {
+        "crane": str(REPO / "config" / "polar_crane.yaml"),
+        "step": step,
+        "output_period": output_period,
+        "drive": drive,
+        "name": name,
+        "start": {"hook_position": hook},
+    }
     target.write_text(yaml.safe_dump(raw))
     try:
         scenario = load_scenario(target)
@@ -123,9 +146,26 @@ def test_any_scenario_is_valid_and_bounded_or_one_line(tmp_path_factory, step, o
 
 
 @FUZZ
-@given(argv=st.lists(st.sampled_from(["--rate", "--delay", "--clock", "--start-offset",
-                                      "0", "-1", "nan", "inf", "1e400", "x", "2"]),
-                     max_size=4))
+@given(
+    argv=st.lists(
+        st.sampled_from(
+            [
+                "--rate",
+                "--delay",
+                "--clock",
+                "--start-offset",
+                "0",
+                "-1",
+                "nan",
+                "inf",
+                "1e400",
+                "x",
+                "2",
+            ]
+        ),
+        max_size=4,
+    )
+)
 def test_any_replay_options_are_parsed_or_refused(argv: list[str], capsys) -> None:
     from crane_dynamics.cli import build_parser
 
@@ -135,8 +175,7 @@ def test_any_replay_options_are_parsed_or_refused(argv: list[str], capsys) -> No
         assert exc.code == 2
         return
     assert args.rate > 0 and math.isfinite(args.rate)
-    assert all(v >= 0 and math.isfinite(v) for v in (args.delay, args.clock,
-                                                      args.start_offset))
+    assert all(v >= 0 and math.isfinite(v) for v in (args.delay, args.clock, args.start_offset))
 
 
 @pytest.fixture(scope="module")
@@ -145,21 +184,38 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> bytes:
 
     base = tmp_path_factory.mktemp("fuzzrec")
     scenario = base / "s.yaml"
-    scenario.write_text(yaml.safe_dump({
-        "crane": str(REPO / "config" / "polar_crane.yaml"), "step": 0.05,
-        "output_period": 0.1, "start": {"at_equilibrium": True},
-        "drive": {"mode": "drum_speed", "peak": 0.9, "ramp": 1.0, "distance": 1.8,
-                  "settle": 0.3}}))
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "crane": str(REPO / "config" / "polar_crane.yaml"),
+                "step": 0.05,
+                "output_period": 0.1,
+                "start": {"at_equilibrium": True},
+                "drive": {
+                    "mode": "drum_speed",
+                    "peak": 0.9,
+                    "ramp": 1.0,
+                    "distance": 1.8,
+                    "settle": 0.3,
+                },
+            }
+        )
+    )
     out = base / "run.mcap"
     assert main(["simulate", str(scenario), "--quiet", "--csv", "", "--out", str(out)]) == 0
     return out.read_bytes()
 
 
-@settings(max_examples=40, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    max_examples=40,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 @given(data=st.data())
-def test_any_damage_to_a_recording_is_a_run_or_one_line(recording: bytes, tmp_path_factory,
-                                                        data) -> None:
+def test_any_damage_to_a_recording_is_a_run_or_one_line(
+    recording: bytes, tmp_path_factory, data
+) -> None:
     """Cut at any byte, or bytes flipped anywhere: load_run and resimulate read what is
     intact (finite states) or say what is wrong in one line."""
     from crane_dynamics.recording.reader import load_run

@@ -14,19 +14,29 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import REPO
 
 import crane_dynamics as cd
 from crane_dynamics.cli import main
 from crane_dynamics.errors import ConfigError, RecordingError
 from crane_dynamics.recording.reader import load_run, scan_file
 
-from conftest import REPO
-
 CRANE = REPO / "config" / "polar_crane.yaml"
-SHORT = {"name": "short", "crane": str(CRANE), "start": {"at_equilibrium": True}, "step": 0.05,
-         "output_period": 0.1, "drive": {"mode": "drum_speed", "profile": "trapezoid",
-                                         "peak": 0.9, "ramp": 1.0, "distance": 2.7,
-                                         "settle": 0.5}}
+SHORT = {
+    "name": "short",
+    "crane": str(CRANE),
+    "start": {"at_equilibrium": True},
+    "step": 0.05,
+    "output_period": 0.1,
+    "drive": {
+        "mode": "drum_speed",
+        "profile": "trapezoid",
+        "peak": 0.9,
+        "ramp": 1.0,
+        "distance": 2.7,
+        "settle": 0.5,
+    },
+}
 
 
 def _scenario(tmp_path: Path, **changes: object) -> Path:
@@ -62,20 +72,25 @@ def crane_copy(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("edit, expected", [
-    (lambda text: text + "\n# caf\xe9\n", "not UTF-8"),
-    (lambda text: text.replace("gravity: 9.80665", "gravity: " + "9" * 400), "too large"),
-    (lambda text: text + "\nx: " + "[" * 200 + "]" * 200 + "\n", "deeper than"),
-    (lambda text: "a: &a [1, 2]\nb: [*a, *a]\n" + text, "aliases"),
-    (lambda text: text + "\nefficiency: 0.5\n", "duplicate key 'efficiency'"),
-])
-def test_crane_file_mistakes_are_one_line(tmp_path: Path, crane_copy: Path, capsys, edit,
-                                          expected: str) -> None:
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda text: text + "\n# caf\xe9\n", "not UTF-8"),
+        (lambda text: text.replace("gravity: 9.80665", "gravity: " + "9" * 400), "too large"),
+        (lambda text: text + "\nx: " + "[" * 200 + "]" * 200 + "\n", "deeper than"),
+        (lambda text: "a: &a [1, 2]\nb: [*a, *a]\n" + text, "aliases"),
+        (lambda text: text + "\nefficiency: 0.5\n", "duplicate key 'efficiency'"),
+    ],
+)
+def test_crane_file_mistakes_are_one_line(
+    tmp_path: Path, crane_copy: Path, capsys, edit, expected: str
+) -> None:
     text = crane_copy.read_text(encoding="utf-8")
     data = edit(text)
     crane_copy.write_bytes(data.encode("latin-1") if "\xe9" in data else data.encode())
-    code, _, err = _run(capsys, "simulate", _scenario(tmp_path), "--config", crane_copy,
-                        "--csv", "", "--quiet")
+    code, _, err = _run(
+        capsys, "simulate", _scenario(tmp_path), "--config", crane_copy, "--csv", "", "--quiet"
+    )
     assert code == 2
     line = _one_line(err)
     assert expected in line and str(crane_copy) in line
@@ -85,13 +100,14 @@ def test_an_alias_bomb_is_refused_at_once(tmp_path: Path) -> None:
     bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, "
         f"*{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}, *{chr(97 + i)}]\n"
-        for i in range(9))
+        for i in range(9)
+    )
     path = tmp_path / "bomb.yaml"
     path.write_text(bomb)
     started = time.monotonic()
     with pytest.raises(ConfigError, match="aliases"):
         cd.load_crane(path)
-    assert time.monotonic() - started < 5.0   # a bound on a hang, not a speed figure
+    assert time.monotonic() - started < 5.0  # a bound on a hang, not a speed figure
 
 
 def test_derived_efficiency_is_checked_like_a_given_one(tmp_path: Path) -> None:
@@ -103,19 +119,21 @@ def test_derived_efficiency_is_checked_like_a_given_one(tmp_path: Path) -> None:
         cd.load_crane(path)
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"drive.settle": -5.0}, "drive.settle"),
-    ({"step": 10.0}, "step"),
-    ({"step": 1e-9}, "step"),
-    ({"drive.ramp": 1e12}, "drive.ramp"),
-    ({"drive.distance": 1e9}, "drive.distance"),
-    ({"name": "../../escape"}, "name"),
-    ({"drive.mode": "warp"}, "drive.mode"),
-    ({"start.hook_position": [0, 0, 1e300]}, "start.hook_position[2]"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"drive.settle": -5.0}, "drive.settle"),
+        ({"step": 10.0}, "step"),
+        ({"step": 1e-9}, "step"),
+        ({"drive.ramp": 1e12}, "drive.ramp"),
+        ({"drive.distance": 1e9}, "drive.distance"),
+        ({"name": "../../escape"}, "name"),
+        ({"drive.mode": "warp"}, "drive.mode"),
+        ({"start.hook_position": [0, 0, 1e300]}, "start.hook_position[2]"),
+    ],
+)
 def test_scenario_mistakes_are_one_line(tmp_path: Path, capsys, change, field: str) -> None:
-    code, _, err = _run(capsys, "simulate", _scenario(tmp_path, **change), "--csv", "",
-                        "--quiet")
+    code, _, err = _run(capsys, "simulate", _scenario(tmp_path, **change), "--csv", "", "--quiet")
     assert code == 2
     assert f"{field} = " in _one_line(err)
 
@@ -128,8 +146,9 @@ def test_an_unreachable_start_exits_3_with_the_fault(tmp_path: Path, capsys) -> 
 
 
 @pytest.mark.parametrize("option", ["--csv", "--out"])
-def test_outputs_never_overwrite_an_input(tmp_path: Path, crane_copy: Path, capsys,
-                                          option: str) -> None:
+def test_outputs_never_overwrite_an_input(
+    tmp_path: Path, crane_copy: Path, capsys, option: str
+) -> None:
     scenario = _scenario(tmp_path, crane=str(crane_copy))
     before = {p: p.read_bytes() for p in (scenario, crane_copy)}
     for target in (scenario, crane_copy):
@@ -144,14 +163,15 @@ def test_outputs_never_overwrite_an_input(tmp_path: Path, crane_copy: Path, caps
 def test_output_paths_that_cannot_be_files_are_one_line(tmp_path: Path, capsys) -> None:
     scenario = _scenario(tmp_path)
     (tmp_path / "plain").write_text("x")
-    for target, reason in ((tmp_path, "is a directory"),
-                           (tmp_path / "plain" / "t.csv", "which is a file")):
+    for target, reason in (
+        (tmp_path, "is a directory"),
+        (tmp_path / "plain" / "t.csv", "which is a file"),
+    ):
         code, _, err = _run(capsys, "simulate", scenario, "--quiet", "--csv", target)
         assert code == 2 and reason in _one_line(err)
 
 
-def test_full_disk_ends_the_recording_but_not_the_run(tmp_path: Path, capsys,
-                                                     monkeypatch) -> None:
+def test_full_disk_ends_the_recording_but_not_the_run(tmp_path: Path, capsys, monkeypatch) -> None:
     """The MCAP's disk fills after some writes: the recording stops with a line, the CSV is
     complete, the exit code is 4, and no half-written file is left under the target name."""
     from mcap.writer import Writer
@@ -167,11 +187,12 @@ def test_full_disk_ends_the_recording_but_not_the_run(tmp_path: Path, capsys,
 
     monkeypatch.setattr(Writer, "add_message", filling)
     csv_path, out = tmp_path / "t.csv", tmp_path / "run.mcap"
-    code, outtext, err = _run(capsys, "simulate", _scenario(tmp_path), "--quiet", "--csv",
-                              csv_path, "--out", out)
+    code, outtext, err = _run(
+        capsys, "simulate", _scenario(tmp_path), "--quiet", "--csv", csv_path, "--out", out
+    )
     assert code == 4
     assert "No space left" in err and "recording stopped" in err
-    assert "lift:" in outtext                      # the summary of the whole run
+    assert "lift:" in outtext  # the summary of the whole run
     rows = csv_path.read_text().splitlines()
     assert len(rows) == 1 + 1 + int(round((2 * 1.0 + 2.0 + 0.5) / 0.1))
     assert not out.exists() and not list(tmp_path.glob(".run.mcap.*"))
@@ -183,8 +204,10 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     scenario = base / "s.yaml"
     data = dict(SHORT, drive=dict(SHORT["drive"], settle=3.0))
     scenario.write_text(yaml.safe_dump(data))
-    assert main(["simulate", str(scenario), "--quiet", "--csv", "", "--out",
-                 str(base / "run.mcap")]) == 0
+    assert (
+        main(["simulate", str(scenario), "--quiet", "--csv", "", "--out", str(base / "run.mcap")])
+        == 0
+    )
     return base / "run.mcap"
 
 
@@ -218,33 +241,42 @@ def _edit_metadata(source: Path, target: Path, key: str, value: str) -> None:
             schemas[sid] = writer.register_schema(schema.name, schema.encoding, schema.data)
         channels = {}
         for cid, channel in summary.channels.items():
-            channels[cid] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                    schemas[channel.schema_id], channel.metadata)
+            channels[cid] = writer.register_channel(
+                channel.topic,
+                channel.message_encoding,
+                schemas[channel.schema_id],
+                channel.metadata,
+            )
         for record in reader.iter_metadata():
             metadata = dict(record.metadata)
             if record.name == "crane_dynamics" and key in metadata:
                 metadata[key] = value
             writer.add_metadata(record.name, metadata)
         for _, channel, message in reader.iter_messages(log_time_order=False):
-            writer.add_message(channels[channel.id], message.log_time, message.data,
-                               message.publish_time)
+            writer.add_message(
+                channels[channel.id], message.log_time, message.data, message.publish_time
+            )
         writer.finish()
 
 
-@pytest.mark.parametrize("key, value", [
-    ("crane_config", "name: x\ngravity: [oops\n"),
-    ("crane_config", "name: x\n"),
-    ("topics", "- not a mapping\n"),
-    ("state_layout", "[[t, [1000000]]]"),
-    ("dt", "fast"),
-    ("simulator", "{drum_max_speed: -3}"),
-])
-def test_edited_metadata_gives_one_line_in_every_tool(recording: Path, tmp_path: Path, capsys,
-                                                      key: str, value: str) -> None:
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("crane_config", "name: x\ngravity: [oops\n"),
+        ("crane_config", "name: x\n"),
+        ("topics", "- not a mapping\n"),
+        ("state_layout", "[[t, [1000000]]]"),
+        ("dt", "fast"),
+        ("simulator", "{drum_max_speed: -3}"),
+    ],
+)
+def test_edited_metadata_gives_one_line_in_every_tool(
+    recording: Path, tmp_path: Path, capsys, key: str, value: str
+) -> None:
     edited = tmp_path / "edited.mcap"
     _edit_metadata(recording, edited, key, value)
     tools = [["resimulate", edited, "--quiet"]]
-    if key != "simulator":              # only re-simulation sets a simulator up
+    if key != "simulator":  # only re-simulation sets a simulator up
         tools.append(["analyze", edited, "--out", tmp_path / "out", "--quiet"])
     for argv in tools:
         code, _, err = _run(capsys, *argv)
@@ -253,8 +285,9 @@ def test_edited_metadata_gives_one_line_in_every_tool(recording: Path, tmp_path:
 
 
 @pytest.mark.parametrize("damage", ["short", "garbage", "foreign", "empty"])
-def test_damaged_or_foreign_files_are_one_line(recording: Path, tmp_path: Path, capsys,
-                                               damage: str) -> None:
+def test_damaged_or_foreign_files_are_one_line(
+    recording: Path, tmp_path: Path, capsys, damage: str
+) -> None:
     path = tmp_path / "bad.mcap"
     data = recording.read_bytes()
     if damage == "short":
@@ -272,8 +305,11 @@ def test_damaged_or_foreign_files_are_one_line(recording: Path, tmp_path: Path, 
         path.write_bytes(b"")
     with pytest.raises(RecordingError):
         load_run(path)
-    for argv in (["resimulate", path, "--quiet"], ["analyze", path, "--out", tmp_path / "o"],
-                 ["replay", path]):
+    for argv in (
+        ["resimulate", path, "--quiet"],
+        ["analyze", path, "--out", tmp_path / "o"],
+        ["replay", path],
+    ):
         code, _, err = _run(capsys, *argv)
         assert code == 2, err
         assert str(path) in _one_line(err)

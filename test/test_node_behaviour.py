@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from conftest import DEADLINE_SCALE, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
@@ -30,8 +31,6 @@ import crane_dynamics as cd
 from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
 from crane_dynamics.recording.recorder import open_recorder
-
-from conftest import DEADLINE_SCALE, spin_until
 
 DEEP = QoSProfile(depth=200)  # the probe must not lose any message of a burst
 

@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from crane_dynamics.model.state import CraneState
 from crane_dynamics.interface import messages, topics
+from crane_dynamics.model.state import CraneState
 
 
 def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> CraneState:

@@ -12,11 +12,10 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from conftest import spin_until
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-
-from conftest import spin_until
 
 VENV_EXECUTABLE = Path(sys.prefix) / "bin" / "crane_node"
 
@@ -65,7 +64,7 @@ def stop(process: subprocess.Popen, sig: int, timeout: float = 15.0) -> tuple[in
     except subprocess.TimeoutExpired:
         process.kill()
         _, err = process.communicate()
-        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}")
+        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}") from None
     return process.returncode, err
 
 

@@ -8,11 +8,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
+from test_node_behaviour import world  # noqa: F401  (the fixture)
 
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.resimulate import resimulate
-
-from test_node_behaviour import world  # noqa: F401  (the fixture)
 
 
 def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811

@@ -10,12 +10,12 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-
-from crane_dynamics.node import crane_node, messages
-from crane_dynamics.node.crane_node import CraneNode
-
 from test_node_behaviour import world  # noqa: F401  (the fixture)
 from test_node_messages import make_state
+
+from crane_dynamics.interface import messages
+from crane_dynamics.node import crane_node
+from crane_dynamics.node.crane_node import CraneNode
 
 
 class FakeSimulator:

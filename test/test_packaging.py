@@ -12,7 +12,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
 from conftest import REPO
 
 PACKAGE = REPO / "crane_dynamics"
@@ -41,10 +40,13 @@ def _imports() -> set[str]:
 
 def _setup_requires() -> set[str]:
     text = (REPO / "setup.py").read_text(encoding="utf-8")
-    block = text[text.index("install_requires=["):text.index("],", text.index(
-        "install_requires=["))]
-    return {re.split(r"[<>=!\[ ]", name)[0].lower().replace("_", "-")
-            for name in re.findall(r'"([^"]+)"', block)}
+    block = text[
+        text.index("install_requires=[") : text.index("],", text.index("install_requires=["))
+    ]
+    return {
+        re.split(r"[<>=!\[ ]", name)[0].lower().replace("_", "-")
+        for name in re.findall(r'"([^"]+)"', block)
+    }
 
 
 def _package_xml(tag: str) -> set[str]:
@@ -73,10 +75,16 @@ def test_python_dependencies_have_rosdep_keys_or_a_documented_pip_step() -> None
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     for name in _setup_requires() - {"setuptools"}:
         key = {"pyyaml": "python3-yaml", "rosbags": "python3-rosbags-pip"}.get(
-            name, f"python3-{name}")
-        assert key in keys or f"pip install {name}" in readme or (
-            "pip install" in readme and f" {name}" in readme.split("pip install", 1)[1]
-            .split("\n", 1)[0]), name
+            name, f"python3-{name}"
+        )
+        assert (
+            key in keys
+            or f"pip install {name}" in readme
+            or (
+                "pip install" in readme
+                and f" {name}" in readme.split("pip install", 1)[1].split("\n", 1)[0]
+            )
+        ), name
 
 
 def test_colcon_test_runs_pytest() -> None:
@@ -90,8 +98,13 @@ def test_colcon_test_runs_pytest() -> None:
 @pytest.mark.slow
 def test_import_contract_holds() -> None:
     """import-linter's contracts (pyproject.toml): the layers, and no rclpy below the node."""
-    result = subprocess.run([str(Path(sys.executable).parent / "lint-imports"), "--no-cache"],
-                            cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [str(Path(sys.executable).parent / "lint-imports"), "--no-cache"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
     assert " 0 broken" in result.stdout
 
@@ -100,8 +113,9 @@ HIDE = "import sys; sys.modules['rosbags'] = None; sys.modules['rclpy'] = None; 
 
 
 def _python(code: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.fixture(scope="module")
@@ -111,9 +125,11 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
     scenario = base / "short.yaml"
     scenario.write_text(SHORT_SCENARIO.format(crane=REPO / "config" / "polar_crane.yaml"))
     out = base / "run.mcap"
-    result = _python(HIDE + "from crane_dynamics.cli import main; sys.exit(main(['simulate', "
-                     f"{str(scenario)!r}, '--csv', '', '--out', {str(out)!r}, '--quiet']))",
-                     base)
+    result = _python(
+        HIDE + "from crane_dynamics.cli import main; sys.exit(main(['simulate', "
+        f"{str(scenario)!r}, '--csv', '', '--out', {str(out)!r}, '--quiet']))",
+        base,
+    )
     assert result.returncode == 0, result.stderr
     return out
 
@@ -135,24 +151,34 @@ def test_recording_written_without_rosbags_is_exact_for_strict_readers(recorded:
             _, end = msgdef.deserialize_cdr_le(memoryview(data)[4:], 0, msgdef.cls, store)
             assert end + 4 == len(data), connection.topic
             types[connection.msgtype] = types.get(connection.msgtype, 0) + 1
-    assert {"sensor_msgs/msg/JointState", "visualization_msgs/msg/MarkerArray",
-            "std_msgs/msg/Float64MultiArray", "std_msgs/msg/String"} <= set(types)
+    assert {
+        "sensor_msgs/msg/JointState",
+        "visualization_msgs/msg/MarkerArray",
+        "std_msgs/msg/Float64MultiArray",
+        "std_msgs/msg/String",
+    } <= set(types)
     with open(recorded, "rb") as handle:
-        decoded = sum(1 for _ in make_reader(handle, decoder_factories=[DecoderFactory()])
-                      .iter_decoded_messages())
+        decoded = sum(
+            1
+            for _ in make_reader(
+                handle, decoder_factories=[DecoderFactory()]
+            ).iter_decoded_messages()
+        )
     assert decoded == sum(types.values())
 
 
 def test_analysis_runs_without_rclpy(recorded: Path, tmp_path: Path) -> None:
     """load_run, analyze and resimulate with rclpy blocked (a laptop with the file only)."""
-    code = ("import sys; sys.modules['rclpy'] = None\n"
-            "from crane_dynamics.recording import load_run\n"
-            "from crane_dynamics.recording.analysis import analyze\n"
-            "from crane_dynamics.recording.resimulate import resimulate\n"
-            f"run = load_run({str(recorded)!r}); assert len(run) > 10\n"
-            f"report = analyze({str(recorded)!r}, {str(tmp_path / 'out')!r})\n"
-            f"result = resimulate({str(recorded)!r}); assert result.identical, result.report()\n"
-            "print(len(report.files), result.states_compared)\n")
+    code = (
+        "import sys; sys.modules['rclpy'] = None\n"
+        "from crane_dynamics.recording import load_run\n"
+        "from crane_dynamics.recording.analysis import analyze\n"
+        "from crane_dynamics.recording.resimulate import resimulate\n"
+        f"run = load_run({str(recorded)!r}); assert len(run) > 10\n"
+        f"report = analyze({str(recorded)!r}, {str(tmp_path / 'out')!r})\n"
+        f"result = resimulate({str(recorded)!r}); assert result.identical, result.report()\n"
+        "print(len(report.files), result.states_compared)\n"
+    )
     result = _python(code, tmp_path)
     assert result.returncode == 0, result.stderr
     files, compared = map(int, result.stdout.split())

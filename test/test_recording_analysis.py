@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_recording_scenario import record_scenario
 
 from crane_dynamics.recording.analysis import analyze
 from crane_dynamics.recording.plots import drum_spans, equaliser_pulley
 from crane_dynamics.recording.reader import load_run
-
-from test_recording_scenario import record_scenario
 
 FIGURES = ["fig12_fore_aft.png", "fig13_lateral.png", "fig14_pulley_speeds.png",
            "fig15_equaliser_pulley.png", "fig16_drum_tensions.png",

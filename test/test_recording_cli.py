@@ -11,10 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
+from test_recording_scenario import REPO, SCENARIO
 
 from crane_dynamics.cli import main
-
-from test_recording_scenario import REPO, SCENARIO
 
 DEADLINE_S = 30.0
 

@@ -30,7 +30,7 @@ class Child:
                                       "background" if background else "sync"],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                      env=env)
-        self.lines: "queue.Queue[str | None]" = queue.Queue()
+        self.lines: queue.Queue[str | None] = queue.Queue()
         self.written = 0
         self.history: list[tuple[float, int, int]] = []  # (monotonic time, messages, states)
         self.finished: int | None = None

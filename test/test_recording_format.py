@@ -19,12 +19,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from crane_dynamics.errors import CraneError
-from crane_dynamics.recording.errors import RecordingError
+from crane_dynamics.interface.cdr import serialize
 from crane_dynamics.interface.msgdefs import DELIMITER, full_definition, parse_full_definition
 from crane_dynamics.interface.qos import LATCHED, RELIABLE, Qos, dump_profiles, load_profiles
-from crane_dynamics.recording.reader import iter_messages, scan_file
-from crane_dynamics.interface.cdr import serialize
 from crane_dynamics.interface.topics import message_class, type_name_of
+from crane_dynamics.recording.errors import RecordingError
+from crane_dynamics.recording.reader import iter_messages, scan_file
 from crane_dynamics.recording.writer import McapRos2Writer
 
 SHARE = Path(sys.prefix) / "share"   # where the venv installs the message packages

@@ -7,17 +7,16 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from crane_dynamics.node.crane_node import CraneNode
-from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.reader import load_run, scan_file
+from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.resimulate import resimulate
-
-from conftest import spin_until
 
 
 def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneNode:

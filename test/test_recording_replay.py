@@ -7,12 +7,11 @@ import time
 from pathlib import Path
 
 import pytest
+from test_recording_run import CONFIG, record_drum_run
 
 import crane_dynamics as cd
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.replay import replay
-
-from test_recording_run import CONFIG, record_drum_run
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,7 @@ them over as ints and lists. No encoding is done here.
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -59,7 +59,7 @@ def _plain(value: Any, kind: str) -> Any:
     return value
 
 
-@lru_cache(maxsize=None)
+@cache
 def encoder(type_name: str) -> Callable[[Any], bytes]:
     """The encoder of ``pkg/msg/Type`` messages, from its installed complete definition."""
     from mcap_ros2._dynamic import serialize_dynamic

@@ -14,9 +14,8 @@ from __future__ import annotations
 import os
 import re
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-
 
 DELIMITER = "=" * 80
 
@@ -63,7 +62,7 @@ def share_directories(package: str) -> list[Path]:
     return found
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_file_text(type_name: str) -> str:
     """The verbatim text of the ``.msg`` file defining ``type_name``."""
     package, namespace, name = split_type_name(type_name)
@@ -86,7 +85,7 @@ def dependencies(text: str, package: str) -> list[str]:
     return sorted(found)
 
 
-@lru_cache(maxsize=None)
+@cache
 def full_definition(type_name: str) -> str:
     """The complete ``ros2msg`` definition of ``type_name`` (``pkg/msg/Type``), as rosbag2 does."""
     seen: set[str] = set()
@@ -113,7 +112,7 @@ def parse_full_definition(text: str) -> tuple[str, dict[str, str]]:
     return top, {rest[i]: rest[i + 1] for i in range(0, len(rest), 2)}
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """The type's ``RIHS01_...`` description hash from the installed ``.json``, or "" if none."""
     import json

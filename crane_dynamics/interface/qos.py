@@ -24,8 +24,9 @@ that imports rclpy).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import yaml
 
@@ -81,7 +82,7 @@ class Qos:
         }
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any]) -> "Qos":
+    def from_dict(cls, raw: dict[str, Any]) -> Qos:
         """Parse one profile as written by rosbag2 (names, or the integers of version <= 8)."""
         def policy(key: str, names: Sequence[str]) -> str:
             value = raw.get(key, "system_default")

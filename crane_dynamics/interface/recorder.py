@@ -38,17 +38,17 @@ class RecordingRequest:
 
     path: str | Path
     crane: Crane
-    config_text: str                          # the crane config YAML, embedded verbatim
-    run_info: Mapping[str, Any]               # the scenario or node parameters (YAML-able)
-    drive: str                                # crane_dynamics.drive.DRIVE_KINDS
-    dt: float                                 # the model step each applied input stands for
+    config_text: str  # the crane config YAML, embedded verbatim
+    run_info: Mapping[str, Any]  # the scenario or node parameters (YAML-able)
+    drive: str  # crane_dynamics.drive.DRIVE_KINDS
+    dt: float  # the model step each applied input stands for
     simulator: SimulatorSetup = field(default_factory=SimulatorSetup)
     frame_id: str | None = None
     block_frame: str | None = None
     namespace: str = ""
     node_name: str = "crane_node"
-    time_offset_ns: int = 0                   # log time of t = 0
-    background: bool = False                  # write from a thread (the node)
+    time_offset_ns: int = 0  # log time of t = 0
+    background: bool = False  # write from a thread (the node)
 
 
 class Recorder(Protocol):
@@ -67,15 +67,23 @@ class Recorder(Protocol):
 
     def record_applied(self, stamp_ns: int, drive_input: DriveInput) -> None: ...
 
-    def record_state(self, state: CraneState, stamp_ns: int | None = None,
-                     published: Mapping[str, Any] | None = None) -> None: ...
+    def record_state(
+        self,
+        state: CraneState,
+        stamp_ns: int | None = None,
+        published: Mapping[str, Any] | None = None,
+    ) -> None: ...
 
     def record_message(self, topic: str, msg: Any, stamp_ns: int) -> None: ...
 
     def record_event(self, stamp_ns: int, event: str, **data: Any) -> None: ...
 
-    def record_reset(self, stamp_ns: int, hook_position: Sequence[float] | None = None,
-                     at_equilibrium: bool = False) -> None: ...
+    def record_reset(
+        self,
+        stamp_ns: int,
+        hook_position: Sequence[float] | None = None,
+        at_equilibrium: bool = False,
+    ) -> None: ...
 
     def poll(self) -> None: ...
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 from crane_dynamics.interface import qos as _qos
 from crane_dynamics.interface.msgdefs import split_type_name
 from crane_dynamics.interface.qos import Qos
+
 
 def type_name_of(msg: object) -> str:
     """``pkg/msg/Type`` of a generated message instance or class."""
@@ -23,7 +24,7 @@ def type_name_of(msg: object) -> str:
     return f"{package}/msg/{cls.__name__}"
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_class(type_name: str) -> type:
     """The generated message class of ``pkg/msg/Type``; LookupError if it is not installed."""
     package, namespace, name = split_type_name(type_name)

@@ -24,9 +24,9 @@ from yaml.composer import ComposerError
 from yaml.constructor import ConstructorError
 from yaml.nodes import MappingNode, Node
 
-MAX_BYTES = 256 * 1024      # the example crane is 5 kB; a scenario a few hundred bytes
-MAX_DEPTH = 32              # the deepest real document nests 5 levels
-MAX_INT = 2**63             # int64: beyond it, no field of the package has a meaning
+MAX_BYTES = 256 * 1024  # the example crane is 5 kB; a scenario a few hundred bytes
+MAX_DEPTH = 32  # the deepest real document nests 5 levels
+MAX_INT = 2**63  # int64: beyond it, no field of the package has a meaning
 
 
 class YamlSourceError(ValueError):
@@ -48,13 +48,16 @@ class _StrictLoader(yaml.SafeLoader):
     def compose_node(self, parent: Node | None, index: Any) -> Node | None:  # type: ignore[override]
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
-            raise ComposerError(None, None, "aliases (*name) are not allowed",
-                                event.start_mark)
+            raise ComposerError(None, None, "aliases (*name) are not allowed", event.start_mark)
         self._depth += 1
         try:
             if self._depth > MAX_DEPTH:
-                raise ComposerError(None, None, f"nests deeper than {MAX_DEPTH} levels",
-                                    self.peek_event().start_mark)
+                raise ComposerError(
+                    None,
+                    None,
+                    f"nests deeper than {MAX_DEPTH} levels",
+                    self.peek_event().start_mark,
+                )
             return super().compose_node(parent, index)  # type: ignore[no-any-return]
         finally:
             self._depth -= 1
@@ -66,20 +69,25 @@ class _StrictLoader(yaml.SafeLoader):
             try:
                 duplicate = key in seen
             except TypeError:
-                raise ConstructorError(None, None, "a mapping key must be a plain value",
-                                       key_node.start_mark) from None
+                raise ConstructorError(
+                    None, None, "a mapping key must be a plain value", key_node.start_mark
+                ) from None
             if duplicate:
-                raise ConstructorError(None, None, f"duplicate key {key!r}",
-                                       key_node.start_mark)
+                raise ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
     def construct_yaml_int(self, node: Node) -> int:
         value = super().construct_yaml_int(node)  # type: ignore[arg-type]
         if abs(value) >= MAX_INT:
-            raise ConstructorError(None, None, f"integer {str(node.value)[:20]}... is too large"
-                                   if len(str(node.value)) > 20 else
-                                   f"integer {node.value} is too large", node.start_mark)
+            raise ConstructorError(
+                None,
+                None,
+                f"integer {str(node.value)[:20]}... is too large"
+                if len(str(node.value)) > 20
+                else f"integer {node.value} is too large",
+                node.start_mark,
+            )
         return int(value)
 
 
@@ -94,17 +102,21 @@ def parse_yaml(text: str, what: str = "YAML") -> Any:
         raise YamlSourceError(f"is larger than {MAX_BYTES // 1024} KiB")
     loader: _StrictLoader | None = None
     try:
-        loader = _StrictLoader(text)      # PyYAML's reader refuses control characters here
+        loader = _StrictLoader(text)  # PyYAML's reader refuses control characters here
         return loader.get_single_data()
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         reason = exc.problem or exc.context or "syntax"
-        raise YamlSourceError(f"is not valid YAML ({reason})",
-                              None if mark is None else mark.line + 1) from None
+        raise YamlSourceError(
+            f"is not valid YAML ({reason})", None if mark is None else mark.line + 1
+        ) from None
     except yaml.reader.ReaderError as exc:
         line = text.count("\n", 0, exc.position) + 1
-        raise YamlSourceError(f"is not valid YAML (character {exc.character!r} at offset "
-                              f"{exc.position} is not allowed)", line) from None
+        raise YamlSourceError(
+            f"is not valid YAML (character {exc.character!r} at offset "
+            f"{exc.position} is not allowed)",
+            line,
+        ) from None
     except yaml.YAMLError as exc:
         raise YamlSourceError(f"is not valid YAML ({' '.join(str(exc).split())})") from None
     except RecursionError:
@@ -121,8 +133,9 @@ def decode_utf8(data: bytes) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
-        raise YamlSourceError(f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                              f"{exc.start})", line) from None
+        raise YamlSourceError(
+            f"is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})", line
+        ) from None
 
 
 def read_text(path: str | Path) -> str:

@@ -24,12 +24,12 @@ import gc
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticStatus
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -44,8 +44,12 @@ from crane_dynamics.errors import ConfigError, CraneError, CraneFault, Recording
 from crane_dynamics.interface import messages, topics
 from crane_dynamics.interface.format import EQUILIBRIUM_EVERY_STEP, EQUILIBRIUM_OFF
 from crane_dynamics.interface.rclpy_qos import to_rclpy
-from crane_dynamics.interface.recorder import (Recorder, RecorderFactory, RecordingRequest,
-                                               SimulatorSetup)
+from crane_dynamics.interface.recorder import (
+    Recorder,
+    RecorderFactory,
+    RecordingRequest,
+    SimulatorSetup,
+)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
@@ -386,20 +390,21 @@ class CraneNode(Node):
                 self._sim.set_load_mass(param.value)
                 self.crane = with_load_mass(self.crane, param.value)
                 stamp_ns, mass = self.stamp_ns(), param.value
-                self._record(lambda recorder: recorder.record_event(stamp_ns, "load_mass",
-                                                                    value=mass))
+                self._record(lambda recorder, stamp_ns=stamp_ns, mass=mass:
+                             recorder.record_event(stamp_ns, "load_mass", value=mass))
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
                 self._drum_max_speed = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
                 stamp_ns, speed = self.stamp_ns(), param.value
-                self._record(lambda recorder: recorder.record_event(stamp_ns, "drum_limits",
-                                                                    max_speed=speed))
+                self._record(lambda recorder, stamp_ns=stamp_ns, speed=speed:
+                             recorder.record_event(stamp_ns, "drum_limits", max_speed=speed))
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
                 stamp_ns, acceleration = self.stamp_ns(), param.value
-                self._record(lambda recorder: recorder.record_event(
-                    stamp_ns, "drum_limits", max_acceleration=acceleration))
+                self._record(lambda recorder, stamp_ns=stamp_ns, value=acceleration:
+                             recorder.record_event(stamp_ns, "drum_limits",
+                                                   max_acceleration=value))
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
 
@@ -578,7 +583,7 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         own = rclpy.utilities.remove_ros_args(argv)[1:]
         if not own:
             rclpy.init(args=argv)
-    except Exception as exc:  # rclpy's RCL errors for a bad --params-file or --ros-args
+    except Exception as exc:  # noqa: BLE001 - rclpy's RCL errors (untyped) for bad --ros-args
         reason = str(exc).split(", at ")[0]
         for prefix in ("failed to initialize rcl: ", "Failed to parse ROS arguments: "):
             reason = reason.replace(prefix, "")

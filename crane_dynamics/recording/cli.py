@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 
@@ -109,9 +109,8 @@ def _resimulate(args: argparse.Namespace) -> int:
 def _analyze(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from crane_dynamics.recording.analysis import analyze
-
     from crane_dynamics.outputs import check_output
+    from crane_dynamics.recording.analysis import analyze
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():

@@ -32,9 +32,10 @@ Every CraneState field is available under its own name (see
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
 
 import numpy as np
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema, Statistics

@@ -55,9 +55,18 @@ from crane_dynamics.drive import DRIVE_KINDS, HOOK_HEIGHT, DriveInput
 from crane_dynamics.errors import RecordingError
 from crane_dynamics.interface import messages, topics
 from crane_dynamics.interface.cdr import serialize
-from crane_dynamics.interface.format import (APPLIED_TOPICS, model_source_hash, CRANE_ATTACHMENT, EVENTS_TOPIC,
-                                             FORMAT_VERSION, HOOK_JOINT, METADATA_NAME,
-                                             RUN_INFO_ATTACHMENT, STATE_TOPIC, resolve_topic)
+from crane_dynamics.interface.format import (
+    APPLIED_TOPICS,
+    CRANE_ATTACHMENT,
+    EVENTS_TOPIC,
+    FORMAT_VERSION,
+    HOOK_JOINT,
+    METADATA_NAME,
+    RUN_INFO_ATTACHMENT,
+    STATE_TOPIC,
+    model_source_hash,
+    resolve_topic,
+)
 from crane_dynamics.interface.qos import Qos
 from crane_dynamics.interface.recorder import RecordingRequest, SimulatorSetup
 from crane_dynamics.interface.topics import type_name_of
@@ -166,7 +175,7 @@ class RunRecorder:
             raise
         self.dropped = 0
         self._worker_error: RecordingError | None = None
-        self._queue: "queue.Queue[Any] | None" = None
+        self._queue: queue.Queue[Any] | None = None
         self._thread: threading.Thread | None = None
         self._poll_period = min(0.25, max_chunk_interval / 4.0)
         self._batch_quiet = float(batch_quiet)
@@ -320,7 +329,7 @@ class RunRecorder:
 
     close = finish
 
-    def __enter__(self) -> "RunRecorder":
+    def __enter__(self) -> RunRecorder:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -439,7 +448,7 @@ class RunRecorder:
             "format_version": FORMAT_VERSION,
             "package_version": self.version,
             "model_source_sha256": self._model_hash,
-            "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             "crane_name": crane.name,
             "crane_config": self._config_text,
             "run_info": self._dump(self._run_info),

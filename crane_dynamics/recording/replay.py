@@ -12,9 +12,10 @@ nodes with ``use_sim_time`` follow the replay.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any
 
 from crane_dynamics.recording.errors import RecordingError
 from crane_dynamics.recording.reader import RawMessage, iter_messages, scan_file

@@ -22,12 +22,26 @@ import numpy as np
 
 from crane_dynamics import drive
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
-from crane_dynamics.interface.format import (EQUILIBRIUM_AT_RECORDED_STATES, EQUILIBRIUM_OFF,
-                                             METADATA_NAME, drive_name, model_source_hash)
-from crane_dynamics.recording.reader import (Run, applied_values, decode_message, decoder,
-                                            event_of, iter_messages, message_progress,
-                                            parse_metadata_yaml, run_topics, scan_file,
-                                            state_layout)
+from crane_dynamics.interface.format import (
+    EQUILIBRIUM_AT_RECORDED_STATES,
+    EQUILIBRIUM_OFF,
+    METADATA_NAME,
+    drive_name,
+    model_source_hash,
+)
+from crane_dynamics.recording.reader import (
+    Run,
+    applied_values,
+    decode_message,
+    decoder,
+    event_of,
+    iter_messages,
+    message_progress,
+    parse_metadata_yaml,
+    run_topics,
+    scan_file,
+    state_layout,
+)
 from crane_dynamics.recording.state_codec import max_abs_difference
 
 

@@ -12,9 +12,10 @@ bit for bit.
 from __future__ import annotations
 
 import array
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -31,7 +32,7 @@ class StateLayout:
     fields: tuple[tuple[str, tuple[int, ...]], ...]
 
     @classmethod
-    def from_state(cls, state: CraneState) -> "StateLayout":
+    def from_state(cls, state: CraneState) -> StateLayout:
         return cls(tuple((f.name, tuple(int(n) for n in np.shape(getattr(state, f.name))))
                          for f in fields(state)))
 
@@ -84,7 +85,7 @@ class StateLayout:
                               default_flow_style=True, width=1 << 16).strip()
 
     @classmethod
-    def from_yaml(cls, text: str) -> "StateLayout":
+    def from_yaml(cls, text: str) -> StateLayout:
         """The layout of :meth:`to_yaml`; ValueError if ``text`` is not one of CraneState."""
         from crane_dynamics.model.yaml_source import parse_yaml
 

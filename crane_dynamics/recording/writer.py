@@ -30,23 +30,30 @@ a failure the writer is closed and later calls raise the same error.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Callable, Mapping, Sequence
 
 import yaml
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
 from crane_dynamics.errors import RecordingError
-from crane_dynamics.interface.format import (MESSAGE_ENCODING, PROFILE, ROS_DISTRO,
-                                             ROSBAG2_METADATA_VERSION, SCHEMA_ENCODING)
+from crane_dynamics.interface.format import (
+    MESSAGE_ENCODING,
+    PROFILE,
+    ROS_DISTRO,
+    ROSBAG2_METADATA_VERSION,
+    SCHEMA_ENCODING,
+)
 from crane_dynamics.interface.msgdefs import DefinitionNotFound, full_definition, type_hash
 from crane_dynamics.interface.qos import RELIABLE, Qos, dump_profiles
+
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 
@@ -145,7 +152,7 @@ class McapRos2Writer:
             self._flush_now()
 
     # -- context manager -------------------------------------------------------------------
-    def __enter__(self) -> "McapRos2Writer":
+    def __enter__(self) -> McapRos2Writer:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -344,14 +351,12 @@ class McapRos2Writer:
         error = RecordingError(self.path, f"{what} failed ({exc.strerror or exc})")
         self._error = error
         self._finished = True
-        try:
+        with contextlib.suppress(OSError):
             self._file.close()
-        except OSError:
-            pass
         raise error from None
 
     class _Guard:
-        def __init__(self, owner: "McapRos2Writer", what: str):
+        def __init__(self, owner: McapRos2Writer, what: str):
             self.owner = owner
             self.what = what
 
@@ -380,5 +385,5 @@ class McapRos2Writer:
                 owner._lock.release()
             return False
 
-    def _guard(self, what: str) -> "McapRos2Writer._Guard":
+    def _guard(self, what: str) -> McapRos2Writer._Guard:
         return McapRos2Writer._Guard(self, what)

@@ -13,11 +13,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import crane_dynamics as cd
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from crane_dynamics.interface.messages import diagnostic_array, diagnostic_status
-from crane_dynamics.interface.messages import stamp_from_ns
+import crane_dynamics as cd
+from crane_dynamics.interface.messages import diagnostic_array, diagnostic_status, stamp_from_ns
 from crane_dynamics.recording.recorder import RunRecorder
 
 HERE = Path(__file__).resolve().parent
