@@ -317,12 +317,15 @@ class SummaryBuilder:
             self._static_start = state.static_position.copy()
             self._tensions = state.span_tensions.copy()
             self._speeds = np.abs(state.pulley_speeds)
-        lift = float(state.hook_position[2] - self._start[2])
+        start, static_start = self._start, self._static_start
+        assert static_start is not None and self._tensions is not None and \
+            self._speeds is not None    # set together with _start
+        lift = float(state.hook_position[2] - start[2])
         scale = max(abs(lift) / 10.0, 1.0)   # per 10 m; over shorter lifts, the offset itself
-        offset = np.linalg.norm(state.hook_position[:2] - self._start[:2])
+        offset = float(np.linalg.norm(state.hook_position[:2] - start[:2]))
         self._dynamic = max(self._dynamic, offset / scale)
-        if np.all(np.isfinite(state.static_position)) and np.all(np.isfinite(self._static_start)):
-            static_offset = np.linalg.norm(state.static_position[:2] - self._static_start[:2])
+        if np.all(np.isfinite(state.static_position)) and np.all(np.isfinite(static_start)):
+            static_offset = float(np.linalg.norm(state.static_position[:2] - static_start[:2]))
             self._static = max(self._static, static_offset / scale)
         self._tensions = np.maximum(self._tensions, state.span_tensions)
         self._speeds = np.maximum(self._speeds, np.abs(state.pulley_speeds))
@@ -336,7 +339,7 @@ class SummaryBuilder:
 
     def build(self) -> Summary:
         """The summary; ValueError if no state was added (check :attr:`empty`)."""
-        if self._start is None:
+        if self._start is None or self._tensions is None or self._speeds is None:
             raise ValueError("no states were added")
         return Summary(self._lift, self._dynamic, self._static, self._tensions, self._speeds,
                        self._length_error, self._t)

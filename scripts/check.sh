@@ -12,7 +12,14 @@ echo "== ruff format --check (the files formatted so far)"
     crane_dynamics/interface/format.py test/test_packaging.py test/test_drive.py \
     test/test_hardening.py test/test_fuzz.py
 echo "== mypy"
-"$bin/mypy" crane_dynamics ${CRANE_MYPY_EXCLUDE_MODEL:+--exclude crane_dynamics/model/}
+if [ -n "${CRANE_MYPY_SKIP_MODEL:-}" ]; then
+  # While the model is reworked elsewhere: check the rest, reading the model silently.
+  "$bin/mypy" --follow-imports=silent \
+      $(find crane_dynamics -name '*.py' -not -path 'crane_dynamics/model/*' | sort) \
+      crane_dynamics/model/yaml_source.py
+else
+  "$bin/mypy" crane_dynamics
+fi
 echo "== lint-imports"
 "$bin/lint-imports" --no-cache
 echo "== pytest"

@@ -74,7 +74,7 @@ def stamp_from_ns(nanoseconds: int) -> Time:
 
 def stamp_to_ns(stamp: Time) -> int:
     """Integer nanoseconds of a ``builtin_interfaces/Time``."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _point(vec: Any) -> Point:

@@ -31,9 +31,11 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -176,6 +178,7 @@ class CraneNode(Node):
         self._markers_due: tuple[CraneState, Any, int] | None = None
         self._markers_trigger = self.create_guard_condition(self._publish_markers)
         self._recorder: Recorder | None = None
+        self._recording_problem: str | None = None
         self._recorder = self._open_recorder()
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -259,7 +262,7 @@ class CraneNode(Node):
         if due > limit:
             self.stats.dropped_s += (due - limit) * self._dt
             if self._follow_ros_clock:
-                self._epoch_ns += (due - limit) * self._step_ns
+                self._epoch_ns = (self._epoch_ns or 0) + (due - limit) * self._step_ns
             else:
                 self._start_mono_ns += int((due - limit) * self._step_ns / self._rtf)
             due = limit
@@ -376,7 +379,7 @@ class CraneNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _check_parameters(self, params: list) -> SetParametersResult:
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
             # use_sim_time too is refused: the node chooses its time source at start.
             reason = check_runtime_update(param.name, param.value, self.crane)
@@ -384,27 +387,20 @@ class CraneNode(Node):
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    def _apply_parameters(self, params: list) -> None:
+    def _apply_parameters(self, params: list[Parameter]) -> None:
         for param in params:
             if param.name == "load_mass":
                 self._sim.set_load_mass(param.value)
                 self.crane = with_load_mass(self.crane, param.value)
-                stamp_ns, mass = self.stamp_ns(), param.value
-                self._record(lambda recorder, stamp_ns=stamp_ns, mass=mass:
-                             recorder.record_event(stamp_ns, "load_mass", value=mass))
+                self._record_event("load_mass", value=param.value)
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
                 self._drum_max_speed = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
-                stamp_ns, speed = self.stamp_ns(), param.value
-                self._record(lambda recorder, stamp_ns=stamp_ns, speed=speed:
-                             recorder.record_event(stamp_ns, "drum_limits", max_speed=speed))
+                self._record_event("drum_limits", max_speed=param.value)
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
-                stamp_ns, acceleration = self.stamp_ns(), param.value
-                self._record(lambda recorder, stamp_ns=stamp_ns, value=acceleration:
-                             recorder.record_event(stamp_ns, "drum_limits",
-                                                   max_acceleration=value))
+                self._record_event("drum_limits", max_acceleration=param.value)
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
 
@@ -505,7 +501,7 @@ class CraneNode(Node):
 
         An unwritable path does not stop the node: it runs on, with ERROR in diagnostics.
         """
-        self._recording_problem: str | None = None
+        self._recording_problem = None
         settings = self.settings
         if not settings.record_path:
             return None
@@ -546,6 +542,10 @@ class CraneNode(Node):
         stamp_ns = self.stamp_ns()
         start, at_equilibrium = self.settings.start_position, self.settings.start_at_equilibrium
         self._record(lambda recorder: recorder.record_reset(stamp_ns, start, at_equilibrium))
+
+    def _record_event(self, event: str, **data: Any) -> None:
+        stamp_ns = self.stamp_ns()
+        self._record(lambda recorder: recorder.record_event(stamp_ns, event, **data))
 
     def _record(self, write: Callable[[Recorder], None]) -> None:
         """Hand something to the recorder; a recording failure is reported, never raised."""
@@ -611,12 +611,12 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
     except Exception:
         # A signal shuts the context down under a running callback, whose publish then
         # fails ("context is invalid"): that is the shutdown, not an error.
-        if rclpy.ok():
+        if rclpy.utilities.ok():
             raise
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     return 0
 
 

@@ -81,7 +81,7 @@ class _Spec:
                                          additional_constraints=self.constraints)
         if self.low is not None:
             descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(self.low), to_value=float(self.high),
+                FloatingPointRange(from_value=float(self.low), to_value=float(self.high if self.high is not None else self.low),
                                    step=0.0)]
         return descriptor
 

@@ -91,7 +91,7 @@ def _replay(args: argparse.Namespace) -> int:
             finally:
                 node.destroy_node()
     finally:
-        rclpy.try_shutdown(context=context)
+        rclpy.utilities.try_shutdown(context=context)
     print(f"published {stats.total} messages on {len(stats.published)} topics in "
           f"{stats.wall_s:.1f} s ({stats.loops} loop(s))" + (", stopped" if stats.stopped
                                                                else ""))
@@ -120,7 +120,7 @@ def _analyze(args: argparse.Namespace) -> int:
               disable=args.quiet, file=sys.stderr, leave=False) as bar:
         report = analyze(args.file, out, pulley=args.pulley, equaliser=args.equaliser,
                          csv=not args.no_csv, progress=not args.quiet,
-                         on_file=lambda _: bar.update(1))
+                         on_file=lambda _: None if bar.update(1) else None)
     for line in report.lines:
         print(line)
     for path in report.files:

@@ -94,7 +94,7 @@ def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _degrees(angles: np.ndarray) -> np.ndarray:
     """Angles in degrees in [-90, 270), so that 0 and 180 degrees never wrap."""
-    return (np.degrees(angles) + 90.0) % 360.0 - 90.0
+    return np.asarray((np.degrees(angles) + 90.0) % 360.0 - 90.0, dtype=np.float64)
 
 
 def _save(plt: Any, fig: Any, path: Path) -> Path:
@@ -195,7 +195,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     static_h = static.heights if static is not None else empty
     static_slack = static.slack if static is not None else empty
     static_tight = static.tight if static is not None else empty
-    for field, name, side, static in (
+    for field, name, side, static_angles in (
             ("pulley_slack_angles", "fig18_slack_angle.png", "slack", static_slack),
             ("pulley_tight_angles", "fig19_tight_angle.png", "tight", static_tight)):
         fig, ax = plt.subplots(figsize=(7, 4))
@@ -203,9 +203,9 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
         # slack sides swap and the angle jumps between the two tangent points.
         ax.plot(*_thin(lift, _degrees(run.pulley(chosen, field))), ls="none", marker=".",
                 ms=1.5, label="dynamic")
-        if static.size:
-            ax.plot(static_h, _degrees(static), ls="none", marker="x", ms=4, color="C1",
-                    label=f"static (equilibrium, {static.size} points)")
+        if static_angles.size:
+            ax.plot(static_h, _degrees(static_angles), ls="none", marker="x", ms=4, color="C1",
+                    label=f"static (equilibrium, {static_angles.size} points)")
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel("orientation angle (deg)")
         ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")

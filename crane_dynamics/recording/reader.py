@@ -115,7 +115,7 @@ class _CountingFile:
     def read(self, size: int = -1) -> bytes:
         data = self._raw.read(size)
         self.count += len(data)
-        return data  # type: ignore[no-any-return]
+        return data
 
     def readable(self) -> bool:
         return True
@@ -314,7 +314,7 @@ class Run:
     def __getattr__(self, name: str) -> np.ndarray:
         fields = self.__dict__.get("fields", {})
         if name in fields:
-            return fields[name]  # type: ignore[no-any-return]
+            return fields[name]
         raise AttributeError(name)
 
     @property
@@ -327,7 +327,7 @@ class Run:
         node was reset (``t``, the model's time, starts again at 0 on a reset)."""
         if self.stamp_ns.size == 0:
             return np.zeros(0)
-        return (self.stamp_ns - self.stamp_ns[0]) * 1e-9
+        return np.asarray(self.stamp_ns - self.stamp_ns[0], dtype=np.float64) * 1e-9
 
     def column(self, name: str, key: str) -> np.ndarray:
         """One span's, pulley's or drum end's column of a per-span/pulley/end field."""
@@ -416,7 +416,7 @@ def decoder() -> Callable[[bytes, str], Any]:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    return store.deserialize_cdr  # type: ignore[no-any-return]
+    return store.deserialize_cdr
 
 
 def run_topics(scan: ScanResult) -> dict[str, str]:

@@ -372,7 +372,7 @@ class McapRos2Writer:
             owner._depth += 1
 
         def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                     tb: TracebackType | None) -> bool:
+                     tb: TracebackType | None) -> None:
             owner = self.owner
             owner._depth -= 1
             try:
@@ -383,7 +383,6 @@ class McapRos2Writer:
                     owner._finish_locked()
             finally:
                 owner._lock.release()
-            return False
 
     def _guard(self, what: str) -> McapRos2Writer._Guard:
         return McapRos2Writer._Guard(self, what)
