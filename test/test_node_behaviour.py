@@ -240,10 +240,12 @@ def test_tensions_equal_the_core_model_for_the_applied_commands(lift_run, exampl
     assert mean == pytest.approx(weight_share, rel=0.02)
 
 
-def test_simulated_time_keeps_to_the_wall_clock(lift_run):
-    # Steps are due by (monotonic now - start): the simulation lags by at most one tick
-    # (20 ms) plus the last tick's own duration, whatever the timer's jitter was.
-    assert lift_run["wall"] - lift_run["sim"] == pytest.approx(0.0, abs=0.05)
+def test_simulated_time_never_runs_ahead_of_the_wall_clock(lift_run):
+    # Steps are due by (monotonic now - start), so the simulation can lag (a loaded machine
+    # delays ticks) but never lead. That it keeps up exactly, tick by tick, is tested on a
+    # controlled clock (test_node_time.py), where no machine speed enters.
+    step = lift_run["step_ns"] * 1e-9
+    assert 0.0 < lift_run["sim"] <= lift_run["wall"] + step
 
 
 # --------------------------------------------------------------------------------- safety
@@ -388,19 +390,15 @@ def test_two_cranes_run_in_two_namespaces(world, example_crane):
     assert world.call(probe2.reset, Trigger.Request()).success
 
 
-def test_publish_clock_runs_at_the_real_time_factor(world):
+def test_published_clock_starts_at_zero_and_stamps_the_states(world):
+    """With publish_clock the simulation has its own clock from 0, and every state is
+    stamped with a time that clock showed (the rate is tested on a controlled clock in
+    test_node_time.py)."""
     node = world.crane(publish_clock=True, real_time_factor=4.0, track_equilibrium=False,
                        marker_rate=0.0)
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: len(probe.clock) > 0, 3.0)
-    first_wall, first = time.monotonic(), messages.stamp_to_ns(probe.clock[-1].clock)
-    world.spin(lambda: False, 1.0)
-    wall = time.monotonic() - first_wall
-    sim = (messages.stamp_to_ns(probe.clock[-1].clock) - first) * 1e-9
-    # Within 10 %: the two readings are each up to one tick (5 ms) and one spin (10 ms) late.
-    assert sim / wall == pytest.approx(4.0, rel=0.1)
-    # The clock starts at 0 and stamps are the simulation time on that clock.
+    assert world.spin(lambda: len(probe.clock) > 20 and len(probe.poses) > 20, 5.0)
     assert messages.stamp_to_ns(probe.clock[0].clock) < 5e9
     clock_times = {messages.stamp_to_ns(c.clock) for c in probe.clock}
     stamps = [messages.stamp_to_ns(p.header.stamp) for p in probe.poses]

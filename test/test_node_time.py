@@ -63,6 +63,34 @@ def test_late_ticks_catch_up_and_never_accumulate_drift(ros_context, monkeypatch
         node.destroy_node()
 
 
+def test_publish_clock_runs_at_the_real_time_factor(ros_context, monkeypatch):
+    """On a controlled monotonic clock: at real_time_factor 4, every 20 ms of wall time makes
+    80 ms of simulated time, exactly, and the published clock is that time from 0."""
+    clock = {"ns": 10**12}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
+    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
+                     parameter_overrides=[Parameter("marker_rate", value=0.0),
+                                          Parameter("publish_clock", value=True),
+                                          Parameter("real_time_factor", value=4.0)])
+    published: list[int] = []
+    real_publish = node._publish
+
+    def capture(name, msg):
+        if name == "/clock":
+            published.append(messages.stamp_to_ns(msg.clock))
+        real_publish(name, msg)
+
+    monkeypatch.setattr(node, "_publish", capture)
+    try:
+        for tick in range(1, 51):                  # one wall second in 20 ms ticks
+            clock["ns"] += 20_000_000
+            node._on_tick()
+            assert node._steps * node._step_ns == tick * 80_000_000
+        assert published == [k * 20_000_000 for k in range(1, 201)]
+    finally:
+        node.destroy_node()
+
+
 def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
     node = world.crane(use_sim_time=True, diagnostics_rate=10.0, track_equilibrium=False)
     probe = world.probe()
