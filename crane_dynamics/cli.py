@@ -161,7 +161,8 @@ class _Recording:
         self.error: str | None = None
         self._temp = temporary_sibling(path)
         try:
-            self._recorder: Any = open_scenario_recorder(self._temp, scenario, crane)
+            self._recorder: Any = open_scenario_recorder(self._temp, scenario, crane,
+                                                         file_name=path.name)
         except CraneError as exc:
             self._temp.unlink(missing_ok=True)
             raise ConfigError("--out", str(path), f"cannot be recorded ({_reason(exc)})") \

@@ -17,6 +17,8 @@ Columns (SI units; spans and pulleys in reeving order, named as in the crane con
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from crane_dynamics.model.config import Crane
@@ -37,13 +39,22 @@ def columns(crane: Crane) -> list[str]:
     return names
 
 
+# The CraneState fields of a row, in column order (scalars and arrays, flattened).
+ROW_FIELDS = ("t", "hoist_height", "hook_position", "hook_orientation", "hook_velocity",
+              "hook_angular_velocity", "static_position", "drum_angle", "drum_speed",
+              "drum_entry_angles", "span_tensions", "pulley_speeds", "pulley_angles",
+              "pulley_tight_angles", "pulley_slack_angles", "kinetic_energy",
+              "potential_energy", "drum_work", "friction_loss", "rope_length_error")
+
+
 def row(state: CraneState) -> np.ndarray:
     """One row of floats in :func:`columns` order."""
-    return np.concatenate((
-        [state.t, state.hoist_height], state.hook_position, state.hook_orientation,
-        state.hook_velocity, state.hook_angular_velocity, state.static_position,
-        [state.drum_angle, state.drum_speed], state.drum_entry_angles, state.span_tensions,
-        state.pulley_speeds, state.pulley_angles, state.pulley_tight_angles,
-        state.pulley_slack_angles,
-        [state.kinetic_energy, state.potential_energy, state.drum_work, state.friction_loss,
-         state.rope_length_error]))
+    return np.concatenate([np.ravel(getattr(state, name)) for name in ROW_FIELDS])
+
+
+def matrix(fields: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The rows of many states at once, from per-field arrays of shape (n, *field shape)
+    (as :meth:`crane_dynamics.recording.reader.Run.fields` holds them)."""
+    n = len(fields["t"])
+    return np.hstack([np.asarray(fields[name], dtype=np.float64).reshape(n, -1)
+                      for name in ROW_FIELDS])

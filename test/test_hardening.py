@@ -211,6 +211,15 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return base / "run.mcap"
 
 
+def test_simulate_out_names_its_final_file_in_the_bag_metadata(recording: Path) -> None:
+    """Written under a temporary name, renamed when finished: the rosbag2 metadata names the
+    final file, and no temporary file is left."""
+    scan = scan_file(recording)
+    bag = yaml.safe_load(scan.last_metadata("rosbag2")["serialized_metadata"])
+    assert bag["relative_file_paths"] == [recording.name]
+    assert not list(recording.parent.glob(f".{recording.name}.*"))
+
+
 def test_simulate_out_closes_chunks_by_simulated_time(recording: Path, tmp_path: Path) -> None:
     """6.5 s simulated in well under a second of wall time: still about one chunk per
     simulated second, so a file cut at a third of its length keeps states."""

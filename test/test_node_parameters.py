@@ -66,6 +66,7 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
     ([("crane_config", "/nonexistent/crane.yaml")], "crane_config", "cannot be read"),
     ([("load_mass", -5.0)], "load_mass", "[0, 1e+07]"),
     ([("frame_id", "")], "frame_id", "must not be empty"),
+    ([("start_position", [0.0, 0.0, 5.0])], "start_position", "cannot start there"),
 ])
 def test_bad_values_are_refused_with_the_field_and_value(ros_context, overrides, field,
                                                          fragment):
@@ -83,6 +84,20 @@ def test_bad_crane_config_names_the_crane_field(ros_context, tmp_path, repo_root
     with pytest.raises(ConfigError) as info:
         make_node(ros_context, [("crane_config", str(bad))])
     assert info.value.field == "drum.pitch_radius" and info.value.value == -0.65
+
+
+def test_crane_config_that_is_not_utf8_or_is_a_bomb_is_one_line(ros_context, tmp_path,
+                                                                 repo_root):
+    text = (repo_root / "config" / "polar_crane.yaml").read_text()
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes((text + "\n# caf\xe9\n").encode("latin-1"))
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("a: &a [1, 2]\nb: [*a, *a]\n" + text)
+    for path, fragment in ((latin, "not UTF-8"), (bomb, "aliases")):
+        with pytest.raises(ConfigError) as info:
+            make_node(ros_context, [("crane_config", str(path))])
+        assert fragment in str(info.value) and str(path) in str(info.value)
+        assert "\n" not in str(info.value)
 
 
 def test_relative_crane_config_is_found_in_the_package_config_dir(ros_context):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -78,6 +79,20 @@ def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
     assert code == 0, err
     assert "Traceback" not in err
     # Shutting down finalised the run file: it has its summary.
+    from crane_dynamics.recording.reader import scan_file
+
+    assert scan_file(record).complete
+
+
+def test_a_second_sigint_while_stopping_still_exits_0(tmp_path):
+    record = tmp_path / "run.mcap"
+    process, _ = run_until_publishing(
+        [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.05)                      # the user's second Ctrl-C, 50 ms later
+    code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    assert "Traceback" not in err
     from crane_dynamics.recording.reader import scan_file
 
     assert scan_file(record).complete

@@ -22,7 +22,9 @@ from __future__ import annotations
 import collections
 import gc
 import math
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -614,10 +616,19 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         if rclpy.utilities.ok():
             raise
     finally:
+        # The first signal started the shutdown; a second one (an impatient Ctrl-C) must not
+        # cut the run file's finish short or kill the process by the signal.
+        _ignore_stop_signals()
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
     return 0
+
+
+def _ignore_stop_signals() -> None:
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

@@ -349,17 +349,7 @@ class Run:
         (the node's ``load_mass`` parameter may override the file's). Later load changes are
         in :attr:`events`. Raises RecordingError if the embedded config was damaged."""
         if self._crane is None:
-            from crane_dynamics.model.config import crane_from_dict, with_load_mass
-
-            source = f"{self.path}:crane.yaml"
-            raw = parse_metadata_yaml(self.path, "crane_config", self.crane_config)
-            try:
-                crane = crane_from_dict(raw, source=source)
-                if self.load_mass is not None and self.load_mass != crane.load.mass:
-                    crane = with_load_mass(crane, self.load_mass)
-            except ConfigError as exc:
-                raise RecordingError(self.path, f"embedded crane config: {exc}") from None
-            self._crane = crane
+            self._crane = embedded_crane(self.scan)
         return self._crane
 
     def state(self, index: int) -> Any:
@@ -374,7 +364,11 @@ class Run:
         names = table.columns(self.crane())
         if len(self) == 0:
             return names, np.empty((0, len(names)))
-        return names, np.vstack([table.row(self.state(i)) for i in range(len(self))])
+        values = table.matrix(self.fields)
+        if values.shape[1] != len(names):
+            raise RecordingError(self.path, f"its states have {values.shape[1]} table columns, "
+                                 f"its crane {len(names)}: the embedded config does not match")
+        return names, values
 
     def to_csv(self, path: str | Path, fmt: str = "%.9g") -> Path:
         """Write the state table as CSV (the columns and format of ``simulate --csv``), to a
@@ -390,6 +384,26 @@ class Run:
         except OSError as exc:
             raise RecordingError(path, f"cannot write CSV ({exc.strerror or exc})") from None
         return path
+
+
+def embedded_crane(scan: ScanResult) -> Any:
+    """The crane a run had at its start: the embedded config with the recorded load mass.
+    RecordingError (one line) if the file has none or it was edited into an invalid one."""
+    from crane_dynamics.model.config import crane_from_dict, with_load_mass
+
+    meta = scan.last_metadata(METADATA_NAME)
+    text = meta.get("crane_config", "")
+    if not text:
+        raise RecordingError(scan.path, "has no embedded crane config: not a crane_dynamics run")
+    raw = parse_metadata_yaml(scan.path, "crane_config", text)
+    load_mass = _float_field(scan.path, meta, "load_mass")
+    try:
+        crane = crane_from_dict(raw, source=f"{scan.path}:crane.yaml")
+        if load_mass is not None and load_mass != crane.load.mass:
+            crane = with_load_mass(crane, load_mass)
+    except ConfigError as exc:
+        raise RecordingError(scan.path, f"embedded crane config: {exc}") from None
+    return crane
 
 
 def _float_field(path: Path, meta: dict[str, str], key: str, positive: bool = False

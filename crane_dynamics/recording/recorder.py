@@ -113,7 +113,8 @@ class RunRecorder:
         marker_period_ns: when :meth:`record_state` builds the messages itself, markers are
             recorded at most this often (None: with every state).
         compression, max_chunk_interval, max_chunk_log_span_ns: passed to
-            :class:`McapRos2Writer` (a faster-than-real-time owner bounds chunks by log time).
+            :class:`McapRos2Writer` (a faster-than-real-time owner bounds chunks by log time);
+            ``file_name`` too (the final name of a file written under a temporary one).
         background: write from a thread (see the module docstring); ``max_queue`` bounds its
             queue; the thread starts on queued work once none has come for ``batch_quiet`` s
             (default 6 ms, shorter than the node's idle time between 50 Hz ticks).
@@ -129,7 +130,7 @@ class RunRecorder:
                  marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
                  max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
                  background: bool = False, max_queue: int = 100_000,
-                 batch_quiet: float = 0.006):
+                 batch_quiet: float = 0.006, file_name: str | None = None):
         if drive not in DRIVE_KINDS:
             raise ValueError(f"drive = {drive!r}: must be one of {', '.join(DRIVE_KINDS)}")
         self.crane = crane
@@ -160,6 +161,7 @@ class RunRecorder:
         self._writer = McapRos2Writer(path, compression=compression,
                                       max_chunk_interval=max_chunk_interval,
                                       max_chunk_log_span_ns=max_chunk_log_span_ns,
+                                      file_name=file_name,
                                       custom_data={"crane_dynamics_version": self.version})
         self.path = self._writer.path
         try:

@@ -30,10 +30,10 @@ from crane_dynamics.interface.format import (
     model_source_hash,
 )
 from crane_dynamics.recording.reader import (
-    Run,
     applied_values,
     decode_message,
     decoder,
+    embedded_crane,
     event_of,
     iter_messages,
     message_progress,
@@ -124,15 +124,12 @@ def resimulate(path: str | Path, *, progress: bool = False,
     roles = {topic: role for role, topic in run_topics(scan).items()
              if role in ("state", "applied", "events")}
     meta = scan.last_metadata(METADATA_NAME)
-    if not meta.get("crane_config"):
-        raise RecordingError(path, "has no embedded crane config: not a crane_dynamics run")
+    run_crane = embedded_crane(scan)
     kind = drive_name(meta.get("drive", drive.DRUM_SPEED))
     if kind not in drive.DRIVE_KINDS:
         raise RecordingError(path, f"metadata 'drive' = {kind!r} is not one of "
                              f"{', '.join(drive.DRIVE_KINDS)}")
     layout = state_layout(scan)
-    run_crane = Run(scan, layout, np.zeros(0, dtype=np.int64), np.zeros((0, layout.width)),
-                    {}, []).crane()
     dt = _step_of(path, meta)
     result.recorded_version = meta.get("package_version", "")
     if meta.get("model_source_sha256"):

@@ -35,7 +35,8 @@ class ScenarioRecorder:
     """A RunRecorder fed with scenario step records (see the module docstring)."""
 
     def __init__(self, path: str | Path, scenario: Scenario, crane: Crane,
-                 marker_period: float = 0.5, config_text: str | None = None):
+                 marker_period: float = 0.5, config_text: str | None = None,
+                 file_name: str | None = None):
         self.scenario = scenario
         self.step = float(scenario.step)
         run_info = {
@@ -58,7 +59,7 @@ class ScenarioRecorder:
                                     drive=scenario.mode, dt=self.step,
                                     simulator=SimulatorSetup(EQUILIBRIUM_AT_RECORDED_STATES),
                                     marker_period_ns=int(round(marker_period * 1e9)),
-                                    max_chunk_log_span_ns=CHUNK_SPAN_NS)
+                                    max_chunk_log_span_ns=CHUNK_SPAN_NS, file_name=file_name)
         self._steps = -1
 
     @property
@@ -94,7 +95,8 @@ class ScenarioRecorder:
 
 
 def open_scenario_recorder(path: str | Path, scenario: Scenario, crane: Crane,
-                           marker_period: float = 0.5,
-                           config_text: str | None = None) -> ScenarioRecorder:
-    """The recorder ``crane-dynamics simulate --out`` uses (a context manager)."""
-    return ScenarioRecorder(path, scenario, crane, marker_period, config_text)
+                           marker_period: float = 0.5, config_text: str | None = None,
+                           file_name: str | None = None) -> ScenarioRecorder:
+    """The recorder ``crane-dynamics simulate --out`` uses (a context manager); ``file_name``
+    is the final name when ``path`` is a temporary one."""
+    return ScenarioRecorder(path, scenario, crane, marker_period, config_text, file_name)

@@ -110,13 +110,16 @@ class McapRos2Writer:
         fsync: also ``os.fsync`` at every chunk close (survives power loss, costs latency).
         custom_data: strings stored in the rosbag2 metadata's ``custom_data``.
         clock: the wall clock used for chunk ageing (seconds; injectable for tests).
+        file_name: the name the rosbag2 metadata gives the file (default: ``path``'s), for a
+            file written under a temporary name and renamed when finished.
     """
 
     def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
                  max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
                  fsync: bool = False, custom_data: Mapping[str, str] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, file_name: str | None = None):
         self.path = Path(path)
+        self._file_name = file_name or self.path.name
         if compression not in _COMPRESSION:
             raise ValueError(f"compression = {compression!r}: must be one of "
                              f"{', '.join(_COMPRESSION)}")
@@ -336,8 +339,8 @@ class McapRos2Writer:
             "topics_with_message_count": topics,
             "compression_format": "",
             "compression_mode": "",
-            "relative_file_paths": [self.path.name],
-            "files": [{"path": self.path.name,
+            "relative_file_paths": [self._file_name],
+            "files": [{"path": self._file_name,
                        "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration},
                        "message_count": self._span.count}],
