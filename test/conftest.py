@@ -93,6 +93,33 @@ def spin_until(executor, done: Callable[[], bool], timeout: float,
     return done()
 
 
+def install_tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Runs in-process nodes on a tick clock: each timer tick of a CraneNode advances the
+    node's monotonic clock by exactly one tick period before the tick runs. Simulated time
+    then moves one publish period per tick whatever the machine's load (a loaded machine
+    only slows the run), so behaviour tests cannot fail by speed. Catch-up, drift and the
+    real-time factor are tested on a controlled clock in test_node_time.py."""
+    from crane_dynamics.node import crane_node
+
+    now = {"ns": 10**15}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: now["ns"])
+    original = crane_node.CraneNode._on_tick
+
+    def tick(node: crane_node.CraneNode) -> None:
+        period_ns = int(round(1e9 / (node.settings.publish_rate * node._rtf)))
+        now["ns"] += period_ns
+        original(node)
+
+    monkeypatch.setattr(crane_node.CraneNode, "_on_tick", tick)
+    return now
+
+
+@pytest.fixture
+def tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """:func:`install_tick_clock` for one test."""
+    return install_tick_clock(monkeypatch)
+
+
 @pytest.fixture
 def spin():
     """:func:`spin_until` as a fixture."""

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
-from conftest import DEADLINE_SCALE, spin_until
+from conftest import DEADLINE_SCALE, install_tick_clock, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
@@ -78,8 +78,9 @@ def stamp_s(msg) -> float:
 
 
 @pytest.fixture
-def world(ros_context):
-    """Builds nodes and probes in one executor; cleans them up after the test."""
+def world(ros_context, tick_clock):
+    """Builds nodes and probes in one executor, the nodes on the tick clock (conftest);
+    cleans them up after the test."""
     executor = SingleThreadedExecutor(context=ros_context)
     made = []
 
@@ -143,7 +144,14 @@ LIFT_SPEED = 1.0  # rad/s
 
 @pytest.fixture(scope="module")
 def lift_run():
-    """One 2.4 s lift at 1 rad/s, shared by the tests that look at its messages."""
+    """One 2.4 s lift at 1 rad/s, shared by the tests that look at its messages (the node on
+    the tick clock, conftest)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        install_tick_clock(monkeypatch)
+        yield from _lift_run()
+
+
+def _lift_run():
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -161,14 +169,13 @@ def lift_run():
             time.sleep(0.005)
         spin_until(executor, lambda: len(probe.poses) >= 120, 10.0,
                    every=lambda: probe.send(LIFT_SPEED))
-        wall = time.monotonic() - node._start_mono_ns * 1e-9
         sim = node._steps * node._dt
         # Stop stepping, then collect the messages still in flight.
         node._tick_timer.cancel()
         spin_until(executor, lambda: len(probe.poses) == len(probe.joints) == len(
             probe.tensions) and len(probe.applied) >= node._steps
             and len(probe.markers) >= (len(probe.poses) + 4) // 5, 2.0)
-        yield {"probe": probe, "node": node, "wall": wall, "sim": sim,
+        yield {"probe": probe, "node": node, "sim": sim,
                "epoch_ns": node._epoch_ns, "step_ns": node._step_ns}
         executor.remove_node(node)
         node.destroy_node()
@@ -240,14 +247,6 @@ def test_tensions_equal_the_core_model_for_the_applied_commands(lift_run, exampl
     assert mean == pytest.approx(weight_share, rel=0.02)
 
 
-def test_simulated_time_never_runs_ahead_of_the_wall_clock(lift_run):
-    # Steps are due by (monotonic now - start), so the simulation can lag (a loaded machine
-    # delays ticks) but never lead. That it keeps up exactly, tick by tick, is tested on a
-    # controlled clock (test_node_time.py), where no machine speed enters.
-    step = lift_run["step_ns"] * 1e-9
-    assert 0.0 < lift_run["sim"] <= lift_run["wall"] + step
-
-
 # --------------------------------------------------------------------------------- safety
 
 
@@ -257,8 +256,10 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     world.connect(node)
     assert world.spin(lambda: len(probe.joints) > 0 and probe.joints[-1].velocity[0] == 1.0, 5.0,
                       every=lambda: probe.send(1.0))
-    received_ns = node._command.received_ns
     assert world.spin(lambda: abs(probe.joints[-1].velocity[0]) < 1e-9, 3.0)
+    # The last command to arrive (commands sent before the first wait ended may still have
+    # been in flight then): the timeout counts from its receipt.
+    received_ns = node._command.received_ns
     timeout_ns = 0.3e9
     for msg in probe.applied:
         step_start = messages.stamp_to_ns(msg.header.stamp) - node._epoch_ns

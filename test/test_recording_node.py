@@ -51,7 +51,7 @@ def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneN
     return node
 
 
-def test_node_recording_resimulates_exactly(ros_context, tmp_path: Path) -> None:
+def test_node_recording_resimulates_exactly(ros_context, tick_clock, tmp_path: Path) -> None:
     out = tmp_path / "node.mcap"
     _run_node(ros_context, out, 40, 25)
     scan = scan_file(out)
