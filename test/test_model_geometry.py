@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from crane_dynamics.model import geometry
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.rope import RopeSystem
+from scipy.spatial.transform import Rotation
 
 Z = np.array([0.0, 0.0, 1.0])
 
