@@ -22,13 +22,16 @@ from pathlib import Path
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-import crane_dynamics as cd  # noqa: E402
-from crane_dynamics.interface import tf, urdf  # noqa: E402
-from crane_dynamics.node import messages  # noqa: E402
-from crane_dynamics.recording.recorder import RunRecorder  # noqa: E402
-from crane_dynamics.recording.repair import repair  # noqa: E402
+import crane_dynamics as cd
+from crane_dynamics.interface import (
+    messages,
+    tf,
+    urdf,
+)
+from crane_dynamics.recording.recorder import RunRecorder
+from crane_dynamics.recording.repair import repair
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "polar_crane.yaml"

@@ -28,10 +28,11 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 # In the source tree and in share/crane_dynamics alike, config/ is beside launch/.
 SHARE = Path(__file__).resolve().parents[1]

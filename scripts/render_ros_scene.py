@@ -18,22 +18,24 @@ from pathlib import Path
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from scipy.spatial.transform import Rotation  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from scipy.spatial.transform import Rotation
+from visualization_msgs.msg import Marker, MarkerArray
 
-from crane_dynamics.interface import tf  # noqa: E402
-from crane_dynamics.node import messages  # noqa: E402
-from crane_dynamics.node.crane_node import CraneNode  # noqa: E402
+from crane_dynamics.interface import (
+    messages,
+    tf,
+)
+from crane_dynamics.node.crane_node import CraneNode
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import pytest
 
@@ -21,6 +21,32 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 REPO = Path(__file__).resolve().parents[1]
+# Every wait in the tests is bounded by a deadline that only stops a hang; none measures speed.
+# Deadlines are written for an idle machine and stretched by this factor, so that the suite
+# passes on a loaded one (CI beside other jobs, two CPU hogs): a wait that is met returns at
+# once, so this only lengthens a failing run.
+DEADLINE_SCALE = float(os.environ.get("CRANE_TEST_DEADLINE_SCALE", "6"))
+
+
+# Markers by module (pyproject.toml declares them): ``-m "not ros and not slow"`` is the fast
+# set a developer runs alone.
+ROS_MODULES = {"test_node_behaviour", "test_node_example", "test_node_parameters",
+               "test_node_process", "test_node_recording", "test_node_time",
+               "test_recording_node", "test_recording_replay", "test_recording_crash",
+               "test_colcon_install"}
+SLOW_MODULES = {"test_model_dynamics", "test_colcon_install", "test_fuzz", "test_packaging",
+                "test_recording_crash", "test_hardening", "test_recording_analysis",
+                "test_recording_scenario", "test_recording_run", "test_recording_cli",
+                "test_recording_reference", "test_cli_simulate", "test_model_config"}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
+        if module in ROS_MODULES:
+            item.add_marker(pytest.mark.ros)
+        if module in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -71,7 +97,7 @@ def spin_until(executor, done: Callable[[], bool], timeout: float,
     ``every`` runs between spins (e.g. to publish a command stream). Never sleeps blindly: each
     spin waits at most 10 ms for work, and the deadline bounds the whole wait.
     """
-    deadline = time.monotonic() + timeout
+    deadline = time.monotonic() + timeout * DEADLINE_SCALE
     while time.monotonic() < deadline:
         if done():
             return True
@@ -79,6 +105,33 @@ def spin_until(executor, done: Callable[[], bool], timeout: float,
             every()
         executor.spin_once(timeout_sec=0.01)
     return done()
+
+
+def install_tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Runs in-process nodes on a tick clock: each timer tick of a CraneNode advances the
+    node's monotonic clock by exactly one tick period before the tick runs. Simulated time
+    then moves one publish period per tick whatever the machine's load (a loaded machine
+    only slows the run), so behaviour tests cannot fail by speed. Catch-up, drift and the
+    real-time factor are tested on a controlled clock in test_node_time.py."""
+    from crane_dynamics.node import crane_node
+
+    now = {"ns": 10**15}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: now["ns"])
+    original = crane_node.CraneNode._on_tick
+
+    def tick(node: crane_node.CraneNode) -> None:
+        period_ns = int(round(1e9 / (node.settings.publish_rate * node._rtf)))
+        now["ns"] += period_ns
+        original(node)
+
+    monkeypatch.setattr(crane_node.CraneNode, "_on_tick", tick)
+    return now
+
+
+@pytest.fixture
+def tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """:func:`install_tick_clock` for one test."""
+    return install_tick_clock(monkeypatch)
 
 
 @pytest.fixture

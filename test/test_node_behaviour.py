@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from conftest import DEADLINE_SCALE, install_tick_clock, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
@@ -27,10 +28,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 import crane_dynamics as cd
-from crane_dynamics.node import messages
+from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
-
-from conftest import spin_until
+from crane_dynamics.recording.recorder import open_recorder
 
 DEEP = QoSProfile(depth=200)  # the probe must not lose any message of a burst
 
@@ -78,8 +78,9 @@ def stamp_s(msg) -> float:
 
 
 @pytest.fixture
-def world(ros_context):
-    """Builds nodes and probes in one executor; cleans them up after the test."""
+def world(ros_context, tick_clock):
+    """Builds nodes and probes in one executor, the nodes on the tick clock (conftest);
+    cleans them up after the test."""
     executor = SingleThreadedExecutor(context=ros_context)
     made = []
 
@@ -87,7 +88,7 @@ def world(ros_context):
         context = ros_context
 
         def crane(self, namespace="/", **params) -> CraneNode:
-            node = CraneNode(context=ros_context, namespace=namespace,
+            node = CraneNode(recorder_factory=open_recorder, context=ros_context, namespace=namespace,
                              parameter_overrides=[Parameter(k, value=v)
                                                   for k, v in params.items()])
             made.append(node)
@@ -105,7 +106,7 @@ def world(ros_context):
 
         def connect(self, node: CraneNode) -> None:
             """Wait (bounded) until each state topic of ``node`` has a subscriber."""
-            deadline = time.monotonic() + 5.0
+            deadline = time.monotonic() + 5.0 * DEADLINE_SCALE
             names = ("hook_pose", "joint_states", "rope_tensions", "~/applied_drum_speed")
             while time.monotonic() < deadline:
                 if all(node._pubs[n].get_subscription_count() > 0 for n in names):
@@ -143,7 +144,14 @@ LIFT_SPEED = 1.0  # rad/s
 
 @pytest.fixture(scope="module")
 def lift_run():
-    """One 2.4 s lift at 1 rad/s, shared by the tests that look at its messages."""
+    """One 2.4 s lift at 1 rad/s, shared by the tests that look at its messages (the node on
+    the tick clock, conftest)."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        install_tick_clock(monkeypatch)
+        yield from _lift_run()
+
+
+def _lift_run():
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -161,14 +169,13 @@ def lift_run():
             time.sleep(0.005)
         spin_until(executor, lambda: len(probe.poses) >= 120, 10.0,
                    every=lambda: probe.send(LIFT_SPEED))
-        wall = time.monotonic() - node._start_mono_ns * 1e-9
         sim = node._steps * node._dt
         # Stop stepping, then collect the messages still in flight.
         node._tick_timer.cancel()
         spin_until(executor, lambda: len(probe.poses) == len(probe.joints) == len(
             probe.tensions) and len(probe.applied) >= node._steps
             and len(probe.markers) >= (len(probe.poses) + 4) // 5, 2.0)
-        yield {"probe": probe, "node": node, "wall": wall, "sim": sim,
+        yield {"probe": probe, "node": node, "sim": sim,
                "epoch_ns": node._epoch_ns, "step_ns": node._step_ns}
         executor.remove_node(node)
         node.destroy_node()
@@ -240,12 +247,6 @@ def test_tensions_equal_the_core_model_for_the_applied_commands(lift_run, exampl
     assert mean == pytest.approx(weight_share, rel=0.02)
 
 
-def test_simulated_time_keeps_to_the_wall_clock(lift_run):
-    # Steps are due by (monotonic now - start): the simulation lags by at most one tick
-    # (20 ms) plus the last tick's own duration, whatever the timer's jitter was.
-    assert lift_run["wall"] - lift_run["sim"] == pytest.approx(0.0, abs=0.05)
-
-
 # --------------------------------------------------------------------------------- safety
 
 
@@ -255,8 +256,10 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     world.connect(node)
     assert world.spin(lambda: len(probe.joints) > 0 and probe.joints[-1].velocity[0] == 1.0, 5.0,
                       every=lambda: probe.send(1.0))
-    received_ns = node._command.received_ns
     assert world.spin(lambda: abs(probe.joints[-1].velocity[0]) < 1e-9, 3.0)
+    # The last command to arrive (commands sent before the first wait ended may still have
+    # been in flight then): the timeout counts from its receipt.
+    received_ns = node._command.received_ns
     timeout_ns = 0.3e9
     for msg in probe.applied:
         step_start = messages.stamp_to_ns(msg.header.stamp) - node._epoch_ns
@@ -388,19 +391,15 @@ def test_two_cranes_run_in_two_namespaces(world, example_crane):
     assert world.call(probe2.reset, Trigger.Request()).success
 
 
-def test_publish_clock_runs_at_the_real_time_factor(world):
+def test_published_clock_starts_at_zero_and_stamps_the_states(world):
+    """With publish_clock the simulation has its own clock from 0, and every state is
+    stamped with a time that clock showed (the rate is tested on a controlled clock in
+    test_node_time.py)."""
     node = world.crane(publish_clock=True, real_time_factor=4.0, track_equilibrium=False,
                        marker_rate=0.0)
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: len(probe.clock) > 0, 3.0)
-    first_wall, first = time.monotonic(), messages.stamp_to_ns(probe.clock[-1].clock)
-    world.spin(lambda: False, 1.0)
-    wall = time.monotonic() - first_wall
-    sim = (messages.stamp_to_ns(probe.clock[-1].clock) - first) * 1e-9
-    # Within 10 %: the two readings are each up to one tick (5 ms) and one spin (10 ms) late.
-    assert sim / wall == pytest.approx(4.0, rel=0.1)
-    # The clock starts at 0 and stamps are the simulation time on that clock.
+    assert world.spin(lambda: len(probe.clock) > 20 and len(probe.poses) > 20, 5.0)
     assert messages.stamp_to_ns(probe.clock[0].clock) < 5e9
     clock_times = {messages.stamp_to_ns(c.clock) for c in probe.clock}
     stamps = [messages.stamp_to_ns(p.header.stamp) for p in probe.poses]

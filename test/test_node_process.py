@@ -7,16 +7,16 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
 import pytest
 import rclpy
+from conftest import spin_until
 from geometry_msgs.msg import PoseStamped
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-
-from conftest import spin_until
 
 VENV_EXECUTABLE = Path(sys.prefix) / "bin" / "crane_node"
 
@@ -65,7 +65,7 @@ def stop(process: subprocess.Popen, sig: int, timeout: float = 15.0) -> tuple[in
     except subprocess.TimeoutExpired:
         process.kill()
         _, err = process.communicate()
-        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}")
+        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}") from None
     return process.returncode, err
 
 
@@ -80,6 +80,20 @@ def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
     assert code == 0, err
     assert "Traceback" not in err
     # Shutting down finalised the run file: it has its summary.
+    from crane_dynamics.recording.reader import scan_file
+
+    assert scan_file(record).complete
+
+
+def test_a_second_sigint_while_stopping_still_exits_0(tmp_path):
+    record = tmp_path / "run.mcap"
+    process, _ = run_until_publishing(
+        [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.05)                      # the user's second Ctrl-C, 50 ms later
+    code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    assert "Traceback" not in err
     from crane_dynamics.recording.reader import scan_file
 
     assert scan_file(record).complete

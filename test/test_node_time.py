@@ -10,12 +10,12 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-
-from crane_dynamics.node import crane_node, messages
-from crane_dynamics.node.crane_node import CraneNode
-
 from test_node_behaviour import world  # noqa: F401  (the fixture)
 from test_node_messages import make_state
+
+from crane_dynamics.interface import messages
+from crane_dynamics.node import crane_node
+from crane_dynamics.node.crane_node import CraneNode
 
 
 class FakeSimulator:
@@ -59,6 +59,34 @@ def test_late_ticks_catch_up_and_never_accumulate_drift(ros_context, monkeypatch
                 break
         assert node._sim.steps == node._steps
         assert node.stats.missed_periods > 0 and node.stats.dropped_s == 0.0
+    finally:
+        node.destroy_node()
+
+
+def test_publish_clock_runs_at_the_real_time_factor(ros_context, monkeypatch):
+    """On a controlled monotonic clock: at real_time_factor 4, every 20 ms of wall time makes
+    80 ms of simulated time, exactly, and the published clock is that time from 0."""
+    clock = {"ns": 10**12}
+    monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
+    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
+                     parameter_overrides=[Parameter("marker_rate", value=0.0),
+                                          Parameter("publish_clock", value=True),
+                                          Parameter("real_time_factor", value=4.0)])
+    published: list[int] = []
+    real_publish = node._publish
+
+    def capture(name, msg):
+        if name == "/clock":
+            published.append(messages.stamp_to_ns(msg.clock))
+        real_publish(name, msg)
+
+    monkeypatch.setattr(node, "_publish", capture)
+    try:
+        for tick in range(1, 51):                  # one wall second in 20 ms ticks
+            clock["ns"] += 20_000_000
+            node._on_tick()
+            assert node._steps * node._step_ns == tick * 80_000_000
+        assert published == [k * 20_000_000 for k in range(1, 201)]
     finally:
         node.destroy_node()
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
@@ -14,13 +15,12 @@ from std_srvs.srv import Trigger
 
 from crane_dynamics.node.crane_node import CraneNode
 from crane_dynamics.recording.reader import load_run, scan_file
+from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.resimulate import resimulate
-
-from conftest import spin_until
 
 
 def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneNode:
-    node = CraneNode(context=context, namespace="/crane1", parameter_overrides=[
+    node = CraneNode(recorder_factory=open_recorder, context=context, namespace="/crane1", parameter_overrides=[
         Parameter("record_path", value=str(out)),
         Parameter("start_at_equilibrium", value=True)])
     probe = rclpy.create_node("recording_probe", namespace="/crane1", context=context)
@@ -51,7 +51,7 @@ def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneN
     return node
 
 
-def test_node_recording_resimulates_exactly(ros_context, tmp_path: Path) -> None:
+def test_node_recording_resimulates_exactly(ros_context, tick_clock, tmp_path: Path) -> None:
     out = tmp_path / "node.mcap"
     _run_node(ros_context, out, 40, 25)
     scan = scan_file(out)
@@ -80,7 +80,7 @@ def test_node_recording_resimulates_exactly(ros_context, tmp_path: Path) -> None
 
 def test_unwritable_record_path_leaves_the_node_running(ros_context, tmp_path: Path) -> None:
     bad = tmp_path / "missing" / "run.mcap"
-    node = CraneNode(context=ros_context, parameter_overrides=[
+    node = CraneNode(recorder_factory=open_recorder, context=ros_context, parameter_overrides=[
         Parameter("record_path", value=str(bad))])
     try:
         status = node.diagnostic_status()

@@ -18,12 +18,11 @@ from mcap.reader import make_reader
 from mcap.records import Footer
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
+from test_node_process import node_command, unique_namespace
 
 from crane_dynamics.cli import main
 from crane_dynamics.recording.reader import load_run, scan_file, scan_messages
 from crane_dynamics.recording.repair import default_output, repair
-
-from test_node_process import node_command, unique_namespace
 
 DEADLINE_S = 60.0
 STATES_BEFORE_KILL = 150  # 3 s of simulated time at 50 Hz: at least two closed chunks

@@ -18,13 +18,12 @@ from typing import Any
 
 import pytest
 import yaml
+from conftest import REPO
 from urdf_parser_py.urdf import URDF
 
 from crane_dynamics import load_crane
 from crane_dynamics.interface.urdf import robot_description
 from crane_dynamics.node import parameters
-
-from conftest import REPO
 
 LAUNCH_FILE = REPO / "launch" / "crane.launch.py"
 

@@ -5,14 +5,13 @@ controller drives the drum."""
 from __future__ import annotations
 
 import rclpy
+from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from crane_dynamics.node.crane_node import CraneNode
-
-from conftest import spin_until
 
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 COMMAND = 0.8  # rad/s

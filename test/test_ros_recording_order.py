@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
+from conftest import spin_until
 from mcap.reader import make_reader
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -15,8 +16,6 @@ from std_msgs.msg import Float64
 
 from crane_dynamics.node.crane_node import CraneNode
 from crane_dynamics.recording.writer import McapRos2Writer
-
-from conftest import spin_until
 
 STRING_DEF = "string data\n"
 

@@ -15,6 +15,7 @@ import types
 import numpy as np
 import pytest
 import rclpy
+from conftest import spin_until
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -22,12 +23,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from scipy.spatial.transform import Rotation
 
-from crane_dynamics.interface import tf
+from crane_dynamics.interface import messages, tf
 from crane_dynamics.model.simulator import Simulator
-from crane_dynamics.node import messages
 from crane_dynamics.node.crane_node import CraneNode
-
-from conftest import spin_until
 
 EXACT = 1e-12
 DEEP = QoSProfile(depth=200)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rclpy
+from conftest import REPO, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from scipy.spatial.transform import Rotation
@@ -15,11 +16,8 @@ from std_msgs.msg import String
 from urdf_parser_py.urdf import URDF
 
 from crane_dynamics.cli import main
-from crane_dynamics.interface import tf, urdf
-from crane_dynamics.node import messages
+from crane_dynamics.interface import messages, tf, urdf
 from crane_dynamics.node.crane_node import CraneNode
-
-from conftest import REPO, spin_until
 
 EXACT = 1e-12
 

@@ -8,11 +8,9 @@ import json
 import re
 
 import yaml
-
-from crane_dynamics.interface import tf, urdf
-from crane_dynamics.node import messages
-
 from conftest import REPO
+
+from crane_dynamics.interface import messages, tf, urdf
 
 NODE_TOPICS = {"/" + t.name for t in messages.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} \
     | {"/" + tf.ODOM_TOPIC, "/" + urdf.DESCRIPTION_TOPIC}

@@ -37,13 +37,13 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import Header
 
+from crane_dynamics.interface.messages import DRUM_JOINT, pulley_joint_name
+from crane_dynamics.interface.qos import Qos
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.node.messages import DRUM_JOINT, pulley_joint_name
 
 TF_TOPIC = "/tf"
 TF_STATIC_TOPIC = "/tf_static"
@@ -52,11 +52,9 @@ AXLE_SUFFIX = "_axle"
 
 # tf2_ros's own profiles: /tf reliable keep-last 100; /tf_static latched (transient local,
 # depth 1) so that a listener started later still gets the fixed frames.
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TF_QOS = Qos(history="keep_last", depth=100, reliability="reliable", durability="volatile")
+TF_STATIC_QOS = Qos(history="keep_last", depth=1, reliability="reliable",
+                    durability="transient_local")
 
 
 def frame_prefix_for_namespace(namespace: str) -> str:

@@ -24,17 +24,16 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
 import numpy as np
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from crane_dynamics.interface.messages import DEFAULT_BLOCK_FRAME_ID, DEFAULT_FRAME_ID, DRUM_JOINT
+from crane_dynamics.interface.qos import Qos
 from crane_dynamics.interface.tf import Mount, axle_frame, mounts
 from crane_dynamics.model.config import Crane
-from crane_dynamics.node.messages import DEFAULT_BLOCK_FRAME_ID, DEFAULT_FRAME_ID, DRUM_JOINT
 
 DESCRIPTION_TOPIC = "robot_description"
 # Latched, as robot_state_publisher publishes it: a display started later still gets it.
-DESCRIPTION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DESCRIPTION_QOS = Qos(history="keep_last", depth=1, reliability="reliable",
+                      durability="transient_local")
 SHEAVE_WIDTH = 0.08     # m, drawn thickness of a sheave (visual only; as the markers draw it)
 BLOCK_MARK_RADIUS = 0.1  # m, a sphere drawn at the block's centroid (visual only)
 MATERIALS = {"fixed_sheave": (0.5, 0.5, 0.5, 1.0), "block_sheave": (0.9, 0.6, 0.1, 1.0),

@@ -23,22 +23,74 @@ from crane_dynamics.model.body import RigidBody
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.drum import wind
 from crane_dynamics.model.kinematics import add_rates
-from crane_dynamics.model.layout import (AXIAL, AXIAL_PER_RADIAN, AXIAL_START, BETA,
-                                         BETA_RATE_A, BETA_RATE_B, BLOCK_PAIR, CENTRE,
-                                         CENTRE_NOW, CLEARANCE, COM_OFFSET, DEAD_WRAPS,
-                                         DIRECTION, DRUM_END, DRUM_SPAN, DRUM_STEP, E1, E2,
-                                         EFFICIENCY, FLEET_COS, GRADIENT, GRAVITY, GROOVE_HIGH,
-                                         GROOVE_LOW, HELIX, INERTIA, INERTIA_INVERSE, IS_POINT,
-                                         LENGTH, LENGTH_RATE, LEVER, MASS,
-                                         MAX_DRUM_ACCELERATION, MAX_DRUM_SPEED, NORMAL,
-                                         ON_BLOCK, PITCH, POINT, PULLEY_RADIUS, PULLEY_SENSE,
-                                         PULLEY_SPEED_RATE, RADIAL, RADIUS, ROPE_SPEED_RATE,
-                                         SENSE, SMOOTHING, TANGENT, TRAVEL, WOUND, WRAP_RATE,
-                                         model_size, model_views, rope_size, rope_views)
-from crane_dynamics.model.tangents import (TANGENT_NONE, TANGENT_NOT_CONVERGED,
-                                           TANGENT_NOT_FINITE, TANGENT_OK, TANGENT_WRONG_TYPE,
-                                           TWO_PI, circle_frame, closed_form_angles,
-                                           solve_tangents, world_frames)
+from crane_dynamics.model.layout import (
+    AXIAL,
+    AXIAL_PER_RADIAN,
+    AXIAL_START,
+    BETA,
+    BETA_RATE_A,
+    BETA_RATE_B,
+    BLOCK_PAIR,
+    CENTRE,
+    CENTRE_NOW,
+    CLEARANCE,
+    COM_OFFSET,
+    DEAD_WRAPS,
+    DIRECTION,
+    DRUM_END,
+    DRUM_SPAN,
+    DRUM_STEP,
+    E1,
+    E2,
+    EFFICIENCY,
+    FLEET_COS,
+    GRADIENT,
+    GRAVITY,
+    GROOVE_HIGH,
+    GROOVE_LOW,
+    HELIX,
+    INERTIA,
+    INERTIA_INVERSE,
+    IS_POINT,
+    LENGTH,
+    LENGTH_RATE,
+    LEVER,
+    MASS,
+    MAX_DRUM_ACCELERATION,
+    MAX_DRUM_SPEED,
+    NORMAL,
+    ON_BLOCK,
+    PITCH,
+    POINT,
+    PULLEY_RADIUS,
+    PULLEY_SENSE,
+    PULLEY_SPEED_RATE,
+    RADIAL,
+    RADIUS,
+    ROPE_SPEED_RATE,
+    SENSE,
+    SMOOTHING,
+    TANGENT,
+    TRAVEL,
+    WOUND,
+    WRAP_RATE,
+    model_size,
+    model_views,
+    rope_size,
+    rope_views,
+)
+from crane_dynamics.model.tangents import (
+    TANGENT_NONE,
+    TANGENT_NOT_CONVERGED,
+    TANGENT_NOT_FINITE,
+    TANGENT_OK,
+    TANGENT_WRONG_TYPE,
+    TWO_PI,
+    circle_frame,
+    closed_form_angles,
+    solve_tangents,
+    world_frames,
+)
 
 
 class TangentError(RuntimeError):
@@ -148,7 +200,7 @@ class CompiledCrane:
     def new_rope(self) -> np.ndarray:
         return np.zeros(rope_size(self.spans, self.drum_ends))
 
-    def rope_arrays(self, buffer: np.ndarray) -> "RopeArrays":
+    def rope_arrays(self, buffer: np.ndarray) -> RopeArrays:
         return RopeArrays(buffer, self.spans, self.drum_ends)
 
     def span_label(self, k: int) -> str:

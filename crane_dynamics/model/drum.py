@@ -15,11 +15,27 @@ from __future__ import annotations
 
 import numba
 
-from crane_dynamics.model.layout import (AXIAL, AXIAL_PER_RADIAN, AXIAL_START, BETA,
-                                         DEAD_WRAPS, DRUM_END, DRUM_SPAN, GROOVE_HIGH,
-                                         GROOVE_LOW, HELIX, LENGTH, LENGTH_REF, PITCH,
-                                         PULLEY_RADIUS, PULLEY_SENSE, REF_BETA, RESIDUAL,
-                                         TRAVEL, WOUND)
+from crane_dynamics.model.layout import (
+    AXIAL,
+    AXIAL_PER_RADIAN,
+    AXIAL_START,
+    BETA,
+    DEAD_WRAPS,
+    DRUM_END,
+    DRUM_SPAN,
+    GROOVE_HIGH,
+    GROOVE_LOW,
+    HELIX,
+    LENGTH,
+    LENGTH_REF,
+    PITCH,
+    PULLEY_RADIUS,
+    PULLEY_SENSE,
+    REF_BETA,
+    RESIDUAL,
+    TRAVEL,
+    WOUND,
+)
 from crane_dynamics.model.tangents import TWO_PI
 
 DRUM_OK = 0

@@ -35,19 +35,57 @@ from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
 from crane_dynamics.model.kinematics import add_rates, row_dot
-from crane_dynamics.model.layout import (BETA, BETA_RATE_A, BETA_SPEED, BLOCK_PAIR, CENTRE_NOW,
-                                         CLEARANCE, COM, COM_OFFSET, CURVATURE, DRUM_ANGLE,
-                                         DRUM_POWER, DRUM_SPEED_NOW, DRUM_TORQUE, DRUM_WORK, EFFICIENCY,
-                                         FRICTION_LOSS, FRICTION_POWER, GRADIENT, GRAVITY,
-                                         INERTIA, INERTIA_INVERSE, MASS, MOMENTUM, ORIENTATION,
-                                         PULLEY_ANGLE, PULLEY_SPEED, PULLEY_SPEED_RATE, RADIUS,
-                                         RATIOS, RESIDUAL, SMOOTHING, TENSION, VELOCITY,
-                                         WRENCH, XI, XI_NOW, T, model_views, rope_views,
-                                         state_views)
+from crane_dynamics.model.layout import (
+    BETA,
+    BETA_RATE_A,
+    BETA_SPEED,
+    BLOCK_PAIR,
+    CENTRE_NOW,
+    CLEARANCE,
+    COM,
+    COM_OFFSET,
+    CURVATURE,
+    DRUM_ANGLE,
+    DRUM_POWER,
+    DRUM_SPEED_NOW,
+    DRUM_TORQUE,
+    DRUM_WORK,
+    EFFICIENCY,
+    FRICTION_LOSS,
+    FRICTION_POWER,
+    GRADIENT,
+    GRAVITY,
+    INERTIA,
+    INERTIA_INVERSE,
+    MASS,
+    MOMENTUM,
+    ORIENTATION,
+    PULLEY_ANGLE,
+    PULLEY_SPEED,
+    PULLEY_SPEED_RATE,
+    RADIUS,
+    RATIOS,
+    RESIDUAL,
+    SMOOTHING,
+    TENSION,
+    VELOCITY,
+    WRENCH,
+    XI,
+    XI_NOW,
+    T,
+    model_views,
+    rope_views,
+    state_views,
+)
 from crane_dynamics.model.statics import track_equilibrium
 from crane_dynamics.model.tangents import TANGENT_OK
-from crane_dynamics.model.tension import (block_force, drum_torque, friction_power,
-                                          ratio_derivatives, tension_ratios)
+from crane_dynamics.model.tension import (
+    block_force,
+    drum_torque,
+    friction_power,
+    ratio_derivatives,
+    tension_ratios,
+)
 
 LENGTH_TOLERANCE = 1e-10        # m, on the rope-length residual after each step: absolute and
                                 # re-targeted every step, so it cannot accumulate

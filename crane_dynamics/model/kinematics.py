@@ -24,11 +24,32 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from crane_dynamics.model.layout import (BETA_RATE_A, BETA_RATE_B, DIRECTION, DRUM_END,
-                                         DRUM_SPAN, DRUM_STEP, GRADIENT, HELIX, IS_POINT,
-                                         J_CROSS, J_DIAG, LENGTH_RATE, LEVER, ON_BLOCK, POINT,
-                                         PULLEY_RADIUS, PULLEY_SENSE, PULLEY_SPEED_RATE, RADIAL,
-                                         RADIUS, ROPE_SPEED_RATE, TANGENT, WRAP_RATE, XI)
+from crane_dynamics.model.layout import (
+    BETA_RATE_A,
+    BETA_RATE_B,
+    DIRECTION,
+    DRUM_END,
+    DRUM_SPAN,
+    DRUM_STEP,
+    GRADIENT,
+    HELIX,
+    IS_POINT,
+    J_CROSS,
+    J_DIAG,
+    LENGTH_RATE,
+    LEVER,
+    ON_BLOCK,
+    POINT,
+    PULLEY_RADIUS,
+    PULLEY_SENSE,
+    PULLEY_SPEED_RATE,
+    RADIAL,
+    RADIUS,
+    ROPE_SPEED_RATE,
+    TANGENT,
+    WRAP_RATE,
+    XI,
+)
 
 
 @numba.njit(cache=True)

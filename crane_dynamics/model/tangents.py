@@ -30,10 +30,28 @@ import math
 import numba
 import numpy as np
 
-from crane_dynamics.model.layout import (BETA, CENTRE, CENTRE_NOW, DIRECTION, DRUM_STEP, E1, E2,
-                                         FLEET_COS, IS_POINT, J_CROSS, J_DIAG, LENGTH, NORMAL,
-                                         ON_BLOCK, POINT, RADIAL, RADIUS, REF_BETA, SENSE,
-                                         TANGENT)
+from crane_dynamics.model.layout import (
+    BETA,
+    CENTRE,
+    CENTRE_NOW,
+    DIRECTION,
+    DRUM_STEP,
+    E1,
+    E2,
+    FLEET_COS,
+    IS_POINT,
+    J_CROSS,
+    J_DIAG,
+    LENGTH,
+    NORMAL,
+    ON_BLOCK,
+    POINT,
+    RADIAL,
+    RADIUS,
+    REF_BETA,
+    SENSE,
+    TANGENT,
+)
 
 TWO_PI = 2.0 * math.pi
 NEWTON_CONVERGED_STEP = 1e-9    # rad: a remaining Newton step this small is accepted (the

@@ -4,7 +4,10 @@ This module owns the node's behaviour over time: when the model steps, which com
 step uses (timeout, clamping, rejection of non-finite values), what happens on a model fault,
 the reset service, run-time parameter changes, diagnostics, and the process entry point
 :func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
-message itself (that is :mod:`crane_dynamics.node.messages`).
+message itself (that is :mod:`crane_dynamics.interface.messages`), and writes no file: with
+``record_path`` set it hands its states to a recorder built by the ``recorder_factory`` it was
+given (:mod:`crane_dynamics.interface.recorder`; the ``crane_node`` executable passes the
+recording tools' factory), never importing the recording tools itself.
 
 Timing: one steady-clock timer steps the model in fixed ``internal_step`` steps. The number
 of steps due is computed from a monotonic start time (``(now - start) * real_time_factor``),
@@ -19,31 +22,45 @@ from __future__ import annotations
 import collections
 import gc
 import math
+import signal
 import sys
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 import crane_dynamics
-from crane_dynamics.errors import ConfigError, CraneError, CraneFault
-from crane_dynamics.interface import tf, urdf
+from crane_dynamics import drive
+from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
+from crane_dynamics.interface import messages, tf, topics, urdf
+from crane_dynamics.interface.format import EQUILIBRIUM_EVERY_STEP, EQUILIBRIUM_OFF
+from crane_dynamics.interface.qos import STATE as STATE_QOS
+from crane_dynamics.interface.rclpy_qos import to_rclpy
+from crane_dynamics.interface.recorder import (
+    Recorder,
+    RecorderFactory,
+    RecordingRequest,
+    SimulatorSetup,
+)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.node import messages
+from crane_dynamics.model.yaml_source import YamlSourceError, read_text
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
 # A tick never steps more than this much simulated time: beyond it the node is overloaded
@@ -95,13 +112,17 @@ class CraneNode(Node):
     """The crane simulation node. See docs/node.md for the interface.
 
     ``simulator_factory`` builds the model from the crane (default: :class:`Simulator`);
+    ``recorder_factory`` builds the recorder when ``record_path`` is set (without one, a
+    ``record_path`` is reported as an error in diagnostics and the node runs unrecorded);
     keyword arguments are passed to :class:`rclpy.node.Node` (context, namespace,
     parameter_overrides, cli_args, ...). Raises ConfigError for a bad parameter or crane.
     """
 
     def __init__(self, node_name: str = "crane_node", *,
-                 simulator_factory: Callable[..., Any] | None = None, **node_kwargs: Any):
+                 simulator_factory: Callable[..., Any] | None = None,
+                 recorder_factory: RecorderFactory | None = None, **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
+        self._recorder_factory = recorder_factory
         try:
             self._setup(simulator_factory or Simulator)
         except BaseException:
@@ -152,33 +173,36 @@ class CraneNode(Node):
         else:
             self._epoch_ns = self.get_clock().now().nanoseconds
 
-        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos)
-                      for t in messages.OUTPUT_TOPICS
-                      if t.name != "/clock" or settings.publish_clock}
+        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, to_rclpy(t.qos))
+                      for t in topics.OUTPUT_TOPICS
+                      if t.name != topics.CLOCK or settings.publish_clock}
         self._pubs[tf.ODOM_TOPIC] = self.create_publisher(Odometry, tf.ODOM_TOPIC,
-                                                          messages.STATE_QOS)
+                                                          to_rclpy(STATE_QOS))
         self._pubs[urdf.DESCRIPTION_TOPIC] = self.create_publisher(
-            String, urdf.DESCRIPTION_TOPIC, urdf.DESCRIPTION_QOS)
+            String, urdf.DESCRIPTION_TOPIC, to_rclpy(urdf.DESCRIPTION_QOS))
         self._tf_type = tf.tf_message_type()
         if self._tf_type is None:
             self.get_logger().info("tf2_msgs is not installed: no /tf or /tf_static (hook_odom "
                                    "and hook_pose carry the block's pose)")
         else:
-            self._pubs[tf.TF_TOPIC] = self.create_publisher(self._tf_type, tf.TF_TOPIC, tf.TF_QOS)
+            self._pubs[tf.TF_TOPIC] = self.create_publisher(self._tf_type, tf.TF_TOPIC,
+                                                            to_rclpy(tf.TF_QOS))
             self._pubs[tf.TF_STATIC_TOPIC] = self.create_publisher(
-                self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS)
-        command = messages.COMMAND_TOPIC
+                self._tf_type, tf.TF_STATIC_TOPIC, to_rclpy(tf.TF_STATIC_QOS))
+        command = topics.COMMAND_TOPIC
         # Reliability, depth and history are overridable at start:
         # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
-        self.create_subscription(command.msg_type, command.name, self._on_command, command.qos,
+        self.create_subscription(command.msg_type, command.name, self._on_command,
+                                 to_rclpy(command.qos),
                                  qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._markers_due: tuple | None = None
+        self._markers_due: tuple[CraneState, Any, int] | None = None
         self._markers_trigger = self.create_guard_condition(self._publish_markers)
-        self._recorder: Any = None
+        self._recorder: Recorder | None = None
+        self._recording_problem: str | None = None
         self._recorder = self._open_recorder()
         self._publish_description()
 
@@ -233,7 +257,8 @@ class CraneNode(Node):
         received = self._sim_now_ns()
         self.stats.commands += 1
         # Recorded as received, before any check: the file shows what the controller sent.
-        self._record("record_command", self.stamp_ns(received or 0), value)
+        stamp_ns = self.stamp_ns(received or 0)
+        self._record(lambda recorder: recorder.record_command(stamp_ns, value))
         if not math.isfinite(value):
             self._rejected_nonfinite += 1
             self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
@@ -262,7 +287,7 @@ class CraneNode(Node):
         if due > limit:
             self.stats.dropped_s += (due - limit) * self._dt
             if self._follow_ros_clock:
-                self._epoch_ns += (due - limit) * self._step_ns
+                self._epoch_ns = (self._epoch_ns or 0) + (due - limit) * self._step_ns
             else:
                 self._start_mono_ns += int((due - limit) * self._step_ns / self._rtf)
             due = limit
@@ -271,7 +296,8 @@ class CraneNode(Node):
         self.stats.missed_periods += max(0, boundaries - 1)
         # Everything stamped before this step has been recorded (a command is stamped when it
         # arrives, never before the step due): the recorder may write it, in log-time order.
-        self._record("release", self.stamp_ns())
+        release_ns = self.stamp_ns()
+        self._record(lambda recorder: recorder.release(release_ns))
         for _ in range(due):
             self._step_once()
             self._steps += 1
@@ -300,12 +326,13 @@ class CraneNode(Node):
         command = self._command_for_step(step_start_ns)
         self._applied = command
         stamp_ns = self.stamp_ns()
-        self._publish("~/applied_drum_speed", self._builder.applied_drum_speed(
+        self._publish(topics.APPLIED_DRUM_SPEED, self._builder.applied_drum_speed(
             command, messages.stamp_from_ns(stamp_ns)))
-        self._record("record_applied", stamp_ns, command)
+        applied = drive.DriveInput(drive.DRUM_SPEED, command)
+        self._record(lambda recorder: recorder.record_applied(stamp_ns, applied))
         started = time.perf_counter()
         try:
-            state = self._sim.step(command, self._dt)
+            state = drive.step(self._sim, applied, self._dt)
         except CraneFault as fault:
             self._enter_fault(fault.code, str(fault))
             return
@@ -334,8 +361,8 @@ class CraneNode(Node):
         stamp = messages.stamp_from_ns(stamp_ns)
         if self.settings.publish_clock:
             clock = ClockMsg(clock=stamp)
-            self._publish("/clock", clock)
-            self._record("record_message", "/clock", clock, stamp_ns)
+            self._publish(topics.CLOCK, clock)
+            self._record(lambda recorder: recorder.record_message(topics.CLOCK, clock, stamp_ns))
         if self._fault is not None:
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
@@ -347,8 +374,10 @@ class CraneNode(Node):
             transforms = tf.tf_message(self._tf_type,
                                        [self._frames.block_transform(self._state, stamp)])
             self._publish(tf.TF_TOPIC, transforms)
-            self._record("record_message", tf.TF_TOPIC, transforms, stamp_ns, tf.TF_QOS)
-        self._record("record_state", self._state, stamp_ns, published)
+            self._record(lambda recorder: recorder.record_message(tf.TF_TOPIC, transforms,
+                                                                  stamp_ns, tf.TF_QOS))
+        state = self._state
+        self._record(lambda recorder: recorder.record_state(state, stamp_ns, published))
         # Markers on the first publish and every marker_every-th after it. They are for
         # display only and the costliest message to build, so they go out from their own
         # callback, right after this tick, instead of delaying the state.
@@ -363,14 +392,14 @@ class CraneNode(Node):
         description = String(data=urdf.robot_description(self.crane, settings.frame_id,
                                                           settings.block_frame_id))
         self._publish(urdf.DESCRIPTION_TOPIC, description)
-        self._record("record_message", urdf.DESCRIPTION_TOPIC, description, stamp_ns,
-                     urdf.DESCRIPTION_QOS)
+        self._record(lambda recorder: recorder.record_message(
+            urdf.DESCRIPTION_TOPIC, description, stamp_ns, urdf.DESCRIPTION_QOS))
         if self._tf_type is not None:
             static = tf.tf_message(self._tf_type,
                                    self._frames.static_transforms(messages.stamp_from_ns(stamp_ns)))
             self._publish(tf.TF_STATIC_TOPIC, static)
-            self._record("record_message", tf.TF_STATIC_TOPIC, static, stamp_ns,
-                         tf.TF_STATIC_QOS)
+            self._record(lambda recorder: recorder.record_message(
+                tf.TF_STATIC_TOPIC, static, stamp_ns, tf.TF_STATIC_QOS))
 
     def _publish_markers(self) -> None:
         if self._markers_due is None:
@@ -379,7 +408,7 @@ class CraneNode(Node):
         self._markers_due = None
         markers = self._builder.markers(state, stamp)
         self._publish("markers", markers)
-        self._record("record_message", "markers", markers, stamp_ns)
+        self._record(lambda recorder: recorder.record_message("markers", markers, stamp_ns))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -402,7 +431,7 @@ class CraneNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _check_parameters(self, params: list) -> SetParametersResult:
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
             # use_sim_time too is refused: the node chooses its time source at start.
             reason = check_runtime_update(param.name, param.value, self.crane)
@@ -410,22 +439,20 @@ class CraneNode(Node):
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    def _apply_parameters(self, params: list) -> None:
+    def _apply_parameters(self, params: list[Parameter]) -> None:
         for param in params:
             if param.name == "load_mass":
                 self._sim.set_load_mass(param.value)
                 self.crane = with_load_mass(self.crane, param.value)
-                self._record("record_event", self.stamp_ns(), "load_mass", value=param.value)
+                self._record_event("load_mass", value=param.value)
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
                 self._drum_max_speed = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
-                self._record("record_event", self.stamp_ns(), "drum_limits",
-                             max_speed=param.value)
+                self._record_event("drum_limits", max_speed=param.value)
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
-                self._record("record_event", self.stamp_ns(), "drum_limits",
-                             max_acceleration=param.value)
+                self._record_event("drum_limits", max_acceleration=param.value)
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
 
@@ -497,7 +524,7 @@ class CraneNode(Node):
             self.get_logger().error(self._recording_problem)
         if self._recording_problem:
             errors.append(self._recording_problem)
-        if recorder is not None and getattr(recorder, "dropped", 0):
+        if recorder is not None and recorder.dropped:
             warnings.append(f"recording dropped {recorder.dropped} message(s): the disk is slow")
         self._reported = counters
         if errors:
@@ -513,41 +540,48 @@ class CraneNode(Node):
         stamp_ns = self.stamp_ns()
         array = messages.diagnostic_array(messages.stamp_from_ns(stamp_ns),
                                           [self.diagnostic_status()])
-        self._publish("/diagnostics", array)
-        self._record("record_message", "/diagnostics", array, stamp_ns)
+        self._publish(topics.DIAGNOSTICS, array)
+        self._record(lambda recorder: recorder.record_message(topics.DIAGNOSTICS, array,
+                                                              stamp_ns))
         # Writes pause while halted: make sure the open chunk still closes within a second.
-        self._record("poll")
+        self._record(lambda recorder: recorder.poll())
 
     # -------------------------------------------------------------------------- recording
 
-    def _open_recorder(self) -> Any:
-        """The run recorder (issue 4) when ``record_path`` is set; None otherwise or on error.
+    def _open_recorder(self) -> Recorder | None:
+        """The run recorder when ``record_path`` is set; None otherwise or on error.
 
         An unwritable path does not stop the node: it runs on, with ERROR in diagnostics.
         """
-        self._recording_problem: str | None = None
-        if not self.settings.record_path:
-            return None
-        from crane_dynamics.recording.errors import RecordingError
-        from crane_dynamics.recording.recorder import RunRecorder
-
+        self._recording_problem = None
         settings = self.settings
+        if not settings.record_path:
+            return None
+        if self._recorder_factory is None:
+            self._recording_problem = ("recording failed: this node was started without a "
+                                       "recorder (run the crane_node executable)")
+            self.get_logger().error(self._recording_problem)
+            return None
         try:
-            config_text = Path(settings.crane_config).read_text(encoding="utf-8")
-            recorder = RunRecorder(
-                settings.record_path, self.crane, config_text,
-                {"node": self.get_fully_qualified_name(),
-                 "parameters": {p.name: p.value for p in self.get_parameters(
-                     self.list_parameters([], 0).names)}},
+            config_text = read_text(settings.crane_config)
+            request = RecordingRequest(
+                path=settings.record_path, crane=self.crane, config_text=config_text,
+                run_info={"node": self.get_fully_qualified_name(),
+                          "parameters": {p.name: p.value for p in self.get_parameters(
+                              self.list_parameters([], 0).names)}},
+                drive=drive.DRUM_SPEED, dt=self._dt,
+                simulator=SimulatorSetup(
+                    equilibrium=EQUILIBRIUM_EVERY_STEP if settings.track_equilibrium
+                    else EQUILIBRIUM_OFF,
+                    drum_max_speed=settings.drum_max_speed,
+                    drum_max_acceleration=settings.drum_max_acceleration),
                 frame_id=self._builder.frame_id, block_frame=self._builder.block_frame_id,
-                namespace=self.get_namespace(), node_name=self.get_name(), drive="drum_speed",
-                dt=self._dt, simulator={"track_equilibrium": settings.track_equilibrium,
-                                        "drum_max_speed": settings.drum_max_speed,
-                                        "drum_max_acceleration": settings.drum_max_acceleration},
+                namespace=self.get_namespace(), node_name=self.get_name(),
                 time_offset_ns=self._epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
                 background=True, ordered=True)
-        except (RecordingError, OSError) as exc:
+            recorder = self._recorder_factory(request)
+        except (RecordingError, OSError, YamlSourceError) as exc:
             self._recording_problem = f"recording failed: {exc}"
             self.get_logger().error(self._recording_problem)
             return None
@@ -557,18 +591,21 @@ class CraneNode(Node):
         return recorder
 
     def _record_reset(self) -> None:
-        self._record("record_reset", self.stamp_ns(), self.settings.start_position,
-                     self.settings.start_at_equilibrium)
+        stamp_ns = self.stamp_ns()
+        start, at_equilibrium = self.settings.start_position, self.settings.start_at_equilibrium
+        self._record(lambda recorder: recorder.record_reset(stamp_ns, start, at_equilibrium))
 
-    def _record(self, method: str, *args: Any, **kwargs: Any) -> None:
-        """Call a recorder method; a recording failure is reported, never raised."""
+    def _record_event(self, event: str, **data: Any) -> None:
+        stamp_ns = self.stamp_ns()
+        self._record(lambda recorder: recorder.record_event(stamp_ns, event, **data))
+
+    def _record(self, write: Callable[[Recorder], None]) -> None:
+        """Hand something to the recorder; a recording failure is reported, never raised."""
         recorder = self._recorder
         if recorder is None:
             return
-        from crane_dynamics.recording.errors import RecordingError
-
         try:
-            getattr(recorder, method)(*args, **kwargs)
+            write(recorder)
         except RecordingError as exc:
             self._recorder = None
             self._recording_problem = f"recording stopped: {exc}"
@@ -578,7 +615,7 @@ class CraneNode(Node):
         # Finalise the run file (summary and index) on every way out, SIGINT and SIGTERM too.
         recorder = getattr(self, "_recorder", None)
         if recorder is not None:
-            self._record("finish")
+            self._record(lambda active: active.finish())
             self._recorder = None
         super().destroy_node()
 
@@ -588,14 +625,17 @@ def _usage() -> str:
             "Simulates a polar crane's hook block; see docs/node.md.")
 
 
-def main(args: list[str] | None = None) -> int:
-    """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input."""
+def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None = None) -> int:
+    """Run the node until SIGINT or SIGTERM. Exit code 0 on a clean shutdown, 2 on bad input.
+
+    ``recorder_factory`` records ``record_path`` (the ``crane_node`` executable,
+    :func:`crane_dynamics.cli.node_main`, passes the recording tools' one)."""
     argv = list(sys.argv if args is None else args)
     try:
         own = rclpy.utilities.remove_ros_args(argv)[1:]
         if not own:
             rclpy.init(args=argv)
-    except Exception as exc:  # rclpy's RCL errors for a bad --params-file or --ros-args
+    except Exception as exc:  # noqa: BLE001 - rclpy's RCL errors (untyped) for bad --ros-args
         reason = str(exc).split(", at ")[0]
         for prefix in ("failed to initialize rcl: ", "Failed to parse ROS arguments: "):
             reason = reason.replace(prefix, "")
@@ -607,7 +647,7 @@ def main(args: list[str] | None = None) -> int:
         return 0 if own[0] in ("-h", "--help") else 2
     node = None
     try:
-        node = CraneNode()
+        node = CraneNode(recorder_factory=recorder_factory)
         # Everything allocated so far lives as long as the process: keep the garbage
         # collector from scanning it again and again (it shows in the step-time tail).
         gc.collect()
@@ -623,13 +663,22 @@ def main(args: list[str] | None = None) -> int:
     except Exception:
         # A signal shuts the context down under a running callback, whose publish then
         # fails ("context is invalid"): that is the shutdown, not an error.
-        if rclpy.ok():
+        if rclpy.utilities.ok():
             raise
     finally:
+        # The first signal started the shutdown; a second one (an impatient Ctrl-C) must not
+        # cut the run file's finish short or kill the process by the signal.
+        _ignore_stop_signals()
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     return 0
+
+
+def _ignore_stop_signals() -> None:
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

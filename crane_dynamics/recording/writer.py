@@ -5,7 +5,7 @@ MCAP file:
 
 * the header's profile ``ros2``; messages CDR-encoded (the caller serialises them);
 * one schema per type, named ``pkg/msg/Type``, encoding ``ros2msg``, holding the complete
-  concatenated definition (:mod:`crane_dynamics.recording.msgdefs`);
+  concatenated definition (:mod:`crane_dynamics.interface.msgdefs`);
 * one channel per topic, encoding ``cdr``, with metadata ``offered_qos_profiles`` (YAML, as
   rosbag2 on Jazzy writes it) and ``topic_type_hash``;
 * a ``rosbag2`` metadata record with ``serialized_metadata`` (bag metadata version 9), written
@@ -39,27 +39,31 @@ a failure the writer is closed and later calls raise the same error.
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import os
 import threading
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Callable, Mapping, Sequence
 
 import yaml
 from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
-from crane_dynamics.recording.errors import RecordingError
-from crane_dynamics.recording.msgdefs import (MESSAGE_ENCODING, SCHEMA_ENCODING,
-                                              DefinitionNotFound, full_definition, type_hash)
-from crane_dynamics.recording.qos import RELIABLE, Qos, dump_profiles
+from crane_dynamics.errors import RecordingError
+from crane_dynamics.interface.format import (
+    MESSAGE_ENCODING,
+    PROFILE,
+    ROS_DISTRO,
+    ROSBAG2_METADATA_VERSION,
+    SCHEMA_ENCODING,
+)
+from crane_dynamics.interface.msgdefs import DefinitionNotFound, full_definition, type_hash
+from crane_dynamics.interface.qos import RELIABLE, Qos, dump_profiles
 
-PROFILE = "ros2"
-ROS_DISTRO = "jazzy"
-ROSBAG2_METADATA_VERSION = 9
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 
@@ -117,13 +121,17 @@ class McapRos2Writer:
         custom_data: strings stored in the rosbag2 metadata's ``custom_data``.
         clock: the wall clock used for chunk ageing (seconds; injectable for tests).
         ordered: hold messages until :meth:`release` (see the module docstring, "Order").
+        file_name: the name the rosbag2 metadata gives the file (default: ``path``'s), for a
+            file written under a temporary name and renamed when finished.
     """
 
     def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
                  max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
                  fsync: bool = False, custom_data: Mapping[str, str] | None = None,
-                 clock: Callable[[], float] = time.monotonic, ordered: bool = False):
+                 clock: Callable[[], float] = time.monotonic, file_name: str | None = None,
+                 ordered: bool = False):
         self.path = Path(path)
+        self._file_name = file_name or self.path.name
         if compression not in _COMPRESSION:
             raise ValueError(f"compression = {compression!r}: must be one of "
                              f"{', '.join(_COMPRESSION)}")
@@ -165,7 +173,7 @@ class McapRos2Writer:
             self._flush_now()
 
     # -- context manager -------------------------------------------------------------------
-    def __enter__(self) -> "McapRos2Writer":
+    def __enter__(self) -> McapRos2Writer:
         return self
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
@@ -383,8 +391,8 @@ class McapRos2Writer:
             "topics_with_message_count": topics,
             "compression_format": "",
             "compression_mode": "",
-            "relative_file_paths": [self.path.name],
-            "files": [{"path": self.path.name,
+            "relative_file_paths": [self._file_name],
+            "files": [{"path": self._file_name,
                        "starting_time": {"nanoseconds_since_epoch": start},
                        "duration": {"nanoseconds": duration},
                        "message_count": self._span.count}],
@@ -398,14 +406,12 @@ class McapRos2Writer:
         error = RecordingError(self.path, f"{what} failed ({exc.strerror or exc})")
         self._error = error
         self._finished = True
-        try:
+        with contextlib.suppress(OSError):
             self._file.close()
-        except OSError:
-            pass
         raise error from None
 
     class _Guard:
-        def __init__(self, owner: "McapRos2Writer", what: str):
+        def __init__(self, owner: McapRos2Writer, what: str):
             self.owner = owner
             self.what = what
 
@@ -421,7 +427,7 @@ class McapRos2Writer:
             owner._depth += 1
 
         def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                     tb: TracebackType | None) -> bool:
+                     tb: TracebackType | None) -> None:
             owner = self.owner
             owner._depth -= 1
             try:
@@ -432,7 +438,6 @@ class McapRos2Writer:
                     owner._finish_locked()
             finally:
                 owner._lock.release()
-            return False
 
-    def _guard(self, what: str) -> "McapRos2Writer._Guard":
+    def _guard(self, what: str) -> McapRos2Writer._Guard:
         return McapRos2Writer._Guard(self, what)

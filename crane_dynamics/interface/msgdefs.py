@@ -6,7 +6,7 @@ The complete definition of a type is its own ``.msg`` text, then, for every type
 ``share/<pkg>/msg/<Type>.msg`` files, found through the ament index (``AMENT_PREFIX_PATH``) or,
 when that is not set, the running interpreter's prefix (the project venv installs them there).
 
-This module has no ROS dependency beyond the installed ``.msg`` files; it is the format layer.
+This module needs no ROS beyond the installed ``.msg`` files.
 """
 
 from __future__ import annotations
@@ -14,11 +14,9 @@ from __future__ import annotations
 import os
 import re
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
-SCHEMA_ENCODING = "ros2msg"
-MESSAGE_ENCODING = "cdr"
 DELIMITER = "=" * 80
 
 # The first token of a line that is not a comment: a field or constant type, with an optional
@@ -64,7 +62,7 @@ def share_directories(package: str) -> list[Path]:
     return found
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_file_text(type_name: str) -> str:
     """The verbatim text of the ``.msg`` file defining ``type_name``."""
     package, namespace, name = split_type_name(type_name)
@@ -87,7 +85,7 @@ def dependencies(text: str, package: str) -> list[str]:
     return sorted(found)
 
 
-@lru_cache(maxsize=None)
+@cache
 def full_definition(type_name: str) -> str:
     """The complete ``ros2msg`` definition of ``type_name`` (``pkg/msg/Type``), as rosbag2 does."""
     seen: set[str] = set()
@@ -114,7 +112,7 @@ def parse_full_definition(text: str) -> tuple[str, dict[str, str]]:
     return top, {rest[i]: rest[i + 1] for i in range(0, len(rest), 2)}
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """The type's ``RIHS01_...`` description hash from the installed ``.json``, or "" if none."""
     import json
