@@ -215,11 +215,11 @@ def _non_negative_float(text: str) -> float:
 
 
 def _urdf(args: argparse.Namespace) -> int:
-    from crane_dynamics.interface import urdf
+    from crane_dynamics.interface import messages, urdf
 
     text = urdf.robot_description(load_crane(args.config),
-                                  args.frame_id or urdf.DEFAULT_FRAME_ID,
-                                  args.block_frame_id or urdf.DEFAULT_BLOCK_FRAME_ID)
+                                  args.frame_id or messages.DEFAULT_FRAME_ID,
+                                  args.block_frame_id or messages.DEFAULT_BLOCK_FRAME_ID)
     if args.output is None:
         sys.stdout.write(text)
         return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,7 @@ def _modes(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_command(commands) -> None:
+def add_command(commands: Any) -> None:
     """Register the ``modes`` subcommand."""
     parser = commands.add_parser(
         "modes", help="the block's small-oscillation periods over the lift",

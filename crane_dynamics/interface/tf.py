@@ -112,7 +112,8 @@ def mounts(crane: Crane, sheave_width: float) -> list[Mount]:
     return out
 
 
-def into_body_axes(xyzw: Sequence[float], vector: Sequence[float]) -> tuple[float, float, float]:
+def into_body_axes(xyzw: Sequence[float] | np.ndarray, vector: Sequence[float] | np.ndarray
+                   ) -> tuple[float, float, float]:
     """``vector`` (world axes) in the axes of a body with orientation ``xyzw`` (body to world).
 
     That is R^T v for the rotation R of the unit quaternion, as the conjugate quaternion
@@ -133,11 +134,11 @@ def _triple(values: Sequence[float]) -> tuple[float, float, float]:
     return (float(values[0]), float(values[1]), float(values[2]))
 
 
-def _quaternion(xyzw: Sequence[float]) -> Quaternion:
+def _quaternion(xyzw: Sequence[float] | np.ndarray) -> Quaternion:
     return Quaternion(x=float(xyzw[0]), y=float(xyzw[1]), z=float(xyzw[2]), w=float(xyzw[3]))
 
 
-def _vector(vec: Sequence[float]) -> Vector3:
+def _vector(vec: Sequence[float] | np.ndarray) -> Vector3:
     return Vector3(x=float(vec[0]), y=float(vec[1]), z=float(vec[2]))
 
 

@@ -259,7 +259,7 @@ def _inertia(reader: _Reader, value: Any, path: str) -> Matrix:
     return matrix  # type: ignore[return-value]
 
 
-def _symmetric_eigenvalues(matrix: Matrix) -> list[float]:
+def _symmetric_eigenvalues(matrix: Sequence[Sequence[float]]) -> list[float]:
     import numpy as np
 
     return list(np.linalg.eigvalsh(np.array(matrix, dtype=float)))

@@ -16,6 +16,7 @@ import hashlib
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numba
 from numba.core.caching import _CacheLocator
@@ -48,7 +49,7 @@ class PackageCacheLocator(_CacheLocator):
 
     root: Path = cache_root() / SOURCE_HASH
 
-    def __init__(self, py_func, py_file):
+    def __init__(self, py_func: Any, py_file: str) -> None:
         self._lineno = py_func.__code__.co_firstlineno
         self._path = self.root / Path(py_file).stem
 
@@ -66,7 +67,7 @@ class PackageCacheLocator(_CacheLocator):
         return str(self._lineno)
 
     @classmethod
-    def from_function(cls, py_func, py_file):
+    def from_function(cls, py_func: Any, py_file: str) -> PackageCacheLocator | None:
         if not getattr(py_func, "__module__", "").startswith("crane_dynamics.model."):
             return None
         try:
@@ -81,5 +82,5 @@ def configure() -> None:
     """Register the locator, before any kernel of the package is defined."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return
-    numba.config.CACHE_LOCATOR_CLASSES = ",".join(
-        (f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS))
+    setattr(numba.config, "CACHE_LOCATOR_CLASSES", ",".join(
+        (f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)))

@@ -23,12 +23,16 @@ do not include; simulate with lossless sheaves to compare (docs/model.md).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg import eigh, null_space
 
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.config import Crane
+
+if TYPE_CHECKING:
+    from crane_dynamics.model.simulator import Simulator
 
 # Central-difference step of the gradient (m and rad): truncation ~ h^2 x third derivative
 # (~1e-12 relative), rounding ~ 1e-16 x |grad| / h (~1e-9 relative).
@@ -83,7 +87,7 @@ def modes(crane: Crane, hook_height: float) -> Modes:
     return simulator_modes(Simulator(crane, track_equilibrium=False), hook_height)
 
 
-def simulator_modes(sim, hook_height: float | None = None) -> Modes:
+def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     """The modes of ``sim``'s rope (its reference is where it was last reset) about the
     equilibrium at ``hook_height``, or at the current drum angle if None."""
     if hook_height is None:

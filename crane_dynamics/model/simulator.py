@@ -29,7 +29,8 @@ import numpy as np
 from crane_dynamics.errors import (ConfigError, DrumLimitFault, SlackRopeFault,
                                    SolverFault, TwoBlockFault)
 from crane_dynamics.model.body import matrix, rotate
-from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, TangentError,
+from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, RopeArrays,
+                                           TangentError,
                                            compile_crane)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.dynamics import (CMD_DRUM_ANGLE, CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
@@ -50,6 +51,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
                                          TENSION, T, model_views,
                                          rope_views, state_size)
 from crane_dynamics.model.layout import PULLEY_RADIUS, StateArrays
+from crane_dynamics.model.modes import Modes, simulator_modes
 from crane_dynamics.model.state import CraneState, StateConstants, lazy_state
 from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, STATIC_OK,
                                           solve_equilibrium)
@@ -147,7 +149,7 @@ class Simulator:
         self._model = model
         self._n, self._d = compiled.spans, compiled.drum_ends
         # Views into self._model (kept: cutting them costs microseconds per call).
-        self._model_views = model_views(model, self._n, self._d)
+        self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
 
     @property
@@ -422,9 +424,10 @@ class Simulator:
             self._track(buffer)
         self._buffer = buffer
         self._rope = rope
-        self._state = lazy_state(self._constants, buffer, rope, track, self._start_height)
+        self._state: CraneState = lazy_state(self._constants, buffer, rope, track,
+                                             self._start_height)
 
-    def _views(self):
+    def _views(self) -> StateArrays:
         return StateArrays(self._buffer, self._n, self._d)
 
     # ---------------------------------------------------------------- statics
@@ -469,8 +472,10 @@ class Simulator:
         views.fixed[PREVIOUS_VALID] = 0.0
         return eq
 
-    def _solve_from(self, com, orientation, tension, drum_angle, beta, hook_height, drum_speed,
-                    hoist_speed, tolerances, views) -> Equilibrium | None:
+    def _solve_from(self, com: np.ndarray, orientation: np.ndarray, tension: float,
+                    drum_angle: float, beta: np.ndarray, hook_height: float | None,
+                    drum_speed: float, hoist_speed: float, tolerances: tuple[float, float],
+                    views: StateArrays) -> Equilibrium | None:
         """Newton from one guess (a fresh Jacobian); None if it does not converge. On success
         the result is written to the buffer's tracked equilibrium."""
         rope = self.compiled.new_rope()
@@ -504,7 +509,9 @@ class Simulator:
         views.fixed[STATIC_VALID] = 1.0
         return eq
 
-    def _plumb_guess(self, views, drum_angle, hook_height):
+    def _plumb_guess(self, views: StateArrays, drum_angle: float | None,
+                     hook_height: float | None
+                     ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray] | None:
         """A pose that does not depend on the current one: block level, its pulleys under the
         fixed ones, at the hook height (the drum angle found from the rope length) or at the
         height the rope length gives at the drum angle. None if no rope fits there."""
@@ -528,6 +535,7 @@ class Simulator:
         else:
             # The height only starts a 1-D root find of the rope length, which is monotonic.
             centroid[2] = float(views.com[2] - offset[2])
+            assert drum_angle is not None
             angle = float(drum_angle)
         try:
             beta = compiled.closed_form(rotation, centroid)
@@ -552,8 +560,9 @@ class Simulator:
         tension = weight / lift if lift > 0.0 else weight / self._n
         return centroid + offset, np.array([0.0, 0.0, 0.0, 1.0]), tension, angle, beta
 
-    def _continuation(self, views, drum_angle, hook_height, drum_speed, hoist_speed,
-                      tolerances) -> Equilibrium | None:
+    def _continuation(self, views: StateArrays, drum_angle: float | None,
+                      hook_height: float | None, drum_speed: float, hoist_speed: float,
+                      tolerances: tuple[float, float]) -> Equilibrium | None:
         """Walk the hook height from the start in CONTINUATION_STEP steps to the target."""
         start = self._plumb_guess(views, None, self._start_height)
         if start is None:
@@ -563,6 +572,7 @@ class Simulator:
             return None
         target = hook_height
         if target is None:
+            assert drum_angle is not None
             # The height that the drum angle gives, to first order from the start.
             rope = self.compiled.rope_arrays(eq.rope)
             target = self._start_height - float(rope.jacobian[6]) * (
@@ -583,11 +593,9 @@ class Simulator:
                                   hook_height, drum_speed, hoist_speed, tolerances, views)
         return eq
 
-    def modes(self, hook_height: float | None = None):
+    def modes(self, hook_height: float | None = None) -> Modes:
         """Small-oscillation modes of this rope about its equilibrium at ``hook_height`` (m), or
         at the current drum angle (:mod:`crane_dynamics.model.modes`)."""
-        from crane_dynamics.model.modes import simulator_modes
-
         return simulator_modes(self, hook_height)
 
     def drum_angle_range(self) -> tuple[float, float]:
@@ -698,7 +706,7 @@ class Simulator:
 
     # ---------------------------------------------------------------- introspection
 
-    def rope(self):
+    def rope(self) -> RopeArrays:
         """The current rope's named views (tangents, lengths, gradient rows; read only)."""
         return self.compiled.rope_arrays(self._rope.copy())
 
