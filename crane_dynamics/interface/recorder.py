@@ -76,8 +76,9 @@ class Recorder(Protocol):
         published: Mapping[str, Any] | None = None,
     ) -> None: ...
 
-    def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None
-                       ) -> None: ...
+    def record_message(
+        self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None
+    ) -> None: ...
 
     def release(self, stamp_ns: int) -> None:
         """Nothing logged before ``stamp_ns`` will follow: the recorder may write it, in

@@ -82,5 +82,4 @@ def configure() -> None:
     """Register the locator, before any kernel of the package is defined."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return
-    setattr(numba.config, "CACHE_LOCATOR_CLASSES", ",".join(
-        (f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)))
+    numba.config.CACHE_LOCATOR_CLASSES = ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS))
