@@ -82,4 +82,6 @@ def configure() -> None:
     """Register the locator, before any kernel of the package is defined."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return
-    numba.config.CACHE_LOCATOR_CLASSES = ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS))
+    # numba reads the list from its config module (NUMBA_CACHE_LOCATOR_CLASSES); not in stubs.
+    setattr(numba.config, "CACHE_LOCATOR_CLASSES",  # noqa: B010
+            ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)))
