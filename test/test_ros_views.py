@@ -10,9 +10,9 @@ import re
 import yaml
 from conftest import REPO
 
-from crane_dynamics.interface import messages, tf, urdf
+from crane_dynamics.interface import messages, tf, topics, urdf
 
-NODE_TOPICS = {"/" + t.name for t in messages.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} \
+NODE_TOPICS = {"/" + t.name for t in topics.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} \
     | {"/" + tf.ODOM_TOPIC, "/" + urdf.DESCRIPTION_TOPIC}
 
 
