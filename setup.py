@@ -30,6 +30,7 @@ setup(
         "setuptools",
         "numpy>=1.26",
         "scipy>=1.11",
+        "numba>=0.60",
         "PyYAML>=6.0",
         "tqdm>=4.60",
         "matplotlib>=3.8",
