@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from crane_dynamics.node.crane_node import CraneNode
+from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.writer import McapRos2Writer
 
 STRING_DEF = "string data\n"
@@ -66,7 +67,7 @@ def test_release_backwards_writes_everything_held(tmp_path: Path) -> None:
 
 def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> None:
     out = tmp_path / "node.mcap"
-    node = CraneNode(context=ros_context, parameter_overrides=[
+    node = CraneNode(recorder_factory=open_recorder, context=ros_context, parameter_overrides=[
         Parameter("record_path", value=str(out)), Parameter("marker_rate", value=50.0)])
     controller = rclpy.create_node("controller", context=ros_context)
     command = controller.create_publisher(Float64, "drum_speed_cmd", 10)

@@ -40,7 +40,8 @@ from crane_dynamics.model.dynamics import (CMD_DRUM_ANGLE, CMD_DRUM_SPEED, CMD_D
                                            STEP_OK, STEP_OUT_OF_GROOVES, STEP_OUT_OF_ROPE,
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
                                            STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
-                                           STEP_VELOCITY_NOT_CONVERGED, rattle_step)
+                                           STEP_VELOCITY_NOT_CONVERGED, check_faults,
+                                           rattle_step)
 from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PAIR, CENTRE, COM,
                                          DEAD_WRAPS, DRUM_TORQUE, GROOVE_HIGH, GROOVE_LOW,
                                          RADIUS, TRAVEL, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
@@ -49,7 +50,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
                                          SMOOTHING, STATIC_DRUM_ANGLE,
                                          STATIC_INVERSE_VALID, PREVIOUS_VALID, STATIC_TENSION, STATIC_VALID,
                                          TENSION, T, model_views,
-                                         rope_views, state_size)
+                                         rope_views, state_size, state_views)
 from crane_dynamics.model.layout import PULLEY_RADIUS, StateArrays
 from crane_dynamics.model.modes import Modes, simulator_modes
 from crane_dynamics.model.state import CraneState, StateConstants, lazy_state
@@ -271,6 +272,13 @@ class Simulator:
             guess = self.compiled.rope_arrays(eq.rope).beta.copy()
         self._buffer = buffer
         rope_buffer = self._refresh(buffer, guess)
+        # A start the rope cannot hold (above the trolley: the at-rest tension is negative; the
+        # block in the fixed pulleys; the drum out of rope) is a fault of the start itself.
+        status, where, value = check_faults(self._model_views,
+                                            state_views(buffer, self._n, self._d),
+                                            rope_views(rope_buffer, self._n, self._d))
+        if status != STEP_OK:
+            self._raise_fault(status, where, value, 0.0, None)
         self._commit(buffer, rope_buffer, track=self.track_equilibrium)
         return self._state
 
@@ -390,7 +398,7 @@ class Simulator:
         return self._state
 
     def _raise_fault(self, status: int, where: int, value: float, t: float,
-                     last: CraneState) -> None:
+                     last: CraneState | None) -> None:
         names = self.span_names
         if status == STEP_SLACK_ROPE:
             raise SlackRopeFault(f"slack rope at t = {t:.4f} s: span {names[where]} tension "
