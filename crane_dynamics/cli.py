@@ -116,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_commands(commands)
+    from crane_dynamics.study.cli import add_command as add_study_command
+
+    add_study_command(commands)
     return parser
 
 

@@ -1,0 +1,246 @@
+"""One case of a study: build its crane, evaluate it, and return its row of metrics.
+
+Two evaluations (the study file's ``evaluate``):
+
+- ``scenario`` runs the scenario's lift through :func:`crane_dynamics.scenario.run_scenario`
+  and reads the figures with :class:`~crane_dynamics.scenario.SummaryBuilder`, exactly as
+  ``crane-dynamics simulate`` prints them; the swing is the hook's lateral motion about the
+  static path at the output steps.
+- ``statics`` solves the static equilibrium every ``statics_step`` along the lift (m of hook
+  height, or rad of drum) with the sheave friction of a lift in the scenario's direction. It
+  gives the static deviation and the static tensions only, for a quick tolerance study.
+
+A case never raises: a model fault is the row's ``status = fault`` with the fault's code, time
+and message, the metrics holding what was computed up to the last good state; a value the crane
+file would reject (an efficiency above 1, circles that overlap) is ``status = invalid``; any
+other exception is ``status = error`` with its message (a bug to report, not a lost case).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from crane_dynamics.errors import ConfigError, CraneFault
+from crane_dynamics.model.config import Crane
+from crane_dynamics.model.simulator import Simulator
+from crane_dynamics.scenario import Scenario, SummaryBuilder, run_scenario
+from crane_dynamics.study.fields import FieldError, check_value, replace_field
+
+if TYPE_CHECKING:
+    from crane_dynamics.study.config import Case, Study
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A metric: one column (scalar) or one per span / pulley; its unit and meaning."""
+
+    scalar: bool
+    unit: str
+    description: str
+    per: str = ""           # "span" or "pulley" for the per-item metrics
+
+
+METRICS: dict[str, Metric] = {
+    "static_deviation_per_10m": Metric(True, "m", "largest horizontal offset of the static "
+                                       "path from its start, per 10 m of lift"),
+    "dynamic_deviation_per_10m": Metric(True, "m", "the same for the hook's dynamic path (it "
+                                        "includes the swing; scenario only)"),
+    "peak_tension": Metric(True, "N", "largest span tension over the lift"),
+    "peak_span_tensions": Metric(False, "N", "largest tension of each span", "span"),
+    "peak_pulley_speed": Metric(True, "rad/s", "largest |pulley speed| (scenario only)"),
+    "peak_pulley_speeds": Metric(False, "rad/s", "largest |speed| of each pulley (scenario "
+                                 "only)", "pulley"),
+    "swing_period": Metric(True, "s", "period of the hook's swing about the static path, from "
+                           "its zero crossings (scenario only)"),
+    "swing_amplitude": Metric(True, "m", "largest horizontal distance of the hook from the "
+                              "static path (scenario only)"),
+    "lift": Metric(True, "m", "rise of the hook"),
+    "rope_length_error": Metric(True, "m", "largest |rope-length error| (scenario only)"),
+}
+
+STATUS_COLUMNS = ("status", "fault", "message", "fault_time")
+
+
+def metric_columns(crane: Crane, metrics: tuple[str, ...]) -> tuple[str, ...]:
+    """The results' metric columns, in order: per-item metrics expand to one per item."""
+    columns: list[str] = []
+    for name in metrics:
+        metric = METRICS[name]
+        if metric.per == "span":
+            columns += [f"peak_tension[{span}]" for span in crane.span_names]
+        elif metric.per == "pulley":
+            columns += [f"peak_pulley_speed[{pid}]" for pid in crane.pulley_ids]
+        else:
+            columns.append(name)
+    return tuple(columns)
+
+
+def swing_period(times: np.ndarray, lateral: np.ndarray) -> float:
+    """The swing's period from a trajectory of the hook's lateral offset from its static path.
+
+    The offset is projected on its principal direction; the period is twice the median time
+    between successive crossings of its mean (linearly interpolated), NaN with fewer than two
+    crossings. When the model offers the small-oscillation modes
+    (``crane_dynamics.modes(crane, hook_height)``), this is the one function to switch.
+    """
+    lateral = np.asarray(lateral, dtype=float)
+    keep = np.all(np.isfinite(lateral), axis=1)
+    times, lateral = np.asarray(times, dtype=float)[keep], lateral[keep]
+    if len(times) < 3:
+        return math.nan
+    centred = lateral - lateral.mean(axis=0)
+    direction = np.linalg.svd(centred, full_matrices=False)[2][0]
+    signal = centred @ direction
+    sign = np.signbit(signal)
+    crossings = np.flatnonzero(sign[1:] != sign[:-1])
+    if len(crossings) < 2:
+        return math.nan
+    a, b = signal[crossings], signal[crossings + 1]
+    at = times[crossings] + (times[crossings + 1] - times[crossings]) * a / (a - b)
+    return float(2.0 * np.median(np.diff(at)))
+
+
+def build_crane(base: Crane, case: "Case") -> Crane:
+    """The base crane with the case's values (ConfigError naming the field and value)."""
+    crane = base
+    for field, value in case.values:
+        reason = check_value(crane, field, value)
+        if reason is not None:
+            raise ConfigError(field, value, reason)
+        try:
+            crane = replace_field(crane, field, value)
+        except FieldError as exc:
+            raise ConfigError(field, value, exc.args[1]) from None
+    return crane
+
+
+def _empty_row(study: "Study", case: "Case", columns: tuple[str, ...]) -> dict[str, Any]:
+    row: dict[str, Any] = {"case": case.index}
+    parameters = {p.field: p for p in study.parameters}
+    for field, value in case.values:
+        for column, v in zip(parameters[field].columns, np.atleast_1d(value)):
+            row[column] = float(v)
+    row.update({column: math.nan for column in columns})
+    row.update(status="ok", fault="", message="", fault_time=math.nan)
+    return row
+
+
+def _put(row: dict[str, Any], crane: Crane, metrics: tuple[str, ...],
+         values: dict[str, Any]) -> None:
+    for name in metrics:
+        if name not in values:
+            continue
+        metric, value = METRICS[name], values[name]
+        if metric.per == "span":
+            row.update({f"peak_tension[{s}]": float(v) for s, v in zip(crane.span_names, value)})
+        elif metric.per == "pulley":
+            row.update({f"peak_pulley_speed[{p}]": float(v)
+                        for p, v in zip(crane.pulley_ids, value)})
+        else:
+            row[name] = float(value)
+
+
+def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], CraneFault | None]:
+    builder = SummaryBuilder()
+    times: list[float] = []
+    lateral: list[np.ndarray] = []
+    fault = None
+    try:
+        for record in run_scenario(scenario, crane):
+            if record.is_output:
+                state = record.state
+                builder.add(state)
+                times.append(state.t)
+                lateral.append(state.hook_position[:2] - state.static_position[:2])
+    except CraneFault as exc:
+        fault = exc
+    if not times:
+        return {}, fault
+    summary = builder.build()
+    offsets = np.asarray(lateral)
+    finite = np.all(np.isfinite(offsets), axis=1)
+    values = {
+        "static_deviation_per_10m": summary.static_deviation_per_10m,
+        "dynamic_deviation_per_10m": summary.dynamic_deviation_per_10m,
+        "peak_tension": float(np.max(summary.peak_tensions)),
+        "peak_span_tensions": summary.peak_tensions,
+        "peak_pulley_speed": float(np.max(summary.peak_pulley_speeds)),
+        "peak_pulley_speeds": summary.peak_pulley_speeds,
+        "swing_period": swing_period(np.asarray(times), offsets),
+        "swing_amplitude": float(np.max(np.linalg.norm(offsets[finite], axis=1)))
+        if finite.any() else math.nan,
+        "lift": summary.lift,
+        "rope_length_error": summary.max_rope_length_error,
+    }
+    return values, fault
+
+
+def _run_statics(crane: Crane, scenario: Scenario, step: float
+                 ) -> tuple[dict[str, Any], CraneFault | None]:
+    sim = Simulator(crane, track_equilibrium=False)
+    start = sim.reset(hook_position=scenario.hook_position,
+                      at_equilibrium=scenario.at_equilibrium)
+    profile = scenario.profile
+    total = profile.distance(profile.duration)      # m of lift, or rad of drum
+    count = max(2, int(math.ceil(abs(total) / step - 1e-9)) + 1)
+    # Friction of a quasi-static lift in the scenario's direction: any drum speed whose rope
+    # speeds exceed the friction smoothing speed gives the full sheave friction.
+    drum_speed = math.copysign(crane.drum.max_speed, total)
+    positions: list[np.ndarray] = []
+    tensions: list[np.ndarray] = []
+    fault = None
+    try:
+        for fraction in np.linspace(0.0, 1.0, count):
+            if scenario.mode == "hoist_speed":
+                eq = sim.equilibrium(hook_height=float(start.hook_position[2] + fraction * total),
+                                     drum_speed=drum_speed)
+            else:
+                eq = sim.equilibrium(drum_angle=float(fraction * total), drum_speed=drum_speed)
+            positions.append(eq.hook_position.copy())
+            tensions.append(eq.span_tensions.copy())
+    except CraneFault as exc:
+        fault = exc
+    if not positions:
+        return {}, fault
+    path = np.asarray(positions)
+    rise = path[:, 2] - path[0, 2]
+    offsets = np.linalg.norm(path[:, :2] - path[0, :2], axis=1)
+    peak = np.max(np.asarray(tensions), axis=0)
+    values = {
+        "static_deviation_per_10m": float(np.max(offsets / np.maximum(np.abs(rise) / 10.0,
+                                                                      1.0))),
+        "peak_tension": float(np.max(peak)),
+        "peak_span_tensions": peak,
+        "lift": float(np.max(rise)),
+    }
+    return values, fault
+
+
+def evaluate_case(study: "Study", case: "Case") -> dict[str, Any]:
+    """The case's row: case number, inputs, metrics and status (never raises)."""
+    columns = metric_columns(study.crane, study.metrics)
+    row = _empty_row(study, case, columns)
+    try:
+        crane = build_crane(study.crane, case)
+        if study.evaluate == "scenario":
+            values, fault = _run_scenario(crane, study.scenario)
+        else:
+            values, fault = _run_statics(crane, study.scenario, study.statics_step)
+    except (ConfigError, ValueError) as exc:
+        # The model's construction rejects geometry the crane file would (ValueError from the
+        # tangent checks, ConfigError from reset).
+        row.update(status="invalid", message=str(exc))
+        return row
+    except Exception as exc:  # noqa: BLE001 - recorded in the row, never lost
+        row.update(status="error", message=f"{type(exc).__name__}: {exc}")
+        return row
+    _put(row, study.crane, study.metrics, values)
+    if fault is not None:
+        last = fault.last_good_state
+        row.update(status="fault", fault=fault.code, message=str(fault),
+                   fault_time=math.nan if last is None else float(last.t))
+    return row
