@@ -19,6 +19,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- Design studies (crane_dynamics.study). rosdep has keys for pandas and bokeh only; dask,
+       distributed, pyarrow and SALib have none: `pip install -r requirements.txt` (or the
+       package's `study` extra) installs them, see docs/study.md. -->
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-bokeh-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

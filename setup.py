@@ -15,8 +15,12 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
     ],
     install_requires=["setuptools"],
+    # `crane-dynamics study` (crane_dynamics.study): pip install crane_dynamics[study]
+    extras_require={"study": ["dask==2026.8.0", "distributed==2026.8.0", "pyarrow==26.0.1",
+                              "pandas==3.1.1", "bokeh==3.9.2", "SALib==1.6.0"]},
     zip_safe=True,
     maintainer="crane_dynamics developers",
     maintainer_email="crane-dynamics@example.com",

@@ -159,7 +159,8 @@ monte_carlo:
   parameters:
     - {field: "pulleys[id=2].centre[0]", distribution: normal, sd: 0.001}
     - {field: "pulleys[id=4].centre[0]", distribution: uniform, low: -0.002, high: 0.001}
-    - {field: "pulleys[id=6].centre[0]", distribution: truncated_normal, sd: 0.001, low: -0.001, high: 0.001}
+    - {field: "pulleys[id=6].centre[0]", distribution: truncated_normal, sd: 0.001,
+       low: -0.001, high: 0.001}
     - {field: load.mass, distribution: normal, mean: 1.0, sd: 0.01, apply: scale}
 """
     study = load_study(write_study(tmp_path, body))

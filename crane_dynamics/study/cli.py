@@ -4,8 +4,9 @@ By default the command starts a local Dask cluster of one single-threaded worker
 core (``--workers N`` to choose) and stops it at the end; ``--scheduler ADDRESS`` runs on an
 existing cluster instead (its workers need crane_dynamics installed). The dashboard's address is
 printed at the start, Dask's progress bar shows the batches. ``--resume`` completes the results
-already in DIR. Exit codes: 0 done (faulting cases are results, not failures), 2 bad input,
-130 interrupted (the finished batches stay in DIR for ``--resume``).
+already in DIR. Exit codes: 0 done (faulting cases are results, not failures), 1 some cases
+lost with their workers (``--resume`` runs them again), 2 bad input, 130 interrupted (the
+finished batches stay in DIR for ``--resume``).
 """
 
 from __future__ import annotations
@@ -38,7 +39,15 @@ def add_command(subparsers: Any) -> None:
 
 
 def _study(args: argparse.Namespace) -> int:
-    from crane_dynamics.errors import ConfigError
+    from crane_dynamics.errors import ConfigError, CraneError
+
+    try:
+        import distributed  # noqa: F401
+        import pandas  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as exc:
+        raise CraneError(f"study needs the package's study extra ({exc.name} is missing): "
+                         "pip install -r requirements.txt") from None
     from crane_dynamics.study.config import load_study
     from crane_dynamics.study.runner import ResultStore, print_start, run
     from crane_dynamics.study.summary import summarize
@@ -79,4 +88,9 @@ def _study(args: argparse.Namespace) -> int:
     for line in summary.lines():
         print(line)
     print(f"cases: {os.path.join(args.out, 'cases.parquet')}")
+    lost = int((frame["status"] == "lost").sum())
+    if lost:
+        print(f"crane-dynamics: {lost} case(s) lost with their worker: --resume runs them "
+              "again", file=sys.stderr)
+        return 1
     return 0

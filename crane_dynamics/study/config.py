@@ -18,13 +18,16 @@ commented examples: ``config/studies/tolerances.yaml``, ``config/studies/load_sw
       samples: 1000
       seed: 20261216
       parameters:
-        - {field: pulleys[id=2].centre[0], distribution: normal, sd: 0.0005}
+        - field: pulleys[id=2].centre[0]     # quoted in a flow mapping: {field: "..."}
+          distribution: normal
+          sd: 0.0005
         - {field: efficiency, distribution: truncated_normal, sd: 0.004, low: -0.01, high: 0.01}
-        - {field: load.mount_point, distribution: uniform, low: [-0.05, -0.05, 0], high: [0.05, 0.05, 0]}
+        - {field: load.mount_point, distribution: uniform, low: [-0.05, -0.05, 0],
+           high: [0.05, 0.05, 0]}
     grid:
       parameters:
         - {field: load.mass, values: [50000, 100000]}
-        - {field: block.start_position[2], range: {start: -30, stop: -10, num: 5}, apply: value}
+        - {field: "block.start_position[2]", range: {start: -30, stop: -10, num: 5}}
 
 A Monte Carlo draw is by default an offset from the nominal value (``apply: offset``); ``apply:
 value`` sets the value itself and ``apply: scale`` multiplies. A grid's values are by default
@@ -212,7 +215,8 @@ class _Reader:
         """A scalar (broadcast) or, for a vector field, one number per component."""
         if isinstance(value, Sequence) and not isinstance(value, str):
             if not vector or len(value) != size:
-                raise self.fail(path, value, f"must be a number{' or a list of %d' % size if vector else ''}")
+                expected = f"a number or a list of {size}" if vector else "a number"
+                raise self.fail(path, value, f"must be {expected}")
             return tuple(self.number(v, f"{path}[{k}]") for k, v in enumerate(value))
         return (self.number(value, path),) * size
 
@@ -311,7 +315,6 @@ def _parameters(reader: _Reader, raw: Any, path: str, crane: Crane,
             parameters.append(Parameter(field, apply, nominal, distribution, spec))
         else:
             values = _grid_values(reader, raw_p, p_path, nominal)
-            parameter = Parameter(field, "value", nominal)
             parameters.append(Parameter(field, "value", nominal, values=tuple(
                 parameter_value(apply, nominal, v) for v in values)))
     return tuple(parameters)

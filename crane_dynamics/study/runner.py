@@ -25,6 +25,7 @@ import json
 import os
 import sys
 import threading
+import uuid
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -166,11 +167,11 @@ def _run_dask(study: Study, todo: list[list[Case]], client: Any,
 
     # The study holds the crane and the scenario: every worker gets them once.
     [study_future] = client.scatter([study], broadcast=True, hash=False)
+    run_token = uuid.uuid4().hex[:8]     # keys unique to this run, named by the first case
     futures = {}
     for batch in todo:
         future = client.submit(run_batch, study_future, batch, retries=study.retries,
-                               pure=False, key=f"study-{study.fingerprint[:12]}-case-"
-                                               f"{batch[0].index:06d}-{os.getpid()}")
+                               key=f"study-{study.name}-case-{batch[0].index:06d}-{run_token}")
         futures[future] = batch
     bar = None
     if progress and futures:
@@ -186,7 +187,12 @@ def _run_dask(study: Study, todo: list[list[Case]], client: Any,
         if future.status == "finished":
             sink(future.result())
         else:
-            sink(lost_rows(study, batch, future.exception()))
+            # Failed after its retries (KilledWorker) or cancelled (the cluster went away).
+            try:
+                error = future.exception()
+            except Exception as exc:  # noqa: BLE001 - a cancelled future raises here
+                error = exc
+            sink(lost_rows(study, batch, error))
         future.release()
     if bar is not None:
         bar.join(timeout=5.0)
@@ -225,8 +231,8 @@ def run(study: Study, client: Any = None, out: str | Path | None = None, resume:
     return table.to_pandas()
 
 
-def print_start(client: Any, workers: int | None = None) -> None:
-    """The dashboard address and the cluster's size, on stderr, as the study starts."""
+def print_start(client: Any) -> None:
+    """The scheduler, the cluster's size and the dashboard's address, on stderr."""
     info = client.scheduler_info()
     count = len(info.get("workers", {}))
     print(f"dask: scheduler {client.scheduler.address}, {count} worker(s); dashboard "

@@ -24,6 +24,13 @@ from crane_dynamics.study.config import Study
 from crane_dynamics.study.metrics import METRICS
 
 SALIB_MIN_CASES = 60        # RBD-FAST's first-order indices need tens of cases per harmonic
+SHOWN_PARAMETERS = 10       # parameters listed in the printed ranking (all in summary.json)
+
+
+def _display_unit(name: str) -> tuple[float, str]:
+    """The factor and unit a metric is printed in: mm for lengths, kN for forces."""
+    unit = METRICS[name].unit
+    return {"m": (1e3, "mm"), "N": (1e-3, "kN")}.get(unit, (1.0, unit))
 
 
 @dataclass(frozen=True)
@@ -65,24 +72,27 @@ class StudySummary:
         out = [f"study {self.name}: {self.kind.replace('_', ' ')}, "
                f"{sum(self.counts.values())} cases ({counts})"]
         for name, stats in self.statistics.items():
-            unit = METRICS[name].unit
-            scale, shown = (1e3, "mm") if unit == "m" else (1e-3, "kN") if unit == "N" else (
-                1.0, unit)
-            out.append(f"{name}: median {stats['median'] * scale:.3f} {shown}, 95th percentile "
-                       f"{stats['p95'] * scale:.3f} {shown}, range [{stats['min'] * scale:.3f}, "
-                       f"{stats['max'] * scale:.3f}] {shown}")
+            scale, unit = _display_unit(name)
+            out.append(f"{name}: median {stats['median'] * scale:.3f} {unit}, 95th percentile "
+                       f"{stats['p95'] * scale:.3f} {unit}, range [{stats['min'] * scale:.3f}, "
+                       f"{stats['max'] * scale:.3f}] {unit}")
         e = self.exceedance
         if e is not None:
-            out.append(f"P({e.metric} > {e.limit * 1e3:g} mm) = {e.probability:.4f} ({e.k} of "
-                       f"{e.n} cases), 95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] (Wilson), "
-                       f"standard error {e.standard_error:.4f}")
+            scale, unit = _display_unit(e.metric)
+            out.append(f"P({e.metric} > {e.limit * scale:g} {unit}) = {e.probability:.4f} "
+                       f"({e.k} of {e.n} cases), 95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] "
+                       f"(Wilson), standard error {e.standard_error:.4f}")
         if self.sensitivity:
-            metric = e.metric if e is not None else ""
-            out.append(f"sensitivity of {metric} (Spearman rank correlation, p-value; "
-                       f"SALib RBD-FAST S1):")
-            width = max(len(s.column) for s in self.sensitivity)
-            for s in self.sensitivity:
-                s1 = "" if math.isnan(s.rbd_fast_s1) else f"   S1 {s.rbd_fast_s1:.3f}"
+            with_s1 = any(math.isfinite(s.rbd_fast_s1) for s in self.sensitivity)
+            s1_note = "; SALib RBD-FAST first-order index S1" if with_s1 else ""
+            out.append(f"sensitivity of {e.metric if e is not None else ''} (Spearman rank "
+                       f"correlation rho and its p-value{s1_note}), the first "
+                       f"{min(len(self.sensitivity), SHOWN_PARAMETERS)} of "
+                       f"{len(self.sensitivity)} varied inputs:")
+            shown = self.sensitivity[:SHOWN_PARAMETERS]
+            width = max(len(s.column) for s in shown)
+            for s in shown:
+                s1 = f"  S1 {s.rbd_fast_s1:.3f}" if math.isfinite(s.rbd_fast_s1) else ""
                 out.append(f"  {s.column:<{width}}  rho {s.spearman:+.3f}  p {s.p_value:.2g}{s1}")
         for plot in self.plots:
             out.append(f"plot: {plot}")
@@ -158,12 +168,8 @@ def _statistics(frame: pd.DataFrame, metrics: list[str]) -> dict[str, dict[str, 
 
 
 def _scaled(name: str, values: np.ndarray) -> tuple[np.ndarray, str]:
-    unit = METRICS[name].unit
-    if unit == "m":
-        return values * 1e3, f"{name} (mm)"
-    if unit == "N":
-        return values * 1e-3, f"{name} (kN)"
-    return values, f"{name} ({unit})"
+    scale, unit = _display_unit(name)
+    return values * scale, f"{name} ({unit})"
 
 
 def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
