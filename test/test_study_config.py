@@ -192,3 +192,13 @@ grid:
     assert len(combos) == 12
     assert cases[1].values[2][1] == pytest.approx(0.551, abs=1e-12)
     assert cases[2].values[1][1] == pytest.approx(0.98, abs=1e-12)
+
+
+def test_evaluation_override_is_another_study_for_resume(tmp_path):
+    study = load_study(write_study(tmp_path, MC))
+    statics = study.evaluated_by("statics")
+    assert statics.evaluate == "statics" and study.evaluate == "scenario"
+    assert statics.fingerprint != study.fingerprint and statics.cases() == study.cases()
+    assert study.evaluated_by("scenario") is study
+    with pytest.raises(ConfigError, match="evaluate = 'fast'"):
+        study.evaluated_by("fast")

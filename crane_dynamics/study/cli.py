@@ -34,6 +34,9 @@ def add_command(subparsers: Any) -> None:
                        help="worker processes of the local cluster (default: one per core)")
     study.add_argument("--resume", action="store_true",
                        help="complete the results in DIR: run only the cases they lack")
+    study.add_argument("--evaluate", choices=("scenario", "statics"),
+                       help="override the study file's evaluation (statics: equilibria along "
+                            "the lift only, a quick first pass)")
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_study)
 
@@ -58,6 +61,8 @@ def _study(args: argparse.Namespace) -> int:
         raise ConfigError("--workers", args.workers, "sizes the local cluster: not with "
                                                      "--scheduler")
     study = load_study(args.study)
+    if args.evaluate:
+        study = study.evaluated_by(args.evaluate)
     # Check the results directory before starting a cluster (one line if it is in the way).
     ResultStore(args.out, study, args.resume)
     print(f"study {study.name}: {study.case_count} {study.kind.replace('_', ' ')} cases of "

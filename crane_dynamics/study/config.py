@@ -42,6 +42,7 @@ of 1,000 with the same seed).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import math
@@ -171,6 +172,15 @@ class Study:
             cases.append(Case(i, tuple((p.field, p.applied(p.sample(rng)))
                                        for p in self.parameters)))
         return cases
+
+    def evaluated_by(self, evaluate: str) -> "Study":
+        """The same study evaluated by ``scenario`` or ``statics`` (its own fingerprint)."""
+        if evaluate not in EVALUATIONS:
+            raise ConfigError("evaluate", evaluate, f"must be one of {', '.join(EVALUATIONS)}")
+        if evaluate == self.evaluate:
+            return self
+        fingerprint = hashlib.sha256(f"{self.fingerprint}:{evaluate}".encode()).hexdigest()
+        return dataclasses.replace(self, evaluate=evaluate, fingerprint=fingerprint)
 
     def nominal_case(self) -> Case:
         """The base crane as a case (every field at its nominal value), numbered -1."""
