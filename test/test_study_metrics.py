@@ -52,6 +52,17 @@ def test_swing_period_of_a_damped_sinusoid():
     assert math.isnan(swing_period(times[:10], lateral[:10]))        # less than a half period
 
 
+def test_swing_period_ignores_the_faster_rocking_of_the_block():
+    """A 0.6 s rocking as large as the 8 s swing: averaged out over a quarter of the shortest
+    pendulum period (4 s here), the swing's period remains."""
+    times = np.arange(0.0, 40.0, 0.1)
+    swing = 0.002 * np.sin(2 * np.pi * times / 8.0)
+    rocking = 0.002 * np.sin(2 * np.pi * times / 0.6 + 1.0)
+    lateral = np.column_stack((swing + rocking, 0.1 * swing))
+    assert swing_period(times, lateral) < 1.0                         # unfiltered: the rocking
+    assert swing_period(times, lateral, shortest_period=4.0) == pytest.approx(8.0, rel=0.03)
+
+
 def test_swing_period_of_the_lift_is_the_pendulums():
     """The block released off its equilibrium swings like a pendulum of the rope's length
     (from the trolley's sheaves, z = 0, to the centre of mass of block and load)."""

@@ -79,29 +79,59 @@ def metric_columns(crane: Crane, metrics: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(columns)
 
 
-def swing_period(times: np.ndarray, lateral: np.ndarray) -> float:
+def swing_period(times: np.ndarray, lateral: np.ndarray, shortest_period: float = 0.0) -> float:
     """The swing's period from a trajectory of the hook's lateral offset from its static path.
 
-    The offset is projected on its principal direction; the period is twice the median time
-    between successive crossings of its mean (linearly interpolated), NaN with fewer than two
-    crossings. When the model offers the small-oscillation modes
-    (``crane_dynamics.modes(crane, hook_height)``), this is the one function to switch.
+    The swing is the pendulum mode, the slowest: faster motion (the block rocking on its ropes)
+    is averaged out over a quarter of ``shortest_period``, the period of the shortest pendulum
+    the lift reaches, which the swing cannot beat (the average keeps 90 % of the swing). The offset is projected on its principal
+    direction; the period is twice the median time between its crossings of the mean (linearly
+    interpolated), counting a crossing only once the signal has gone a quarter of its amplitude
+    beyond (hysteresis against ripple); NaN with fewer than two crossings. When the model
+    offers its small-oscillation modes (``crane_dynamics.modes(crane, hook_height)``), this is
+    the one function to switch.
     """
     lateral = np.asarray(lateral, dtype=float)
     keep = np.all(np.isfinite(lateral), axis=1)
     times, lateral = np.asarray(times, dtype=float)[keep], lateral[keep]
     if len(times) < 3:
         return math.nan
+    dt = float(np.median(np.diff(times)))
+    width = int(round(0.25 * shortest_period / dt)) if dt > 0 else 0
+    if width > 1:
+        # A centred moving average, over the samples there are near the ends.
+        kernel = np.ones(min(width, len(times)))
+        count = np.convolve(np.ones(len(times)), kernel, mode="same")
+        lateral = np.column_stack([np.convolve(lateral[:, k], kernel, mode="same") / count
+                                   for k in range(lateral.shape[1])])
     centred = lateral - lateral.mean(axis=0)
     direction = np.linalg.svd(centred, full_matrices=False)[2][0]
     signal = centred @ direction
-    sign = np.signbit(signal)
-    crossings = np.flatnonzero(sign[1:] != sign[:-1])
+    threshold = 0.25 * float(np.max(np.abs(signal)))
+    if threshold == 0.0:
+        return math.nan
+    crossings: list[float] = []
+    side = 0
+    last_zero = math.nan
+    for k in range(1, len(signal)):
+        if np.signbit(signal[k]) != np.signbit(signal[k - 1]):
+            a, b = signal[k - 1], signal[k]
+            last_zero = times[k - 1] + (times[k] - times[k - 1]) * a / (a - b)
+        new_side = 1 if signal[k] > threshold else -1 if signal[k] < -threshold else side
+        if side != 0 and new_side != side and math.isfinite(last_zero):
+            crossings.append(last_zero)
+        side = new_side
     if len(crossings) < 2:
         return math.nan
-    a, b = signal[crossings], signal[crossings + 1]
-    at = times[crossings] + (times[crossings + 1] - times[crossings]) * a / (a - b)
-    return float(2.0 * np.median(np.diff(at)))
+    return float(2.0 * np.median(np.diff(crossings)))
+
+
+def shortest_pendulum_period(crane: Crane, lowest_hook_rise: float) -> float:
+    """2 pi sqrt(L / g) for the shortest hang L of the run: from the trolley's sheaves to the
+    hook centroid at its highest (``lowest_hook_rise``: that height, world z)."""
+    fixed = [p.centre[2] for p in crane.pulleys if not p.on_block]
+    hang = (max(fixed) if fixed else 0.0) - lowest_hook_rise
+    return 2.0 * math.pi * math.sqrt(max(hang, 0.0) / crane.gravity)
 
 
 def build_crane(base: Crane, case: "Case") -> Crane:
@@ -148,6 +178,7 @@ def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], Cra
     builder = SummaryBuilder()
     times: list[float] = []
     lateral: list[np.ndarray] = []
+    highest = -math.inf
     fault = None
     try:
         for record in run_scenario(scenario, crane):
@@ -156,6 +187,7 @@ def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], Cra
                 builder.add(state)
                 times.append(state.t)
                 lateral.append(state.hook_position[:2] - state.static_position[:2])
+                highest = max(highest, float(state.hook_position[2]))
     except CraneFault as exc:
         fault = exc
     if not times:
@@ -170,7 +202,8 @@ def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], Cra
         "peak_span_tensions": summary.peak_tensions,
         "peak_pulley_speed": float(np.max(summary.peak_pulley_speeds)),
         "peak_pulley_speeds": summary.peak_pulley_speeds,
-        "swing_period": swing_period(np.asarray(times), offsets),
+        "swing_period": swing_period(np.asarray(times), offsets,
+                                     shortest_pendulum_period(crane, highest)),
         "swing_amplitude": float(np.max(np.linalg.norm(offsets[finite], axis=1)))
         if finite.any() else math.nan,
         "lift": summary.lift,
