@@ -6,6 +6,7 @@ every wait, no assertion on speed.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -18,7 +19,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from crane_dynamics.study import load_study, run
-from crane_dynamics.study.runner import CASES_FILE, PARTS
+from crane_dynamics.study.runner import CASES_FILE, PARTS, run_batch
 
 DATA = Path(__file__).resolve().parent / "data" / "studies"
 CASES = 40
@@ -113,3 +114,44 @@ def test_command_refuses_to_overwrite_results(study_file, tmp_path):
                              str(study_file), "--out", str(out), "--resume"],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "holds the results of another study" in result.stderr
+
+
+FAILED_CALLS: list[int] = []
+
+
+def failing_batch(study, cases):
+    """The batch function, failing for the batch that starts at case 2 (module level, so that
+    Dask can pickle it by reference; the test's in-process workers share FAILED_CALLS)."""
+    if cases[0].index == 2:
+        FAILED_CALLS.append(cases[0].index)
+        raise RuntimeError("worker lost its disk")
+    return run_batch(study, cases)
+
+
+def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(study_file, serial_rows,
+                                                                  tmp_path, monkeypatch):
+    """Dask retries a failing batch `retries` times, no more; its cases are then written with
+    status 'lost' and the error, the others are kept, and --resume computes the lost ones."""
+    from distributed import Client, LocalCluster
+
+    import crane_dynamics.study.runner as runner
+
+    study = dataclasses.replace(load_study(study_file), samples=6)
+    out = tmp_path / "out"
+    FAILED_CALLS.clear()
+    # Threads in this process, so that the patched batch function is the one that runs.
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        monkeypatch.setattr(runner, "run_batch", failing_batch)
+        frame = run(study, client=client, out=out)
+        assert len(FAILED_CALLS) == 1 + study.retries
+        lost = frame[frame["status"] == "lost"]
+        assert list(lost["case"]) == [2, 3]
+        assert all("worker lost its disk" in message for message in lost["message"])
+        kept = frame[frame["status"] != "lost"].reset_index(drop=True)
+        expected = serial_rows[serial_rows["case"].isin([0, 1, 4, 5])].reset_index(drop=True)
+        assert kept.equals(expected)
+
+        monkeypatch.setattr(runner, "run_batch", run_batch)
+        resumed = run(study, client=client, out=out, resume=True)
+    assert resumed.equals(serial_rows.iloc[:6])
