@@ -25,10 +25,13 @@ from crane_dynamics.study.metrics import METRICS
 
 SALIB_MIN_CASES = 60        # RBD-FAST's first-order indices need tens of cases per harmonic
 SHOWN_PARAMETERS = 10       # parameters listed in the printed ranking (all in summary.json)
+PLOTTED_PARAMETERS = 15     # bars in sensitivity.png
 
 
 def _display_unit(name: str) -> tuple[float, str]:
-    """The factor and unit a metric is printed in: mm for lengths, kN for forces."""
+    """The factor and unit a metric is printed in: mm for deviations, kN for forces."""
+    if name == "lift":
+        return 1.0, "m"
     unit = METRICS[name].unit
     return {"m": (1e3, "mm"), "N": (1e-3, "kN")}.get(unit, (1.0, unit))
 
@@ -80,15 +83,16 @@ class StudySummary:
         if e is not None:
             scale, unit = _display_unit(e.metric)
             out.append(f"P({e.metric} > {e.limit * scale:g} {unit}) = {e.probability:.4f} "
-                       f"({e.k} of {e.n} cases), 95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] "
-                       f"(Wilson), standard error {e.standard_error:.4f}")
+                       f"({e.k} of {e.n} cases)")
+            out.append(f"  95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] (Wilson), standard error "
+                       f"{e.standard_error:.4f}")
         if self.sensitivity:
             with_s1 = any(math.isfinite(s.rbd_fast_s1) for s in self.sensitivity)
             s1_note = "; SALib RBD-FAST first-order index S1" if with_s1 else ""
-            out.append(f"sensitivity of {e.metric if e is not None else ''} (Spearman rank "
-                       f"correlation rho and its p-value{s1_note}), the first "
+            out.append(f"sensitivity of {e.metric if e is not None else ''}, the first "
                        f"{min(len(self.sensitivity), SHOWN_PARAMETERS)} of "
-                       f"{len(self.sensitivity)} varied inputs:")
+                       f"{len(self.sensitivity)} varied inputs")
+            out.append(f"  (Spearman rank correlation rho and its p-value{s1_note}):")
             shown = self.sensitivity[:SHOWN_PARAMETERS]
             width = max(len(s.column) for s in shown)
             for s in shown:
@@ -180,7 +184,8 @@ def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
     import matplotlib.pyplot as plt
 
     paths = []
-    shown = [m for m in metrics if np.isfinite(ok[m].to_numpy(dtype=float)).any()]
+    # The lift is the scenario's input in hoist-speed mode: not a distribution worth a plot.
+    shown = [m for m in metrics if m != "lift" and np.isfinite(ok[m].to_numpy(dtype=float)).any()]
     if shown:
         cols = min(3, len(shown))
         rows = math.ceil(len(shown) / cols)
@@ -202,13 +207,16 @@ def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
         plt.close(fig)
         paths.append(str(out / "distributions.png"))
     if ranked:
-        fig, ax = plt.subplots(figsize=(7.0, 0.45 * len(ranked) + 1.4))
-        labels = [s.column for s in ranked][::-1]
-        values = [s.spearman for s in ranked][::-1]
+        top = ranked[:PLOTTED_PARAMETERS]
+        fig, ax = plt.subplots(figsize=(7.0, 0.4 * len(top) + 1.4))
+        labels = [s.column for s in top][::-1]
+        values = [s.spearman for s in top][::-1]
         ax.barh(labels, values, color=["tab:red" if v > 0 else "tab:blue" for v in values])
         ax.axvline(0.0, color="black", linewidth=0.8)
         ax.set_xlim(-1, 1)
         ax.set_xlabel(f"Spearman rank correlation with {study.requirement_metric}")
+        ax.set_title(f"{study.name}: the {len(top)} most influential of {len(ranked)} inputs, "
+                     f"{len(ok)} cases", fontsize=10)
         fig.tight_layout()
         fig.savefig(out / "sensitivity.png", dpi=110)
         plt.close(fig)
