@@ -95,7 +95,7 @@ def main() -> None:
 
     start = time.perf_counter()
     cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+                           dashboard_address=":0")
     client = Client(cluster)
     started = time.perf_counter() - start
     try:

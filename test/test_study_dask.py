@@ -45,7 +45,7 @@ def client():
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None)
+                           dashboard_address=":0")
     client = Client(cluster)
     try:
         yield client
@@ -141,7 +141,7 @@ def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(study_file, se
     FAILED_CALLS.clear()
     # Threads in this process, so that the patched batch function is the one that runs.
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         monkeypatch.setattr(runner, "run_batch", failing_batch)
         frame = run(study, client=client, out=out)
         assert len(FAILED_CALLS) == 1 + study.retries
@@ -155,3 +155,18 @@ def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(study_file, se
         monkeypatch.setattr(runner, "run_batch", run_batch)
         resumed = run(study, client=client, out=out, resume=True)
     assert resumed.equals(serial_rows.iloc[:6])
+
+
+def test_command_on_an_existing_cluster(study_file, serial_rows, client, tmp_path):
+    """--scheduler ADDRESS: the command runs on that cluster (and leaves it running), prints
+    its dashboard, and writes the serial rows."""
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "study",
+                             str(study_file), "--out", str(out), "--scheduler",
+                             client.scheduler.address, "--quiet"], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-1000:]
+    assert f"dask: scheduler {client.scheduler.address}, 2 worker(s); dashboard" in result.stderr
+    assert "P(static_deviation_per_10m > 5 mm) = 0.0000 (0 of 40 cases)" in result.stdout
+    assert read_rows(out).equals(serial_rows)
+    assert len(client.scheduler_info()["workers"]) == 2
