@@ -148,7 +148,8 @@ def build_crane(base: Crane, case: "Case") -> Crane:
     return crane
 
 
-def _empty_row(study: "Study", case: "Case", columns: tuple[str, ...]) -> dict[str, Any]:
+def empty_row(study: "Study", case: "Case", columns: tuple[str, ...]) -> dict[str, Any]:
+    """The case's row before evaluation: its inputs, NaN metrics, status ok."""
     row: dict[str, Any] = {"case": case.index}
     parameters = {p.field: p for p in study.parameters}
     for field, value in case.values:
@@ -256,7 +257,7 @@ def _run_statics(crane: Crane, scenario: Scenario, step: float
 def evaluate_case(study: "Study", case: "Case") -> dict[str, Any]:
     """The case's row: case number, inputs, metrics and status (never raises)."""
     columns = metric_columns(study.crane, study.metrics)
-    row = _empty_row(study, case, columns)
+    row = empty_row(study, case, columns)
     try:
         crane = build_crane(study.crane, case)
         if study.evaluate == "scenario":

@@ -34,7 +34,7 @@ import pyarrow.parquet as pq
 
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.study.config import Case, Study
-from crane_dynamics.study.metrics import evaluate_case, metric_columns
+from crane_dynamics.study.metrics import empty_row, evaluate_case, metric_columns
 
 PARTS = "parts"
 CASES_FILE = "cases.parquet"
@@ -58,12 +58,10 @@ def run_batch(study: Study, cases: list[Case]) -> list[dict[str, Any]]:
 
 def lost_rows(study: Study, cases: list[Case], error: BaseException) -> list[dict[str, Any]]:
     """Rows for cases whose batch could not be computed (recorded, run again on resume)."""
-    from crane_dynamics.study.metrics import _empty_row
-
     columns = metric_columns(study.crane, study.metrics)
     rows = []
     for case in cases:
-        row = _empty_row(study, case, columns)
+        row = empty_row(study, case, columns)
         row.update(status="lost", message=f"{type(error).__name__}: {error}")
         rows.append(row)
     return rows
