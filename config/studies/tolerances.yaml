@@ -28,9 +28,10 @@ monte_carlo:
   seed: 20261216
   parameters:
     # Trolley sheaves: shafts in bearing housings bored in the welded trolley frame after
-    # welding; position of each bore +-2 mm over the frame's 1-2 m (ISO 13920 class B for
-    # welded structures, lengths 1-2 m: +-2 mm). Fore-aft (x) and height (z) move the rope's
-    # line of action; along the shaft (y) only the fleet angle, left out.
+    # welding; position of each bore +-2 mm over the frame's 1-2 m (between the general
+    # tolerances of ISO 2768-1 for 1000-2000 mm, medium +-1.2 mm and coarse +-3 mm, allowing
+    # for the frame's distortion). Fore-aft (x) and height (z) move the rope's line of action;
+    # along the shaft (y) only the fleet angle, left out.
     - {field: "pulleys[id=2].centre[0]", distribution: truncated_normal, sd: 0.001, low: -0.002, high: 0.002}
     - {field: "pulleys[id=2].centre[2]", distribution: truncated_normal, sd: 0.001, low: -0.002, high: 0.002}
     - {field: "pulleys[id=4].centre[0]", distribution: truncated_normal, sd: 0.001, low: -0.002, high: 0.002}
@@ -68,9 +69,10 @@ monte_carlo:
     - {field: "pulleys[id=7].diameter", distribution: truncated_normal, sd: 0.00025, low: -0.0005, high: 0.0005}
     - {field: "pulleys[id=9].diameter", distribution: truncated_normal, sd: 0.00025, low: -0.0005, high: 0.0005}
     - {field: "pulleys[id=11].diameter", distribution: truncated_normal, sd: 0.00025, low: -0.0005, high: 0.0005}
-    # Sheave efficiency: 0.98 nominal for rolling bearings; lubrication, seal drag and rope
-    # stiffness spread it by +-0.005 (ISO 16625 takes 0.985 for rolling bearings). The model
-    # has one efficiency for every sheave, so this is the set's common spread.
+    # Sheave efficiency: 0.98 nominal, the usual design value for sheaves on rolling bearings
+    # (about 0.96 on plain bearings); lubrication, seal drag and rope stiffness spread it by
+    # +-0.005 (an assumption). The model has one efficiency for every sheave, so this is the
+    # set's common spread.
     - {field: efficiency, distribution: truncated_normal, sd: 0.0025, low: -0.005, high: 0.005}
     # The load's centre of gravity, as its owner states it: +-25 mm horizontally, with no
     # knowledge of where within (uniform); its height does not move the hook sideways.
