@@ -36,6 +36,11 @@
   <exec_depend>python3-lz4</exec_depend>
   <!-- mcap and mcap-ros2-support have no rosdep key: `pip install mcap mcap-ros2-support`
        (README, "Running it on a ROS 2 Jazzy install"); setup.py declares them for pip. -->
+  <!-- Design studies (crane_dynamics.study). rosdep has keys for pandas and bokeh only; dask,
+       distributed, pyarrow and SALib have none: `pip install -r requirements.txt` (or the
+       package's `study` extra) installs them, see docs/study.md. -->
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-bokeh-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- the URDF is checked with the ROS URDF parser -->

@@ -25,6 +25,7 @@ setup(
         # ros2 launch crane_dynamics crane.launch.py; the saved RViz and Foxglove views.
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.rviz") + glob("config/*.json")),
+        (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
     ],
     install_requires=[
         "setuptools",
@@ -41,6 +42,9 @@ setup(
         "lz4>=4.3",
     ],
     extras_require={
+        # `crane-dynamics study` (crane_dynamics.study): pip install crane_dynamics[study]
+        "study": ["dask==2026.8.0", "distributed==2026.8.0", "pyarrow==26.0.1",
+                  "pandas==3.1.1", "bokeh==3.9.2", "SALib==1.6.0"],
         "test": ["pytest>=8", "hypothesis>=6.100"],
         "dev": ["pytest>=8", "hypothesis>=6.100", "ruff>=0.15", "mypy>=2.0",
                 "import-linter>=2.0", "types-PyYAML", "types-tqdm"],

@@ -274,6 +274,9 @@ def build_parser() -> argparse.ArgumentParser:
     from crane_dynamics.recording.cli import add_commands
 
     add_commands(commands, positive=_positive_float, non_negative=_non_negative_float)
+    from crane_dynamics.study.cli import add_command as add_study_command
+
+    add_study_command(commands)
     return parser
 
 
