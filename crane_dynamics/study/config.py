@@ -46,9 +46,10 @@ import dataclasses
 import hashlib
 import itertools
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -173,7 +174,7 @@ class Study:
                                        for p in self.parameters)))
         return cases
 
-    def evaluated_by(self, evaluate: str) -> "Study":
+    def evaluated_by(self, evaluate: str) -> Study:
         """The same study evaluated by ``scenario`` or ``statics`` (its own fingerprint)."""
         if evaluate not in EVALUATIONS:
             raise ConfigError("evaluate", evaluate, f"must be one of {', '.join(EVALUATIONS)}")

@@ -134,7 +134,7 @@ def shortest_pendulum_period(crane: Crane, lowest_hook_rise: float) -> float:
     return 2.0 * math.pi * math.sqrt(max(hang, 0.0) / crane.gravity)
 
 
-def build_crane(base: Crane, case: "Case") -> Crane:
+def build_crane(base: Crane, case: Case) -> Crane:
     """The base crane with the case's values (ConfigError naming the field and value)."""
     crane = base
     for field, value in case.values:
@@ -148,7 +148,7 @@ def build_crane(base: Crane, case: "Case") -> Crane:
     return crane
 
 
-def empty_row(study: "Study", case: "Case", columns: tuple[str, ...]) -> dict[str, Any]:
+def empty_row(study: Study, case: Case, columns: tuple[str, ...]) -> dict[str, Any]:
     """The case's row before evaluation: its inputs, NaN metrics, status ok."""
     row: dict[str, Any] = {"case": case.index}
     parameters = {p.field: p for p in study.parameters}
@@ -254,7 +254,7 @@ def _run_statics(crane: Crane, scenario: Scenario, step: float
     return values, fault
 
 
-def evaluate_case(study: "Study", case: "Case") -> dict[str, Any]:
+def evaluate_case(study: Study, case: Case) -> dict[str, Any]:
     """The case's row: case number, inputs, metrics and status (never raises)."""
     columns = metric_columns(study.crane, study.metrics)
     row = empty_row(study, case, columns)
