@@ -40,6 +40,9 @@ setup(
         "rosbags>=0.10",
         "zstandard>=0.22",
         "lz4>=4.3",
+        # crane-dynamics study (crane_dynamics.study)
+        "dask>=2026.1", "distributed>=2026.1", "pyarrow>=20", "pandas>=2.2", "SALib>=1.5",
+        "bokeh>=3.4",
     ],
     extras_require={
         # `crane-dynamics study` (crane_dynamics.study): pip install crane_dynamics[study]

@@ -1,6 +1,7 @@
 """examples/lift_controller.py works against crane_node: both run as processes, on /clock.
 
-The lift is 1 m (not the example's 10 m) at 4x real time, to keep the suite short; the
+The lift is 1 m (not the example's 10 m) at real time (a controller starved of CPU at 4x would
+miss its sim-time ticks and overshoot: machine-speed dependence); the
 controller's logic does not depend on the height.
 """
 
@@ -18,7 +19,7 @@ def test_lift_controller_lifts_the_hook_to_the_target(repo_root):
     namespace = unique_namespace()
     node, _ = run_until_publishing(
         [*node_command(), "--ros-args", "-p", "publish_clock:=true", "-p",
-         "real_time_factor:=4.0", "-p", "track_equilibrium:=false"], namespace=namespace)
+         "real_time_factor:=1.0", "-p", "track_equilibrium:=false"], namespace=namespace)
     try:
         controller = subprocess.run(
             [sys.executable, str(repo_root / "examples" / "lift_controller.py"), "--ros-args",

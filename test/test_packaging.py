@@ -73,18 +73,16 @@ def test_every_third_party_import_is_declared() -> None:
 def test_python_dependencies_have_rosdep_keys_or_a_documented_pip_step() -> None:
     keys = _package_xml("exec_depend")
     readme = (REPO / "README.md").read_text(encoding="utf-8")
+    pip_lines = [
+        line.split("pip install", 1)[1] for line in readme.splitlines() if "pip install" in line
+    ]
     for name in _setup_requires() - {"setuptools"}:
-        key = {"pyyaml": "python3-yaml", "rosbags": "python3-rosbags-pip"}.get(
-            name, f"python3-{name}"
-        )
-        assert (
-            key in keys
-            or f"pip install {name}" in readme
-            or (
-                "pip install" in readme
-                and f" {name}" in readme.split("pip install", 1)[1].split("\n", 1)[0]
-            )
-        ), name
+        key = {
+            "pyyaml": "python3-yaml",
+            "rosbags": "python3-rosbags-pip",
+            "bokeh": "python3-bokeh-pip",
+        }.get(name, f"python3-{name}")
+        assert key in keys or any(f" {name}" in f" {line.lower()} " for line in pip_lines), name
 
 
 def test_colcon_test_runs_pytest() -> None:

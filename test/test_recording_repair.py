@@ -21,6 +21,7 @@ from mcap_ros2.decoder import DecoderFactory
 from test_node_process import node_command, unique_namespace
 
 from crane_dynamics.cli import main
+from crane_dynamics.errors import RecordingError
 from crane_dynamics.recording.reader import load_run, scan_file, scan_messages
 from crane_dynamics.recording.repair import default_output, repair
 
@@ -44,7 +45,12 @@ def killed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     try:
         while time.monotonic() < deadline and process.poll() is None:
             if out.exists():
-                scan = scan_file(out)
+                try:
+                    scan = scan_file(out)
+                except RecordingError:
+                    # Just created: the header is not written yet.
+                    time.sleep(0.2)
+                    continue
                 stats = scan.topics.get(state_topic)
                 states = stats.count if stats is not None else 0
                 if states >= STATES_BEFORE_KILL:
