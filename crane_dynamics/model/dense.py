@@ -48,12 +48,6 @@ def solve_dense(matrix, rhs, out):
 
 
 @numba.njit(cache=True)
-def matvec3(matrix, vector, out):
-    for i in range(3):
-        out[i] = matrix[i, 0] * vector[0] + matrix[i, 1] * vector[1] + matrix[i, 2] * vector[2]
-
-
-@numba.njit(cache=True)
 def world_tensor(rotation, body_tensor):
     """rotation @ body_tensor @ rotation.T for 3 x 3 matrices."""
     out = np.empty((3, 3))

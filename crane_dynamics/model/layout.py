@@ -232,10 +232,6 @@ def state_views(buffer, n, d):
     return State(fixed, spans, pulleys)
 
 
-def new_rope(n: int, d: int) -> np.ndarray:
-    """A zeroed rope buffer."""
-    return np.zeros(rope_size(n, d))
-
 
 class StateArrays:
     """Named numpy views of a state buffer, for Python (the simulator's bookkeeping)."""
