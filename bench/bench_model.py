@@ -8,12 +8,16 @@ Runs the paper's 25 m lift (config/scenarios/paper_lift.yaml) on one core with
 and prints the real-time factor (simulated seconds per wall second), the mean and p99 step
 time, the tracking's share of the step, and the cold and warm start (first import compiles the
 kernels or loads them from numba's cache). Only the step is timed: reading a state's fields is
-the caller's cost (states are built lazily). Usage: python bench/bench_model.py [--seconds S]
+the caller's cost (states are built lazily), and so is keeping every state (about 11 kB each,
+fresh memory the first time it is touched). Python's cyclic garbage collector is frozen after
+the warm-up, as a long-running node or study should do (``gc.freeze()``): its full collections
+walk every object numba and scipy loaded, tens of microseconds a step. Usage: python bench/bench_model.py [--seconds S]
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import subprocess
 import sys
@@ -37,13 +41,15 @@ def start_time() -> float:
 
 def run(label: str, step, count: int, dt: float) -> float:
     times = np.empty(count)
-    states = []
+    worst = 0.0
     for k in range(count):
         begin = time.perf_counter()
-        states.append(step(k))
+        state = step(k)
         times[k] = time.perf_counter() - begin
+        # Read outside the timer (a caller pays only for the fields it reads), and the state
+        # not kept: keeping every state is the caller's choice, and costs it fresh memory.
+        worst = max(worst, abs(state.rope_length_error))
     wall = times.sum()
-    worst = max(abs(s.rope_length_error) for s in states)
     print(f"{label:<46} RTF {count * dt / wall:8.1f}x  mean step {times.mean() * 1e6:7.1f} us  "
           f"p99 {np.percentile(times, 99) * 1e6:7.1f} us  dt {dt:g} s  "
           f"rope-length error {worst:.1e} m")
@@ -55,6 +61,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=None,
                         help="simulated seconds per case (default: the whole lift)")
     parser.add_argument("--no-start", action="store_true", help="skip the start-time runs")
+    parser.add_argument("--gc", action="store_true",
+                        help="leave Python's garbage collector running (not frozen)")
     args = parser.parse_args()
     if not args.no_start:
         cold_dir = ROOT / "out" / "bench-numba-cold"
@@ -79,6 +87,10 @@ def main() -> None:
     print(f"paper lift: {crane.name}, {len(crane.span_names)} spans, {len(crane.pulley_ids)} "
           f"pulleys, {duration:.0f} s simulated per case")
     drum_rate = 12 / (2 * crane.drum.pitch_radius)   # rad of drum per metre of lift
+    cd.Simulator(crane).step(0.1, 0.02)             # warm: every kernel loaded
+    if not args.gc:
+        gc.freeze()
+    print(f"garbage collector: {'running' if args.gc else 'frozen after the warm-up'}")
     means = {}
     for track in (True, False):
         for dt in (0.02, 0.05):

@@ -42,7 +42,7 @@ from crane_dynamics.drive import DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Pro
 from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.config import Crane, load_crane
-from crane_dynamics.model.simulator import Simulator
+from crane_dynamics.model.simulator import MIN_STEP, Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
@@ -50,7 +50,7 @@ from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 DRIVE_MODES = {DRUM_SPEED: DRUM_SPEED, HOOK_HEIGHT: HOOK_HEIGHT, "hoist_speed": HOOK_HEIGHT}
 LATERAL_LIMIT = 0.005       # m of sideways motion allowed per 10 m of lift (the paper's crane)
 MAX_DURATION = 86_400.0     # s: a day of simulated time; longer is a typo, not a lift
-MIN_STEP, MAX_STEP = 1e-4, 1.0   # s: below, rope forces lose their digits; above, unstable
+MAX_STEP = 1.0                  # s: above, the step is unstable (the block pitches in 0.3 s)
 MAX_STEPS = 20_000_000
 MAX_SPEED = 1e3             # |peak| in m/s or rad/s: far beyond any hoist or drum
 MAX_DISTANCE = 1e5          # |distance| in m or rad

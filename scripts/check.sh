@@ -10,7 +10,7 @@ echo "== ruff format --check (the files formatted so far)"
 "$bin/ruff" format --check crane_dynamics/drive.py crane_dynamics/outputs.py \
     crane_dynamics/model/yaml_source.py crane_dynamics/interface/recorder.py \
     crane_dynamics/interface/format.py test/test_packaging.py test/test_drive.py \
-    test/test_hardening.py test/test_fuzz.py
+    test/test_hardening.py test/test_fuzz.py test/test_fuzz_api.py
 echo "== mypy"
 if [ -n "${CRANE_MYPY_SKIP_MODEL:-}" ]; then
   # While the model is reworked elsewhere: check the rest, reading the model silently.

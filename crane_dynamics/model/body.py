@@ -63,7 +63,7 @@ def _point_inertia(mass: float, offset: np.ndarray) -> np.ndarray:
 # plain Python with the JIT disabled. test_body checks them against scipy.
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     """The unit quaternion (x, y, z, w) after a world-frame rotation by ``rotation_vector``.
 
@@ -88,7 +88,7 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     return q
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def matrix(quaternion: np.ndarray) -> np.ndarray:
     """(3, 3) rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]

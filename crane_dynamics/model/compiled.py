@@ -97,7 +97,7 @@ class TangentError(RuntimeError):
     """The tangent Newton did not converge or converged to a tangent of the wrong type."""
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, beta_guess, reference, with_rates,
                   buffer):
     """The rope at a block pose into ``buffer``: tangents, winding, residual and (optionally)
@@ -107,7 +107,7 @@ def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, beta_guess, referenc
                                with_rates, rope_views(buffer, n, d))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def evaluate_rope_views(model, rotation, centroid, drum_angle, beta_guess, reference,
                         with_rates, rope):
     """:func:`evaluate_rope` on views already cut (inside other kernels)."""
@@ -123,7 +123,7 @@ def evaluate_rope_views(model, rotation, centroid, drum_angle, beta_guess, refer
     return status, span
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def closed_form_at(fm, n, d, rotation, centroid, beta):
     """Closed-form tangent angles at a block pose into ``beta``; returns (status, span)."""
     model = model_views(fm, n, d)

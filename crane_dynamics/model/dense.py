@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solve_dense(matrix, rhs, out):
     """Solve ``matrix @ out = rhs`` by Gaussian elimination with partial pivoting.
 
@@ -47,7 +47,7 @@ def solve_dense(matrix, rhs, out):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def world_tensor(rotation, body_tensor):
     """rotation @ body_tensor @ rotation.T for 3 x 3 matrices."""
     out = np.empty((3, 3))

@@ -43,7 +43,7 @@ DRUM_OUT_OF_ROPE = 1
 DRUM_OUT_OF_GROOVES = 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def wind(model, drum_angle, rope):
     """Wrap angles, wound lengths, entry axial positions and the length residual of ``rope``."""
     n = rope.val.shape[2]
@@ -67,7 +67,7 @@ def wind(model, drum_angle, rope):
     rope.totals[RESIDUAL] = free - model.body[LENGTH_REF]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def check_drum(model, rope):
     """(status, drum end, turns or axial position) of the first drum end out of its limits."""
     pitch = model.body[PITCH]

@@ -34,7 +34,7 @@ from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
-from crane_dynamics.model.kinematics import add_rates, row_dot
+from crane_dynamics.model.kinematics import add_rates
 from crane_dynamics.model.layout import (
     BETA,
     BETA_RATE_A,
@@ -58,6 +58,8 @@ from crane_dynamics.model.layout import (
     INERTIA,
     INERTIA_INVERSE,
     MASS,
+    MAX_DRUM_ACCELERATION,
+    MAX_DRUM_SPEED,
     MOMENTUM,
     ORIENTATION,
     PULLEY_ANGLE,
@@ -95,14 +97,15 @@ VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to v
 
 # Command vector.
 CMD_DT = 0
-CMD_HOIST_MODE = 1              # 0: the drum angle and speed are given; 1: the hook height
-CMD_DRUM_ANGLE = 2
-CMD_DRUM_SPEED = 3
-CMD_HEIGHT = 4
-CMD_HOIST_SPEED = 5
-CMD_TRACK = 6                   # 1: also track the static equilibrium at the new drum angle
-CMD_TRACK_TOLERANCE = 7         # its position and force tolerance
-COMMAND_SIZE = 8
+CMD_HOIST_MODE = 1              # 0: the drum follows a speed request; 1: the hook height is given
+CMD_DRUM_SPEED = 2              # requested drum speed (rad/s): clamped to the drum's speed
+                                # limit and followed within its acceleration limit (the step
+                                # is the drive's rate limiter, so every caller gets the same)
+CMD_HEIGHT = 3
+CMD_HOIST_SPEED = 4
+CMD_TRACK = 5                   # 1: also track the static equilibrium at the new drum angle
+CMD_TRACK_TOLERANCE = 6         # its position and force tolerance
+COMMAND_SIZE = 7
 
 STEP_OK = 0
 STEP_TANGENT_FAILED = 1
@@ -116,7 +119,7 @@ STEP_OUT_OF_ROPE = 8
 STEP_OUT_OF_GROOVES = 9
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_row, last_target,
                        efficiency, smoothing, ratios, force, residual):
     tension_ratios(rope, xi, efficiency, smoothing, ratios)
@@ -137,7 +140,7 @@ def _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_ro
     residual[7] = last - last_target
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _scaled_norm(residual, row_scale):
     worst = 0.0
     for i in range(residual.shape[0]):
@@ -147,7 +150,7 @@ def _scaled_norm(residual, row_scale):
     return worst
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _mat3(values, offset):
     out = np.empty((3, 3))
     for i in range(3):
@@ -156,7 +159,7 @@ def _mat3(values, offset):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _apply(matrix3, vector, offset, out):
     """out = matrix3 @ vector[offset:offset + 3]."""
     for i in range(3):
@@ -164,7 +167,7 @@ def _apply(matrix3, vector, offset, out):
                   + matrix3[i, 2] * vector[offset + 2])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
     """One step (see the module docstring). Returns (status, span or drum end, value)."""
     p = n - 1
@@ -196,9 +199,12 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     # each Newton close to its root.
     old_xi = of[XI_NOW:XI_NOW + XI]
     beta_guess = np.empty((2, n))
+    old_rows = old_rope.span_rows
     for e in range(2):
         for k in range(n):
-            speed = row_dot(old_rope.span_rows[BETA_RATE_A + e], k, old_xi)
+            speed = 0.0
+            for c in range(XI):
+                speed += old_rows[BETA_RATE_A + e, k, c] * old_xi[c]
             beta_guess[e, k] = old_rope.val[BETA, e, k] + h * (
                 1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k])
             new.spans[BETA_SPEED, e, k] = speed
@@ -222,8 +228,13 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     old_angle = of[DRUM_ANGLE]
     offset = np.empty(3)
     com_offset = body[COM_OFFSET:COM_OFFSET + 3]
+    drum_speed = of[DRUM_SPEED_NOW]
     if not hoist:
-        drum_angle = command[CMD_DRUM_ANGLE]
+        limit = body[MAX_DRUM_SPEED]
+        request = min(max(command[CMD_DRUM_SPEED], -limit), limit)
+        change = body[MAX_DRUM_ACCELERATION] * h
+        drum_speed = of[DRUM_SPEED_NOW] + min(max(request - of[DRUM_SPEED_NOW], -change), change)
+        drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)
         linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
         multiplier = -(linear + of[CURVATURE]) / slope
     else:
@@ -293,7 +304,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     last_row = np.zeros(XI)
     if not hoist:
         last_row[6] = 1.0
-        last_target = command[CMD_DRUM_SPEED]
+        last_target = drum_speed
     else:
         last_row[2] = 1.0
         last_row[3] = -offset[1]
@@ -309,7 +320,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     _apply(inverse_new, guess, 0, spin_guess)
     for i in range(3):
         xi[3 + i] = spin_guess[i]
-    xi[6] = command[CMD_DRUM_SPEED] if not hoist else of[DRUM_SPEED_NOW]
+    xi[6] = drum_speed
     row_scale = np.empty(8)
     for i in range(3):
         row_scale[i] = 1.0 / mass
@@ -389,7 +400,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         return STEP_VELOCITY_NOT_CONVERGED, -1, norm
     if not hoist:
         # Driven by the drum, its speed is the command exactly, not Newton's rounding of it.
-        xi[6] = command[CMD_DRUM_SPEED]
+        xi[6] = drum_speed
 
     # Commit.
     for i in range(3):
@@ -402,8 +413,11 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         nf[XI_NOW + c] = xi[c]
     for c in range(6):
         nf[WRENCH + c] = force[c]
+    pulley_rows = rope.pulley_rows
     for i in range(p):
-        speed = row_dot(rope.pulley_rows[PULLEY_SPEED_RATE], i, xi)
+        speed = 0.0
+        for c in range(XI):
+            speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * xi[c]
         new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
             old.pulleys[PULLEY_SPEED, i] + speed)
         new.pulleys[PULLEY_SPEED, i] = speed
@@ -432,7 +446,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     return status, where, value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def check_faults(model, state, rope):
     """(status, span or drum end, value) of the first fault of a state, STEP_OK if none."""
     n = state.spans.shape[2]

@@ -5,7 +5,7 @@ two faults for this package: a change in a function it calls from another file l
 stale, and every copy of the package (the source tree, a colcon install, a wheel) compiles
 for itself (a minute on this machine's cores). :class:`PackageCacheLocator`, registered through
 numba's ``CACHE_LOCATOR_CLASSES`` setting, keys every kernel of this package on a hash of all
-its ``.py`` files instead: a changed model recompiles as a whole, and identical sources share
+its kernel files instead: a changed kernel recompiles them all, and identical sources share
 one cache wherever they are installed. A user's ``NUMBA_CACHE_DIR`` or
 ``NUMBA_CACHE_LOCATOR_CLASSES`` is respected (then the user owns invalidation).
 """
@@ -27,11 +27,15 @@ NUMBA_DEFAULT_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator",
 
 
 def source_hash() -> str:
-    """A short hash of every Python source file of the model package."""
+    """A short hash of the model package's kernel sources: every file that compiles kernels
+    (the pure-Python layers above them, the simulator and the state, can change without a
+    recompile)."""
     digest = hashlib.sha256()
     for path in sorted(PACKAGE_DIR.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+        text = path.read_bytes()
+        if b"@numba.njit" in text:
+            digest.update(path.name.encode())
+            digest.update(text)
     return digest.hexdigest()[:16]
 
 

@@ -52,13 +52,12 @@ from crane_dynamics.model.layout import (
 )
 
 
-@numba.njit(cache=True)
-def _point_rows(model, rope, e, k, reference, w_kind, w_end, row):
+@numba.njit(cache=True, error_model="numpy")
+def _point_rows(vec, end_val, steps, e, k, reference, w_kind, w_end, row):
     """Coefficients on xi of ``w . (velocity of the tangent point of end e, span k, at fixed
-    beta)``, w = rope.vec[w_kind, w_end, k]: ``w . v + (rel x w) . omega`` on the block,
-    ``(w . step) drum_speed`` on a drum end."""
-    vec = rope.vec
-    on_block = model.end_val[ON_BLOCK, e, k]
+    beta)``, w = vec[w_kind, w_end, k] (the rope's vectors): ``w . v + (rel x w) . omega`` on
+    the block, ``(w . step) drum_speed`` on a drum end."""
+    on_block = end_val[ON_BLOCK, e, k]
     w0, w1, w2 = vec[w_kind, w_end, k, 0], vec[w_kind, w_end, k, 1], vec[w_kind, w_end, k, 2]
     r0 = vec[POINT, e, k, 0] - reference[0]
     r1 = vec[POINT, e, k, 1] - reference[1]
@@ -69,17 +68,17 @@ def _point_rows(model, rope, e, k, reference, w_kind, w_end, row):
     row[3] = (r1 * w2 - r2 * w1) * on_block
     row[4] = (r2 * w0 - r0 * w2) * on_block
     row[5] = (r0 * w1 - r1 * w0) * on_block
-    step = model.end_vec
-    row[6] = w0 * step[DRUM_STEP, e, k, 0] + w1 * step[DRUM_STEP, e, k, 1] + w2 * step[
+    row[6] = w0 * steps[DRUM_STEP, e, k, 0] + w1 * steps[DRUM_STEP, e, k, 1] + w2 * steps[
         DRUM_STEP, e, k, 2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def add_rates(model, rope, reference):
     """Fill the velocity maps of ``rope`` for the reference point ``reference`` (3,)."""
     n = rope.val.shape[2]
     p = n - 1
     vec, val, rows = rope.vec, rope.val, rope.span_rows
+    end_val, steps = model.end_val, model.end_vec
     row_a = np.empty(XI)
     row_b = np.empty(XI)
     df_a = np.empty(XI)
@@ -90,17 +89,17 @@ def add_rates(model, rope, reference):
         d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]
         # f_A = m_A . d and f_B = m_B . d at fixed beta.
         for which in range(2):
-            _point_rows(model, rope, 0, k, reference, RADIAL, which, row_a)
-            _point_rows(model, rope, 1, k, reference, RADIAL, which, row_b)
+            _point_rows(vec, end_val, steps, 0, k, reference, RADIAL, which, row_a)
+            _point_rows(vec, end_val, steps, 1, k, reference, RADIAL, which, row_b)
             df = df_a if which == 0 else df_b
-            if model.end_val[IS_POINT, which, k] > 0.5:
+            if end_val[IS_POINT, which, k] > 0.5:
                 for c in range(XI):
                     df[c] = 0.0
                 continue
             for c in range(XI):
                 df[c] = row_a[c] - row_b[c]
             # The radius vector turns with its own circle's body.
-            weight = model.end_val[ON_BLOCK, which, k]
+            weight = end_val[ON_BLOCK, which, k]
             m0, m1, m2 = vec[RADIAL, which, k, 0], vec[RADIAL, which, k, 1], vec[
                 RADIAL, which, k, 2]
             df[3] += (m1 * d2 - m2 * d1) * weight
@@ -114,12 +113,12 @@ def add_rates(model, rope, reference):
         along_b = 0.0
         for i in range(3):
             u = vec[DIRECTION, 0, k, i]
-            along_a += u * (model.end_val[RADIUS, 0, k] * vec[TANGENT, 0, k, i]
-                            - model.end_vec[DRUM_STEP, 0, k, i])
-            along_b += u * (model.end_val[RADIUS, 1, k] * vec[TANGENT, 1, k, i]
-                            - model.end_vec[DRUM_STEP, 1, k, i])
-        _point_rows(model, rope, 0, k, reference, DIRECTION, 0, row_a)
-        _point_rows(model, rope, 1, k, reference, DIRECTION, 0, row_b)
+            along_a += u * (end_val[RADIUS, 0, k] * vec[TANGENT, 0, k, i]
+                            - steps[DRUM_STEP, 0, k, i])
+            along_b += u * (end_val[RADIUS, 1, k] * vec[TANGENT, 1, k, i]
+                            - steps[DRUM_STEP, 1, k, i])
+        _point_rows(vec, end_val, steps, 0, k, reference, DIRECTION, 0, row_a)
+        _point_rows(vec, end_val, steps, 1, k, reference, DIRECTION, 0, row_b)
         for c in range(XI):
             rate_a = -(j_bb * df_a[c] - j_ab * df_b[c]) / det
             rate_b = -(j_aa * df_b[c] - j_ba * df_a[c]) / det
@@ -159,12 +158,3 @@ def add_rates(model, rope, reference):
                 PULLEY_RADIUS, i] * arrival
             prows[PULLEY_SPEED_RATE, i, c] = speed
             prows[ROPE_SPEED_RATE, i, c] = pulley[LEVER, i] * speed
-
-
-@numba.njit(cache=True)
-def row_dot(rows, index, xi):
-    """rows[index] . xi for a (m, 7) block of rows."""
-    value = 0.0
-    for c in range(XI):
-        value += rows[index, c] * xi[c]
-    return value

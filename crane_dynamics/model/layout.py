@@ -166,13 +166,13 @@ STATE_PULLEY_VALUES = 2
 State = namedtuple("State", ["fixed", "spans", "pulleys"])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def model_size(n, d):
     return BODY_SIZE + END_VECTORS * 2 * n * 3 + END_VALUES * 2 * n + PULLEY_VALUES * (
         n - 1) + DRUM_VALUES * d
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def model_views(buffer, n, d):
     p = n - 1
     o = BODY_SIZE
@@ -187,14 +187,14 @@ def model_views(buffer, n, d):
     return Model(body, end_vec, end_val, pulley, drum)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rope_size(n, d):
     p = n - 1
     return (ROPE_VECTORS * 6 * n + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
             + PULLEY_ROWS * p * XI + d * XI + p + ROPE_DRUM_VALUES * d + 8)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rope_views(buffer, n, d):
     p = n - 1
     o = 0
@@ -216,12 +216,12 @@ def rope_views(buffer, n, d):
     return Rope(vec, val, span_rows, pulley_rows, drum_rows, wraps, drum, totals)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def state_size(n, d):
     return FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + STATE_PULLEY_VALUES * (n - 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def state_views(buffer, n, d):
     p = n - 1
     o = FIXED_SIZE

@@ -33,7 +33,7 @@ from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, Rope
                                            TangentError,
                                            compile_crane)
 from crane_dynamics.model.config import Crane, with_load_mass
-from crane_dynamics.model.dynamics import (CMD_DRUM_ANGLE, CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
+from crane_dynamics.model.dynamics import (CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
                                            CMD_HOIST_MODE, CMD_HOIST_SPEED, CMD_TRACK,
                                            CMD_TRACK_TOLERANCE, COMMAND_SIZE,
                                            LENGTH_TOLERANCE, STEP_CONSTRAINT_NOT_CONVERGED,
@@ -58,12 +58,14 @@ from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, S
                                           solve_equilibrium)
 from crane_dynamics.model.tension import block_force, drum_torque, tension_ratios
 
-__all__ = ["Simulator", "LENGTH_TOLERANCE"]
+__all__ = ["Simulator", "LENGTH_TOLERANCE", "MIN_STEP"]
 
 # The equilibrium tracked after every step (CraneState.static_position) converges to the same
 # tolerance as an explicit equilibrium() call, so its result does not depend on the warm start.
 TRACKING_TOLERANCES = (POSITION_TOLERANCE, FORCE_TOLERANCE)
 CONTINUATION_STEP = 0.5         # m of hook height per continuation step
+MIN_STEP = 1e-4                 # s: below, the rope-length tolerance over the step squared
+                                # (1e-10 m / h^2 times the mass) swamps the tension
 
 
 @dataclass(frozen=True)
@@ -82,10 +84,16 @@ class Equilibrium:
 
 def _finite_number(value: Any, name: str) -> float:
     """A real number (numpy scalars included, booleans refused), finite; else ConfigError."""
+    # The step's hot path: a Python float is checked without the isinstance chain.
+    if type(value) is float and value - value == 0.0:
+        return value
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
                                                                      np.floating)):
         raise ConfigError(name, value, "must be a finite number")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:       # an integer beyond the float range
+        raise ConfigError(name, value, "must be a finite number") from None
     if not math.isfinite(number):
         raise ConfigError(name, value, "must be a finite number")
     return number
@@ -94,7 +102,7 @@ def _finite_number(value: Any, name: str) -> float:
 def _vector3(value: Any, name: str) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(name, value, "must be 3 finite numbers (m)") from None
     if array.shape != (3,) or not np.all(np.isfinite(array)):
         raise ConfigError(name, value, "must be 3 finite numbers (m)")
@@ -104,7 +112,7 @@ def _vector3(value: Any, name: str) -> np.ndarray:
 def _unit_quaternion(value: Any, name: str) -> np.ndarray:
     try:
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(name, value, "must be a unit quaternion [x, y, z, w]") from None
     norm = float(np.linalg.norm(array)) if array.shape == (4,) else 0.0
     if array.shape != (4,) or not np.all(np.isfinite(array)) or abs(norm - 1.0) > 1e-6:
@@ -126,8 +134,9 @@ class Simulator:
     def __init__(self, crane: Crane, track_equilibrium: bool = True):
         if not isinstance(crane, Crane):
             raise ConfigError("crane", type(crane).__name__, "must be a Crane (load_crane)")
+        self._command = np.zeros(COMMAND_SIZE)
+        self._command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
         self.track_equilibrium = bool(track_equilibrium)
-        self._track_flag = 1.0 if self.track_equilibrium else 0.0
         self._set_crane(crane, keep_reference=False)
         self._start_height = float(crane.block.start_position[2])
         self.reset()
@@ -152,6 +161,15 @@ class Simulator:
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
+
+    @property
+    def track_equilibrium(self) -> bool:
+        """Whether each step also tracks the static equilibrium (may be switched any time)."""
+        return self._command[CMD_TRACK] > 0.5
+
+    @track_equilibrium.setter
+    def track_equilibrium(self, value: bool) -> None:
+        self._command[CMD_TRACK] = 1.0 if value else 0.0
 
     @property
     def span_names(self) -> tuple[str, ...]:
@@ -334,25 +352,17 @@ class Simulator:
 
     def _check_dt(self, dt: Any) -> float:
         dt = _finite_number(dt, "dt")
-        if not dt > 0.0:
-            raise ConfigError("dt", dt, "must be a positive number of seconds")
+        if not dt >= MIN_STEP:
+            raise ConfigError("dt", dt, f"must be at least {MIN_STEP:g} s")
         return dt
 
     def _command_drum(self, drum_speed: Any, dt: Any) -> np.ndarray:
-        command_speed = _finite_number(drum_speed, "drum_speed")
-        dt = self._check_dt(dt)
-        fixed = self._buffer
-        limit_speed = self.max_drum_speed
-        speed = fixed[DRUM_SPEED_NOW]
-        command_speed = min(max(command_speed, -limit_speed), limit_speed)
-        change_limit = self.max_drum_acceleration * dt
-        new_speed = speed + min(max(command_speed - speed, -change_limit), change_limit)
-        command = np.zeros(COMMAND_SIZE)
-        command[CMD_DT] = dt
-        command[CMD_TRACK] = self._track_flag
-        command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
-        command[CMD_DRUM_SPEED] = new_speed
-        command[CMD_DRUM_ANGLE] = fixed[DRUM_ANGLE] + 0.5 * dt * (speed + new_speed)
+        # The kernel neither keeps nor writes the command, so one array serves every step; it
+        # also applies the drum's limits.
+        command = self._command
+        command[CMD_DRUM_SPEED] = _finite_number(drum_speed, "drum_speed")
+        command[CMD_DT] = self._check_dt(dt)
+        command[CMD_HOIST_MODE] = 0.0
         return command
 
     def _command_hoist(self, height: Any, dt: Any, hoist_speed: Any) -> np.ndarray:
@@ -362,10 +372,8 @@ class Simulator:
             hoist_speed = (height - self._centroid_height()) / dt
         else:
             hoist_speed = _finite_number(hoist_speed, "hoist_speed")
-        command = np.zeros(COMMAND_SIZE)
+        command = self._command
         command[CMD_DT] = dt
-        command[CMD_TRACK] = self._track_flag
-        command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
         command[CMD_HOIST_MODE] = 1.0
         command[CMD_HEIGHT] = height
         command[CMD_HOIST_SPEED] = hoist_speed
@@ -380,21 +388,22 @@ class Simulator:
         return float(self._buffer[COM + 2] - offset_z)
 
     def _advance(self, command: np.ndarray) -> CraneState:
-        last = self._state
-        new_buffer = np.empty_like(self._buffer)
+        old_buffer = self._buffer
+        new_buffer = np.empty_like(old_buffer)
         new_rope = np.empty_like(self._rope)
-        status, where, value = rattle_step(self._model, self._n, self._d, self._buffer, self._rope,
+        status, where, value = rattle_step(self._model, self._n, self._d, old_buffer, self._rope,
                                            new_buffer, new_rope, command)
         if status != STEP_OK:
-            self._raise_fault(status, where, value, last.t + command[CMD_DT], last)
+            self._raise_fault(status, where, value, float(old_buffer[T] + command[CMD_DT]),
+                              self._state)
         if command[CMD_HOIST_MODE] > 0.5:
             speed = new_buffer[DRUM_SPEED_NOW]
             if abs(speed) > self.max_drum_speed * (1.0 + 1e-9):
                 raise DrumLimitFault(
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
-                    f"{last.t + command[CMD_DT]:.4f} s, beyond its limit "
-                    f"{self.max_drum_speed:.3f} rad/s", last)
-        self._commit(new_buffer, new_rope, track=self.track_equilibrium)
+                    f"{old_buffer[T] + command[CMD_DT]:.4f} s, beyond its limit "
+                    f"{self.max_drum_speed:.3f} rad/s", self._state)
+        self._commit(new_buffer, new_rope, track=command[CMD_TRACK] > 0.5)
         return self._state
 
     def _raise_fault(self, status: int, where: int, value: float, t: float,

@@ -54,7 +54,7 @@ STATIC_TANGENT_FAILED = 2
 STATIC_NOT_FINITE = 3
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
                     drum_speed, hoist_speed, beta_guess, rope, ratios, xi, residual):
     """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
@@ -97,7 +97,7 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     return TANGENT_OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
                          hook_height, drum_speed, hoist_speed, beta, residual, weight, scratch,
                          jacobian):
@@ -120,7 +120,7 @@ def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _max_abs(values):
     worst = 0.0
     for v in values:
@@ -129,14 +129,15 @@ def _max_abs(values):
     return worst
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
-                     hook_height, drum_speed, hoist_speed, beta, residual, weight, scratch,
-                     scale, inverse):
+                     hook_height, drum_speed, hoist_speed, beta, residual, weight, scale, inverse):
     """A fresh forward-difference Jacobian at y, stored as the pseudo-inverse of its
     column-scaled form (a neutral direction gets no step rather than an amplified one)."""
     size = y.shape[0]
     jacobian = np.empty((size, size))
+    n = model.end_val.shape[2]
+    scratch = rope_views(np.empty(rope_size(n, model.drum.shape[1])), n, model.drum.shape[1])
     if not _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
                                 hook_height, drum_speed, hoist_speed, beta, residual, weight,
                                 scratch, jacobian):
@@ -150,7 +151,7 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
                       drum_angle, hook_height, drum_speed, hoist_speed, position_tolerance,
                       force_tolerance, inverse, inverse_valid, rope_buffer, ratios, xi,
@@ -174,9 +175,9 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     trial = np.empty(size)
     trial_residual = np.empty(size)
     rope = rope_views(rope_buffer, n, d)
-    trial_buffer = np.empty(rope_buffer.shape[0])
-    trial_rope = rope_views(trial_buffer, n, d)
-    scratch = rope_views(np.empty(rope_size(n, d)), n, d)
+    # The trial rope is cut when a step is tried (usually the tracked equilibrium needs none).
+    trial_buffer = rope_buffer
+    trial_cut = False
     trial_ratios = np.empty(n)
     trial_xi = np.empty(XI)
     beta_now = beta.copy()
@@ -192,7 +193,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     if not inverse_valid:
         if not _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
                                 hook_height, drum_speed, hoist_speed, beta_now, residual,
-                                weight, scratch, scale, inverse):
+                                weight, scale, inverse):
             return STATIC_NOT_FINITE, 0, _max_abs(residual), False
         fresh = True
     worst = _max_abs(residual)
@@ -216,7 +217,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
             # The chord has stopped contracting: rebuild it here.
             if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
                                     drum_angle, hook_height, drum_speed, hoist_speed, beta_now,
-                                    residual, weight, scratch, scale, inverse):
+                                    residual, weight, scale, inverse):
                 return STATIC_NOT_FINITE, iteration, worst, False
             fresh = True
             previous_step = math.inf
@@ -228,6 +229,10 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         # Backtrack until the residual falls (or the step is negligible).
         accepted = False
         factor = 1.0
+        if not trial_cut:
+            trial_buffer = np.empty(rope_buffer.shape[0])
+            trial_cut = True
+        trial_rope = rope_views(trial_buffer, n, d)
         for _ in range(12):
             for c in range(size):
                 trial[c] = y[c] + factor * scaled[c] * scale[c]
@@ -245,7 +250,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
                 # A chord taken elsewhere may point the wrong way: rebuild it here.
                 if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
                                         drum_angle, hook_height, drum_speed, hoist_speed,
-                                        beta_now, residual, weight, scratch, scale, inverse):
+                                        beta_now, residual, weight, scale, inverse):
                     return STATIC_NOT_FINITE, iteration, worst, False
                 fresh = True
                 previous_step = math.inf
@@ -263,7 +268,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     return STATIC_NOT_CONVERGED, MAX_ITERATIONS, worst, True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _relative_rotation_vector(q_new, q_old):
     """The world-frame rotation vector taking orientation q_old to q_new (small angles exact
     to second order, which is all a predictor needs)."""
@@ -280,7 +285,7 @@ def _relative_rotation_vector(q_new, q_old):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, position_tolerance,
                       force_tolerance):
     """The equilibrium at ``drum_angle`` from the two tracked before it (secant predictor in

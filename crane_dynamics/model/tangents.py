@@ -79,12 +79,12 @@ def circle_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, np.cross(normal, e1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _cross(a, b):
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -93,7 +93,7 @@ def _cross(a, b):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def world_frames(model, rotation, centroid, frames):
     """Fill ``frames`` (4, 2, n, 3): centre, e1, e2, normal of every end at this block pose.
 
@@ -117,13 +117,13 @@ def world_frames(model, rotation, centroid, frames):
                         frames[row, e, k, i] = local[row, e, k, i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def angle_of(m, e1, e2):
     """Orientation angle of the unit in-plane vector m in the frame (e1, e2), in [0, 2 pi)."""
     return math.atan2(_dot(m, e2), _dot(m, e1)) % TWO_PI
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def parallel_tangent(o_a, n_a, r_a, sense_a, o_b, n_b, r_b, sense_b, b_is_point):
     """Closed-form tangent for parallel (or coplanar) circles: (status, m_A, m_B).
 
@@ -155,7 +155,7 @@ def parallel_tangent(o_a, n_a, r_a, sense_a, o_b, n_b, r_b, sense_b, b_is_point)
     return TANGENT_OK, m_a, m_b / math.sqrt(_dot(m_b, m_b))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def point_tangent(point, o_b, n_b, r_b, sense_b):
     """(status, m_B): where a span from a fixed ``point`` arrives tangent at circle B (exact).
 
@@ -172,7 +172,7 @@ def point_tangent(point, o_b, n_b, r_b, sense_b):
     return TANGENT_OK, cos_psi * e_hat + sense_b * math.sqrt(1.0 - cos_psi * cos_psi) * e_perp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def closed_form_angles(model, frames, beta):
     """Fill ``beta`` (2, n) with the closed-form angles of every span; returns (status, span)."""
     n = frames.shape[2]
@@ -199,23 +199,22 @@ def closed_form_angles(model, frames, beta):
     return TANGENT_OK, -1
 
 
-@numba.njit(cache=True)
-def _place(model, frames, rope, e, k, beta, turn):
-    """Radius, tangent, centre and point of end e of span k at angle ``beta`` into ``rope``."""
+@numba.njit(cache=True, error_model="numpy")
+def _place(frames, steps, vec, radius, e, k, beta, turn):
+    """Radial, tangent, centre and point of end e of span k at angle ``beta`` into ``vec``
+    (the rope's vectors; ``steps`` the ends' drum steps, ``radius`` the end's radius)."""
     c, s = math.cos(beta), math.sin(beta)
-    radius = model.end_val[RADIUS, e, k]
     slide = turn - beta
-    vec = rope.vec
     for i in range(3):
         m = c * frames[E1, e, k, i] + s * frames[E2, e, k, i]
         vec[RADIAL, e, k, i] = m
         vec[TANGENT, e, k, i] = c * frames[E2, e, k, i] - s * frames[E1, e, k, i]
-        centre = frames[CENTRE, e, k, i] + model.end_vec[DRUM_STEP, e, k, i] * slide
+        centre = frames[CENTRE, e, k, i] + steps[DRUM_STEP, e, k, i] * slide
         vec[CENTRE_NOW, e, k, i] = centre
         vec[POINT, e, k, i] = centre + radius * m
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def solve_tangents(model, frames, drum_angle, beta_guess, rope):
     """Solve every span's tangent from ``beta_guess`` into ``rope``; returns (status, span).
 
@@ -240,8 +239,8 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
         j_aa = j_ab = j_ba = j_bb = 1.0
         d0 = d1 = d2 = 0.0
         for _ in range(NEWTON_MAX_ITERATIONS):
-            _place(model, frames, rope, 0, k, beta_a, turn_a)
-            _place(model, frames, rope, 1, k, beta_b, turn_b)
+            _place(frames, step, vec, r_a, 0, k, beta_a, turn_a)
+            _place(frames, step, vec, r_b, 1, k, beta_b, turn_b)
             d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
             d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
             d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]

@@ -28,7 +28,7 @@ def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) 
     return 2.0 / ((2.0 + rope_stiffness) * bearing_friction + 2.0 * (1.0 + rope_stiffness))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rope_speeds(rope, xi, speeds):
     """(p,) rope speed over each pulley along the reeving direction (m/s)."""
     for i in range(speeds.shape[0]):
@@ -38,7 +38,7 @@ def rope_speeds(rope, xi, speeds):
         speeds[i] = value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
     """Fill ``ratios`` (n,): span tensions relative to span 0 at generalised velocity xi."""
     log_eta = math.log(efficiency)
@@ -50,7 +50,7 @@ def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
         ratios[i + 1] = ratios[i] * math.exp(-log_eta * math.tanh(speed / smoothing_speed))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
     """Fill ``out`` (n, 7): the derivative of :func:`tension_ratios` with respect to xi."""
     log_eta = math.log(efficiency)
@@ -68,7 +68,7 @@ def ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
             out[i + 1, c] = ratios[i + 1] * cumulative[c]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def block_force(rope, ratios, force):
     """Fill ``force`` (6,): force (N) and moment about the reference point (N m) the rope puts
     on the block per newton of span-0 tension: minus each span's tension times its part of the
@@ -80,7 +80,7 @@ def block_force(rope, ratios, force):
         force[c] = value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def drum_torque(rope, ratios):
     """Drum torque (N m) per newton of span-0 tension: positive resists winding."""
     value = 0.0
@@ -89,7 +89,7 @@ def drum_torque(rope, ratios):
     return value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def friction_power(rope, ratios, xi):
     """Power (W) the sheaves dissipate per newton of span-0 tension (>= 0)."""
     value = 0.0
