@@ -18,7 +18,8 @@ load:
   mass: 100000.0
   mount_point: [0.0, 0.0, -0.439]         # block frame
 
-# Fixed pulleys: centre in world. Movable pulleys (body: block): centre in the block frame.
+# Fixed pulleys: centre in the trolley's frame (the world's while the trolley and the bridge
+# stand at 0, see `travel`). Movable pulleys (body: block): centre in the block frame.
 pulleys:
   - {id: 2,  diameter: 0.710, centre: [0.0,  0.415, 0.0],  shaft: [0, 1, 0], body: trolley}
   - {id: 4,  diameter: 0.710, centre: [0.0,  0.210, 0.0],  shaft: [0, 1, 0], body: trolley}
@@ -41,6 +42,7 @@ drum:
   axis: [0, -1, 0]              # positive drum angle = right-handed about this axis = hoisting
   max_speed: 1.2                # rad/s (0.13 m/s hook speed)
   max_acceleration: 0.5         # rad/s^2
+  brake_deceleration: 2.0       # rad/s^2: the hoist brake (emergency stop) stops 1.2 rad/s in 0.6 s
   ends:
     # groove_limits: axial coordinates along `axis` from the drum centre (m); the rope is
     # anchored at the outer end, and `travel` says where the entry moves while hoisting.
@@ -72,3 +74,18 @@ reeving:
 limits:
   two_block_clearance: 0.3      # m between the rims of a movable and a fixed circle
   max_tension: 120000.0         # N per span, for diagnostics (WARN above)
+
+# The polar crane's travel (assumed: the paper keeps the trolley and the bridge still). The
+# bridge turns about the containment's vertical axis (the world z axis); the trolley runs along
+# the bridge's x axis, its position measured from that axis. The geometry above is in the
+# trolley's frame; at trolley_start 0 and bridge_start 0 it is the world's. Speeds are those of
+# a 1000 MWe PWR's polar crane (trolley 18 m/min, bridge 20 m/min at a 19 m runway).
+travel:
+  runway_radius: 19.0           # m
+  trolley_range: [-15.0, 15.0]  # m along the bridge
+  trolley_start: 0.0            # m
+  bridge_start: 0.0             # rad
+  trolley_max_speed: 0.3        # m/s
+  trolley_max_acceleration: 0.1 # m/s^2
+  bridge_max_speed: 0.0175      # rad/s (0.33 m/s at the runway)
+  bridge_max_acceleration: 0.005 # rad/s^2

@@ -31,6 +31,7 @@ from crane_dynamics.model.layout import (
     BETA_RATE_A,
     BETA_RATE_B,
     BLOCK_PAIR,
+    BRAKE_DECELERATION,
     CENTRE,
     CENTRE_NOW,
     CLEARANCE,
@@ -43,6 +44,7 @@ from crane_dynamics.model.layout import (
     E1,
     E2,
     EFFICIENCY,
+    END_VECTORS,
     FLEET_COS,
     GRADIENT,
     GRAVITY,
@@ -56,8 +58,12 @@ from crane_dynamics.model.layout import (
     LENGTH_RATE,
     LEVER,
     MASS,
+    MAX_BRIDGE_ACCELERATION,
+    MAX_BRIDGE_SPEED,
     MAX_DRUM_ACCELERATION,
     MAX_DRUM_SPEED,
+    MAX_TROLLEY_ACCELERATION,
+    MAX_TROLLEY_SPEED,
     NORMAL,
     ON_BLOCK,
     PITCH,
@@ -72,6 +78,8 @@ from crane_dynamics.model.layout import (
     SMOOTHING,
     TANGENT,
     TRAVEL,
+    TROLLEY_HIGH,
+    TROLLEY_LOW,
     WOUND,
     WRAP_RATE,
     model_size,
@@ -98,22 +106,24 @@ class TangentError(RuntimeError):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, beta_guess, reference, with_rates,
-                  buffer):
-    """The rope at a block pose into ``buffer``: tangents, winding, residual and (optionally)
-    the velocity maps about ``reference``. Returns (status, span) of the tangent solve."""
+def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolley_position,
+                  beta_guess, reference, with_rates, buffer):
+    """The rope at a block pose (and the trolley's) into ``buffer``: tangents, winding,
+    residual and (optionally) the velocity maps about ``reference``. Returns (status, span)
+    of the tangent solve."""
     model = model_views(fm, n, d)
-    return evaluate_rope_views(model, rotation, centroid, drum_angle, beta_guess, reference,
-                               with_rates, rope_views(buffer, n, d))
+    return evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle,
+                               trolley_position, beta_guess, reference, with_rates,
+                               rope_views(buffer, n, d))
 
 
 @numba.njit(cache=True, error_model="numpy")
-def evaluate_rope_views(model, rotation, centroid, drum_angle, beta_guess, reference,
-                        with_rates, rope):
+def evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle, trolley_position,
+                        beta_guess, reference, with_rates, rope):
     """:func:`evaluate_rope` on views already cut (inside other kernels)."""
     n = model.end_val.shape[2]
-    frames = np.empty((4, 2, n, 3))
-    world_frames(model, rotation, centroid, frames)
+    frames = np.empty((END_VECTORS, 2, n, 3))
+    world_frames(model, rotation, centroid, bridge_angle, trolley_position, frames)
     status, span = solve_tangents(model, frames, drum_angle, beta_guess, rope)
     if status != TANGENT_OK:
         return status, span
@@ -124,11 +134,11 @@ def evaluate_rope_views(model, rotation, centroid, drum_angle, beta_guess, refer
 
 
 @numba.njit(cache=True, error_model="numpy")
-def closed_form_at(fm, n, d, rotation, centroid, beta):
+def closed_form_at(fm, n, d, rotation, centroid, bridge_angle, trolley_position, beta):
     """Closed-form tangent angles at a block pose into ``beta``; returns (status, span)."""
     model = model_views(fm, n, d)
-    frames = np.empty((4, 2, n, 3))
-    world_frames(model, rotation, centroid, frames)
+    frames = np.empty((END_VECTORS, 2, n, 3))
+    world_frames(model, rotation, centroid, bridge_angle, trolley_position, frames)
     return closed_form_angles(model, frames, beta)
 
 
@@ -208,24 +218,28 @@ class CompiledCrane:
 
     def evaluate(self, rotation: np.ndarray, centroid: np.ndarray, drum_angle: float,
                  beta_guess: np.ndarray, reference: np.ndarray | None = None,
-                 model: np.ndarray | None = None):
+                 model: np.ndarray | None = None, carrier: tuple[float, float] = (0.0, 0.0)):
         """The rope (named views of a fresh buffer) at a pose; raises TangentError.
 
         With a ``reference`` point (the centre of mass) the velocity maps are filled in too.
-        ``model`` is a model buffer with the run's rope reference (default: this crane's).
+        ``model`` is a model buffer with the run's rope reference (default: this crane's);
+        ``carrier`` the bridge angle (rad) and the trolley position (m).
         """
         return RopeArrays(self.evaluate_buffer(rotation, centroid, drum_angle, beta_guess,
-                                               reference, model), self.spans, self.drum_ends)
+                                               reference, model, carrier),
+                          self.spans, self.drum_ends)
 
     def evaluate_buffer(self, rotation: np.ndarray, centroid: np.ndarray, drum_angle: float,
                         beta_guess: np.ndarray, reference: np.ndarray | None = None,
-                        model: np.ndarray | None = None) -> np.ndarray:
+                        model: np.ndarray | None = None,
+                        carrier: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """As :meth:`evaluate`, returning the flat rope buffer."""
         buffer = self.new_rope()
         status, span = evaluate_rope(
             self.model if model is None else model, self.spans, self.drum_ends,
             np.ascontiguousarray(rotation, dtype=float),
-            np.asarray(centroid, dtype=float), float(drum_angle),
+            np.asarray(centroid, dtype=float), float(drum_angle), float(carrier[0]),
+            float(carrier[1]),
             np.ascontiguousarray(beta_guess, dtype=float),
             np.zeros(3) if reference is None else np.asarray(reference, dtype=float),
             reference is not None, buffer)
@@ -233,12 +247,14 @@ class CompiledCrane:
             raise TangentError(f"span {self.span_label(span)}: {TANGENT_MESSAGES[status]}")
         return buffer
 
-    def closed_form(self, rotation: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+    def closed_form(self, rotation: np.ndarray, centroid: np.ndarray,
+                    carrier: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """(2, n) closed-form tangent angles at a pose; raises TangentError if none exist."""
         beta = np.zeros((2, self.spans))
         status, span = closed_form_at(self.model, self.spans, self.drum_ends,
                                       np.ascontiguousarray(rotation, dtype=float),
-                                      np.asarray(centroid, dtype=float), beta)
+                                      np.asarray(centroid, dtype=float), float(carrier[0]),
+                                      float(carrier[1]), beta)
         if status != TANGENT_OK:
             raise TangentError(f"span {self.span_label(span)}: {TANGENT_MESSAGES[status]}")
         return beta
@@ -351,6 +367,13 @@ def compile_crane(crane: Crane) -> CompiledCrane:
     body_values[PITCH] = drum.groove_pitch
     body_values[MAX_DRUM_SPEED] = drum.max_speed
     body_values[MAX_DRUM_ACCELERATION] = drum.max_acceleration
+    body_values[BRAKE_DECELERATION] = drum.brake_deceleration or drum.max_acceleration
+    travel = crane.travel
+    body_values[TROLLEY_LOW], body_values[TROLLEY_HIGH] = travel.trolley_range
+    body_values[MAX_TROLLEY_SPEED] = travel.trolley_max_speed
+    body_values[MAX_TROLLEY_ACCELERATION] = travel.trolley_max_acceleration
+    body_values[MAX_BRIDGE_SPEED] = travel.bridge_max_speed
+    body_values[MAX_BRIDGE_ACCELERATION] = travel.bridge_max_acceleration
     body_values[COM_OFFSET:COM_OFFSET + 3] = body.centre_of_mass
     body_values[INERTIA:INERTIA + 9] = body.inertia.ravel()
     body_values[INERTIA_INVERSE:INERTIA_INVERSE + 9] = body.inertia_inverse.ravel()
@@ -375,7 +398,7 @@ def _check_start_geometry(compiled: CompiledCrane) -> None:
     position = np.array(crane.block.start_position, dtype=float)
     beta = np.zeros((2, compiled.spans))
     status, k = closed_form_at(compiled.model, compiled.spans, compiled.drum_ends, rotation,
-                               position, beta)
+                               position, 0.0, 0.0, beta)
     if status != TANGENT_OK:
         raise ConfigError(_span_field(compiled, k), compiled.span_label(k),
                           f"{TANGENT_MESSAGES[status]} (span {compiled.node_labels[k]} to "

@@ -9,7 +9,10 @@ the field as a dotted path and its value.
 YAML layout (see ``config/polar_crane.yaml`` for a complete, commented example)::
 
     name, gravity, efficiency (number, or {bearing_friction, rope_stiffness}),
-    friction_smoothing_speed, block, load, pulleys[], drum, anchors[], reeving, limits, rope
+    friction_smoothing_speed, block, load, pulleys[], drum, anchors[], reeving, limits, travel
+
+The geometry is given in the trolley's frame (:class:`Travel`: the bridge turns about the world
+z axis, the trolley runs along the bridge); with the trolley and bridge at 0 that is the world.
 """
 
 from __future__ import annotations
@@ -87,6 +90,29 @@ class Drum:
     max_speed: float
     max_acceleration: float
     ends: tuple[DrumEnd, ...]
+    brake_deceleration: float = 0.0     # rad/s^2, the hoist brake's (emergency stop); 0: the
+                                        # drive's own max_acceleration
+
+
+@dataclass(frozen=True)
+class Travel:
+    """The crane's travel: the bridge turns about the containment's vertical axis (the world z
+    axis, angle ``bridge``, + counter-clockwise seen from above) and the trolley runs along the
+    bridge (position ``trolley`` along the bridge's x axis, from that axis).
+
+    The crane file's geometry (pulleys, drum, the block's start) is given in the trolley's
+    frame; the world frame is the containment's. With the trolley at 0 and the bridge at 0 the
+    two coincide, which is the default: a crane file without ``travel`` stands still there.
+    """
+
+    runway_radius: float = 0.0                      # m, the bridge's rail (0: not given)
+    trolley_range: tuple[float, float] = (0.0, 0.0)  # m along the bridge
+    trolley_start: float = 0.0                      # m
+    bridge_start: float = 0.0                       # rad
+    trolley_max_speed: float = 0.0                  # m/s (0: the trolley does not move)
+    trolley_max_acceleration: float = 0.0           # m/s^2
+    bridge_max_speed: float = 0.0                   # rad/s (0: the bridge does not turn)
+    bridge_max_acceleration: float = 0.0            # rad/s^2
 
 
 @dataclass(frozen=True)
@@ -150,6 +176,7 @@ class Crane:
     anchors: tuple[Anchor, ...]
     reeving: Reeving
     limits: Limits
+    travel: Travel = field(default_factory=Travel)
     source: str = field(default="", compare=False)
 
     def pulley(self, pulley_id: str) -> Pulley:
@@ -384,11 +411,12 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
             raw_max_tension, "limits.max_tension", low=0.0, low_open=True),
     )
 
+    travel = _travel(reader, reader.mapping(get(raw, "travel", "", {}), "travel"))
     crane = Crane(name=name, gravity=gravity, efficiency=efficiency,
                   friction_smoothing_speed=smoothing, block=block, load=load,
                   pulleys=tuple(pulleys), drum=drum, anchors=tuple(anchors),
                   reeving=Reeving(start=start, via=tuple(via), end=end), limits=limits,
-                  source=source)
+                  travel=travel, source=source)
     return crane
 
 
@@ -440,7 +468,42 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
                 max_acceleration=reader.number(get(raw, "max_acceleration", "drum"),
                                                "drum.max_acceleration", low=0.0, low_open=True,
                                                high=MAX_RATE),
-                ends=tuple(ends))
+                ends=tuple(ends),
+                brake_deceleration=reader.number(get(raw, "brake_deceleration", "drum", 0.0),
+                                                 "drum.brake_deceleration", low=0.0,
+                                                 high=MAX_RATE))
+
+
+def _travel(reader: _Reader, raw: Mapping[str, Any]) -> Travel:
+    get = reader.get
+
+    def number(key: str, default: float, low: float | None = 0.0,
+               high: float = MAX_COORDINATE) -> float:
+        return reader.number(get(raw, key, "travel", default), f"travel.{key}", low=low,
+                             high=high)
+
+    raw_range = get(raw, "trolley_range", "travel", [0.0, 0.0])
+    if not isinstance(raw_range, Sequence) or isinstance(raw_range, str) or len(raw_range) != 2:
+        raise reader.fail("travel.trolley_range", raw_range, "must be [min, max] (m)")
+    low, high = (reader.number(v, f"travel.trolley_range[{k}]", low=-MAX_COORDINATE,
+                               high=MAX_COORDINATE) for k, v in enumerate(raw_range))
+    if low > high:
+        raise reader.fail("travel.trolley_range", list(raw_range), "min must not exceed max")
+    runway = number("runway_radius", 0.0)
+    if runway > 0.0 and max(abs(low), abs(high)) > runway:
+        raise reader.fail("travel.trolley_range", list(raw_range),
+                          f"must lie within the runway radius {runway:g} m")
+    start = number("trolley_start", 0.0, low=-MAX_COORDINATE)
+    if not low <= start <= high:
+        raise reader.fail("travel.trolley_start", start,
+                          f"must lie in the trolley range [{low:g}, {high:g}] m")
+    return Travel(
+        runway_radius=runway, trolley_range=(low, high), trolley_start=start,
+        bridge_start=number("bridge_start", 0.0, low=-2.0 * math.pi, high=2.0 * math.pi),
+        trolley_max_speed=number("trolley_max_speed", 0.0, high=MAX_RATE),
+        trolley_max_acceleration=number("trolley_max_acceleration", 0.0, high=MAX_RATE),
+        bridge_max_speed=number("bridge_max_speed", 0.0, high=MAX_RATE),
+        bridge_max_acceleration=number("bridge_max_acceleration", 0.0, high=MAX_RATE))
 
 
 def load_crane(path: str | Path) -> Crane:

@@ -40,6 +40,10 @@ from crane_dynamics.model.layout import (
     BETA_RATE_A,
     BETA_SPEED,
     BLOCK_PAIR,
+    BRAKE,
+    BRAKE_DECELERATION,
+    BRIDGE_ANGLE,
+    BRIDGE_SPEED,
     CENTRE_NOW,
     CLEARANCE,
     COM,
@@ -58,8 +62,12 @@ from crane_dynamics.model.layout import (
     INERTIA,
     INERTIA_INVERSE,
     MASS,
+    MAX_BRIDGE_ACCELERATION,
+    MAX_BRIDGE_SPEED,
     MAX_DRUM_ACCELERATION,
     MAX_DRUM_SPEED,
+    MAX_TROLLEY_ACCELERATION,
+    MAX_TROLLEY_SPEED,
     MOMENTUM,
     ORIENTATION,
     PULLEY_ANGLE,
@@ -70,6 +78,12 @@ from crane_dynamics.model.layout import (
     RESIDUAL,
     SMOOTHING,
     TENSION,
+    TRAVEL_POWER,
+    TRAVEL_WORK,
+    TROLLEY_HIGH,
+    TROLLEY_LOW,
+    TROLLEY_POSITION,
+    TROLLEY_SPEED,
     VELOCITY,
     WRENCH,
     XI,
@@ -105,7 +119,10 @@ CMD_HEIGHT = 3
 CMD_HOIST_SPEED = 4
 CMD_TRACK = 5                   # 1: also track the static equilibrium at the new drum angle
 CMD_TRACK_TOLERANCE = 6         # its position and force tolerance
-COMMAND_SIZE = 7
+CMD_TROLLEY_SPEED = 7           # requested trolley speed (m/s), limited like the drum's
+CMD_BRIDGE_SPEED = 8            # requested bridge speed (rad/s)
+CMD_BRAKE = 9                   # 1: engage the hoist brake (it stays engaged: state BRAKE)
+COMMAND_SIZE = 10
 
 STEP_OK = 0
 STEP_TANGENT_FAILED = 1
@@ -120,9 +137,12 @@ STEP_OUT_OF_GROOVES = 9
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_row, last_target,
-                       efficiency, smoothing, ratios, force, residual):
-    tension_ratios(rope, xi, efficiency, smoothing, ratios)
+def _velocity_residual(rope, xi, frame, relative, mu, half, mass, inertia, momentum_free,
+                       last_row, last_target, efficiency, smoothing, ratios, force, residual):
+    """The velocity stage's residual at ``xi``; ``frame`` (6,) is the trolley's motion as a
+    block velocity, and the rope's rates act on the motion relative to it (``relative``)."""
+    _relative_motion(xi, frame, relative)
+    tension_ratios(rope, relative, efficiency, smoothing, ratios)
     block_force(rope, ratios, force)
     for c in range(3):
         residual[c] = mass * xi[c] - momentum_free[c] - half * mu * force[c]
@@ -134,10 +154,50 @@ def _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_ro
     jacobian = 0.0
     last = 0.0
     for c in range(XI):
-        jacobian += rope.totals[c] * xi[c]
+        jacobian += rope.totals[c] * relative[c]
         last += last_row[c] * xi[c]
     residual[6] = jacobian
     residual[7] = last - last_target
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _relative_motion(xi, frame, relative):
+    """relative = xi minus the trolley's motion (frame, 6 columns); the drum's speed kept."""
+    for c in range(6):
+        relative[c] = xi[c] - frame[c]
+    relative[6] = xi[6]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def frame_motion(com, trolley_speed, bridge_angle, bridge_speed, out):
+    """The trolley's motion as a block velocity (6,): the velocity of the trolley-fixed point at
+    ``com`` and the trolley's angular velocity (about world z)."""
+    c, s = math.cos(bridge_angle), math.sin(bridge_angle)
+    out[0] = trolley_speed * c - bridge_speed * com[1]
+    out[1] = trolley_speed * s + bridge_speed * com[0]
+    out[2] = 0.0
+    out[3] = 0.0
+    out[4] = 0.0
+    out[5] = bridge_speed
+
+
+@numba.njit(cache=True, error_model="numpy")
+def follow(request, speed, max_speed, max_change):
+    """The speed after one step following ``request`` within the limits."""
+    request = min(max(request, -max_speed), max_speed)
+    return speed + min(max(request - speed, -max_change), max_change)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _stoppable(room, speed, deceleration, h):
+    """The highest speed towards an end ``room`` metres away that the drive can reach this
+    step and still stop at the end by braking at ``deceleration`` from the next (the
+    trapezoidal positions of a linear ramp are exact, so it stops there exactly)."""
+    left = room - 0.5 * h * speed
+    if left <= 0.0 or deceleration <= 0.0:
+        return 0.0
+    half_change = 0.5 * deceleration * h
+    return -half_change + math.sqrt(half_change * half_change + 2.0 * deceleration * left)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -184,8 +244,32 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     efficiency = body[EFFICIENCY]
     smoothing = body[SMOOTHING]
     h = command[CMD_DT]
-    hoist = command[CMD_HOIST_MODE] > 0.5
+    braking = command[CMD_BRAKE] > 0.5 or (of[BRAKE] > 0.5 and command[CMD_BRAKE] > -0.5)
+    # The brake holds the drum whatever the drive asks (the hook height is then an outcome).
+    hoist = command[CMD_HOIST_MODE] > 0.5 and not braking
     half = 0.5 * h
+
+    # The trolley and the bridge follow their requests within their limits (kinematically, as
+    # the drum does); the trolley can still stop before each end of its range.
+    trolley_speed_old, bridge_speed_old = of[TROLLEY_SPEED], of[BRIDGE_SPEED]
+    deceleration = body[MAX_TROLLEY_ACCELERATION]
+    request = min(max(command[CMD_TROLLEY_SPEED],
+                      -_stoppable(of[TROLLEY_POSITION] - body[TROLLEY_LOW], -trolley_speed_old,
+                                  deceleration, h)),
+                  _stoppable(body[TROLLEY_HIGH] - of[TROLLEY_POSITION], trolley_speed_old,
+                             deceleration, h))
+    trolley_speed = follow(request, trolley_speed_old, body[MAX_TROLLEY_SPEED],
+                           deceleration * h)
+    trolley = of[TROLLEY_POSITION] + half * (trolley_speed_old + trolley_speed)
+    if trolley > body[TROLLEY_HIGH] or trolley < body[TROLLEY_LOW]:
+        trolley = min(max(trolley, body[TROLLEY_LOW]), body[TROLLEY_HIGH])
+        trolley_speed = 0.0
+    bridge_speed = follow(command[CMD_BRIDGE_SPEED], bridge_speed_old, body[MAX_BRIDGE_SPEED],
+                          body[MAX_BRIDGE_ACCELERATION] * h)
+    bridge = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
+    frame_old = np.empty(6)
+    frame_motion(of[COM:COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old,
+                 frame_old)
 
     rotation = matrix(of[ORIENTATION:ORIENTATION + 4])
     inverse_old = world_tensor(rotation, _mat3(body, INERTIA_INVERSE))
@@ -197,7 +281,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     base_velocity[2] += half * gravity_z
     # Predict the tangent angles forward (second order, from the last two rates) to start
     # each Newton close to its root.
-    old_xi = of[XI_NOW:XI_NOW + XI]
+    old_xi = np.empty(XI)
+    _relative_motion(of[XI_NOW:XI_NOW + XI], frame_old, old_xi)
     beta_guess = np.empty((2, n))
     old_rows = old_rope.span_rows
     for e in range(2):
@@ -216,9 +301,14 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
     slope = 0.0
     free_drift = 0.0
+    frame_mid = np.empty(6)
+    frame_motion(of[COM:COM + 3], 0.5 * (trolley_speed_old + trolley_speed), of[BRIDGE_ANGLE],
+                 0.5 * (bridge_speed_old + bridge_speed), frame_mid)
     for i in range(3):
         slope += jac_old[i] * force_dir[i] + jac_old[3 + i] * moment_mobility[i]
-        free_drift += jac_old[i] * base_velocity[i] + jac_old[3 + i] * spin_old[i]
+        # The trolley's motion shortens the rope as the block's opposite motion would.
+        free_drift += jac_old[i] * (base_velocity[i] - frame_mid[i]) + jac_old[3 + i] * (
+            spin_old[i] - frame_mid[3 + i])
     slope *= half * h
     # The rope length linearised about the old pose, plus last step's remainder (the length's
     # curvature, which changes slowly): this follows the block's fast swings.
@@ -229,11 +319,12 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     offset = np.empty(3)
     com_offset = body[COM_OFFSET:COM_OFFSET + 3]
     drum_speed = of[DRUM_SPEED_NOW]
+    if braking:
+        drum_speed = follow(0.0, drum_speed, math.inf, body[BRAKE_DECELERATION] * h)
+    elif not hoist:
+        drum_speed = follow(command[CMD_DRUM_SPEED], drum_speed, body[MAX_DRUM_SPEED],
+                            body[MAX_DRUM_ACCELERATION] * h)
     if not hoist:
-        limit = body[MAX_DRUM_SPEED]
-        request = min(max(command[CMD_DRUM_SPEED], -limit), limit)
-        change = body[MAX_DRUM_ACCELERATION] * h
-        drum_speed = of[DRUM_SPEED_NOW] + min(max(request - of[DRUM_SPEED_NOW], -change), change)
         drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)
         linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
         multiplier = -(linear + of[CURVATURE]) / slope
@@ -267,8 +358,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         _apply(new_rotation, com_offset, 0, offset)
         for i in range(3):
             centroid[i] = com[i] - offset[i]
-        status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle,
-                                           beta_guess, com, False, rope)
+        status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle, bridge,
+                                           trolley, beta_guess, com, False, rope)
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta_guess[:] = rope.val[BETA]
@@ -330,8 +421,11 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     ratios = new.spans[RATIOS, 0]
     force = np.empty(6)
     residual_v = np.empty(8)
-    _velocity_residual(rope, xi, mu, half, mass, inertia, momentum_free, last_row, last_target,
-                       efficiency, smoothing, ratios, force, residual_v)
+    frame_new = np.empty(6)
+    frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
+    relative = np.empty(XI)
+    _velocity_residual(rope, xi, frame_new, relative, mu, half, mass, inertia, momentum_free,
+                       last_row, last_target, efficiency, smoothing, ratios, force, residual_v)
     norm = _scaled_norm(residual_v, row_scale)
     d_ratios = np.empty((n, XI))
     system = np.zeros((8, 8))
@@ -354,7 +448,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
                 for c in range(XI):
                     d_ratios[k, c] = 0.0
         else:
-            ratio_derivatives(rope, xi, ratios, efficiency, smoothing, d_ratios)
+            _relative_motion(xi, frame_new, relative)
+            ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_ratios)
         for r in range(6):
             for c in range(XI):
                 value = 0.0
@@ -376,9 +471,9 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         for _ in range(30):
             for c in range(XI):
                 trial_xi[c] = xi[c] + update[c]
-            _velocity_residual(rope, trial_xi, mu + update[7], half, mass, inertia,
-                               momentum_free, last_row, last_target, efficiency, smoothing,
-                               trial_ratios, trial_force, trial_residual)
+            _velocity_residual(rope, trial_xi, frame_new, relative, mu + update[7], half, mass,
+                               inertia, momentum_free, last_row, last_target, efficiency,
+                               smoothing, trial_ratios, trial_force, trial_residual)
             trial_norm = _scaled_norm(trial_residual, row_scale)
             # Near the root rounding, not overshoot, decides which norm is smaller.
             if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:
@@ -413,17 +508,23 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         nf[XI_NOW + c] = xi[c]
     for c in range(6):
         nf[WRENCH + c] = force[c]
+    _relative_motion(xi, frame_new, relative)
     pulley_rows = rope.pulley_rows
     for i in range(p):
         speed = 0.0
         for c in range(XI):
-            speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * xi[c]
+            speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * relative[c]
         new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
             old.pulleys[PULLEY_SPEED, i] + speed)
         new.pulleys[PULLEY_SPEED, i] = speed
     torque = drum_torque(rope, ratios)
     drum_power = mu * torque * xi[6]
-    loss_power = mu * friction_power(rope, ratios, xi)
+    loss_power = mu * friction_power(rope, ratios, relative)
+    travel_power = 0.0
+    old_travel_rate = 0.0
+    for c in range(6):
+        travel_power += mu * force[c] * frame_new[c]
+        old_travel_rate += of[WRENCH + c] * frame_old[c]
     nf[T] = of[T] + h
     nf[DRUM_ANGLE] = drum_angle
     nf[DRUM_SPEED_NOW] = xi[6]
@@ -438,11 +539,20 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     nf[FRICTION_LOSS] = of[FRICTION_LOSS] + half * (multiplier * old_loss_rate + loss_power)
     nf[DRUM_POWER] = drum_power
     nf[FRICTION_POWER] = loss_power
+    # The trolley's and the bridge's drives: the rope's force on the block times the trolley's
+    # motion there (their work on the rope goes to the block), by the same rule as the drum.
+    nf[TRAVEL_WORK] = of[TRAVEL_WORK] + half * (multiplier * old_travel_rate + travel_power)
+    nf[TRAVEL_POWER] = travel_power
+    nf[TROLLEY_POSITION] = trolley
+    nf[TROLLEY_SPEED] = trolley_speed
+    nf[BRIDGE_ANGLE] = bridge
+    nf[BRIDGE_SPEED] = bridge_speed
+    nf[BRAKE] = 1.0 if braking else 0.0
     status, where, value = check_faults(model, new, rope)
     if status == STEP_OK and command[CMD_TRACK] > 0.5:
         # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
-        track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], command[CMD_TRACK_TOLERANCE],
-                          command[CMD_TRACK_TOLERANCE])
+        track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], bridge, trolley,
+                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_TOLERANCE])
     return status, where, value
 
 

@@ -30,7 +30,6 @@ from crane_dynamics.model.layout import (
     DIRECTION,
     DRUM_END,
     DRUM_SPAN,
-    DRUM_STEP,
     GRADIENT,
     HELIX,
     IS_POINT,
@@ -46,6 +45,7 @@ from crane_dynamics.model.layout import (
     RADIAL,
     RADIUS,
     ROPE_SPEED_RATE,
+    STEP_NOW,
     TANGENT,
     WRAP_RATE,
     XI,
@@ -53,7 +53,7 @@ from crane_dynamics.model.layout import (
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _point_rows(vec, end_val, steps, e, k, reference, w_kind, w_end, row):
+def _point_rows(vec, end_val, e, k, reference, w_kind, w_end, row):
     """Coefficients on xi of ``w . (velocity of the tangent point of end e, span k, at fixed
     beta)``, w = vec[w_kind, w_end, k] (the rope's vectors): ``w . v + (rel x w) . omega`` on
     the block, ``(w . step) drum_speed`` on a drum end."""
@@ -68,8 +68,8 @@ def _point_rows(vec, end_val, steps, e, k, reference, w_kind, w_end, row):
     row[3] = (r1 * w2 - r2 * w1) * on_block
     row[4] = (r2 * w0 - r0 * w2) * on_block
     row[5] = (r0 * w1 - r1 * w0) * on_block
-    row[6] = w0 * steps[DRUM_STEP, e, k, 0] + w1 * steps[DRUM_STEP, e, k, 1] + w2 * steps[
-        DRUM_STEP, e, k, 2]
+    row[6] = w0 * vec[STEP_NOW, e, k, 0] + w1 * vec[STEP_NOW, e, k, 1] + w2 * vec[
+        STEP_NOW, e, k, 2]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -78,7 +78,7 @@ def add_rates(model, rope, reference):
     n = rope.val.shape[2]
     p = n - 1
     vec, val, rows = rope.vec, rope.val, rope.span_rows
-    end_val, steps = model.end_val, model.end_vec
+    end_val = model.end_val
     row_a = np.empty(XI)
     row_b = np.empty(XI)
     df_a = np.empty(XI)
@@ -89,8 +89,8 @@ def add_rates(model, rope, reference):
         d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]
         # f_A = m_A . d and f_B = m_B . d at fixed beta.
         for which in range(2):
-            _point_rows(vec, end_val, steps, 0, k, reference, RADIAL, which, row_a)
-            _point_rows(vec, end_val, steps, 1, k, reference, RADIAL, which, row_b)
+            _point_rows(vec, end_val, 0, k, reference, RADIAL, which, row_a)
+            _point_rows(vec, end_val, 1, k, reference, RADIAL, which, row_b)
             df = df_a if which == 0 else df_b
             if end_val[IS_POINT, which, k] > 0.5:
                 for c in range(XI):
@@ -114,11 +114,11 @@ def add_rates(model, rope, reference):
         for i in range(3):
             u = vec[DIRECTION, 0, k, i]
             along_a += u * (end_val[RADIUS, 0, k] * vec[TANGENT, 0, k, i]
-                            - steps[DRUM_STEP, 0, k, i])
+                            - vec[STEP_NOW, 0, k, i])
             along_b += u * (end_val[RADIUS, 1, k] * vec[TANGENT, 1, k, i]
-                            - steps[DRUM_STEP, 1, k, i])
-        _point_rows(vec, end_val, steps, 0, k, reference, DIRECTION, 0, row_a)
-        _point_rows(vec, end_val, steps, 1, k, reference, DIRECTION, 0, row_b)
+                            - vec[STEP_NOW, 1, k, i])
+        _point_rows(vec, end_val, 0, k, reference, DIRECTION, 0, row_a)
+        _point_rows(vec, end_val, 1, k, reference, DIRECTION, 0, row_b)
         for c in range(XI):
             rate_a = -(j_bb * df_a[c] - j_ab * df_b[c]) / det
             rate_b = -(j_aa * df_b[c] - j_ba * df_a[c]) / det

@@ -43,9 +43,23 @@ MAX_DRUM_ACCELERATION = 9   # rad/s^2
 COM_OFFSET = 10             # (3,) centre of mass in the block frame, from the centroid (m)
 INERTIA = 13                # (3, 3) about the centre of mass, block axes, row-major (kg m^2)
 INERTIA_INVERSE = 22        # (3, 3)
-BODY_SIZE = 31
+TROLLEY_LOW = 31            # m, the trolley's range along the bridge
+TROLLEY_HIGH = 32
+MAX_TROLLEY_SPEED = 33      # m/s
+MAX_TROLLEY_ACCELERATION = 34   # m/s^2
+MAX_BRIDGE_SPEED = 35       # rad/s
+MAX_BRIDGE_ACCELERATION = 36    # rad/s^2
+BRAKE_DECELERATION = 37     # rad/s^2, the hoist brake's
+BODY_SIZE = 38
 
-# ---- model.end_vec (5, 2, n, 3): vectors of each span end's circle (world, or block frame)
+# ---- a statics carrier (5,): where the trolley stands and the field the block hangs in
+CARRIER_BRIDGE = 0          # rad, the bridge angle
+CARRIER_TROLLEY = 1         # m, the trolley position
+CARRIER_FIELD = 2           # (3,) m/s^2: gravity minus the trolley's acceleration
+CARRIER_SIZE = 5
+
+# ---- model.end_vec (5, 2, n, 3): vectors of each span end's circle (trolley frame, or block
+# frame); the step's world copies (``frames``, the same rows) follow the block and the trolley
 CENTRE = 0
 E1 = 1
 E2 = 2
@@ -81,13 +95,14 @@ DRUM_VALUES = 8
 
 Model = namedtuple("Model", ["body", "end_vec", "end_val", "pulley", "drum"])
 
-# ---- rope.vec (5, 2, n, 3)
+# ---- rope.vec (6, 2, n, 3)
 RADIAL = 0                  # unit radius vector m at the tangent point
 TANGENT = 1                 # t = n x m
 POINT = 2                   # tangent point (m)
 CENTRE_NOW = 3              # circle centre, drum entries slid along the axis (m)
 DIRECTION = 4               # (at end A) unit span direction, A to B
-ROPE_VECTORS = 5
+STEP_NOW = 5                # the end's drum step (m/rad), world
+ROPE_VECTORS = 6
 
 # ---- rope.val (6, 2, n)
 BETA = 0                    # tangent orientation angle (rad)
@@ -150,7 +165,16 @@ PREVIOUS_TENSION = 117
 PREVIOUS_DRUM_ANGLE = 118
 PREVIOUS_VALID = 119
 DRUM_TORQUE = 120           # drum torque per newton of span-0 tension (N m / N)
-FIXED_SIZE = 121
+TROLLEY_POSITION = 121      # m along the bridge, from the containment's axis
+TROLLEY_SPEED = 122         # m/s
+BRIDGE_ANGLE = 123          # rad about world z
+BRIDGE_SPEED = 124          # rad/s
+TRAVEL_WORK = 125           # J, done by the trolley's and the bridge's drives on the rope
+TRAVEL_POWER = 126          # W
+BRAKE = 127                 # 1.0 once the hoist brake is engaged (emergency stop)
+STATIC_BRIDGE = 128         # the trolley's pose at the tracked equilibrium
+STATIC_TROLLEY = 129
+FIXED_SIZE = 130
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

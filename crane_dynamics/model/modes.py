@@ -99,7 +99,8 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     rotation = matrix(rest.hook_orientation)
     com = rest.hook_position + rotation @ body.centre_of_mass
     centroid = rest.hook_position
-    beta = compiled.closed_form(rotation, centroid)
+    carrier = (rest.bridge_angle, rest.trolley_position)
+    beta = compiled.closed_form(rotation, centroid, carrier)
     tension = float(rest.span_tensions[0])
 
     def gradient(delta: np.ndarray) -> np.ndarray:
@@ -107,7 +108,8 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
         turned = matrix(orientation)
         centre = com + delta[:3]
         rope = compiled.evaluate(turned, centre - turned @ body.centre_of_mass,
-                                 rest.drum_angle, beta, centre, model=sim.model_buffer)
+                                 rest.drum_angle, beta, centre, model=sim.model_buffer,
+                                 carrier=carrier)
         return rope.jacobian[:6].copy()
 
     base = gradient(np.zeros(6))

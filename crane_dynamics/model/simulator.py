@@ -33,7 +33,8 @@ from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, Rope
                                            TangentError,
                                            compile_crane)
 from crane_dynamics.model.config import Crane, with_load_mass
-from crane_dynamics.model.dynamics import (CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
+from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROLLEY_SPEED,
+                                           CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
                                            CMD_HOIST_MODE, CMD_HOIST_SPEED, CMD_TRACK,
                                            CMD_TRACK_TOLERANCE, COMMAND_SIZE,
                                            LENGTH_TOLERANCE, STEP_CONSTRAINT_NOT_CONVERGED,
@@ -51,9 +52,14 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
                                          STATIC_INVERSE_VALID, PREVIOUS_VALID, STATIC_TENSION, STATIC_VALID,
                                          TENSION, T, model_views,
                                          rope_views, state_size, state_views)
-from crane_dynamics.model.layout import PULLEY_RADIUS, StateArrays
+from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
+                                         CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
+                                         MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
+                                         STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
+                                         StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
-from crane_dynamics.model.state import CraneState, StateConstants, lazy_state
+from crane_dynamics.model.state import (CraneState, StateConstants, from_trolley_frame,
+                                        lazy_state)
 from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, STATIC_OK,
                                           solve_equilibrium)
 from crane_dynamics.model.tension import block_force, drum_torque, tension_ratios
@@ -247,11 +253,15 @@ class Simulator:
         equilibrium reached with that rope (holding), which is what a settled crane looks like.
         Raises ConfigError if no rope can be reeved there, SolverFault if no equilibrium.
         """
+        travel = self.crane.travel
+        carrier = (travel.bridge_start, travel.trolley_start)
         if hook_position is None:
-            centroid = np.array(self.crane.block.start_position, dtype=float)
+            centroid = from_trolley_frame(np.array(self.crane.block.start_position, dtype=float),
+                                          *carrier)
         else:
             centroid = _vector3(hook_position, "hook_position")
-        orientation = np.array([0.0, 0.0, 0.0, 1.0])
+        # Block axes along the trolley's unless given.
+        orientation = rotate(np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, carrier[0]]))
         if hook_orientation is not None:
             orientation = _unit_quaternion(hook_orientation, "hook_orientation")
         compiled = self.compiled
@@ -259,7 +269,7 @@ class Simulator:
         rotation = matrix(orientation)
         com = centroid + rotation @ self.body.centre_of_mass
         try:
-            beta = compiled.closed_form(rotation, centroid)
+            beta = compiled.closed_form(rotation, centroid, carrier)
             model.end_val[REF_BETA][:] = 0.0
             model.body[LENGTH_REF] = 0.0
             # The drum entries' axial positions depend on their angles relative to the
@@ -267,10 +277,12 @@ class Simulator:
             # so that the reference is the solved entry itself.
             for _ in range(2):
                 model.end_val[REF_BETA][:] = beta
-                rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model)
+                rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model,
+                                         carrier=carrier)
                 beta = rope.beta.copy()
             model.end_val[REF_BETA][:] = beta
-            rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model)
+            rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model,
+                                     carrier=carrier)
         except TangentError as exc:
             raise ConfigError("hook_position", centroid.tolist(), str(exc)) from None
         model.body[LENGTH_REF] = float(rope.lengths.sum()
@@ -281,6 +293,8 @@ class Simulator:
         views.com[:] = com
         views.orientation[:] = orientation
         views.ratios[:] = 1.0
+        views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION] = carrier
+        self._command[CMD_BRAKE] = 0.0
         guess = rope.beta.copy()
         if at_equilibrium:
             eq = self._solve(buffer, drum_angle=0.0, hook_height=None, drum_speed=0.0,
@@ -306,8 +320,9 @@ class Simulator:
         views = StateArrays(buffer, self._n, self._d)
         rotation = matrix(views.orientation)
         centroid = views.com - rotation @ self.body.centre_of_mass
-        rope_buffer = self.compiled.evaluate_buffer(rotation, centroid, views.fixed[DRUM_ANGLE],
-                                                    beta_guess, views.com, model=self._model)
+        rope_buffer = self.compiled.evaluate_buffer(
+            rotation, centroid, views.fixed[DRUM_ANGLE], beta_guess, views.com,
+            model=self._model, carrier=(views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION]))
         rope = self.compiled.rope_arrays(rope_buffer)
         inverse = rotation @ self.body.inertia_inverse @ rotation.T
         views.xi[:3] = views.velocity
@@ -331,24 +346,74 @@ class Simulator:
 
     # ---------------------------------------------------------------- stepping
 
-    def step(self, drum_speed: float, dt: float) -> CraneState:
-        """Advance ``dt`` seconds with the drum following ``drum_speed`` (rad/s, + hoists).
+    def step(self, drum_speed: float, dt: float, trolley_speed: float = 0.0,
+             bridge_speed: float = 0.0) -> CraneState:
+        """Advance ``dt`` seconds with the drum following ``drum_speed`` (rad/s, + hoists), the
+        trolley ``trolley_speed`` (m/s along the bridge) and the bridge ``bridge_speed``
+        (rad/s about the world z axis).
 
-        The command is clamped to the drum's speed limit and followed within its acceleration
-        limit. Returns the new state; raises a CraneFault subclass on a fault, keeping the last
-        good state.
+        Each request is clamped to its speed limit and followed within its acceleration limit
+        (the trolley also stops before the ends of its range); a braked drum ignores its
+        request. Returns the new state; raises a CraneFault subclass on a fault, keeping the
+        last good state.
         """
-        return self._advance(self._command_drum(drum_speed, dt))
+        command = self._command_drum(drum_speed, dt)
+        self._command_travel(command, trolley_speed, bridge_speed)
+        return self._advance(command)
 
-    def step_hoist(self, height: float, dt: float, hoist_speed: float | None = None
-                   ) -> CraneState:
+    def step_hoist(self, height: float, dt: float, hoist_speed: float | None = None,
+                   trolley_speed: float = 0.0, bridge_speed: float = 0.0) -> CraneState:
         """Advance ``dt`` seconds with the hook centroid prescribed at ``height`` (m, world z).
 
         The drum angle and speed become outcomes (the paper's Section 7 case). ``hoist_speed``
         (m/s) is the height's rate at the end of the step; by default the mean rate over it.
         A drive that would need the drum beyond its speed limit is a DrumLimitFault.
         """
-        return self._advance(self._command_hoist(height, dt, hoist_speed))
+        command = self._command_hoist(height, dt, hoist_speed)
+        self._command_travel(command, trolley_speed, bridge_speed)
+        return self._advance(command)
+
+    def _command_travel(self, command: np.ndarray, trolley_speed: Any,
+                        bridge_speed: Any) -> None:
+        command[CMD_TROLLEY_SPEED] = _finite_number(trolley_speed, "trolley_speed")
+        command[CMD_BRIDGE_SPEED] = _finite_number(bridge_speed, "bridge_speed")
+
+    def emergency_stop(self) -> None:
+        """Engage the hoist brake: from the next step the drum decelerates at the brake's
+        ``drum.brake_deceleration`` to rest and is held there, whatever it is asked, until
+        :meth:`release_brake` or :meth:`reset`. The trolley and the bridge are not braked."""
+        self._command[CMD_BRAKE] = 1.0
+
+    def release_brake(self) -> None:
+        """Release the hoist brake from the next step (the drum follows its requests again)."""
+        self._command[CMD_BRAKE] = -1.0
+
+    @property
+    def brake_engaged(self) -> bool:
+        """The brake holds the drum, or will from the next step."""
+        pending = self._command[CMD_BRAKE]
+        return pending > 0.5 or (pending > -0.5 and self._buffer[BRAKE] > 0.5)
+
+    @property
+    def max_trolley_speed(self) -> float:
+        return float(self._model_views.body[MAX_TROLLEY_SPEED])
+
+    @property
+    def max_bridge_speed(self) -> float:
+        return float(self._model_views.body[MAX_BRIDGE_SPEED])
+
+    def _carrier(self, buffer: np.ndarray | None = None,
+                 acceleration: np.ndarray | None = None) -> np.ndarray:
+        """The statics' carrier: the trolley's pose in ``buffer`` (default: now) and the field
+        the block hangs in (gravity minus the trolley's ``acceleration``, m/s^2)."""
+        buffer = self._buffer if buffer is None else buffer
+        carrier = np.zeros(CARRIER_SIZE)
+        carrier[CARRIER_BRIDGE] = buffer[BRIDGE_ANGLE]
+        carrier[CARRIER_TROLLEY] = buffer[TROLLEY_POSITION]
+        carrier[CARRIER_FIELD + 2] = -self.crane.gravity
+        if acceleration is not None:
+            carrier[CARRIER_FIELD:CARRIER_FIELD + 3] -= acceleration
+        return carrier
 
     def _check_dt(self, dt: Any) -> float:
         dt = _finite_number(dt, "dt")
@@ -403,6 +468,7 @@ class Simulator:
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
                     f"{old_buffer[T] + command[CMD_DT]:.4f} s, beyond its limit "
                     f"{self.max_drum_speed:.3f} rad/s", self._state)
+        command[CMD_BRAKE] = 0.0        # engaged or released: the state holds it now
         self._commit(new_buffer, new_rope, track=command[CMD_TRACK] > 0.5)
         return self._state
 
@@ -466,20 +532,23 @@ class Simulator:
 
     def _solve(self, buffer: np.ndarray, *, drum_angle: float | None,
                hook_height: float | None, drum_speed: float, tolerances: tuple[float, float],
-               hoist_speed: float = 0.0) -> Equilibrium:
+               hoist_speed: float = 0.0, acceleration: np.ndarray | None = None
+               ) -> Equilibrium:
         """Equilibrium at a drum angle or hook height from the plumb guess, with continuation
         from the start height as the last resort; it becomes the buffer's tracked equilibrium.
-        Raises SolverFault."""
+        The trolley stands where the buffer has it, accelerating at ``acceleration`` (m/s^2,
+        world; default at rest). Raises SolverFault."""
         views = StateArrays(buffer, self._n, self._d)
         height_mode = hook_height is not None
-        guess = self._plumb_guess(views, drum_angle, hook_height)
+        carrier = self._carrier(buffer, acceleration)
+        guess = self._plumb_guess(views, drum_angle, hook_height, carrier)
         eq = None
         if guess is not None:
             eq = self._solve_from(*guess, hook_height, drum_speed, hoist_speed, tolerances,
-                                  views)
+                                  views, carrier)
         if eq is None:
             eq = self._continuation(views, drum_angle, hook_height, drum_speed, hoist_speed,
-                                    tolerances)
+                                    tolerances, carrier)
         if eq is None:
             target = (f"hook height {hook_height:.4f} m" if height_mode
                       else f"drum angle {drum_angle:.4f} rad")
@@ -492,7 +561,7 @@ class Simulator:
     def _solve_from(self, com: np.ndarray, orientation: np.ndarray, tension: float,
                     drum_angle: float, beta: np.ndarray, hook_height: float | None,
                     drum_speed: float, hoist_speed: float, tolerances: tuple[float, float],
-                    views: StateArrays) -> Equilibrium | None:
+                    views: StateArrays, carrier: np.ndarray) -> Equilibrium | None:
         """Newton from one guess (a fresh Jacobian); None if it does not converge. On success
         the result is written to the buffer's tracked equilibrium."""
         rope = self.compiled.new_rope()
@@ -507,7 +576,7 @@ class Simulator:
             np.asarray(orientation, dtype=float), start,
             np.ascontiguousarray(beta, dtype=float), hook_height is not None,
             float(drum_angle), 0.0 if hook_height is None else float(hook_height),
-            float(drum_speed), float(hoist_speed), tolerances[0], tolerances[1],
+            float(drum_speed), float(hoist_speed), carrier, tolerances[0], tolerances[1],
             views.static_inverse, False, rope, ratios, xi, solution)
         views.fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid and hook_height is None else 0.0
         self._last_static_residual = worst
@@ -523,15 +592,18 @@ class Simulator:
         views.static_beta[:] = self.compiled.rope_arrays(rope).beta
         views.fixed[STATIC_TENSION] = eq.tension
         views.fixed[STATIC_DRUM_ANGLE] = eq.drum_angle
+        views.fixed[STATIC_BRIDGE] = carrier[CARRIER_BRIDGE]
+        views.fixed[STATIC_TROLLEY] = carrier[CARRIER_TROLLEY]
         views.fixed[STATIC_VALID] = 1.0
         return eq
 
     def _plumb_guess(self, views: StateArrays, drum_angle: float | None,
-                     hook_height: float | None
+                     hook_height: float | None, carrier: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray] | None:
         """A pose that does not depend on the current one: block level, its pulleys under the
-        fixed ones, at the hook height (the drum angle found from the rope length) or at the
-        height the rope length gives at the drum angle. None if no rope fits there."""
+        fixed ones (block and trolley axes alike), at the hook height (the drum angle found
+        from the rope length) or at the height the rope length gives at the drum angle. None
+        if no rope fits there."""
         compiled = self.compiled
         model = self._model_views
         # Every node's circle centre once: end A of each span, plus end B of the last one.
@@ -544,8 +616,11 @@ class Simulator:
         centroid = np.zeros(3)
         if len(fixed_x) and len(moving_x):
             centroid[:2] = fixed_x.mean(axis=0) - moving_x.mean(axis=0)
-        rotation = np.eye(3)
-        offset = self.body.centre_of_mass
+        pose = (float(carrier[CARRIER_BRIDGE]), float(carrier[CARRIER_TROLLEY]))
+        centroid = from_trolley_frame(centroid, *pose)
+        orientation = rotate(np.array([0.0, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, pose[0]]))
+        rotation = matrix(orientation)
+        offset = rotation @ self.body.centre_of_mass
         if hook_height is not None:
             centroid[2] = hook_height
             angle = float(views.fixed[DRUM_ANGLE])
@@ -555,10 +630,10 @@ class Simulator:
             assert drum_angle is not None
             angle = float(drum_angle)
         try:
-            beta = compiled.closed_form(rotation, centroid)
+            beta = compiled.closed_form(rotation, centroid, pose)
             for _ in range(30):
                 rope = compiled.evaluate(rotation, centroid, angle, beta, centroid + offset,
-                                         model=self._model)
+                                         model=self._model, carrier=pose)
                 beta = rope.beta.copy()
                 residual = rope.residual
                 if abs(residual) < 1e-9:
@@ -567,7 +642,7 @@ class Simulator:
                     angle -= residual / float(rope.jacobian[6])
                 else:
                     centroid[2] -= residual / float(rope.jacobian[2])
-                    beta = compiled.closed_form(rotation, centroid) if abs(
+                    beta = compiled.closed_form(rotation, centroid, pose) if abs(
                         residual) > 1e-3 else beta
         except TangentError:
             return None
@@ -575,16 +650,17 @@ class Simulator:
         lift = -float(rope.jacobian[2])
         weight = self.body.mass * self.crane.gravity
         tension = weight / lift if lift > 0.0 else weight / self._n
-        return centroid + offset, np.array([0.0, 0.0, 0.0, 1.0]), tension, angle, beta
+        return centroid + offset, orientation, tension, angle, beta
 
     def _continuation(self, views: StateArrays, drum_angle: float | None,
                       hook_height: float | None, drum_speed: float, hoist_speed: float,
-                      tolerances: tuple[float, float]) -> Equilibrium | None:
+                      tolerances: tuple[float, float], carrier: np.ndarray
+                      ) -> Equilibrium | None:
         """Walk the hook height from the start in CONTINUATION_STEP steps to the target."""
-        start = self._plumb_guess(views, None, self._start_height)
+        start = self._plumb_guess(views, None, self._start_height, carrier)
         if start is None:
             return None
-        eq = self._solve_from(*start, self._start_height, 0.0, 0.0, tolerances, views)
+        eq = self._solve_from(*start, self._start_height, 0.0, 0.0, tolerances, views, carrier)
         if eq is None:
             return None
         target = hook_height
@@ -600,14 +676,15 @@ class Simulator:
             beta = self.compiled.rope_arrays(eq.rope).beta.copy()
             eq = self._solve_from(eq.com_position + np.array([0.0, 0.0, z - (
                 eq.com_position[2] - self.body.centre_of_mass[2])]), eq.orientation,
-                eq.tension, eq.drum_angle, beta, z, 0.0, 0.0, tolerances, views)
+                eq.tension, eq.drum_angle, beta, z, 0.0, 0.0, tolerances, views, carrier)
             if eq is None:
                 return None
         if hook_height is None or drum_speed != 0.0 or hoist_speed != 0.0:
             beta = self.compiled.rope_arrays(eq.rope).beta.copy()
             eq = self._solve_from(eq.com_position, eq.orientation, eq.tension,
                                   eq.drum_angle if drum_angle is None else drum_angle, beta,
-                                  hook_height, drum_speed, hoist_speed, tolerances, views)
+                                  hook_height, drum_speed, hoist_speed, tolerances, views,
+                                  carrier)
         return eq
 
     def modes(self, hook_height: float | None = None) -> Modes:
@@ -657,9 +734,11 @@ class Simulator:
         rest = self.equilibrium(hook_height=hook_height, drum_speed=0.0)
         rotation = matrix(rest.hook_orientation)
         com = rest.hook_position + rotation @ self.body.centre_of_mass
+        carrier = (rest.bridge_angle, rest.trolley_position)
         rope = self.compiled.evaluate(rotation, rest.hook_position, rest.drum_angle,
-                                      self.compiled.closed_form(rotation, rest.hook_position),
-                                      com, model=self._model)
+                                      self.compiled.closed_form(rotation, rest.hook_position,
+                                                                carrier),
+                                      com, model=self._model, carrier=carrier)
         pairs = self._model_views.end_val[BLOCK_PAIR, 0] > 0.5
         radii = self._model_views.end_val[RADIUS]
         gaps = np.linalg.norm(rope.centres[0] - rope.centres[1], axis=-1) - radii.sum(0)
@@ -667,8 +746,8 @@ class Simulator:
 
     def equilibrium(self, drum_angle: float | None = None, hook_height: float | None = None,
                     drum_speed: float | None = None, *,
-                    tolerances: tuple[float, float] = (POSITION_TOLERANCE, FORCE_TOLERANCE)
-                    ) -> CraneState:
+                    tolerances: tuple[float, float] = (POSITION_TOLERANCE, FORCE_TOLERANCE),
+                    acceleration: Any = None) -> CraneState:
         """The static equilibrium at ``drum_angle`` (default: the current one) or at the hook
         centroid height ``hook_height``, as a CraneState at rest.
 
@@ -676,8 +755,11 @@ class Simulator:
         current drum speed); with a hook height, of a lift at the drum speed that gives the
         current hoist speed. ``tolerances`` are the Newton step (m, rad) and the force
         residual (relative to the weight) at which it stops. It converges from any state for
-        every height the drum allows. Raises SolverFault if no equilibrium is found,
-        ConfigError for bad arguments.
+        every height the drum allows. The trolley stands where it is now; with an
+        ``acceleration`` (3,) (m/s^2, world) it is the equilibrium relative to a trolley
+        accelerating so: under gravity minus that acceleration, a uniform field at the centre
+        of mass (a centrifugal field is uniform to the block's size over the trolley's radius).
+        Raises SolverFault if no equilibrium is found, ConfigError for bad arguments.
         """
         if drum_angle is not None and hook_height is not None:
             raise ConfigError("hook_height", hook_height, "give a drum angle or a hook height, "
@@ -698,9 +780,11 @@ class Simulator:
             hoist_speed = -speed * float(rope.jacobian[6]) / float(rope.jacobian[2])
         elif angle is None:
             angle = float(state.fixed[DRUM_ANGLE])
+        field = None if acceleration is None else _vector3(acceleration, "acceleration")
         scratch = self._buffer.copy()
         eq = self._solve(scratch, drum_angle=angle, hook_height=height, drum_speed=speed,
-                         tolerances=(tol[0], tol[1]), hoist_speed=hoist_speed)
+                         tolerances=(tol[0], tol[1]), hoist_speed=hoist_speed,
+                         acceleration=field)
         return self._static_state(eq, scratch)
 
     def _static_state(self, eq: Equilibrium, buffer: np.ndarray) -> CraneState:
@@ -716,6 +800,8 @@ class Simulator:
         views.fixed[TENSION] = eq.tension
         views.fixed[DRUM_ANGLE] = eq.drum_angle
         views.fixed[DRUM_SPEED_NOW] = 0.0
+        views.fixed[TROLLEY_SPEED] = 0.0
+        views.fixed[BRIDGE_SPEED] = 0.0
         rope = eq.rope.copy()
         self.compiled.rope_arrays(rope).pulley_speed_rate[:] = 0.0
         views.pulley_speeds[:] = 0.0

@@ -7,17 +7,45 @@ order (``Crane.pulley_ids``), drum ends in ``Crane.drum.ends`` order.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from crane_dynamics.model.layout import (BETA, COM, DRUM_ANGLE, DRUM_END, DRUM_SPAN,
-                                         DRUM_SPEED_NOW, DRUM_WORK, FIXED_SIZE, FRICTION_LOSS,
-                                         LENGTH, MOMENTUM, ORIENTATION, POINT, PULLEY_ANGLE,
-                                         PULLEY_SPEED, RATIOS, STATIC_COM, STATIC_ORIENTATION,
-                                         STATIC_VALID, TENSION, VELOCITY, WOUND, XI_NOW, T,
-                                         rope_views)
+from crane_dynamics.model.layout import (
+    BETA,
+    BRAKE,
+    BRIDGE_ANGLE,
+    BRIDGE_SPEED,
+    COM,
+    DRUM_ANGLE,
+    DRUM_END,
+    DRUM_SPAN,
+    DRUM_SPEED_NOW,
+    DRUM_WORK,
+    FIXED_SIZE,
+    FRICTION_LOSS,
+    LENGTH,
+    MOMENTUM,
+    ORIENTATION,
+    POINT,
+    PULLEY_ANGLE,
+    PULLEY_SPEED,
+    RATIOS,
+    STATIC_COM,
+    STATIC_ORIENTATION,
+    STATIC_VALID,
+    TENSION,
+    TRAVEL_WORK,
+    TROLLEY_POSITION,
+    TROLLEY_SPEED,
+    VELOCITY,
+    WOUND,
+    XI_NOW,
+    T,
+    rope_views,
+)
 
 if TYPE_CHECKING:
     from crane_dynamics.model.compiled import CompiledCrane
@@ -56,6 +84,16 @@ class CraneState:
         friction_loss: energy dissipated by sheave friction since the start (J).
         rope_length_error: total rope length minus its initial length (m).
         hoist_height: the centroid's rise since the start (m).
+        trolley_position: the trolley along the bridge, from the containment's axis (m).
+        trolley_speed: (m/s).
+        bridge_angle: the bridge's turn about the world z axis (rad).
+        bridge_speed: (rad/s).
+        travel_work: work done on the rope by the trolley's and the bridge's drives (J).
+        hook_position_trolley: (3,) block centroid in the trolley's frame (m).
+        brake_engaged: the hoist brake holds (or is bringing to rest) the drum.
+
+    Positions, velocities and orientations are in the world (the containment's) frame unless
+    the name says otherwise; the crane file's geometry is in the trolley's.
     """
 
     t: float
@@ -84,6 +122,19 @@ class CraneState:
     friction_loss: float
     rope_length_error: float
     hoist_height: float
+    # The travel's fields default to a crane standing still (states written before it moved).
+    trolley_position: float = 0.0
+    trolley_speed: float = 0.0
+    bridge_angle: float = 0.0
+    bridge_speed: float = 0.0
+    travel_work: float = 0.0
+    hook_position_trolley: np.ndarray = None  # type: ignore[assignment]  # from hook_position
+    brake_engaged: bool = False
+
+    def __post_init__(self) -> None:
+        if self.hook_position_trolley is None:
+            object.__setattr__(self, "hook_position_trolley", to_trolley_frame(
+                self.hook_position, self.bridge_angle, self.trolley_position))
 
     def as_dict(self) -> dict[str, float | np.ndarray]:
         """The fields by name (arrays are not copied)."""
@@ -121,6 +172,22 @@ class StateConstants:
                    centre_of_mass=compiled.body.centre_of_mass.copy(),
                    drum_end=drum[DRUM_END].astype(np.int64),
                    drum_span=drum[DRUM_SPAN].astype(np.int64))
+
+
+def to_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float
+                     ) -> np.ndarray:
+    """A world point in the trolley's frame (the bridge turned back, the trolley moved back)."""
+    c, s = math.cos(bridge_angle), math.sin(bridge_angle)
+    x, y = float(point[0]), float(point[1])
+    return np.array([c * x + s * y - trolley_position, -s * x + c * y, float(point[2])])
+
+
+def from_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float
+                       ) -> np.ndarray:
+    """A point of the trolley's frame in the world (the inverse of :func:`to_trolley_frame`)."""
+    c, s = math.cos(bridge_angle), math.sin(bridge_angle)
+    x, y = float(point[0]) + trolley_position, float(point[1])
+    return np.array([c * x - s * y, s * x + c * y, float(point[2])])
 
 
 def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
@@ -238,6 +305,14 @@ _FIELDS: dict[str, Any] = {
     "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
     "rope_length_error": lambda s: float(s.rope[-1]),
     "hoist_height": lambda s: float(s.centroid()[2] - s.start_height),
+    "trolley_position": lambda s: float(s.state[TROLLEY_POSITION]),
+    "trolley_speed": lambda s: float(s.state[TROLLEY_SPEED]),
+    "bridge_angle": lambda s: float(s.state[BRIDGE_ANGLE]),
+    "bridge_speed": lambda s: float(s.state[BRIDGE_SPEED]),
+    "travel_work": lambda s: float(s.state[TRAVEL_WORK]),
+    "hook_position_trolley": lambda s: to_trolley_frame(
+        s.centroid(), float(s.state[BRIDGE_ANGLE]), float(s.state[TROLLEY_POSITION])),
+    "brake_engaged": lambda s: bool(s.state[BRAKE] > 0.5),
 }
 assert set(_FIELDS) == set(FIELD_NAMES)
 
@@ -276,6 +351,26 @@ class _LazyCraneState(CraneState):
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (_eager_state, (self.as_dict(),))
+
+
+class _LazyDefaulted:
+    """A field with a dataclass default (a class attribute, which would hide the field from
+    ``__getattr__``): computed on first access like the others."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __get__(self, instance: Any, owner: type) -> Any:
+        if instance is None:
+            return getattr(CraneState, self.name)
+        value = _FIELDS[self.name](instance.__dict__["_source"])
+        instance.__dict__[self.name] = value
+        return value
+
+
+for _field in fields(CraneState):
+    if hasattr(CraneState, _field.name):
+        setattr(_LazyCraneState, _field.name, _LazyDefaulted(_field.name))
 
 
 def _same(a: Any, b: Any) -> bool:

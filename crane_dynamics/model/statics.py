@@ -28,7 +28,9 @@ import numpy as np
 
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.compiled import evaluate_rope_views
-from crane_dynamics.model.layout import (BETA, COM_OFFSET, EFFICIENCY, FIXED_SIZE, GRAVITY,
+from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
+                                         CARRIER_TROLLEY, COM_OFFSET, EFFICIENCY, FIXED_SIZE,
+                                         GRAVITY, STATIC_BRIDGE, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
                                          PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
@@ -56,11 +58,13 @@ STATIC_NOT_FINITE = 3
 
 @numba.njit(cache=True, error_model="numpy")
 def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
-                    drum_speed, hoist_speed, beta_guess, rope, ratios, xi, residual):
+                    drum_speed, hoist_speed, carrier, beta_guess, rope, ratios, xi, residual):
     """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
 
-    Leaves the rope at that pose (with rates about the centre of mass) in ``rope``, its
-    quasi-static friction ratios in ``ratios`` and generalised velocity in ``xi``.
+    ``carrier`` (CARRIER_SIZE,) is the trolley's pose and the field the block hangs in (gravity
+    minus the trolley's acceleration: a uniform field acting at the centre of mass). Leaves the
+    rope at that pose (with rates about the centre of mass) in ``rope``, its quasi-static
+    friction ratios in ``ratios`` and generalised velocity (relative to the trolley) in ``xi``.
     """
     body = model.body
     com = base_com + y[:3]
@@ -71,8 +75,8 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     for i in range(3):
         centroid[i] = com[i] - (rotation[i, 0] * body[COM_OFFSET] + rotation[i, 1] * body[
             COM_OFFSET + 1] + rotation[i, 2] * body[COM_OFFSET + 2])
-    status, _ = evaluate_rope_views(model, rotation, centroid, angle, beta_guess, com, True,
-                                    rope)
+    status, _ = evaluate_rope_views(model, rotation, centroid, angle, carrier[CARRIER_BRIDGE],
+                                    carrier[CARRIER_TROLLEY], beta_guess, com, True, rope)
     if status != TANGENT_OK:
         return status
     jac = rope.totals
@@ -90,7 +94,8 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     weight = body[MASS] * body[GRAVITY]
     for c in range(6):
         residual[c] = y[6] * force[c] / weight
-    residual[2] -= 1.0
+    for c in range(3):
+        residual[c] += carrier[CARRIER_FIELD + c] / body[GRAVITY]
     residual[6] = rope.totals[RESIDUAL]
     if height_mode:
         residual[7] = centroid[2] - hook_height
@@ -99,8 +104,8 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
 
 @numba.njit(cache=True, error_model="numpy")
 def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
-                         hook_height, drum_speed, hoist_speed, beta, residual, weight, scratch,
-                         jacobian):
+                         hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight,
+                         scratch, jacobian):
     size = y.shape[0]
     n = model.end_val.shape[2]
     ratios = np.empty(n)
@@ -111,8 +116,8 @@ def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum
         shifted = y.copy()
         shifted[i] += step
         status = static_residual(model, base_com, base_orientation, shifted, height_mode,
-                                 drum_angle, hook_height, drum_speed, hoist_speed, beta,
-                                 scratch, ratios, xi, shifted_residual)
+                                 drum_angle, hook_height, drum_speed, hoist_speed, carrier,
+                                 beta, scratch, ratios, xi, shifted_residual)
         if status != TANGENT_OK:
             return False
         for r in range(size):
@@ -131,7 +136,8 @@ def _max_abs(values):
 
 @numba.njit(cache=True, error_model="numpy")
 def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
-                     hook_height, drum_speed, hoist_speed, beta, residual, weight, scale, inverse):
+                     hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight, scale,
+                     inverse):
     """A fresh forward-difference Jacobian at y, stored as the pseudo-inverse of its
     column-scaled form (a neutral direction gets no step rather than an amplified one)."""
     size = y.shape[0]
@@ -139,8 +145,8 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
     n = model.end_val.shape[2]
     scratch = rope_views(np.empty(rope_size(n, model.drum.shape[1])), n, model.drum.shape[1])
     if not _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
-                                hook_height, drum_speed, hoist_speed, beta, residual, weight,
-                                scratch, jacobian):
+                                hook_height, drum_speed, hoist_speed, carrier, beta, residual,
+                                weight, scratch, jacobian):
         return False
     for r in range(size):
         for c in range(size):
@@ -153,9 +159,9 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
 
 @numba.njit(cache=True, error_model="numpy")
 def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
-                      drum_angle, hook_height, drum_speed, hoist_speed, position_tolerance,
-                      force_tolerance, inverse, inverse_valid, rope_buffer, ratios, xi,
-                      solution):
+                      drum_angle, hook_height, drum_speed, hoist_speed, carrier,
+                      position_tolerance, force_tolerance, inverse, inverse_valid, rope_buffer,
+                      ratios, xi, solution):
     """Newton from ``y0`` about the base pose; see the module docstring.
 
     ``y0`` (8,) is the start: offset of the centre of mass from ``base_com``, rotation vector
@@ -182,8 +188,8 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     trial_xi = np.empty(XI)
     beta_now = beta.copy()
     status = static_residual(model, base_com, base_orientation, y, height_mode, drum_angle,
-                             hook_height, drum_speed, hoist_speed, beta_now, rope, ratios, xi,
-                             residual)
+                             hook_height, drum_speed, hoist_speed, carrier, beta_now, rope,
+                             ratios, xi, residual)
     if status != TANGENT_OK:
         return STATIC_TANGENT_FAILED, 0, math.inf, inverse_valid
     beta_now[:] = rope.val[BETA]
@@ -192,8 +198,8 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     fresh = False
     if not inverse_valid:
         if not _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
-                                hook_height, drum_speed, hoist_speed, beta_now, residual,
-                                weight, scale, inverse):
+                                hook_height, drum_speed, hoist_speed, carrier, beta_now,
+                                residual, weight, scale, inverse):
             return STATIC_NOT_FINITE, 0, _max_abs(residual), False
         fresh = True
     worst = _max_abs(residual)
@@ -216,8 +222,8 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         if step_size > 0.5 * previous_step and not fresh:
             # The chord has stopped contracting: rebuild it here.
             if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
-                                    drum_angle, hook_height, drum_speed, hoist_speed, beta_now,
-                                    residual, weight, scale, inverse):
+                                    drum_angle, hook_height, drum_speed, hoist_speed, carrier,
+                                    beta_now, residual, weight, scale, inverse):
                 return STATIC_NOT_FINITE, iteration, worst, False
             fresh = True
             previous_step = math.inf
@@ -237,8 +243,9 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
             for c in range(size):
                 trial[c] = y[c] + factor * scaled[c] * scale[c]
             status = static_residual(model, base_com, base_orientation, trial, height_mode,
-                                     drum_angle, hook_height, drum_speed, hoist_speed, beta_now,
-                                     trial_rope, trial_ratios, trial_xi, trial_residual)
+                                     drum_angle, hook_height, drum_speed, hoist_speed, carrier,
+                                     beta_now, trial_rope, trial_ratios, trial_xi,
+                                     trial_residual)
             if status == TANGENT_OK:
                 trial_worst = _max_abs(trial_residual)
                 if trial_worst < worst or trial_worst < force_tolerance:
@@ -250,7 +257,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
                 # A chord taken elsewhere may point the wrong way: rebuild it here.
                 if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
                                         drum_angle, hook_height, drum_speed, hoist_speed,
-                                        beta_now, residual, weight, scale, inverse):
+                                        carrier, beta_now, residual, weight, scale, inverse):
                     return STATIC_NOT_FINITE, iteration, worst, False
                 fresh = True
                 previous_step = math.inf
@@ -286,28 +293,58 @@ def _relative_rotation_vector(q_new, q_old):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, position_tolerance,
-                      force_tolerance):
-    """The equilibrium at ``drum_angle`` from the two tracked before it (secant predictor in
-    the drum angle, chord Jacobian): usually one evaluation. Updates the state's tracked
-    equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
-    simulator then solves from the plumb guess."""
+def carry(point, bridge_from, trolley_from, bridge_to, trolley_to, out):
+    """``point`` (world) carried with the trolley from one pose of it to another, into out."""
+    c, s = math.cos(bridge_from), math.sin(bridge_from)
+    x = c * point[0] + s * point[1] - trolley_from
+    y = -s * point[0] + c * point[1]
+    c, s = math.cos(bridge_to), math.sin(bridge_to)
+    out[0] = c * (x + trolley_to) - s * y
+    out[1] = s * (x + trolley_to) + c * y
+    out[2] = point[2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def turn_about_z(orientation, angle):
+    """The orientation turned by ``angle`` about the world z axis."""
+    turn = np.zeros(3)
+    turn[2] = angle
+    return rotate(orientation, turn)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
+                      trolley_position, position_tolerance, force_tolerance):
+    """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
+    from the two tracked before it, carried with the trolley (secant predictor in the drum
+    angle, chord Jacobian): usually one evaluation. Updates the state's tracked equilibrium;
+    returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the simulator
+    then solves from the plumb guess."""
     fixed = state_buffer
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
-    base_com = fixed[STATIC_COM:STATIC_COM + 3].copy()
+    base_com = np.empty(3)
+    previous_com = np.empty(3)
+    turn = bridge_angle - fixed[STATIC_BRIDGE]
+    carry(fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
+          bridge_angle, trolley_position, base_com)
+    carry(fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
+          bridge_angle, trolley_position, previous_com)
     base_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4].copy()
+    previous_orientation = fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4].copy()
+    if turn != 0.0:
+        base_orientation = turn_about_z(base_orientation, turn)
+        previous_orientation = turn_about_z(previous_orientation, turn)
     y0 = np.zeros(8)
     y0[6] = fixed[STATIC_TENSION]
     last_angle = fixed[STATIC_DRUM_ANGLE]
     if fixed[PREVIOUS_VALID] > 0.5 and fixed[PREVIOUS_DRUM_ANGLE] != last_angle:
         ratio = (drum_angle - last_angle) / (last_angle - fixed[PREVIOUS_DRUM_ANGLE])
-        spin = _relative_rotation_vector(base_orientation,
-                                         fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4])
+        spin = _relative_rotation_vector(base_orientation, previous_orientation)
         for i in range(3):
-            y0[i] = ratio * (base_com[i] - fixed[PREVIOUS_COM + i])
+            y0[i] = ratio * (base_com[i] - previous_com[i])
             y0[3 + i] = ratio * spin[i]
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
     inverse = fixed[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
@@ -315,9 +352,14 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, position_t
     ratios = np.empty(n)
     xi = np.empty(XI)
     solution = np.zeros(8)
+    carrier = np.zeros(CARRIER_SIZE)
+    carrier[CARRIER_BRIDGE] = bridge_angle
+    carrier[CARRIER_TROLLEY] = trolley_position
+    model = model_views(fm, n, d)
+    carrier[CARRIER_FIELD + 2] = -model.body[GRAVITY]
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm, n, d, base_com, base_orientation, y0, spans[STATIC_BETA], False, drum_angle, 0.0,
-        drum_speed, 0.0, position_tolerance, force_tolerance, inverse,
+        drum_speed, 0.0, carrier, position_tolerance, force_tolerance, inverse,
         fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution)
     fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
     if status != STATIC_OK:
@@ -337,5 +379,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, position_t
         fixed[STATIC_ORIENTATION + i] = orientation[i]
     fixed[STATIC_TENSION] = solution[6]
     fixed[STATIC_DRUM_ANGLE] = drum_angle
+    fixed[STATIC_BRIDGE] = bridge_angle
+    fixed[STATIC_TROLLEY] = trolley_position
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
     return STATIC_OK, iterations

@@ -50,6 +50,7 @@ from crane_dynamics.model.layout import (
     RADIUS,
     REF_BETA,
     SENSE,
+    STEP_NOW,
     TANGENT,
 )
 
@@ -94,27 +95,35 @@ def _cross(a, b):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def world_frames(model, rotation, centroid, frames):
-    """Fill ``frames`` (4, 2, n, 3): centre, e1, e2, normal of every end at this block pose.
+def world_frames(model, rotation, centroid, bridge_angle, trolley_position, frames):
+    """Fill ``frames`` (5, 2, n, 3): centre, e1, e2, normal and drum step of every end, world.
 
-    Fixed ends keep their world frames; ends on the block are rotated and moved with it.
+    Ends on the block are rotated and moved with it; ends on the trolley with the trolley,
+    which stands at ``trolley_position`` (m) along the bridge, turned by ``bridge_angle`` (rad)
+    about the world z axis.
     """
     local = model.end_vec
     n = local.shape[2]
+    c, s = math.cos(bridge_angle), math.sin(bridge_angle)
     for e in range(2):
         for k in range(n):
             moving = model.end_val[ON_BLOCK, e, k] > 0.5
-            for row in range(4):
-                for i in range(3):
-                    if moving:
+            for row in range(5):
+                if moving:
+                    for i in range(3):
                         value = (rotation[i, 0] * local[row, e, k, 0]
                                  + rotation[i, 1] * local[row, e, k, 1]
                                  + rotation[i, 2] * local[row, e, k, 2])
                         if row == CENTRE:
                             value += centroid[i]
                         frames[row, e, k, i] = value
-                    else:
-                        frames[row, e, k, i] = local[row, e, k, i]
+                else:
+                    x = local[row, e, k, 0]
+                    if row == CENTRE:
+                        x += trolley_position
+                    frames[row, e, k, 0] = c * x - s * local[row, e, k, 1]
+                    frames[row, e, k, 1] = s * x + c * local[row, e, k, 1]
+                    frames[row, e, k, 2] = local[row, e, k, 2]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -200,16 +209,16 @@ def closed_form_angles(model, frames, beta):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _place(frames, steps, vec, radius, e, k, beta, turn):
+def _place(frames, vec, radius, e, k, beta, turn):
     """Radial, tangent, centre and point of end e of span k at angle ``beta`` into ``vec``
-    (the rope's vectors; ``steps`` the ends' drum steps, ``radius`` the end's radius)."""
+    (the rope's vectors; ``radius`` the end's radius)."""
     c, s = math.cos(beta), math.sin(beta)
     slide = turn - beta
     for i in range(3):
         m = c * frames[E1, e, k, i] + s * frames[E2, e, k, i]
         vec[RADIAL, e, k, i] = m
         vec[TANGENT, e, k, i] = c * frames[E2, e, k, i] - s * frames[E1, e, k, i]
-        centre = frames[CENTRE, e, k, i] + steps[DRUM_STEP, e, k, i] * slide
+        centre = frames[CENTRE, e, k, i] + frames[DRUM_STEP, e, k, i] * slide
         vec[CENTRE_NOW, e, k, i] = centre
         vec[POINT, e, k, i] = centre + radius * m
 
@@ -224,7 +233,7 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
     """
     n = frames.shape[2]
     val = model.end_val
-    step = model.end_vec
+    step = frames
     vec = rope.vec
     for k in range(n):
         point_a = val[IS_POINT, 0, k] > 0.5
@@ -239,8 +248,8 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
         j_aa = j_ab = j_ba = j_bb = 1.0
         d0 = d1 = d2 = 0.0
         for _ in range(NEWTON_MAX_ITERATIONS):
-            _place(frames, step, vec, r_a, 0, k, beta_a, turn_a)
-            _place(frames, step, vec, r_b, 1, k, beta_b, turn_b)
+            _place(frames, vec, r_a, 0, k, beta_a, turn_a)
+            _place(frames, vec, r_b, 1, k, beta_b, turn_b)
             d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
             d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
             d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]
@@ -281,6 +290,9 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
             return TANGENT_NOT_CONVERGED, k
         rope.val[BETA, 0, k] = beta_a
         rope.val[BETA, 1, k] = beta_b
+        for e in range(2):
+            for i in range(3):
+                vec[STEP_NOW, e, k, i] = frames[DRUM_STEP, e, k, i]
         length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         rope.val[LENGTH, 0, k] = length
         vec[DIRECTION, 0, k, 0] = -d0 / length
