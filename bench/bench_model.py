@@ -39,20 +39,22 @@ def start_time() -> float:
     return float(out.stdout.strip())
 
 
-def run(label: str, step, count: int, dt: float) -> float:
-    times = np.empty(count)
+def run(label: str, step, inputs: list[tuple], dt: float) -> float:
+    """Times ``step(*args)`` for each of ``inputs`` (computed beforehand: the drive profile's
+    own Python is not the model's cost)."""
+    times = np.empty(len(inputs))
     worst = 0.0
-    for k in range(count):
+    for k, args in enumerate(inputs):
         begin = time.perf_counter()
-        state = step(k)
+        state = step(*args)
         times[k] = time.perf_counter() - begin
         # Read outside the timer (a caller pays only for the fields it reads), and the state
         # not kept: keeping every state is the caller's choice, and costs it fresh memory.
         worst = max(worst, abs(state.rope_length_error))
     wall = times.sum()
-    print(f"{label:<46} RTF {count * dt / wall:8.1f}x  mean step {times.mean() * 1e6:7.1f} us  "
-          f"p99 {np.percentile(times, 99) * 1e6:7.1f} us  dt {dt:g} s  "
-          f"rope-length error {worst:.1e} m")
+    print(f"{label:<46} RTF {len(inputs) * dt / wall:8.1f}x  mean step "
+          f"{times.mean() * 1e6:7.1f} us  p99 {np.percentile(times, 99) * 1e6:7.1f} us  "
+          f"dt {dt:g} s  rope-length error {worst:.1e} m")
     return float(times.mean())
 
 
@@ -97,19 +99,21 @@ def main() -> None:
             sim = cd.Simulator(crane, track_equilibrium=track)
             sim.reset(hook_position=scenario.hook_position)
             label = f"dynamic, drum speed, {'tracking' if track else 'no tracking'}"
-            means[track, dt] = run(label, lambda k, s=sim, d=dt: s.step(
-                drum_rate * profile.speed((k + 1) * d), d), int(duration / dt), dt)
+            inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
+                      for k in range(int(duration / dt))]
+            means[track, dt] = run(label, sim.step, inputs, dt)
     for dt in (0.02, 0.05):
         sim = cd.Simulator(crane, track_equilibrium=False)
         z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
-        run("dynamic, prescribed hoist height, no tracking", lambda k, s=sim, d=dt: s.step_hoist(
-            z0 + profile.distance((k + 1) * d), d, hoist_speed=profile.speed((k + 1) * d)),
-            int(duration / dt), dt)
+        inputs = [(z0 + profile.distance((k + 1) * dt), dt, profile.speed((k + 1) * dt))
+                  for k in range(int(duration / dt))]
+        run("dynamic, prescribed hoist height, no tracking", sim.step_hoist, inputs, dt)
     sim = cd.Simulator(crane, track_equilibrium=False)
     z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
     period = scenario.output_period
-    run("static, equilibrium path at each output step", lambda k, s=sim: s.equilibrium(
-        hook_height=z0 + profile.distance((k + 1) * period)), int(duration / period), period)
+    inputs = [(None, z0 + profile.distance((k + 1) * period))
+              for k in range(int(duration / period))]
+    run("static, equilibrium path at each output step", sim.equilibrium, inputs, period)
     for dt in (0.02, 0.05):
         share = (means[True, dt] - means[False, dt]) / means[True, dt]
         print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} %")

@@ -174,7 +174,8 @@ TRAVEL_POWER = 126          # W
 BRAKE = 127                 # 1.0 once the hoist brake is engaged (emergency stop)
 STATIC_BRIDGE = 128         # the trolley's pose at the tracked equilibrium
 STATIC_TROLLEY = 129
-FIXED_SIZE = 130
+STATIC_DRUM_SPEED = 130     # the drum speed whose friction steps it has
+FIXED_SIZE = 131
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

@@ -55,6 +55,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
 from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
                                          MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
+                                         STATIC_DRUM_SPEED,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
@@ -594,6 +595,7 @@ class Simulator:
         views.fixed[STATIC_DRUM_ANGLE] = eq.drum_angle
         views.fixed[STATIC_BRIDGE] = carrier[CARRIER_BRIDGE]
         views.fixed[STATIC_TROLLEY] = carrier[CARRIER_TROLLEY]
+        views.fixed[STATIC_DRUM_SPEED] = drum_speed
         views.fixed[STATIC_VALID] = 1.0
         return eq
 

@@ -30,7 +30,7 @@ from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
                                          CARRIER_TROLLEY, COM_OFFSET, EFFICIENCY, FIXED_SIZE,
-                                         GRAVITY, STATIC_BRIDGE, STATIC_TROLLEY,
+                                         GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
                                          PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
@@ -323,6 +323,10 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed = state_buffer
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
+    if (drum_angle == fixed[STATIC_DRUM_ANGLE] and drum_speed == fixed[STATIC_DRUM_SPEED]
+            and bridge_angle == fixed[STATIC_BRIDGE]
+            and trolley_position == fixed[STATIC_TROLLEY]):
+        return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
     base_com = np.empty(3)
@@ -355,8 +359,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     carrier = np.zeros(CARRIER_SIZE)
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
-    model = model_views(fm, n, d)
-    carrier[CARRIER_FIELD + 2] = -model.body[GRAVITY]
+    carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm, n, d, base_com, base_orientation, y0, spans[STATIC_BETA], False, drum_angle, 0.0,
         drum_speed, 0.0, carrier, position_tolerance, force_tolerance, inverse,
@@ -381,5 +384,6 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_DRUM_ANGLE] = drum_angle
     fixed[STATIC_BRIDGE] = bridge_angle
     fixed[STATIC_TROLLEY] = trolley_position
+    fixed[STATIC_DRUM_SPEED] = drum_speed
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
     return STATIC_OK, iterations
