@@ -298,3 +298,16 @@ def test_modes_of_parallel_falls_are_the_pendulum(repo_root):
     modes = cd.modes(crane, -10.0)
     assert modes.period("x swing") == pytest.approx(2 * np.pi * np.sqrt(10.0 / G), rel=1e-3)
     assert modes.periods[-1] == 0.0 and modes.labels[-1] == "z bounce"
+
+
+def test_a_drum_angle_and_its_hook_height_are_one_equilibrium(lossless):
+    """equilibrium(drum_angle) and equilibrium(hook_height) at its height agree on the drum
+    angle (1e-6 rad) over the whole drum: a drum entry's closed-form angle is put on the turn
+    its rope is wound to, never a groove (2 pi of drum angle, 0.68 m of hook) away."""
+    sim = cd.Simulator(lossless, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    low, high = sim.drum_angle_range()
+    for angle in np.linspace(low + 0.5, high - 0.5, 9):
+        rest = sim.equilibrium(drum_angle=angle, drum_speed=0.0)
+        back = sim.equilibrium(hook_height=rest.hook_position[2], drum_speed=0.0)
+        assert back.drum_angle == pytest.approx(angle, abs=1e-6)

@@ -36,6 +36,7 @@ from crane_dynamics.model.layout import (
     CENTRE_NOW,
     CLEARANCE,
     COM_OFFSET,
+    COMPLIANCE,
     DEAD_WRAPS,
     DIRECTION,
     DRUM_END,
@@ -248,8 +249,16 @@ class CompiledCrane:
         return buffer
 
     def closed_form(self, rotation: np.ndarray, centroid: np.ndarray,
-                    carrier: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-        """(2, n) closed-form tangent angles at a pose; raises TangentError if none exist."""
+                    carrier: tuple[float, float] = (0.0, 0.0),
+                    reference: np.ndarray | None = None) -> np.ndarray:
+        """(2, n) closed-form tangent angles at a pose; raises TangentError if none exist.
+
+        The closed form gives angles in [0, 2 pi). A drum entry's angle also counts the rope
+        wound on (Eq. 37-38: a turn more of angle is a turn less on the drum), so with the
+        run's ``reference`` angles (the model's REF_BETA) each drum entry is put on the turn
+        nearest its reference: the rope leaves the drum within a fraction of a turn of where
+        it left at the reset, never a whole groove away.
+        """
         beta = np.zeros((2, self.spans))
         status, span = closed_form_at(self.model, self.spans, self.drum_ends,
                                       np.ascontiguousarray(rotation, dtype=float),
@@ -257,6 +266,12 @@ class CompiledCrane:
                                       float(carrier[1]), beta)
         if status != TANGENT_OK:
             raise TangentError(f"span {self.span_label(span)}: {TANGENT_MESSAGES[status]}")
+        if reference is not None:
+            drum = self.views().drum
+            for j in range(self.drum_ends):
+                e, k = int(drum[DRUM_END, j]), int(drum[DRUM_SPAN, j])
+                beta[e, k] = reference[e, k] + (beta[e, k] - reference[e, k] + np.pi) % (
+                    2.0 * np.pi) - np.pi
         return beta
 
 
@@ -368,6 +383,7 @@ def compile_crane(crane: Crane) -> CompiledCrane:
     body_values[MAX_DRUM_SPEED] = drum.max_speed
     body_values[MAX_DRUM_ACCELERATION] = drum.max_acceleration
     body_values[BRAKE_DECELERATION] = drum.brake_deceleration or drum.max_acceleration
+    body_values[COMPLIANCE] = 1.0 / crane.rope.axial_stiffness     # 0 for an inextensible rope
     travel = crane.travel
     body_values[TROLLEY_LOW], body_values[TROLLEY_HIGH] = travel.trolley_range
     body_values[MAX_TROLLEY_SPEED] = travel.trolley_max_speed

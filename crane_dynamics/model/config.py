@@ -9,7 +9,7 @@ the field as a dotted path and its value.
 YAML layout (see ``config/polar_crane.yaml`` for a complete, commented example)::
 
     name, gravity, efficiency (number, or {bearing_friction, rope_stiffness}),
-    friction_smoothing_speed, block, load, pulleys[], drum, anchors[], reeving, limits, travel
+    friction_smoothing_speed, block, load, pulleys[], drum, anchors[], reeving, limits, travel, rope
 
 The geometry is given in the trolley's frame (:class:`Travel`: the bridge turns about the world
 z axis, the trolley runs along the bridge); with the trolley and bridge at 0 that is the world.
@@ -159,6 +159,14 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class Rope:
+    """The wire rope. ``axial_stiffness`` E A (N): each span stretches by T l / (E A); inf (the
+    default) is the inextensible rope of the paper."""
+
+    axial_stiffness: float = math.inf
+
+
+@dataclass(frozen=True)
 class Crane:
     """A complete crane description. ``efficiency`` is the per-sheave efficiency eta (Eq. 30).
 
@@ -177,6 +185,7 @@ class Crane:
     reeving: Reeving
     limits: Limits
     travel: Travel = field(default_factory=Travel)
+    rope: Rope = field(default_factory=Rope)
     source: str = field(default="", compare=False)
 
     def pulley(self, pulley_id: str) -> Pulley:
@@ -412,11 +421,15 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     )
 
     travel = _travel(reader, reader.mapping(get(raw, "travel", "", {}), "travel"))
+    raw_rope = reader.mapping(get(raw, "rope", "", {}), "rope")
+    raw_stiffness = get(raw_rope, "axial_stiffness", "rope", None)
+    rope = Rope(axial_stiffness=math.inf if raw_stiffness is None else reader.number(
+        raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12))
     crane = Crane(name=name, gravity=gravity, efficiency=efficiency,
                   friction_smoothing_speed=smoothing, block=block, load=load,
                   pulleys=tuple(pulleys), drum=drum, anchors=tuple(anchors),
                   reeving=Reeving(start=start, via=tuple(via), end=end), limits=limits,
-                  travel=travel, source=source)
+                  travel=travel, rope=rope, source=source)
     return crane
 
 

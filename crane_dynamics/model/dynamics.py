@@ -48,6 +48,7 @@ from crane_dynamics.model.layout import (
     CLEARANCE,
     COM,
     COM_OFFSET,
+    COMPLIANCE,
     CURVATURE,
     DRUM_ANGLE,
     DRUM_POWER,
@@ -100,6 +101,7 @@ from crane_dynamics.model.tension import (
     drum_torque,
     friction_power,
     ratio_derivatives,
+    stretch_per_tension,
     tension_ratios,
 )
 
@@ -137,10 +139,12 @@ STEP_OUT_OF_GROOVES = 9
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _velocity_residual(rope, xi, frame, relative, mu, half, mass, inertia, momentum_free,
-                       last_row, last_target, efficiency, smoothing, ratios, force, residual):
+def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, half, mass,
+                       inertia, momentum_free, last_row, last_target, efficiency, smoothing,
+                       ratios, force, residual):
     """The velocity stage's residual at ``xi``; ``frame`` (6,) is the trolley's motion as a
-    block velocity, and the rope's rates act on the motion relative to it (``relative``)."""
+    block velocity, and the rope's rates act on the motion relative to it (``relative``).
+    An elastic rope's length rate is ``stretch_rate`` times ``mu - multiplier``."""
     _relative_motion(xi, frame, relative)
     tension_ratios(rope, relative, efficiency, smoothing, ratios)
     block_force(rope, ratios, force)
@@ -156,7 +160,7 @@ def _velocity_residual(rope, xi, frame, relative, mu, half, mass, inertia, momen
     for c in range(XI):
         jacobian += rope.totals[c] * relative[c]
         last += last_row[c] * xi[c]
-    residual[6] = jacobian
+    residual[6] = jacobian - stretch_rate * (mu - multiplier)
     residual[7] = last - last_target
 
 
@@ -324,16 +328,21 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     elif not hoist:
         drum_speed = follow(command[CMD_DRUM_SPEED], drum_speed, body[MAX_DRUM_SPEED],
                             body[MAX_DRUM_ACCELERATION] * h)
+    # An elastic rope: the length it holds is its unstretched length, the spans' stretch
+    # (tension times ``compliance``, with last step's tension ratios) taken off the geometry's.
+    ratios_old = old.spans[RATIOS, 0]
+    compliance = stretch_per_tension(old_rope, ratios_old, body[COMPLIANCE])
+    stiff_slope = slope - compliance
     if not hoist:
         drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)
         linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
-        multiplier = -(linear + of[CURVATURE]) / slope
+        multiplier = -(linear + of[CURVATURE]) / stiff_slope
     else:
         spin = rotate(of[ORIENTATION:ORIENTATION + 4], h * spin_old)
         _apply(matrix(spin), com_offset, 0, offset)
         free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
         multiplier = (command[CMD_HEIGHT] - free_height) / d_height
-        linear = old_residual + free_drift + slope * multiplier
+        linear = old_residual + free_drift + stiff_slope * multiplier
         drum_angle = old_angle - (linear + of[CURVATURE]) / jac_old[6]
 
     # Position stage.
@@ -363,12 +372,13 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta_guess[:] = rope.val[BETA]
-        residual = rope.totals[RESIDUAL]
+        compliance = stretch_per_tension(rope, ratios_old, body[COMPLIANCE])
+        residual = rope.totals[RESIDUAL] - multiplier * compliance
         if not hoist:
             if abs(residual) < LENGTH_TOLERANCE:
                 converged = True
                 break
-            multiplier -= residual / slope
+            multiplier -= residual / stiff_slope
         else:
             height_error = centroid[2] - command[CMD_HEIGHT]
             if abs(residual) < LENGTH_TOLERANCE and abs(height_error) < LENGTH_TOLERANCE:
@@ -376,9 +386,9 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
                 break
             d_multiplier = -height_error / d_height
             multiplier += d_multiplier
-            drum_angle -= (residual + slope * d_multiplier) / jac_old[6]
+            drum_angle -= (residual + stiff_slope * d_multiplier) / jac_old[6]
     if not converged:
-        return STEP_CONSTRAINT_NOT_CONVERGED, -1, rope.totals[RESIDUAL]
+        return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
     linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
     nf[CURVATURE] = rope.totals[RESIDUAL] - linear
     add_rates(model, rope, com)
@@ -424,14 +434,19 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     frame_new = np.empty(6)
     frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
     relative = np.empty(XI)
-    _velocity_residual(rope, xi, frame_new, relative, mu, half, mass, inertia, momentum_free,
-                       last_row, last_target, efficiency, smoothing, ratios, force, residual_v)
+    # The elastic rope's length rate is its stretch rate: the tension's change over the second
+    # half step times the compliance (0 for the inextensible rope: the length rate is 0).
+    stretch_rate = compliance / half
+    _velocity_residual(rope, xi, frame_new, relative, mu, multiplier, stretch_rate, half, mass,
+                       inertia, momentum_free, last_row, last_target, efficiency, smoothing,
+                       ratios, force, residual_v)
     norm = _scaled_norm(residual_v, row_scale)
     d_ratios = np.empty((n, XI))
     system = np.zeros((8, 8))
     for c in range(XI):
         system[6, c] = rope.totals[c]
         system[7, c] = last_row[c]
+    system[6, 7] = -stretch_rate
     update = np.empty(8)
     rhs = np.empty(8)
     trial_xi = np.empty(XI)
@@ -471,9 +486,10 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         for _ in range(30):
             for c in range(XI):
                 trial_xi[c] = xi[c] + update[c]
-            _velocity_residual(rope, trial_xi, frame_new, relative, mu + update[7], half, mass,
-                               inertia, momentum_free, last_row, last_target, efficiency,
-                               smoothing, trial_ratios, trial_force, trial_residual)
+            _velocity_residual(rope, trial_xi, frame_new, relative, mu + update[7], multiplier,
+                               stretch_rate, half, mass, inertia, momentum_free, last_row,
+                               last_target, efficiency, smoothing, trial_ratios, trial_force,
+                               trial_residual)
             trial_norm = _scaled_norm(trial_residual, row_scale)
             # Near the root rounding, not overshoot, decides which norm is smaller.
             if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:

@@ -50,7 +50,8 @@ MAX_TROLLEY_ACCELERATION = 34   # m/s^2
 MAX_BRIDGE_SPEED = 35       # rad/s
 MAX_BRIDGE_ACCELERATION = 36    # rad/s^2
 BRAKE_DECELERATION = 37     # rad/s^2, the hoist brake's
-BODY_SIZE = 38
+COMPLIANCE = 38             # 1 / (E A) (1/N): a span stretches by T l times it; 0: rigid
+BODY_SIZE = 39
 
 # ---- a statics carrier (5,): where the trolley stands and the field the block hangs in
 CARRIER_BRIDGE = 0          # rad, the bridge angle

@@ -13,7 +13,10 @@ central difference of the exact gradient (the same rows the dynamic step uses), 
 the exponential-map coordinates add only an antisymmetric part to it at first order. On the
 null space ``N`` of ``grad L`` the modes solve ``N^T T H N v = omega^2 N^T M N v``: five
 oscillations (two swings, yaw, pitch, roll). The sixth direction, the bounce, is what the
-inextensible rope forbids; it is reported with period 0.
+inextensible rope forbids; it is reported with period 0. With an elastic rope (``rope:
+axial_stiffness`` E A) the tension also changes with the stretch, ``dT = grad L . delta / C``
+(``C`` the stretch per newton, the spans' lengths over E A), which adds the stiffness
+``grad L grad L^T / C``: six oscillations, the bounce among them.
 
 Friction is not in this linearisation: with the drum held the tension steps act as a damper
 (the rope speeds over the sheaves are proportional to the velocities), which the periods here
@@ -30,6 +33,7 @@ from scipy.linalg import eigh, null_space
 
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.config import Crane
+from crane_dynamics.model.layout import REF_BETA
 
 if TYPE_CHECKING:
     from crane_dynamics.model.simulator import Simulator
@@ -100,7 +104,8 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     com = rest.hook_position + rotation @ body.centre_of_mass
     centroid = rest.hook_position
     carrier = (rest.bridge_angle, rest.trolley_position)
-    beta = compiled.closed_form(rotation, centroid, carrier)
+    beta = compiled.closed_form(rotation, centroid, carrier,
+                                compiled.views(sim.model_buffer).end_val[REF_BETA])
     tension = float(rest.span_tensions[0])
 
     def gradient(delta: np.ndarray) -> np.ndarray:
@@ -122,6 +127,21 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     mass = np.zeros((6, 6))
     mass[:3, :3] = body.mass * np.eye(3)
     mass[3:, 3:] = rotation @ body.inertia @ rotation.T
+    compliance = 1.0 / sim.crane.rope.axial_stiffness
+    if compliance > 0.0:
+        # An elastic rope: the tension changes by grad L . delta / C (C the stretch per newton,
+        # the spans in series along the rope), a stiffness grad L grad L^T / C on top of the
+        # tension's; all six are oscillations, the bounce among them.
+        stretch = compliance * float(rest.span_lengths @ (rest.span_tensions / tension))
+        stiffness = tension * hessian + np.outer(base, base) / stretch
+        squared, vectors = eigh(stiffness, mass)
+        frequencies = np.sqrt(np.clip(squared, 0.0, None))
+        with np.errstate(divide="ignore"):
+            periods = 2.0 * np.pi / frequencies
+        shapes = vectors.T
+        return Modes(hook_height=float(rest.hook_position[2]), periods=periods,
+                     frequencies=frequencies, shapes=shapes,
+                     labels=tuple(_label(shape, mass) for shape in shapes), tension=tension)
     basis = null_space(base[None, :])                  # (6, 5)
     stiffness = tension * basis.T @ hessian @ basis
     squared, vectors = eigh(stiffness, basis.T @ mass @ basis)

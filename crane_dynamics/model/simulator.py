@@ -54,7 +54,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
                                          rope_views, state_size, state_views)
 from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
-                                         MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
+                                         COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
                                          STATIC_DRUM_SPEED,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
@@ -297,6 +297,13 @@ class Simulator:
         views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION] = carrier
         self._command[CMD_BRAKE] = 0.0
         guess = rope.beta.copy()
+        if model.body[COMPLIANCE] > 0.0:
+            # An elastic rope is as long, unstretched, as it is here less the stretch of the
+            # tension that holds the block at rest here (so a start at rest is one).
+            self._buffer = buffer
+            rest = self.compiled.rope_arrays(self._refresh(buffer, guess))
+            model.body[LENGTH_REF] -= float(model.body[COMPLIANCE] * views.fixed[TENSION]
+                                            * (views.ratios @ rest.lengths))
         if at_equilibrium:
             eq = self._solve(buffer, drum_angle=0.0, hook_height=None, drum_speed=0.0,
                              tolerances=(POSITION_TOLERANCE, FORCE_TOLERANCE))
@@ -632,7 +639,7 @@ class Simulator:
             assert drum_angle is not None
             angle = float(drum_angle)
         try:
-            beta = compiled.closed_form(rotation, centroid, pose)
+            beta = compiled.closed_form(rotation, centroid, pose, model.end_val[REF_BETA])
             for _ in range(30):
                 rope = compiled.evaluate(rotation, centroid, angle, beta, centroid + offset,
                                          model=self._model, carrier=pose)
@@ -644,8 +651,9 @@ class Simulator:
                     angle -= residual / float(rope.jacobian[6])
                 else:
                     centroid[2] -= residual / float(rope.jacobian[2])
-                    beta = compiled.closed_form(rotation, centroid, pose) if abs(
-                        residual) > 1e-3 else beta
+                    if abs(residual) > 1e-3:
+                        beta = compiled.closed_form(rotation, centroid, pose,
+                                                    model.end_val[REF_BETA])
         except TangentError:
             return None
         # At rest every span carries the same tension, whose force is -T times the gradient.
@@ -738,8 +746,9 @@ class Simulator:
         com = rest.hook_position + rotation @ self.body.centre_of_mass
         carrier = (rest.bridge_angle, rest.trolley_position)
         rope = self.compiled.evaluate(rotation, rest.hook_position, rest.drum_angle,
-                                      self.compiled.closed_form(rotation, rest.hook_position,
-                                                                carrier),
+                                      self.compiled.closed_form(
+                                          rotation, rest.hook_position, carrier,
+                                          self._model_views.end_val[REF_BETA]),
                                       com, model=self._model, carrier=carrier)
         pairs = self._model_views.end_val[BLOCK_PAIR, 0] > 0.5
         radii = self._model_views.end_val[RADIUS]

@@ -91,6 +91,8 @@ class CraneState:
         travel_work: work done on the rope by the trolley's and the bridge's drives (J).
         hook_position_trolley: (3,) block centroid in the trolley's frame (m).
         brake_engaged: the hoist brake holds (or is bringing to rest) the drum.
+        rope_stretch: the elastic rope's stretch, the sum of T l / (E A) over the spans (m; 0
+            for the inextensible rope). ``rope_length_error`` is the unstretched length's.
 
     Positions, velocities and orientations are in the world (the containment's) frame unless
     the name says otherwise; the crane file's geometry is in the trolley's.
@@ -130,6 +132,7 @@ class CraneState:
     travel_work: float = 0.0
     hook_position_trolley: np.ndarray = None  # type: ignore[assignment]  # from hook_position
     brake_engaged: bool = False
+    rope_stretch: float = 0.0
 
     def __post_init__(self) -> None:
         if self.hook_position_trolley is None:
@@ -163,6 +166,7 @@ class StateConstants:
     centre_of_mass: np.ndarray      # (3,) block frame
     drum_end: np.ndarray            # (d,) end (0 = A, 1 = B) of each drum rope end
     drum_span: np.ndarray           # (d,) span of each drum rope end
+    compliance: float = 0.0         # 1 / (E A) (1/N), 0 for an inextensible rope
 
     @classmethod
     def from_compiled(cls, compiled: "CompiledCrane") -> "StateConstants":
@@ -171,7 +175,8 @@ class StateConstants:
                    gravity=compiled.crane.gravity,
                    centre_of_mass=compiled.body.centre_of_mass.copy(),
                    drum_end=drum[DRUM_END].astype(np.int64),
-                   drum_span=drum[DRUM_SPAN].astype(np.int64))
+                   drum_span=drum[DRUM_SPAN].astype(np.int64),
+                   compliance=1.0 / compiled.crane.rope.axial_stiffness)
 
 
 def to_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float
@@ -245,6 +250,13 @@ class _Source:
                                           self.constants.drum_ends)
         return self._rope_views
 
+    def stretch(self) -> float:
+        """The spans' elastic stretch (m): each tension times its length over E A."""
+        if self.constants.compliance == 0.0:
+            return 0.0
+        lengths = self.rope_views().val[LENGTH, 0]
+        return float(self.constants.compliance * (self.tensions() @ lengths))
+
     def tensions(self) -> np.ndarray:
         return self.state[TENSION] * self.ratios()
 
@@ -303,7 +315,7 @@ _FIELDS: dict[str, Any] = {
         s.state[COM + 2]),
     "drum_work": lambda s: float(s.state[DRUM_WORK]),
     "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
-    "rope_length_error": lambda s: float(s.rope[-1]),
+    "rope_length_error": lambda s: float(s.rope[-1]) - s.stretch(),
     "hoist_height": lambda s: float(s.centroid()[2] - s.start_height),
     "trolley_position": lambda s: float(s.state[TROLLEY_POSITION]),
     "trolley_speed": lambda s: float(s.state[TROLLEY_SPEED]),
@@ -313,6 +325,7 @@ _FIELDS: dict[str, Any] = {
     "hook_position_trolley": lambda s: to_trolley_frame(
         s.centroid(), float(s.state[BRIDGE_ANGLE]), float(s.state[TROLLEY_POSITION])),
     "brake_engaged": lambda s: bool(s.state[BRAKE] > 0.5),
+    "rope_stretch": lambda s: s.stretch(),
 }
 assert set(_FIELDS) == set(FIELD_NAMES)
 

@@ -29,7 +29,7 @@ import numpy as np
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
-                                         CARRIER_TROLLEY, COM_OFFSET, EFFICIENCY, FIXED_SIZE,
+                                         CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
                                          GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
                                          PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
@@ -39,7 +39,7 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          STATIC_TENSION, STATIC_VALID, XI, model_views,
                                          rope_size, rope_views)
 from crane_dynamics.model.tangents import TANGENT_OK
-from crane_dynamics.model.tension import block_force, tension_ratios
+from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
 FORCE_TOLERANCE = 1e-9          # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
@@ -96,7 +96,9 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
         residual[c] = y[6] * force[c] / weight
     for c in range(3):
         residual[c] += carrier[CARRIER_FIELD + c] / body[GRAVITY]
-    residual[6] = rope.totals[RESIDUAL]
+    # An elastic rope holds its unstretched length: the spans' stretch off the geometry's.
+    residual[6] = rope.totals[RESIDUAL] - y[6] * stretch_per_tension(rope, ratios,
+                                                                     body[COMPLIANCE])
     if height_mode:
         residual[7] = centroid[2] - hook_height
     return TANGENT_OK

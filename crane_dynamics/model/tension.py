@@ -20,7 +20,7 @@ import math
 import numba
 import numpy as np
 
-from crane_dynamics.model.layout import GRADIENT, ROPE_SPEED_RATE, XI
+from crane_dynamics.model.layout import GRADIENT, LENGTH, ROPE_SPEED_RATE, XI
 
 
 def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) -> float:
@@ -99,3 +99,15 @@ def friction_power(rope, ratios, xi):
             speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
         value += (ratios[i + 1] - ratios[i]) * speed
     return value
+
+
+@numba.njit(cache=True, error_model="numpy")
+def stretch_per_tension(rope, ratios, compliance):
+    """The rope's stretch (m) per newton of span-0 tension: each span's tension ratio times its
+    length times ``compliance`` = 1 / (E A); 0 for an inextensible rope (compliance 0)."""
+    if compliance == 0.0:
+        return 0.0
+    value = 0.0
+    for k in range(ratios.shape[0]):
+        value += ratios[k] * rope.val[LENGTH, 0, k]
+    return compliance * value
