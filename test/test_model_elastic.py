@@ -39,9 +39,9 @@ def spring(sim: cd.Simulator) -> tuple[float, float]:
 
 
 def test_the_static_stretch_is_the_spans_tension_times_length_over_ea(elastic):
-    """At equilibrium the stretch is sum T l / (E A) over the spans, the unstretched length is
-    held (1e-6 of the stretch), and the block hangs where the inextensible rope's would with
-    the stretch's change since the reset fed out: (s - s0) / |dL/dz| lower (2 %)."""
+    """At equilibrium the stretch is sum T l / (E A) over the spans (1e-9), the unstretched
+    length is held (1e-6 of the stretch), and the block hangs where the inextensible rope's
+    would with the stretch's change since the reset fed out: (s - s0) / |dL/dz| lower (2 %)."""
     sim = cd.Simulator(elastic, track_equilibrium=False)
     sim.reset(at_equilibrium=True)
     rigid = cd.Simulator(dataclasses.replace(elastic, rope=Rope()), track_equilibrium=False)
@@ -50,7 +50,7 @@ def test_the_static_stretch_is_the_spans_tension_times_length_over_ea(elastic):
     for height in (-30.0, -20.0, -10.0):
         rest = sim.equilibrium(hook_height=height, drum_speed=0.0)
         expected = float(rest.span_tensions @ rest.span_lengths) / EA
-        assert rest.rope_stretch == pytest.approx(expected, rel=1e-12)
+        assert rest.rope_stretch == pytest.approx(expected, rel=1e-9)   # the statics tolerance
         assert abs(rest.rope_length_error) < 1e-6 * expected
         stiff = rigid.equilibrium(drum_angle=rest.drum_angle, drum_speed=0.0)
         lower = stiff.hook_position[2] - rest.hook_position[2]
@@ -119,7 +119,10 @@ def test_the_emergency_stop_matches_the_single_degree_of_freedom_result(elastic)
     k, m = spring(sim)                      # the spring where the stop happens
     rate = abs(lowering.hook_velocity[2] / lowering.drum_speed)    # hook m per drum rad
     sim.emergency_stop()
-    tensions = [sim.step(-speed, dt).span_tensions for _ in range(int(2.0 / dt))]
+    states = [sim.step(-speed, dt) for _ in range(int(2.0 / dt))]
+    tensions = [s.span_tensions for s in states]
+    # Through the stop the unstretched length holds (the stretch is the tension's).
+    assert max(abs(s.rope_length_error) for s in states) < 1e-9
     factor = max(t.max() for t in tensions) / static
 
     # The oscillator: the support moves down at v, decelerating at a for v / a, then held.
@@ -137,3 +140,12 @@ def test_the_emergency_stop_matches_the_single_degree_of_freedom_result(elastic)
     expected = 1.0 + k * sdof.y[0].max() / (m * crane.gravity)
     assert factor == pytest.approx(expected, rel=0.05)
     assert min(t.min() for t in tensions) > 0.0
+
+
+def test_a_prescribed_hook_height_needs_the_inextensible_rope(elastic):
+    """On an elastic rope the hook's height is the outcome of the drum and the rope's spring,
+    so the paper's prescribed-height drive is refused in one line naming the rope."""
+    sim = cd.Simulator(elastic, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    with pytest.raises(cd.ConfigError, match="rope.axial_stiffness"):
+        sim.step_hoist(-29.99, 0.02)

@@ -78,6 +78,7 @@ from crane_dynamics.model.layout import (
     RATIOS,
     RESIDUAL,
     SMOOTHING,
+    STRETCH,
     TENSION,
     TRAVEL_POWER,
     TRAVEL_WORK,
@@ -144,7 +145,8 @@ def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, 
                        ratios, force, residual):
     """The velocity stage's residual at ``xi``; ``frame`` (6,) is the trolley's motion as a
     block velocity, and the rope's rates act on the motion relative to it (``relative``).
-    An elastic rope's length rate is ``stretch_rate`` times ``mu - multiplier``."""
+    An elastic rope's (``stretch_rate`` > 0) tension is its stretch's: ``mu`` is the position
+    stage's ``multiplier``, and the rope's length rate is free (its stretch rate)."""
     _relative_motion(xi, frame, relative)
     tension_ratios(rope, relative, efficiency, smoothing, ratios)
     block_force(rope, ratios, force)
@@ -160,7 +162,10 @@ def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, 
     for c in range(XI):
         jacobian += rope.totals[c] * relative[c]
         last += last_row[c] * xi[c]
-    residual[6] = jacobian - stretch_rate * (mu - multiplier)
+    if stretch_rate > 0.0:
+        residual[6] = stretch_rate * (mu - multiplier)     # scaled to a velocity
+    else:
+        residual[6] = jacobian
     residual[7] = last - last_target
 
 
@@ -434,8 +439,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     frame_new = np.empty(6)
     frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
     relative = np.empty(XI)
-    # The elastic rope's length rate is its stretch rate: the tension's change over the second
-    # half step times the compliance (0 for the inextensible rope: the length rate is 0).
+    # The inextensible rope's length rate is zero; the elastic rope's tension at the step's end
+    # is the one its stretch gives, found by the position stage (the length rate is free).
     stretch_rate = compliance / half
     _velocity_residual(rope, xi, frame_new, relative, mu, multiplier, stretch_rate, half, mass,
                        inertia, momentum_free, last_row, last_target, efficiency, smoothing,
@@ -444,9 +449,9 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     d_ratios = np.empty((n, XI))
     system = np.zeros((8, 8))
     for c in range(XI):
-        system[6, c] = rope.totals[c]
+        system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
         system[7, c] = last_row[c]
-    system[6, 7] = -stretch_rate
+    system[6, 7] = stretch_rate
     update = np.empty(8)
     rhs = np.empty(8)
     trial_xi = np.empty(XI)
@@ -545,6 +550,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     nf[DRUM_ANGLE] = drum_angle
     nf[DRUM_SPEED_NOW] = xi[6]
     nf[TENSION] = mu
+    nf[STRETCH] = multiplier * compliance
     nf[DRUM_TORQUE] = torque
     # The drum's work over the step with the multipliers the two half kicks used: the position
     # stage's on the old geometry, the velocity stage's on the new (the trapezoidal rule with

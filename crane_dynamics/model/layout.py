@@ -176,7 +176,8 @@ BRAKE = 127                 # 1.0 once the hoist brake is engaged (emergency sto
 STATIC_BRIDGE = 128         # the trolley's pose at the tracked equilibrium
 STATIC_TROLLEY = 129
 STATIC_DRUM_SPEED = 130     # the drum speed whose friction steps it has
-FIXED_SIZE = 131
+STRETCH = 131               # m, the elastic rope's stretch the position stage held
+FIXED_SIZE = 132
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

@@ -55,7 +55,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
 from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
                                          COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
-                                         STATIC_DRUM_SPEED,
+                                         STATIC_DRUM_SPEED, STRETCH,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
@@ -301,7 +301,7 @@ class Simulator:
             # An elastic rope is as long, unstretched, as it is here less the stretch of the
             # tension that holds the block at rest here (so a start at rest is one).
             self._buffer = buffer
-            rest = self.compiled.rope_arrays(self._refresh(buffer, guess))
+            rest = self.compiled.rope_arrays(self._refresh(buffer, guess, elastic=False))
             model.body[LENGTH_REF] -= float(model.body[COMPLIANCE] * views.fixed[TENSION]
                                             * (views.ratios @ rest.lengths))
         if at_equilibrium:
@@ -322,9 +322,11 @@ class Simulator:
         self._commit(buffer, rope_buffer, track=self.track_equilibrium)
         return self._state
 
-    def _refresh(self, buffer: np.ndarray, beta_guess: np.ndarray) -> np.ndarray:
-        """The rope, friction ratios, block force and at-rest tension at the buffer's pose;
-        returns the rope buffer."""
+    def _refresh(self, buffer: np.ndarray, beta_guess: np.ndarray,
+                 elastic: bool = True) -> np.ndarray:
+        """The rope, friction ratios, block force and tension at the buffer's pose: the one
+        that holds the block at rest, or (``elastic``, an elastic rope) the one its stretch
+        gives. Returns the rope buffer."""
         views = StateArrays(buffer, self._n, self._d)
         rotation = matrix(views.orientation)
         centroid = views.com - rotation @ self.body.centre_of_mass
@@ -350,6 +352,11 @@ class Simulator:
                                    inverse @ views.wrench[3:]))
         gravity = np.array([0.0, 0.0, -self.crane.gravity])
         views.fixed[TENSION] = float(-(jac[:3] @ gravity) / (jac @ mobility))
+        views.fixed[STRETCH] = 0.0
+        per_tension = float(body[COMPLIANCE] * (views.ratios @ rope.lengths))
+        if per_tension > 0.0 and elastic:
+            views.fixed[STRETCH] = rope.residual
+            views.fixed[TENSION] = rope.residual / per_tension
         return rope_buffer
 
     # ---------------------------------------------------------------- stepping
@@ -439,6 +446,12 @@ class Simulator:
         return command
 
     def _command_hoist(self, height: Any, dt: Any, hoist_speed: Any) -> np.ndarray:
+        if self._model_views.body[COMPLIANCE] > 0.0:
+            # The paper's prescribed height holds the hook with an inextensible rope; on an
+            # elastic one the hook's height is the drum's and the rope's spring's outcome.
+            raise ConfigError("rope.axial_stiffness", self.crane.rope.axial_stiffness,
+                              "a prescribed hook height needs the inextensible rope: drive "
+                              "the drum (step) instead")
         height = _finite_number(height, "height")
         dt = self._check_dt(dt)
         if hoist_speed is None:
@@ -813,6 +826,7 @@ class Simulator:
         views.fixed[DRUM_SPEED_NOW] = 0.0
         views.fixed[TROLLEY_SPEED] = 0.0
         views.fixed[BRIDGE_SPEED] = 0.0
+        views.fixed[STRETCH] = self.compiled.rope_arrays(eq.rope).residual
         rope = eq.rope.copy()
         self.compiled.rope_arrays(rope).pulley_speed_rate[:] = 0.0
         views.pulley_speeds[:] = 0.0

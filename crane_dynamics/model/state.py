@@ -36,6 +36,7 @@ from crane_dynamics.model.layout import (
     STATIC_COM,
     STATIC_ORIENTATION,
     STATIC_VALID,
+    STRETCH,
     TENSION,
     TRAVEL_WORK,
     TROLLEY_POSITION,
@@ -92,7 +93,8 @@ class CraneState:
         hook_position_trolley: (3,) block centroid in the trolley's frame (m).
         brake_engaged: the hoist brake holds (or is bringing to rest) the drum.
         rope_stretch: the elastic rope's stretch, the sum of T l / (E A) over the spans (m; 0
-            for the inextensible rope). ``rope_length_error`` is the unstretched length's.
+            for the inextensible rope; the tension ratios lag by a step). ``rope_length_error``
+            is the unstretched length's.
 
     Positions, velocities and orientations are in the world (the containment's) frame unless
     the name says otherwise; the crane file's geometry is in the trolley's.
@@ -251,11 +253,9 @@ class _Source:
         return self._rope_views
 
     def stretch(self) -> float:
-        """The spans' elastic stretch (m): each tension times its length over E A."""
-        if self.constants.compliance == 0.0:
-            return 0.0
-        lengths = self.rope_views().val[LENGTH, 0]
-        return float(self.constants.compliance * (self.tensions() @ lengths))
+        """The elastic rope's stretch (m) the step held: its tension times the spans' lengths
+        over E A (the tension ratios of the step before: they lag by a step)."""
+        return float(self.state[STRETCH])
 
     def tensions(self) -> np.ndarray:
         return self.state[TENSION] * self.ratios()
