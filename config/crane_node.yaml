@@ -17,8 +17,10 @@
     # load_mass: 100000.0
     # drum_max_speed: 1.2
     # drum_max_acceleration: 0.5
-    command_timeout: 0.5          # s; older commands ramp the drum to a stop (WARN)
-    frame_id: crane_trolley
+    command_timeout: 0.5          # s; older commands ramp the drum (trolley, bridge) to a stop
+    frame_id: world               # poses, twists, markers; TF: world -> bridge -> trolley
+    bridge_frame_id: crane_bridge
+    trolley_frame_id: crane_trolley   # hook_pose_trolley; parent of the block and the axles
     block_frame_id: hook_block
     # frame_prefix: "crane1/"     # default: the namespace and '/' (none in the root namespace)
     record_path: ""               # MCAP file to record to; empty = no recording

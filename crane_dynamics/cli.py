@@ -94,7 +94,7 @@ def _simulate(args: argparse.Namespace) -> int:
         raise ConfigError("--out", str(args.out), "is the same file as --csv")
     builder = SummaryBuilder()
     steps = scenario.steps
-    print(f"simulating {scenario.name} on {crane.name}: {scenario.profile.duration:.1f} s in "
+    print(f"simulating {scenario.name} on {crane.name}: {scenario.duration:.1f} s in "
           f"{steps} steps of {scenario.step:g} s ({scenario.mode})", file=sys.stderr)
     fault: CraneFault | None = None
     output_errors: list[str] = []

@@ -6,6 +6,10 @@ A run is driven in one of two ways (:data:`DRIVE_KINDS`):
 - ``hook_height``: a prescribed height of the hook block's centroid (m, world z) with the hoist
   speed (m/s) it changes at, the paper's case.
 
+Either way the trolley and the bridge follow speed requests of their own (m/s along the
+bridge, rad/s about the world's vertical axis; zero: they stand still), which the model clamps
+and follows within their limits as it does the drum's.
+
 :class:`DriveInput` is what one model step is driven with; :func:`step` applies it to a
 :class:`~crane_dynamics.model.simulator.Simulator`. :class:`Drive` is a kind with a speed
 profile over time (a scenario's drive); :meth:`Drive.input_at` gives the input of the step
@@ -38,20 +42,25 @@ def check_kind(kind: str, field: str = "drive", source: str | None = None) -> st
 @dataclass(frozen=True)
 class DriveInput:
     """The input of one model step: a drum speed (rad/s) or a hook height (m) with the hoist
-    speed (m/s, or None: the model derives it) it is reached at."""
+    speed (m/s, or None: the model derives it) it is reached at; and the trolley's (m/s) and
+    the bridge's (rad/s) speed requests."""
 
     kind: str
     value: float
     rate: float | None = None
+    trolley_speed: float = 0.0
+    bridge_speed: float = 0.0
 
 
 def step(sim: Any, drive_input: DriveInput, dt: float) -> CraneState:
     """Step ``sim`` by ``dt`` seconds with ``drive_input``; model faults propagate."""
     state: CraneState
+    travel = {"trolley_speed": drive_input.trolley_speed,
+              "bridge_speed": drive_input.bridge_speed}
     if drive_input.kind == DRUM_SPEED:
-        state = sim.step(drive_input.value, dt)
+        state = sim.step(drive_input.value, dt, **travel)
     else:
-        state = sim.step_hoist(drive_input.value, dt, hoist_speed=drive_input.rate)
+        state = sim.step_hoist(drive_input.value, dt, hoist_speed=drive_input.rate, **travel)
     return state
 
 
@@ -83,15 +92,27 @@ class Profile:
 
 @dataclass(frozen=True)
 class Drive:
-    """A drive kind and its speed profile: drum speed (rad/s) or hoist speed (m/s) over time."""
+    """A drive kind and its speed profile: drum speed (rad/s) or hoist speed (m/s) over time;
+    optionally the trolley's (m/s) and the bridge's (rad/s) speed profiles (None: at rest)."""
 
     kind: str
     profile: Profile
+    trolley: Profile | None = None
+    bridge: Profile | None = None
+
+    @property
+    def duration(self) -> float:
+        """The end of the longest profile (s)."""
+        return max(p.duration for p in (self.profile, self.trolley, self.bridge)
+                   if p is not None)
 
     def input_at(self, t: float, start_height: float) -> DriveInput:
         """The input of the model step that ends at time ``t`` (s) of a run whose hook started
         at height ``start_height`` (m)."""
         speed = self.profile.speed(t)
+        trolley = self.trolley.speed(t) if self.trolley is not None else 0.0
+        bridge = self.bridge.speed(t) if self.bridge is not None else 0.0
         if self.kind == DRUM_SPEED:
-            return DriveInput(DRUM_SPEED, speed)
-        return DriveInput(HOOK_HEIGHT, start_height + self.profile.distance(t), speed)
+            return DriveInput(DRUM_SPEED, speed, trolley_speed=trolley, bridge_speed=bridge)
+        return DriveInput(HOOK_HEIGHT, start_height + self.profile.distance(t), speed,
+                          trolley_speed=trolley, bridge_speed=bridge)

@@ -15,12 +15,23 @@ A scenario file (``config/scenarios/paper_lift.yaml`` is the paper's run)::
       ramp: 5.0                     # s from rest to peak, and back
       distance: 25.0                # m (hoist_speed) or rad (drum_speed) covered
       settle: 10.0                  # s at rest after the move
+    trolley:                        # optional: the trolley's speed along the bridge (m/s);
+      profile: trapezoid            #   the same profile fields, distance in m
+      peak: 0.25
+      ramp: 2.0
+      distance: 5.0
+    bridge:                         # optional: the bridge's slewing speed (rad/s), distance
+      profile: points               #   in rad
+      points: [[0, 0], [5, 0.02], [20, 0.02], [25, 0]]
+    emergency_stop: 12.0            # optional: s; the hoist brake engages at this time
 
+The run lasts as long as the longest profile; a profile is zero after its end (a hook height
+stays where it got to).
 Limits, each refused with one ConfigError line naming the field: ``step`` in
 [1e-4, 1] s and no longer than the profile; ``output_period`` in [step, duration]; every
 duration (``ramp``, ``settle``, profile times) finite, ``ramp`` > 0, ``settle`` >= 0, the whole
 profile at most :data:`MAX_DURATION`; a ``name`` that is a plain file name (it names the
-default CSV under ``out/``). A start the model cannot reach raises the model's fault from
+default CSV under ``out/``); ``emergency_stop`` within the run. A start the model cannot reach raises the model's fault from
 :func:`run_scenario` before the first record, like any later fault.
 
 This module owns the scenario file, the run loop and the summary; the drive and its profiles
@@ -41,6 +52,7 @@ import numpy as np
 from crane_dynamics.drive import DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile
 from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
+from crane_dynamics.interface.format import EMERGENCY_STOP_EVENT as EMERGENCY_STOP
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import MIN_STEP, Simulator
 from crane_dynamics.model.state import CraneState
@@ -54,6 +66,7 @@ MAX_STEP = 1.0                  # s: above, the step is unstable (the block pitc
 MAX_STEPS = 20_000_000
 MAX_SPEED = 1e3             # |peak| in m/s or rad/s: far beyond any hoist or drum
 MAX_DISTANCE = 1e5          # |distance| in m or rad
+TRAVEL_SECTIONS = ("trolley", "bridge")   # optional profiles: m/s along the bridge, rad/s
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
 
 __all__ = ["DRIVE_MODES", "Profile", "Scenario", "StepRecord", "Summary", "SummaryBuilder",
@@ -73,6 +86,7 @@ class Scenario:
     drive: Drive
     source_text: str
     path: Path | None = None
+    emergency_stop: float | None = None   # s: when the hoist brake engages (None: never)
 
     @property
     def mode(self) -> str:
@@ -86,7 +100,12 @@ class Scenario:
     @property
     def steps(self) -> int:
         """Model steps in the run."""
-        return int(round(self.profile.duration / self.step))
+        return int(round(self.duration / self.step))
+
+    @property
+    def duration(self) -> float:
+        """The run's length (s): the end of its longest profile."""
+        return self.drive.duration
 
 
 def _number(value: Any, field: str, source: str, *, positive: bool = False,
@@ -102,24 +121,27 @@ def _number(value: Any, field: str, source: str, *, positive: bool = False,
     return float(value)
 
 
-def _profile(raw: Mapping[str, Any], source: str) -> Profile:
+def _profile(raw: Mapping[str, Any], source: str, section: str = "drive") -> Profile:
+    """The speed profile of the ``section`` mapping (``drive``, ``trolley`` or ``bridge``)."""
     kind = raw.get("profile", "trapezoid")
     if kind == "trapezoid":
-        peak = _number(raw.get("peak"), "drive.peak", source, low=-MAX_SPEED, high=MAX_SPEED)
-        ramp = _number(raw.get("ramp"), "drive.ramp", source, positive=True, high=MAX_DURATION)
-        distance = _number(raw.get("distance"), "drive.distance", source, low=-MAX_DISTANCE,
-                           high=MAX_DISTANCE)
-        settle = _number(raw.get("settle", 0.0), "drive.settle", source, low=0.0,
+        peak = _number(raw.get("peak"), f"{section}.peak", source, low=-MAX_SPEED,
+                       high=MAX_SPEED)
+        ramp = _number(raw.get("ramp"), f"{section}.ramp", source, positive=True,
+                       high=MAX_DURATION)
+        distance = _number(raw.get("distance"), f"{section}.distance", source,
+                           low=-MAX_DISTANCE, high=MAX_DISTANCE)
+        settle = _number(raw.get("settle", 0.0), f"{section}.settle", source, low=0.0,
                          high=MAX_DURATION)
         if peak == 0.0 or distance * peak <= 0.0:
-            raise ConfigError("drive.peak", peak, "must be non-zero, with the sign of distance",
-                              source)
+            raise ConfigError(f"{section}.peak", peak,
+                              "must be non-zero, with the sign of distance", source)
         cruise = distance / peak - ramp
         if cruise < 0.0:
-            raise ConfigError("drive.distance", distance,
+            raise ConfigError(f"{section}.distance", distance,
                               f"is too short to reach the peak with a {ramp:g} s ramp", source)
         if 2 * ramp + cruise + settle > MAX_DURATION:
-            raise ConfigError("drive.distance", distance, f"makes the run longer than "
+            raise ConfigError(f"{section}.distance", distance, f"makes the run longer than "
                               f"{MAX_DURATION:g} s at a peak of {peak:g}", source)
         return Profile(((0.0, 0.0), (ramp, peak), (ramp + cruise, peak),
                         (2 * ramp + cruise, 0.0), (2 * ramp + cruise + settle, 0.0)))
@@ -127,21 +149,23 @@ def _profile(raw: Mapping[str, Any], source: str) -> Profile:
         raw_points = raw.get("points")
         if isinstance(raw_points, (str, bytes)) or not isinstance(raw_points, Sequence) \
                 or not 2 <= len(raw_points) <= 100_000:
-            raise ConfigError("drive.points", raw_points, "must list 2 to 100000 [t, value] "
-                              "pairs", source)
+            raise ConfigError(f"{section}.points", raw_points,
+                              "must list 2 to 100000 [t, value] pairs", source)
         points: list[tuple[float, float]] = []
         for i, pair in enumerate(raw_points):
             if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
-                raise ConfigError(f"drive.points[{i}]", pair, "must be [t, value]", source)
-            t = _number(pair[0], f"drive.points[{i}][0]", source, low=0.0, high=MAX_DURATION)
+                raise ConfigError(f"{section}.points[{i}]", pair, "must be [t, value]", source)
+            t = _number(pair[0], f"{section}.points[{i}][0]", source, low=0.0,
+                        high=MAX_DURATION)
             if points and t <= points[-1][0]:
-                raise ConfigError(f"drive.points[{i}][0]", t, "times must increase", source)
-            points.append((t, _number(pair[1], f"drive.points[{i}][1]", source,
+                raise ConfigError(f"{section}.points[{i}][0]", t, "times must increase",
+                                  source)
+            points.append((t, _number(pair[1], f"{section}.points[{i}][1]", source,
                                       low=-MAX_SPEED, high=MAX_SPEED)))
         if points[0][0] != 0.0:
-            raise ConfigError("drive.points[0][0]", points[0][0], "must be 0", source)
+            raise ConfigError(f"{section}.points[0][0]", points[0][0], "must be 0", source)
         return Profile(tuple(points))
-    raise ConfigError("drive.profile", kind, "must be trapezoid or points", source)
+    raise ConfigError(f"{section}.profile", kind, "must be trapezoid or points", source)
 
 
 def _read(path: Path) -> tuple[Any, str]:
@@ -197,13 +221,28 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     if not isinstance(mode, str) or mode not in DRIVE_MODES:
         raise ConfigError("drive.mode", mode, f"must be one of {', '.join(DRIVE_MODES)}", source)
     profile = _profile(drive, source)
+    travel: dict[str, Profile | None] = {}
+    for section in TRAVEL_SECTIONS:
+        section_raw = raw.get(section)
+        if section_raw is not None and not isinstance(section_raw, Mapping):
+            raise ConfigError(section, section_raw, "must be a mapping (a speed profile)",
+                              source)
+        travel[section] = None if section_raw is None else _profile(section_raw, source,
+                                                                     section)
+    run_drive = Drive(DRIVE_MODES[mode], profile, **travel)
+    duration = run_drive.duration
     step = _number(raw.get("step", 0.05), "step", source, low=MIN_STEP, high=MAX_STEP)
-    if step > profile.duration:
-        raise ConfigError("step", step, f"is longer than the profile ({profile.duration:g} s)",
-                          source)
-    if profile.duration / step > MAX_STEPS:
+    if step > duration:
+        raise ConfigError("step", step, f"is longer than the run ({duration:g} s)", source)
+    if duration / step > MAX_STEPS:
         raise ConfigError("step", step, f"gives more than {MAX_STEPS} steps over "
-                          f"{profile.duration:g} s", source)
+                          f"{duration:g} s", source)
+    stop_at = raw.get("emergency_stop")
+    if stop_at is not None:
+        stop_at = _number(stop_at, "emergency_stop", source, low=0.0)
+        if stop_at >= duration:
+            raise ConfigError("emergency_stop", stop_at,
+                              f"must be before the end of the run ({duration:g} s)", source)
     output_period = _number(raw.get("output_period", 0.1), "output_period", source,
                             positive=True)
     if output_period < step:
@@ -211,7 +250,7 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
                           source)
     return Scenario(name=name, crane_path=crane_path, hook_position=hook,
                     at_equilibrium=at_equilibrium, step=step, output_period=output_period,
-                    drive=Drive(DRIVE_MODES[mode], profile), source_text=text, path=path)
+                    drive=run_drive, source_text=text, path=path, emergency_stop=stop_at)
 
 
 @dataclass(frozen=True)
@@ -221,6 +260,7 @@ class StepRecord:
     state: CraneState
     input: DriveInput | None   # None for the start state
     is_output: bool
+    events: tuple[str, ...] = ()   # what happened before this step (EMERGENCY_STOP)
 
     @property
     def mode(self) -> str:
@@ -236,7 +276,8 @@ def run_scenario(scenario: Scenario, crane: Crane | None = None) -> Iterator[Ste
     """Run the scenario step by step; the static equilibrium is computed at output steps.
 
     Yields the start state first (as an output, ``input`` None), then one record per model
-    step. Raises CraneFault subclasses from the model, with the last good state attached; a
+    step. With ``emergency_stop``, the brake engages before the first step starting at or after
+    that time (that record's ``events`` say so). Raises CraneFault subclasses from the model, with the last good state attached; a
     start the model cannot take raises before the first record.
     """
     crane = load_crane(scenario.crane_path) if crane is None else crane
@@ -247,12 +288,19 @@ def run_scenario(scenario: Scenario, crane: Crane | None = None) -> Iterator[Ste
     yield StepRecord(state, None, True)
     steps = scenario.steps
     every = max(1, int(round(scenario.output_period / scenario.step)))
+    # The first step that starts at or after the stop time (a step starts at (k - 1) * step).
+    stop_step = (None if scenario.emergency_stop is None else
+                 1 + math.ceil(scenario.emergency_stop / scenario.step - 1e-9))
     for k in range(1, steps + 1):
         is_output = k % every == 0 or k == steps
         sim.track_equilibrium = is_output
+        events: tuple[str, ...] = ()
+        if k == stop_step:
+            sim.emergency_stop()
+            events = (EMERGENCY_STOP,)
         drive_input = scenario.drive.input_at(k * scenario.step, start_height)
         state = drive_step(sim, drive_input, scenario.step)
-        yield StepRecord(state, drive_input, is_output)
+        yield StepRecord(state, drive_input, is_output, events)
 
 
 @dataclass(frozen=True)

@@ -114,10 +114,13 @@ def launch_setup(context: Any) -> list[Any]:
 
     crane_file = resolve_crane_config(str(overrides.get("crane_config",
                                                         from_file.get("crane_config", ""))))
-    frame_id = str(from_file.get("frame_id", "crane_trolley"))
+    frame_id = str(from_file.get("frame_id", "world"))
+    trolley_frame_id = str(from_file.get("trolley_frame_id", "crane_trolley"))
     block_frame_id = str(from_file.get("block_frame_id", "hook_block"))
     frame_prefix = str(from_file.get("frame_prefix", frame_prefix_for_namespace(namespace)))
-    description = robot_description(load_crane(crane_file), frame_id, block_frame_id)
+    # The description's root is the trolley; the node's /tf places it under the world frame,
+    # which RViz uses as its fixed frame.
+    description = robot_description(load_crane(crane_file), trolley_frame_id, block_frame_id)
 
     actions: list[Any] = [
         Node(package="crane_dynamics", executable="crane_node", name=NODE_NAME,

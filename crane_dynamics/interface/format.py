@@ -9,8 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 # Format version of the ``crane_dynamics`` metadata record. 2: drive ``hook_height`` (was
-# ``hoist_height``), simulator option ``equilibrium`` (was ``track_equilibrium``).
-FORMAT_VERSION = "2"
+# ``hoist_height``), simulator option ``equilibrium`` (was ``track_equilibrium``). 3: the
+# trolley's and the bridge's applied speeds (APPLIED_TRAVEL_TOPIC), the brake events and the
+# travel fields of the state; files of formats 1 and 2 read with the trolley and bridge at rest.
+FORMAT_VERSION = "3"
 METADATA_NAME = "crane_dynamics"
 
 # MCAP ``ros2`` profile, as rosbag2 on Jazzy writes it.
@@ -25,6 +27,16 @@ STATE_TOPIC = "~/crane_state"
 EVENTS_TOPIC = "~/events"
 APPLIED_TOPICS = {"drum_speed": "~/applied_drum_speed", "hook_height": "~/applied_hook_height"}
 HOOK_JOINT = "hoist"
+# The trolley's (m/s) and the bridge's (rad/s) speed requests each model step used, whatever the
+# drive: a JointState with the joints TROLLEY_JOINT and BRIDGE_JOINT (velocity only), written
+# just before the step's drive input with the same stamp. Missing (formats 1, 2): both zero.
+APPLIED_TRAVEL_TOPIC = "~/applied_travel_speed"
+TROLLEY_JOINT = "trolley"
+BRIDGE_JOINT = "bridge"
+# Events (``~/events``) that change the model between steps, besides reset, load_mass and
+# drum_limits: the hoist brake engaged (the emergency stop) and released.
+EMERGENCY_STOP_EVENT = "emergency_stop"
+RELEASE_BRAKE_EVENT = "release_brake"
 # Format 1 names, still read.
 LEGACY_DRIVE_NAMES = {"hoist_height": "hook_height"}
 LEGACY_APPLIED_TOPICS = {"hook_height": "~/applied_hoist_height"}

@@ -11,10 +11,14 @@ rigid-body placements of the crane description at the state's pose (visualisatio
 
 Conventions (documented in docs/node.md):
 
-- All poses, twists and markers are in the world frame ``frame_id`` (REP 103, SI units).
+- All poses, twists and markers are in the world frame ``frame_id`` (REP 103, SI units; the
+  containment's frame: origin on its vertical axis, z up), except ``hook_pose_trolley``.
   ``hook_pose`` is the pose of the block frame (``block_frame_id``, origin at the block's
   centroid) in ``frame_id``; ``hook_twist`` is the centroid velocity and the block's angular
-  velocity, both in world axes.
+  velocity, both in world axes. ``hook_pose_trolley`` is the block's pose in the trolley
+  frame ``trolley_frame_id`` (the crane file's frame, carried by the trolley: the bridge turned
+  by ``bridge_angle`` about the world's z, then the trolley ``trolley_position`` along the
+  bridge's x; see :func:`trolley_pose`).
 - ``joint_states`` names are ``drum`` then ``pulley_<id>`` in reeving order; position is the
   angle (rad), velocity the angular speed (rad/s). Pulley angles are relative to their carrier.
 - ``rope_tensions`` holds one value per span in reeving order (N). Its layout has one
@@ -24,6 +28,8 @@ Conventions (documented in docs/node.md):
   velocity is the command the model was actually stepped with over the step that starts at
   the header stamp (after timeout, clamping and NaN rejection). It exists for exact
   re-simulation; its stamp makes every step's input self-describing.
+  ``~/applied_travel_speed`` is the same for the trolley and the bridge: joints ``trolley``
+  (velocity in m/s) and ``bridge`` (rad/s).
 """
 
 from __future__ import annotations
@@ -41,13 +47,41 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 from visualization_msgs.msg import Marker, MarkerArray
 
+from crane_dynamics.interface.format import BRIDGE_JOINT, TROLLEY_JOINT
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.state import CraneState
 
 DRUM_JOINT = "drum"
 SPANS_LABEL_PREFIX = "spans:"
-DEFAULT_FRAME_ID = "crane_trolley"
+DEFAULT_FRAME_ID = "world"
+DEFAULT_BRIDGE_FRAME_ID = "crane_bridge"
+DEFAULT_TROLLEY_FRAME_ID = "crane_trolley"
 DEFAULT_BLOCK_FRAME_ID = "hook_block"
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of a rotation by ``yaw`` (rad) about z."""
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def yawed(yaw: float, xyzw: Sequence[float] | np.ndarray) -> tuple[float, float, float, float]:
+    """The orientation ``xyzw`` turned by ``yaw`` (rad) about z: q_z(yaw) * q, in plain floats
+    (scipy's Rotation costs some 100 us per call, too much for every publish period)."""
+    sz, cz = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+    x, y, z, w = (float(v) for v in xyzw)
+    return (cz * x - sz * y, cz * y + sz * x, cz * z + sz * w, cz * w - sz * z)
+
+
+def trolley_pose(state: CraneState) -> tuple[tuple[float, float, float],
+                                             tuple[float, float, float, float]]:
+    """The trolley frame's origin and orientation (x, y, z, w) in the world frame.
+
+    The bridge turns by ``bridge_angle`` about the world's z axis through the origin; the
+    trolley sits ``trolley_position`` along the bridge's x. At 0 and 0 the frames coincide.
+    """
+    angle = float(state.bridge_angle)
+    along = float(state.trolley_position)
+    return ((along * math.cos(angle), along * math.sin(angle), 0.0), yaw_quaternion(angle))
 
 def pulley_joint_name(pulley_id: str) -> str:
     """The joint name of a pulley in ``joint_states``."""
@@ -114,10 +148,12 @@ class StateMessages:
     SHEAVE_WIDTH = 0.08   # m, drawn thickness of a sheave (visual only)
 
     def __init__(self, crane: Crane, frame_id: str = DEFAULT_FRAME_ID,
-                 block_frame_id: str = DEFAULT_BLOCK_FRAME_ID):
+                 block_frame_id: str = DEFAULT_BLOCK_FRAME_ID,
+                 trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID):
         self.crane = crane
         self.frame_id = frame_id
         self.block_frame_id = block_frame_id
+        self.trolley_frame_id = trolley_frame_id
         self.span_names = crane.span_names
         self.joint_names = [DRUM_JOINT] + [pulley_joint_name(p) for p in crane.pulley_ids]
         self.tension_layout = MultiArrayLayout(
@@ -131,7 +167,6 @@ class StateMessages:
         self._local_centres = np.array([p.centre for p in self._pulleys], dtype=float)
         # One stacked rotation for all sheaves: the block's pose is applied in one call.
         self._local_rotations = Rotation.concatenate([_z_to(p.shaft) for p in self._pulleys])
-        self._local_quats = self._local_rotations.as_quat()
         drum = crane.drum
         half_length = max(max(abs(lo), abs(hi)) for lo, hi in
                           (end.groove_limits for end in drum.ends))
@@ -145,6 +180,13 @@ class StateMessages:
         return PoseStamped(header=self.header(stamp),
                            pose=Pose(position=_point(state.hook_position),
                                      orientation=_quaternion(state.hook_orientation)))
+
+    def hook_pose_trolley(self, state: CraneState, stamp: Time) -> PoseStamped:
+        """The block's pose relative to the trolley, in ``trolley_frame_id``."""
+        return PoseStamped(header=Header(stamp=stamp, frame_id=self.trolley_frame_id),
+                           pose=Pose(position=_point(state.hook_position_trolley),
+                                     orientation=_quaternion(yawed(-float(state.bridge_angle),
+                                                                   state.hook_orientation))))
 
     def hook_twist(self, state: CraneState, stamp: Time) -> TwistStamped:
         msg = TwistStamped(header=self.header(stamp))
@@ -178,16 +220,29 @@ class StateMessages:
         return JointState(header=Header(stamp=stamp, frame_id=""), name=[DRUM_JOINT],
                           position=[], velocity=[float(command)], effort=[])
 
+    def applied_travel_speed(self, trolley_speed: float, bridge_speed: float, stamp: Time
+                             ) -> JointState:
+        """The trolley (m/s) and bridge (rad/s) speed commands a model step used, stamped with
+        the simulation time the step starts."""
+        return JointState(header=Header(stamp=stamp, frame_id=""),
+                          name=[TROLLEY_JOINT, BRIDGE_JOINT], position=[],
+                          velocity=[float(trolley_speed), float(bridge_speed)], effort=[])
+
     def markers(self, state: CraneState, stamp: Time) -> MarkerArray:
-        """Pulleys as cylinders (ns ``pulleys``), the drum (``drum``), spans (``rope``)."""
+        """Pulleys as cylinders (ns ``pulleys``), the drum (``drum``), spans (``rope``), all in
+        the world frame (the fixed ones placed on the trolley where it is)."""
         header = self.header(stamp)
         block_rotation = Rotation.from_quat(state.hook_orientation)
         block_origin = np.asarray(state.hook_position, dtype=float)
+        trolley_origin, trolley_quat = trolley_pose(state)
+        trolley_rotation = Rotation.from_quat(trolley_quat)
         centres = np.where(self._on_block[:, None],
                            block_origin + block_rotation.apply(self._local_centres),
-                           self._local_centres)
+                           np.asarray(trolley_origin) + trolley_rotation.apply(
+                               self._local_centres))
         quats = np.where(self._on_block[:, None],
-                         (block_rotation * self._local_rotations).as_quat(), self._local_quats)
+                         (block_rotation * self._local_rotations).as_quat(),
+                         (trolley_rotation * self._local_rotations).as_quat())
         markers = []
         for index, pulley in enumerate(self._pulleys):
             markers.append(Marker(
@@ -197,10 +252,11 @@ class StateMessages:
                 scale=_vector((2.0 * pulley.radius, 2.0 * pulley.radius, self.SHEAVE_WIDTH)),
                 color=(ColorRGBA(r=0.9, g=0.6, b=0.1, a=1.0) if pulley.on_block
                        else ColorRGBA(r=0.5, g=0.5, b=0.5, a=1.0))))
+        drum_centre = np.asarray(trolley_origin) + trolley_rotation.apply(self._drum_pose[0])
+        drum_quat = (trolley_rotation * Rotation.from_quat(self._drum_pose[1])).as_quat()
         markers.append(Marker(
             header=header, ns="drum", id=0, type=Marker.CYLINDER, action=Marker.ADD,
-            pose=Pose(position=_point(self._drum_pose[0]),
-                      orientation=_quaternion(self._drum_pose[1])),
+            pose=Pose(position=_point(drum_centre), orientation=_quaternion(drum_quat)),
             scale=_vector(self._drum_scale), color=ColorRGBA(r=0.3, g=0.3, b=0.8, a=0.8)))
         rope = Marker(header=header, ns="rope", id=0, type=Marker.LINE_LIST, action=Marker.ADD,
                       pose=Pose(orientation=Quaternion(w=1.0)),
@@ -221,6 +277,7 @@ class StateMessages:
         """
         out: dict[str, Any] = {
             "hook_pose": self.hook_pose(state, stamp),
+            "hook_pose_trolley": self.hook_pose_trolley(state, stamp),
             "hook_twist": self.hook_twist(state, stamp),
             "joint_states": self.joint_states(state, stamp),
             "rope_tensions": self.rope_tensions(state),

@@ -46,6 +46,7 @@ class RecordingRequest:
     simulator: SimulatorSetup = field(default_factory=SimulatorSetup)
     frame_id: str | None = None
     block_frame: str | None = None
+    trolley_frame: str | None = None
     namespace: str = ""
     node_name: str = "crane_node"
     time_offset_ns: int = 0  # log time of t = 0

@@ -5,11 +5,16 @@ This module owns the node's TF tree and the ``hook_odom`` message. It builds mes
 
 The tree (every name carries the node's ``frame_prefix``, e.g. ``crane1/``)::
 
-    crane_trolley                     frame_id: the world frame of every pose (REP 103)
-    ├── hook_block                    /tf at the publish rate: the pose on hook_pose
-    │   └── pulley_<id>_axle          /tf_static: a movable pulley's shaft, fixed in the block
-    ├── pulley_<id>_axle              /tf_static: a fixed pulley's shaft
-    └── drum_axle                     /tf_static: the drum's axis
+    world                             frame_id: the world frame of every pose (REP 103)
+    └── crane_bridge                  /tf: the bridge, turned by bridge_angle about z
+        └── crane_trolley             /tf: the trolley, trolley_position along the bridge's x
+            ├── hook_block            /tf at the publish rate: the pose on hook_pose_trolley
+            │   └── pulley_<id>_axle  /tf_static: a movable pulley's shaft, fixed in the block
+            ├── pulley_<id>_axle      /tf_static: a fixed pulley's shaft
+            └── drum_axle             /tf_static: the drum's axis
+
+The crane file's geometry is in the trolley frame; with the trolley and the bridge at 0 the
+three upper frames coincide (:func:`crane_dynamics.interface.messages.trolley_pose`).
 
 An ``_axle`` frame has its origin at the pulley's (drum's) centre and its z axis along the shaft,
 so a joint angle on ``joint_states`` is a right-handed rotation about that z axis. The rotating
@@ -40,7 +45,14 @@ from nav_msgs.msg import Odometry
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import Header
 
-from crane_dynamics.interface.messages import DRUM_JOINT, pulley_joint_name
+from crane_dynamics.interface.messages import (
+    DEFAULT_BRIDGE_FRAME_ID,
+    DEFAULT_TROLLEY_FRAME_ID,
+    DRUM_JOINT,
+    pulley_joint_name,
+    yaw_quaternion,
+    yawed,
+)
 from crane_dynamics.interface.qos import Qos
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.state import CraneState
@@ -150,34 +162,59 @@ class CraneFrames:
         frame_id, block_frame_id: the world and block frame names, without the prefix.
         frame_prefix: prepended to every frame name (see :func:`frame_prefix_for_namespace`).
         sheave_width: passed to :func:`mounts` (the static frames do not depend on it).
+        trolley_frame_id, bridge_frame_id: the trolley's and the bridge's frame names.
     """
 
     def __init__(self, crane: Crane, frame_id: str, block_frame_id: str,
-                 frame_prefix: str = "", sheave_width: float = 0.08):
+                 frame_prefix: str = "", sheave_width: float = 0.08, *,
+                 trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
+                 bridge_frame_id: str = DEFAULT_BRIDGE_FRAME_ID):
         self.prefix = frame_prefix
         self.frame_id = frame_prefix + frame_id
         self.block_frame_id = frame_prefix + block_frame_id
+        self.trolley_frame_id = frame_prefix + trolley_frame_id
+        self.bridge_frame_id = frame_prefix + bridge_frame_id
         self.mounts = mounts(crane, sheave_width)
 
     def frame(self, name: str) -> str:
         """A frame name with this node's prefix."""
         return self.prefix + name
 
+    def travel_transforms(self, state: CraneState, stamp: Time) -> list[TransformStamped]:
+        """``frame_id -> bridge`` (the slewing angle about z) and ``bridge -> trolley`` (the
+        trolley's position along the bridge's x)."""
+        header = Header(stamp=stamp, frame_id=self.frame_id)
+        bridge = TransformStamped(
+            header=header, child_frame_id=self.bridge_frame_id,
+            transform=Transform(translation=Vector3(),
+                                rotation=_quaternion(yaw_quaternion(float(state.bridge_angle)))))
+        trolley = TransformStamped(
+            header=Header(stamp=stamp, frame_id=self.bridge_frame_id),
+            child_frame_id=self.trolley_frame_id,
+            transform=Transform(translation=Vector3(x=float(state.trolley_position)),
+                                rotation=Quaternion(w=1.0)))
+        return [bridge, trolley]
+
     def block_transform(self, state: CraneState, stamp: Time) -> TransformStamped:
-        """``frame_id -> block_frame_id``: the block's pose, exactly as on ``hook_pose``."""
-        position = state.hook_position
+        """``trolley -> block_frame_id``: the block's pose relative to the trolley, exactly as
+        on ``hook_pose_trolley``."""
         return TransformStamped(
-            header=Header(stamp=stamp, frame_id=self.frame_id),
+            header=Header(stamp=stamp, frame_id=self.trolley_frame_id),
             child_frame_id=self.block_frame_id,
-            transform=Transform(translation=_vector(position),
-                                rotation=_quaternion(state.hook_orientation)))
+            transform=Transform(translation=_vector(state.hook_position_trolley),
+                                rotation=_quaternion(yawed(-float(state.bridge_angle),
+                                                           state.hook_orientation))))
+
+    def dynamic_transforms(self, state: CraneState, stamp: Time) -> list[TransformStamped]:
+        """Everything the node puts on ``/tf`` with a state: bridge, trolley and block."""
+        return [*self.travel_transforms(state, stamp), self.block_transform(state, stamp)]
 
     def static_transforms(self, stamp: Time) -> list[TransformStamped]:
-        """Every ``_axle`` frame: the drum's and the fixed pulleys' in ``frame_id``, the movable
-        pulleys' in the block frame."""
+        """Every ``_axle`` frame: the drum's and the fixed pulleys' in the trolley frame, the
+        movable pulleys' in the block frame."""
         out = []
         for mount in self.mounts:
-            parent = self.frame_id if mount.carrier == "trolley" else self.block_frame_id
+            parent = self.trolley_frame_id if mount.carrier == "trolley" else self.block_frame_id
             out.append(TransformStamped(
                 header=Header(stamp=stamp, frame_id=parent),
                 child_frame_id=self.frame(axle_frame(mount.joint)),

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from functools import cache
 
 from crane_dynamics.interface import qos as _qos
+from crane_dynamics.interface.format import APPLIED_TRAVEL_TOPIC
 from crane_dynamics.interface.msgdefs import split_type_name
 from crane_dynamics.interface.qos import Qos
 
@@ -54,13 +55,26 @@ class Topic:
 
 COMMAND_TOPIC = Topic("drum_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
                       "drum speed command (rad/s, positive hoists)")
+TROLLEY_COMMAND_TOPIC = Topic("trolley_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
+                              "trolley speed command (m/s along the bridge's +x)")
+BRIDGE_COMMAND_TOPIC = Topic("bridge_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
+                             "bridge slewing speed command (rad/s about the world's +z)")
+# Every speed command, in the order of the drives: drum, trolley, bridge.
+COMMAND_TOPICS: tuple[Topic, ...] = (COMMAND_TOPIC, TROLLEY_COMMAND_TOPIC, BRIDGE_COMMAND_TOPIC)
 APPLIED_DRUM_SPEED = "~/applied_drum_speed"
+APPLIED_TRAVEL_SPEED = APPLIED_TRAVEL_TOPIC
+HOOK_POSE_TROLLEY = "hook_pose_trolley"
+RESET_SERVICE = "~/reset"
+EMERGENCY_STOP_SERVICE = "~/emergency_stop"
+RELEASE_BRAKE_SERVICE = "~/release_brake"
 DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 
 OUTPUT_TOPICS: tuple[Topic, ...] = (
     Topic("hook_pose", "geometry_msgs/msg/PoseStamped", _qos.STATE,
-          "hook block centroid and orientation"),
+          "hook block centroid and orientation in the world frame"),
+    Topic(HOOK_POSE_TROLLEY, "geometry_msgs/msg/PoseStamped", _qos.STATE,
+          "hook block centroid and orientation relative to the trolley (its frame)"),
     Topic("hook_twist", "geometry_msgs/msg/TwistStamped", _qos.STATE,
           "centroid velocity and angular velocity"),
     Topic("static_pose", "geometry_msgs/msg/PoseStamped", _qos.STATE,
@@ -73,6 +87,8 @@ OUTPUT_TOPICS: tuple[Topic, ...] = (
           "pulleys, drum and rope spans for RViz/Foxglove"),
     Topic(APPLIED_DRUM_SPEED, "sensor_msgs/msg/JointState", _qos.STATE,
           "the drum speed command the model was stepped with, per internal step"),
+    Topic(APPLIED_TRAVEL_SPEED, "sensor_msgs/msg/JointState", _qos.STATE,
+          "the trolley (m/s) and bridge (rad/s) speed commands the model was stepped with"),
     Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", _qos.STATE,
           "OK/WARN/ERROR and the node's figures"),
     Topic(CLOCK, "rosgraph_msgs/msg/Clock", _qos.CLOCK,
@@ -81,8 +97,8 @@ OUTPUT_TOPICS: tuple[Topic, ...] = (
 
 
 def topic(name: str) -> Topic:
-    """The :class:`Topic` named ``name`` (the command or one of :data:`OUTPUT_TOPICS`)."""
-    for item in (COMMAND_TOPIC, *OUTPUT_TOPICS):
+    """The :class:`Topic` named ``name`` (a command or one of :data:`OUTPUT_TOPICS`)."""
+    for item in (*COMMAND_TOPICS, *OUTPUT_TOPICS):
         if item.name == name:
             return item
     raise KeyError(name)

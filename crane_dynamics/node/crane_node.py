@@ -1,8 +1,9 @@
-"""``crane_node``: the ROS 2 adapter between drum-speed commands and the crane model.
+"""``crane_node``: the ROS 2 adapter between speed commands and the crane model.
 
-This module owns the node's behaviour over time: when the model steps, which command each
-step uses (timeout, clamping, rejection of non-finite values), what happens on a model fault,
-the reset service, run-time parameter changes, diagnostics, and the process entry point
+This module owns the node's behaviour over time: when the model steps, which commands each
+step uses (drum, trolley and bridge speeds, each with the same timeout, clamping and rejection
+of non-finite values), what happens on a model fault, the reset and emergency-stop services,
+run-time parameter changes, diagnostics, and the process entry point
 :func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
 message itself (that is :mod:`crane_dynamics.interface.messages`), and writes no file: with
 ``record_path`` set it hands its states to a recorder built by the ``recorder_factory`` it was
@@ -48,7 +49,12 @@ import crane_dynamics
 from crane_dynamics import drive
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
 from crane_dynamics.interface import messages, tf, topics, urdf
-from crane_dynamics.interface.format import EQUILIBRIUM_EVERY_STEP, EQUILIBRIUM_OFF
+from crane_dynamics.interface.format import (
+    EMERGENCY_STOP_EVENT,
+    EQUILIBRIUM_EVERY_STEP,
+    EQUILIBRIUM_OFF,
+    RELEASE_BRAKE_EVENT,
+)
 from crane_dynamics.interface.qos import STATE as STATE_QOS
 from crane_dynamics.interface.rclpy_qos import to_rclpy
 from crane_dynamics.interface.recorder import (
@@ -76,6 +82,29 @@ TIMING_WINDOW = 3000
 class _Command:
     value: float
     received_ns: int  # node simulation time at receipt
+
+
+@dataclass
+class _SpeedInput:
+    """One speed command channel (drum, trolley or bridge): its topic, limit and counters."""
+
+    name: str
+    topic: topics.Topic
+    unit: str
+    limit: float
+    command: _Command | None = None
+    applied: float = 0.0
+    clamped: int = 0
+    rejected: int = 0
+
+    def for_step(self, step_start_ns: int, timeout_s: float) -> float:
+        """The value a step starting at ``step_start_ns`` uses: the last command clamped to the
+        limit, or zero without one or once it is older than ``timeout_s`` (the model then
+        ramps the drive to a stop within its acceleration limit)."""
+        command = self.command
+        if command is None or step_start_ns - command.received_ns > timeout_s * 1e9:
+            return 0.0
+        return max(-self.limit, min(self.limit, command.value))
 
 
 @dataclass
@@ -141,8 +170,11 @@ class CraneNode(Node):
         self._state: CraneState = self._reset_model()
         prefix = settings.frame_prefix
         self._builder = messages.StateMessages(crane, prefix + settings.frame_id,
-                                               prefix + settings.block_frame_id)
-        self._frames = tf.CraneFrames(crane, settings.frame_id, settings.block_frame_id, prefix)
+                                               prefix + settings.block_frame_id,
+                                               prefix + settings.trolley_frame_id)
+        self._frames = tf.CraneFrames(crane, settings.frame_id, settings.block_frame_id, prefix,
+                                      trolley_frame_id=settings.trolley_frame_id,
+                                      bridge_frame_id=settings.bridge_frame_id)
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
@@ -151,12 +183,13 @@ class CraneNode(Node):
         self._marker_every = (0 if settings.marker_rate <= 0.0 else
                               max(1, round(settings.publish_rate / settings.marker_rate)))
         self._command_timeout = settings.command_timeout
-        self._drum_max_speed = settings.drum_max_speed
-        self._command: _Command | None = None
-        self._applied = 0.0
+        self._drum = _SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
+        self._trolley = _SpeedInput("trolley", topics.TROLLEY_COMMAND_TOPIC, "m/s",
+                                    float(self._sim.max_trolley_speed))
+        self._bridge = _SpeedInput("bridge", topics.BRIDGE_COMMAND_TOPIC, "rad/s",
+                                   float(self._sim.max_bridge_speed))
+        self._inputs = (self._drum, self._trolley, self._bridge)
         self._fault: _Fault | None = None
-        self._rejected_nonfinite = 0
-        self._clamped = 0
         self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
         self.stats = TickStats()
 
@@ -189,13 +222,18 @@ class CraneNode(Node):
                                                             to_rclpy(tf.TF_QOS))
             self._pubs[tf.TF_STATIC_TOPIC] = self.create_publisher(
                 self._tf_type, tf.TF_STATIC_TOPIC, to_rclpy(tf.TF_STATIC_QOS))
-        command = topics.COMMAND_TOPIC
         # Reliability, depth and history are overridable at start:
         # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
-        self.create_subscription(command.msg_type, command.name, self._on_command,
-                                 to_rclpy(command.qos),
-                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        self.create_service(Trigger, "~/reset", self._on_reset)
+        for speed_input in self._inputs:
+            command = speed_input.topic
+            self.create_subscription(
+                command.msg_type, command.name,
+                lambda msg, channel=speed_input: self._on_command(channel, msg),
+                to_rclpy(command.qos),
+                qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self.create_service(Trigger, topics.RESET_SERVICE, self._on_reset)
+        self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
+        self.create_service(Trigger, topics.RELEASE_BRAKE_SERVICE, self._on_release_brake)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -252,25 +290,29 @@ class CraneNode(Node):
 
     # -------------------------------------------------------------------------- callbacks
 
-    def _on_command(self, msg: Float64) -> None:
+    def _on_command(self, channel: _SpeedInput, msg: Float64) -> None:
         value = msg.data
         received = self._sim_now_ns()
         self.stats.commands += 1
         # Recorded as received, before any check: the file shows what the controller sent.
         stamp_ns = self.stamp_ns(received or 0)
-        self._record(lambda recorder: recorder.record_command(stamp_ns, value))
+        name = channel.topic.name
+        if channel is self._drum:
+            self._record(lambda recorder: recorder.record_command(stamp_ns, value))
+        else:
+            self._record(lambda recorder: recorder.record_message(name, msg, stamp_ns))
         if not math.isfinite(value):
-            self._rejected_nonfinite += 1
-            self.get_logger().warn(f"rejected non-finite drum_speed_cmd {value!r} "
-                                   f"({self._rejected_nonfinite} so far)",
+            channel.rejected += 1
+            self.get_logger().warn(f"rejected non-finite {name} {value!r} "
+                                   f"({channel.rejected} so far)",
                                    throttle_duration_sec=WARN_THROTTLE_S)
             return
-        if abs(value) > self._drum_max_speed:
-            self._clamped += 1
-            self.get_logger().warn(f"drum_speed_cmd {value:g} rad/s beyond the limit "
-                                   f"{self._drum_max_speed:g} rad/s: clamped",
+        if abs(value) > channel.limit:
+            channel.clamped += 1
+            self.get_logger().warn(f"{name} {value:g} {channel.unit} beyond the limit "
+                                   f"{channel.limit:g} {channel.unit}: clamped",
                                    throttle_duration_sec=WARN_THROTTLE_S)
-        self._command = _Command(value, received if received is not None else 0)
+        channel.command = _Command(value, received if received is not None else 0)
 
     def _on_tick(self) -> None:
         start = time.perf_counter()
@@ -311,24 +353,21 @@ class CraneNode(Node):
             woke_s = (now_ns - (now_ns // publish_ns) * publish_ns) * 1e-9 / self._rtf
             self.stats.latency_s.append(woke_s + done - start)
 
-    def _command_for_step(self, step_start_ns: int) -> float:
-        command = self._command
-        if command is None or step_start_ns - command.received_ns > self._command_timeout * 1e9:
-            # No command or a stale one: command zero, which the model's drum follows within
-            # its acceleration limit, i.e. a ramp to a stop.
-            return 0.0
-        return max(-self._drum_max_speed, min(self._drum_max_speed, command.value))
-
     def _step_once(self) -> None:
         if self._fault is not None:
             return  # halted: time runs on, the model stays at the last good state
         step_start_ns = self._steps * self._step_ns
-        command = self._command_for_step(step_start_ns)
-        self._applied = command
+        for channel in self._inputs:
+            channel.applied = channel.for_step(step_start_ns, self._command_timeout)
         stamp_ns = self.stamp_ns()
-        self._publish(topics.APPLIED_DRUM_SPEED, self._builder.applied_drum_speed(
-            command, messages.stamp_from_ns(stamp_ns)))
-        applied = drive.DriveInput(drive.DRUM_SPEED, command)
+        stamp = messages.stamp_from_ns(stamp_ns)
+        self._publish(topics.APPLIED_DRUM_SPEED,
+                      self._builder.applied_drum_speed(self._drum.applied, stamp))
+        self._publish(topics.APPLIED_TRAVEL_SPEED, self._builder.applied_travel_speed(
+            self._trolley.applied, self._bridge.applied, stamp))
+        applied = drive.DriveInput(drive.DRUM_SPEED, self._drum.applied,
+                                   trolley_speed=self._trolley.applied,
+                                   bridge_speed=self._bridge.applied)
         self._record(lambda recorder: recorder.record_applied(stamp_ns, applied))
         started = time.perf_counter()
         try:
@@ -348,7 +387,8 @@ class CraneNode(Node):
 
     def _enter_fault(self, code: str, message: str) -> None:
         self._fault = _Fault(code, message, self._steps * self._step_ns)
-        self._applied = 0.0
+        for channel in self._inputs:
+            channel.applied = 0.0
         self.get_logger().error(f"model fault {code}: {message}; drum stopped, state frozen at "
                                 f"t = {self._state.t:.3f} s; call ~/reset to recover")
         self._publish_diagnostics()
@@ -372,7 +412,7 @@ class CraneNode(Node):
             self._publish(name, msg)
         if self._tf_type is not None:
             transforms = tf.tf_message(self._tf_type,
-                                       [self._frames.block_transform(self._state, stamp)])
+                                       self._frames.dynamic_transforms(self._state, stamp))
             self._publish(tf.TF_TOPIC, transforms)
             self._record(lambda recorder: recorder.record_message(tf.TF_TOPIC, transforms,
                                                                   stamp_ns, tf.TF_QOS))
@@ -389,7 +429,9 @@ class CraneNode(Node):
         """The latched messages, once: robot_description and (with tf2_msgs) /tf_static."""
         stamp_ns = self.stamp_ns()
         settings = self.settings
-        description = String(data=urdf.robot_description(self.crane, settings.frame_id,
+        # The description's root is the trolley, which carries the drum and the fixed pulleys;
+        # the node's /tf places it in the world.
+        description = String(data=urdf.robot_description(self.crane, settings.trolley_frame_id,
                                                           settings.block_frame_id))
         self._publish(urdf.DESCRIPTION_TOPIC, description)
         self._record(lambda recorder: recorder.record_message(
@@ -421,13 +463,44 @@ class CraneNode(Node):
         previous = self._fault
         self._fault = None
         self._record_reset()
-        # A command from before the reset must not restart the drum.
-        self._command = None
-        self._applied = 0.0
+        # A command from before the reset must not restart the drum, trolley or bridge.
+        for channel in self._inputs:
+            channel.command = None
+            channel.applied = 0.0
         position = ", ".join(f"{v:.3f}" for v in self._state.hook_position)
         response.success = True
         response.message = (f"reset to hook at ({position})"
                             + (f"; cleared fault {previous.code}" if previous else ""))
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_emergency_stop(self, request: Trigger.Request, response: Trigger.Response
+                           ) -> Trigger.Response:
+        """Engage the hoist brake: from the next step the drum decelerates at the brake's
+        deceleration and stays held, whatever is commanded, until ~/release_brake or ~/reset.
+        The trolley and bridge go on following their commands."""
+        already = bool(self._sim.brake_engaged)
+        self._sim.emergency_stop()
+        self._record_event(EMERGENCY_STOP_EVENT)
+        response.success = True
+        response.message = ("hoist brake already engaged" if already else
+                            f"hoist brake engaged at t = {self._steps * self._dt:.3f} s: the drum "
+                            f"stops at {self.crane.drum.brake_deceleration:g} rad/s^2 and is held "
+                            "until ~/release_brake or ~/reset")
+        self.get_logger().warn(f"emergency stop: {response.message}")
+        return response
+
+    def _on_release_brake(self, request: Trigger.Request, response: Trigger.Response
+                          ) -> Trigger.Response:
+        """Release the hoist brake: the drum follows its commands again (from rest)."""
+        if not self._sim.brake_engaged:
+            response.success = False
+            response.message = "the hoist brake is not engaged"
+            return response
+        self._sim.release_brake()
+        self._record_event(RELEASE_BRAKE_EVENT)
+        response.success = True
+        response.message = "hoist brake released: the drum follows drum_speed_cmd again"
         self.get_logger().info(response.message)
         return response
 
@@ -447,7 +520,7 @@ class CraneNode(Node):
                 self._record_event("load_mass", value=param.value)
                 self.get_logger().info(f"load mass now {param.value:g} kg")
             elif param.name == "drum_max_speed":
-                self._drum_max_speed = param.value
+                self._drum.limit = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
                 self._record_event("drum_limits", max_speed=param.value)
             elif param.name == "drum_max_acceleration":
@@ -469,18 +542,32 @@ class CraneNode(Node):
         values["fault"] = self._fault.code if self._fault else "none"
         if self._fault is not None:
             values["fault_sim_time"] = self._fault.sim_ns * 1e-9
-        command = self._command
-        if command is None:
-            values["command_age"] = "none received"
-        else:
+        for channel in self._inputs:
+            # The drum's keys keep their names of before the trolley and bridge had commands.
+            key = "command" if channel is self._drum else f"{channel.name}_command"
+            command = channel.command
+            if command is None:
+                if channel is self._drum:
+                    values["command_age"] = "none received"
+                continue
             age = max(0.0, (now_ns - command.received_ns) * 1e-9)
-            values["command_age"] = age
-            values["command"] = command.value
+            values[f"{key}_age"] = age
+            values[key] = command.value
             if age > self._command_timeout:
-                warnings.append(f"command timed out ({age:.2f} s > {self._command_timeout:g} s)"
-                                ": drum stopping")
-        values["applied_drum_speed"] = self._applied
+                what = "command" if channel is self._drum else channel.topic.name
+                warnings.append(f"{what} timed out ({age:.2f} s > {self._command_timeout:g} s)"
+                                f": {channel.name} stopping")
+        for channel in self._inputs:
+            values[f"applied_{channel.name}_speed"] = channel.applied
         values["drum_speed"] = float(self._state.drum_speed)
+        values["trolley_position"] = float(self._state.trolley_position)
+        values["trolley_speed"] = float(self._state.trolley_speed)
+        values["bridge_angle"] = float(self._state.bridge_angle)
+        values["bridge_speed"] = float(self._state.bridge_speed)
+        values["brake_engaged"] = bool(self._state.brake_engaged)
+        if self._state.brake_engaged:
+            warnings.append("hoist brake engaged (emergency stop): the drum is held; "
+                            "~/release_brake or ~/reset to go on")
         tensions = self._state.span_tensions
         index = int(tensions.argmax()) if len(tensions) else 0
         limit = self.crane.limits.max_tension
@@ -496,7 +583,8 @@ class CraneNode(Node):
         values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
         values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
         values["commands_received"] = self.stats.commands
-        counters = {"rejected": self._rejected_nonfinite, "clamped": self._clamped,
+        counters = {"rejected": sum(channel.rejected for channel in self._inputs),
+                    "clamped": sum(channel.clamped for channel in self._inputs),
                     "missed": self.stats.missed_periods, "dropped": self.stats.dropped_s}
         values["rejected_nonfinite"] = counters["rejected"]
         values["clamped_commands"] = counters["clamped"]
@@ -506,8 +594,9 @@ class CraneNode(Node):
         if news["rejected"]:
             warnings.append(f"{news['rejected']} non-finite command(s) rejected")
         if news["clamped"]:
-            warnings.append(f"{news['clamped']} command(s) clamped to ±{self._drum_max_speed:g}"
-                            " rad/s")
+            limits = ", ".join(f"±{channel.limit:g} {channel.unit}" for channel in self._inputs
+                               if channel.clamped)
+            warnings.append(f"{news['clamped']} command(s) clamped to {limits}")
         if news["missed"]:
             warnings.append(f"{news['missed']} publish period(s) missed")
         if news["dropped"] > 0.0:
@@ -576,6 +665,7 @@ class CraneNode(Node):
                     drum_max_speed=settings.drum_max_speed,
                     drum_max_acceleration=settings.drum_max_acceleration),
                 frame_id=self._builder.frame_id, block_frame=self._builder.block_frame_id,
+                trolley_frame=self._builder.trolley_frame_id,
                 namespace=self.get_namespace(), node_name=self.get_name(),
                 time_offset_ns=self._epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.

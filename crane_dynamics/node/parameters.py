@@ -49,6 +49,8 @@ class NodeSettings:
     command_timeout: float
     frame_id: str
     block_frame_id: str
+    trolley_frame_id: str
+    bridge_frame_id: str
     frame_prefix: str
     record_path: str
     publish_clock: bool
@@ -113,8 +115,13 @@ _SPECS = (
           "config's drum.max_acceleration.", 1e-6, 100.0, read_only=False),
     _Spec("command_timeout", 0.5, "A command older than this (s of simulation time) is stale: "
           "the drum ramps to a stop and diagnostics WARN.", 0.01, 3600.0, read_only=False),
-    _Spec("frame_id", "crane_trolley", "World frame of poses, twists and markers (REP 103)."),
+    _Spec("frame_id", "world", "World frame of poses, twists and markers (REP 103): the "
+          "containment's, origin on its vertical axis, z up."),
     _Spec("block_frame_id", "hook_block", "Frame of the hook block; hook_pose is its pose."),
+    _Spec("trolley_frame_id", "crane_trolley", "Frame of the trolley (the crane file's frame, "
+          "carrying the drum and the fixed pulleys); hook_pose_trolley is in it."),
+    _Spec("bridge_frame_id", "crane_bridge", "Frame of the bridge (turned by the slewing angle "
+          "about the world's z; the trolley runs along its x)."),
     _Spec("frame_prefix", None, "Prepended to every frame id (messages, TF, odometry), e.g. "
           "'crane1/'. Default: the node's namespace and a '/' (none in the root namespace)."),
     _Spec("record_path", "", "Record the run to this MCAP file. Empty: no recording."),
@@ -219,9 +226,15 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
         # Allowed (a faster drive), but worth knowing: the crane file states the real drum.
         node.get_logger().warn("drum limits above the crane config's drum.max_speed/"
                                "max_acceleration: using the parameters")
-    for name in ("frame_id", "block_frame_id"):
+    names = ("frame_id", "bridge_frame_id", "trolley_frame_id", "block_frame_id")
+    for name in names:
         if not getattr(settings, name):
             raise ConfigError(name, "", "must not be empty", SOURCE)
+    for index, name in enumerate(names):
+        for other in names[index + 1:]:
+            if getattr(settings, name) == getattr(settings, other):
+                raise ConfigError(other, getattr(settings, other), f"must differ from {name} "
+                                  "(one TF frame cannot have two parents)", SOURCE)
     if settings.frame_prefix.startswith("/"):
         raise ConfigError("frame_prefix", settings.frame_prefix, "must not start with '/' "
                           "(TF frame ids are relative)", SOURCE)

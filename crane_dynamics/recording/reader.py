@@ -42,7 +42,13 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema,
 from mcap.stream_reader import StreamReader
 
 from crane_dynamics.errors import ConfigError, RecordingError
-from crane_dynamics.interface.format import METADATA_NAME, REPAIR_HINT, drive_name
+from crane_dynamics.interface.format import (
+    BRIDGE_JOINT,
+    METADATA_NAME,
+    REPAIR_HINT,
+    TROLLEY_JOINT,
+    drive_name,
+)
 from crane_dynamics.interface.qos import Qos, load_profiles
 from crane_dynamics.model.yaml_source import YamlSourceError, parse_yaml
 from crane_dynamics.recording.state_codec import StateLayout
@@ -481,7 +487,8 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
     path = Path(path)
     scan = scan_file(path)
     topics = run_topics(scan)
-    wanted = ("state", "command", "applied", "events") if inputs else ("state", "events")
+    wanted = (("state", "command", "applied", "applied_travel", "events") if inputs
+              else ("state", "events"))
     roles = {topics[r]: r for r in wanted if r in topics}
     layout = state_layout(scan)
     decode = decoder()
@@ -510,6 +517,14 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
                 ts.append(msg.log_time_ns)
                 values = applied_values(decoded)
                 vs.append(values[0] if values else float("nan"))
+            elif role == "applied_travel":
+                # Series "applied_trolley" (m/s) and "applied_bridge" (rad/s) by joint name.
+                speeds = dict(zip(getattr(decoded, "name", ()), getattr(decoded, "velocity", ()),
+                                  strict=False))
+                for joint in (TROLLEY_JOINT, BRIDGE_JOINT):
+                    ts, vs = inputs_raw.setdefault(f"applied_{joint}", ([], []))
+                    ts.append(msg.log_time_ns)
+                    vs.append(float(speeds.get(joint, float("nan"))))
             else:
                 events.append((msg.log_time_ns, event_of(path, getattr(decoded, "data", ""))))
     finally:

@@ -2,15 +2,18 @@
 
 One file per run, holding (topic names resolved under ``namespace``; ``~`` is ``node_name``):
 
-- ``drum_speed_cmd`` (std_msgs/Float64): commands as received (:meth:`record_command`);
-- ``hook_pose``, ``hook_twist``, ``static_pose``, ``joint_states``, ``rope_tensions``,
-  ``markers``: as the node publishes them (built by
+- ``drum_speed_cmd`` (std_msgs/Float64): commands as received (:meth:`record_command`; the
+  node's ``trolley_speed_cmd`` and ``bridge_speed_cmd`` through :meth:`record_message`);
+- ``hook_pose``, ``hook_pose_trolley``, ``hook_twist``, ``static_pose``, ``joint_states``,
+  ``rope_tensions``, ``markers``: as the node publishes them (built by
   :class:`crane_dynamics.interface.messages.StateMessages`);
 - ``~/applied_drum_speed`` (sensor_msgs/JointState): the command each model step used; or
   ``~/applied_hook_height`` (JointState ``hoist``: position = height, velocity = hoist speed)
-  for height-driven scenarios;
+  for height-driven scenarios; and before it ``~/applied_travel_speed`` (JointState
+  ``trolley``, ``bridge``: the speed requests of the same step);
 - ``~/crane_state`` (std_msgs/Float64MultiArray): the complete state (:mod:`.state_codec`);
-- ``~/events`` (std_msgs/String, YAML): resets, load-mass and drum-limit changes;
+- ``~/events`` (std_msgs/String, YAML): resets, load-mass and drum-limit changes, the
+  emergency stop (the hoist brake engaged) and the brake's release;
 - anything else the owner passes to :meth:`record_message`, e.g. ``/diagnostics``.
 
 Embedded, so that the file alone reproduces the run: the crane config YAML text (attachment
@@ -57,6 +60,7 @@ from crane_dynamics.interface import messages, topics
 from crane_dynamics.interface.cdr import serialize
 from crane_dynamics.interface.format import (
     APPLIED_TOPICS,
+    APPLIED_TRAVEL_TOPIC,
     CRANE_ATTACHMENT,
     EVENTS_TOPIC,
     FORMAT_VERSION,
@@ -104,7 +108,8 @@ class RunRecorder:
         crane: the crane being simulated (as built from ``config_text``).
         config_text: the crane config YAML text, embedded verbatim.
         run_info: the scenario or node parameters (any YAML-able mapping), embedded.
-        frame_id, block_frame: the world and hook-block frame ids.
+        frame_id, block_frame: the world and hook-block frame ids; ``trolley_frame`` the
+            trolley's (of ``hook_pose_trolley``).
         namespace, node_name: to resolve relative and ``~/`` topic names like the node's.
         drive: ``"drum_speed"`` (node runs) or ``"hook_height"`` (prescribed-height scenarios).
         dt: the fixed model step (s) each :meth:`record_applied` call stands for.
@@ -124,7 +129,8 @@ class RunRecorder:
 
     def __init__(self, path: str | Path, crane: Crane, config_text: str,
                  run_info: Mapping[str, Any], *, frame_id: str | None = None,
-                 block_frame: str | None = None, namespace: str = "",
+                 block_frame: str | None = None, trolley_frame: str | None = None,
+                 namespace: str = "",
                  node_name: str = "crane_node", drive: str = "drum_speed",
                  dt: float | None = None,
                  simulator: SimulatorSetup | Mapping[str, Any] | None = None,
@@ -149,7 +155,9 @@ class RunRecorder:
         self.marker_period_ns = marker_period_ns
         self.frame_id = frame_id or messages.DEFAULT_FRAME_ID
         self.block_frame = block_frame or messages.DEFAULT_BLOCK_FRAME_ID
-        self.builder = messages.StateMessages(crane, self.frame_id, self.block_frame)
+        self.trolley_frame = trolley_frame or messages.DEFAULT_TROLLEY_FRAME_ID
+        self.builder = messages.StateMessages(crane, self.frame_id, self.block_frame,
+                                              self.trolley_frame)
         self._layout: StateLayout | None = None
         self._last_marker_ns: int | None = None
         self._error: RecordingError | None = None
@@ -227,7 +235,8 @@ class RunRecorder:
 
         Its kind must be the recorder's ``drive``: a drum speed (rad/s), or a prescribed hook
         height (m) with the hoist speed passed to ``step_hoist``, if any. A bare number is an
-        input of the recorder's drive kind.
+        input of the recorder's drive kind (trolley and bridge at rest). The trolley's and the
+        bridge's speed requests go on ``~/applied_travel_speed``, just before the drive's.
         """
         if not isinstance(drive_input, DriveInput):
             drive_input = DriveInput(self.drive, float(drive_input))
@@ -244,8 +253,14 @@ class RunRecorder:
                              else [float(drive_input.rate)], effort=[])
         else:
             msg = self.builder.applied_drum_speed(float(drive_input.value), stamp)
-        self._submit(lambda: self._write(self.topic(APPLIED_TOPICS[self.drive]), msg,
-                                         int(stamp_ns)))
+        travel = self.builder.applied_travel_speed(drive_input.trolley_speed,
+                                                   drive_input.bridge_speed, stamp)
+
+        def write() -> None:
+            self._write(self.topic(APPLIED_TRAVEL_TOPIC), travel, int(stamp_ns))
+            self._write(self.topic(APPLIED_TOPICS[self.drive]), msg, int(stamp_ns))
+
+        self._submit(write)
 
     def record_state(self, state: CraneState, stamp_ns: int | None = None,
                      published: Mapping[str, Any] | None = None) -> None:
@@ -442,12 +457,14 @@ class RunRecorder:
         command = topics.COMMAND_TOPIC
         add(self.topic(command.name), command.type_name, (command.qos,))
         for item in topics.OUTPUT_TOPICS:
-            if item.name in (topics.DIAGNOSTICS, topics.CLOCK, topics.APPLIED_DRUM_SPEED):
+            if item.name in (topics.DIAGNOSTICS, topics.CLOCK, topics.APPLIED_DRUM_SPEED,
+                             topics.APPLIED_TRAVEL_SPEED):
                 continue
             if item.name == "markers" and self.marker_period_ns == 0:
                 continue
             add(self.topic(item.name), item.type_name, (item.qos,))
         applied = topics.topic(topics.APPLIED_DRUM_SPEED)
+        add(self.topic(APPLIED_TRAVEL_TOPIC), applied.type_name, (applied.qos,))
         add(self.topic(APPLIED_TOPICS[self.drive]), applied.type_name, (applied.qos,))
         add(self.topic(STATE_TOPIC), "std_msgs/msg/Float64MultiArray", (applied.qos,))
         add(self.topic(EVENTS_TOPIC), "std_msgs/msg/String", (applied.qos,))
@@ -469,6 +486,7 @@ class RunRecorder:
             "time_offset_ns": str(self.time_offset_ns),
             "frame_id": self.frame_id,
             "block_frame": self.block_frame,
+            "trolley_frame": self.trolley_frame,
             "namespace": self.namespace,
             "node_name": self.node_name,
             "span_names": ",".join(crane.span_names),
@@ -477,9 +495,11 @@ class RunRecorder:
             "topics": self._dump({
                 "command": self.topic(topics.COMMAND_TOPIC.name),
                 "applied": self.topic(APPLIED_TOPICS[self.drive]),
+                "applied_travel": self.topic(APPLIED_TRAVEL_TOPIC),
                 "state": self.topic(STATE_TOPIC),
                 "events": self.topic(EVENTS_TOPIC),
                 "hook_pose": self.topic("hook_pose"),
+                "hook_pose_trolley": self.topic(topics.HOOK_POSE_TROLLEY),
                 "static_pose": self.topic("static_pose"),
                 "joint_states": self.topic("joint_states"),
                 "rope_tensions": self.topic("rope_tensions"),
@@ -507,7 +527,7 @@ def open_recorder(request: RecordingRequest) -> RunRecorder:
     RunRecorder for ``request``. Raises RecordingError (unwritable path, full disk)."""
     return RunRecorder(request.path, request.crane, request.config_text, request.run_info,
                        frame_id=request.frame_id, block_frame=request.block_frame,
-                       namespace=request.namespace, node_name=request.node_name,
+                       trolley_frame=request.trolley_frame, namespace=request.namespace, node_name=request.node_name,
                        drive=request.drive, dt=request.dt, simulator=request.simulator,
                        time_offset_ns=request.time_offset_ns, background=request.background,
                        ordered=request.ordered)

@@ -3,8 +3,10 @@
 The model is the crane the run had (:meth:`Run.crane() <crane_dynamics.recording.reader.Run
 .crane>`: the embedded config with the recorded load mass), set up as the file's simulator
 record says. The file is then walked in write order: ``reset`` / ``load_mass`` /
-``drum_limits`` events are applied as they come, every recorded applied input is one model
-step through :func:`crane_dynamics.drive.step` (the function the scenario runner and the node
+``drum_limits`` / ``emergency_stop`` / ``release_brake`` events are applied as they come, the
+trolley's and bridge's applied speeds (``~/applied_travel_speed``, written just before each
+step's drive input; absent in files of before the trolley moved: both zero) go with the next
+applied input, every recorded applied input is one model step through :func:`crane_dynamics.drive.step` (the function the scenario runner and the node
 step with), and every recorded state is compared, field by field, with the model's state at
 that point. The model is deterministic, so for the same package version the largest
 difference is exactly zero. Needs no rclpy.
@@ -23,9 +25,13 @@ import numpy as np
 from crane_dynamics import drive
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault, RecordingError
 from crane_dynamics.interface.format import (
+    BRIDGE_JOINT,
+    EMERGENCY_STOP_EVENT,
     EQUILIBRIUM_AT_RECORDED_STATES,
     EQUILIBRIUM_OFF,
     METADATA_NAME,
+    RELEASE_BRAKE_EVENT,
+    TROLLEY_JOINT,
     drive_name,
     model_source_hash,
 )
@@ -122,7 +128,7 @@ def resimulate(path: str | Path, *, progress: bool = False,
     scan = scan_file(path)
     result = ResimResult(path)
     roles = {topic: role for role, topic in run_topics(scan).items()
-             if role in ("state", "applied", "events")}
+             if role in ("state", "applied", "applied_travel", "events")}
     meta = scan.last_metadata(METADATA_NAME)
     run_crane = embedded_crane(scan)
     kind = drive_name(meta.get("drive", drive.DRUM_SPEED))
@@ -145,6 +151,7 @@ def resimulate(path: str | Path, *, progress: bool = False,
     state: Any = None
     worst = -1.0
     pending: list[drive.DriveInput] = []   # an input waiting to know if its state was recorded
+    travel = {TROLLEY_JOINT: 0.0, BRIDGE_JOINT: 0.0}   # the next step's travel speeds
 
     def run_step(drive_input: drive.DriveInput, is_output: bool) -> None:
         nonlocal state
@@ -163,9 +170,22 @@ def resimulate(path: str | Path, *, progress: bool = False,
         if not values or not all(np.isfinite(values)):
             raise RecordingError(path, f"an applied input at log time {log_time_ns} ns holds "
                                  f"{values!r}, not finite values")
+        speeds = {"trolley_speed": travel[TROLLEY_JOINT], "bridge_speed": travel[BRIDGE_JOINT]}
         if kind == drive.DRUM_SPEED:
-            return drive.DriveInput(kind, values[0])
-        return drive.DriveInput(kind, values[0], values[1] if len(values) > 1 else None)
+            return drive.DriveInput(kind, values[0], **speeds)
+        return drive.DriveInput(kind, values[0], values[1] if len(values) > 1 else None,
+                                **speeds)
+
+    def travel_speeds(decoded: Any, log_time_ns: int) -> dict[str, float]:
+        names = list(getattr(decoded, "name", ()))
+        values = [float(v) for v in getattr(decoded, "velocity", ())]
+        speeds = dict(zip(names, values, strict=False))
+        if set(speeds) != set(travel) or len(values) != len(names) or \
+                not all(np.isfinite(values)):
+            raise RecordingError(path, f"an applied travel speed at log time {log_time_ns} ns "
+                                 f"holds {names!r} = {values!r}, not finite trolley and bridge "
+                                 "speeds")
+        return speeds
 
     try:
         for msg in iter_messages(path, roles, None, bar.update if bar is not None else None):
@@ -177,6 +197,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
                 new_state = _apply_event(path, sim, event_of(path, getattr(decoded, "data", "")))
                 if new_state is not None:
                     state = new_state
+            elif role == "applied_travel":
+                travel.update(travel_speeds(decoded, msg.log_time_ns))
             elif role == "applied":
                 pending.append(applied_input(decoded, msg.log_time_ns))
             else:  # a recorded state
@@ -234,6 +256,10 @@ def _apply_event(path: Path, sim: Any, event: dict[str, Any]) -> Any:
         elif kind == "drum_limits":
             sim.set_drum_limits(max_speed=event.get("max_speed"),
                                 max_acceleration=event.get("max_acceleration"))
+        elif kind == EMERGENCY_STOP_EVENT:
+            sim.emergency_stop()
+        elif kind == RELEASE_BRAKE_EVENT:
+            sim.release_brake()
     except (CraneError, KeyError, TypeError, ValueError) as exc:
         if isinstance(exc, CraneFault):
             raise RecordingError(path, f"recorded {kind} event cannot be replayed "

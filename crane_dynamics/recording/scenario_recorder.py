@@ -3,8 +3,8 @@
 ``open_scenario_recorder(path, scenario, crane)`` returns a context manager whose
 ``record_step(record)`` takes each :class:`crane_dynamics.scenario.StepRecord` of
 ``run_scenario``: the first (the start state) is recorded as a ``reset`` event and a state;
-every later one as the applied input of that model step and, if it is an output step, its
-state. The equilibrium is tracked only at output steps (as ``run_scenario`` does), which the
+every later one as the applied input of that model step (after the events that preceded it,
+e.g. the emergency stop) and, if it is an output step, its state. The equilibrium is tracked only at output steps (as ``run_scenario`` does), which the
 file records, so re-simulation does the same.
 
 Chunks close every second of *simulated* time (as well as every second of wall time), so a
@@ -43,6 +43,7 @@ class ScenarioRecorder:
             "source": "crane-dynamics simulate",
             "scenario": scenario.name,
             "mode": scenario.mode,
+            "emergency_stop": scenario.emergency_stop,
             "step": self.step,
             "output_period": float(scenario.output_period),
             "start": {"hook_position": None if scenario.hook_position is None
@@ -78,7 +79,10 @@ class ScenarioRecorder:
             rec.record_state(record.state)
             self._steps = 0
             return
-        rec.record_applied(rec.stamp_ns(self._steps * self.step), record.input)
+        stamp_ns = rec.stamp_ns(self._steps * self.step)
+        for event in record.events:   # before the step they act on
+            rec.record_event(stamp_ns, event)
+        rec.record_applied(stamp_ns, record.input)
         self._steps += 1
         if record.is_output:
             rec.record_state(record.state)
