@@ -12,10 +12,18 @@ file                               content
 ``fig17_drum_entry_angles.png``    the orientation angles of the rope entries on the drum
 ``fig18_slack_angle.png``          slack-side tangent-point orientation angle of ``--pulley``
 ``fig19_tight_angle.png``          tight-side orientation angle of ``--pulley``
+``travel_motion.png``              the trolley's position and speed, the bridge's angle and
+                                   speed, against time
+``swing_trolley_frame.png``        the swing angles in the trolley frame (along and across
+                                   the bridge) against time
+``tension_peaks.png``              every span's tension against time, its peak marked, and
+                                   the emergency stop's time if there was one
 =================================  ==========================================================
 
 The static curves of Figs. 18-19 are passed in (:class:`StaticCurves`, computed by
-:func:`crane_dynamics.recording.analysis.static_tangent_angles`): this module only draws.
+:func:`crane_dynamics.recording.analysis.static_tangent_angles`), and so are the swing angles
+and the stop's time of the last three figures (:mod:`crane_dynamics.recording.analysis`): this
+module only draws.
 Angles are shown in degrees in [-90, 270).
 """
 
@@ -212,4 +220,65 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
         ax.grid(True, alpha=0.3)
         ax.legend()
         done(_save(plt, fig, out / name))
+    return written
+
+
+def write_travel_plots(run: Run, out_dir: str | Path, swing_deg: np.ndarray, *,
+                       stop_time: float | None = None,
+                       on_figure: Callable[[Path], None] | None = None) -> list[Path]:
+    """Write ``travel_motion.png``, ``swing_trolley_frame.png`` and ``tension_peaks.png`` into
+    ``out_dir`` (which :func:`write_plots` created); ``swing_deg`` is (n, 2), along and across
+    the bridge; ``stop_time`` (s of :attr:`Run.time`) marks the emergency stop."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    t = run.time
+    written: list[Path] = []
+
+    def done(path: Path) -> None:
+        written.append(path)
+        if on_figure is not None:
+            on_figure(path)
+
+    def mark_stop(ax: Any) -> None:
+        if stop_time is not None:
+            ax.axvline(stop_time, color="k", ls=":", lw=1.0, label="emergency stop")
+
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    for ax, values, label in (
+            (axes[0, 0], run.trolley_position, "trolley position (m)"),
+            (axes[1, 0], run.trolley_speed, "trolley speed (m/s)"),
+            (axes[0, 1], np.degrees(run.bridge_angle), "bridge angle (deg)"),
+            (axes[1, 1], np.degrees(run.bridge_speed), "bridge speed (deg/s)")):
+        ax.plot(*_thin(t, values), lw=1.0)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle("Trolley travel and bridge slewing")
+    done(_save(plt, fig, out / "travel_motion.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(*_thin(t, swing_deg[:, 0]), lw=1.0, label="along the bridge (trolley x-z)")
+    ax.plot(*_thin(t, swing_deg[:, 1]), lw=1.0, label="across the bridge (trolley y-z)")
+    mark_stop(ax)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("swing angle (deg)")
+    ax.set_title("Swing of the hook block in the trolley frame")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    done(_save(plt, fig, out / "swing_trolley_frame.png"))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, span in enumerate(run.span_names):
+        tension = run.span_tensions[:, i] / 1e3
+        line, = ax.plot(*_thin(t, tension), lw=0.8, label=f"span {span}")
+        peak = int(np.argmax(tension))
+        ax.plot(t[peak], tension[peak], marker="v", color=line.get_color(), ms=5)
+    mark_stop(ax)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tension (kN)")
+    ax.set_title("Span tensions and their peaks (triangles)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(ncol=4, fontsize=7)
+    done(_save(plt, fig, out / "tension_peaks.png"))
     return written
