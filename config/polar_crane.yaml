@@ -41,6 +41,9 @@ drum:
   axis: [0, -1, 0]              # positive drum angle = right-handed about this axis = hoisting
   max_speed: 1.2                # rad/s (0.13 m/s hook speed)
   max_acceleration: 0.5         # rad/s^2
+  # The hoist brake (emergency stop): the paper gives none; 3 rad/s^2 stops the drum from the
+  # paper's hoist speed (0.92 rad/s) in about 0.3 s, typical of a hoist's service brake.
+  brake_deceleration: 3.0       # rad/s^2
   ends:
     # groove_limits: axial coordinates along `axis` from the drum centre (m); the rope is
     # anchored at the outer end, and `travel` says where the entry moves while hoisting.
@@ -72,3 +75,18 @@ reeving:
 limits:
   two_block_clearance: 0.3      # m between the rims of a movable and a fixed circle
   max_tension: 120000.0         # N per span, for diagnostics (WARN above)
+
+# The polar crane's travel: the bridge turns on a circular runway round the containment's
+# vertical axis, the trolley runs along the bridge. The geometry above is in the trolley's
+# frame; with the trolley at 0 and the bridge at 0 it is the containment's. The paper gives no
+# travel data: these are assumptions of a typical nuclear polar crane (bridge tip speed about
+# 0.3 m/s on a 20 m runway, trolley 0.25 m/s).
+travel:
+  runway_radius: 20.0           # m
+  trolley_range: [-15.0, 15.0]  # m along the bridge, from the containment's axis
+  trolley_start: 0.0            # m
+  bridge_start: 0.0             # rad
+  trolley_max_speed: 0.25       # m/s
+  trolley_max_acceleration: 0.125  # m/s^2
+  bridge_max_speed: 0.015       # rad/s (0.3 m/s at the runway)
+  bridge_max_acceleration: 0.005   # rad/s^2
