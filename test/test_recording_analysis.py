@@ -15,7 +15,8 @@ from crane_dynamics.recording.reader import load_run
 
 FIGURES = ["fig12_fore_aft.png", "fig13_lateral.png", "fig14_pulley_speeds.png",
            "fig15_equaliser_pulley.png", "fig16_drum_tensions.png",
-           "fig17_drum_entry_angles.png", "fig18_slack_angle.png", "fig19_tight_angle.png"]
+           "fig17_drum_entry_angles.png", "fig18_slack_angle.png", "fig19_tight_angle.png",
+           "travel_motion.png", "swing_trolley_frame.png", "tension_peaks.png"]
 
 
 @pytest.fixture(scope="module")
