@@ -51,15 +51,16 @@ class TravelProbe:
         if drum is not None:
             self.base.send(drum)
 
-    def pairs(self) -> list[tuple[float, np.ndarray, np.ndarray]]:
-        """(stamp s, world position, trolley-frame position) of the states both topics had."""
+    def pairs(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(stamp ns, world position, trolley-frame position) of the states both topics had."""
         relative = {messages.stamp_to_ns(m.header.stamp): m for m in self.relative}
         out = []
         for pose in self.base.poses:
             stamp = messages.stamp_to_ns(pose.header.stamp)
             if stamp in relative:
                 p, q = pose.pose.position, relative[stamp].pose.position
-                out.append((stamp * 1e-9, np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z])))
+                out.append((stamp, np.array([p.x, p.y, p.z]),
+                            np.array([q.x, q.y, q.z])))
         return out
 
 
@@ -82,7 +83,7 @@ def test_trolley_command_moves_the_trolley_at_its_speed_within_its_limits(world,
     # hook_pose (world) = hook_pose_trolley moved by the trolley along x (the bridge at 0).
     offsets = np.array([world_p - rel for _, world_p, rel in pairs])
     np.testing.assert_allclose(offsets[:, 1:], 0.0, atol=1e-9)
-    t = np.array([p[0] for p in pairs])
+    t = np.array([p[0] - pairs[0][0] for p in pairs]) * 1e-9
     steady = t > t[0] + ramp_s + 0.1
     assert steady.sum() >= 20
     rate = np.polyfit(t[steady], offsets[steady, 0], 1)[0]
@@ -124,7 +125,8 @@ def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):  # noqa: F
     assert world.spin(lambda: len(probe.base.poses) >= 150, 10.0,
                       every=lambda: probe.send(trolley=0.2, bridge=0.012))
     pairs = probe.pairs()
-    stamp, world_p, rel = pairs[-1]
+    stamp_ns, world_p, rel = pairs[-1]
+    elapsed = (stamp_ns - node.stamp_ns(0)) * 1e-9
     assert math.hypot(world_p[0], world_p[1]) > 0.3
     # Recover the trolley position r and the angle from the two poses of one stamp: the
     # world xy is the trolley-frame xy shifted by r along x and turned by the bridge angle.
@@ -132,12 +134,11 @@ def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):  # noqa: F
     assert world_p[2] == rel[2]
     r = -rel[0] + math.sqrt(world_p[0] ** 2 + world_p[1] ** 2 - rel[1] ** 2)
     angle = math.atan2(world_p[1], world_p[0]) - math.atan2(rel[1], rel[0] + r)
-    assert 0.0 < angle < 0.012 * stamp and 0.0 < r < 0.2 * stamp
+    assert 0.0 < angle < 0.012 * elapsed and 0.0 < r < 0.2 * elapsed
     # The orientations differ by the same turn about z.
-    by_stamp = {messages.stamp_to_ns(m.header.stamp): m for m in probe.relative}
-    last = probe.base.poses[-1]
-    q_world = last.pose.orientation
-    q_rel = by_stamp[messages.stamp_to_ns(last.header.stamp)].pose.orientation
+    (last,) = [m for m in probe.base.poses if messages.stamp_to_ns(m.header.stamp) == stamp_ns]
+    (relative,) = [m for m in probe.relative if messages.stamp_to_ns(m.header.stamp) == stamp_ns]
+    q_world, q_rel = last.pose.orientation, relative.pose.orientation
     turned = messages.yawed(angle, (q_rel.x, q_rel.y, q_rel.z, q_rel.w))
     sign = 1.0 if turned[3] * q_world.w >= 0 else -1.0
     np.testing.assert_allclose(np.multiply(sign, turned),
