@@ -218,7 +218,7 @@ def _urdf(args: argparse.Namespace) -> int:
     from crane_dynamics.interface import messages, urdf
 
     text = urdf.robot_description(load_crane(args.config),
-                                  args.frame_id or messages.DEFAULT_FRAME_ID,
+                                  args.frame_id or messages.DEFAULT_TROLLEY_FRAME_ID,
                                   args.block_frame_id or messages.DEFAULT_BLOCK_FRAME_ID)
     if args.output is None:
         sys.stdout.write(text)
@@ -262,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "pulleys, the block on a floating joint, one continuous joint per pulley "
                     "named as on joint_states (see docs/ros.md).")
     urdf.add_argument("config", help="crane YAML, e.g. config/polar_crane.yaml")
-    urdf.add_argument("--frame-id", help="root link: the node's frame_id (default "
-                      "crane_trolley)")
+    urdf.add_argument("--trolley-frame-id", "--frame-id", dest="frame_id",
+                      help="root link: the node's trolley_frame_id (default crane_trolley)")
     urdf.add_argument("--block-frame-id", help="block link: the node's block_frame_id "
                       "(default hook_block)")
     urdf.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")

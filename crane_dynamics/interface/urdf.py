@@ -3,8 +3,9 @@
 This module owns the URDF that the node publishes on ``robot_description`` and that
 ``crane-dynamics urdf CONFIG`` prints. Its tree matches :mod:`crane_dynamics.interface.tf`:
 
-- the root link is the world frame (``frame_id``, default ``crane_trolley``), the trolley, which
-  carries the drum and the fixed pulleys;
+- the root link is the trolley (the node's ``trolley_frame_id``, default ``crane_trolley``),
+  which carries the drum and the fixed pulleys; the node's ``/tf`` places it under the bridge
+  and the world frame (:mod:`crane_dynamics.interface.tf`);
 - the block link (``block_frame_id``) hangs from it on a *floating* joint: its transform is the
   node's ``/tf`` (``robot_state_publisher`` skips floating joints);
 - each rotating part has a fixed ``<joint>_axle`` link on its carrier (origin at its centre, z
@@ -25,7 +26,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from crane_dynamics.interface.messages import DEFAULT_BLOCK_FRAME_ID, DEFAULT_FRAME_ID, DRUM_JOINT
+from crane_dynamics.interface.messages import (
+    DEFAULT_BLOCK_FRAME_ID,
+    DEFAULT_TROLLEY_FRAME_ID,
+    DRUM_JOINT,
+)
 from crane_dynamics.interface.qos import Qos
 from crane_dynamics.interface.tf import Mount, axle_frame, mounts
 from crane_dynamics.model.config import Crane
@@ -95,9 +100,10 @@ def _add_mount(robot: ET.Element, mount: Mount, carrier_link: str) -> None:
     ET.SubElement(turning, "axis", xyz="0 0 1")
 
 
-def robot_description(crane: Crane, frame_id: str = DEFAULT_FRAME_ID,
+def robot_description(crane: Crane, frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
                       block_frame_id: str = DEFAULT_BLOCK_FRAME_ID) -> str:
-    """The URDF of ``crane`` as an XML string (see the module docstring)."""
+    """The URDF of ``crane`` as an XML string (see the module docstring); ``frame_id`` is the
+    root link, the trolley."""
     robot = ET.Element("robot", name=crane.name)
     for name, rgba in MATERIALS.items():
         material = ET.SubElement(robot, "material", name=name)
