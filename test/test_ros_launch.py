@@ -145,7 +145,7 @@ def test_namespaced_launch_with_params_file_record_and_rviz(launch_module, tmp_p
     view = yaml.safe_load(Path(path).read_text())
     Path(path).unlink()
     manager = view["Visualization Manager"]
-    assert manager["Global Options"]["Fixed Frame"] == "crane1/crane_trolley"
+    assert manager["Global Options"]["Fixed Frame"] == "crane1/world"
     assert manager["Views"]["Current"]["Target Frame"] == "crane1/block"
     displays = {d["Name"]: d for d in manager["Displays"]}
     assert displays["Markers"]["Topic"]["Value"] == "/crane1/markers"

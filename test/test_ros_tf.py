@@ -59,25 +59,30 @@ def test_frame_prefix_from_namespace() -> None:
     assert tf.frame_prefix_for_namespace("/site/crane2/") == "site/crane2/"
 
 
-def test_block_transform_is_hook_pose_and_odometry_twist_is_in_block_axes(example_crane,
-                                                                          moving_state):
+def test_block_transform_is_hook_pose_trolley_and_odometry_twist_is_in_block_axes(
+        example_crane, moving_state):
     stamp = messages.stamp_from_ns(1_234_567_890)
-    frames = tf.CraneFrames(example_crane, "crane_trolley", "hook_block", "crane1/")
-    pose = messages.StateMessages(example_crane, "crane1/crane_trolley",
-                                  "crane1/hook_block").hook_pose(moving_state, stamp)
-    twist = messages.StateMessages(example_crane, "crane1/crane_trolley",
-                                   "crane1/hook_block").hook_twist(moving_state, stamp)
+    frames = tf.CraneFrames(example_crane, "world", "hook_block", "crane1/")
+    builder = messages.StateMessages(example_crane, "crane1/world", "crane1/hook_block",
+                                     "crane1/crane_trolley")
+    pose = builder.hook_pose(moving_state, stamp)
+    relative = builder.hook_pose_trolley(moving_state, stamp)
+    twist = builder.hook_twist(moving_state, stamp)
     transform = frames.block_transform(moving_state, stamp)
-    assert transform.header.frame_id == pose.header.frame_id == "crane1/crane_trolley"
+    assert transform.header.frame_id == relative.header.frame_id == "crane1/crane_trolley"
+    assert pose.header.frame_id == "crane1/world"
     assert transform.child_frame_id == "crane1/hook_block"
-    assert transform.header.stamp == pose.header.stamp
+    assert transform.header.stamp == relative.header.stamp
     np.testing.assert_allclose(_vec(transform.transform.translation),
-                               _vec(pose.pose.position), rtol=0, atol=EXACT)
+                               _vec(relative.pose.position), rtol=0, atol=EXACT)
     np.testing.assert_allclose(_quat(transform.transform.rotation),
-                               _quat(pose.pose.orientation), rtol=0, atol=EXACT)
+                               _quat(relative.pose.orientation), rtol=0, atol=EXACT)
+    # The trolley and the bridge stand at 0 here: the trolley frame is the world's.
+    np.testing.assert_allclose(_vec(relative.pose.position), _vec(pose.pose.position),
+                               rtol=0, atol=EXACT)
 
     odom = frames.odometry(moving_state, stamp)
-    assert odom.header.frame_id == "crane1/crane_trolley"
+    assert odom.header.frame_id == "crane1/world"
     assert odom.child_frame_id == "crane1/hook_block"
     np.testing.assert_allclose(_vec(odom.pose.pose.position), _vec(pose.pose.position),
                                rtol=0, atol=EXACT)
@@ -94,7 +99,7 @@ def test_block_transform_is_hook_pose_and_odometry_twist_is_in_block_axes(exampl
 
 
 def test_static_frames_place_every_shaft(example_crane):
-    frames = tf.CraneFrames(example_crane, "crane_trolley", "hook_block", "p/")
+    frames = tf.CraneFrames(example_crane, "world", "hook_block", "p/")
     static = {t.child_frame_id: t for t in frames.static_transforms(messages.stamp_from_ns(0))}
     assert set(static) == {f"p/{tf.axle_frame(j)}" for j in
                            ["drum", *(f"pulley_{p}" for p in example_crane.pulley_ids)]}
@@ -177,7 +182,7 @@ def test_node_without_tf2_msgs_publishes_odometry_and_says_tf_is_off(ros_context
             continue
         pose, twist = poses[stamp], twists[stamp]
         # Namespaced node: every frame carries the namespace as prefix.
-        assert pose.header.frame_id == odom.header.frame_id == "crane7/crane_trolley"
+        assert pose.header.frame_id == odom.header.frame_id == "crane7/world"
         assert odom.child_frame_id == "crane7/hook_block"
         np.testing.assert_allclose(_vec(odom.pose.pose.position), _vec(pose.pose.position),
                                    rtol=0, atol=EXACT)
@@ -238,9 +243,11 @@ def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
     poses = _by_stamp(probe.poses)
     compared = 0
     for msg in kept["/tf"].published:
-        (transform,) = msg.transforms
-        assert transform.header.frame_id == "crane_trolley"
-        assert transform.child_frame_id == "hook_block"
+        bridge, trolley, transform = msg.transforms
+        assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == [
+            ("world", "crane_bridge"), ("crane_bridge", "crane_trolley"),
+            ("crane_trolley", "hook_block")]
+        # The trolley and the bridge stand at 0: the block's transform is its world pose.
         pose = poses.get(messages.stamp_to_ns(transform.header.stamp))
         if pose is None:
             continue
@@ -272,14 +279,15 @@ def test_frame_prefix_parameter_overrides_the_namespace(ros_context) -> None:
         Parameter("frame_prefix", value="site_a/")])
     try:
         assert node.get_parameter("frame_prefix").value == "site_a/"
-        assert node._builder.frame_id == "site_a/crane_trolley"
+        assert node._builder.frame_id == "site_a/world"
+        assert node._builder.trolley_frame_id == "site_a/crane_trolley"
         assert node._frames.block_frame_id == "site_a/hook_block"
     finally:
         node.destroy_node()
     bare = CraneNode(context=ros_context, namespace="/crane8", parameter_overrides=[
         Parameter("frame_prefix", value="")])
     try:
-        assert bare._builder.frame_id == "crane_trolley"
+        assert bare._builder.frame_id == "world"
     finally:
         bare.destroy_node()
     with pytest.raises(ConfigError, match="frame_prefix"):
