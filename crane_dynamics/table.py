@@ -13,6 +13,9 @@ Columns (SI units; spans and pulleys in reeving order, named as in the crane con
 - ``tight_angle_pulley_<id>``, ``slack_angle_pulley_<id>`` (rad)
 - ``kinetic_energy, potential_energy, drum_work, friction_loss`` (J)
 - ``rope_length_error`` (m)
+- ``trolley_position`` (m), ``trolley_speed`` (m/s), ``bridge_angle`` (rad), ``bridge_speed``
+  (rad/s), ``hook_x_trolley, hook_y_trolley, hook_z_trolley`` (m: the centroid in the trolley
+  frame), ``travel_work`` (J), ``brake_engaged`` (0 or 1)
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ def columns(crane: Crane) -> list[str]:
         names += [f"{prefix}_pulley_{pid}" for pid in crane.pulley_ids]
     names += ["kinetic_energy", "potential_energy", "drum_work", "friction_loss",
               "rope_length_error"]
+    names += ["trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
+              "hook_x_trolley", "hook_y_trolley", "hook_z_trolley", "travel_work",
+              "brake_engaged"]
     return names
 
 
@@ -44,12 +50,15 @@ ROW_FIELDS = ("t", "hoist_height", "hook_position", "hook_orientation", "hook_ve
               "hook_angular_velocity", "static_position", "drum_angle", "drum_speed",
               "drum_entry_angles", "span_tensions", "pulley_speeds", "pulley_angles",
               "pulley_tight_angles", "pulley_slack_angles", "kinetic_energy",
-              "potential_energy", "drum_work", "friction_loss", "rope_length_error")
+              "potential_energy", "drum_work", "friction_loss", "rope_length_error",
+              "trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
+              "hook_position_trolley", "travel_work", "brake_engaged")
 
 
 def row(state: CraneState) -> np.ndarray:
     """One row of floats in :func:`columns` order."""
-    return np.concatenate([np.ravel(getattr(state, name)) for name in ROW_FIELDS])
+    return np.concatenate([np.ravel(np.asarray(getattr(state, name), dtype=np.float64))
+                           for name in ROW_FIELDS])
 
 
 def matrix(fields: Mapping[str, np.ndarray]) -> np.ndarray:
