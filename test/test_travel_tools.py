@@ -109,8 +109,8 @@ def test_scenario_steps_the_trolley_and_bridge_and_engages_the_brake(tmp_path: P
     records = list(run_scenario(scenario))
     inputs = [r.input for r in records[1:]]
     assert len(inputs) == 120
-    # The input of the step ending at t carries the profiles' speeds at t.
-    assert inputs[19].trolley_speed == pytest.approx(0.25) and inputs[-1].trolley_speed == 0.0
+    # The input of the step ending at t carries the profiles' speeds at t (here t = 2 s).
+    assert inputs[39].trolley_speed == pytest.approx(0.25) and inputs[-1].trolley_speed == 0.0
     assert inputs[39].bridge_speed == pytest.approx(0.01)
     # The brake engages before the first step starting at 4.0 s (step 81 ends at 4.05 s).
     stopped = [k for k, r in enumerate(records) if r.events]
@@ -182,40 +182,80 @@ def test_old_recordings_load_with_the_trolley_and_bridge_at_rest() -> None:
 # ------------------------------------------------------------------------------- analyze
 
 def test_swing_in_the_trolley_frame_follows_the_trolley_acceleration(tmp_path: Path) -> None:
-    """While the trolley accelerates at a, the block lags: it swings backwards (against +x) by
-    about atan(a/g) on average; at rest it hangs plumb in the trolley frame."""
-    text = MOVING.replace("emergency_stop: 4.0\n", "").replace(
-        "bridge:\n  profile: trapezoid\n  peak: 0.01\n  ramp: 2.0\n  distance: 0.03\n", "")
+    """The trolley accelerates at its limit a from rest for 2 s: the block, a pendulum of
+    angular frequency w (the x swing of ``modes()``) under the base acceleration a, lags by
+    x(t) = -(a / w^2) (1 - cos w t) relative to the trolley; the analysis's swing angle in the
+    trolley frame changes by atan(x / drop) (drop: the block below the fixed pulleys)."""
+    import crane_dynamics as cd
+    from crane_dynamics.recording.analysis import suspension_point
+
+    text = f"""\
+name: ramp
+crane: {CRANE}
+start: {{hook_position: [0.0, 0.0, -30.0], at_equilibrium: true}}
+step: 0.05
+output_period: 0.05
+drive: {{mode: drum_speed, profile: points, points: [[0, 0], [3.0, 0]]}}
+trolley: {{profile: points, points: [[0, 0], [2.0, 0.25], [3.0, 0.25]]}}
+"""
     out, _ = record(tmp_path, text)
     run = load_run(out)
+    crane = run.crane()
+    a = 0.25 / 2.0
+    assert a == crane.travel.trolley_max_acceleration     # the ramp is at the limit
+    w = 2.0 * np.pi / cd.modes(crane, float(run.hook_position[0, 2])).period("x swing")
     swing = swing_angles(run)
-    assert abs(swing[0, 0]) < 1e-3 and abs(swing[0, 1]) < 1e-3
-    accelerating = (run.time > 0.0) & (run.time <= 2.0)
-    # The block starts at rest and swings between 0 and twice the tilt: its mean lag over the
-    # ramp is negative (behind the trolley), of the order of atan(0.125 / 9.81) = 0.0127 rad.
-    lag = float(np.mean(swing[accelerating, 0] - swing[0, 0]))
-    assert -0.03 < lag < -0.002
+    ramp = (run.time > 0.5) & (run.time <= 2.0)
+    t = run.time[ramp]
+    drop = suspension_point(run)[2] - run.hook_position_trolley[ramp, 2]
+    expected = np.arctan(-(a / w**2) * (1.0 - np.cos(w * t)) / drop)
+    # 5 %: the block is a rigid body on twelve falls, not a point pendulum (its pitch couples
+    # in), and the offset from the rest pose is small but not infinitesimal.
+    np.testing.assert_allclose(swing[ramp, 0] - swing[0, 0], expected, rtol=0.05)
+    # Across the bridge nothing drives it.
+    assert np.max(np.abs(swing[:, 1] - swing[0, 1])) < 0.01 * np.max(np.abs(expected))
 
 
-def test_emergency_stop_summary_reports_the_dynamic_factor(tmp_path: Path) -> None:
-    out, records = record(tmp_path, MOVING)
+def test_emergency_stop_summary_reports_the_braking_load(tmp_path: Path) -> None:
+    """Braking the drum at alpha decelerates the hoisting block at a = alpha * k (k: hook
+    rise per drum radian, measured from the run); with an inextensible rope the falls then
+    carry m (g - a): the sum of the span tensions drops to 1 - a / g of static."""
+    text = MOVING.split("trolley:")[0].replace("output_period: 0.1", "output_period: 0.05") \
+        + "emergency_stop: 4.0\n"
+    out, _ = record(tmp_path, text)
     run = load_run(out)
     summary = emergency_stop_summary(run)
-    assert summary is not None
-    assert summary.stop_time == pytest.approx(4.0)
-    # The static tensions at rest carry the weight of block and load.
+    assert summary is not None and summary.stop_time == pytest.approx(4.0)
     crane = run.crane()
-    weight = (crane.block.mass + crane.load.mass) * crane.gravity
-    assert summary.static_tensions.sum() > 0.5 * weight / 2
-    # Braking a hoisting load decelerates it downwards: the tensions drop below static for a
-    # while and the peak after the stop is the tension of the bounce back (inextensible rope:
-    # close to 1).
-    assert summary.lowest_ratio < 1.0 < summary.dynamic_factor + 0.05
+    before = (run.time > 3.0) & (run.time < 4.0)     # hoisting steadily at 0.05 m/s
+    k = float(np.mean(np.gradient(run.hook_position[before, 2], run.time[before])
+                      / run.drum_speed[before]))
+    a = crane.drum.brake_deceleration * k
+    lowest, highest = summary.load_ratio_range
+    # 0.001: 3 % of the drop (0.033); the block's pitch and swing modulate the falls' angles.
+    assert lowest == pytest.approx(1.0 - a / crane.gravity, abs=0.001)
+    # At rest afterwards the falls carry the weight again: the sum returns to static.
+    assert run.span_tensions[-1].sum() / summary.static_tensions.sum() == pytest.approx(
+        1.0, abs=1e-3)
+    assert highest == pytest.approx(1.0, abs=0.01)
+    assert summary.dynamic_factor > 1.0 and summary.lowest_ratio < 1.0 - a / crane.gravity
     assert not summary.slack
-    lines = summary.lines()
-    assert "dynamic factor" in lines[1] and "lowest tension after the stop" in lines[2]
+    assert run.drum_speed[-1] == 0.0
+
+
+def test_analyze_reports_travel_and_the_stop(tmp_path: Path) -> None:
+    out, _ = record(tmp_path, MOVING)
     report = analyze(out, tmp_path / "out")
     text = (tmp_path / "out" / "summary.txt").read_text()
-    assert "dynamic factor" in text and "trolley:" in text and "bridge:" in text
+    for expected in ("dynamic factor", "lowest tension after the stop", "trolley: 0.000 m ->",
+                     "bridge: 0.00 deg ->", "swing in the trolley frame"):
+        assert expected in text
     assert {p.name for p in report.files} >= {"travel_motion.png", "swing_trolley_frame.png",
                                               "tension_peaks.png"}
+    # A run without travel or stop has neither section.
+    still = MOVING.split("trolley:")[0]
+    (tmp_path / "still").mkdir()
+    plain, _ = record(tmp_path / "still", still)
+    analyze(plain, tmp_path / "still_out")
+    text = (tmp_path / "still_out" / "summary.txt").read_text()
+    assert "dynamic factor" not in text and "trolley:" not in text

@@ -111,6 +111,9 @@ class EmergencyStopSummary:
     peak_tensions: np.ndarray          # (n_spans,) N, after the stop
     lowest_tensions: np.ndarray        # (n_spans,) N, after the stop
     span_names: tuple[str, ...]
+    # The load's share: the sum of the span tensions over its static value, lowest and highest
+    # after the stop (friction redistributes tension between spans, not their sum).
+    load_ratio_range: tuple[float, float] = (1.0, 1.0)
 
     @property
     def dynamic_factor(self) -> float:
@@ -136,6 +139,9 @@ class EmergencyStopSummary:
             f"lowest tension after the stop: {self.lowest_tensions[low] / 1e3:.2f} kN in span "
             f"{self.span_names[low]} ({self.lowest_ratio:.3f} of static)"
             + (": SLACK ROPE (the tension reached zero)" if self.slack else ""),
+            f"sum of the span tensions after the stop: {self.load_ratio_range[0]:.4f} to "
+            f"{self.load_ratio_range[1]:.4f} of static (the span factors include the sheave "
+            "friction of a still-turning rope)",
         ]
 
 
@@ -164,11 +170,13 @@ def emergency_stop_summary(run: Run) -> EmergencyStopSummary | None:
         raise RecordingError(run.path, f"no static equilibrium at the stop's hook height "
                              f"{height:.3f} m ({fault.code}: {fault})") from None
     tensions = run.span_tensions[after]
+    load = tensions.sum(axis=1) / float(np.sum(static))
     return EmergencyStopSummary(
         stop_time=float((stop_ns - run.stamp_ns[0]) * 1e-9), hook_height=height,
         static_tensions=np.asarray(static, dtype=float).copy(),
         peak_tensions=tensions.max(axis=0), lowest_tensions=tensions.min(axis=0),
-        span_names=tuple(run.span_names))
+        span_names=tuple(run.span_names),
+        load_ratio_range=(float(load.min()), float(load.max())))
 
 
 def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
