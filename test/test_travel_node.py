@@ -122,7 +122,7 @@ def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):  # noqa: F
     probe = TravelProbe(world)
     world.connect(node)
     # Out along the bridge, then turn: world = Rz(angle) (relative + trolley x).
-    assert world.spin(lambda: len(probe.base.poses) >= 150, 10.0,
+    assert world.spin(lambda: len(probe.base.poses) >= 250, 15.0,
                       every=lambda: probe.send(trolley=0.2, bridge=0.012))
     pairs = probe.pairs()
     stamp_ns, world_p, rel = pairs[-1]
