@@ -36,7 +36,11 @@ def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> Crane
         pulley_speeds=-np.arange(n_pulleys, dtype=float) / 10.0,
         pulley_tight_angles=np.zeros(n_pulleys), pulley_slack_angles=np.zeros(n_pulleys),
         kinetic_energy=0.0, potential_energy=0.0, drum_work=0.0, friction_loss=0.0,
-        rope_length_error=0.0, hoist_height=0.5)
+        rope_length_error=0.0, hoist_height=0.5,
+        # The trolley and the bridge at 0: the trolley frame is the world's.
+        trolley_position=0.0, trolley_speed=0.0, bridge_angle=0.0, bridge_speed=0.0,
+        travel_work=0.0, hook_position_trolley=np.array([0.1, -0.2, -29.5]),
+        brake_engaged=False)
 
 
 @pytest.fixture
