@@ -259,7 +259,7 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     assert world.spin(lambda: abs(probe.joints[-1].velocity[0]) < 1e-9, 3.0)
     # The last command to arrive (commands sent before the first wait ended may still have
     # been in flight then): the timeout counts from its receipt.
-    received_ns = node._command.received_ns
+    received_ns = node._drum.command.received_ns
     timeout_ns = 0.3e9
     for msg in probe.applied:
         step_start = messages.stamp_to_ns(msg.header.stamp) - node._epoch_ns
