@@ -30,6 +30,10 @@ from crane_dynamics.model.state import CraneState
 DRUM_SPEED = "drum_speed"
 HOOK_HEIGHT = "hook_height"
 DRIVE_KINDS = (DRUM_SPEED, HOOK_HEIGHT)
+# A run's events between steps that change how the model is driven: the hoist brake engages
+# (``Simulator.emergency_stop``) or is released (``Simulator.release_brake``).
+EMERGENCY_STOP = "emergency_stop"
+RELEASE_BRAKE = "release_brake"
 
 
 def check_kind(kind: str, field: str = "drive", source: str | None = None) -> str:
@@ -55,8 +59,7 @@ class DriveInput:
 def step(sim: Any, drive_input: DriveInput, dt: float) -> CraneState:
     """Step ``sim`` by ``dt`` seconds with ``drive_input``; model faults propagate."""
     state: CraneState
-    travel = {"trolley_speed": drive_input.trolley_speed,
-              "bridge_speed": drive_input.bridge_speed}
+    travel = {"trolley_speed": drive_input.trolley_speed, "bridge_speed": drive_input.bridge_speed}
     if drive_input.kind == DRUM_SPEED:
         state = sim.step(drive_input.value, dt, **travel)
     else:
@@ -103,8 +106,7 @@ class Drive:
     @property
     def duration(self) -> float:
         """The end of the longest profile (s)."""
-        return max(p.duration for p in (self.profile, self.trolley, self.bridge)
-                   if p is not None)
+        return max(p.duration for p in (self.profile, self.trolley, self.bridge) if p is not None)
 
     def input_at(self, t: float, start_height: float) -> DriveInput:
         """The input of the model step that ends at time ``t`` (s) of a run whose hook started
@@ -114,5 +116,10 @@ class Drive:
         bridge = self.bridge.speed(t) if self.bridge is not None else 0.0
         if self.kind == DRUM_SPEED:
             return DriveInput(DRUM_SPEED, speed, trolley_speed=trolley, bridge_speed=bridge)
-        return DriveInput(HOOK_HEIGHT, start_height + self.profile.distance(t), speed,
-                          trolley_speed=trolley, bridge_speed=bridge)
+        return DriveInput(
+            HOOK_HEIGHT,
+            start_height + self.profile.distance(t),
+            speed,
+            trolley_speed=trolley,
+            bridge_speed=bridge,
+        )

@@ -49,10 +49,16 @@ from typing import Any
 
 import numpy as np
 
-from crane_dynamics.drive import DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile
+from crane_dynamics.drive import (
+    DRUM_SPEED,
+    EMERGENCY_STOP,
+    HOOK_HEIGHT,
+    Drive,
+    DriveInput,
+    Profile,
+)
 from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
-from crane_dynamics.interface.format import EMERGENCY_STOP_EVENT as EMERGENCY_STOP
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import MIN_STEP, Simulator
 from crane_dynamics.model.state import CraneState

@@ -21,6 +21,10 @@ from crane_dynamics.node.crane_node import CraneNode
 class FakeSimulator:
     """Stands in for the model where only the node's scheduling is under test."""
 
+    max_trolley_speed = 0.25
+    max_bridge_speed = 0.015
+    brake_engaged = False
+
     def __init__(self, crane, track_equilibrium=True):
         self.state = make_state(crane)
         self.steps = 0
@@ -28,7 +32,7 @@ class FakeSimulator:
     def reset(self, hook_position=None, at_equilibrium=False):
         return self.state
 
-    def step(self, drum_speed, dt):
+    def step(self, drum_speed, dt, trolley_speed=0.0, bridge_speed=0.0):
         self.steps += 1
         return self.state
 

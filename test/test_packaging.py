@@ -180,4 +180,4 @@ def test_analysis_runs_without_rclpy(recorded: Path, tmp_path: Path) -> None:
     result = _python(code, tmp_path)
     assert result.returncode == 0, result.stderr
     files, compared = map(int, result.stdout.split())
-    assert files == 10 and compared > 10
+    assert files == 13 and compared > 10  # 11 figures, the CSV, the summary

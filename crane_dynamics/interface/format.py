@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from crane_dynamics.drive import EMERGENCY_STOP, RELEASE_BRAKE
+
 # Format version of the ``crane_dynamics`` metadata record. 2: drive ``hook_height`` (was
 # ``hoist_height``), simulator option ``equilibrium`` (was ``track_equilibrium``). 3: the
 # trolley's and the bridge's applied speeds (APPLIED_TRAVEL_TOPIC), the brake events and the
@@ -34,9 +36,9 @@ APPLIED_TRAVEL_TOPIC = "~/applied_travel_speed"
 TROLLEY_JOINT = "trolley"
 BRIDGE_JOINT = "bridge"
 # Events (``~/events``) that change the model between steps, besides reset, load_mass and
-# drum_limits: the hoist brake engaged (the emergency stop) and released.
-EMERGENCY_STOP_EVENT = "emergency_stop"
-RELEASE_BRAKE_EVENT = "release_brake"
+# drum_limits: the hoist brake engaged (the emergency stop) and released; named as the drive's.
+EMERGENCY_STOP_EVENT = EMERGENCY_STOP
+RELEASE_BRAKE_EVENT = RELEASE_BRAKE
 # Format 1 names, still read.
 LEGACY_DRIVE_NAMES = {"hoist_height": "hook_height"}
 LEGACY_APPLIED_TOPICS = {"hook_height": "~/applied_hoist_height"}

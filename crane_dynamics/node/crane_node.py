@@ -21,6 +21,7 @@ commands; everything else happens on the tick.
 from __future__ import annotations
 
 import collections
+import functools
 import gc
 import math
 import signal
@@ -228,7 +229,7 @@ class CraneNode(Node):
             command = speed_input.topic
             self.create_subscription(
                 command.msg_type, command.name,
-                lambda msg, channel=speed_input: self._on_command(channel, msg),
+                functools.partial(self._on_command, speed_input),
                 to_rclpy(command.qos),
                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_service(Trigger, topics.RESET_SERVICE, self._on_reset)
