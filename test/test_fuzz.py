@@ -147,6 +147,33 @@ def test_any_scenario_is_valid_and_bounded_or_one_line(
 
 @FUZZ
 @given(
+    trolley=st.one_of(st.none(), scalars, drive),
+    bridge=st.one_of(st.none(), scalars, drive),
+    stop=scalars,
+)
+def test_any_travel_section_is_valid_and_bounded_or_one_line(
+    tmp_path_factory, trolley, bridge, stop
+) -> None:
+    target = tmp_path_factory.mktemp("scenario") / "s.yaml"
+    raw = {
+        "crane": str(REPO / "config" / "polar_crane.yaml"),
+        "drive": {"mode": "drum_speed", "profile": "points", "points": [[0, 0], [2.0, 0.5]]},
+        "trolley": trolley,
+        "bridge": bridge,
+        "emergency_stop": stop,
+    }
+    target.write_text(yaml.safe_dump(raw))
+    try:
+        scenario = load_scenario(target)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert 2.0 <= scenario.duration <= 86_400.0
+    assert scenario.emergency_stop is None or 0.0 <= scenario.emergency_stop < scenario.duration
+
+
+@FUZZ
+@given(
     argv=st.lists(
         st.sampled_from(
             [
