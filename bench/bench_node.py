@@ -12,8 +12,11 @@ the run it prints:
 - CPU used by the node's process and by the commander, as a share of one core;
 - commands received against commands sent.
 
+With ``--travel`` the commander also moves the trolley and slews the bridge (slow sines on
+``trolley_speed_cmd`` and ``bridge_speed_cmd``, each at the command rate too).
+
 Usage: python bench/bench_node.py [--duration 20] [--rate 50] [--command-rate 1000]
-       [--no-equilibrium] [--record PATH]
+       [--no-equilibrium] [--record PATH] [--travel]
 """
 
 from __future__ import annotations
@@ -41,21 +44,29 @@ COMMANDER = textwrap.dedent("""
     import rclpy
     from std_msgs.msg import Float64
     namespace, rate, duration = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+    travel = sys.argv[4] == "travel"
     rclpy.init()
     node = rclpy.create_node("bench_commander", namespace=namespace)
     pub = node.create_publisher(Float64, "drum_speed_cmd", 10)
+    trolley = node.create_publisher(Float64, "trolley_speed_cmd", 10)
+    bridge = node.create_publisher(Float64, "bridge_speed_cmd", 10)
     deadline = time.monotonic() + 5.0
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         time.sleep(0.01)
     start = time.monotonic()
-    sent, period = 0, 1.0 / rate
+    sent, loops, period = 0, 0, 1.0 / rate
     while True:
         now = time.monotonic() - start
         if now >= duration:
             break
         pub.publish(Float64(data=0.8 * math.sin(2.0 * math.pi * now / 10.0)))
         sent += 1
-        pause = start + sent * period - time.monotonic()
+        if travel:
+            trolley.publish(Float64(data=0.2 * math.sin(2.0 * math.pi * now / 16.0)))
+            bridge.publish(Float64(data=0.01 * math.sin(2.0 * math.pi * now / 20.0)))
+            sent += 2
+        loops += 1
+        pause = start + loops * period - time.monotonic()
         if pause > 0:
             time.sleep(pause)
     print(sent)
@@ -80,6 +91,8 @@ def main() -> int:
                         help="track_equilibrium false (no static_pose)")
     parser.add_argument("--marker-rate", type=float, default=10.0, help="markers, Hz")
     parser.add_argument("--record", default="", help="record_path (MCAP) during the run")
+    parser.add_argument("--travel", action="store_true",
+                        help="also command the trolley and the bridge (slow sines)")
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="rclpy SingleThreadedExecutor or the experimental EventsExecutor")
     args = parser.parse_args()
@@ -103,7 +116,8 @@ def main() -> int:
         executor.add_node(node)
         commander = subprocess.Popen(
             [sys.executable, "-c", COMMANDER, namespace, str(args.command_rate),
-             str(args.duration)], stdout=subprocess.PIPE, text=True)
+             str(args.duration), "travel" if args.travel else "drum"],
+            stdout=subprocess.PIPE, text=True)
         # Warm up (discovery, first allocations), then measure from a clean slate.
         warm_until = time.monotonic() + 1.0
         while time.monotonic() < warm_until:
@@ -131,6 +145,7 @@ def main() -> int:
     sent = int(sent_text.strip() or 0)
     print(f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
           f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
+          + (", trolley and bridge moving" if args.travel else "")
           + (f", recording to {args.record}" if args.record else ""))
     print(f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
           f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 5 ms)")
