@@ -101,7 +101,8 @@ _SPECS = (
     _Spec("internal_step", 0.02, "Fixed model step (s). The publish period must be a whole "
           "number of steps.", 0.0005, 0.1),
     _Spec("start_position", None, "Hook block centroid at start and after reset, [x, y, z] in "
-          "frame_id (m). Default: the crane config's block.start_position.",
+          "the trolley frame (the crane config's; m). Default: the crane config's "
+          "block.start_position.",
           constraints="3 floating-point numbers"),
     _Spec("start_at_equilibrium", False, "Start (and reset) at rest at the static equilibrium "
           "below the start position, instead of at the start position."),
@@ -114,7 +115,8 @@ _SPECS = (
     _Spec("drum_max_acceleration", None, "Drum acceleration limit (rad/s^2). Default: the crane "
           "config's drum.max_acceleration.", 1e-6, 100.0, read_only=False),
     _Spec("command_timeout", 0.5, "A command older than this (s of simulation time) is stale: "
-          "the drum ramps to a stop and diagnostics WARN.", 0.01, 3600.0, read_only=False),
+          "the drum (trolley, bridge) ramps to a stop and diagnostics WARN.", 0.01, 3600.0,
+          read_only=False),
     _Spec("frame_id", "world", "World frame of poses, twists and markers (REP 103): the "
           "containment's, origin on its vertical axis, z up."),
     _Spec("block_frame_id", "hook_block", "Frame of the hook block; hook_pose is its pose."),
