@@ -40,7 +40,7 @@ drive:
   points: [[0, 0], [1.0, 0.05], [6.0, 0.05]]
 trolley:
   profile: points
-  points: [[0, 0], [2.0, 0.25], [4.0, 0.25], [6.0, 0.0]]
+  points: [[0, 0], [2.0, 0.2], [4.0, 0.2], [6.0, 0.0]]
 bridge:
   profile: trapezoid
   peak: 0.01
@@ -110,17 +110,17 @@ def test_scenario_steps_the_trolley_and_bridge_and_engages_the_brake(tmp_path: P
     inputs = [r.input for r in records[1:]]
     assert len(inputs) == 120
     # The input of the step ending at t carries the profiles' speeds at t (here t = 2 s).
-    assert inputs[39].trolley_speed == pytest.approx(0.25) and inputs[-1].trolley_speed == 0.0
+    assert inputs[39].trolley_speed == pytest.approx(0.2) and inputs[-1].trolley_speed == 0.0
     assert inputs[39].bridge_speed == pytest.approx(0.01)
     # The brake engages before the first step starting at 4.0 s (step 81 ends at 4.05 s).
     stopped = [k for k, r in enumerate(records) if r.events]
     assert stopped == [81] and records[81].events == (EMERGENCY_STOP,)
     assert not records[80].state.brake_engaged and records[81].state.brake_engaged
     final = records[-1].state
-    # The trolley went out under a profile whose integral is 0.75 m; it follows its request
-    # within the acceleration limit, lagging by at most a step's travel (0.25 m/s * 0.05 s).
+    # The trolley went out under a profile whose integral is 0.6 m; it follows its request
+    # (at its acceleration limit) lagging by at most a step's travel (0.2 m/s * 0.05 s).
     assert final.trolley_position == pytest.approx(scenario.drive.trolley.distance(6.0),
-                                                   abs=0.0125)
+                                                   abs=0.01)
     assert final.bridge_angle == pytest.approx(0.03, abs=0.01 * 0.05)
     # Held by the brake: the drum is at rest at the end whatever the hoist drive asks.
     assert final.drum_speed == 0.0
@@ -196,13 +196,13 @@ start: {{hook_position: [0.0, 0.0, -30.0], at_equilibrium: true}}
 step: 0.05
 output_period: 0.05
 drive: {{mode: drum_speed, profile: points, points: [[0, 0], [3.0, 0]]}}
-trolley: {{profile: points, points: [[0, 0], [2.0, 0.25], [3.0, 0.25]]}}
+trolley: {{profile: points, points: [[0, 0], [2.0, 0.2], [3.0, 0.2]]}}
 """
     out, _ = record(tmp_path, text)
     run = load_run(out)
     crane = run.crane()
-    a = 0.25 / 2.0
-    assert a == crane.travel.trolley_max_acceleration     # the ramp is at the limit
+    a = 0.2 / 2.0
+    assert a == pytest.approx(crane.travel.trolley_max_acceleration)   # the ramp is at the limit
     w = 2.0 * np.pi / cd.modes(crane, float(run.hook_position[0, 2])).period("x swing")
     swing = swing_angles(run)
     ramp = (run.time > 0.5) & (run.time <= 2.0)
