@@ -156,13 +156,15 @@ def test_emergency_stop_brakes_the_drum_and_holds_it(world, example_crane):  # n
     reply = world.call(probe.emergency_stop, Trigger.Request())
     assert reply.success and "brake engaged" in reply.message
     count = len(joints)
+    decel = example_crane.drum.brake_deceleration
+    stopping = math.ceil(1.0 / (decel * 0.02))     # steps of 0.02 s from 1 rad/s to rest
     # Commands keep coming; the drum decelerates at the brake's rate and then stays at rest.
-    assert world.spin(lambda: len(joints) > count + 40, 5.0, every=lambda: probe.send(drum=1.0))
+    assert world.spin(lambda: len(joints) > count + stopping + 25, 5.0 + 0.05 * stopping,
+                      every=lambda: probe.send(drum=1.0))
     speeds = np.array([j.velocity[0] for j in joints[count - 1:]])
     braking = speeds[(speeds > 1e-9) & (speeds < 1.0 - 1e-9)]
     assert braking.size >= 3
     steps = np.diff(speeds[: int(np.argmax(speeds < 1e-12)) + 1])
-    decel = example_crane.drum.brake_deceleration
     np.testing.assert_allclose(steps[steps < -1e-12][:-1], -decel * 0.02, rtol=1e-9)
     assert np.all(speeds[-20:] == 0.0)
     assert world.spin(lambda: "hoist brake engaged" in probe.base.last_diagnostic()["message"],
