@@ -81,7 +81,7 @@ def test_installed_executable_runs_like_ros2_run(install):
         env=env, cwd=install, capture_output=True, text=True, timeout=60)
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
-    assert pose.header.frame_id.endswith("/crane_trolley")
+    assert pose.header.frame_id.endswith("/world")
 
 
 def test_colcon_test_runs_pytest(install):

@@ -75,7 +75,7 @@ def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
     process, pose = run_until_publishing(
         [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
-    assert pose.header.frame_id.endswith("/crane_trolley")
+    assert pose.header.frame_id.endswith("/world")
     code, err = stop(process, sig)
     assert code == 0, err
     assert "Traceback" not in err

@@ -42,7 +42,7 @@ def test_joints_are_the_joint_states_names(example_crane, robot: URDF) -> None:
 
 
 def test_fixed_frames_are_the_static_transforms(example_crane, robot: URDF) -> None:
-    frames = tf.CraneFrames(example_crane, "crane_trolley", "hook_block")
+    frames = tf.CraneFrames(example_crane, "world", "hook_block")   # axles under the trolley
     static = {t.child_frame_id: t for t in frames.static_transforms(messages.stamp_from_ns(0))}
     fixed = {j.child: j for j in robot.joints if j.type == "fixed"}
     assert set(fixed) == set(static)
