@@ -98,6 +98,7 @@ def _simulate(args: argparse.Namespace) -> int:
           f"{steps} steps of {scenario.step:g} s ({scenario.mode})", file=sys.stderr)
     fault: CraneFault | None = None
     output_errors: list[str] = []
+    stop_states: list[Any] = []   # the output states, for the emergency stop's summary
     with ExitStack() as stack:
         table_out = None
         if csv_path is not None:
@@ -121,6 +122,8 @@ def _simulate(args: argparse.Namespace) -> int:
                     recording.add(record)
                 if record.is_output:
                     builder.add(record.state)
+                    if scenario.emergency_stop is not None:
+                        stop_states.append(record.state)
                     if table_out is not None:
                         table_out.add(table.row(record.state))
                 if record.input is not None:
@@ -134,6 +137,8 @@ def _simulate(args: argparse.Namespace) -> int:
     if not builder.empty:
         for line in builder.build().lines(crane):
             print(line)
+        if scenario.emergency_stop is not None:
+            _print_stop_summary(crane, scenario.emergency_stop, stop_states)
     if table_out is not None and not table_out.error:
         print(f"state table: {csv_path}")
     if recording is not None and not recording.error:
@@ -148,6 +153,24 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"crane-dynamics: fault ({fault.code}): {fault}; {where}", file=sys.stderr)
         return EXIT_FAULT
     return EXIT_OUTPUT_FAILED if output_errors else 0
+
+
+def _print_stop_summary(crane: Any, stop_time: float, states: list[Any]) -> None:
+    """The emergency stop's lines (dynamic factor, lowest tension), as ``analyze`` gives them."""
+    import numpy as np
+
+    from crane_dynamics.recording.analysis import braking_summary
+
+    try:
+        summary = braking_summary(crane, stop_time, np.array([s.t for s in states]),
+                                  np.array([s.hook_position[2] for s in states]),
+                                  np.array([s.span_tensions for s in states]))
+    except ValueError as exc:
+        print(f"crane-dynamics: no emergency-stop summary: {exc}", file=sys.stderr)
+        return
+    if summary is not None:
+        for line in summary.lines():
+            print(line)
 
 
 class _Recording:

@@ -259,3 +259,18 @@ def test_analyze_reports_travel_and_the_stop(tmp_path: Path) -> None:
     analyze(plain, tmp_path / "still_out")
     text = (tmp_path / "still_out" / "summary.txt").read_text()
     assert "dynamic factor" not in text and "trolley:" not in text
+
+
+def test_simulate_prints_the_stop_summary_that_analyze_gives(tmp_path: Path, capsys) -> None:
+    from crane_dynamics.cli import main
+
+    text = MOVING.split("trolley:")[0] + "emergency_stop: 4.0\n"
+    source = write(tmp_path, text)
+    out = tmp_path / "cli.mcap"
+    assert main(["simulate", str(source), "--csv", "", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    stop_lines = printed[[i for i, line in enumerate(printed)
+                          if line.startswith("emergency stop at")][0]:][:4]
+    assert len(stop_lines) == 4 and "dynamic factor" in stop_lines[1]
+    summary = emergency_stop_summary(load_run(out))
+    assert summary is not None and summary.lines() == stop_lines

@@ -22,6 +22,7 @@ import numpy as np
 
 from crane_dynamics.errors import RecordingError
 from crane_dynamics.interface.format import EMERGENCY_STOP_EVENT
+from crane_dynamics.model.config import Crane
 from crane_dynamics.recording.plots import (
     StaticCurves,
     equaliser_pulley,
@@ -146,36 +147,48 @@ class EmergencyStopSummary:
 
 
 def emergency_stop_summary(run: Run) -> EmergencyStopSummary | None:
-    """The tensions after the run's first emergency stop, or None if it had none.
-
-    The static tension of each span is the model's equilibrium at rest (no sheave friction
-    acting) at the hook height of the first state after the stop, on the crane the run had."""
-    from crane_dynamics.errors import CraneFault
-    from crane_dynamics.model.simulator import Simulator
-
+    """The tensions after the run's first emergency stop, or None if it had none (see
+    :func:`braking_summary`)."""
     stops = [stamp for stamp, event in run.events if event.get("event") == EMERGENCY_STOP_EVENT]
     if not stops or len(run) == 0:
         return None
-    stop_ns = stops[0]
-    after = run.stamp_ns >= stop_ns
+    try:
+        return braking_summary(run.crane(), (stops[0] - run.stamp_ns[0]) * 1e-9, run.time,
+                               run.hook_position[:, 2], run.span_tensions)
+    except ValueError as exc:
+        raise RecordingError(run.path, str(exc)) from None
+
+
+def braking_summary(crane: Crane, stop_time: float, times: np.ndarray, hook_heights: np.ndarray,
+                    span_tensions: np.ndarray) -> EmergencyStopSummary | None:
+    """The tensions of the states at or after ``stop_time`` (s, on the ``times`` axis), or
+    None if there are none; ``hook_heights`` (n,) and ``span_tensions`` (n, n_spans) are the
+    states' (``crane-dynamics simulate`` passes its output states, ``analyze`` a recording's).
+
+    The static tension of each span is the model's equilibrium at rest (no sheave friction
+    acting) at the hook height of the first state after the stop; ValueError if the model has
+    none there."""
+    from crane_dynamics.errors import CraneFault
+    from crane_dynamics.model.simulator import Simulator
+
+    after = np.asarray(times) >= stop_time - 1e-9
     if not np.any(after):
         return None
-    first = int(np.argmax(after))
-    height = float(run.hook_position[first, 2])
-    sim = Simulator(run.crane(), track_equilibrium=False)
+    height = float(np.asarray(hook_heights)[int(np.argmax(after))])
+    sim = Simulator(crane, track_equilibrium=False)
     sim.reset()
     try:
         static = sim.equilibrium(hook_height=height, drum_speed=0.0).span_tensions
     except CraneFault as fault:
-        raise RecordingError(run.path, f"no static equilibrium at the stop's hook height "
-                             f"{height:.3f} m ({fault.code}: {fault})") from None
-    tensions = run.span_tensions[after]
+        raise ValueError(f"no static equilibrium at the stop's hook height {height:.3f} m "
+                         f"({fault.code}: {fault})") from None
+    tensions = np.asarray(span_tensions)[after]
     load = tensions.sum(axis=1) / float(np.sum(static))
     return EmergencyStopSummary(
-        stop_time=float((stop_ns - run.stamp_ns[0]) * 1e-9), hook_height=height,
+        stop_time=float(stop_time), hook_height=height,
         static_tensions=np.asarray(static, dtype=float).copy(),
         peak_tensions=tensions.max(axis=0), lowest_tensions=tensions.min(axis=0),
-        span_names=tuple(run.span_names),
+        span_names=tuple(crane.span_names),
         load_ratio_range=(float(load.min()), float(load.max())))
 
 
