@@ -66,6 +66,9 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
     ([("crane_config", "/nonexistent/crane.yaml")], "crane_config", "cannot be read"),
     ([("load_mass", -5.0)], "load_mass", "[0, 1e+07]"),
     ([("frame_id", "")], "frame_id", "must not be empty"),
+    ([("trolley_frame_id", "")], "trolley_frame_id", "must not be empty"),
+    ([("trolley_frame_id", "world")], "trolley_frame_id", "must differ from frame_id"),
+    ([("bridge_frame_id", "hook_block")], "block_frame_id", "must differ from bridge_frame_id"),
     ([("start_position", [0.0, 0.0, 5.0])], "start_position", "cannot start there"),
 ])
 def test_bad_values_are_refused_with_the_field_and_value(ros_context, overrides, field,
