@@ -29,8 +29,8 @@ import numpy as np
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
-                                         CARRIER_TROLLEY, COM_OFFSET, EFFICIENCY, FIXED_SIZE,
-                                         GRAVITY, STATIC_BRIDGE, STATIC_TROLLEY,
+                                         CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
+                                         GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
                                          PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
@@ -39,7 +39,7 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          STATIC_TENSION, STATIC_VALID, XI, model_views,
                                          rope_size, rope_views)
 from crane_dynamics.model.tangents import TANGENT_OK
-from crane_dynamics.model.tension import block_force, tension_ratios
+from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
 FORCE_TOLERANCE = 1e-9          # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
@@ -96,7 +96,9 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
         residual[c] = y[6] * force[c] / weight
     for c in range(3):
         residual[c] += carrier[CARRIER_FIELD + c] / body[GRAVITY]
-    residual[6] = rope.totals[RESIDUAL]
+    # An elastic rope holds its unstretched length: the spans' stretch off the geometry's.
+    residual[6] = rope.totals[RESIDUAL] - y[6] * stretch_per_tension(rope, ratios,
+                                                                     body[COMPLIANCE])
     if height_mode:
         residual[7] = centroid[2] - hook_height
     return TANGENT_OK
@@ -323,6 +325,10 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed = state_buffer
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
+    if (drum_angle == fixed[STATIC_DRUM_ANGLE] and drum_speed == fixed[STATIC_DRUM_SPEED]
+            and bridge_angle == fixed[STATIC_BRIDGE]
+            and trolley_position == fixed[STATIC_TROLLEY]):
+        return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
     base_com = np.empty(3)
@@ -355,8 +361,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     carrier = np.zeros(CARRIER_SIZE)
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
-    model = model_views(fm, n, d)
-    carrier[CARRIER_FIELD + 2] = -model.body[GRAVITY]
+    carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm, n, d, base_com, base_orientation, y0, spans[STATIC_BETA], False, drum_angle, 0.0,
         drum_speed, 0.0, carrier, position_tolerance, force_tolerance, inverse,
@@ -381,5 +386,6 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_DRUM_ANGLE] = drum_angle
     fixed[STATIC_BRIDGE] = bridge_angle
     fixed[STATIC_TROLLEY] = trolley_position
+    fixed[STATIC_DRUM_SPEED] = drum_speed
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
     return STATIC_OK, iterations
