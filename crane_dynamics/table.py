@@ -15,7 +15,8 @@ Columns (SI units; spans and pulleys in reeving order, named as in the crane con
 - ``rope_length_error`` (m)
 - ``trolley_position`` (m), ``trolley_speed`` (m/s), ``bridge_angle`` (rad), ``bridge_speed``
   (rad/s), ``hook_x_trolley, hook_y_trolley, hook_z_trolley`` (m: the centroid in the trolley
-  frame), ``travel_work`` (J), ``brake_engaged`` (0 or 1)
+  frame), ``travel_work`` (J), ``brake_engaged`` (0 or 1), ``rope_stretch`` (m: the elastic
+  rope's, 0 for an inextensible one)
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def columns(crane: Crane) -> list[str]:
               "rope_length_error"]
     names += ["trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
               "hook_x_trolley", "hook_y_trolley", "hook_z_trolley", "travel_work",
-              "brake_engaged"]
+              "brake_engaged", "rope_stretch"]
     return names
 
 
@@ -52,7 +53,7 @@ ROW_FIELDS = ("t", "hoist_height", "hook_position", "hook_orientation", "hook_ve
               "pulley_tight_angles", "pulley_slack_angles", "kinetic_energy",
               "potential_energy", "drum_work", "friction_loss", "rope_length_error",
               "trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-              "hook_position_trolley", "travel_work", "brake_engaged")
+              "hook_position_trolley", "travel_work", "brake_engaged", "rope_stretch")
 
 
 def row(state: CraneState) -> np.ndarray:

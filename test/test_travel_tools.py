@@ -171,6 +171,7 @@ def test_old_recordings_load_with_the_trolley_and_bridge_at_rest() -> None:
     assert len(run) == 21
     assert np.all(run.trolley_position == 0.0) and np.all(run.bridge_angle == 0.0)
     assert np.all(run.brake_engaged == 0.0) and np.all(run.travel_work == 0.0)
+    assert np.all(run.rope_stretch == 0.0)
     np.testing.assert_array_equal(run.hook_position_trolley, run.hook_position)
     state = run.state(3)
     assert state.brake_engaged is False and state.trolley_speed == 0.0

@@ -8,10 +8,11 @@ field). The layout (field names and shapes) is stored once in the file's ``crane
 metadata record; a file alone is therefore decodable. Values are the float64 of the state,
 bit for bit (``brake_engaged`` as 0.0 or 1.0).
 
-Files recorded before the trolley and the bridge moved (formats 1 and 2) lack the fields of
-:data:`TRAVEL_FIELDS`; their layouts still read, and decoding fills those fields with what
-they were then: the trolley and the bridge at rest at 0, the brake released, and the hook
-relative to the trolley where it is in the world (:func:`with_travel_defaults`).
+Files recorded before the trolley and the bridge moved and the rope could stretch (formats 1
+and 2) lack the fields of :data:`LATER_FIELDS`; their layouts still read, and decoding fills
+those fields with what they were then: the trolley and the bridge at rest at 0, the brake
+released, the hook relative to the trolley where it is in the world, and no stretch (an
+inextensible rope) (:func:`with_later_defaults`).
 """
 
 from __future__ import annotations
@@ -28,19 +29,20 @@ import yaml
 from crane_dynamics.model.state import CraneState
 
 LABEL = "crane_state"
-# CraneState fields a file may lack (added with the trolley's and the bridge's motion).
-TRAVEL_FIELDS = ("trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-                 "travel_work", "hook_position_trolley", "brake_engaged")
+# CraneState fields a file may lack (added with the trolley's and the bridge's motion, the
+# brake and the elastic rope).
+LATER_FIELDS = ("trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
+                "travel_work", "hook_position_trolley", "brake_engaged", "rope_stretch")
 # Fields that are bool in CraneState, float in the vector.
 BOOL_FIELDS = ("brake_engaged",)
 
 
-def with_travel_defaults(values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` (a decoded state, one or many) with the missing :data:`TRAVEL_FIELDS` filled
-    as a crane whose trolley and bridge stood still at 0 had them."""
+def with_later_defaults(values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` (a decoded state, one or many) with the missing :data:`LATER_FIELDS` filled
+    as a crane with an inextensible rope whose trolley and bridge stood still at 0 had them."""
     hook = np.asarray(values["hook_position"])
     scalar = hook.ndim == 1
-    for name in TRAVEL_FIELDS:
+    for name in LATER_FIELDS:
         if name in values:
             continue
         if name == "hook_position_trolley":
@@ -95,17 +97,17 @@ class StateLayout:
         out: dict[str, Any] = {}
         for name, a, b, shape in self._slices:
             out[name] = float(vec[a]) if shape == () else vec[a:b].reshape(shape)
-        return with_travel_defaults(out)
+        return with_later_defaults(out)
 
     def decode_many(self, matrix: np.ndarray) -> dict[str, np.ndarray]:
         """Columns of an (n, width) matrix as arrays of shape (n, *field shape)."""
         mat = np.asarray(matrix, dtype=np.float64).reshape(-1, self.width)
-        return with_travel_defaults({name: mat[:, a:b].reshape((mat.shape[0], *shape))
+        return with_later_defaults({name: mat[:, a:b].reshape((mat.shape[0], *shape))
                                      for name, a, b, shape in self._slices})
 
     def to_state(self, vector: Sequence[float] | np.ndarray) -> CraneState:
         """A CraneState from a vector (fields a legacy layout lacks are filled, see
-        :func:`with_travel_defaults`)."""
+        :func:`with_later_defaults`)."""
         values = self.decode(vector)
         for name in BOOL_FIELDS:
             values[name] = bool(values[name])
@@ -134,7 +136,7 @@ class StateLayout:
             out.append((str(item[0]), tuple(int(n) for n in item[1])))
         names = {name for name, _ in out}
         if len(names) != len(out) or not names <= known or \
-                not known - names <= set(TRAVEL_FIELDS):
+                not known - names <= set(LATER_FIELDS):
             raise ValueError("its fields are not CraneState's")
         return cls(tuple(out))
 
