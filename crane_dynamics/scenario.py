@@ -61,7 +61,7 @@ from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.config import Crane, load_crane
 from crane_dynamics.model.simulator import MIN_STEP, Simulator
-from crane_dynamics.model.state import CraneState
+from crane_dynamics.model.state import CraneState, to_trolley_frame
 from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
 # Scenario ``drive.mode`` values: the drive kinds, and the paper's name for hook_height.
@@ -315,6 +315,7 @@ class Summary:
 
     lift: float                         # m
     dynamic_deviation_per_10m: float    # m, largest horizontal offset from the start plumb line
+                                        #   (in the trolley frame: it travels with the trolley)
     static_deviation_per_10m: float     # m, the same for the equilibrium path
     peak_tensions: np.ndarray           # (n_spans,) N
     peak_pulley_speeds: np.ndarray      # (n_pulleys,) rad/s, largest |speed|
@@ -352,7 +353,11 @@ class Summary:
 
 
 class SummaryBuilder:
-    """Accumulates a :class:`Summary` from output states."""
+    """Accumulates a :class:`Summary` from output states.
+
+    The lateral deviation is measured in the trolley frame: the hoist's plumb line travels with
+    the trolley and turns with the bridge, so their motion is no deviation (with both at rest
+    the trolley frame is the world's, bit for bit)."""
 
     def __init__(self) -> None:
         self._start: np.ndarray | None = None
@@ -366,20 +371,23 @@ class SummaryBuilder:
         self._t = 0.0
 
     def add(self, state: CraneState) -> None:
+        hook = np.asarray(state.hook_position_trolley, dtype=float)
+        static = to_trolley_frame(state.static_position, state.bridge_angle,
+                                  state.trolley_position)
         if self._start is None:
-            self._start = state.hook_position.copy()
-            self._static_start = state.static_position.copy()
+            self._start = hook.copy()
+            self._static_start = static
             self._tensions = state.span_tensions.copy()
             self._speeds = np.abs(state.pulley_speeds)
         start, static_start = self._start, self._static_start
         assert static_start is not None and self._tensions is not None and \
             self._speeds is not None    # set together with _start
-        lift = float(state.hook_position[2] - start[2])
+        lift = float(hook[2] - start[2])
         scale = max(abs(lift) / 10.0, 1.0)   # per 10 m; over shorter lifts, the offset itself
-        offset = float(np.linalg.norm(state.hook_position[:2] - start[:2]))
+        offset = float(np.linalg.norm(hook[:2] - start[:2]))
         self._dynamic = max(self._dynamic, offset / scale)
-        if np.all(np.isfinite(state.static_position)) and np.all(np.isfinite(static_start)):
-            static_offset = float(np.linalg.norm(state.static_position[:2] - static_start[:2]))
+        if np.all(np.isfinite(static)) and np.all(np.isfinite(static_start)):
+            static_offset = float(np.linalg.norm(static[:2] - static_start[:2]))
             self._static = max(self._static, static_offset / scale)
         self._tensions = np.maximum(self._tensions, state.span_tensions)
         self._speeds = np.maximum(self._speeds, np.abs(state.pulley_speeds))

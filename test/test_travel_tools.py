@@ -275,3 +275,21 @@ def test_simulate_prints_the_stop_summary_that_analyze_gives(tmp_path: Path, cap
     assert len(stop_lines) == 4 and "dynamic factor" in stop_lines[1]
     summary = emergency_stop_summary(load_run(out))
     assert summary is not None and summary.lines() == stop_lines
+
+
+def test_lateral_deviation_is_measured_on_the_trolley(tmp_path: Path) -> None:
+    """The hoist's plumb line travels with the trolley: its 0.6 m are no lateral deviation of
+    the static path (the paper's sub-millimetre one remains), while in the world the static
+    pose moved with the trolley."""
+    from crane_dynamics.scenario import SummaryBuilder
+
+    text = MOVING.replace("emergency_stop: 4.0\n", "").split("bridge:")[0]
+    scenario = load_scenario(write(tmp_path, text))
+    builder = SummaryBuilder()
+    outputs = [r.state for r in run_scenario(scenario) if r.is_output]
+    for state in outputs:
+        builder.add(state)
+    summary = builder.build()
+    world_shift = np.linalg.norm(outputs[-1].static_position[:2] - outputs[0].static_position[:2])
+    assert outputs[-1].trolley_position > 0.5 and world_shift > 0.5
+    assert summary.static_deviation_per_10m < 0.005
