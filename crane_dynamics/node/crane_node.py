@@ -484,10 +484,14 @@ class CraneNode(Node):
         self._sim.emergency_stop()
         self._record_event(EMERGENCY_STOP_EVENT)
         response.success = True
+        drum = self.crane.drum
+        # A crane file without a brake deceleration brakes at the drive's own limit (the
+        # model's rule, crane_dynamics.model.config.Drum).
+        deceleration = drum.brake_deceleration or drum.max_acceleration
         response.message = ("hoist brake already engaged" if already else
                             f"hoist brake engaged at t = {self._steps * self._dt:.3f} s: the drum "
-                            f"stops at {self.crane.drum.brake_deceleration:g} rad/s^2 and is held "
-                            "until ~/release_brake or ~/reset")
+                            f"stops at {deceleration:g} rad/s^2 and is held until "
+                            "~/release_brake or ~/reset")
         self.get_logger().warn(f"emergency stop: {response.message}")
         return response
 
