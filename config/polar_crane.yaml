@@ -89,3 +89,7 @@ travel:
   trolley_max_acceleration: 0.1 # m/s^2
   bridge_max_speed: 0.0175      # rad/s (0.33 m/s at the runway)
   bridge_max_acceleration: 0.005 # rad/s^2
+
+# The rope: inextensible unless its axial stiffness E A (N) is given; a 36 mm steel wire rope
+# (0.58 fill, 100 GPa on the metallic area) has about 5.9e7 N:
+#   rope: {axial_stiffness: 5.9e7}
