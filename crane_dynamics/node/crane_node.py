@@ -741,6 +741,7 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
               f"crane_node: unexpected argument {own[0]!r}\n{_usage()}", file=sys.stderr)
         return 0 if own[0] in ("-h", "--help") else 2
     node = None
+    executor = None
     try:
         node = CraneNode(recorder_factory=recorder_factory)
         # Everything allocated so far lives as long as the process: keep the garbage
@@ -764,6 +765,11 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         # The first signal started the shutdown; a second one (an impatient Ctrl-C) must not
         # cut the run file's finish short or kill the process by the signal.
         _ignore_stop_signals()
+        # Tear down in order (executor, node, context) rather than leave it to the
+        # interpreter's exit, whose order of destroying rclpy's handles is arbitrary (once
+        # seen: a SIGSEGV on SIGINT under load).
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.utilities.try_shutdown()
