@@ -111,8 +111,8 @@ class RawMessage:
     data: bytes
 
 
-class _CountingFile:
-    """A read-only file wrapper that counts the bytes read (how far a scan got)."""
+class CountingFile:
+    """A read-only file wrapper that counts the bytes read (how far a scan or a repair got)."""
 
     def __init__(self, raw: Any):
         self._raw = raw
@@ -226,7 +226,7 @@ def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
         raise RecordingError(path, f"cannot be read ({exc.strerror or exc})") from None
     by_channel: dict[int, TopicStats] = {}
     try:
-        stream = _CountingFile(raw)
+        stream = CountingFile(raw)
         reader = StreamReader(stream, validate_crcs=True)  # type: ignore[arg-type]
         records = reader.records
         first = True

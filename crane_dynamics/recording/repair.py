@@ -39,6 +39,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
 from crane_dynamics.recording.errors import RecordingError
+from crane_dynamics.recording.reader import CountingFile
 
 ROSBAG2_METADATA = "rosbag2"
 # Messages less than this much log time out of order are written sorted (older recordings of
@@ -90,22 +91,6 @@ def default_output(source: str | Path) -> Path:
     return path.with_name(path.name.removesuffix(".mcap") + REPAIRED_SUFFIX)
 
 
-class _CountingReader:
-    """A read-only stream that counts the bytes consumed (where the cut file stops)."""
-
-    def __init__(self, raw: BinaryIO):
-        self._raw = raw
-        self.count = 0
-
-    def read(self, size: int = -1) -> bytes:
-        data = self._raw.read(size)
-        self.count += len(data)
-        return data
-
-    def readable(self) -> bool:
-        return True
-
-
 def is_complete(path: Path) -> bool:
     """True if the file has a readable summary and footer."""
     try:
@@ -143,7 +128,7 @@ def repair(source: str | Path, output: str | Path | None = None) -> RepairReport
         raise RecordingError(source, f"cannot be read ({exc.strerror or exc})") from None
     try:
         with raw, open(partial, "wb") as out:
-            report = _rewrite(source, _CountingReader(raw), out)
+            report = _rewrite(source, CountingFile(raw), out)
             out.flush()
             os.fsync(out.fileno())
         report.output = target
@@ -157,7 +142,7 @@ def repair(source: str | Path, output: str | Path | None = None) -> RepairReport
     return report
 
 
-def _rewrite(source: Path, stream: _CountingReader, out: BinaryIO) -> RepairReport:
+def _rewrite(source: Path, stream: CountingFile, out: BinaryIO) -> RepairReport:
     report = RepairReport(source, None)
     reader = StreamReader(stream, validate_crcs=True)  # type: ignore[arg-type]
     records = reader.records
