@@ -109,6 +109,10 @@ from crane_dynamics.model.tension import (
 LENGTH_TOLERANCE = 1e-10        # m, on the rope-length residual after each step: absolute and
                                 # re-targeted every step, so it cannot accumulate
 MAX_CONSTRAINT_ITERATIONS = 12
+LINEAR_RANGE = 1e-6             # m: a length residual below this is removed by one Newton step
+                                # on the exact gradient, not re-evaluated (its remainder, the
+                                # length's curvature times the nanometre motion squared, is
+                                # below 1e-15 m)
 MAX_VELOCITY_ITERATIONS = 30
 VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to velocities
 
@@ -237,6 +241,42 @@ def _apply(matrix3, vector, offset, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
+          momentum, com, spin, offset, centroid):
+    """The drift at a trial multiplier: fills the half-kicked velocity and angular momentum,
+    the new centre of mass, spin, centroid offset and centroid; returns (orientation,
+    rotation matrix)."""
+    half = 0.5 * h
+    for i in range(3):
+        velocity[i] = base_velocity[i] + half * multiplier * force_dir[i]
+        momentum[i] = of[MOMENTUM + i] + half * multiplier * of[WRENCH + 3 + i]
+        com[i] = of[COM + i] + h * velocity[i]
+    _apply(inverse_old, momentum, 0, spin)
+    for i in range(3):
+        spin[i] *= h
+    orientation = rotate(of[ORIENTATION:ORIENTATION + 4], spin)
+    rotation = matrix(orientation)
+    _apply(rotation, com_offset, 0, offset)
+    for i in range(3):
+        centroid[i] = com[i] - offset[i]
+    return orientation, rotation
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _turn_between(q_new, q_old):
+    """The world rotation vector from orientation q_old to q_new (quaternions x, y, z, w),
+    exact to third order in the angle (for the nanoradian turns of a last Newton step)."""
+    x1, y1, z1, w1 = q_new[0], q_new[1], q_new[2], q_new[3]
+    x2, y2, z2, w2 = -q_old[0], -q_old[1], -q_old[2], q_old[3]
+    sign = 2.0 if w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2 >= 0.0 else -2.0
+    out = np.empty(3)
+    out[0] = sign * (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2)
+    out[1] = sign * (w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2)
+    out[2] = sign * (w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
 def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
     """One step (see the module docstring). Returns (status, span or drum end, value)."""
     p = n - 1
@@ -359,19 +399,12 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     orientation = of[ORIENTATION:ORIENTATION + 4].copy()
     new_rotation = rotation
     converged = False
+    rates_done = False
+    residual = math.inf
     for _ in range(MAX_CONSTRAINT_ITERATIONS):
-        for i in range(3):
-            velocity[i] = base_velocity[i] + half * multiplier * force_dir[i]
-            momentum[i] = of[MOMENTUM + i] + half * multiplier * of[WRENCH + 3 + i]
-            com[i] = of[COM + i] + h * velocity[i]
-        _apply(inverse_old, momentum, 0, spin_new)
-        for i in range(3):
-            spin_new[i] *= h
-        orientation = rotate(of[ORIENTATION:ORIENTATION + 4], spin_new)
-        new_rotation = matrix(orientation)
-        _apply(new_rotation, com_offset, 0, offset)
-        for i in range(3):
-            centroid[i] = com[i] - offset[i]
+        orientation, new_rotation = _pose(of, multiplier, h, base_velocity, force_dir,
+                                          inverse_old, com_offset, velocity, momentum, com,
+                                          spin_new, offset, centroid)
         status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle, bridge,
                                            trolley, beta_guess, com, False, rope)
         if status != TANGENT_OK:
@@ -383,6 +416,35 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
             if abs(residual) < LENGTH_TOLERANCE:
                 converged = True
                 break
+            if abs(residual) < LINEAR_RANGE:
+                # The last Newton step on the length's exact gradient at this pose, without
+                # solving the tangents again: the step moves the block by nanometres, and
+                # the length after it is this one plus the gradient times the motion, to
+                # a second-order remainder far below the tolerance (docs/model.md).
+                add_rates(model, rope, com)
+                rates_done = True
+                exact_slope = -compliance
+                for i in range(3):
+                    exact_slope += half * h * (rope.totals[i] * force_dir[i]
+                                               + rope.totals[3 + i] * moment_mobility[i])
+                multiplier -= residual / exact_slope
+                previous_com = com.copy()
+                previous_orientation = orientation
+                orientation, new_rotation = _pose(of, multiplier, h, base_velocity, force_dir,
+                                                  inverse_old, com_offset, velocity, momentum,
+                                                  com, spin_new, offset, centroid)
+                turn = _turn_between(orientation, previous_orientation)
+                change = 0.0
+                for i in range(3):
+                    change += (rope.totals[i] * (com[i] - previous_com[i])
+                               + rope.totals[3 + i] * turn[i])
+                rope.totals[RESIDUAL] += change
+                residual = rope.totals[RESIDUAL] - multiplier * compliance
+                if abs(residual) < LENGTH_TOLERANCE:
+                    converged = True
+                    break
+                rates_done = False      # not reached in practice: solve at the new pose
+                continue
             multiplier -= residual / stiff_slope
         else:
             height_error = centroid[2] - command[CMD_HEIGHT]
@@ -396,7 +458,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
     linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
     nf[CURVATURE] = rope.totals[RESIDUAL] - linear
-    add_rates(model, rope, com)
+    if not rates_done:
+        add_rates(model, rope, com)
 
     # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
     # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).

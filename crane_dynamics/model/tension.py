@@ -22,6 +22,9 @@ import numpy as np
 
 from crane_dynamics.model.layout import GRADIENT, LENGTH, ROPE_SPEED_RATE, XI
 
+SATURATED = 20.0                # rope speed over smoothing speed beyond which tanh is +-1.0
+                                # exactly (it is from 19.06 on)
+
 
 def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) -> float:
     """The sheave efficiency of Eq. 30 from eta_f (bearing) and eta_e (rope stiffness)."""
@@ -42,12 +45,22 @@ def rope_speeds(rope, xi, speeds):
 def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
     """Fill ``ratios`` (n,): span tensions relative to span 0 at generalised velocity xi."""
     log_eta = math.log(efficiency)
+    # Beyond SATURATED smoothing speeds tanh is exactly +-1 in double precision: the steps
+    # are then these two numbers, the same bits as the general expression gives.
+    rising, falling = math.exp(-log_eta), math.exp(log_eta)
     ratios[0] = 1.0
     for i in range(ratios.shape[0] - 1):
         speed = 0.0
         for c in range(XI):
             speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
-        ratios[i + 1] = ratios[i] * math.exp(-log_eta * math.tanh(speed / smoothing_speed))
+        x = speed / smoothing_speed
+        if x > SATURATED:
+            step = rising
+        elif x < -SATURATED:
+            step = falling
+        else:
+            step = math.exp(-log_eta * math.tanh(x))
+        ratios[i + 1] = ratios[i] * step
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -61,7 +74,13 @@ def ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
         speed = 0.0
         for c in range(XI):
             speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
-        motion = math.tanh(speed / smoothing_speed)
+        x = speed / smoothing_speed
+        if abs(x) > SATURATED:
+            # 1 - tanh^2 is exactly 0 here: this pulley adds nothing to the derivative.
+            for c in range(XI):
+                out[i + 1, c] = ratios[i + 1] * cumulative[c]
+            continue
+        motion = math.tanh(x)
         scale = -log_eta * (1.0 - motion * motion) / smoothing_speed
         for c in range(XI):
             cumulative[c] += scale * rope.pulley_rows[ROPE_SPEED_RATE, i, c]
