@@ -142,6 +142,7 @@ class Simulator:
         if not isinstance(crane, Crane):
             raise ConfigError("crane", type(crane).__name__, "must be a Crane (load_crane)")
         self._command = np.zeros(COMMAND_SIZE)
+        self._brake_pending = False
         self._command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
         self.track_equilibrium = bool(track_equilibrium)
         self._set_crane(crane, keep_reference=False)
@@ -172,10 +173,11 @@ class Simulator:
     @property
     def track_equilibrium(self) -> bool:
         """Whether each step also tracks the static equilibrium (may be switched any time)."""
-        return self._command[CMD_TRACK] > 0.5
+        return self._tracking
 
     @track_equilibrium.setter
     def track_equilibrium(self, value: bool) -> None:
+        self._tracking = bool(value)        # read by every step, without numpy
         self._command[CMD_TRACK] = 1.0 if value else 0.0
 
     @property
@@ -296,6 +298,7 @@ class Simulator:
         views.ratios[:] = 1.0
         views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION] = carrier
         self._command[CMD_BRAKE] = 0.0
+        self._brake_pending = False
         guess = rope.beta.copy()
         if model.body[COMPLIANCE] > 0.0:
             # An elastic rope is as long, unstretched, as it is here less the stretch of the
@@ -372,9 +375,22 @@ class Simulator:
         request. Returns the new state; raises a CraneFault subclass on a fault, keeping the
         last good state.
         """
-        command = self._command_drum(drum_speed, dt)
-        self._command_travel(command, trolley_speed, bridge_speed)
-        return self._advance(command)
+        command = self._command
+        # The node's and the studies' hot path: Python floats, finite (x - x is 0.0 only for
+        # a finite x), checked in one expression; anything else gets the full checks below.
+        if (type(drum_speed) is float and type(dt) is float and type(trolley_speed) is float
+                and type(bridge_speed) is float and drum_speed - drum_speed == 0.0
+                and trolley_speed - trolley_speed == 0.0 and bridge_speed - bridge_speed == 0.0
+                and MIN_STEP <= dt < math.inf):
+            command[CMD_DRUM_SPEED] = drum_speed
+            command[CMD_DT] = dt
+            command[CMD_HOIST_MODE] = 0.0
+            command[CMD_TROLLEY_SPEED] = trolley_speed
+            command[CMD_BRIDGE_SPEED] = bridge_speed
+        else:
+            self._command_drum(drum_speed, dt)
+            self._command_travel(command, trolley_speed, bridge_speed)
+        return self._advance(command, False)
 
     def step_hoist(self, height: float, dt: float, hoist_speed: float | None = None,
                    trolley_speed: float = 0.0, bridge_speed: float = 0.0) -> CraneState:
@@ -386,7 +402,7 @@ class Simulator:
         """
         command = self._command_hoist(height, dt, hoist_speed)
         self._command_travel(command, trolley_speed, bridge_speed)
-        return self._advance(command)
+        return self._advance(command, True)
 
     def _command_travel(self, command: np.ndarray, trolley_speed: Any,
                         bridge_speed: Any) -> None:
@@ -398,10 +414,12 @@ class Simulator:
         ``drum.brake_deceleration`` to rest and is held there, whatever it is asked, until
         :meth:`release_brake` or :meth:`reset`. The trolley and the bridge are not braked."""
         self._command[CMD_BRAKE] = 1.0
+        self._brake_pending = True
 
     def release_brake(self) -> None:
         """Release the hoist brake from the next step (the drum follows its requests again)."""
         self._command[CMD_BRAKE] = -1.0
+        self._brake_pending = True
 
     @property
     def brake_engaged(self) -> bool:
@@ -473,24 +491,26 @@ class Simulator:
                     + (1.0 - 2.0 * (x * x + y * y)) * c[2])
         return float(self._buffer[COM + 2] - offset_z)
 
-    def _advance(self, command: np.ndarray) -> CraneState:
+    def _advance(self, command: np.ndarray, hoist: bool) -> CraneState:
         old_buffer = self._buffer
-        new_buffer = np.empty_like(old_buffer)
-        new_rope = np.empty_like(self._rope)
+        new_buffer = np.empty(old_buffer.shape[0])
+        new_rope = np.empty(self._rope.shape[0])
         status, where, value = rattle_step(self._model, self._n, self._d, old_buffer, self._rope,
                                            new_buffer, new_rope, command)
-        if status != STEP_OK:
+        if status:      # STEP_OK is 0
             self._raise_fault(status, where, value, float(old_buffer[T] + command[CMD_DT]),
                               self._state)
-        if command[CMD_HOIST_MODE] > 0.5:
+        if hoist:
             speed = new_buffer[DRUM_SPEED_NOW]
             if abs(speed) > self.max_drum_speed * (1.0 + 1e-9):
                 raise DrumLimitFault(
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
                     f"{old_buffer[T] + command[CMD_DT]:.4f} s, beyond its limit "
                     f"{self.max_drum_speed:.3f} rad/s", self._state)
-        command[CMD_BRAKE] = 0.0        # engaged or released: the state holds it now
-        self._commit(new_buffer, new_rope, track=command[CMD_TRACK] > 0.5)
+        if self._brake_pending:
+            command[CMD_BRAKE] = 0.0    # engaged or released: the state holds it now
+            self._brake_pending = False
+        self._commit(new_buffer, new_rope, track=self._tracking)
         return self._state
 
     def _raise_fault(self, status: int, where: int, value: float, t: float,

@@ -344,14 +344,15 @@ class _LazyCraneState(CraneState):
             for name, value in kwargs.items():
                 object.__setattr__(self, name, value)
         else:
-            object.__setattr__(self, "_source", _Source(*args))
+            # The buffers' views are cut on the first read, not here: a step pays one tuple.
+            object.__setattr__(self, "_buffers", args)
 
     def __getattr__(self, name: str) -> Any:
         # Only called for a field not yet computed.
         getter = _FIELDS.get(name)
         if getter is None:
             raise AttributeError(name)
-        value = getter(self.__dict__["_source"])
+        value = getter(_source_of(self))
         object.__setattr__(self, name, value)
         return value
 
@@ -376,7 +377,7 @@ class _LazyDefaulted:
     def __get__(self, instance: Any, owner: type) -> Any:
         if instance is None:
             return getattr(CraneState, self.name)
-        value = _FIELDS[self.name](instance.__dict__["_source"])
+        value = _FIELDS[self.name](_source_of(instance))
         instance.__dict__[self.name] = value
         return value
 
@@ -384,6 +385,14 @@ class _LazyDefaulted:
 for _field in fields(CraneState):
     if hasattr(CraneState, _field.name):
         setattr(_LazyCraneState, _field.name, _LazyDefaulted(_field.name))
+
+
+def _source_of(state: Any) -> _Source:
+    values = state.__dict__
+    source = values.get("_source")
+    if source is None:
+        source = values["_source"] = _Source(*values["_buffers"])
+    return source
 
 
 def _same(a: Any, b: Any) -> bool:
