@@ -465,7 +465,9 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).
     inertia = world_tensor(new_rotation, _mat3(body, INERTIA))
     inverse_new = world_tensor(new_rotation, _mat3(body, INERTIA_INVERSE))
-    momentum_free = np.empty(6)
+    # One allocation cut into the stage's vectors (fifteen small ones cost a microsecond).
+    work = np.empty(4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n)
+    momentum_free, work = work[:6], work[6:]
     for i in range(3):
         momentum_free[i] = mass * velocity[i]
         momentum_free[3 + i] = momentum[i]
@@ -480,28 +482,28 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         last_row[4] = offset[0]
         last_target = command[CMD_HOIST_SPEED]
     mu = multiplier
-    xi = np.empty(XI)
-    guess = np.empty(3)
+    xi, work = work[:XI], work[XI:]
+    guess, work = work[:3], work[3:]
     for i in range(3):
         xi[i] = (momentum_free[i] + half * mu * of[WRENCH + i]) / mass
         guess[i] = momentum_free[3 + i] + half * mu * of[WRENCH + 3 + i]
-    spin_guess = np.empty(3)
+    spin_guess, work = work[:3], work[3:]
     _apply(inverse_new, guess, 0, spin_guess)
     for i in range(3):
         xi[3 + i] = spin_guess[i]
     xi[6] = drum_speed
-    row_scale = np.empty(8)
+    row_scale, work = work[:8], work[8:]
     for i in range(3):
         row_scale[i] = 1.0 / mass
         row_scale[3 + i] = 1.0 / inertia[i, i]
     row_scale[6] = 1.0
     row_scale[7] = 1.0
     ratios = new.spans[RATIOS, 0]
-    force = np.empty(6)
-    residual_v = np.empty(8)
-    frame_new = np.empty(6)
+    force, work = work[:6], work[6:]
+    residual_v, work = work[:8], work[8:]
+    frame_new, work = work[:6], work[6:]
     frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
-    relative = np.empty(XI)
+    relative, work = work[:XI], work[XI:]
     # The inextensible rope's length rate is zero; the elastic rope's tension at the step's end
     # is the one its stretch gives, found by the position stage (the length rate is free).
     stretch_rate = compliance / half
@@ -515,12 +517,12 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
         system[7, c] = last_row[c]
     system[6, 7] = stretch_rate
-    update = np.empty(8)
-    rhs = np.empty(8)
-    trial_xi = np.empty(XI)
-    trial_ratios = np.empty(n)
-    trial_force = np.empty(6)
-    trial_residual = np.empty(8)
+    update, work = work[:8], work[8:]
+    rhs, work = work[:8], work[8:]
+    trial_xi, work = work[:XI], work[XI:]
+    trial_ratios, work = work[:n], work[n:]
+    trial_force, work = work[:6], work[6:]
+    trial_residual, work = work[:8], work[8:]
     converged = norm < VELOCITY_TOLERANCE
     lossless = efficiency == 1.0
     for _ in range(MAX_VELOCITY_ITERATIONS):

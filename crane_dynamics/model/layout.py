@@ -183,7 +183,8 @@ FIXED_SIZE = 132
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)
 STATIC_BETA = 1
 RATIOS = 2                  # (at end A) span tensions over span 0
-STATE_SPAN_VALUES = 3
+PREVIOUS_BETA = 3           # STATIC_BETA of the equilibrium tracked before (PREVIOUS_*)
+STATE_SPAN_VALUES = 4
 
 # ---- state.pulleys (2, p)
 PULLEY_ANGLE = 0

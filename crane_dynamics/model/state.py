@@ -25,6 +25,7 @@ from crane_dynamics.model.layout import (
     DRUM_SPEED_NOW,
     DRUM_WORK,
     FIXED_SIZE,
+    STATE_SPAN_VALUES,
     FRICTION_LOSS,
     LENGTH,
     MOMENTUM,
@@ -243,7 +244,7 @@ class _Source:
 
     def pulley_values(self, which: int) -> np.ndarray:
         n = self.constants.spans
-        start = FIXED_SIZE + 3 * 2 * n + which * (n - 1)
+        start = FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + which * (n - 1)
         return self.state[start:start + n - 1].copy()
 
     def rope_views(self) -> Any:

@@ -32,7 +32,8 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
                                          GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
-                                         PREVIOUS_ORIENTATION, PREVIOUS_TENSION, PREVIOUS_VALID,
+                                         PREVIOUS_BETA, PREVIOUS_ORIENTATION, PREVIOUS_TENSION,
+                                         PREVIOUS_VALID,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
@@ -47,6 +48,8 @@ POSITION_TOLERANCE = 1e-9       # m and rad, on the Newton step
 MAX_ITERATIONS = 60
 MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
 DIFFERENCE_STEP = 1e-7          # m and rad (and of the weight, for the tension)
+MAX_BETA_EXTRAPOLATION = 0.5   # rad between two tracked equilibria: beyond, a tangent angle is
+                                # not extrapolated (a jump of a turn is not a motion)
 PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
                                 # neutral directions (no step), not noise to amplify
 
@@ -346,6 +349,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     y0 = np.zeros(8)
     y0[6] = fixed[STATIC_TENSION]
     last_angle = fixed[STATIC_DRUM_ANGLE]
+    beta = spans[STATIC_BETA].copy()
     if fixed[PREVIOUS_VALID] > 0.5 and fixed[PREVIOUS_DRUM_ANGLE] != last_angle:
         ratio = (drum_angle - last_angle) / (last_angle - fixed[PREVIOUS_DRUM_ANGLE])
         spin = _relative_rotation_vector(base_orientation, previous_orientation)
@@ -353,6 +357,13 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
             y0[i] = ratio * (base_com[i] - previous_com[i])
             y0[3 + i] = ratio * spin[i]
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
+        # The tangent angles too (they move with the trolley, so carrying leaves them), so
+        # that each span's tangent Newton starts within its tolerance: one iteration.
+        for e in range(2):
+            for k in range(n):
+                change = spans[STATIC_BETA, e, k] - spans[PREVIOUS_BETA, e, k]
+                if abs(change) < MAX_BETA_EXTRAPOLATION:
+                    beta[e, k] += ratio * change
     inverse = fixed[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
     rope_buffer = np.empty(rope_size(n, d))
     ratios = np.empty(n)
@@ -363,7 +374,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     carrier[CARRIER_TROLLEY] = trolley_position
     carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
     status, iterations, worst, inverse_valid = solve_equilibrium(
-        fm, n, d, base_com, base_orientation, y0, spans[STATIC_BETA], False, drum_angle, 0.0,
+        fm, n, d, base_com, base_orientation, y0, beta, False, drum_angle, 0.0,
         drum_speed, 0.0, carrier, position_tolerance, force_tolerance, inverse,
         fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution)
     fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
@@ -387,5 +398,6 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_BRIDGE] = bridge_angle
     fixed[STATIC_TROLLEY] = trolley_position
     fixed[STATIC_DRUM_SPEED] = drum_speed
+    spans[PREVIOUS_BETA] = spans[STATIC_BETA]
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
     return STATIC_OK, iterations
