@@ -91,9 +91,9 @@ from crane_dynamics.model.layout import (
     XI,
     XI_NOW,
     T,
-    model_views,
-    rope_views,
-    state_views,
+    borrowed_model,
+    borrowed_rope,
+    borrowed_state,
 )
 from crane_dynamics.model.statics import track_equilibrium
 from crane_dynamics.model.tangents import TANGENT_OK
@@ -280,13 +280,14 @@ def _turn_between(q_new, q_old):
 def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
     """One step (see the module docstring). Returns (status, span or drum end, value)."""
     p = n - 1
-    model = model_views(fm, n, d)
+    # The buffers are the caller's, held for the whole call: borrowed views.
+    model = borrowed_model(fm, n, d)
     body = model.body
-    old = state_views(old_buffer, n, d)
-    old_rope = rope_views(old_rope_buffer, n, d)
+    old = borrowed_state(old_buffer, n, d)
+    old_rope = borrowed_rope(old_rope_buffer, n, d)
     new_buffer[:] = old_buffer
-    new = state_views(new_buffer, n, d)
-    rope = rope_views(new_rope_buffer, n, d)
+    new = borrowed_state(new_buffer, n, d)
+    rope = borrowed_rope(new_rope_buffer, n, d)
     of, nf = old.fixed, new.fixed
     mass = body[MASS]
     gravity_z = -body[GRAVITY]

@@ -25,6 +25,8 @@ from collections import namedtuple
 
 import numba
 import numpy as np
+from numba import types
+from numba.extending import intrinsic, overload
 
 # Generalised velocity xi = (v of the centre of mass (3), omega (3), drum speed): 7 columns.
 XI = 7
@@ -202,16 +204,27 @@ def model_size(n, d):
 
 @numba.njit(cache=True, error_model="numpy")
 def model_views(buffer, n, d):
+    return _model(buffer, n, d, False)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def borrowed_model(buffer, n, d):
+    """:func:`model_views` without reference counting: only for a kernel's argument."""
+    return _model(buffer, n, d, True)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _model(buffer, n, d, borrow):
     p = n - 1
     o = BODY_SIZE
-    body = buffer[:o]
-    end_vec = buffer[o:o + END_VECTORS * 6 * n].reshape((END_VECTORS, 2, n, 3))
+    body = _cut(buffer, 0, (o,), borrow)
+    end_vec = _cut(buffer, o, (END_VECTORS, 2, n, 3), borrow)
     o += END_VECTORS * 6 * n
-    end_val = buffer[o:o + END_VALUES * 2 * n].reshape((END_VALUES, 2, n))
+    end_val = _cut(buffer, o, (END_VALUES, 2, n), borrow)
     o += END_VALUES * 2 * n
-    pulley = buffer[o:o + PULLEY_VALUES * p].reshape((PULLEY_VALUES, p))
+    pulley = _cut(buffer, o, (PULLEY_VALUES, p), borrow)
     o += PULLEY_VALUES * p
-    drum = buffer[o:o + DRUM_VALUES * d].reshape((DRUM_VALUES, d))
+    drum = _cut(buffer, o, (DRUM_VALUES, d), borrow)
     return Model(body, end_vec, end_val, pulley, drum)
 
 
@@ -224,23 +237,34 @@ def rope_size(n, d):
 
 @numba.njit(cache=True, error_model="numpy")
 def rope_views(buffer, n, d):
+    return _rope(buffer, n, d, False)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def borrowed_rope(buffer, n, d):
+    """:func:`rope_views` without reference counting: only for a kernel's argument."""
+    return _rope(buffer, n, d, True)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rope(buffer, n, d, borrow):
     p = n - 1
     o = 0
-    vec = buffer[o:o + ROPE_VECTORS * 6 * n].reshape((ROPE_VECTORS, 2, n, 3))
+    vec = _cut(buffer, o, (ROPE_VECTORS, 2, n, 3), borrow)
     o += ROPE_VECTORS * 6 * n
-    val = buffer[o:o + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
+    val = _cut(buffer, o, (ROPE_VALUES, 2, n), borrow)
     o += ROPE_VALUES * 2 * n
-    span_rows = buffer[o:o + SPAN_ROWS * n * XI].reshape((SPAN_ROWS, n, XI))
+    span_rows = _cut(buffer, o, (SPAN_ROWS, n, XI), borrow)
     o += SPAN_ROWS * n * XI
-    pulley_rows = buffer[o:o + PULLEY_ROWS * p * XI].reshape((PULLEY_ROWS, p, XI))
+    pulley_rows = _cut(buffer, o, (PULLEY_ROWS, p, XI), borrow)
     o += PULLEY_ROWS * p * XI
-    drum_rows = buffer[o:o + d * XI].reshape((d, XI))
+    drum_rows = _cut(buffer, o, (d, XI), borrow)
     o += d * XI
-    wraps = buffer[o:o + p]
+    wraps = _cut(buffer, o, (p,), borrow)
     o += p
-    drum = buffer[o:o + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
+    drum = _cut(buffer, o, (ROPE_DRUM_VALUES, d), borrow)
     o += ROPE_DRUM_VALUES * d
-    totals = buffer[o:o + 8]
+    totals = _cut(buffer, o, (8,), borrow)
     return Rope(vec, val, span_rows, pulley_rows, drum_rows, wraps, drum, totals)
 
 
@@ -251,14 +275,57 @@ def state_size(n, d):
 
 @numba.njit(cache=True, error_model="numpy")
 def state_views(buffer, n, d):
+    return _state(buffer, n, d, False)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def borrowed_state(buffer, n, d):
+    """:func:`state_views` without reference counting: only for a kernel's argument."""
+    return _state(buffer, n, d, True)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _state(buffer, n, d, borrow):
     p = n - 1
     o = FIXED_SIZE
-    fixed = buffer[:o]
-    spans = buffer[o:o + STATE_SPAN_VALUES * 2 * n].reshape((STATE_SPAN_VALUES, 2, n))
+    fixed = _cut(buffer, 0, (o,), borrow)
+    spans = _cut(buffer, o, (STATE_SPAN_VALUES, 2, n), borrow)
     o += STATE_SPAN_VALUES * 2 * n
-    pulleys = buffer[o:o + STATE_PULLEY_VALUES * p].reshape((STATE_PULLEY_VALUES, p))
+    pulleys = _cut(buffer, o, (STATE_PULLEY_VALUES, p), borrow)
     return State(fixed, spans, pulleys)
 
+
+def _cut(buffer, offset, shape, borrow):
+    """The array of ``shape`` at ``offset`` of a flat buffer, a view that keeps the buffer.
+    Compiled with ``borrow``, a bare pointer view (numba.carray): it counts no references and
+    calls no reshape helper, so it is valid only while the buffer is held elsewhere."""
+    size = 1
+    for extent in shape:
+        size *= extent
+    return buffer[offset:offset + size].reshape(shape)
+
+
+@overload(_cut)
+def _cut_compiled(buffer, offset, shape, borrow):
+    def implementation(buffer, offset, shape, borrow):
+        if borrow:
+            return numba.carray(_element_pointer(buffer, offset), shape)
+        size = 1
+        for extent in shape:
+            size *= extent
+        return buffer[offset:offset + size].reshape(shape)
+    return implementation
+
+
+@intrinsic
+def _element_pointer(typingctx, buffer, offset):
+    """A pointer to element ``offset`` of a flat float64 array."""
+    signature = types.CPointer(types.float64)(buffer, offset)
+
+    def codegen(context, builder, signature, arguments):
+        array = context.make_array(signature.args[0])(context, builder, arguments[0])
+        return builder.gep(array.data, [arguments[1]])
+    return signature, codegen
 
 
 class StateArrays:

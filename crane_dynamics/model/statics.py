@@ -37,8 +37,8 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
-                                         STATIC_TENSION, STATIC_VALID, XI, model_views,
-                                         rope_size, rope_views)
+                                         STATIC_TENSION, STATIC_VALID, XI, borrowed_model,
+                                         borrowed_rope, rope_size, rope_views)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
@@ -178,14 +178,14 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     returned in ``solution``, with the rope, ratios and xi at the point. Returns (status, iterations, worst residual,
     inverse valid).
     """
-    model = model_views(fm, n, d)
+    model = borrowed_model(fm, n, d)
     weight = model.body[MASS] * model.body[GRAVITY]
     size = 8 if height_mode else 7
     y = y0[:size].copy()
     residual = np.empty(size)
     trial = np.empty(size)
     trial_residual = np.empty(size)
-    rope = rope_views(rope_buffer, n, d)
+    rope = borrowed_rope(rope_buffer, n, d)      # the caller's buffers
     # The trial rope is cut when a step is tried (usually the tracked equilibrium needs none).
     trial_buffer = rope_buffer
     trial_cut = False
