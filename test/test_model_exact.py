@@ -288,6 +288,31 @@ def test_tracked_equilibrium_does_not_depend_on_the_path(crane):
             assert np.abs(state.static_position - fresh.hook_position).max() < 1e-8
 
 
+def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
+    """At a steady drum speed the tracking solves only where the linear prediction from the
+    last two equilibria could be off by more than a quarter of the tolerance (Lagrange's
+    remainder with the curvature the last solve measured): most steps are shown from the
+    prediction, and every shown pose is a fresh solve's to 1e-9 m (the tolerance), skipped
+    steps and solved ones alike."""
+    from crane_dynamics.model.layout import STATIC_DRUM_ANGLE
+
+    sim = cd.Simulator(crane)
+    shown = solved = 0
+    for k in range(1, 601):
+        state = sim.step(0.9, 0.02)
+        if k <= 100:
+            continue        # the drum accelerates: every step solves
+        if sim._buffer[STATIC_DRUM_ANGLE] == state.drum_angle:
+            solved += 1
+        else:
+            shown += 1
+        if k % 25 == 0 or k % 25 == 1:
+            fresh = cd.Simulator(crane, track_equilibrium=False).equilibrium(
+                drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+            assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
+    assert shown > solved
+
+
 def test_modes_of_parallel_falls_are_the_pendulum(repo_root):
     """Two parallel vertical falls of length L to a pulley at the centre of mass: the swing in
     the pulley's plane is the simple pendulum 2 pi sqrt(L / g), to the circles' rolling (the

@@ -179,7 +179,12 @@ STATIC_BRIDGE = 128         # the trolley's pose at the tracked equilibrium
 STATIC_TROLLEY = 129
 STATIC_DRUM_SPEED = 130     # the drum speed whose friction steps it has
 STRETCH = 131               # m, the elastic rope's stretch the position stage held
-FIXED_SIZE = 132
+SHOWN_COM = 132             # (3,) the static pose the state shows: the tracked equilibrium
+SHOWN_ORIENTATION = 135     # (4,)  (STATIC_*) or its verified extrapolation (statics.py)
+STATIC_CURVATURE = 139      # half the second derivative of the tracked equilibrium in the drum
+                            # angle (scaled unknowns per rad^2), as the last solve measured it;
+                            # inf: not measured
+FIXED_SIZE = 140
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

@@ -55,7 +55,8 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
 from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
                                          COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
-                                         STATIC_DRUM_SPEED, STRETCH,
+                                         STATIC_DRUM_SPEED, STRETCH, SHOWN_COM,
+                                         SHOWN_ORIENTATION, STATIC_CURVATURE,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
@@ -637,6 +638,9 @@ class Simulator:
         views.fixed[STATIC_TROLLEY] = carrier[CARRIER_TROLLEY]
         views.fixed[STATIC_DRUM_SPEED] = drum_speed
         views.fixed[STATIC_VALID] = 1.0
+        views.fixed[SHOWN_COM:SHOWN_COM + 3] = com_out
+        views.fixed[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4] = orientation_out
+        views.fixed[STATIC_CURVATURE] = math.inf     # not measured: the next step solves
         return eq
 
     def _plumb_guess(self, views: StateArrays, drum_angle: float | None,

@@ -34,8 +34,8 @@ from crane_dynamics.model.layout import (
     PULLEY_ANGLE,
     PULLEY_SPEED,
     RATIOS,
-    STATIC_COM,
-    STATIC_ORIENTATION,
+    SHOWN_COM,
+    SHOWN_ORIENTATION,
     STATIC_VALID,
     STRETCH,
     TENSION,
@@ -273,10 +273,10 @@ class _Source:
         """The tracked equilibrium's centroid (0) or orientation (1), NaN if there is none."""
         if not (self.show_static and self.state[STATIC_VALID] > 0.5):
             return np.full(3 if which == 0 else 4, np.nan)
-        orientation = self.state[STATIC_ORIENTATION:STATIC_ORIENTATION + 4].copy()
+        orientation = self.state[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4].copy()
         if which == 1:
             return orientation
-        return self.state[STATIC_COM:STATIC_COM + 3] - _quaternion_matrix(
+        return self.state[SHOWN_COM:SHOWN_COM + 3] - _quaternion_matrix(
             orientation) @ self.constants.centre_of_mass
 
     def drum_index(self) -> tuple[np.ndarray, np.ndarray]:

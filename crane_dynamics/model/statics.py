@@ -33,7 +33,7 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
                                          MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
                                          PREVIOUS_BETA, PREVIOUS_ORIENTATION, PREVIOUS_TENSION,
-                                         PREVIOUS_VALID,
+                                         PREVIOUS_VALID, SHOWN_COM, SHOWN_ORIENTATION, STATIC_CURVATURE,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
@@ -50,6 +50,8 @@ MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened t
 DIFFERENCE_STEP = 1e-7          # m and rad (and of the weight, for the tension)
 MAX_BETA_EXTRAPOLATION = 0.5   # rad between two tracked equilibria: beyond, a tangent angle is
                                 # not extrapolated (a jump of a turn is not a motion)
+EXTRAPOLATED_SHARE = 0.25      # of the position tolerance: the largest predicted error shown
+MAX_REACH = 4.0                 # a prediction reaches at most 4 times the spacing of its points
 PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
                                 # neutral directions (no step), not noise to amplify
 
@@ -331,7 +333,34 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     if (drum_angle == fixed[STATIC_DRUM_ANGLE] and drum_speed == fixed[STATIC_DRUM_SPEED]
             and bridge_angle == fixed[STATIC_BRIDGE]
             and trolley_position == fixed[STATIC_TROLLEY]):
+        _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_ORIENTATION:
+                                                             STATIC_ORIENTATION + 4])
         return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
+    # The same drum speed and trolley pose as the last two solved: the equilibrium is a smooth
+    # curve in the drum angle, and the linear prediction's error is half its second
+    # derivative times (phi - phi_last)(phi - phi_previous) (Lagrange's remainder). With the
+    # curvature the last solve measured, a prediction whose error is a quarter of the tolerance
+    # is shown as it is, without evaluating the rope (docs/model.md, "Tracking").
+    last_angle = fixed[STATIC_DRUM_ANGLE]
+    previous_angle = fixed[PREVIOUS_DRUM_ANGLE]
+    linear = fixed[PREVIOUS_VALID] > 0.5 and previous_angle != last_angle
+    same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
+                   and trolley_position == fixed[STATIC_TROLLEY])
+    reach = abs(drum_angle - last_angle) * abs(drum_angle - previous_angle)
+    if (linear and same_inputs
+            and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance
+            and abs(drum_angle - last_angle) <= MAX_REACH * abs(last_angle - previous_angle)):
+        ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
+        predicted = np.empty(3)
+        for i in range(3):
+            predicted[i] = fixed[STATIC_COM + i] + ratio * (fixed[STATIC_COM + i]
+                                                            - fixed[PREVIOUS_COM + i])
+        spin = _relative_rotation_vector(fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4],
+                                         fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4])
+        for i in range(3):
+            spin[i] *= ratio
+        _show(fixed, predicted, rotate(fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4], spin))
+        return STATIC_OK, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
     base_com = np.empty(3)
@@ -348,10 +377,9 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         previous_orientation = turn_about_z(previous_orientation, turn)
     y0 = np.zeros(8)
     y0[6] = fixed[STATIC_TENSION]
-    last_angle = fixed[STATIC_DRUM_ANGLE]
     beta = spans[STATIC_BETA].copy()
-    if fixed[PREVIOUS_VALID] > 0.5 and fixed[PREVIOUS_DRUM_ANGLE] != last_angle:
-        ratio = (drum_angle - last_angle) / (last_angle - fixed[PREVIOUS_DRUM_ANGLE])
+    if linear:
+        ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
         spin = _relative_rotation_vector(base_orientation, previous_orientation)
         for i in range(3):
             y0[i] = ratio * (base_com[i] - previous_com[i])
@@ -381,6 +409,14 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     if status != STATIC_OK:
         fixed[STATIC_VALID] = 0.0
         return status, iterations
+    curvature = math.inf
+    if linear and same_inputs and reach > 0.0:
+        # How far the prediction was from the solution: the curvature for the next steps.
+        error = abs(solution[6] - y0[6]) / (fm[MASS] * fm[GRAVITY])
+        for i in range(6):
+            error = max(error, abs(solution[i] - y0[i]))
+        curvature = error / reach
+    fixed[STATIC_CURVATURE] = curvature
     for i in range(3):
         fixed[PREVIOUS_COM + i] = base_com[i]
     for i in range(4):
@@ -400,4 +436,14 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_DRUM_SPEED] = drum_speed
     spans[PREVIOUS_BETA] = spans[STATIC_BETA]
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
+    _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], orientation)
     return STATIC_OK, iterations
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _show(fixed, com, orientation):
+    """The static pose the state shows (SHOWN_*)."""
+    for i in range(3):
+        fixed[SHOWN_COM + i] = com[i]
+    for i in range(4):
+        fixed[SHOWN_ORIENTATION + i] = orientation[i]
