@@ -125,11 +125,12 @@ CMD_DRUM_SPEED = 2              # requested drum speed (rad/s): clamped to the d
 CMD_HEIGHT = 3
 CMD_HOIST_SPEED = 4
 CMD_TRACK = 5                   # 1: also track the static equilibrium at the new drum angle
-CMD_TRACK_TOLERANCE = 6         # its position and force tolerance
+CMD_TRACK_TOLERANCE = 6         # its position tolerance (m, rad: on the Newton step)
 CMD_TROLLEY_SPEED = 7           # requested trolley speed (m/s), limited like the drum's
 CMD_BRIDGE_SPEED = 8            # requested bridge speed (rad/s)
 CMD_BRAKE = 9                   # 1: engage the hoist brake (it stays engaged: state BRAKE)
-COMMAND_SIZE = 10
+CMD_TRACK_RESIDUAL = 10         # and the residual it accepts (of the weight; m of rope)
+COMMAND_SIZE = 11
 
 STEP_OK = 0
 STEP_TANGENT_FAILED = 1
@@ -640,7 +641,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     if status == STEP_OK and command[CMD_TRACK] > 0.5:
         # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
         track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], bridge, trolley,
-                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_TOLERANCE])
+                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_RESIDUAL])
     return status, where, value
 
 

@@ -36,7 +36,8 @@ from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROLLEY_SPEED,
                                            CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
                                            CMD_HOIST_MODE, CMD_HOIST_SPEED, CMD_TRACK,
-                                           CMD_TRACK_TOLERANCE, COMMAND_SIZE,
+                                           CMD_TRACK_RESIDUAL, CMD_TRACK_TOLERANCE,
+                                           COMMAND_SIZE,
                                            LENGTH_TOLERANCE, STEP_CONSTRAINT_NOT_CONVERGED,
                                            STEP_OK, STEP_OUT_OF_GROOVES, STEP_OUT_OF_ROPE,
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
@@ -70,7 +71,11 @@ __all__ = ["Simulator", "LENGTH_TOLERANCE", "MIN_STEP"]
 
 # The equilibrium tracked after every step (CraneState.static_position) converges to the same
 # tolerance as an explicit equilibrium() call, so its result does not depend on the warm start.
-TRACKING_TOLERANCES = (POSITION_TOLERANCE, FORCE_TOLERANCE)
+# The tracking converges on the Newton step, to the statics' position tolerance; its residual
+# may be ten times the statics' (1e-8 of the weight, 1e-8 m of rope length: what a pose off by a
+# quarter of the tolerance gives over 12 falls), so that a prediction shown from the last two
+# equilibria is confirmed by one evaluation (statics.py, track_equilibrium).
+TRACKING_TOLERANCES = (POSITION_TOLERANCE, 10.0 * FORCE_TOLERANCE)
 CONTINUATION_STEP = 0.5         # m of hook height per continuation step
 MIN_STEP = 1e-4                 # s: below, the rope-length tolerance over the step squared
                                 # (1e-10 m / h^2 times the mass) swamps the tension
@@ -145,6 +150,7 @@ class Simulator:
         self._command = np.zeros(COMMAND_SIZE)
         self._brake_pending = False
         self._command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
+        self._command[CMD_TRACK_RESIDUAL] = TRACKING_TOLERANCES[1]
         self.track_equilibrium = bool(track_equilibrium)
         self._set_crane(crane, keep_reference=False)
         self._start_height = float(crane.block.start_position[2])
