@@ -288,6 +288,26 @@ def test_tracked_equilibrium_does_not_depend_on_the_path(crane):
             assert np.abs(state.static_position - fresh.hook_position).max() < 1e-8
 
 
+def test_the_committed_rope_length_is_the_evaluated_one(crane):
+    """The position stage's last Newton step is not followed by a rope evaluation: the length
+    it reports is the evaluated one plus the gradient times the nanometre move. Solving the
+    tangents again at the committed pose gives that length to the rounding of a sum of lengths
+    some 500 m long (1e-12 m, a few units in its last place; the remainder is second order,
+    ~1e-17 m), and within the constraint's 1e-10 m, while the block swings."""
+    from scipy.spatial.transform import Rotation
+
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    for k in range(1, 301):
+        state = sim.step(1.0 if k < 150 else -0.6, 0.02)
+        if k % 30 == 0:
+            rotation = Rotation.from_quat(state.hook_orientation).as_matrix()
+            beta = sim.compiled.rope_arrays(sim._rope).beta
+            rope = sim.compiled.evaluate(rotation, state.hook_position, state.drum_angle, beta,
+                                         model=sim._model)
+            assert abs(rope.residual - state.rope_length_error) < 1e-12
+            assert abs(rope.residual) < 1e-10
+
+
 def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
     """At a steady drum speed the tracking solves only where the linear prediction from the
     last two equilibria could be off by more than a quarter of the tolerance (Lagrange's
