@@ -11,7 +11,7 @@ kernels or loads them from numba's cache). Only the step is timed: reading a sta
 the caller's cost (states are built lazily), and so is keeping every state (about 11 kB each,
 fresh memory the first time it is touched). Python's cyclic garbage collector is frozen after
 the warm-up, as a long-running node or study should do (``gc.freeze()``): its full collections
-walk every object numba and scipy loaded, tens of microseconds a step. Usage: python bench/bench_model.py [--seconds S]
+walk every object numba and scipy loaded, tens of microseconds a step. Usage: python bench/bench_model.py [--seconds S] [--repeats N] [--no-start]
 """
 
 from __future__ import annotations
@@ -39,22 +39,30 @@ def start_time() -> float:
     return float(out.stdout.strip())
 
 
-def run(label: str, step, inputs: list[tuple], dt: float) -> float:
+def run(label: str, make_step, inputs: list[tuple], dt: float, repeats: int) -> float:
     """Times ``step(*args)`` for each of ``inputs`` (computed beforehand: the drive profile's
-    own Python is not the model's cost)."""
-    times = np.empty(len(inputs))
+    own Python is not the model's cost), ``repeats`` times, each on a fresh simulator from
+    ``make_step()``; prints the run with the median mean step (a shared machine's speed
+    drifts by tens of percent from minute to minute) and the spread of the others."""
+    runs = []
     worst = 0.0
-    for k, args in enumerate(inputs):
-        begin = time.perf_counter()
-        state = step(*args)
-        times[k] = time.perf_counter() - begin
-        # Read outside the timer (a caller pays only for the fields it reads), and the state
-        # not kept: keeping every state is the caller's choice, and costs it fresh memory.
-        worst = max(worst, abs(state.rope_length_error))
-    wall = times.sum()
-    print(f"{label:<46} RTF {len(inputs) * dt / wall:8.1f}x  mean step "
+    for _ in range(repeats):
+        step = make_step()
+        times = np.empty(len(inputs))
+        for k, args in enumerate(inputs):
+            begin = time.perf_counter()
+            state = step(*args)
+            times[k] = time.perf_counter() - begin
+            # Read outside the timer (a caller pays only for the fields it reads), and the
+            # state not kept: keeping every state is the caller's choice (fresh memory).
+            worst = max(worst, abs(state.rope_length_error))
+        runs.append(times)
+    runs.sort(key=lambda t: float(t.mean()))
+    times = runs[len(runs) // 2]
+    means = ", ".join(f"{t.mean() * 1e6:.0f}" for t in runs)
+    print(f"{label:<46} RTF {len(inputs) * dt / times.sum():8.1f}x  mean step "
           f"{times.mean() * 1e6:7.1f} us  p99 {np.percentile(times, 99) * 1e6:7.1f} us  "
-          f"dt {dt:g} s  rope-length error {worst:.1e} m")
+          f"dt {dt:g} s  rope-length error {worst:.1e} m  (runs' means {means} us)")
     return float(times.mean())
 
 
@@ -63,6 +71,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=None,
                         help="simulated seconds per case (default: the whole lift)")
     parser.add_argument("--no-start", action="store_true", help="skip the start-time runs")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="runs per case; the median is printed (default 3)")
     parser.add_argument("--gc", action="store_true",
                         help="leave Python's garbage collector running (not frozen)")
     args = parser.parse_args()
@@ -93,27 +103,32 @@ def main() -> None:
     if not args.gc:
         gc.freeze()
     print(f"garbage collector: {'running' if args.gc else 'frozen after the warm-up'}")
+    repeats = max(1, args.repeats)
+
+    def fresh(track: bool) -> cd.Simulator:
+        sim = cd.Simulator(crane, track_equilibrium=track)
+        sim.reset(hook_position=scenario.hook_position)
+        return sim
+
+    z0 = fresh(False).state.hook_position[2]
     means = {}
     for track in (True, False):
         for dt in (0.02, 0.05):
-            sim = cd.Simulator(crane, track_equilibrium=track)
-            sim.reset(hook_position=scenario.hook_position)
             label = f"dynamic, drum speed, {'tracking' if track else 'no tracking'}"
             inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
                       for k in range(int(duration / dt))]
-            means[track, dt] = run(label, sim.step, inputs, dt)
+            means[track, dt] = run(label, lambda track=track: fresh(track).step, inputs, dt,
+                                   repeats)
     for dt in (0.02, 0.05):
-        sim = cd.Simulator(crane, track_equilibrium=False)
-        z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
         inputs = [(z0 + profile.distance((k + 1) * dt), dt, profile.speed((k + 1) * dt))
                   for k in range(int(duration / dt))]
-        run("dynamic, prescribed hoist height, no tracking", sim.step_hoist, inputs, dt)
-    sim = cd.Simulator(crane, track_equilibrium=False)
-    z0 = sim.reset(hook_position=scenario.hook_position).hook_position[2]
+        run("dynamic, prescribed hoist height, no tracking", lambda: fresh(False).step_hoist,
+            inputs, dt, repeats)
     period = scenario.output_period
     inputs = [(None, z0 + profile.distance((k + 1) * period))
               for k in range(int(duration / period))]
-    run("static, equilibrium path at each output step", sim.equilibrium, inputs, period)
+    run("static, equilibrium path at each output step", lambda: fresh(False).equilibrium,
+        inputs, period, 1)
     for dt in (0.02, 0.05):
         share = (means[True, dt] - means[False, dt]) / means[True, dt]
         print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} %")
