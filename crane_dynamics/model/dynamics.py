@@ -10,6 +10,9 @@ of the rope length's gradient, :mod:`crane_dynamics.model.tension`):
    unit quaternions;
 3. ``lambda`` is the root of the rope-length residual at the new pose (Newton, the tangents
    re-solved at each iterate), so the rope length holds to ``LENGTH_TOLERANCE`` at every step;
+   the last Newton step, usually the only one, is taken on the exact gradient at the evaluated
+   pose without solving the tangents again (``LINEAR_RANGE``: it moves the block by
+   nanometres, and its remainder is second order);
 4. second half kick with the multiplier ``mu`` that makes the rope-length rate zero at the new
    velocity, ``G(q_n+1)`` taken at the new velocity's friction ratios: ``mu`` and the velocity
    are solved together (Newton on 8 unknowns with a line search), so friction cannot chatter.

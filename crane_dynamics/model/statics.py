@@ -15,7 +15,9 @@ of mass on the axles, gets no step rather than an amplified one) and reused as a
 contracts, a cap on the pose step and a backtracking line search. It never divides by a step;
 a solve that stalls returns its residual. Tracking after each step
 (:func:`track_equilibrium`) predicts the next equilibrium from the last two (a secant in the
-drum angle), so that one evaluation of the residual usually confirms it. Guesses from anywhere (the plumb pose under the reeving) and continuation are the
+drum angle), so that one evaluation of the residual usually confirms it; at a steady drum
+speed a prediction whose error bound (Lagrange's remainder with the curvature the last solve
+measured) is below a quarter of the tolerance is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and continuation are the
 simulator's (:mod:`crane_dynamics.model.simulator`).
 """
 
