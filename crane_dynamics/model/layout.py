@@ -27,6 +27,7 @@ import numba
 import numpy as np
 from numba import types
 from numba.extending import intrinsic, overload
+from numba.np.numpy_support import carray
 
 # Generalised velocity xi = (v of the centre of mass (3), omega (3), drum speed): 7 columns.
 XI = 7
@@ -314,7 +315,7 @@ def _cut(buffer, offset, shape, borrow):
 def _cut_compiled(buffer, offset, shape, borrow):
     def implementation(buffer, offset, shape, borrow):
         if borrow:
-            return numba.carray(_element_pointer(buffer, offset), shape)
+            return carray(_element_pointer(buffer, offset), shape)  # type: ignore[call-arg]
         size = 1
         for extent in shape:
             size *= extent

@@ -33,8 +33,14 @@ from crane_dynamics.model.layout import (
     POINT,
     PULLEY_ANGLE,
     PULLEY_SPEED,
+    PULLEY_ROWS,
     RATIOS,
+    ROPE_DRUM_VALUES,
+    ROPE_VALUES,
+    ROPE_VECTORS,
     SHOWN_COM,
+    SPAN_ROWS,
+    XI,
     SHOWN_ORIENTATION,
     STATIC_VALID,
     STRETCH,
@@ -199,7 +205,7 @@ def from_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position:
 
 
 def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
+    x, y, z, w = q.tolist()     # Python floats: numpy scalar arithmetic costs 3x more
     return np.array([
         [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
         [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
@@ -253,6 +259,31 @@ class _Source:
                                           self.constants.drum_ends)
         return self._rope_views
 
+    # One array of the rope buffer each (the node reads a few fields a tick: cutting all
+    # eight views costs some 14 us here, one 1-2 us).
+    def vec(self) -> np.ndarray:
+        n = self.constants.spans
+        return self.rope[:ROPE_VECTORS * 6 * n].reshape((ROPE_VECTORS, 2, n, 3))
+
+    def val(self) -> np.ndarray:
+        n = self.constants.spans
+        start = ROPE_VECTORS * 6 * n
+        return self.rope[start:start + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
+
+    def drum_values(self) -> np.ndarray:
+        n, d = self.constants.spans, self.constants.drum_ends
+        start = (ROPE_VECTORS * 6 * n + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
+                 + PULLEY_ROWS * (n - 1) * XI + d * XI + n - 1)
+        return self.rope[start:start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
+
+    def hook_velocity(self) -> np.ndarray:
+        """The centroid's velocity: the centre of mass's minus omega x (its offset)."""
+        wx, wy, wz = self.state[XI_NOW + 3:XI_NOW + 6].tolist()
+        ox, oy, oz = self.offset().tolist()
+        vx, vy, vz = self.state[VELOCITY:VELOCITY + 3].tolist()
+        return np.array([vx - (wy * oz - wz * oy), vy - (wz * ox - wx * oz),
+                         vz - (wx * oy - wy * ox)])
+
     def stretch(self) -> float:
         """The elastic rope's stretch (m) the step held: its tension times the spans' lengths
         over E A (the tension ratios of the step before: they lag by a step)."""
@@ -262,7 +293,7 @@ class _Source:
         return self.state[TENSION] * self.ratios()
 
     def sides(self, tight: bool) -> np.ndarray:
-        beta = self.rope_views().val[BETA]
+        beta = self.val()[BETA]
         beta_in, beta_out = beta[1, :-1] % TWO_PI, beta[0, 1:] % TWO_PI
         tensions = self.tensions()
         out_is_tight = tensions[1:] >= tensions[:-1]
@@ -293,20 +324,19 @@ _FIELDS: dict[str, Any] = {
     "t": lambda s: float(s.state[T]),
     "hook_position": lambda s: s.centroid(),
     "hook_orientation": lambda s: s.state[ORIENTATION:ORIENTATION + 4].copy(),
-    "hook_velocity": lambda s: s.state[VELOCITY:VELOCITY + 3] - np.cross(s.omega(),
-                                                                          s.offset()),
+    "hook_velocity": lambda s: s.hook_velocity(),
     "hook_angular_velocity": lambda s: s.omega(),
     "static_position": lambda s: s.static(0),
     "static_orientation": lambda s: s.static(1),
     "drum_angle": lambda s: float(s.state[DRUM_ANGLE]),
     "drum_speed": lambda s: float(s.state[DRUM_SPEED_NOW]),
-    "drum_entry_points": lambda s: s.rope_views().vec[POINT][s.drum_index()].copy(),
-    "drum_entry_angles": lambda s: s.rope_views().val[BETA][s.drum_index()] % TWO_PI,
-    "wound_length": lambda s: s.rope_views().drum[WOUND].copy(),
+    "drum_entry_points": lambda s: s.vec()[POINT][s.drum_index()].copy(),
+    "drum_entry_angles": lambda s: s.val()[BETA][s.drum_index()] % TWO_PI,
+    "wound_length": lambda s: s.drum_values()[WOUND].copy(),
     "span_tensions": lambda s: s.tensions(),
-    "span_starts": lambda s: s.rope_views().vec[POINT, 0].copy(),
-    "span_ends": lambda s: s.rope_views().vec[POINT, 1].copy(),
-    "span_lengths": lambda s: s.rope_views().val[LENGTH, 0].copy(),
+    "span_starts": lambda s: s.vec()[POINT, 0].copy(),
+    "span_ends": lambda s: s.vec()[POINT, 1].copy(),
+    "span_lengths": lambda s: s.val()[LENGTH, 0].copy(),
     "pulley_angles": lambda s: s.pulley_values(PULLEY_ANGLE),
     "pulley_speeds": lambda s: s.pulley_values(PULLEY_SPEED),
     "pulley_tight_angles": lambda s: s.sides(True),
