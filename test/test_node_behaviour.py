@@ -7,6 +7,7 @@ by deadlines (conftest.spin_until). Physical expectations are derived from the c
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -87,8 +88,9 @@ def world(ros_context, tick_clock):
     class World:
         context = ros_context
 
-        def crane(self, namespace="/", **params) -> CraneNode:
-            node = CraneNode(recorder_factory=open_recorder, context=ros_context, namespace=namespace,
+        def crane(self, namespace="/", simulator_factory=None, **params) -> CraneNode:
+            node = CraneNode(recorder_factory=open_recorder, simulator_factory=simulator_factory,
+                             context=ros_context, namespace=namespace,
                              parameter_overrides=[Parameter(k, value=v)
                                                   for k, v in params.items()])
             made.append(node)
@@ -372,6 +374,36 @@ def test_model_fault_stops_the_drum_with_error_and_reset_recovers(world, example
     assert world.spin(lambda: len(probe.poses) > count + 5
                       and probe.last_diagnostic()["level"] != DiagnosticStatus.ERROR, 3.0)
     assert probe.poses[count].pose.position.z == pytest.approx(-1.8, abs=1e-3)
+
+
+def test_a_non_finite_state_halts_the_node_before_it_reaches_a_topic(world):
+    # A model that returns a NaN tension from its 10th step on (the compiled step would fault
+    # itself; this is the node's own guard): the node halts with ERROR non_finite, and every
+    # tension that went out is finite.
+    class NanFromStepTen(cd.Simulator):
+        steps = 0
+
+        def step(self, *args, **kwargs):
+            state = super().step(*args, **kwargs)
+            NanFromStepTen.steps += 1
+            if NanFromStepTen.steps < 10:
+                return state
+            tensions = state.span_tensions.copy()
+            tensions[3] = math.nan
+            return dataclasses.replace(state, span_tensions=tensions)
+
+    node = world.crane(simulator_factory=NanFromStepTen, track_equilibrium=False,
+                       diagnostics_rate=10.0)
+    probe = world.probe()
+    world.connect(node)
+    assert world.spin(lambda: probe.diagnostics
+                      and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR, 6.0,
+                      every=lambda: probe.send(0.2))
+    assert probe.last_diagnostic()["fault"] == "non_finite"
+    assert node._fault is not None and node._steps >= 9
+    world.spin(lambda: False, 0.2)
+    assert probe.tensions and all(np.isfinite(list(m.data)).all() for m in probe.tensions)
+    assert len(probe.tensions) <= 9
 
 
 # ---------------------------------------------------------------------------- side by side

@@ -149,3 +149,66 @@ def test_every_output_topic_is_relative_or_a_global_ros_topic():
     for item in topics.OUTPUT_TOPICS:
         assert not item.name.startswith("/") or item.name in ("/diagnostics", "/clock")
     assert not topics.COMMAND_TOPIC.name.startswith("/")
+
+
+def _moved(state, step):
+    """``state`` with every published value changed (a different value per ``step``)."""
+    from dataclasses import replace
+
+    turn = 0.3 * step
+    return replace(
+        state, hook_position=state.hook_position + step,
+        hook_orientation=np.array([0.0, 0.0, math.sin(turn / 2), math.cos(turn / 2)]),
+        hook_velocity=state.hook_velocity * (step + 2), hook_angular_velocity=-state.hook_angular_velocity * step,
+        static_position=state.static_position - step, drum_angle=state.drum_angle + step,
+        drum_speed=-state.drum_speed * step, span_tensions=state.span_tensions + 1e3 * step,
+        pulley_angles=state.pulley_angles * (step + 1), pulley_speeds=state.pulley_speeds + step,
+        trolley_position=1.5 * step, bridge_angle=0.1 * step,
+        hook_position_trolley=state.hook_position_trolley - 2.0 * step)
+
+
+def test_reused_messages_equal_fresh_ones_and_carry_the_latest_state(builder, example_crane):
+    # The node refills the same messages every period: each fill must hold exactly what the
+    # fresh builder (the recorder's) makes of that state, nothing of the period before.
+    reused = messages.PublishedStateMessages(builder)
+    first_ids = None
+    for step, static in ((0, True), (1, True), (2, False), (3, True)):
+        state = _moved(make_state(example_crane, static=static), step)
+        stamp_ns = 1_000_000_000 * step + 20_000_000
+        out = reused.state_messages(state, stamp_ns)
+        fresh = builder.state_messages(state, messages.stamp_from_ns(stamp_ns), with_markers=False)
+        assert out == fresh
+        assert ("static_pose" in out) is static
+        if first_ids is None:
+            first_ids = {k: id(v) for k, v in out.items()}
+        assert all(id(v) == first_ids[k] for k, v in out.items())   # refilled, not rebuilt
+
+
+def test_reused_applied_speeds_carry_each_steps_command_and_stamp(builder):
+    reused = messages.PublishedStateMessages(builder)
+    for step, (drum, trolley, bridge) in enumerate(((0.5, 0.0, 0.0), (-0.25, 0.2, -0.01))):
+        stamp_ns = 20_000_000 * step
+        assert reused.applied_drum_speed(drum, stamp_ns) == builder.applied_drum_speed(
+            drum, messages.stamp_from_ns(stamp_ns))
+        assert reused.applied_travel_speed(trolley, bridge, stamp_ns) == \
+            builder.applied_travel_speed(trolley, bridge, messages.stamp_from_ns(stamp_ns))
+
+
+@pytest.mark.parametrize("field, index", [
+    ("hook_position", 2), ("hook_orientation", 3), ("hook_velocity", 0),
+    ("hook_angular_velocity", 1), ("hook_position_trolley", 0), ("span_tensions", 5),
+    ("pulley_angles", 0), ("pulley_speeds", 3), ("drum_angle", None), ("drum_speed", None),
+    ("trolley_position", None), ("bridge_angle", None)])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_non_finite_published_value_is_caught(example_crane, field, index, bad):
+    from dataclasses import replace
+
+    state = make_state(example_crane, static=False)     # a NaN static pose is no fault
+    assert messages.published_values_finite(state)
+    if index is None:
+        broken = replace(state, **{field: bad})
+    else:
+        values = np.array(getattr(state, field), dtype=float)
+        values[index] = bad
+        broken = replace(state, **{field: values})
+    assert not messages.published_values_finite(broken)

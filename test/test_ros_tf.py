@@ -9,6 +9,7 @@ the node publishes; everything else is the real node on real topics.
 
 from __future__ import annotations
 
+import math
 import sys
 import types
 
@@ -293,3 +294,19 @@ def test_frame_prefix_parameter_overrides_the_namespace(ros_context) -> None:
     with pytest.raises(ConfigError, match="frame_prefix"):
         CraneNode(context=ros_context, parameter_overrides=[
             Parameter("frame_prefix", value="/absolute/")])
+
+
+def test_refilled_odometry_equals_a_fresh_one_for_each_state(example_crane, moving_state):
+    from dataclasses import replace
+
+    frames = tf.CraneFrames(example_crane, "world", "hook_block", "c1/")
+    stamp = messages.stamp_from_ns(7)
+    reused = frames.odometry_message(stamp)
+    for step in range(3):
+        turn = 0.4 * step
+        state = replace(moving_state, hook_position=moving_state.hook_position + step,
+                        hook_orientation=np.array([0.0, math.sin(turn / 2), 0.0,
+                                                   math.cos(turn / 2)]),
+                        hook_velocity=moving_state.hook_velocity * (1 + step))
+        assert frames.fill_odometry(reused, state) is reused
+        assert reused == frames.odometry(state, stamp)

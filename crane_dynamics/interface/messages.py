@@ -34,6 +34,7 @@ Conventions (documented in docs/node.md):
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -288,6 +289,136 @@ class StateMessages:
         if with_markers:
             out["markers"] = self.markers(state, stamp)
         return out
+
+
+def _set_xyz(msg: Any, values: Sequence[float]) -> None:
+    msg.x, msg.y, msg.z = values
+
+
+def _set_xyzw(msg: Any, values: Sequence[float]) -> None:
+    msg.x, msg.y, msg.z, msg.w = values
+
+
+class PublishedStateMessages:
+    """The per-period messages of :class:`StateMessages`, built once and refilled in place.
+
+    For a publisher that sends a state's messages every period and keeps none of them: rclpy
+    serialises a message inside ``publish``, so the same objects can be refilled for the next
+    period as soon as it returns. Compared with building fresh messages this saves every
+    allocation but the dictionary it returns: the values are written into existing fields,
+    the float sequences are ``array.array('d')`` buffers (which rclpy copies in one block
+    instead of checking element by element), and one shared ``Time`` is every header's stamp.
+
+    Whoever keeps messages after the call (a recorder's queue) must build fresh ones with
+    :class:`StateMessages`: the content is the same (tests compare the two field by field).
+    """
+
+    def __init__(self, builder: StateMessages):
+        self.builder = builder
+        self.stamp = Time()
+        stamp = self.stamp
+        self._hook_pose = PoseStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
+        self._hook_pose_trolley = PoseStamped(
+            header=Header(stamp=stamp, frame_id=builder.trolley_frame_id))
+        self._hook_twist = TwistStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
+        self._static_pose = PoseStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
+        joints = len(builder.joint_names)
+        self._joint_states = JointState(header=Header(stamp=stamp, frame_id=""),
+                                        name=list(builder.joint_names),
+                                        position=array.array("d", bytes(8 * joints)),
+                                        velocity=array.array("d", bytes(8 * joints)),
+                                        effort=[])
+        self._positions: array.array[float] = self._joint_states.position
+        self._velocities: array.array[float] = self._joint_states.velocity
+        self._rope_tensions = Float64MultiArray(
+            layout=builder.tension_layout,
+            data=array.array("d", bytes(8 * len(builder.span_names))))
+        self._tensions: array.array[float] = self._rope_tensions.data
+        # The messages with a static pose and without one (not computed: NaN), so that the
+        # dictionary handed out never holds a message of an earlier period.
+        self._with_static = {"hook_pose": self._hook_pose,
+                             "hook_pose_trolley": self._hook_pose_trolley,
+                             "hook_twist": self._hook_twist,
+                             "joint_states": self._joint_states,
+                             "rope_tensions": self._rope_tensions,
+                             "static_pose": self._static_pose}
+        self._without_static = {k: v for k, v in self._with_static.items()
+                                if k != "static_pose"}
+        self._applied_stamp = Time()
+        self._applied_drum = JointState(header=Header(stamp=self._applied_stamp, frame_id=""),
+                                        name=[DRUM_JOINT], position=[],
+                                        velocity=array.array("d", bytes(8)), effort=[])
+        self._applied_travel = JointState(header=Header(stamp=self._applied_stamp, frame_id=""),
+                                          name=[TROLLEY_JOINT, BRIDGE_JOINT], position=[],
+                                          velocity=array.array("d", bytes(16)), effort=[])
+
+    def state_messages(self, state: CraneState, stamp_ns: int) -> dict[str, Any]:
+        """:meth:`StateMessages.state_messages` without markers, in the reused messages.
+
+        The dictionary is new on every call; the messages in it are this object's and are
+        overwritten by the next call.
+        """
+        self.stamp.sec, self.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        position = state.hook_position.tolist()
+        orientation = state.hook_orientation.tolist()
+        pose = self._hook_pose.pose
+        _set_xyz(pose.position, position)
+        _set_xyzw(pose.orientation, orientation)
+        pose = self._hook_pose_trolley.pose
+        _set_xyz(pose.position, state.hook_position_trolley.tolist())
+        _set_xyzw(pose.orientation, yawed(-float(state.bridge_angle), orientation))
+        twist = self._hook_twist.twist
+        _set_xyz(twist.linear, state.hook_velocity.tolist())
+        _set_xyz(twist.angular, state.hook_angular_velocity.tolist())
+        positions, velocities = self._positions, self._velocities
+        positions[0] = float(state.drum_angle)
+        velocities[0] = float(state.drum_speed)
+        positions[1:] = array.array("d", state.pulley_angles.tobytes())
+        velocities[1:] = array.array("d", state.pulley_speeds.tobytes())
+        self._tensions[:] = array.array("d", state.span_tensions.tobytes())
+        static_position = state.static_position.tolist()
+        static_orientation = state.static_orientation.tolist()
+        if not math.isfinite(sum(static_position) + sum(static_orientation)):
+            return dict(self._without_static)
+        pose = self._static_pose.pose
+        _set_xyz(pose.position, static_position)
+        _set_xyzw(pose.orientation, static_orientation)
+        return dict(self._with_static)
+
+    def applied_drum_speed(self, command: float, stamp_ns: int) -> JointState:
+        """:meth:`StateMessages.applied_drum_speed` in a reused message (shares its stamp with
+        :meth:`applied_travel_speed`: publish one before refilling the other for a new step)."""
+        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns),
+                                                                      1_000_000_000)
+        self._applied_drum.velocity[0] = float(command)
+        return self._applied_drum
+
+    def applied_travel_speed(self, trolley_speed: float, bridge_speed: float, stamp_ns: int
+                             ) -> JointState:
+        """:meth:`StateMessages.applied_travel_speed` in a reused message."""
+        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns),
+                                                                      1_000_000_000)
+        velocity = self._applied_travel.velocity
+        velocity[0] = float(trolley_speed)
+        velocity[1] = float(bridge_speed)
+        return self._applied_travel
+
+
+def published_values_finite(state: CraneState) -> bool:
+    """True if every value the node's state topics carry for ``state`` is finite (the static
+    pose excepted: not computed, it is NaN and left out).
+
+    Cheaper than :meth:`CraneState.is_finite` on a lazily built state, which computes every
+    field; a sum of finite doubles is finite (a NaN or an infinity anywhere makes it not,
+    and so would an overflow, at values no crane reaches).
+    """
+    total = (sum(state.hook_position.tolist()) + sum(state.hook_orientation.tolist())
+             + sum(state.hook_velocity.tolist()) + sum(state.hook_angular_velocity.tolist())
+             + sum(state.hook_position_trolley.tolist()) + float(state.drum_angle)
+             + float(state.drum_speed) + float(state.trolley_position)
+             + float(state.bridge_angle) + float(state.pulley_angles.sum())
+             + float(state.pulley_speeds.sum()) + float(state.span_tensions.sum()))
+    return math.isfinite(total)
 
 
 def diagnostic_array(stamp: Time, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:

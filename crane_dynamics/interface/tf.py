@@ -224,16 +224,26 @@ class CraneFrames:
 
     def odometry(self, state: CraneState, stamp: Time) -> Odometry:
         """``hook_odom``: pose in ``frame_id``, twist in the block frame (REP 105)."""
-        orientation = state.hook_orientation
-        msg = Odometry(header=Header(stamp=stamp, frame_id=self.frame_id),
-                       child_frame_id=self.block_frame_id)
-        msg.pose.pose.position.x = float(state.hook_position[0])
-        msg.pose.pose.position.y = float(state.hook_position[1])
-        msg.pose.pose.position.z = float(state.hook_position[2])
-        msg.pose.pose.orientation = _quaternion(state.hook_orientation)
-        msg.twist.twist.linear = _vector(into_body_axes(orientation, state.hook_velocity))
-        msg.twist.twist.angular = _vector(into_body_axes(orientation,
-                                                         state.hook_angular_velocity))
+        return self.fill_odometry(self.odometry_message(stamp), state)
+
+    def odometry_message(self, stamp: Time) -> Odometry:
+        """A ``hook_odom`` with this crane's frames and ``stamp`` (the object, not a copy),
+        to be filled by :meth:`fill_odometry`: a publisher reuses it from period to period."""
+        return Odometry(header=Header(stamp=stamp, frame_id=self.frame_id),
+                        child_frame_id=self.block_frame_id)
+
+    def fill_odometry(self, msg: Odometry, state: CraneState) -> Odometry:
+        """Write ``state``'s pose and twist into ``msg`` (see :meth:`odometry`); returns it."""
+        orientation = state.hook_orientation.tolist()
+        pose = msg.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = state.hook_position.tolist()
+        quaternion = pose.orientation
+        quaternion.x, quaternion.y, quaternion.z, quaternion.w = orientation
+        twist = msg.twist.twist
+        linear, angular = twist.linear, twist.angular
+        linear.x, linear.y, linear.z = into_body_axes(orientation, state.hook_velocity.tolist())
+        angular.x, angular.y, angular.z = into_body_axes(
+            orientation, state.hook_angular_velocity.tolist())
         return msg
 
 

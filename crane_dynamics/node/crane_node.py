@@ -38,6 +38,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -176,6 +177,10 @@ class CraneNode(Node):
         self._frames = tf.CraneFrames(crane, settings.frame_id, settings.block_frame_id, prefix,
                                       trolley_frame_id=settings.trolley_frame_id,
                                       bridge_frame_id=settings.bridge_frame_id)
+        # What goes out every step and every period, refilled in place (nothing allocated per
+        # message); a recorder, which keeps its messages, gets fresh ones from _builder.
+        self._reused = messages.PublishedStateMessages(self._builder)
+        self._reused_odometry = self._frames.odometry_message(self._reused.stamp)
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
@@ -207,22 +212,20 @@ class CraneNode(Node):
         else:
             self._epoch_ns = self.get_clock().now().nanoseconds
 
-        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, to_rclpy(t.qos))
+        self._pubs = {t.name: self._create_output(t.msg_type, t.name, t.qos)
                       for t in topics.OUTPUT_TOPICS
                       if t.name != topics.CLOCK or settings.publish_clock}
-        self._pubs[tf.ODOM_TOPIC] = self.create_publisher(Odometry, tf.ODOM_TOPIC,
-                                                          to_rclpy(STATE_QOS))
-        self._pubs[urdf.DESCRIPTION_TOPIC] = self.create_publisher(
-            String, urdf.DESCRIPTION_TOPIC, to_rclpy(urdf.DESCRIPTION_QOS))
+        self._pubs[tf.ODOM_TOPIC] = self._create_output(Odometry, tf.ODOM_TOPIC, STATE_QOS)
+        self._pubs[urdf.DESCRIPTION_TOPIC] = self._create_output(
+            String, urdf.DESCRIPTION_TOPIC, urdf.DESCRIPTION_QOS)
         self._tf_type = tf.tf_message_type()
         if self._tf_type is None:
             self.get_logger().info("tf2_msgs is not installed: no /tf or /tf_static (hook_odom "
                                    "and hook_pose carry the block's pose)")
         else:
-            self._pubs[tf.TF_TOPIC] = self.create_publisher(self._tf_type, tf.TF_TOPIC,
-                                                            to_rclpy(tf.TF_QOS))
-            self._pubs[tf.TF_STATIC_TOPIC] = self.create_publisher(
-                self._tf_type, tf.TF_STATIC_TOPIC, to_rclpy(tf.TF_STATIC_QOS))
+            self._pubs[tf.TF_TOPIC] = self._create_output(self._tf_type, tf.TF_TOPIC, tf.TF_QOS)
+            self._pubs[tf.TF_STATIC_TOPIC] = self._create_output(
+                self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS)
         # Reliability, depth and history are overridable at start:
         # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
         for speed_input in self._inputs:
@@ -256,6 +259,21 @@ class CraneNode(Node):
             f", publishing at {settings.publish_rate:g} Hz"
             + (f", /clock at {self._rtf:g}x real time" if settings.publish_clock else "")
             + (", following /clock" if self._follow_ros_clock else ""))
+
+    def _create_output(self, msg_type: type, name: str, qos: Any) -> Any:
+        """A publisher of the node's output, without rclpy's default QoS-event handlers.
+
+        rclpy gives every publisher two event handlers (incompatible QoS, incompatible type)
+        that only log; each is a waitable that the Python executor adds to its wait set, in
+        Python, on every wait: with the node's 13 publishers they made up most of the
+        executor's cost per callback under a 1 kHz command stream (389 us a wait, against
+        about 100 us without), delaying the tick and dropping commands. A mismatched
+        subscriber still hears of it: its own side logs the incompatible publisher. The
+        command subscriptions keep their handlers (a controller's mismatch shows here).
+        """
+        return self.create_publisher(
+            msg_type, name, to_rclpy(qos),
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
     def _reset_model(self) -> CraneState:
         """Reset the model to the start; a start the model cannot take is a ConfigError."""
@@ -361,11 +379,10 @@ class CraneNode(Node):
         for channel in self._inputs:
             channel.applied = channel.for_step(step_start_ns, self._command_timeout)
         stamp_ns = self.stamp_ns()
-        stamp = messages.stamp_from_ns(stamp_ns)
         self._publish(topics.APPLIED_DRUM_SPEED,
-                      self._builder.applied_drum_speed(self._drum.applied, stamp))
-        self._publish(topics.APPLIED_TRAVEL_SPEED, self._builder.applied_travel_speed(
-            self._trolley.applied, self._bridge.applied, stamp))
+                      self._reused.applied_drum_speed(self._drum.applied, stamp_ns))
+        self._publish(topics.APPLIED_TRAVEL_SPEED, self._reused.applied_travel_speed(
+            self._trolley.applied, self._bridge.applied, stamp_ns))
         applied = drive.DriveInput(drive.DRUM_SPEED, self._drum.applied,
                                    trolley_speed=self._trolley.applied,
                                    bridge_speed=self._bridge.applied)
@@ -381,10 +398,22 @@ class CraneNode(Node):
             self._enter_fault("internal", f"{type(exc).__name__}: {exc}")
             return
         self.stats.step_s.append(time.perf_counter() - started)
-        if not state.is_finite():
+        if not self._finite(state):
             self._enter_fault("non_finite", "the model returned a non-finite state")
             return
         self._state = state
+
+    def _finite(self, state: CraneState) -> bool:
+        """Whether ``state`` may be adopted: nothing non-finite reaches a topic or the file.
+
+        Recording, every field is written, so every field is checked. Otherwise only the
+        published values are: the full check computes every field of the model's lazily
+        built state (about 0.8 ms a step, most of the tick), and the model's compiled step
+        already faults on a non-finite state of its own.
+        """
+        if self._recorder is not None:
+            return bool(state.is_finite())
+        return messages.published_values_finite(state)
 
     def _enter_fault(self, code: str, message: str) -> None:
         self._fault = _Fault(code, message, self._steps * self._step_ns)
@@ -407,8 +436,14 @@ class CraneNode(Node):
         if self._fault is not None:
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
-        published = self._builder.state_messages(self._state, stamp, with_markers=False)
-        published[tf.ODOM_TOPIC] = self._frames.odometry(self._state, stamp)
+        if self._recorder is None:
+            published = self._reused.state_messages(self._state, stamp_ns)
+            published[tf.ODOM_TOPIC] = self._frames.fill_odometry(self._reused_odometry,
+                                                                  self._state)
+        else:
+            # The recorder queues these for its writer thread: they must not be refilled.
+            published = self._builder.state_messages(self._state, stamp, with_markers=False)
+            published[tf.ODOM_TOPIC] = self._frames.odometry(self._state, stamp)
         for name, msg in published.items():
             self._publish(name, msg)
         if self._tf_type is not None:
