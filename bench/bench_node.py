@@ -6,23 +6,29 @@ publishes ``drum_speed_cmd`` at 1 kHz (a slow sine, so the crane moves without f
 the run it prints:
 
 - latency: from each publish period's boundary (the state is due) to the end of its
-  publication, wall time, p50 / p99 / max (the issue's target: p99 < 5 ms);
+  publication, wall time, p50 / p99 / max (issue 7's target: p99 < 1 ms);
 - the tick's work and the model step alone (p50 / p99);
 - missed publish periods (target: 0) and simulation time dropped for overload;
 - CPU used by the node's process and by the commander, as a share of one core;
-- commands received against commands sent.
+- commands received against commands sent, and the state messages the commander received.
+
+The commander subscribes, as a controller would, to the state topics of ``--subscribe``
+(default ``control``: hook_pose, hook_twist, joint_states, rope_tensions; ``all``: every
+per-period topic and the applied commands; ``none``). The node publishes only on topics with
+a subscriber, so the choice changes the node's work: compare runs with the same choice.
 
 With ``--travel`` the commander also moves the trolley and slews the bridge (slow sines on
 ``trolley_speed_cmd`` and ``bridge_speed_cmd``, each at the command rate too).
 
 Usage: python bench/bench_node.py [--duration 20] [--rate 50] [--command-rate 1000]
-       [--no-equilibrium] [--record PATH] [--travel]
+       [--no-equilibrium] [--record PATH] [--travel] [--subscribe control|all|none]
 """
 
 from __future__ import annotations
 
 import argparse
 import gc
+import json
 import os
 import subprocess
 import sys
@@ -40,13 +46,31 @@ from rclpy.parameter import Parameter
 from crane_dynamics.node.crane_node import CraneNode, TickStats
 
 COMMANDER = textwrap.dedent("""
-    import math, os, sys, time
+    import json, math, os, sys, threading, time
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64
+    from crane_dynamics.interface import topics
+    from crane_dynamics.interface.rclpy_qos import to_rclpy
     namespace, rate, duration = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
     travel = sys.argv[4] == "travel"
+    subscribed = [name for name in sys.argv[5].split(",") if name]
     rclpy.init()
     node = rclpy.create_node("bench_commander", namespace=namespace)
+    # The state topics a controller listens to, taken in a thread of their own.
+    listener = rclpy.create_node("bench_listener", namespace=namespace)
+    received = {name: 0 for name in subscribed}
+    def counter(name):
+        def count(msg):
+            received[name] += 1
+        return count
+    for name in subscribed:
+        topic = topics.topic(name)
+        listener.create_subscription(topic.msg_type, name.replace("~/", "crane_node/"),
+                                     counter(name), to_rclpy(topic.qos))
+    executor = SingleThreadedExecutor()
+    executor.add_node(listener)
+    threading.Thread(target=executor.spin, daemon=True).start()
     pub = node.create_publisher(Float64, "drum_speed_cmd", 10)
     trolley = node.create_publisher(Float64, "trolley_speed_cmd", 10)
     bridge = node.create_publisher(Float64, "bridge_speed_cmd", 10)
@@ -69,10 +93,21 @@ COMMANDER = textwrap.dedent("""
         pause = start + loops * period - time.monotonic()
         if pause > 0:
             time.sleep(pause)
-    print(sent)
+    time.sleep(0.2)
+    print(json.dumps({"sent": sent, "received": received}))
+    executor.shutdown(timeout_sec=1.0)
+    listener.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()
 """)
+
+
+SUBSCRIPTIONS = {
+    "control": ("hook_pose", "hook_twist", "joint_states", "rope_tensions"),
+    "all": ("hook_pose", "hook_pose_trolley", "hook_twist", "static_pose", "joint_states",
+            "rope_tensions", "markers", "~/applied_drum_speed", "~/applied_travel_speed"),
+    "none": (),
+}
 
 
 def percentiles(values, qs=(50, 99, 100)) -> list[float]:
@@ -93,6 +128,8 @@ def main() -> int:
     parser.add_argument("--record", default="", help="record_path (MCAP) during the run")
     parser.add_argument("--travel", action="store_true",
                         help="also command the trolley and the bridge (slow sines)")
+    parser.add_argument("--subscribe", choices=tuple(SUBSCRIPTIONS), default="control",
+                        help="state topics the commander subscribes to (default control)")
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="rclpy SingleThreadedExecutor or the experimental EventsExecutor")
     args = parser.parse_args()
@@ -116,10 +153,17 @@ def main() -> int:
         executor.add_node(node)
         commander = subprocess.Popen(
             [sys.executable, "-c", COMMANDER, namespace, str(args.command_rate),
-             str(args.duration), "travel" if args.travel else "drum"],
+             str(args.duration), "travel" if args.travel else "drum",
+             ",".join(SUBSCRIPTIONS[args.subscribe])],
             stdout=subprocess.PIPE, text=True)
         # Warm up (discovery, first allocations), then measure from a clean slate.
         warm_until = time.monotonic() + 1.0
+        wanted = [node._pubs[name] for name in SUBSCRIPTIONS[args.subscribe]]
+        discovery_deadline = time.monotonic() + 10.0
+        while (time.monotonic() < discovery_deadline
+               and not all(pub.get_subscription_count() for pub in wanted)):
+            executor.spin_once(timeout_sec=0.05)
+            warm_until = time.monotonic() + 1.0
         while time.monotonic() < warm_until:
             executor.spin_once(timeout_sec=0.05)
         node.stats = TickStats(window=int(args.duration * args.rate * 2) + 100)
@@ -142,13 +186,15 @@ def main() -> int:
     latency = percentiles(stats.latency_s)
     tick = percentiles(stats.tick_s)
     step = percentiles(stats.step_s)
-    sent = int(sent_text.strip() or 0)
+    report = json.loads(sent_text.strip() or '{"sent": 0, "received": {}}')
+    sent = int(report["sent"])
     print(f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
           f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
+          + f", subscribed: {args.subscribe}"
           + (", trolley and bridge moving" if args.travel else "")
           + (f", recording to {args.record}" if args.record else ""))
     print(f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
-          f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 5 ms)")
+          f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 1 ms)")
     print(f"  tick work (step + publish):              p50 {tick[0]:.2f} ms  "
           f"p99 {tick[1]:.2f} ms  max {tick[2]:.2f} ms")
     print(f"  model step alone:                        p50 {step[0]:.2f} ms  "
@@ -160,6 +206,9 @@ def main() -> int:
     print(f"  commands: {sent / args.duration:.0f} /s sent, {stats.commands / wall:.0f} /s "
           "received during the measurement"
           + (f"; FAULT {fault.code}: {fault.message}" if fault else ""))
+    if report["received"]:
+        print("  state messages received by the commander (whole run): " + ", ".join(
+            f"{name} {count}" for name, count in report["received"].items()))
     return 0
 
 

@@ -206,6 +206,9 @@ class _KeptPublisher:
     def publish(self, msg) -> None:
         self.published.append(msg)
 
+    def get_subscription_count(self) -> int:
+        return 1    # a TF listener (the node publishes only on topics someone listens to)
+
 
 def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
     class TFMessage:

@@ -424,7 +424,20 @@ class CraneNode(Node):
         self._publish_diagnostics()
 
     def _publish(self, name: str, msg: Any) -> None:
-        self._pubs[name].publish(msg)
+        """Publish on a volatile topic, if anyone listens.
+
+        A volatile message reaches only the subscribers matched when it is sent, so one
+        without any goes nowhere: skipping it changes nothing anyone can see, and saves
+        rclpy's conversion and the middleware's write (tens of microseconds a message).
+        """
+        publisher = self._pubs[name]
+        if publisher.get_subscription_count():
+            publisher.publish(msg)
+
+    def _wanted(self, name: str) -> bool:
+        """Whether a message for ``name`` is worth building: a subscriber or the recording
+        takes it."""
+        return self._recorder is not None or self._pubs[name].get_subscription_count() > 0
 
     def _publish_state(self) -> None:
         stamp_ns = self.stamp_ns()
@@ -446,7 +459,7 @@ class CraneNode(Node):
             published[tf.ODOM_TOPIC] = self._frames.odometry(self._state, stamp)
         for name, msg in published.items():
             self._publish(name, msg)
-        if self._tf_type is not None:
+        if self._tf_type is not None and self._wanted(tf.TF_TOPIC):
             transforms = tf.tf_message(self._tf_type,
                                        self._frames.dynamic_transforms(self._state, stamp))
             self._publish(tf.TF_TOPIC, transforms)
@@ -457,7 +470,8 @@ class CraneNode(Node):
         # Markers on the first publish and every marker_every-th after it. They are for
         # display only and the costliest message to build, so they go out from their own
         # callback, right after this tick, instead of delaying the state.
-        if self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0:
+        if self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0 \
+                and self._wanted("markers"):
             self._markers_due = (self._state, stamp, stamp_ns)
             self._markers_trigger.trigger()
 
@@ -469,13 +483,13 @@ class CraneNode(Node):
         # the node's /tf places it in the world.
         description = String(data=urdf.robot_description(self.crane, settings.trolley_frame_id,
                                                           settings.block_frame_id))
-        self._publish(urdf.DESCRIPTION_TOPIC, description)
+        self._pubs[urdf.DESCRIPTION_TOPIC].publish(description)   # latched: for late joiners
         self._record(lambda recorder: recorder.record_message(
             urdf.DESCRIPTION_TOPIC, description, stamp_ns, urdf.DESCRIPTION_QOS))
         if self._tf_type is not None:
             static = tf.tf_message(self._tf_type,
                                    self._frames.static_transforms(messages.stamp_from_ns(stamp_ns)))
-            self._publish(tf.TF_STATIC_TOPIC, static)
+            self._pubs[tf.TF_STATIC_TOPIC].publish(static)
             self._record(lambda recorder: recorder.record_message(
                 tf.TF_STATIC_TOPIC, static, stamp_ns, tf.TF_STATIC_QOS))
 
