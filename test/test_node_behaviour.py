@@ -409,13 +409,14 @@ def test_a_non_finite_state_halts_the_node_before_it_reaches_a_topic(world):
 def test_markers_are_built_only_while_someone_listens_and_then_at_marker_rate(world):
     # Markers are the costliest message: without a subscriber (and no recording) the node
     # does not build them; with one, one in marker_every publish periods (10 Hz of 50 Hz).
-    node = world.crane(track_equilibrium=False)
+    # A namespace of its own: no subscriber of an earlier test can still be matched.
+    node = world.crane("/markers_gated", track_equilibrium=False)
     built = []
     original = node._builder.markers
     node._builder.markers = lambda state, stamp: built.append(stamp) or original(state, stamp)
     assert world.spin(lambda: node._publishes >= 25, 10.0)
     assert built == []
-    probe = world.probe()
+    probe = world.probe("/markers_gated")
     deadline = time.monotonic() + 5.0 * DEADLINE_SCALE
     while node._pubs["markers"].get_subscription_count() == 0 and time.monotonic() < deadline:
         world.spin(lambda: False, 0.01)

@@ -120,11 +120,14 @@ class TickStats:
     """Timing of the ticks: work per tick, model step time, latency, missed publish periods.
 
     ``latency_s`` is, for each publishing tick, the wall time from the publish period's
-    boundary (when the state became due) to the end of its publication.
+    boundary (when the state became due) to the end of its publication. ``tick_cpu_s`` is
+    the tick's CPU time in its thread: what the tick costs, apart from the time it waited
+    (preempted on a busy machine, or blocked in the middleware).
     """
 
     def __init__(self, window: int = TIMING_WINDOW):
         self.tick_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.tick_cpu_s: collections.deque[float] = collections.deque(maxlen=window)
         self.step_s: collections.deque[float] = collections.deque(maxlen=window)
         self.latency_s: collections.deque[float] = collections.deque(maxlen=window)
         self.ticks = 0
@@ -335,6 +338,7 @@ class CraneNode(Node):
 
     def _on_tick(self) -> None:
         start = time.perf_counter()
+        start_cpu = time.thread_time()
         now_ns = self._sim_now_ns()
         if now_ns is None:
             return
@@ -367,6 +371,7 @@ class CraneNode(Node):
         done = time.perf_counter()
         self.stats.ticks += 1
         self.stats.tick_s.append(done - start)
+        self.stats.tick_cpu_s.append(time.thread_time() - start_cpu)
         if boundaries:
             publish_ns = per_publish * self._step_ns
             woke_s = (now_ns - (now_ns // publish_ns) * publish_ns) * 1e-9 / self._rtf
