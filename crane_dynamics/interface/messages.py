@@ -410,7 +410,8 @@ def published_values_finite(state: CraneState) -> bool:
 
     Cheaper than :meth:`CraneState.is_finite` on a lazily built state, which computes every
     field; a sum of finite doubles is finite (a NaN or an infinity anywhere makes it not,
-    and so would an overflow, at values no crane reaches).
+    and so would an overflow, at values no crane reaches). A field added to a state topic
+    (here or in :meth:`crane_dynamics.interface.tf.CraneFrames.fill_odometry`) is added here.
     """
     total = (sum(state.hook_position.tolist()) + sum(state.hook_orientation.tolist())
              + sum(state.hook_velocity.tolist()) + sum(state.hook_angular_velocity.tolist())
