@@ -48,16 +48,17 @@ def solve_dense(matrix, rhs, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def world_tensor(rotation, body_tensor):
-    """rotation @ body_tensor @ rotation.T for 3 x 3 matrices."""
+def world_tensor(rotation, body_tensor, offset):
+    """rotation @ T @ rotation.T for the 3 x 3 body tensor T stored row-major at ``offset`` of
+    the flat ``body_tensor`` (one allocation: the step makes four of these)."""
     out = np.empty((3, 3))
-    temp = np.empty((3, 3))
     for i in range(3):
+        t0 = (rotation[i, 0] * body_tensor[offset] + rotation[i, 1] * body_tensor[offset + 3]
+              + rotation[i, 2] * body_tensor[offset + 6])
+        t1 = (rotation[i, 0] * body_tensor[offset + 1] + rotation[i, 1] * body_tensor[offset + 4]
+              + rotation[i, 2] * body_tensor[offset + 7])
+        t2 = (rotation[i, 0] * body_tensor[offset + 2] + rotation[i, 1] * body_tensor[offset + 5]
+              + rotation[i, 2] * body_tensor[offset + 8])
         for j in range(3):
-            temp[i, j] = (rotation[i, 0] * body_tensor[0, j] + rotation[i, 1] * body_tensor[1, j]
-                          + rotation[i, 2] * body_tensor[2, j])
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = temp[i, 0] * rotation[j, 0] + temp[i, 1] * rotation[j, 1] + temp[
-                i, 2] * rotation[j, 2]
+            out[i, j] = t0 * rotation[j, 0] + t1 * rotation[j, 1] + t2 * rotation[j, 2]
     return out

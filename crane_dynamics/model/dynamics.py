@@ -228,15 +228,6 @@ def _scaled_norm(residual, row_scale):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _mat3(values, offset):
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = values[offset + 3 * i + j]
-    return out
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _apply(matrix3, vector, offset, out):
     """out = matrix3 @ vector[offset:offset + 3]."""
     for i in range(3):
@@ -321,21 +312,23 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     bridge_speed = follow(command[CMD_BRIDGE_SPEED], bridge_speed_old, body[MAX_BRIDGE_SPEED],
                           body[MAX_BRIDGE_ACCELERATION] * h)
     bridge = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
-    frame_old = np.empty(6)
+    # The step's small vectors, cut from one allocation (thirteen would cost half a microsecond).
+    scratch = np.empty(2 * 6 + 10 * 3 + XI)
+    frame_old, scratch = scratch[:6], scratch[6:]
     frame_motion(of[COM:COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old,
                  frame_old)
 
     rotation = matrix(of[ORIENTATION:ORIENTATION + 4])
-    inverse_old = world_tensor(rotation, _mat3(body, INERTIA_INVERSE))
-    force_dir = np.empty(3)
-    base_velocity = np.empty(3)
+    inverse_old = world_tensor(rotation, body, INERTIA_INVERSE)
+    force_dir, scratch = scratch[:3], scratch[3:]
+    base_velocity, scratch = scratch[:3], scratch[3:]
     for i in range(3):
         force_dir[i] = of[WRENCH + i] / mass
         base_velocity[i] = of[VELOCITY + i]
     base_velocity[2] += half * gravity_z
     # Predict the tangent angles forward (second order, from the last two rates) to start
     # each Newton close to its root.
-    old_xi = np.empty(XI)
+    old_xi, scratch = scratch[:XI], scratch[XI:]
     _relative_motion(of[XI_NOW:XI_NOW + XI], frame_old, old_xi)
     beta_guess = np.empty((2, n))
     old_rows = old_rope.span_rows
@@ -347,15 +340,15 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
             beta_guess[e, k] = old_rope.val[BETA, e, k] + h * (
                 1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k])
             new.spans[BETA_SPEED, e, k] = speed
-    moment_mobility = np.empty(3)
+    moment_mobility, scratch = scratch[:3], scratch[3:]
     _apply(inverse_old, of, WRENCH + 3, moment_mobility)
-    spin_old = np.empty(3)
+    spin_old, scratch = scratch[:3], scratch[3:]
     _apply(inverse_old, of, MOMENTUM, spin_old)
     jac_old = old_rope.totals
     # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
     slope = 0.0
     free_drift = 0.0
-    frame_mid = np.empty(6)
+    frame_mid, scratch = scratch[:6], scratch[6:]
     frame_motion(of[COM:COM + 3], 0.5 * (trolley_speed_old + trolley_speed), of[BRIDGE_ANGLE],
                  0.5 * (bridge_speed_old + bridge_speed), frame_mid)
     for i in range(3):
@@ -370,7 +363,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
     d_height = half * h * force_dir[2]
     old_residual = jac_old[RESIDUAL]
     old_angle = of[DRUM_ANGLE]
-    offset = np.empty(3)
+    offset, scratch = scratch[:3], scratch[3:]
     com_offset = body[COM_OFFSET:COM_OFFSET + 3]
     drum_speed = of[DRUM_SPEED_NOW]
     if braking:
@@ -396,11 +389,11 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
         drum_angle = old_angle - (linear + of[CURVATURE]) / jac_old[6]
 
     # Position stage.
-    velocity = np.empty(3)
-    momentum = np.empty(3)
-    com = np.empty(3)
-    spin_new = np.empty(3)
-    centroid = np.empty(3)
+    velocity, scratch = scratch[:3], scratch[3:]
+    momentum, scratch = scratch[:3], scratch[3:]
+    com, scratch = scratch[:3], scratch[3:]
+    spin_new, scratch = scratch[:3], scratch[3:]
+    centroid, scratch = scratch[:3], scratch[3:]
     orientation = of[ORIENTATION:ORIENTATION + 4].copy()
     new_rotation = rotation
     converged = False
@@ -468,8 +461,8 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
 
     # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
     # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).
-    inertia = world_tensor(new_rotation, _mat3(body, INERTIA))
-    inverse_new = world_tensor(new_rotation, _mat3(body, INERTIA_INVERSE))
+    inertia = world_tensor(new_rotation, body, INERTIA)
+    inverse_new = world_tensor(new_rotation, body, INERTIA_INVERSE)
     # One allocation cut into the stage's vectors (fifteen small ones cost a microsecond).
     work = np.empty(4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n)
     momentum_free, work = work[:6], work[6:]

@@ -79,10 +79,9 @@ def add_rates(model, rope, reference):
     p = n - 1
     vec, val, rows = rope.vec, rope.val, rope.span_rows
     end_val = model.end_val
-    row_a = np.empty(XI)
-    row_b = np.empty(XI)
-    df_a = np.empty(XI)
-    df_b = np.empty(XI)
+    rows_work = np.empty(4 * XI)        # one allocation for the four work rows
+    row_a, row_b = rows_work[:XI], rows_work[XI:2 * XI]
+    df_a, df_b = rows_work[2 * XI:3 * XI], rows_work[3 * XI:]
     for k in range(n):
         d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
         d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
