@@ -45,25 +45,30 @@ def run(label: str, make_step, inputs: list[tuple], dt: float, repeats: int) -> 
     ``make_step()``; prints the run with the median mean step (a shared machine's speed
     drifts by tens of percent from minute to minute) and the spread of the others."""
     runs = []
-    worst = 0.0
+    worst = [0.0]
     for _ in range(repeats):
-        step = make_step()
-        times = np.empty(len(inputs))
-        for k, args in enumerate(inputs):
-            begin = time.perf_counter()
-            state = step(*args)
-            times[k] = time.perf_counter() - begin
-            # Read outside the timer (a caller pays only for the fields it reads), and the
-            # state not kept: keeping every state is the caller's choice (fresh memory).
-            worst = max(worst, abs(state.rope_length_error))
-        runs.append(times)
+        runs.append(_timed(make_step(), inputs, worst))
     runs.sort(key=lambda t: float(t.mean()))
     times = runs[len(runs) // 2]
     means = ", ".join(f"{t.mean() * 1e6:.0f}" for t in runs)
     print(f"{label:<46} RTF {len(inputs) * dt / times.sum():8.1f}x  mean step "
           f"{times.mean() * 1e6:7.1f} us  p99 {np.percentile(times, 99) * 1e6:7.1f} us  "
-          f"dt {dt:g} s  rope-length error {worst:.1e} m  (runs' means {means} us)")
+          f"dt {dt:g} s  rope-length error {worst[0]:.1e} m  (runs' means {means} us)")
     return float(times.mean())
+
+
+def _timed(step, inputs: list[tuple], worst: list[float] | None = None) -> np.ndarray:
+    """Each call's wall time; the largest |rope-length error| into ``worst[0]``."""
+    times = np.empty(len(inputs))
+    for k, args in enumerate(inputs):
+        begin = time.perf_counter()
+        state = step(*args)
+        times[k] = time.perf_counter() - begin
+        # Read outside the timer (a caller pays only for the fields it reads), and the state
+        # not kept: keeping every state is the caller's choice (fresh memory).
+        if worst is not None:
+            worst[0] = max(worst[0], abs(state.rope_length_error))
+    return times
 
 
 def main() -> None:
@@ -131,7 +136,20 @@ def main() -> None:
         inputs, period, 1)
     for dt in (0.02, 0.05):
         share = (means[True, dt] - means[False, dt]) / means[True, dt]
-        print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} %")
+        print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} % (medians of "
+              f"separate runs)")
+    # The share again from pairs run back to back, tracking and not, so that both see the
+    # machine at the same speed: the median of the pairs' shares.
+    for dt in (0.02, 0.05):
+        inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
+                  for k in range(int(duration / dt))]
+        shares = []
+        for _ in range(repeats):
+            pair = [_timed(fresh(track).step, inputs).mean() for track in (True, False)]
+            shares.append((pair[0] - pair[1]) / pair[0])
+        listed = ", ".join(f"{100 * x:.0f}" for x in sorted(shares))
+        print(f"tracking's share, paired runs, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
+              f" (pairs: {listed} %)")
 
 
 if __name__ == "__main__":
