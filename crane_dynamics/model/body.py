@@ -105,6 +105,24 @@ def matrix(quaternion: np.ndarray) -> np.ndarray:
     return r
 
 
+@numba.njit(cache=True, error_model="numpy")
+def turn_between(q_new: np.ndarray, q_old: np.ndarray) -> np.ndarray:
+    """The world-frame rotation vector taking orientation q_old to q_new (quaternions x, y,
+    z, w): twice the vector part of q_new conj(q_old), exact to third order in the angle, as
+    much as a predictor or a last Newton step's nanoradian turn needs."""
+    # q_rel = q_new * conj(q_old), quaternions (x, y, z, w).
+    x1, y1, z1, w1 = q_new[0], q_new[1], q_new[2], q_new[3]
+    x2, y2, z2, w2 = -q_old[0], -q_old[1], -q_old[2], q_old[3]
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    sign = 2.0 if w >= 0.0 else -2.0
+    out = np.empty(3)
+    out[0], out[1], out[2] = sign * x, sign * y, sign * z
+    return out
+
+
 def rotation_vector(quaternion: np.ndarray) -> np.ndarray:
     """The rotation vector (rad) of a unit quaternion (x, y, z, w)."""
     return Rotation.from_quat(quaternion).as_rotvec()

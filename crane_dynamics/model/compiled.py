@@ -83,8 +83,6 @@ from crane_dynamics.model.layout import (
     TROLLEY_LOW,
     WOUND,
     WRAP_RATE,
-    borrowed_model,
-    borrowed_rope,
     model_size,
     model_views,
     rope_size,
@@ -114,10 +112,10 @@ def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolle
     """The rope at a block pose (and the trolley's) into ``buffer``: tangents, winding,
     residual and (optionally) the velocity maps about ``reference``. Returns (status, span)
     of the tangent solve."""
-    model = borrowed_model(fm, n, d)
+    model = model_views(fm, n, d, borrow=True)
     return evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle,
                                trolley_position, beta_guess, reference, with_rates,
-                               borrowed_rope(buffer, n, d))
+                               rope_views(buffer, n, d, borrow=True))
 
 
 @numba.njit(cache=True, error_model="numpy")

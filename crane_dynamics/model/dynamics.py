@@ -33,7 +33,7 @@ import math
 import numba
 import numpy as np
 
-from crane_dynamics.model.body import matrix, rotate
+from crane_dynamics.model.body import matrix, rotate, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
@@ -94,9 +94,9 @@ from crane_dynamics.model.layout import (
     XI,
     XI_NOW,
     T,
-    borrowed_model,
-    borrowed_rope,
-    borrowed_state,
+    model_views,
+    rope_views,
+    state_views,
 )
 from crane_dynamics.model.statics import track_equilibrium
 from crane_dynamics.model.tangents import TANGENT_OK
@@ -258,31 +258,17 @@ def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, 
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _turn_between(q_new, q_old):
-    """The world rotation vector from orientation q_old to q_new (quaternions x, y, z, w),
-    exact to third order in the angle (for the nanoradian turns of a last Newton step)."""
-    x1, y1, z1, w1 = q_new[0], q_new[1], q_new[2], q_new[3]
-    x2, y2, z2, w2 = -q_old[0], -q_old[1], -q_old[2], q_old[3]
-    sign = 2.0 if w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2 >= 0.0 else -2.0
-    out = np.empty(3)
-    out[0] = sign * (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2)
-    out[1] = sign * (w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2)
-    out[2] = sign * (w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
-    return out
-
-
-@numba.njit(cache=True, error_model="numpy")
 def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
     """One step (see the module docstring). Returns (status, span or drum end, value)."""
     p = n - 1
     # The buffers are the caller's, held for the whole call: borrowed views.
-    model = borrowed_model(fm, n, d)
+    model = model_views(fm, n, d, borrow=True)
     body = model.body
-    old = borrowed_state(old_buffer, n, d)
-    old_rope = borrowed_rope(old_rope_buffer, n, d)
+    old = state_views(old_buffer, n, d, borrow=True)
+    old_rope = rope_views(old_rope_buffer, n, d, borrow=True)
     new_buffer[:] = old_buffer
-    new = borrowed_state(new_buffer, n, d)
-    rope = borrowed_rope(new_rope_buffer, n, d)
+    new = state_views(new_buffer, n, d, borrow=True)
+    rope = rope_views(new_rope_buffer, n, d, borrow=True)
     of, nf = old.fixed, new.fixed
     mass = body[MASS]
     gravity_z = -body[GRAVITY]
@@ -431,7 +417,7 @@ def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buff
                 orientation, new_rotation = _pose(of, multiplier, h, base_velocity, force_dir,
                                                   inverse_old, com_offset, velocity, momentum,
                                                   com, spin_new, offset, centroid)
-                turn = _turn_between(orientation, previous_orientation)
+                turn = turn_between(orientation, previous_orientation)
                 change = 0.0
                 for i in range(3):
                     change += (rope.totals[i] * (com[i] - previous_com[i])

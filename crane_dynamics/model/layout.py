@@ -209,18 +209,9 @@ def model_size(n, d):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def model_views(buffer, n, d):
-    return _model(buffer, n, d, False)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def borrowed_model(buffer, n, d):
-    """:func:`model_views` without reference counting: only for a kernel's argument."""
-    return _model(buffer, n, d, True)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _model(buffer, n, d, borrow):
+def model_views(buffer, n, d, borrow=False):
+    """The model buffer's field-major arrays; ``borrow`` (a kernel's argument buffer only):
+    bare pointer views without reference counting (:func:`_cut`)."""
     p = n - 1
     o = BODY_SIZE
     body = _cut(buffer, 0, (o,), borrow)
@@ -242,22 +233,24 @@ def rope_size(n, d):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rope_views(buffer, n, d):
-    return _rope(buffer, n, d, False)
+def rope_values_offset(n):
+    """Where ``rope.val`` starts in a rope buffer (``rope.vec`` starts at 0)."""
+    return ROPE_VECTORS * 6 * n
 
 
 @numba.njit(cache=True, error_model="numpy")
-def borrowed_rope(buffer, n, d):
-    """:func:`rope_views` without reference counting: only for a kernel's argument."""
-    return _rope(buffer, n, d, True)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _rope(buffer, n, d, borrow):
+def rope_drum_offset(n, d):
+    """Where ``rope.drum`` starts in a rope buffer."""
     p = n - 1
-    o = 0
-    vec = _cut(buffer, o, (ROPE_VECTORS, 2, n, 3), borrow)
-    o += ROPE_VECTORS * 6 * n
+    return (rope_values_offset(n) + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
+            + PULLEY_ROWS * p * XI + d * XI + p)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def rope_views(buffer, n, d, borrow=False):
+    p = n - 1
+    vec = _cut(buffer, 0, (ROPE_VECTORS, 2, n, 3), borrow)
+    o = rope_values_offset(n)
     val = _cut(buffer, o, (ROPE_VALUES, 2, n), borrow)
     o += ROPE_VALUES * 2 * n
     span_rows = _cut(buffer, o, (SPAN_ROWS, n, XI), borrow)
@@ -267,7 +260,7 @@ def _rope(buffer, n, d, borrow):
     drum_rows = _cut(buffer, o, (d, XI), borrow)
     o += d * XI
     wraps = _cut(buffer, o, (p,), borrow)
-    o += p
+    o = rope_drum_offset(n, d)      # = o + p; the state's fields read the drum values there
     drum = _cut(buffer, o, (ROPE_DRUM_VALUES, d), borrow)
     o += ROPE_DRUM_VALUES * d
     totals = _cut(buffer, o, (8,), borrow)
@@ -280,18 +273,7 @@ def state_size(n, d):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def state_views(buffer, n, d):
-    return _state(buffer, n, d, False)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def borrowed_state(buffer, n, d):
-    """:func:`state_views` without reference counting: only for a kernel's argument."""
-    return _state(buffer, n, d, True)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _state(buffer, n, d, borrow):
+def state_views(buffer, n, d, borrow=False):
     p = n - 1
     o = FIXED_SIZE
     fixed = _cut(buffer, 0, (o,), borrow)

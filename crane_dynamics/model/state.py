@@ -33,14 +33,11 @@ from crane_dynamics.model.layout import (
     POINT,
     PULLEY_ANGLE,
     PULLEY_SPEED,
-    PULLEY_ROWS,
     RATIOS,
     ROPE_DRUM_VALUES,
     ROPE_VALUES,
     ROPE_VECTORS,
     SHOWN_COM,
-    SPAN_ROWS,
-    XI,
     SHOWN_ORIENTATION,
     STATIC_VALID,
     STRETCH,
@@ -52,7 +49,8 @@ from crane_dynamics.model.layout import (
     WOUND,
     XI_NOW,
     T,
-    rope_views,
+    rope_drum_offset,
+    rope_values_offset,
 )
 
 if TYPE_CHECKING:
@@ -215,8 +213,7 @@ def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
 class _Source:
     """The buffers behind one state, and the few quantities several fields share."""
 
-    __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_rotation",
-                 "_rope_views")
+    __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_rotation")
 
     def __init__(self, constants: StateConstants, state_buffer: np.ndarray,
                  rope_buffer: np.ndarray, show_static: bool, start_height: float):
@@ -226,7 +223,6 @@ class _Source:
         self.show_static = show_static
         self.start_height = start_height
         self._rotation: np.ndarray | None = None
-        self._rope_views: Any = None
 
     def rotation(self) -> np.ndarray:
         if self._rotation is None:
@@ -253,27 +249,20 @@ class _Source:
         start = FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + which * (n - 1)
         return self.state[start:start + n - 1].copy()
 
-    def rope_views(self) -> Any:
-        if self._rope_views is None:
-            self._rope_views = rope_views(self.rope, self.constants.spans,
-                                          self.constants.drum_ends)
-        return self._rope_views
-
-    # One array of the rope buffer each (the node reads a few fields a tick: cutting all
-    # eight views costs some 14 us here, one 1-2 us).
+    # One array of the rope buffer each, where the layout puts it (the node reads a few
+    # fields a tick: cutting all eight of rope_views costs some 14 us here, one 1-2 us).
     def vec(self) -> np.ndarray:
         n = self.constants.spans
-        return self.rope[:ROPE_VECTORS * 6 * n].reshape((ROPE_VECTORS, 2, n, 3))
+        return self.rope[:rope_values_offset(n)].reshape((ROPE_VECTORS, 2, n, 3))
 
     def val(self) -> np.ndarray:
         n = self.constants.spans
-        start = ROPE_VECTORS * 6 * n
+        start = rope_values_offset(n)
         return self.rope[start:start + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
 
     def drum_values(self) -> np.ndarray:
-        n, d = self.constants.spans, self.constants.drum_ends
-        start = (ROPE_VECTORS * 6 * n + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
-                 + PULLEY_ROWS * (n - 1) * XI + d * XI + n - 1)
+        d = self.constants.drum_ends
+        start = rope_drum_offset(self.constants.spans, d)
         return self.rope[start:start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
 
     def hook_velocity(self) -> np.ndarray:

@@ -28,7 +28,7 @@ import math
 import numba
 import numpy as np
 
-from crane_dynamics.model.body import matrix, rotate
+from crane_dynamics.model.body import matrix, rotate, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
                                          CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
@@ -39,8 +39,8 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
-                                         STATIC_TENSION, STATIC_VALID, XI, borrowed_model,
-                                         borrowed_rope, rope_size, rope_views)
+                                         STATIC_TENSION, STATIC_VALID, XI, model_views,
+                                         rope_size, rope_views)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
@@ -182,14 +182,14 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     returned in ``solution``, with the rope, ratios and xi at the point. Returns (status, iterations, worst residual,
     inverse valid).
     """
-    model = borrowed_model(fm, n, d)
+    model = model_views(fm, n, d, borrow=True)
     weight = model.body[MASS] * model.body[GRAVITY]
     size = 8 if height_mode else 7
     y = y0[:size].copy()
     residual = np.empty(size)
     trial = np.empty(size)
     trial_residual = np.empty(size)
-    rope = borrowed_rope(rope_buffer, n, d)      # the caller's buffers
+    rope = rope_views(rope_buffer, n, d, borrow=True)      # the caller's buffers
     # The trial rope is cut when a step is tried (usually the tracked equilibrium needs none).
     trial_buffer = rope_buffer
     trial_cut = False
@@ -285,23 +285,6 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _relative_rotation_vector(q_new, q_old):
-    """The world-frame rotation vector taking orientation q_old to q_new (small angles exact
-    to second order, which is all a predictor needs)."""
-    # q_rel = q_new * conj(q_old), quaternions (x, y, z, w).
-    x1, y1, z1, w1 = q_new[0], q_new[1], q_new[2], q_new[3]
-    x2, y2, z2, w2 = -q_old[0], -q_old[1], -q_old[2], q_old[3]
-    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    sign = 2.0 if w >= 0.0 else -2.0
-    out = np.empty(3)
-    out[0], out[1], out[2] = sign * x, sign * y, sign * z
-    return out
-
-
-@numba.njit(cache=True, error_model="numpy")
 def carry(point, bridge_from, trolley_from, bridge_to, trolley_to, out):
     """``point`` (world) carried with the trolley from one pose of it to another, into out."""
     c, s = math.cos(bridge_from), math.sin(bridge_from)
@@ -352,16 +335,13 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     if (linear and same_inputs
             and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance
             and abs(drum_angle - last_angle) <= MAX_REACH * abs(last_angle - previous_angle)):
-        ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
-        predicted = np.empty(3)
-        for i in range(3):
-            predicted[i] = fixed[STATIC_COM + i] + ratio * (fixed[STATIC_COM + i]
-                                                            - fixed[PREVIOUS_COM + i])
-        spin = _relative_rotation_vector(fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4],
-                                         fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4])
-        for i in range(3):
-            spin[i] *= ratio
-        _show(fixed, predicted, rotate(fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4], spin))
+        last_com = fixed[STATIC_COM:STATIC_COM + 3]
+        last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
+        step = np.empty(6)
+        _secant((drum_angle - last_angle) / (last_angle - previous_angle), last_com,
+                fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
+                fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
+        _show(fixed, last_com + step[:3], rotate(last_orientation, step[3:]))
         return STATIC_OK, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
@@ -382,10 +362,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     beta = spans[STATIC_BETA].copy()
     if linear:
         ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
-        spin = _relative_rotation_vector(base_orientation, previous_orientation)
-        for i in range(3):
-            y0[i] = ratio * (base_com[i] - previous_com[i])
-            y0[3 + i] = ratio * spin[i]
+        _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, y0)
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
         # The tangent angles too (they move with the trolley, so carrying leaves them), so
         # that each span's tangent Newton starts within its tolerance: one iteration.
@@ -440,6 +417,16 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
     _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], orientation)
     return STATIC_OK, iterations
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
+    """The secant's step from the last equilibrium (``ratio`` of the last spacing in the
+    drum angle): the centre of mass's into step[:3], the rotation vector's into step[3:6]."""
+    spin = turn_between(orientation, previous_orientation)
+    for i in range(3):
+        step[i] = ratio * (com[i] - previous_com[i])
+        step[3 + i] = ratio * spin[i]
 
 
 @numba.njit(cache=True, error_model="numpy")
