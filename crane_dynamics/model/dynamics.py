@@ -22,7 +22,7 @@ scheme is the symplectic RATTLE of a holonomic constraint: energy is conserved t
 without drift. The drum's work is its torque times its speed, the sheaves' loss the tension
 steps times the rope speeds, both integrated by the trapezoidal rule.
 
-Everything is written into the ``new`` buffers; the old ones are read only, so a fault leaves
+Everything is written into the ``new`` record; the old one is read only, so a fault leaves
 the last good state untouched. Status codes (``STEP_*``) say what went wrong.
 """
 
@@ -96,6 +96,7 @@ from crane_dynamics.model.layout import (
     T,
     model_views,
     rope_views,
+    state_size,
     state_views,
 )
 from crane_dynamics.model.statics import track_equilibrium
@@ -258,9 +259,14 @@ def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, 
 
 
 @numba.njit(cache=True, error_model="numpy")
-def rattle_step(fm, n, d, old_buffer, old_rope_buffer, new_buffer, new_rope_buffer, command):
-    """One step (see the module docstring). Returns (status, span or drum end, value)."""
+def rattle_step(fm, n, d, old_record, new_record, command):
+    """One step from ``old_record`` into ``new_record`` (each a state buffer followed by a
+    rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring).
+    Returns (status, span or drum end, value)."""
     p = n - 1
+    size = state_size(n, d)
+    old_buffer, old_rope_buffer = old_record[:size], old_record[size:]
+    new_buffer, new_rope_buffer = new_record[:size], new_record[size:]
     # The buffers are the caller's, held for the whole call: borrowed views.
     model = model_views(fm, n, d, borrow=True)
     body = model.body

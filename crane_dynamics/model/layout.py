@@ -17,6 +17,9 @@ ends (1 or 2). Three buffers exist:
 - the *rope* (:func:`rope_views`): the rope's geometry and velocity maps at one pose;
 - the *state* (:func:`state_views`): the integrator's state, its last outputs, and the
   tracked equilibrium.
+
+A step writes one *record* (:func:`record_size`): its state buffer followed by its rope
+buffer, one allocation and one argument (each array argument costs the dispatcher ~0.2 us).
 """
 
 from __future__ import annotations
@@ -270,6 +273,12 @@ def rope_views(buffer, n, d, borrow=False):
 @numba.njit(cache=True, error_model="numpy")
 def state_size(n, d):
     return FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + STATE_PULLEY_VALUES * (n - 1)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def record_size(n, d):
+    """A step record's size: the state buffer, then the rope buffer."""
+    return state_size(n, d) + rope_size(n, d)
 
 
 @numba.njit(cache=True, error_model="numpy")

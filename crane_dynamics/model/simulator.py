@@ -52,7 +52,7 @@ from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PA
                                          SMOOTHING, STATIC_DRUM_ANGLE,
                                          STATIC_INVERSE_VALID, PREVIOUS_VALID, STATIC_TENSION, STATIC_VALID,
                                          TENSION, T, model_views,
-                                         rope_views, state_size, state_views)
+                                         record_size, rope_views, state_size, state_views)
 from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
                                          COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
@@ -173,6 +173,8 @@ class Simulator:
         self.body = compiled.body
         self._model = model
         self._n, self._d = compiled.spans, compiled.drum_ends
+        self._state_size = int(state_size(self._n, self._d))
+        self._record_size = int(record_size(self._n, self._d))
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
@@ -310,7 +312,6 @@ class Simulator:
         if model.body[COMPLIANCE] > 0.0:
             # An elastic rope is as long, unstretched, as it is here less the stretch of the
             # tension that holds the block at rest here (so a start at rest is one).
-            self._buffer = buffer
             rest = self.compiled.rope_arrays(self._refresh(buffer, guess, elastic=False))
             model.body[LENGTH_REF] -= float(model.body[COMPLIANCE] * views.fixed[TENSION]
                                             * (views.ratios @ rest.lengths))
@@ -320,7 +321,6 @@ class Simulator:
             views.com[:] = eq.com_position
             views.orientation[:] = eq.orientation
             guess = self.compiled.rope_arrays(eq.rope).beta.copy()
-        self._buffer = buffer
         rope_buffer = self._refresh(buffer, guess)
         # A start the rope cannot hold (above the trolley: the at-rest tension is negative; the
         # block in the fixed pulleys; the drum out of rope) is a fault of the start itself.
@@ -499,25 +499,23 @@ class Simulator:
         return float(self._buffer[COM + 2] - offset_z)
 
     def _advance(self, command: np.ndarray, hoist: bool) -> CraneState:
-        old_buffer = self._buffer
-        new_buffer = np.empty(old_buffer.shape[0])
-        new_rope = np.empty(self._rope.shape[0])
-        status, where, value = rattle_step(self._model, self._n, self._d, old_buffer, self._rope,
-                                           new_buffer, new_rope, command)
+        old = self._record
+        record = np.empty(self._record_size)
+        status, where, value = rattle_step(self._model, self._n, self._d, old, record, command)
         if status:      # STEP_OK is 0
-            self._raise_fault(status, where, value, float(old_buffer[T] + command[CMD_DT]),
+            self._raise_fault(status, where, value, float(old[T] + command[CMD_DT]),
                               self._state)
         if hoist:
-            speed = new_buffer[DRUM_SPEED_NOW]
+            speed = record[DRUM_SPEED_NOW]
             if abs(speed) > self.max_drum_speed * (1.0 + 1e-9):
                 raise DrumLimitFault(
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
-                    f"{old_buffer[T] + command[CMD_DT]:.4f} s, beyond its limit "
+                    f"{old[T] + command[CMD_DT]:.4f} s, beyond its limit "
                     f"{self.max_drum_speed:.3f} rad/s", self._state)
         if self._brake_pending:
             command[CMD_BRAKE] = 0.0    # engaged or released: the state holds it now
             self._brake_pending = False
-        self._commit(new_buffer, new_rope, track=self._tracking)
+        self._commit_record(record, self._tracking)
         return self._state
 
     def _raise_fault(self, status: int, where: int, value: float, t: float,
@@ -551,12 +549,26 @@ class Simulator:
         raise SolverFault(f"solver failure at t = {t:.4f} s: {reason}", last)
 
     def _commit(self, buffer: np.ndarray, rope: np.ndarray, track: bool) -> None:
-        if track and buffer[STATIC_VALID] < 0.5:
-            self._track(buffer)
-        self._buffer = buffer
-        self._rope = rope
-        self._state: CraneState = lazy_state(self._constants, buffer, rope, track,
-                                             self._start_height)
+        """Make a state buffer and its rope buffer (copied into one record) the current
+        state."""
+        self._commit_record(np.concatenate((buffer, rope)), track)
+
+    def _commit_record(self, record: np.ndarray, track: bool) -> None:
+        # The state buffer comes first in a record: its slots index the record itself.
+        if track and record[STATIC_VALID] < 0.5:
+            self._track(record[:self._state_size])
+        self._record = record
+        self._state: CraneState = lazy_state(self._constants, record, track, self._start_height)
+
+    @property
+    def _buffer(self) -> np.ndarray:
+        """The current state buffer (a view of the current record)."""
+        return self._record[:self._state_size]
+
+    @property
+    def _rope(self) -> np.ndarray:
+        """The current rope buffer (a view of the current record)."""
+        return self._record[self._state_size:]
 
     def _views(self) -> StateArrays:
         return StateArrays(self._buffer, self._n, self._d)
@@ -860,7 +872,8 @@ class Simulator:
         rope = eq.rope.copy()
         self.compiled.rope_arrays(rope).pulley_speed_rate[:] = 0.0
         views.pulley_speeds[:] = 0.0
-        return lazy_state(self._constants, buffer, rope, True, self._start_height)
+        return lazy_state(self._constants, np.concatenate((buffer, rope)), True,
+                          self._start_height)
 
     # ---------------------------------------------------------------- introspection
 

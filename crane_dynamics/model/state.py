@@ -51,6 +51,7 @@ from crane_dynamics.model.layout import (
     T,
     rope_drum_offset,
     rope_values_offset,
+    state_size,
 )
 
 if TYPE_CHECKING:
@@ -175,6 +176,11 @@ class StateConstants:
     drum_span: np.ndarray           # (d,) span of each drum rope end
     compliance: float = 0.0         # 1 / (E A) (1/N), 0 for an inextensible rope
 
+    @property
+    def state_size(self) -> int:
+        """Where a step record's rope buffer starts (its state buffer is first)."""
+        return int(state_size(self.spans, self.drum_ends))
+
     @classmethod
     def from_compiled(cls, compiled: "CompiledCrane") -> "StateConstants":
         drum = compiled.views().drum
@@ -215,11 +221,12 @@ class _Source:
 
     __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_rotation")
 
-    def __init__(self, constants: StateConstants, state_buffer: np.ndarray,
-                 rope_buffer: np.ndarray, show_static: bool, start_height: float):
+    def __init__(self, constants: StateConstants, record: np.ndarray, show_static: bool,
+                 start_height: float):
         self.constants = constants
-        self.state = state_buffer
-        self.rope = rope_buffer
+        size = constants.state_size
+        self.state = record[:size]
+        self.rope = record[size:]
         self.show_static = show_static
         self.start_height = start_height
         self._rotation: np.ndarray | None = None
@@ -359,13 +366,11 @@ class _LazyCraneState(CraneState):
     ``fields()``, ``dataclasses.replace``), and pickles as a plain one.
     """
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        if kwargs:      # dataclasses.replace(): an eager state
-            for name, value in kwargs.items():
-                object.__setattr__(self, name, value)
-        else:
-            # The buffers' views are cut on the first read, not here: a step pays one tuple.
-            object.__setattr__(self, "_buffers", args)
+    def __init__(self, **kwargs: Any) -> None:
+        # Only dataclasses.replace() calls the class (an eager state); a step's state is made
+        # by lazy_state, with its record's views cut on the first read.
+        for name, value in kwargs.items():
+            object.__setattr__(self, name, value)
 
     def __getattr__(self, name: str) -> Any:
         # Only called for a field not yet computed.
@@ -423,8 +428,16 @@ def _eager_state(values: dict[str, Any]) -> CraneState:
     return CraneState(**values)
 
 
-def lazy_state(constants: StateConstants, state_buffer: np.ndarray, rope_buffer: np.ndarray,
-               show_static: bool, start_height: float) -> CraneState:
-    """A CraneState over buffers that nobody writes again (the simulator allocates new ones
-    for every step). ``show_static``: the state's tracked equilibrium is its static pose."""
-    return _LazyCraneState(constants, state_buffer, rope_buffer, show_static, start_height)
+def lazy_state(constants: StateConstants, record: np.ndarray, show_static: bool,
+               start_height: float) -> CraneState:
+    """A CraneState over a step record (state buffer, then rope buffer) that nobody writes
+    again (the simulator allocates a new one for every step). ``show_static``: the state's
+    tracked equilibrium is its static pose."""
+    # Made without calling the class: its __init__ through type.__call__ costs 0.4 us more,
+    # a fifth of the Python around a step.
+    state = _new_object(_LazyCraneState)
+    state.__dict__["_buffers"] = (constants, record, show_static, start_height)
+    return state
+
+
+_new_object = object.__new__

@@ -58,6 +58,9 @@ TWO_PI = 2.0 * math.pi
 NEWTON_CONVERGED_STEP = 1e-9    # rad: a remaining Newton step this small is accepted (the
                                 # next would move the point by < 1e-18 m: quadratic convergence)
 NEWTON_MAX_ITERATIONS = 30
+ROTATED_STEP = 1e-3             # rad: a Newton step this small turns the point's (cos, sin) by
+                                # the angle-addition formulas with the sine and cosine series
+                                # (remainders below 1e-19), instead of calling sin and cos again
 
 TANGENT_OK = 0
 TANGENT_NOT_CONVERGED = 1
@@ -209,10 +212,19 @@ def closed_form_angles(model, frames, beta):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _place(frames, vec, radius, e, k, beta, turn):
-    """Radial, tangent, centre and point of end e of span k at angle ``beta`` into ``vec``
-    (the rope's vectors; ``radius`` the end's radius)."""
-    c, s = math.cos(beta), math.sin(beta)
+def _turned(c, s, step):
+    """(cos, sin) of ``beta - step`` from those of ``beta``, for ``|step| <= ROTATED_STEP``:
+    the series of cos and sin to the fourth and fifth powers leave remainders below 2e-21."""
+    s2 = step * step
+    cos_step = 1.0 - s2 * (0.5 - s2 * (1.0 / 24.0))
+    sin_step = step * (1.0 - s2 * ((1.0 / 6.0) - s2 * (1.0 / 120.0)))
+    return c * cos_step + s * sin_step, s * cos_step - c * sin_step
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _place(frames, vec, radius, e, k, beta, turn, c, s):
+    """Radial, tangent, centre and point of end e of span k at angle ``beta`` (its cosine
+    ``c`` and sine ``s``) into ``vec`` (the rope's vectors; ``radius`` the end's radius)."""
     slide = turn - beta
     for i in range(3):
         m = c * frames[E1, e, k, i] + s * frames[E2, e, k, i]
@@ -247,9 +259,11 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
         converged = False
         j_aa = j_ab = j_ba = j_bb = 1.0
         d0 = d1 = d2 = 0.0
+        cos_a, sin_a = math.cos(beta_a), math.sin(beta_a)
+        cos_b, sin_b = math.cos(beta_b), math.sin(beta_b)
         for _ in range(NEWTON_MAX_ITERATIONS):
-            _place(frames, vec, r_a, 0, k, beta_a, turn_a)
-            _place(frames, vec, r_b, 1, k, beta_b, turn_b)
+            _place(frames, vec, r_a, 0, k, beta_a, turn_a, cos_a, sin_a)
+            _place(frames, vec, r_b, 1, k, beta_b, turn_b, cos_b, sin_b)
             d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
             d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
             d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]
@@ -286,6 +300,17 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
                 break
             beta_a -= delta_a
             beta_b -= delta_b
+            # The warm-started Newton's last steps are small: turn the points' (cos, sin)
+            # instead of calling the trigonometric functions again (the same values to
+            # rounding; a step's acceptance is unchanged).
+            if abs(delta_a) <= ROTATED_STEP:
+                cos_a, sin_a = _turned(cos_a, sin_a, delta_a)
+            else:
+                cos_a, sin_a = math.cos(beta_a), math.sin(beta_a)
+            if abs(delta_b) <= ROTATED_STEP:
+                cos_b, sin_b = _turned(cos_b, sin_b, delta_b)
+            else:
+                cos_b, sin_b = math.cos(beta_b), math.sin(beta_b)
         if not converged:
             return TANGENT_NOT_CONVERGED, k
         rope.val[BETA, 0, k] = beta_a
