@@ -15,6 +15,9 @@ from scipy.spatial.transform import Rotation
 
 import crane_dynamics as cd
 from crane_dynamics.model.body import matrix
+from crane_dynamics.model.layout import rope_views
+from crane_dynamics.model.tension import (SATURATED, block_force, force_ratio_derivatives,
+                                          tension_ratios)
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +97,48 @@ def test_velocity_maps_match_finite_differences(crane):
     assert np.abs(rate("wound") - rope.wound_rate @ xi).max() < 1e-7
     radius = compiled.views(sim.model_buffer).pulley[0]
     assert np.abs(radius * rate("wraps") - rope.wrap_rate @ xi).max() < 1e-7
+
+
+def test_friction_columns_match_finite_differences(crane):
+    """The velocity stage's friction columns (the derivative of the rope's force on the block
+    in xi through the tension ratios, summed pulley by pulley) against central differences of
+    block_force(tension_ratios(xi)), at rope speeds where some pulleys are on their tanh's
+    slope and the others saturated (both branches). Step 1e-6 m/s on a smoothing speed of
+    0.01 m/s: the truncation (h^2/6 times the third derivative) and the rounding (1e-16 of
+    forces of order one over 2e-6) leave ~5e-8 of the largest column entry (measured 5e-8
+    here; 7e-7 at 1e-5, 3e-7 at 1e-7): tolerance 1e-6 of it."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    compiled = sim.compiled
+    rotation = Rotation.from_rotvec([0.01, -0.02, 0.03]).as_matrix()
+    centroid = np.array([0.1, -0.05, -20.0])
+    com = centroid + rotation @ compiled.body.centre_of_mass
+    buffer = compiled.evaluate_buffer(rotation, centroid, 3.0,
+                                      compiled.closed_form(rotation, centroid), com,
+                                      model=sim.model_buffer)
+    rope = rope_views(buffer, compiled.spans, compiled.drum_ends)
+    smoothing = crane.friction_smoothing_speed
+    # The hook rising at 4 cm/s: pulley i (from the drum) sees ~0.04 i m/s, the first four on
+    # the slope (below 20 smoothing speeds), the rest saturated.
+    xi = np.array([0.02, -0.01, 0.04, 0.0, 0.0, 0.0, 0.004])
+    speeds = compiled.rope_arrays(buffer).rope_speed_rate @ xi
+    on_slope = np.abs(speeds) < SATURATED * smoothing
+    assert on_slope.any() and not on_slope.all()
+
+    def force(x: np.ndarray) -> np.ndarray:
+        ratios, out = np.empty(compiled.spans), np.empty(6)
+        tension_ratios(rope, x, crane.efficiency, smoothing, ratios)
+        block_force(rope, ratios, out)
+        return out
+
+    ratios = np.empty(compiled.spans)
+    tension_ratios(rope, xi, crane.efficiency, smoothing, ratios)
+    columns = np.empty((6, 7))
+    force_ratio_derivatives(rope, xi, ratios, crane.efficiency, smoothing, columns)
+    h = 1e-6
+    numeric = np.array([(force(xi + h * e) - force(xi - h * e)) / (2 * h)
+                        for e in np.eye(7)]).T
+    assert np.abs(columns).max() > 1e-2     # N of force per N of tension per m/s: not noise
+    assert np.abs(columns + numeric).max() < 1e-6 * np.abs(columns).max()
 
 
 def test_lossless_lift_at_the_node_step_balances_energy(lossless):

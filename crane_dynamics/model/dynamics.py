@@ -61,7 +61,6 @@ from crane_dynamics.model.layout import (
     EFFICIENCY,
     FRICTION_LOSS,
     FRICTION_POWER,
-    GRADIENT,
     GRAVITY,
     INERTIA,
     INERTIA_INVERSE,
@@ -104,8 +103,8 @@ from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import (
     block_force,
     drum_torque,
+    force_ratio_derivatives,
     friction_power,
-    ratio_derivatives,
     stretch_per_tension,
     tension_ratios,
 )
@@ -501,7 +500,7 @@ def rattle_step(fm, n, d, old_record, new_record, command):
                        inertia, momentum_free, last_row, last_target, efficiency, smoothing,
                        ratios, force, residual_v)
     norm = _scaled_norm(residual_v, row_scale)
-    d_ratios = np.empty((n, XI))
+    d_force = np.empty((6, XI))
     system = np.zeros((8, 8))
     for c in range(XI):
         system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
@@ -514,23 +513,14 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     trial_force, work = work[:6], work[6:]
     trial_residual, work = work[:8], work[8:]
     converged = norm < VELOCITY_TOLERANCE
-    lossless = efficiency == 1.0
     for _ in range(MAX_VELOCITY_ITERATIONS):
         if converged:
             break
-        if lossless:
-            for k in range(n):
-                for c in range(XI):
-                    d_ratios[k, c] = 0.0
-        else:
-            _relative_motion(xi, frame_new, relative)
-            ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_ratios)
+        _relative_motion(xi, frame_new, relative)
+        force_ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_force)
         for r in range(6):
             for c in range(XI):
-                value = 0.0
-                for k in range(n):
-                    value += rope.span_rows[GRADIENT, k, r] * d_ratios[k, c]
-                system[r, c] = half * mu * value
+                system[r, c] = half * mu * d_force[r, c]
             system[r, 7] = -half * force[r]
         for r in range(3):
             system[r, r] += mass

@@ -64,27 +64,39 @@ def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
-    """Fill ``out`` (n, 7): the derivative of :func:`tension_ratios` with respect to xi."""
+def force_ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
+    """Fill ``out`` (6, 7): ``sum_k gradient_k[r] d ratio_k / d xi_c``, the derivative of
+    minus :func:`block_force` with respect to xi at fixed geometry (the velocity stage's
+    friction columns).
+
+    Pulley i's speed enters every ratio after it, ``d ratio_k / d xi = ratio_k sum_{i < k}
+    s_i R_i`` (``s_i`` its tanh's slope, ``R_i`` its rope-speed row), so the sum over spans
+    is one over pulleys, ``sum_i s_i R_i[c] sum_{k > i} ratio_k gradient_k[r]``: a suffix sum
+    and a rank-one term for each pulley that is not saturated (most are, and add nothing).
+    """
+    for r in range(6):
+        for c in range(XI):
+            out[r, c] = 0.0
+    if efficiency == 1.0:
+        return
     log_eta = math.log(efficiency)
-    cumulative = np.zeros(XI)
-    for c in range(XI):
-        out[0, c] = 0.0
-    for i in range(ratios.shape[0] - 1):
+    n = ratios.shape[0]
+    after = np.zeros(6)     # sum over spans k > i of ratio_k gradient_k, the block's columns
+    for i in range(n - 2, -1, -1):
+        for r in range(6):
+            after[r] += ratios[i + 1] * rope.span_rows[GRADIENT, i + 1, r]
         speed = 0.0
         for c in range(XI):
             speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
         x = speed / smoothing_speed
         if abs(x) > SATURATED:
-            # 1 - tanh^2 is exactly 0 here: this pulley adds nothing to the derivative.
-            for c in range(XI):
-                out[i + 1, c] = ratios[i + 1] * cumulative[c]
-            continue
+            continue        # 1 - tanh^2 is exactly 0 here
         motion = math.tanh(x)
-        scale = -log_eta * (1.0 - motion * motion) / smoothing_speed
+        slope = -log_eta * (1.0 - motion * motion) / smoothing_speed
         for c in range(XI):
-            cumulative[c] += scale * rope.pulley_rows[ROPE_SPEED_RATE, i, c]
-            out[i + 1, c] = ratios[i + 1] * cumulative[c]
+            weight = slope * rope.pulley_rows[ROPE_SPEED_RATE, i, c]
+            for r in range(6):
+                out[r, c] += weight * after[r]
 
 
 @numba.njit(cache=True, error_model="numpy")
