@@ -10,6 +10,7 @@ import pytest
 
 import crane_dynamics as cd
 from crane_dynamics.model.config import crane_from_dict
+from crane_dynamics.model.layout import REF_BETA
 from crane_dynamics.model.simulator import LENGTH_TOLERANCE
 
 load_crane = cd.load_crane
@@ -77,9 +78,11 @@ def test_static_equilibrium_balances_force_and_moment(crane):
         eq = sim.equilibrium(drum_angle=2.0, drum_speed=drum_speed)
         rotation = matrix(eq.hook_orientation)
         com = eq.hook_position + rotation @ sim.body.centre_of_mass
+        reference = sim.compiled.views(sim.model_buffer).end_val[REF_BETA]
         rope = sim.compiled.evaluate(rotation, eq.hook_position, eq.drum_angle,
-                                     sim.compiled.closed_form(rotation, eq.hook_position), com,
-                                     model=sim.model_buffer)
+                                     sim.compiled.closed_form(rotation, eq.hook_position,
+                                                              reference=reference),
+                                     com, model=sim.model_buffer)
         exact = -(eq.span_tensions @ rope.gradient[:, :6])
         exact[2] -= weight
         assert np.abs(exact[:3]).max() < 1e-8 * weight

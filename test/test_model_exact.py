@@ -15,9 +15,15 @@ from scipy.spatial.transform import Rotation
 
 import crane_dynamics as cd
 from crane_dynamics.model.body import matrix
-from crane_dynamics.model.layout import rope_views
+from crane_dynamics.model.layout import REF_BETA, rope_views
 from crane_dynamics.model.tension import (SATURATED, block_force, force_ratio_derivatives,
                                           tension_ratios)
+
+
+def run_reference(sim) -> np.ndarray:
+    """The run's tangent-angle reference (a drum entry's angle counts the rope wound on: the
+    closed form's angles are put on the turns nearest it)."""
+    return sim.compiled.views(sim.model_buffer).end_val[REF_BETA]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +49,7 @@ def test_rope_force_is_the_gradient_of_the_length(crane):
     centroid = np.array([0.05, 0.02, -28.0])
     com = centroid + matrix(base) @ compiled.body.centre_of_mass
     rope = compiled.evaluate(matrix(base), centroid, 3.0,
-                             compiled.closed_form(matrix(base), centroid), com,
+                             compiled.closed_form(matrix(base), centroid, reference=run_reference(sim)), com,
                              model=sim.model_buffer)
     assert np.abs(rope.gradient.sum(axis=0) - rope.jacobian).max() < 1e-12
     h = 1e-6
@@ -76,7 +82,8 @@ def test_velocity_maps_match_finite_differences(crane):
     rotation0 = Rotation.from_rotvec([0.01, -0.02, 0.03]).as_matrix()
     centroid = np.array([0.1, -0.05, -20.0])
     com = centroid + rotation0 @ compiled.body.centre_of_mass
-    rope = compiled.evaluate(rotation0, centroid, 3.0, compiled.closed_form(rotation0, centroid),
+    rope = compiled.evaluate(rotation0, centroid, 3.0, compiled.closed_form(rotation0, centroid,
+                                                                    reference=run_reference(sim)),
                              com, model=sim.model_buffer)
     xi = np.random.default_rng(7).normal(size=7)
     h = 1e-6
@@ -113,7 +120,8 @@ def test_friction_columns_match_finite_differences(crane):
     centroid = np.array([0.1, -0.05, -20.0])
     com = centroid + rotation @ compiled.body.centre_of_mass
     buffer = compiled.evaluate_buffer(rotation, centroid, 3.0,
-                                      compiled.closed_form(rotation, centroid), com,
+                                      compiled.closed_form(rotation, centroid, reference=run_reference(sim)),
+                                      com,
                                       model=sim.model_buffer)
     rope = rope_views(buffer, compiled.spans, compiled.drum_ends)
     smoothing = crane.friction_smoothing_speed

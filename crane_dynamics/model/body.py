@@ -15,6 +15,7 @@ import numba
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.config import Crane
 
 
@@ -63,7 +64,7 @@ def _point_inertia(mass: float, offset: np.ndarray) -> np.ndarray:
 # plain Python with the JIT disabled. test_body checks them against scipy.
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     """The unit quaternion (x, y, z, w) after a world-frame rotation by ``rotation_vector``.
 
@@ -88,7 +89,7 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     return q
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def matrix(quaternion: np.ndarray) -> np.ndarray:
     """(3, 3) rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
@@ -105,7 +106,7 @@ def matrix(quaternion: np.ndarray) -> np.ndarray:
     return r
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def turn_between(q_new: np.ndarray, q_old: np.ndarray) -> np.ndarray:
     """The world-frame rotation vector taking orientation q_old to q_new (quaternions x, y,
     z, w): twice the vector part of q_new conj(q_old), exact to third order in the angle, as

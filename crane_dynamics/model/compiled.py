@@ -22,6 +22,7 @@ from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.body import RigidBody
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.drum import wind
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.kinematics import add_rates
 from crane_dynamics.model.layout import (
     AXIAL,
@@ -106,7 +107,7 @@ class TangentError(RuntimeError):
     """The tangent Newton did not converge or converged to a tangent of the wrong type."""
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolley_position,
                   beta_guess, reference, with_rates, buffer):
     """The rope at a block pose (and the trolley's) into ``buffer``: tangents, winding,
@@ -118,7 +119,7 @@ def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolle
                                rope_views(buffer, n, d, borrow=True))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle, trolley_position,
                         beta_guess, reference, with_rates, rope):
     """:func:`evaluate_rope` on views already cut (inside other kernels)."""
@@ -134,7 +135,7 @@ def evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle, tro
     return status, span
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def closed_form_at(fm, n, d, rotation, centroid, bridge_angle, trolley_position, beta):
     """Closed-form tangent angles at a block pose into ``beta``; returns (status, span)."""
     model = model_views(fm, n, d)

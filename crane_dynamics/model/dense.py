@@ -10,8 +10,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 
-@numba.njit(cache=True, error_model="numpy")
+
+@numba.njit(**KERNEL_OPTIONS)
 def solve_dense(matrix, rhs, out):
     """Solve ``matrix @ out = rhs`` by Gaussian elimination with partial pivoting.
 
@@ -47,7 +49,7 @@ def solve_dense(matrix, rhs, out):
     return True
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def world_tensor(rotation, body_tensor, offset):
     """rotation @ T @ rotation.T for the 3 x 3 body tensor T stored row-major at ``offset`` of
     the flat ``body_tensor`` (one allocation: the step makes four of these)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numba
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import (
     AXIAL,
     AXIAL_PER_RADIAN,
@@ -43,7 +44,7 @@ DRUM_OUT_OF_ROPE = 1
 DRUM_OUT_OF_GROOVES = 2
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def wind(model, drum_angle, rope):
     """Wrap angles, wound lengths, entry axial positions and the length residual of ``rope``."""
     n = rope.val.shape[2]
@@ -67,7 +68,7 @@ def wind(model, drum_angle, rope):
     rope.totals[RESIDUAL] = free - model.body[LENGTH_REF]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def check_drum(model, rope):
     """(status, drum end, turns or axial position) of the first drum end out of its limits."""
     pitch = model.body[PITCH]

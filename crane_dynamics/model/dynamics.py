@@ -37,6 +37,7 @@ from crane_dynamics.model.body import matrix, rotate, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.kinematics import add_rates
 from crane_dynamics.model.layout import (
     BETA,
@@ -147,7 +148,7 @@ STEP_OUT_OF_ROPE = 8
 STEP_OUT_OF_GROOVES = 9
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, half, mass,
                        inertia, momentum_free, last_row, last_target, efficiency, smoothing,
                        ratios, force, residual):
@@ -177,7 +178,7 @@ def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, 
     residual[7] = last - last_target
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _relative_motion(xi, frame, relative):
     """relative = xi minus the trolley's motion (frame, 6 columns); the drum's speed kept."""
     for c in range(6):
@@ -185,7 +186,7 @@ def _relative_motion(xi, frame, relative):
     relative[6] = xi[6]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def frame_motion(com, trolley_speed, bridge_angle, bridge_speed, out):
     """The trolley's motion as a block velocity (6,): the velocity of the trolley-fixed point at
     ``com`` and the trolley's angular velocity (about world z)."""
@@ -198,14 +199,14 @@ def frame_motion(com, trolley_speed, bridge_angle, bridge_speed, out):
     out[5] = bridge_speed
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def follow(request, speed, max_speed, max_change):
     """The speed after one step following ``request`` within the limits."""
     request = min(max(request, -max_speed), max_speed)
     return speed + min(max(request - speed, -max_change), max_change)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _stoppable(room, speed, deceleration, h):
     """The highest speed towards an end ``room`` metres away that the drive can reach this
     step and still stop at the end by braking at ``deceleration`` from the next (the
@@ -217,7 +218,7 @@ def _stoppable(room, speed, deceleration, h):
     return -half_change + math.sqrt(half_change * half_change + 2.0 * deceleration * left)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _scaled_norm(residual, row_scale):
     worst = 0.0
     for i in range(residual.shape[0]):
@@ -227,7 +228,7 @@ def _scaled_norm(residual, row_scale):
     return worst
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _apply(matrix3, vector, offset, out):
     """out = matrix3 @ vector[offset:offset + 3]."""
     for i in range(3):
@@ -235,7 +236,7 @@ def _apply(matrix3, vector, offset, out):
                   + matrix3[i, 2] * vector[offset + 2])
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
           momentum, com, spin, offset, centroid):
     """The drift at a trial multiplier: fills the half-kicked velocity and angular momentum,
@@ -257,7 +258,7 @@ def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, 
     return orientation, rotation
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rattle_step(fm, n, d, old_record, new_record, command):
     """One step from ``old_record`` into ``new_record`` (each a state buffer followed by a
     rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring).
@@ -623,7 +624,7 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     return status, where, value
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def check_faults(model, state, rope):
     """(status, span or drum end, value) of the first fault of a state, STEP_OK if none."""
     n = state.spans.shape[2]

@@ -1,4 +1,5 @@
-"""Where numba keeps the compiled kernels: one directory per version of the model's sources.
+"""How numba compiles the kernels (:data:`KERNEL_OPTIONS`), and where it keeps them: one
+directory per version of the model's sources.
 
 numba's own cache locators key a cached function on its file's path and contents, which has
 two faults for this package: a change in a function it calls from another file leaves it
@@ -22,6 +23,15 @@ import numba
 from numba.core.caching import _CacheLocator
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+
+# Every kernel of the package is compiled with these. No Python division checks (a division
+# by zero gives inf or NaN, which the step's fault checks report), and fused multiply-adds
+# ("contract": one rounding instead of two; 6-12 % less per step here, A/B in one process).
+# Not the other fast-math flags: nnan and ninf would let LLVM drop the finiteness checks, and
+# reassociation measured no gain. With FMA the compiled kernels and the same source run as
+# plain Python (NUMBA_DISABLE_JIT=1) differ in the last bits; a build is deterministic.
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy",
+                                  "fastmath": {"contract"}}
 NUMBA_DEFAULT_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator",
                           "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator")
 

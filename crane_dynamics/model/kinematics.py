@@ -24,6 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import (
     BETA_RATE_A,
     BETA_RATE_B,
@@ -52,7 +53,7 @@ from crane_dynamics.model.layout import (
 )
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _point_rows(vec, end_val, e, k, reference, w_kind, w_end, row):
     """Coefficients on xi of ``w . (velocity of the tangent point of end e, span k, at fixed
     beta)``, w = vec[w_kind, w_end, k] (the rope's vectors): ``w . v + (rel x w) . omega`` on
@@ -72,7 +73,7 @@ def _point_rows(vec, end_val, e, k, reference, w_kind, w_end, row):
         STEP_NOW, e, k, 2]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def add_rates(model, rope, reference):
     """Fill the velocity maps of ``rope`` for the reference point ``reference`` (3,)."""
     n = rope.val.shape[2]

@@ -32,6 +32,8 @@ from numba import types
 from numba.extending import intrinsic, overload
 from numba.np.numpy_support import carray
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
+
 # Generalised velocity xi = (v of the centre of mass (3), omega (3), drum speed): 7 columns.
 XI = 7
 
@@ -205,13 +207,13 @@ STATE_PULLEY_VALUES = 2
 State = namedtuple("State", ["fixed", "spans", "pulleys"])
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def model_size(n, d):
     return BODY_SIZE + END_VECTORS * 2 * n * 3 + END_VALUES * 2 * n + PULLEY_VALUES * (
         n - 1) + DRUM_VALUES * d
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def model_views(buffer, n, d, borrow=False):
     """The model buffer's field-major arrays; ``borrow`` (a kernel's argument buffer only):
     bare pointer views without reference counting (:func:`_cut`)."""
@@ -228,20 +230,20 @@ def model_views(buffer, n, d, borrow=False):
     return Model(body, end_vec, end_val, pulley, drum)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rope_size(n, d):
     p = n - 1
     return (ROPE_VECTORS * 6 * n + ROPE_VALUES * 2 * n + SPAN_ROWS * n * XI
             + PULLEY_ROWS * p * XI + d * XI + p + ROPE_DRUM_VALUES * d + 8)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rope_values_offset(n):
     """Where ``rope.val`` starts in a rope buffer (``rope.vec`` starts at 0)."""
     return ROPE_VECTORS * 6 * n
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rope_drum_offset(n, d):
     """Where ``rope.drum`` starts in a rope buffer."""
     p = n - 1
@@ -249,7 +251,7 @@ def rope_drum_offset(n, d):
             + PULLEY_ROWS * p * XI + d * XI + p)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rope_views(buffer, n, d, borrow=False):
     p = n - 1
     vec = _cut(buffer, 0, (ROPE_VECTORS, 2, n, 3), borrow)
@@ -270,18 +272,18 @@ def rope_views(buffer, n, d, borrow=False):
     return Rope(vec, val, span_rows, pulley_rows, drum_rows, wraps, drum, totals)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def state_size(n, d):
     return FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + STATE_PULLEY_VALUES * (n - 1)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def record_size(n, d):
     """A step record's size: the state buffer, then the rope buffer."""
     return state_size(n, d) + rope_size(n, d)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def state_views(buffer, n, d, borrow=False):
     p = n - 1
     o = FIXED_SIZE

@@ -281,7 +281,10 @@ class Simulator:
         rotation = matrix(orientation)
         com = centroid + rotation @ self.body.centre_of_mass
         try:
-            beta = compiled.closed_form(rotation, centroid, carrier)
+            # Each drum entry on the turn nearest angle 0 (in [-pi, pi)): an entry at 0 is
+            # not a rounding away from 2 pi, a turn of rope off the closed form's [0, 2 pi).
+            beta = compiled.closed_form(rotation, centroid, carrier,
+                                        np.zeros((2, self._n)))
             model.end_val[REF_BETA][:] = 0.0
             model.body[LENGTH_REF] = 0.0
             # The drum entries' axial positions depend on their angles relative to the

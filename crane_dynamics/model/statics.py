@@ -28,6 +28,7 @@ import math
 import numba
 import numpy as np
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.body import matrix, rotate, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
@@ -63,7 +64,7 @@ STATIC_TANGENT_FAILED = 2
 STATIC_NOT_FINITE = 3
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
                     drum_speed, hoist_speed, carrier, beta_guess, rope, ratios, xi, residual):
     """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
@@ -111,7 +112,7 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     return TANGENT_OK
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
                          hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight,
                          scratch, jacobian):
@@ -134,7 +135,7 @@ def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum
     return True
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _max_abs(values):
     worst = 0.0
     for v in values:
@@ -143,7 +144,7 @@ def _max_abs(values):
     return worst
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
                      hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight, scale,
                      inverse):
@@ -166,7 +167,7 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
     return True
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
                       drum_angle, hook_height, drum_speed, hoist_speed, carrier,
                       position_tolerance, force_tolerance, inverse, inverse_valid, rope_buffer,
@@ -284,7 +285,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     return STATIC_NOT_CONVERGED, MAX_ITERATIONS, worst, True
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def carry(point, bridge_from, trolley_from, bridge_to, trolley_to, out):
     """``point`` (world) carried with the trolley from one pose of it to another, into out."""
     c, s = math.cos(bridge_from), math.sin(bridge_from)
@@ -296,7 +297,7 @@ def carry(point, bridge_from, trolley_from, bridge_to, trolley_to, out):
     out[2] = point[2]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def turn_about_z(orientation, angle):
     """The orientation turned by ``angle`` about the world z axis."""
     turn = np.zeros(3)
@@ -304,7 +305,7 @@ def turn_about_z(orientation, angle):
     return rotate(orientation, turn)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
                       trolley_position, position_tolerance, force_tolerance):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
@@ -419,7 +420,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     return STATIC_OK, iterations
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
     """The secant's step from the last equilibrium (``ratio`` of the last spacing in the
     drum angle): the centre of mass's into step[:3], the rotation vector's into step[3:6]."""
@@ -429,7 +430,7 @@ def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
         step[3 + i] = ratio * spin[i]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _show(fixed, com, orientation):
     """The static pose the state shows (SHOWN_*)."""
     for i in range(3):

@@ -30,6 +30,7 @@ import math
 import numba
 import numpy as np
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import (
     BETA,
     CENTRE,
@@ -83,12 +84,12 @@ def circle_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return e1, np.cross(normal, e1)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _cross(a, b):
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -97,7 +98,7 @@ def _cross(a, b):
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def world_frames(model, rotation, centroid, bridge_angle, trolley_position, frames):
     """Fill ``frames`` (5, 2, n, 3): centre, e1, e2, normal and drum step of every end, world.
 
@@ -129,13 +130,13 @@ def world_frames(model, rotation, centroid, bridge_angle, trolley_position, fram
                     frames[row, e, k, 2] = local[row, e, k, 2]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def angle_of(m, e1, e2):
     """Orientation angle of the unit in-plane vector m in the frame (e1, e2), in [0, 2 pi)."""
     return math.atan2(_dot(m, e2), _dot(m, e1)) % TWO_PI
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def parallel_tangent(o_a, n_a, r_a, sense_a, o_b, n_b, r_b, sense_b, b_is_point):
     """Closed-form tangent for parallel (or coplanar) circles: (status, m_A, m_B).
 
@@ -167,7 +168,7 @@ def parallel_tangent(o_a, n_a, r_a, sense_a, o_b, n_b, r_b, sense_b, b_is_point)
     return TANGENT_OK, m_a, m_b / math.sqrt(_dot(m_b, m_b))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def point_tangent(point, o_b, n_b, r_b, sense_b):
     """(status, m_B): where a span from a fixed ``point`` arrives tangent at circle B (exact).
 
@@ -184,7 +185,7 @@ def point_tangent(point, o_b, n_b, r_b, sense_b):
     return TANGENT_OK, cos_psi * e_hat + sense_b * math.sqrt(1.0 - cos_psi * cos_psi) * e_perp
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def closed_form_angles(model, frames, beta):
     """Fill ``beta`` (2, n) with the closed-form angles of every span; returns (status, span)."""
     n = frames.shape[2]
@@ -211,7 +212,7 @@ def closed_form_angles(model, frames, beta):
     return TANGENT_OK, -1
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _turned(c, s, step):
     """(cos, sin) of ``beta - step`` from those of ``beta``, for ``|step| <= ROTATED_STEP``:
     the series of cos and sin to the fourth and fifth powers leave remainders below 2e-21."""
@@ -221,7 +222,7 @@ def _turned(c, s, step):
     return c * cos_step + s * sin_step, s * cos_step - c * sin_step
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def _place(frames, vec, radius, e, k, beta, turn, c, s):
     """Radial, tangent, centre and point of end e of span k at angle ``beta`` (its cosine
     ``c`` and sine ``s``) into ``vec`` (the rope's vectors; ``radius`` the end's radius)."""
@@ -235,7 +236,7 @@ def _place(frames, vec, radius, e, k, beta, turn, c, s):
         vec[POINT, e, k, i] = centre + radius * m
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def solve_tangents(model, frames, drum_angle, beta_guess, rope):
     """Solve every span's tangent from ``beta_guess`` into ``rope``; returns (status, span).
 

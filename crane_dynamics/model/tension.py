@@ -20,6 +20,7 @@ import math
 import numba
 import numpy as np
 
+from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import GRADIENT, LENGTH, ROPE_SPEED_RATE, XI
 
 SATURATED = 20.0                # rope speed over smoothing speed beyond which tanh is +-1.0
@@ -31,7 +32,7 @@ def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) 
     return 2.0 / ((2.0 + rope_stiffness) * bearing_friction + 2.0 * (1.0 + rope_stiffness))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def rope_speeds(rope, xi, speeds):
     """(p,) rope speed over each pulley along the reeving direction (m/s)."""
     for i in range(speeds.shape[0]):
@@ -41,7 +42,7 @@ def rope_speeds(rope, xi, speeds):
         speeds[i] = value
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
     """Fill ``ratios`` (n,): span tensions relative to span 0 at generalised velocity xi."""
     log_eta = math.log(efficiency)
@@ -63,7 +64,7 @@ def tension_ratios(rope, xi, efficiency, smoothing_speed, ratios):
         ratios[i + 1] = ratios[i] * step
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def force_ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
     """Fill ``out`` (6, 7): ``sum_k gradient_k[r] d ratio_k / d xi_c``, the derivative of
     minus :func:`block_force` with respect to xi at fixed geometry (the velocity stage's
@@ -99,7 +100,7 @@ def force_ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
                 out[r, c] += weight * after[r]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def block_force(rope, ratios, force):
     """Fill ``force`` (6,): force (N) and moment about the reference point (N m) the rope puts
     on the block per newton of span-0 tension: minus each span's tension times its part of the
@@ -111,7 +112,7 @@ def block_force(rope, ratios, force):
         force[c] = value
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def drum_torque(rope, ratios):
     """Drum torque (N m) per newton of span-0 tension: positive resists winding."""
     value = 0.0
@@ -120,7 +121,7 @@ def drum_torque(rope, ratios):
     return value
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def friction_power(rope, ratios, xi):
     """Power (W) the sheaves dissipate per newton of span-0 tension (>= 0)."""
     value = 0.0
@@ -132,7 +133,7 @@ def friction_power(rope, ratios, xi):
     return value
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(**KERNEL_OPTIONS)
 def stretch_per_tension(rope, ratios, compliance):
     """The rope's stretch (m) per newton of span-0 tension: each span's tension ratio times its
     length times ``compliance`` = 1 / (E A); 0 for an inextensible rope (compliance 0)."""
