@@ -362,14 +362,16 @@ def test_the_committed_rope_length_is_the_evaluated_one(crane):
 
 
 def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
-    """At a steady drum speed the tracking solves only where the linear prediction from the
-    last two equilibria could be off by more than a quarter of the tolerance (Lagrange's
-    remainder with the curvature the last solve measured): most steps are shown from the
-    prediction, and every shown pose is a fresh solve's to 1e-9 m (the tolerance), skipped
-    steps and solved ones alike."""
+    """At a steady drum speed the tracking solves only where the prediction from the last
+    solved equilibria (the quadratic through three, the secant through two) could be off by
+    more than a quarter of the tolerance (Lagrange's remainder with the derivative the last
+    solve measured): at 0.9 rad/s nearly every step is shown from the prediction (the secant
+    alone showed about one step in two), and every shown pose, each step compared, is a fresh
+    solve's to 1e-9 m (the tolerance), skipped steps and solved ones alike."""
     from crane_dynamics.model.layout import STATIC_DRUM_ANGLE
 
     sim = cd.Simulator(crane)
+    check = cd.Simulator(crane, track_equilibrium=False)
     shown = solved = 0
     for k in range(1, 601):
         state = sim.step(0.9, 0.02)
@@ -379,11 +381,9 @@ def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
             solved += 1
         else:
             shown += 1
-        if k % 25 == 0 or k % 25 == 1:
-            fresh = cd.Simulator(crane, track_equilibrium=False).equilibrium(
-                drum_angle=state.drum_angle, drum_speed=state.drum_speed)
-            assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
-    assert shown > solved
+        fresh = check.equilibrium(drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+        assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
+    assert shown > 10 * solved
 
 
 def test_modes_of_parallel_falls_are_the_pendulum(repo_root):

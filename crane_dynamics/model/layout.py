@@ -190,7 +190,13 @@ SHOWN_ORIENTATION = 135     # (4,)  (STATIC_*) or its verified extrapolation (st
 STATIC_CURVATURE = 139      # half the second derivative of the tracked equilibrium in the drum
                             # angle (scaled unknowns per rad^2), as the last solve measured it;
                             # inf: not measured
-FIXED_SIZE = 140
+OLDER_COM = 140             # (3,) the equilibrium tracked before PREVIOUS_COM's
+OLDER_ORIENTATION = 143     # (4,)
+OLDER_DRUM_ANGLE = 147
+STATIC_RUN = 148            # how many of STATIC_*, PREVIOUS_*, OLDER_* were solved at the same
+                            # drum speed and trolley pose (1 to 3)
+STATIC_THIRD = 149          # a sixth of the third derivative (per rad^3), as STATIC_CURVATURE
+FIXED_SIZE = 150
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

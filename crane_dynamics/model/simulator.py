@@ -57,7 +57,8 @@ from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CA
                                          CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
                                          COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
                                          STATIC_DRUM_SPEED, STRETCH, SHOWN_COM,
-                                         SHOWN_ORIENTATION, STATIC_CURVATURE,
+                                         SHOWN_ORIENTATION, STATIC_CURVATURE, STATIC_RUN,
+                                         STATIC_THIRD,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
@@ -662,6 +663,8 @@ class Simulator:
         views.fixed[SHOWN_COM:SHOWN_COM + 3] = com_out
         views.fixed[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4] = orientation_out
         views.fixed[STATIC_CURVATURE] = math.inf     # not measured: the next step solves
+        views.fixed[STATIC_THIRD] = math.inf
+        views.fixed[STATIC_RUN] = 1.0                # the point alone: no predictor yet
         return eq
 
     def _plumb_guess(self, views: StateArrays, drum_angle: float | None,

@@ -14,11 +14,12 @@ the pseudo-inverse of its weight-scaled form (a neutral direction, e.g. pitch wi
 of mass on the axles, gets no step rather than an amplified one) and reused as a chord while it
 contracts, a cap on the pose step and a backtracking line search. It never divides by a step;
 a solve that stalls returns its residual. Tracking after each step
-(:func:`track_equilibrium`) predicts the next equilibrium from the last two (a secant in the
-drum angle), so that one evaluation of the residual usually confirms it; at a steady drum
-speed a prediction whose error bound (Lagrange's remainder with the curvature the last solve
-measured) is below a quarter of the tolerance is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and continuation are the
-simulator's (:mod:`crane_dynamics.model.simulator`).
+(:func:`track_equilibrium`) predicts the next equilibrium from the last three solved (a
+quadratic in the drum angle; a secant from two), so that one evaluation of the residual
+usually confirms it; at a steady drum speed a prediction whose error bound (Lagrange's
+remainder with the derivative the last solve measured) is below a quarter of the tolerance
+is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and
+continuation are the simulator's (:mod:`crane_dynamics.model.simulator`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,9 @@ from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
                                          CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
                                          GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
-                                         MASS, PREVIOUS_COM, PREVIOUS_DRUM_ANGLE,
+                                         MASS, OLDER_COM, OLDER_DRUM_ANGLE, OLDER_ORIENTATION,
+                                         PREVIOUS_COM, PREVIOUS_DRUM_ANGLE, STATIC_RUN,
+                                         STATIC_THIRD,
                                          PREVIOUS_BETA, PREVIOUS_ORIENTATION, PREVIOUS_TENSION,
                                          PREVIOUS_VALID, SHOWN_COM, SHOWN_ORIENTATION, STATIC_CURVATURE,
                                          RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
@@ -55,6 +58,10 @@ MAX_BETA_EXTRAPOLATION = 0.5   # rad between two tracked equilibria: beyond, a t
                                 # not extrapolated (a jump of a turn is not a motion)
 EXTRAPOLATED_SHARE = 0.25      # of the position tolerance: the largest predicted error shown
 MAX_REACH = 4.0                 # a prediction reaches at most 4 times the spacing of its points
+POINT_ACCURACY = 0.1            # the tracked points are solved to a tenth of the tolerance: a
+                                # prediction multiplies their errors by its weights
+MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (its weights, which multiply the
+                                # solved points' own errors, stay below 17 in sum)
 PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
                                 # neutral directions (no step), not noise to amplify
 
@@ -309,10 +316,13 @@ def turn_about_z(orientation, angle):
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
                       trolley_position, position_tolerance, force_tolerance):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
-    from the two tracked before it, carried with the trolley (secant predictor in the drum
-    angle, chord Jacobian): usually one evaluation. Updates the state's tracked equilibrium;
-    returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the simulator
-    then solves from the plumb guess."""
+    from the ones tracked before it, carried with the trolley (a quadratic predictor in the
+    drum angle through the last three at the same inputs, else a secant through two; chord
+    Jacobian): usually one evaluation, or none where the prediction's remainder is bounded
+    below a quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY
+    of it, since the predictions made from it multiply its error. Updates the state's tracked
+    equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
+    simulator then solves from the plumb guess."""
     fixed = state_buffer
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
@@ -333,15 +343,32 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
                    and trolley_position == fixed[STATIC_TROLLEY])
     reach = abs(drum_angle - last_angle) * abs(drum_angle - previous_angle)
-    if (linear and same_inputs
-            and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance
-            and abs(drum_angle - last_angle) <= MAX_REACH * abs(last_angle - previous_angle)):
-        last_com = fixed[STATIC_COM:STATIC_COM + 3]
-        last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
+    # With a third point at the same inputs the quadratic through the three has the remainder
+    # of the third derivative, times (phi - phi_last)(phi - phi_previous)(phi - phi_older):
+    # steps far apart at a steady hoist.
+    older_angle = fixed[OLDER_DRUM_ANGLE]
+    quadratic = (linear and fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
+                 and older_angle != previous_angle)
+    reach3 = reach * abs(drum_angle - older_angle)
+    last_com = fixed[STATIC_COM:STATIC_COM + 3]
+    last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
+    near = abs(drum_angle - last_angle)
+    spacing = abs(last_angle - previous_angle)
+    shown_quadratic = (same_inputs and quadratic and near <= MAX_QUADRATIC_REACH * spacing
+                       and fixed[STATIC_THIRD] * reach3 <= EXTRAPOLATED_SHARE * position_tolerance)
+    shown_linear = (same_inputs and linear and near <= MAX_REACH * spacing
+                    and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance)
+    if shown_quadratic or shown_linear:
         step = np.empty(6)
-        _secant((drum_angle - last_angle) / (last_angle - previous_angle), last_com,
-                fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
-                fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
+        if shown_quadratic:
+            _quadratic(drum_angle, last_angle, previous_angle, older_angle, last_com,
+                       fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
+                       last_orientation, fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4],
+                       fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4], step)
+        else:
+            _secant((drum_angle - last_angle) / (last_angle - previous_angle), last_com,
+                    fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
+                    fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
         _show(fixed, last_com + step[:3], rotate(last_orientation, step[3:]))
         return STATIC_OK, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
@@ -361,9 +388,18 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     y0 = np.zeros(8)
     y0[6] = fixed[STATIC_TENSION]
     beta = spans[STATIC_BETA].copy()
+    secant = np.zeros(6)
+    quadratic = quadratic and same_inputs      # the three points are where the solve is
     if linear:
         ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
-        _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, y0)
+        _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
+        if quadratic:
+            _quadratic(drum_angle, last_angle, previous_angle, older_angle, base_com,
+                       previous_com, fixed[OLDER_COM:OLDER_COM + 3], base_orientation,
+                       previous_orientation, fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4],
+                       y0)
+        else:
+            y0[:6] = secant
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
         # The tangent angles too (they move with the trolley, so carrying leaves them), so
         # that each span's tangent Newton starts within its tolerance: one iteration.
@@ -383,20 +419,34 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm, n, d, base_com, base_orientation, y0, beta, False, drum_angle, 0.0,
-        drum_speed, 0.0, carrier, position_tolerance, force_tolerance, inverse,
+        drum_speed, 0.0, carrier, POINT_ACCURACY * position_tolerance, force_tolerance,
+        inverse,
         fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution)
     fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
     if status != STATIC_OK:
         fixed[STATIC_VALID] = 0.0
         return status, iterations
+    # How far the predictions were from the solution: their remainders' coefficients for the
+    # next steps (the secant's with the tension's error too, as a start it predicts that).
     curvature = math.inf
+    third = math.inf
     if linear and same_inputs and reach > 0.0:
-        # How far the prediction was from the solution: the curvature for the next steps.
         error = abs(solution[6] - y0[6]) / (fm[MASS] * fm[GRAVITY])
+        error3 = 0.0
         for i in range(6):
-            error = max(error, abs(solution[i] - y0[i]))
+            error = max(error, abs(solution[i] - secant[i]))
+            error3 = max(error3, abs(solution[i] - y0[i]))
         curvature = error / reach
+        if quadratic and reach3 > 0.0:
+            third = error3 / reach3
     fixed[STATIC_CURVATURE] = curvature
+    fixed[STATIC_THIRD] = third
+    fixed[STATIC_RUN] = min(fixed[STATIC_RUN] + 1.0, 3.0) if same_inputs else 1.0
+    for i in range(3):
+        fixed[OLDER_COM + i] = previous_com[i]
+    for i in range(4):
+        fixed[OLDER_ORIENTATION + i] = previous_orientation[i]
+    fixed[OLDER_DRUM_ANGLE] = previous_angle
     for i in range(3):
         fixed[PREVIOUS_COM + i] = base_com[i]
     for i in range(4):
@@ -428,6 +478,26 @@ def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
     for i in range(3):
         step[i] = ratio * (com[i] - previous_com[i])
         step[3 + i] = ratio * spin[i]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _quadratic(angle, last_angle, previous_angle, older_angle, com, previous_com, older_com,
+               orientation, previous_orientation, older_orientation, step):
+    """The quadratic's step from the last equilibrium to ``angle`` through the last three
+    (Newton's divided differences in the drum angle): the centre of mass's into step[:3], the
+    rotation vector's (from the last orientation) into step[3:6]."""
+    previous_spin = turn_between(previous_orientation, orientation)
+    older_spin = turn_between(older_orientation, orientation)
+    ahead = angle - last_angle
+    bend = ahead * (angle - previous_angle)
+    for i in range(6):
+        if i < 3:
+            last, previous, older = com[i], previous_com[i], older_com[i]
+        else:
+            last, previous, older = 0.0, previous_spin[i - 3], older_spin[i - 3]
+        slope = (last - previous) / (last_angle - previous_angle)
+        slope_before = (previous - older) / (previous_angle - older_angle)
+        step[i] = ahead * slope + bend * (slope - slope_before) / (last_angle - older_angle)
 
 
 @numba.njit(**KERNEL_OPTIONS)
