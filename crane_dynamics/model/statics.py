@@ -60,8 +60,8 @@ EXTRAPOLATED_SHARE = 0.25      # of the position tolerance: the largest predicte
 MAX_REACH = 4.0                 # a prediction reaches at most 4 times the spacing of its points
 POINT_ACCURACY = 0.1            # the tracked points are solved to a tenth of the tolerance: a
                                 # prediction multiplies their errors by its weights
-MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (its weights, which multiply the
-                                # solved points' own errors, stay below 17 in sum)
+MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (there its weights, which multiply
+                                # the solved points' own errors, sum to 17 for equal spacings)
 PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
                                 # neutral directions (no step), not noise to amplify
 
