@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -176,9 +177,10 @@ class StateConstants:
     drum_span: np.ndarray           # (d,) span of each drum rope end
     compliance: float = 0.0         # 1 / (E A) (1/N), 0 for an inextensible rope
 
-    @property
+    @cached_property
     def state_size(self) -> int:
-        """Where a step record's rope buffer starts (its state buffer is first)."""
+        """Where a step record's rope buffer starts (its state buffer is first); computed
+        once, not at each state's first read."""
         return int(state_size(self.spans, self.drum_ends))
 
     @classmethod

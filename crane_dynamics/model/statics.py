@@ -345,16 +345,16 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     reach = abs(drum_angle - last_angle) * abs(drum_angle - previous_angle)
     # With a third point at the same inputs the quadratic through the three has the remainder
     # of the third derivative, times (phi - phi_last)(phi - phi_previous)(phi - phi_older):
-    # steps far apart at a steady hoist.
+    # steps far apart at a steady hoist. (Its three points are all at this step's inputs.)
     older_angle = fixed[OLDER_DRUM_ANGLE]
-    quadratic = (linear and fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
-                 and older_angle != previous_angle)
+    quadratic = (same_inputs and linear and fixed[STATIC_RUN] > 2.5
+                 and older_angle != last_angle and older_angle != previous_angle)
     reach3 = reach * abs(drum_angle - older_angle)
     last_com = fixed[STATIC_COM:STATIC_COM + 3]
     last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
     near = abs(drum_angle - last_angle)
     spacing = abs(last_angle - previous_angle)
-    shown_quadratic = (same_inputs and quadratic and near <= MAX_QUADRATIC_REACH * spacing
+    shown_quadratic = (quadratic and near <= MAX_QUADRATIC_REACH * spacing
                        and fixed[STATIC_THIRD] * reach3 <= EXTRAPOLATED_SHARE * position_tolerance)
     shown_linear = (same_inputs and linear and near <= MAX_REACH * spacing
                     and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance)
@@ -389,7 +389,6 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     y0[6] = fixed[STATIC_TENSION]
     beta = spans[STATIC_BETA].copy()
     secant = np.zeros(6)
-    quadratic = quadratic and same_inputs      # the three points are where the solve is
     if linear:
         ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
         _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
