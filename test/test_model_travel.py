@@ -18,7 +18,8 @@ import pytest
 
 import crane_dynamics as cd
 from crane_dynamics.model.config import Travel
-from crane_dynamics.model.state import from_trolley_frame
+from crane_dynamics.model.readout import ReadoutLayout
+from crane_dynamics.model.state import from_trolley_frame, readout
 
 LIMITS = dict(trolley_range=(-20.0, 20.0), trolley_start=-15.0, trolley_max_speed=5.0,
               trolley_max_acceleration=0.05, bridge_max_speed=0.2, bridge_max_acceleration=0.002)
@@ -211,3 +212,40 @@ def test_the_hoist_brake_decelerates_the_load_at_the_rope_s_rate(moving):
     sim.release_brake()
     assert not sim.brake_engaged
     assert sim.step(0.5, dt).drum_speed > 0.0
+
+
+def test_the_readout_fields_mean_what_they_name(example_crane):
+    """The fields a node reads every period, packed by one compiled call (model/readout.py),
+    checked against what they mean, on a crane hoisting while its trolley and bridge move
+    (every field non-zero): the trolley-frame position is the world position carried back;
+    the centroid's velocity and the pulley speeds are the rates of the centroid's positions
+    and the pulley angles (central differences, error O(dt^2): below 1e-3 of the largest
+    rate at dt = 0.01 s for a swing period of 11 s); the tensions step by no more than the
+    efficiency's factor across a pulley; the orientation is a unit quaternion. An eager copy
+    packs to the same readout (the fields' order and the kernel's offsets agree)."""
+    crane = dataclasses.replace(example_crane, travel=Travel(**LIMITS))
+    sim = cd.Simulator(crane)
+    sim.reset(at_equilibrium=True)
+    dt = 0.01
+    states = [sim.step(0.8, dt, trolley_speed=1.0, bridge_speed=0.05) for _ in range(300)]
+    before, state, after = states[-3], states[-2], states[-1]
+    layout = ReadoutLayout(len(crane.span_names))
+    packed = readout(state)
+    assert packed.shape == (layout.size,)
+    assert not packed.flags.writeable
+    np.testing.assert_array_equal(readout(dataclasses.replace(state)), packed)
+    for name, cut in layout.slices.items():
+        np.testing.assert_array_equal(np.atleast_1d(getattr(state, name)), packed[cut], name)
+    assert abs(state.trolley_position) > 1.0 and abs(state.bridge_angle) > 1e-3
+    assert np.isfinite(state.static_position).all()
+    back = from_trolley_frame(state.hook_position_trolley, state.bridge_angle,
+                              state.trolley_position)
+    np.testing.assert_allclose(back, state.hook_position, rtol=0.0, atol=1e-12)
+    rate = (after.hook_position - before.hook_position) / (2.0 * dt)
+    assert np.abs(rate - state.hook_velocity).max() < 1e-3 * np.abs(state.hook_velocity).max()
+    turn = (after.pulley_angles - before.pulley_angles) / (2.0 * dt)
+    assert np.abs(turn - state.pulley_speeds).max() < 1e-3 * np.abs(state.pulley_speeds).max()
+    steps = state.span_tensions[1:] / state.span_tensions[:-1]
+    eta = crane.efficiency
+    assert (steps >= eta * (1.0 - 1e-12)).all() and (steps <= (1.0 + 1e-12) / eta).all()
+    assert np.linalg.norm(state.hook_orientation) == pytest.approx(1.0, abs=1e-12)

@@ -50,7 +50,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from crane_dynamics.interface.format import BRIDGE_JOINT, TROLLEY_JOINT
 from crane_dynamics.model.config import Crane
-from crane_dynamics.model.state import CraneState
+from crane_dynamics.model.readout import STATIC_POSE_READOUTS, ReadoutLayout
+from crane_dynamics.model.state import CraneState, readout
 
 DRUM_JOINT = "drum"
 SPANS_LABEL_PREFIX = "spans:"
@@ -334,6 +335,7 @@ class PublishedStateMessages:
             layout=builder.tension_layout,
             data=array.array("d", bytes(8 * len(builder.span_names))))
         self._tensions: array.array[float] = self._rope_tensions.data
+        self._slices = ReadoutLayout(len(builder.span_names)).slices
         # The messages with a static pose and without one (not computed: NaN), so that the
         # dictionary handed out never holds a message of an earlier period.
         self._with_static = {"hook_pose": self._hook_pose,
@@ -356,28 +358,30 @@ class PublishedStateMessages:
         """:meth:`StateMessages.state_messages` without markers, in the reused messages.
 
         The dictionary is new on every call; the messages in it are this object's and are
-        overwritten by the next call.
+        overwritten by the next call. The values come from the state's readout, one array
+        (the fields the messages carry, each cut from it, are the same values).
         """
         self.stamp.sec, self.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
-        position = state.hook_position.tolist()
-        orientation = state.hook_orientation.tolist()
+        at = self._slices
+        values = readout(state).tolist()
+        orientation = values[at["hook_orientation"]]
         pose = self._hook_pose.pose
-        _set_xyz(pose.position, position)
+        _set_xyz(pose.position, values[at["hook_position"]])
         _set_xyzw(pose.orientation, orientation)
         pose = self._hook_pose_trolley.pose
-        _set_xyz(pose.position, state.hook_position_trolley.tolist())
-        _set_xyzw(pose.orientation, yawed(-float(state.bridge_angle), orientation))
+        _set_xyz(pose.position, values[at["hook_position_trolley"]])
+        _set_xyzw(pose.orientation, yawed(-values[at["bridge_angle"].start], orientation))
         twist = self._hook_twist.twist
-        _set_xyz(twist.linear, state.hook_velocity.tolist())
-        _set_xyz(twist.angular, state.hook_angular_velocity.tolist())
+        _set_xyz(twist.linear, values[at["hook_velocity"]])
+        _set_xyz(twist.angular, values[at["hook_angular_velocity"]])
         positions, velocities = self._positions, self._velocities
-        positions[0] = float(state.drum_angle)
-        velocities[0] = float(state.drum_speed)
-        positions[1:] = array.array("d", state.pulley_angles.tobytes())
-        velocities[1:] = array.array("d", state.pulley_speeds.tobytes())
-        self._tensions[:] = array.array("d", state.span_tensions.tobytes())
-        static_position = state.static_position.tolist()
-        static_orientation = state.static_orientation.tolist()
+        positions[0] = values[at["drum_angle"].start]
+        velocities[0] = values[at["drum_speed"].start]
+        positions[1:] = array.array("d", values[at["pulley_angles"]])
+        velocities[1:] = array.array("d", values[at["pulley_speeds"]])
+        self._tensions[:] = array.array("d", values[at["span_tensions"]])
+        static_position = values[at["static_position"]]
+        static_orientation = values[at["static_orientation"]]
         if not math.isfinite(sum(static_position) + sum(static_orientation)):
             return dict(self._without_static)
         pose = self._static_pose.pose
@@ -409,17 +413,12 @@ def published_values_finite(state: CraneState) -> bool:
     pose excepted: not computed, it is NaN and left out).
 
     Cheaper than :meth:`CraneState.is_finite` on a lazily built state, which computes every
-    field; a sum of finite doubles is finite (a NaN or an infinity anywhere makes it not,
-    and so would an overflow, at values no crane reaches). A field added to a state topic
-    (here or in :meth:`crane_dynamics.interface.tf.CraneFrames.fill_odometry`) is added here.
+    field: the topics' values are the state's readout before its static pose, and a sum of
+    finite doubles is finite (a NaN or an infinity anywhere makes it not, and so would an
+    overflow, at values no crane reaches). A field added to a state topic (here or in
+    :meth:`crane_dynamics.interface.tf.CraneFrames.fill_odometry`) is added to the readout.
     """
-    total = (sum(state.hook_position.tolist()) + sum(state.hook_orientation.tolist())
-             + sum(state.hook_velocity.tolist()) + sum(state.hook_angular_velocity.tolist())
-             + sum(state.hook_position_trolley.tolist()) + float(state.drum_angle)
-             + float(state.drum_speed) + float(state.trolley_position)
-             + float(state.bridge_angle) + float(state.pulley_angles.sum())
-             + float(state.pulley_speeds.sum()) + float(state.span_tensions.sum()))
-    return math.isfinite(total)
+    return math.isfinite(sum(readout(state)[:-STATIC_POSE_READOUTS].tolist()))
 
 
 def diagnostic_array(stamp: Time, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:

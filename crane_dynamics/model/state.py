@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from crane_dynamics.model.readout import READOUT_FIELDS, ReadoutLayout, pack_readout
 from crane_dynamics.model.layout import (
     BETA,
     BRAKE,
@@ -25,24 +26,14 @@ from crane_dynamics.model.layout import (
     DRUM_SPAN,
     DRUM_SPEED_NOW,
     DRUM_WORK,
-    FIXED_SIZE,
-    STATE_SPAN_VALUES,
     FRICTION_LOSS,
     LENGTH,
     MOMENTUM,
-    ORIENTATION,
     POINT,
-    PULLEY_ANGLE,
-    PULLEY_SPEED,
-    RATIOS,
     ROPE_DRUM_VALUES,
     ROPE_VALUES,
     ROPE_VECTORS,
-    SHOWN_COM,
-    SHOWN_ORIENTATION,
-    STATIC_VALID,
     STRETCH,
-    TENSION,
     TRAVEL_WORK,
     TROLLEY_POSITION,
     TROLLEY_SPEED,
@@ -183,6 +174,10 @@ class StateConstants:
         once, not at each state's first read."""
         return int(state_size(self.spans, self.drum_ends))
 
+    @cached_property
+    def readout_layout(self) -> ReadoutLayout:
+        return ReadoutLayout(self.spans)
+
     @classmethod
     def from_compiled(cls, compiled: "CompiledCrane") -> "StateConstants":
         drum = compiled.views().drum
@@ -210,18 +205,10 @@ def from_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position:
     return np.array([c * x - s * y, s * x + c * y, float(point[2])])
 
 
-def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q.tolist()     # Python floats: numpy scalar arithmetic costs 3x more
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
-
-
 class _Source:
     """The buffers behind one state, and the few quantities several fields share."""
 
-    __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_rotation")
+    __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_readout")
 
     def __init__(self, constants: StateConstants, record: np.ndarray, show_static: bool,
                  start_height: float):
@@ -231,32 +218,25 @@ class _Source:
         self.rope = record[size:]
         self.show_static = show_static
         self.start_height = start_height
-        self._rotation: np.ndarray | None = None
+        self._readout: np.ndarray | None = None
 
-    def rotation(self) -> np.ndarray:
-        if self._rotation is None:
-            self._rotation = _quaternion_matrix(self.state[ORIENTATION:ORIENTATION + 4])
-        return self._rotation
+    def readout(self) -> np.ndarray:
+        """The packed readout (read-only; the fields it holds are cut from it)."""
+        if self._readout is None:
+            constants = self.constants
+            packed = np.empty(constants.readout_layout.size)
+            pack_readout(self.state, constants.spans, constants.centre_of_mass,
+                         self.show_static, packed)
+            packed.flags.writeable = False
+            self._readout = packed
+        return self._readout
 
-    def offset(self) -> np.ndarray:
-        """The centre of mass from the centroid, world axes."""
-        return self.rotation() @ self.constants.centre_of_mass
-
-    def centroid(self) -> np.ndarray:
-        return self.state[COM:COM + 3] - self.offset()
+    def cut(self, name: str) -> np.ndarray:
+        """A readout field, as an array of its own."""
+        return self.readout()[self.constants.readout_layout.slices[name]].copy()
 
     def omega(self) -> np.ndarray:
         return self.state[XI_NOW + 3:XI_NOW + 6].copy()
-
-    def ratios(self) -> np.ndarray:
-        n = self.constants.spans
-        start = FIXED_SIZE + RATIOS * 2 * n
-        return self.state[start:start + n]
-
-    def pulley_values(self, which: int) -> np.ndarray:
-        n = self.constants.spans
-        start = FIXED_SIZE + STATE_SPAN_VALUES * 2 * n + which * (n - 1)
-        return self.state[start:start + n - 1].copy()
 
     # One array of the rope buffer each, where the layout puts it (the node reads a few
     # fields a tick: cutting all eight of rope_views costs some 14 us here, one 1-2 us).
@@ -274,21 +254,13 @@ class _Source:
         start = rope_drum_offset(self.constants.spans, d)
         return self.rope[start:start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
 
-    def hook_velocity(self) -> np.ndarray:
-        """The centroid's velocity: the centre of mass's minus omega x (its offset)."""
-        wx, wy, wz = self.state[XI_NOW + 3:XI_NOW + 6].tolist()
-        ox, oy, oz = self.offset().tolist()
-        vx, vy, vz = self.state[VELOCITY:VELOCITY + 3].tolist()
-        return np.array([vx - (wy * oz - wz * oy), vy - (wz * ox - wx * oz),
-                         vz - (wx * oy - wy * ox)])
-
     def stretch(self) -> float:
         """The elastic rope's stretch (m) the step held: its tension times the spans' lengths
         over E A (the tension ratios of the step before: they lag by a step)."""
         return float(self.state[STRETCH])
 
     def tensions(self) -> np.ndarray:
-        return self.state[TENSION] * self.ratios()
+        return self.readout()[self.constants.readout_layout.slices["span_tensions"]]
 
     def sides(self, tight: bool) -> np.ndarray:
         beta = self.val()[BETA]
@@ -297,16 +269,6 @@ class _Source:
         out_is_tight = tensions[1:] >= tensions[:-1]
         return np.where(out_is_tight, beta_out, beta_in) if tight else np.where(
             out_is_tight, beta_in, beta_out)
-
-    def static(self, which: int) -> np.ndarray:
-        """The tracked equilibrium's centroid (0) or orientation (1), NaN if there is none."""
-        if not (self.show_static and self.state[STATIC_VALID] > 0.5):
-            return np.full(3 if which == 0 else 4, np.nan)
-        orientation = self.state[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4].copy()
-        if which == 1:
-            return orientation
-        return self.state[SHOWN_COM:SHOWN_COM + 3] - _quaternion_matrix(
-            orientation) @ self.constants.centre_of_mass
 
     def drum_index(self) -> tuple[np.ndarray, np.ndarray]:
         return self.constants.drum_end, self.constants.drum_span
@@ -320,23 +282,23 @@ class _Source:
 # One function per field, so that reading a few fields of a state costs only those.
 _FIELDS: dict[str, Any] = {
     "t": lambda s: float(s.state[T]),
-    "hook_position": lambda s: s.centroid(),
-    "hook_orientation": lambda s: s.state[ORIENTATION:ORIENTATION + 4].copy(),
-    "hook_velocity": lambda s: s.hook_velocity(),
-    "hook_angular_velocity": lambda s: s.omega(),
-    "static_position": lambda s: s.static(0),
-    "static_orientation": lambda s: s.static(1),
+    "hook_position": lambda s: s.cut("hook_position"),
+    "hook_orientation": lambda s: s.cut("hook_orientation"),
+    "hook_velocity": lambda s: s.cut("hook_velocity"),
+    "hook_angular_velocity": lambda s: s.cut("hook_angular_velocity"),
+    "static_position": lambda s: s.cut("static_position"),
+    "static_orientation": lambda s: s.cut("static_orientation"),
     "drum_angle": lambda s: float(s.state[DRUM_ANGLE]),
     "drum_speed": lambda s: float(s.state[DRUM_SPEED_NOW]),
     "drum_entry_points": lambda s: s.vec()[POINT][s.drum_index()].copy(),
     "drum_entry_angles": lambda s: s.val()[BETA][s.drum_index()] % TWO_PI,
     "wound_length": lambda s: s.drum_values()[WOUND].copy(),
-    "span_tensions": lambda s: s.tensions(),
+    "span_tensions": lambda s: s.cut("span_tensions"),
     "span_starts": lambda s: s.vec()[POINT, 0].copy(),
     "span_ends": lambda s: s.vec()[POINT, 1].copy(),
     "span_lengths": lambda s: s.val()[LENGTH, 0].copy(),
-    "pulley_angles": lambda s: s.pulley_values(PULLEY_ANGLE),
-    "pulley_speeds": lambda s: s.pulley_values(PULLEY_SPEED),
+    "pulley_angles": lambda s: s.cut("pulley_angles"),
+    "pulley_speeds": lambda s: s.cut("pulley_speeds"),
     "pulley_tight_angles": lambda s: s.sides(True),
     "pulley_slack_angles": lambda s: s.sides(False),
     "kinetic_energy": lambda s: s.kinetic(),
@@ -345,14 +307,13 @@ _FIELDS: dict[str, Any] = {
     "drum_work": lambda s: float(s.state[DRUM_WORK]),
     "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
     "rope_length_error": lambda s: float(s.rope[-1]) - s.stretch(),
-    "hoist_height": lambda s: float(s.centroid()[2] - s.start_height),
+    "hoist_height": lambda s: float(s.readout()[2] - s.start_height),
     "trolley_position": lambda s: float(s.state[TROLLEY_POSITION]),
     "trolley_speed": lambda s: float(s.state[TROLLEY_SPEED]),
     "bridge_angle": lambda s: float(s.state[BRIDGE_ANGLE]),
     "bridge_speed": lambda s: float(s.state[BRIDGE_SPEED]),
     "travel_work": lambda s: float(s.state[TRAVEL_WORK]),
-    "hook_position_trolley": lambda s: to_trolley_frame(
-        s.centroid(), float(s.state[BRIDGE_ANGLE]), float(s.state[TROLLEY_POSITION])),
+    "hook_position_trolley": lambda s: s.cut("hook_position_trolley"),
     "brake_engaged": lambda s: bool(s.state[BRAKE] > 0.5),
     "rope_stretch": lambda s: s.stretch(),
 }
@@ -443,3 +404,17 @@ def lazy_state(constants: StateConstants, record: np.ndarray, show_static: bool,
 
 
 _new_object = object.__new__
+
+
+def readout(state: CraneState) -> np.ndarray:
+    """``state``'s fields of :data:`~crane_dynamics.model.readout.READOUT_FIELDS`, packed as
+    :class:`~crane_dynamics.model.readout.ReadoutLayout` says (for its span count).
+
+    For a step's state this is the array those fields are cut from, computed once by one
+    compiled call (read-only); for any other state it is packed from the fields.
+    """
+    values = state.__dict__
+    if "_buffers" in values:
+        return _source_of(state).readout()
+    return np.concatenate([np.atleast_1d(np.asarray(getattr(state, name), dtype=float))
+                           for name, _ in READOUT_FIELDS])
