@@ -21,10 +21,10 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import QoSProfile
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, Int32
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -292,6 +292,39 @@ def test_non_finite_commands_are_rejected_and_counted(world):
     assert all(math.isfinite(m.velocity[0]) for m in probe.applied)
     assert probe.applied[-1].velocity[0] == 0.5   # the last good command still applies
     assert all(math.isfinite(p.pose.position.z) for p in probe.poses)
+
+
+def test_command_publishers_the_node_cannot_hear_are_reported(world):
+    """A controller whose commands never arrive (a best-effort publisher against the reliable
+    subscription, or another message type) is named in the diagnostics; a matching one is
+    not. The graph stands in for rclpy's per-wait QoS-event handlers."""
+    node = world.crane(diagnostics_rate=10.0)
+    probe = world.probe()
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    probe.node.create_publisher(Float64, "drum_speed_cmd", best_effort)
+    # Another type on a topic needs another participant (Fast DDS refuses it in one).
+    other = Context()
+    rclpy.init(context=other)
+    try:
+        stranger = rclpy.create_node("stranger", context=other)
+        stranger.create_publisher(Int32, "trolley_speed_cmd", 10)
+        world.connect(node)
+
+        def reported() -> bool:
+            return bool(probe.diagnostics) and probe.last_diagnostic()[
+                "unheard_command_publishers"] == "2"
+
+        assert world.spin(reported, 5.0)
+        status = probe.last_diagnostic()
+        stranger.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=other)
+    assert status["level"] == DiagnosticStatus.WARN
+    assert "/probe publishes /drum_speed_cmd with an incompatible QoS" in status["message"]
+    assert ("/stranger publishes /trolley_speed_cmd as std_msgs/msg/Int32, not "
+            "std_msgs/msg/Float64") in status["message"]
+    assert "bridge_speed_cmd" not in status["message"]
+    assert len(node._unheard_logged) == 2     # each logged once, whatever the rate
 
 
 def test_commands_beyond_the_limit_are_clamped(world, example_crane):

@@ -38,10 +38,11 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64, String
@@ -231,13 +232,16 @@ class CraneNode(Node):
                 self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS)
         # Reliability, depth and history are overridable at start:
         # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
-        for speed_input in self._inputs:
-            command = speed_input.topic
+        # Without rclpy's default QoS-event handlers: see _unheard_command_publishers.
+        self._command_subscriptions = tuple(
             self.create_subscription(
-                command.msg_type, command.name,
+                speed_input.topic.msg_type, speed_input.topic.name,
                 functools.partial(self._on_command, speed_input),
-                to_rclpy(command.qos),
-                qos_overriding_options=QoSOverridingOptions.with_default_policies())
+                to_rclpy(speed_input.topic.qos),
+                qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+            for speed_input in self._inputs)
+        self._unheard_logged: set[bytes] = set()
         self.create_service(Trigger, topics.RESET_SERVICE, self._on_reset)
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
         self.create_service(Trigger, topics.RELEASE_BRAKE_SERVICE, self._on_release_brake)
@@ -271,8 +275,9 @@ class CraneNode(Node):
         Python, on every wait: with the node's 13 publishers they made up most of the
         executor's cost per callback under a 1 kHz command stream (389 us a wait, against
         about 100 us without), delaying the tick and dropping commands. A mismatched
-        subscriber still hears of it: its own side logs the incompatible publisher. The
-        command subscriptions keep their handlers (a controller's mismatch shows here).
+        subscriber still hears of it: its own side logs the incompatible publisher (and the
+        command subscriptions' mismatches are the node's diagnostics: see
+        :meth:`_unheard_command_publishers`).
         """
         return self.create_publisher(
             msg_type, name, to_rclpy(qos),
@@ -642,6 +647,9 @@ class CraneNode(Node):
         values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
         values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
         values["commands_received"] = self.stats.commands
+        unheard = self._unheard_command_publishers()
+        values["unheard_command_publishers"] = len(unheard)
+        warnings.extend(f"{problem}: not received" for problem in unheard)
         counters = {"rejected": sum(channel.rejected for channel in self._inputs),
                     "clamped": sum(channel.clamped for channel in self._inputs),
                     "missed": self.stats.missed_periods, "dropped": self.stats.dropped_s}
@@ -683,6 +691,36 @@ class CraneNode(Node):
             level, text = DiagnosticStatus.OK, "running"
         return messages.diagnostic_status(level, f"{self.get_fully_qualified_name()}: simulation",
                                           text, self.crane.name, values)
+
+    def _unheard_command_publishers(self) -> list[str]:
+        """The publishers on the command topics whose messages never reach the node (another
+        type, or a QoS the subscription cannot match), one line each; each is logged once.
+
+        rclpy's default QoS-event handlers would log these when discovered, but each handler
+        is a waitable that the Python executor re-adds to its wait set on every wait: the
+        three subscriptions' six took 15 % of the node's CPU under a 1 kHz command stream,
+        and delayed the tick behind them. The graph is read here instead, at the diagnostics
+        rate.
+        """
+        problems = []
+        for subscription, channel in zip(self._command_subscriptions, self._inputs):
+            topic, expected = subscription.topic_name, channel.topic.type_name
+            for info in self.get_publishers_info_by_topic(topic):
+                who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                if info.topic_type != expected:
+                    problem = f"{who} publishes {topic} as {info.topic_type}, not {expected}"
+                else:
+                    compatible, reason = qos_check_compatible(info.qos_profile,
+                                                              subscription.qos_profile)
+                    if compatible != QoSCompatibility.ERROR:
+                        continue
+                    problem = f"{who} publishes {topic} with an incompatible QoS ({reason})"
+                problems.append(problem)
+                gid = bytes(info.endpoint_gid)
+                if gid not in self._unheard_logged:
+                    self._unheard_logged.add(gid)
+                    self.get_logger().warn(f"{problem}: its commands do not reach the node")
+        return problems
 
     def _publish_diagnostics(self) -> None:
         stamp_ns = self.stamp_ns()
