@@ -165,11 +165,11 @@ def main() -> int:
                and not all(pub.get_subscription_count() for pub in wanted)):
             executor.spin_once(timeout_sec=0.05)
             warm_until = time.monotonic() + 1.0
+        gc.collect()  # a full collection takes ~0.1 s here: the ticks catch up before the
+        gc.freeze()   # measurement (as crane_node's main() does after start-up)
         while time.monotonic() < warm_until:
             executor.spin_once(timeout_sec=0.05)
         node.stats = TickStats(window=int(args.duration * args.rate * 2) + 100)
-        gc.collect()
-        gc.freeze()   # as crane_node's main() does after start-up
         cpu0, wall0 = time.process_time(), time.monotonic()
         end = wall0 + args.duration - 1.0
         while time.monotonic() < end:

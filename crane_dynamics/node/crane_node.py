@@ -120,8 +120,8 @@ class _Fault:
 class TickStats:
     """Timing of the ticks: work per tick, model step time, latency, missed publish periods.
 
-    ``latency_s`` is, for each publishing tick, the wall time from the publish period's
-    boundary (when the state became due) to the end of its publication. ``tick_cpu_s`` is
+    ``latency_s`` is, for each published state, the wall time from its publish period's
+    boundary (when it became due) to the end of its publication. ``tick_cpu_s`` is
     the tick's CPU time in its thread: what the tick costs, apart from the time it waited
     (preempted on a busy machine, or blocked in the middleware).
     """
@@ -267,21 +267,28 @@ class CraneNode(Node):
             + (f", /clock at {self._rtf:g}x real time" if settings.publish_clock else "")
             + (", following /clock" if self._follow_ros_clock else ""))
 
-    def _create_output(self, msg_type: type, name: str, qos: Any) -> Any:
-        """A publisher of the node's output, without rclpy's default QoS-event handlers.
+    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, *,
+                         event_callbacks: PublisherEventCallbacks | None = None,
+                         **kwargs: Any) -> Any:
+        """Node.create_publisher, by default without rclpy's default QoS-event handlers.
 
         rclpy gives every publisher two event handlers (incompatible QoS, incompatible type)
         that only log; each is a waitable that the Python executor adds to its wait set, in
         Python, on every wait: with the node's 13 publishers they made up most of the
         executor's cost per callback under a 1 kHz command stream (389 us a wait, against
-        about 100 us without), delaying the tick and dropping commands. A mismatched
-        subscriber still hears of it: its own side logs the incompatible publisher (and the
-        command subscriptions' mismatches are the node's diagnostics: see
-        :meth:`_unheard_command_publishers`).
+        about 100 us without), delaying the tick and dropping commands. This covers the base
+        class's own ``/parameter_events`` publisher too. A mismatched subscriber still hears
+        of it: its own side logs the incompatible publisher (and the command subscriptions'
+        mismatches are the node's diagnostics: see :meth:`_unheard_command_publishers`).
         """
-        return self.create_publisher(
-            msg_type, name, to_rclpy(qos),
-            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        if event_callbacks is None:
+            event_callbacks = PublisherEventCallbacks(use_default_callbacks=False)
+        return super().create_publisher(msg_type, topic, qos_profile,
+                                         event_callbacks=event_callbacks, **kwargs)
+
+    def _create_output(self, msg_type: type, name: str, qos: Any) -> Any:
+        """A publisher of the node's output, with the QoS of the interface's profile."""
+        return self.create_publisher(msg_type, name, to_rclpy(qos))
 
     def _reset_model(self) -> CraneState:
         """Reset the model to the start; a start the model cannot take is a ConfigError."""
@@ -373,14 +380,13 @@ class CraneNode(Node):
             self._steps += 1
             if self._steps % per_publish == 0:
                 self._publish_state()
-        done = time.perf_counter()
+                # From when this state was due (its period's boundary) to its publication:
+                # each state of a tick that caught up on several counts its own.
+                due_for_s = (now_ns - self._steps * self._step_ns) * 1e-9 / self._rtf
+                self.stats.latency_s.append(due_for_s + time.perf_counter() - start)
         self.stats.ticks += 1
-        self.stats.tick_s.append(done - start)
+        self.stats.tick_s.append(time.perf_counter() - start)
         self.stats.tick_cpu_s.append(time.thread_time() - start_cpu)
-        if boundaries:
-            publish_ns = per_publish * self._step_ns
-            woke_s = (now_ns - (now_ns // publish_ns) * publish_ns) * 1e-9 / self._rtf
-            self.stats.latency_s.append(woke_s + done - start)
 
     def _step_once(self) -> None:
         if self._fault is not None:
