@@ -17,6 +17,7 @@ import rclpy
 from conftest import DEADLINE_SCALE, install_tick_clock, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -102,6 +103,11 @@ def world(ros_context, tick_clock):
             made.append(probe.node)
             executor.add_node(probe.node)
             return probe
+
+        def add(self, node) -> None:
+            """Spin ``node`` (a bare listener) with the others; destroyed after the test."""
+            made.append(node)
+            executor.add_node(node)
 
         def spin(self, done, timeout, every=None) -> bool:
             return spin_until(executor, done, timeout, every)
@@ -325,6 +331,26 @@ def test_command_publishers_the_node_cannot_hear_are_reported(world):
             "std_msgs/msg/Float64") in status["message"]
     assert "bridge_speed_cmd" not in status["message"]
     assert len(node._unheard_logged) == 2     # each logged once, whatever the rate
+
+
+def test_a_topic_alone_is_filled_and_published_for_its_subscriber(world):
+    """The node fills only the messages someone takes: a listener to the static pose and the
+    odometry alone gets both every period (the other state topics have no subscriber), and
+    they agree with each other's frame of the same state: a finite static pose near the
+    block's (the crane starts at rest at its equilibrium, the drum held)."""
+    node = world.crane(start_at_equilibrium=True)
+    listener = rclpy.create_node("lone_listener", context=world.context)
+    static: list[PoseStamped] = []
+    odometry: list[Odometry] = []
+    listener.create_subscription(PoseStamped, "static_pose", static.append, DEEP)
+    listener.create_subscription(Odometry, "hook_odom", odometry.append, DEEP)
+    world.add(listener)
+    assert node._pubs["hook_pose"].get_subscription_count() == 0
+    assert world.spin(lambda: len(static) >= 5 and len(odometry) >= 5, 5.0)
+    last = static[-1].pose.position
+    hook = odometry[-1].pose.pose.position
+    assert all(math.isfinite(v) for v in (last.x, last.y, last.z))
+    assert math.dist((last.x, last.y, last.z), (hook.x, hook.y, hook.z)) < 1e-3
 
 
 def test_commands_beyond_the_limit_are_clamped(world, example_crane):

@@ -346,6 +346,7 @@ class PublishedStateMessages:
                              "static_pose": self._static_pose}
         self._without_static = {k: v for k, v in self._with_static.items()
                                 if k != "static_pose"}
+        self.topics: tuple[str, ...] = tuple(self._with_static)   # what state_messages fills
         self._applied_stamp = Time()
         self._applied_drum = JointState(header=Header(stamp=self._applied_stamp, frame_id=""),
                                         name=[DRUM_JOINT], position=[],

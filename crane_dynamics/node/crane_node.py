@@ -466,9 +466,12 @@ class CraneNode(Node):
             return  # no live state while halted; diagnostics say why
         self._publishes += 1
         if self._recorder is None:
-            published = self._reused.state_messages(self._state, stamp_ns)
-            published[tf.ODOM_TOPIC] = self._frames.fill_odometry(self._reused_odometry,
-                                                                  self._state)
+            # Only what someone takes is filled (and then published): see _publish.
+            published = (self._reused.state_messages(self._state, stamp_ns)
+                         if any(self._wanted(name) for name in self._reused.topics) else {})
+            if self._wanted(tf.ODOM_TOPIC):
+                published[tf.ODOM_TOPIC] = self._frames.fill_odometry(self._reused_odometry,
+                                                                      self._state)
         else:
             # The recorder queues these for its writer thread: they must not be refilled.
             published = self._builder.state_messages(self._state, stamp, with_markers=False)
