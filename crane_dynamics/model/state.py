@@ -307,7 +307,7 @@ _FIELDS: dict[str, Any] = {
     "drum_work": lambda s: float(s.state[DRUM_WORK]),
     "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
     "rope_length_error": lambda s: float(s.rope[-1]) - s.stretch(),
-    "hoist_height": lambda s: float(s.readout()[2] - s.start_height),
+    "hoist_height": lambda s: float(s.cut("hook_position")[2] - s.start_height),
     "trolley_position": lambda s: float(s.state[TROLLEY_POSITION]),
     "trolley_speed": lambda s: float(s.state[TROLLEY_SPEED]),
     "bridge_angle": lambda s: float(s.state[BRIDGE_ANGLE]),

@@ -707,7 +707,7 @@ class CraneNode(Node):
 
         rclpy's default QoS-event handlers would log these when discovered, but each handler
         is a waitable that the Python executor re-adds to its wait set on every wait: the
-        three subscriptions' six took 15 % of the node's CPU under a 1 kHz command stream,
+        three subscriptions' six took some 15 % of the node's CPU under a 1 kHz command stream,
         and delayed the tick behind them. The graph is read here instead, at the diagnostics
         rate.
         """
