@@ -338,8 +338,9 @@ def test_a_topic_alone_is_filled_and_published_for_its_subscriber(world):
     odometry alone gets both every period (the other state topics have no subscriber), and
     they agree with each other's frame of the same state: a finite static pose near the
     block's (the crane starts at rest at its equilibrium, the drum held)."""
-    node = world.crane(start_at_equilibrium=True)
-    listener = rclpy.create_node("lone_listener", context=world.context)
+    # A namespace of its own: no other test's subscriber (still being unmatched) can listen.
+    node = world.crane(namespace="/alone", start_at_equilibrium=True)
+    listener = rclpy.create_node("lone_listener", namespace="/alone", context=world.context)
     static: list[PoseStamped] = []
     odometry: list[Odometry] = []
     listener.create_subscription(PoseStamped, "static_pose", static.append, DEEP)
