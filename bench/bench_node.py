@@ -131,8 +131,6 @@ def main() -> int:
                         help="also command the trolley and the bridge (slow sines)")
     parser.add_argument("--subscribe", choices=tuple(SUBSCRIPTIONS), default="control",
                         help="state topics the commander subscribes to (default control)")
-    parser.add_argument("--executor", choices=("single", "events"), default="single",
-                        help="rclpy SingleThreadedExecutor or the experimental EventsExecutor")
     args = parser.parse_args()
 
     namespace = f"/bench{uuid.uuid4().hex[:6]}"
@@ -145,12 +143,7 @@ def main() -> int:
             Parameter("track_equilibrium", value=not args.no_equilibrium),
             Parameter("marker_rate", value=args.marker_rate),
             Parameter("record_path", value=args.record)])
-        if args.executor == "events":
-            from rclpy.experimental import EventsExecutor
-
-            executor = EventsExecutor(context=context)
-        else:
-            executor = SingleThreadedExecutor(context=context)
+        executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         commander = subprocess.Popen(
             [sys.executable, "-c", COMMANDER, namespace, str(args.command_rate),
