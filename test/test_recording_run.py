@@ -175,6 +175,39 @@ def test_background_recorder_writes_the_same_run(tmp_path: Path) -> None:
     assert resimulate(path).max_difference == 0.0
 
 
+def test_background_queue_is_bounded_and_counts_what_it_drops(tmp_path: Path,
+                                                               monkeypatch) -> None:
+    """A writer that cannot keep up (held here on its first action): the queue takes
+    ``max_queue`` actions and drops and counts the rest; what it took is written."""
+    import threading
+
+    crane = cd.load_crane(CONFIG)
+    sim = cd.Simulator(crane)
+    held, running = threading.Event(), threading.Event()
+    path = tmp_path / "bounded.mcap"
+    rec = RunRecorder(path, crane, CONFIG.read_text(), {}, dt=DT, background=True, max_queue=3)
+    run_action = rec._run_action
+
+    def slow(action):
+        running.set()
+        held.wait(10.0)
+        run_action(action)
+
+    monkeypatch.setattr(rec, "_run_action", slow)
+    states = [sim.reset()]
+    rec.record_state(states[0])
+    assert running.wait(10.0), "the writer did not start"
+    for _ in range(5):
+        states.append(sim.step(0.5, DT))
+        rec.record_state(states[-1])
+    assert rec.dropped == 2
+    held.set()
+    rec.finish()
+    assert rec.error is None
+    run = load_run(path)
+    np.testing.assert_array_equal(run.hook_position, [s.hook_position for s in states[:4]])
+
+
 def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> None:
     from crane_dynamics.recording.errors import RecordingError
     from crane_dynamics.recording.writer import McapRos2Writer
