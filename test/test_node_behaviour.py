@@ -317,8 +317,10 @@ def test_command_publishers_the_node_cannot_hear_are_reported(world):
         world.connect(node)
 
         def reported() -> bool:
+            # Both named: the graph may hold an endpoint before its node's name.
             return bool(probe.diagnostics) and probe.last_diagnostic()[
-                "unheard_command_publishers"] == "2"
+                "unheard_command_publishers"] == "2" and "/stranger" in probe.last_diagnostic()[
+                "message"] and "/probe" in probe.last_diagnostic()["message"]
 
         assert world.spin(reported, 5.0)
         status = probe.last_diagnostic()

@@ -79,6 +79,7 @@ MAX_CATCH_UP_S = 1.0
 WARN_THROTTLE_S = 5.0
 # Tick durations kept for the figures in diagnostics and the benchmark.
 TIMING_WINDOW = 3000
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"   # rmw's name for an endpoint's undiscovered node
 
 
 @dataclass
@@ -715,7 +716,11 @@ class CraneNode(Node):
         for subscription, channel in zip(self._command_subscriptions, self._inputs):
             topic, expected = subscription.topic_name, channel.topic.type_name
             for info in self.get_publishers_info_by_topic(topic):
-                who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                # The graph can hold an endpoint before its node's name (DDS discovers them
+                # apart): it is named, and logged, once the name is known.
+                named = info.node_name != UNKNOWN_NODE_NAME
+                who = (f"{info.node_namespace.rstrip('/')}/{info.node_name}" if named
+                       else "a node not yet discovered")
                 if info.topic_type != expected:
                     problem = f"{who} publishes {topic} as {info.topic_type}, not {expected}"
                 else:
@@ -726,7 +731,7 @@ class CraneNode(Node):
                     problem = f"{who} publishes {topic} with an incompatible QoS ({reason})"
                 problems.append(problem)
                 gid = bytes(info.endpoint_gid)
-                if gid not in self._unheard_logged:
+                if named and gid not in self._unheard_logged:
                     self._unheard_logged.add(gid)
                     self.get_logger().warn(f"{problem}: its commands do not reach the node")
         return problems
