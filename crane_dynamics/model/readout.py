@@ -9,7 +9,7 @@ array (:mod:`crane_dynamics.model.state`), so a field read either way has the sa
 
 Layout (:class:`ReadoutLayout`): the fields of :data:`READOUT_FIELDS` in that order, a scalar
 taking one slot. The static pose comes last: it is NaN when not computed, and a check of the
-published values stops before it (:attr:`ReadoutLayout.checked`).
+published values stops :data:`STATIC_POSE_READOUTS` before the end.
 """
 
 from __future__ import annotations
@@ -87,14 +87,9 @@ class ReadoutLayout:
     def size(self) -> int:
         return int(self.slices["static_orientation"].stop)
 
-    @cached_property
-    def checked(self) -> int:
-        """The published values are the readout before this index (all but the static pose)."""
-        return self.size - STATIC_POSE_READOUTS
-
 
 @numba.njit(**KERNEL_OPTIONS)
-def _turned(q, v):
+def _rotated(q, v):
     """R(q) v, in a loop (numba's matrix product calls BLAS, slower for a 3-vector)."""
     r = matrix(q)
     out = np.empty(3)
@@ -111,7 +106,7 @@ def pack_readout(record, spans, centre_of_mass, show_static, out):
     centre of mass's less omega x (R c); the tensions are span 0's times the ratios.
     """
     q = record[ORIENTATION : ORIENTATION + 4]
-    offset = _turned(q, centre_of_mass)
+    offset = _rotated(q, centre_of_mass)
     for i in range(3):
         out[_POSITION + i] = record[COM + i] - offset[i]
     for i in range(4):
@@ -144,7 +139,7 @@ def pack_readout(record, spans, centre_of_mass, show_static, out):
     static = _TENSIONS + 3 * n - 2
     if show_static and record[STATIC_VALID] > 0.5:
         shown = record[SHOWN_ORIENTATION : SHOWN_ORIENTATION + 4]
-        shown_offset = _turned(shown, centre_of_mass)
+        shown_offset = _rotated(shown, centre_of_mass)
         for i in range(3):
             out[static + i] = record[SHOWN_COM + i] - shown_offset[i]
         for i in range(4):
@@ -156,4 +151,6 @@ def pack_readout(record, spans, centre_of_mass, show_static, out):
 
 assert ReadoutLayout(2).slices["span_tensions"].start == _TENSIONS
 assert ReadoutLayout(2).slices["hook_position_trolley"].start == _POSITION_TROLLEY
-assert ReadoutLayout(2).checked == ReadoutLayout(2).slices["static_position"].start
+assert (
+    ReadoutLayout(2).size - STATIC_POSE_READOUTS == ReadoutLayout(2).slices["static_position"].start
+)
