@@ -70,6 +70,14 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
 
     Exact: the increment is the exponential map, so the result stays a unit quaternion.
     """
+    return rotate_into(quaternion, rotation_vector, np.empty(4))
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def rotate_into(quaternion: np.ndarray, rotation_vector: np.ndarray,
+                out: np.ndarray) -> np.ndarray:
+    """:func:`rotate` into ``out`` (4,), which it returns (the step's buffers: no
+    allocation). ``out`` may be ``quaternion`` itself."""
     rx, ry, rz = rotation_vector[0], rotation_vector[1], rotation_vector[2]
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     half = 0.5 * angle
@@ -78,7 +86,7 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
     dx, dy, dz = scale * rx, scale * ry, scale * rz
     dw = math.cos(half)
     x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
-    q = np.empty(4)
+    q = out
     q[0] = dw * x + dx * w + dy * z - dz * y
     q[1] = dw * y - dx * z + dy * w + dz * x
     q[2] = dw * z + dx * y - dy * x + dz * w
@@ -92,8 +100,14 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
 @numba.njit(**KERNEL_OPTIONS)
 def matrix(quaternion: np.ndarray) -> np.ndarray:
     """(3, 3) rotation matrix of a unit quaternion (x, y, z, w)."""
+    return matrix_into(quaternion, np.empty((3, 3)))
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def matrix_into(quaternion: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """:func:`matrix` into ``out`` (3, 3), which it returns."""
     x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
-    r = np.empty((3, 3))
+    r = out
     r[0, 0] = 1.0 - 2.0 * (y * y + z * z)
     r[0, 1] = 2.0 * (x * y - z * w)
     r[0, 2] = 2.0 * (x * z + y * w)
@@ -107,7 +121,7 @@ def matrix(quaternion: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def turn_between(q_new: np.ndarray, q_old: np.ndarray) -> np.ndarray:
+def turn_between(q_new: np.ndarray, q_old: np.ndarray) -> tuple[float, float, float]:
     """The world-frame rotation vector taking orientation q_old to q_new (quaternions x, y,
     z, w): twice the vector part of q_new conj(q_old), exact to third order in the angle, as
     much as a predictor or a last Newton step's nanoradian turn needs."""
@@ -119,9 +133,7 @@ def turn_between(q_new: np.ndarray, q_old: np.ndarray) -> np.ndarray:
     z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
     w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
     sign = 2.0 if w >= 0.0 else -2.0
-    out = np.empty(3)
-    out[0], out[1], out[2] = sign * x, sign * y, sign * z
-    return out
+    return sign * x, sign * y, sign * z
 
 
 def rotation_vector(quaternion: np.ndarray) -> np.ndarray:

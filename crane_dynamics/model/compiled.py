@@ -88,6 +88,8 @@ from crane_dynamics.model.layout import (
     model_views,
     rope_size,
     rope_views,
+    rope_work_size,
+    take,
 )
 from crane_dynamics.model.tangents import (
     TANGENT_NONE,
@@ -114,24 +116,26 @@ def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolle
     residual and (optionally) the velocity maps about ``reference``. Returns (status, span)
     of the tangent solve."""
     model = model_views(fm, n, d, borrow=True)
+    work = np.empty(rope_work_size(n))
     return evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle,
                                trolley_position, beta_guess, reference, with_rates,
-                               rope_views(buffer, n, d, borrow=True))
+                               rope_views(buffer, n, d, borrow=True), work)
 
 
 @numba.njit(**KERNEL_OPTIONS)
 def evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle, trolley_position,
-                        beta_guess, reference, with_rates, rope):
-    """:func:`evaluate_rope` on views already cut (inside other kernels)."""
+                        beta_guess, reference, with_rates, rope, work):
+    """:func:`evaluate_rope` on views already cut (inside other kernels); ``work`` is its
+    scratch (:func:`~crane_dynamics.model.layout.rope_work_size`)."""
     n = model.end_val.shape[2]
-    frames = np.empty((END_VECTORS, 2, n, 3))
+    frames, rows_at = take(work, 0, (END_VECTORS, 2, n, 3))
     world_frames(model, rotation, centroid, bridge_angle, trolley_position, frames)
     status, span = solve_tangents(model, frames, drum_angle, beta_guess, rope)
     if status != TANGENT_OK:
         return status, span
     wind(model, drum_angle, rope)
     if with_rates:
-        add_rates(model, rope, reference)
+        add_rates(model, rope, reference, work[rows_at:])
     return status, span
 
 

@@ -15,13 +15,13 @@ from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 
 @numba.njit(**KERNEL_OPTIONS)
 def solve_dense(matrix, rhs, out):
-    """Solve ``matrix @ out = rhs`` by Gaussian elimination with partial pivoting.
-
-    ``matrix`` and ``rhs`` are not modified. Returns False if a pivot is zero or not finite.
+    """Solve ``matrix @ out = rhs`` by Gaussian elimination with partial pivoting, in place:
+    ``matrix`` and ``rhs`` are overwritten (the step builds both afresh for every solve, in
+    its own buffers). Returns False if a pivot is zero or not finite.
     """
     size = rhs.shape[0]
-    a = matrix.copy()
-    b = rhs.copy()
+    a = matrix
+    b = rhs
     for col in range(size):
         pivot = col
         best = abs(a[col, col])
@@ -50,10 +50,9 @@ def solve_dense(matrix, rhs, out):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def world_tensor(rotation, body_tensor, offset):
-    """rotation @ T @ rotation.T for the 3 x 3 body tensor T stored row-major at ``offset`` of
-    the flat ``body_tensor`` (one allocation: the step makes four of these)."""
-    out = np.empty((3, 3))
+def world_tensor(rotation, body_tensor, offset, out):
+    """rotation @ T @ rotation.T into ``out`` (3, 3), for the 3 x 3 body tensor T stored
+    row-major at ``offset`` of the flat ``body_tensor``; returns ``out``."""
     for i in range(3):
         t0 = (rotation[i, 0] * body_tensor[offset] + rotation[i, 1] * body_tensor[offset + 3]
               + rotation[i, 2] * body_tensor[offset + 6])

@@ -31,9 +31,8 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
-from crane_dynamics.model.body import matrix, rotate, turn_between
+from crane_dynamics.model.body import matrix_into, rotate_into, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
@@ -95,9 +94,12 @@ from crane_dynamics.model.layout import (
     XI_NOW,
     T,
     model_views,
+    rope_size,
     rope_views,
+    rope_work_size,
     state_size,
     state_views,
+    take,
 )
 from crane_dynamics.model.statics import track_equilibrium
 from crane_dynamics.model.tangents import TANGENT_OK
@@ -146,6 +148,15 @@ STEP_SLACK_ROPE = 6
 STEP_TWO_BLOCK = 7
 STEP_OUT_OF_ROPE = 8
 STEP_OUT_OF_GROOVES = 9
+STEP_WORK_TOO_SMALL = 10        # the caller's work buffer is shorter than step_work_size
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def step_work_size(n):
+    """The length of :func:`rattle_step`'s work buffer (its scratch, owned by the caller) for
+    ``n`` spans: one rope evaluation's, then the step's own vectors and matrices."""
+    return (rope_work_size(n) + 2 * 6 + 10 * 3 + XI + 2 * n + 6 * 9 + 3 * 4 + 3
+            + 4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n + XI + 6 * XI + 8 * 8)
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -238,10 +249,10 @@ def _apply(matrix3, vector, offset, out):
 
 @numba.njit(**KERNEL_OPTIONS)
 def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
-          momentum, com, spin, offset, centroid):
+          momentum, com, spin, offset, centroid, orientation, rotation):
     """The drift at a trial multiplier: fills the half-kicked velocity and angular momentum,
-    the new centre of mass, spin, centroid offset and centroid; returns (orientation,
-    rotation matrix)."""
+    the new centre of mass, spin, centroid offset and centroid, and the new orientation and
+    its rotation matrix."""
     half = 0.5 * h
     for i in range(3):
         velocity[i] = base_velocity[i] + half * multiplier * force_dir[i]
@@ -250,24 +261,46 @@ def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, 
     _apply(inverse_old, momentum, 0, spin)
     for i in range(3):
         spin[i] *= h
-    orientation = rotate(of[ORIENTATION:ORIENTATION + 4], spin)
-    rotation = matrix(orientation)
+    rotate_into(of[ORIENTATION:ORIENTATION + 4], spin, orientation)
+    matrix_into(orientation, rotation)
     _apply(rotation, com_offset, 0, offset)
     for i in range(3):
         centroid[i] = com[i] - offset[i]
-    return orientation, rotation
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def rattle_step(fm, n, d, old_record, new_record, command):
+def rattle_step(fm, n, d, old_record, new_record, command, work):
     """One step from ``old_record`` into ``new_record`` (each a state buffer followed by a
-    rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring).
-    Returns (status, span or drum end, value)."""
+    rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring),
+    with ``work`` (:func:`step_work_size`) as its scratch. Returns (status, span or drum end,
+    value)."""
     p = n - 1
     size = state_size(n, d)
-    old_buffer, old_rope_buffer = old_record[:size], old_record[size:]
-    new_buffer, new_rope_buffer = new_record[:size], new_record[size:]
-    # The buffers are the caller's, held for the whole call: borrowed views.
+    # The buffers are the caller's, held for the whole call: borrowed views, and every
+    # vector and matrix of the step is cut from ``work`` (no allocation in the step).
+    if work.shape[0] < step_work_size(n):
+        return STEP_WORK_TOO_SMALL, -1, float(work.shape[0])
+    old_buffer, _ = take(old_record, 0, (size,))
+    old_rope_buffer, _ = take(old_record, size, (rope_size(n, d),))
+    new_buffer, _ = take(new_record, 0, (size,))
+    new_rope_buffer, _ = take(new_record, size, (rope_size(n, d),))
+    rope_work, at = take(work, 0, (rope_work_size(n),))
+    scratch, at = take(work, at, (2 * 6 + 10 * 3 + XI,))
+    beta_guess, at = take(work, at, (2, n))
+    rotation, at = take(work, at, (3, 3))
+    inverse_old, at = take(work, at, (3, 3))
+    new_rotation, at = take(work, at, (3, 3))
+    inertia, at = take(work, at, (3, 3))
+    inverse_new, at = take(work, at, (3, 3))
+    turned, at = take(work, at, (3, 3))
+    orientation, at = take(work, at, (4,))
+    previous_orientation, at = take(work, at, (4,))
+    spin_orientation, at = take(work, at, (4,))
+    previous_com, at = take(work, at, (3,))
+    stage, at = take(work, at, (4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n,))
+    last_row, at = take(work, at, (XI,))
+    d_force, at = take(work, at, (6, XI))
+    system, at = take(work, at, (8, 8))
     model = model_views(fm, n, d, borrow=True)
     body = model.body
     old = state_views(old_buffer, n, d, borrow=True)
@@ -304,14 +337,12 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     bridge_speed = follow(command[CMD_BRIDGE_SPEED], bridge_speed_old, body[MAX_BRIDGE_SPEED],
                           body[MAX_BRIDGE_ACCELERATION] * h)
     bridge = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
-    # The step's small vectors, cut from one allocation (thirteen would cost half a microsecond).
-    scratch = np.empty(2 * 6 + 10 * 3 + XI)
     frame_old, scratch = scratch[:6], scratch[6:]
     frame_motion(of[COM:COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old,
                  frame_old)
 
-    rotation = matrix(of[ORIENTATION:ORIENTATION + 4])
-    inverse_old = world_tensor(rotation, body, INERTIA_INVERSE)
+    matrix_into(of[ORIENTATION:ORIENTATION + 4], rotation)
+    world_tensor(rotation, body, INERTIA_INVERSE, inverse_old)
     force_dir, scratch = scratch[:3], scratch[3:]
     base_velocity, scratch = scratch[:3], scratch[3:]
     for i in range(3):
@@ -322,7 +353,6 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     # each Newton close to its root.
     old_xi, scratch = scratch[:XI], scratch[XI:]
     _relative_motion(of[XI_NOW:XI_NOW + XI], frame_old, old_xi)
-    beta_guess = np.empty((2, n))
     old_rows = old_rope.span_rows
     for e in range(2):
         for k in range(n):
@@ -373,8 +403,10 @@ def rattle_step(fm, n, d, old_record, new_record, command):
         linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
         multiplier = -(linear + of[CURVATURE]) / stiff_slope
     else:
-        spin = rotate(of[ORIENTATION:ORIENTATION + 4], h * spin_old)
-        _apply(matrix(spin), com_offset, 0, offset)
+        for i in range(3):
+            offset[i] = h * spin_old[i]
+        rotate_into(of[ORIENTATION:ORIENTATION + 4], offset, spin_orientation)
+        _apply(matrix_into(spin_orientation, turned), com_offset, 0, offset)
         free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
         multiplier = (command[CMD_HEIGHT] - free_height) / d_height
         linear = old_residual + free_drift + stiff_slope * multiplier
@@ -386,17 +418,14 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     com, scratch = scratch[:3], scratch[3:]
     spin_new, scratch = scratch[:3], scratch[3:]
     centroid, scratch = scratch[:3], scratch[3:]
-    orientation = of[ORIENTATION:ORIENTATION + 4].copy()
-    new_rotation = rotation
     converged = False
     rates_done = False
     residual = math.inf
     for _ in range(MAX_CONSTRAINT_ITERATIONS):
-        orientation, new_rotation = _pose(of, multiplier, h, base_velocity, force_dir,
-                                          inverse_old, com_offset, velocity, momentum, com,
-                                          spin_new, offset, centroid)
+        _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
+              momentum, com, spin_new, offset, centroid, orientation, new_rotation)
         status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle, bridge,
-                                           trolley, beta_guess, com, False, rope)
+                                           trolley, beta_guess, com, False, rope, rope_work)
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta_guess[:] = rope.val[BETA]
@@ -411,18 +440,20 @@ def rattle_step(fm, n, d, old_record, new_record, command):
                 # solving the tangents again: the step moves the block by nanometres, and
                 # the length after it is this one plus the gradient times the motion, to
                 # a second-order remainder far below the tolerance (docs/model.md).
-                add_rates(model, rope, com)
+                add_rates(model, rope, com, rope_work)
                 rates_done = True
                 exact_slope = -compliance
                 for i in range(3):
                     exact_slope += half * h * (rope.totals[i] * force_dir[i]
                                                + rope.totals[3 + i] * moment_mobility[i])
                 multiplier -= residual / exact_slope
-                previous_com = com.copy()
-                previous_orientation = orientation
-                orientation, new_rotation = _pose(of, multiplier, h, base_velocity, force_dir,
-                                                  inverse_old, com_offset, velocity, momentum,
-                                                  com, spin_new, offset, centroid)
+                for i in range(3):
+                    previous_com[i] = com[i]
+                for i in range(4):
+                    previous_orientation[i] = orientation[i]
+                _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset,
+                      velocity, momentum, com, spin_new, offset, centroid, orientation,
+                      new_rotation)
                 turn = turn_between(orientation, previous_orientation)
                 change = 0.0
                 for i in range(3):
@@ -449,20 +480,20 @@ def rattle_step(fm, n, d, old_record, new_record, command):
     linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
     nf[CURVATURE] = rope.totals[RESIDUAL] - linear
     if not rates_done:
-        add_rates(model, rope, com)
+        add_rates(model, rope, com, rope_work)
 
     # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
     # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).
-    inertia = world_tensor(new_rotation, body, INERTIA)
-    inverse_new = world_tensor(new_rotation, body, INERTIA_INVERSE)
-    # One allocation cut into the stage's vectors (fifteen small ones cost a microsecond).
-    work = np.empty(4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n)
+    world_tensor(new_rotation, body, INERTIA, inertia)
+    world_tensor(new_rotation, body, INERTIA_INVERSE, inverse_new)
+    work = stage
     momentum_free, work = work[:6], work[6:]
     for i in range(3):
         momentum_free[i] = mass * velocity[i]
         momentum_free[3 + i] = momentum[i]
     momentum_free[2] += mass * half * gravity_z
-    last_row = np.zeros(XI)
+    for c in range(XI):
+        last_row[c] = 0.0
     if not hoist:
         last_row[6] = 1.0
         last_target = drum_speed
@@ -501,12 +532,6 @@ def rattle_step(fm, n, d, old_record, new_record, command):
                        inertia, momentum_free, last_row, last_target, efficiency, smoothing,
                        ratios, force, residual_v)
     norm = _scaled_norm(residual_v, row_scale)
-    d_force = np.empty((6, XI))
-    system = np.zeros((8, 8))
-    for c in range(XI):
-        system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
-        system[7, c] = last_row[c]
-    system[6, 7] = stretch_rate
     update, work = work[:8], work[8:]
     rhs, work = work[:8], work[8:]
     trial_xi, work = work[:XI], work[XI:]
@@ -519,6 +544,12 @@ def rattle_step(fm, n, d, old_record, new_record, command):
             break
         _relative_motion(xi, frame_new, relative)
         force_ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_force)
+        # The whole system, every iteration: the solve eliminates in place.
+        for c in range(XI):
+            system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
+            system[7, c] = last_row[c]
+        system[6, 7] = stretch_rate
+        system[7, 7] = 0.0
         for r in range(6):
             for c in range(XI):
                 system[r, c] = half * mu * d_force[r, c]

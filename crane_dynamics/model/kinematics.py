@@ -22,7 +22,6 @@ point moving with the block (the centre of mass, m/s, world), the block's angula
 from __future__ import annotations
 
 import numba
-import numpy as np
 
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import (
@@ -74,15 +73,15 @@ def _point_rows(vec, end_val, e, k, reference, w_kind, w_end, row):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def add_rates(model, rope, reference):
-    """Fill the velocity maps of ``rope`` for the reference point ``reference`` (3,)."""
+def add_rates(model, rope, reference, work):
+    """Fill the velocity maps of ``rope`` for the reference point ``reference`` (3,);
+    ``work`` (4 XI at least) is the caller's scratch for four rows."""
     n = rope.val.shape[2]
     p = n - 1
     vec, val, rows = rope.vec, rope.val, rope.span_rows
     end_val = model.end_val
-    rows_work = np.empty(4 * XI)        # one allocation for the four work rows
-    row_a, row_b = rows_work[:XI], rows_work[XI:2 * XI]
-    df_a, df_b = rows_work[2 * XI:3 * XI], rows_work[3 * XI:]
+    row_a, row_b = work[:XI], work[XI:2 * XI]
+    df_a, df_b = work[2 * XI:3 * XI], work[3 * XI:4 * XI]
     for k in range(n):
         d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
         d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]

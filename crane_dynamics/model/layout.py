@@ -300,6 +300,28 @@ def state_views(buffer, n, d, borrow=False):
     return State(fixed, spans, pulleys)
 
 
+@numba.njit(**KERNEL_OPTIONS)
+def rope_work_size(n):
+    """The scratch of one rope evaluation (:func:`~crane_dynamics.model.compiled.
+    evaluate_rope_views`): the ends' world frames, then the velocity maps' four work rows."""
+    return END_VECTORS * 2 * n * 3 + 4 * XI
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def take(work, offset, shape):
+    """The view of ``shape`` at ``offset`` of a work buffer, and the offset after it.
+
+    A kernel's scratch is cut from a buffer its caller owns and holds for the whole call
+    (the simulator keeps one): a borrowed view (:func:`_cut`), so the step neither allocates
+    nor counts references (an allocation and its atomic reference counts cost some 0.1 us
+    each, and the step made about twenty and two hundred). The caller checks the buffer's
+    size once, at the kernel's entry."""
+    size = 1
+    for extent in shape:
+        size *= extent
+    return _cut(work, offset, shape, True), offset + size
+
+
 def _cut(buffer, offset, shape, borrow):
     """The array of ``shape`` at ``offset`` of a flat buffer, a view that keeps the buffer.
     Compiled with ``borrow``, a bare pointer view (numba.carray): it counts no references and

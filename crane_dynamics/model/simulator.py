@@ -42,8 +42,9 @@ from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROL
                                            STEP_OK, STEP_OUT_OF_GROOVES, STEP_OUT_OF_ROPE,
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
                                            STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
-                                           STEP_VELOCITY_NOT_CONVERGED, check_faults,
-                                           rattle_step)
+                                           STEP_VELOCITY_NOT_CONVERGED,
+                                           STEP_WORK_TOO_SMALL, check_faults, rattle_step,
+                                           step_work_size)
 from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PAIR, CENTRE, COM,
                                          DEAD_WRAPS, DRUM_TORQUE, GROOVE_HIGH, GROOVE_LOW,
                                          RADIUS, TRAVEL, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
@@ -176,6 +177,8 @@ class Simulator:
         self._n, self._d = compiled.spans, compiled.drum_ends
         self._state_size = int(state_size(self._n, self._d))
         self._record_size = int(record_size(self._n, self._d))
+        # The step's scratch, reused by every step (it holds nothing between them).
+        self._work = np.empty(int(step_work_size(self._n)))
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
@@ -505,7 +508,8 @@ class Simulator:
     def _advance(self, command: np.ndarray, hoist: bool) -> CraneState:
         old = self._record
         record = np.empty(self._record_size)
-        status, where, value = rattle_step(self._model, self._n, self._d, old, record, command)
+        status, where, value = rattle_step(self._model, self._n, self._d, old, record, command,
+                                           self._work)
         if status:      # STEP_OK is 0
             self._raise_fault(status, where, value, float(old[T] + command[CMD_DT]),
                               self._state)
@@ -549,6 +553,7 @@ class Simulator:
             STEP_VELOCITY_NOT_CONVERGED: lambda: "velocity stage did not converge (residual "
                                                  f"{value:.3g})",
             STEP_SINGULAR: lambda: "velocity stage: singular system",
+            STEP_WORK_TOO_SMALL: lambda: f"work buffer of {value:.0f} values is too small",
         }.get(status, lambda: "non-finite state")()
         raise SolverFault(f"solver failure at t = {t:.4f} s: {reason}", last)
 

@@ -44,7 +44,7 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
                                          STATIC_TENSION, STATIC_VALID, XI, model_views,
-                                         rope_size, rope_views)
+                                         rope_size, rope_views, rope_work_size)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
@@ -91,7 +91,8 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
         centroid[i] = com[i] - (rotation[i, 0] * body[COM_OFFSET] + rotation[i, 1] * body[
             COM_OFFSET + 1] + rotation[i, 2] * body[COM_OFFSET + 2])
     status, _ = evaluate_rope_views(model, rotation, centroid, angle, carrier[CARRIER_BRIDGE],
-                                    carrier[CARRIER_TROLLEY], beta_guess, com, True, rope)
+                                    carrier[CARRIER_TROLLEY], beta_guess, com, True, rope,
+                                    np.empty(rope_work_size(model.end_val.shape[2])))
     if status != TANGENT_OK:
         return status
     jac = rope.totals
