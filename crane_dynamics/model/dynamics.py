@@ -101,7 +101,7 @@ from crane_dynamics.model.layout import (
     state_views,
     take,
 )
-from crane_dynamics.model.statics import track_equilibrium
+from crane_dynamics.model.statics import track_equilibrium, track_work_size
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import (
     block_force,
@@ -152,11 +152,12 @@ STEP_WORK_TOO_SMALL = 10        # the caller's work buffer is shorter than step_
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def step_work_size(n):
+def step_work_size(n, d):
     """The length of :func:`rattle_step`'s work buffer (its scratch, owned by the caller) for
-    ``n`` spans: one rope evaluation's, then the step's own vectors and matrices."""
+    ``n`` spans and ``d`` drum ends: one rope evaluation's, the step's own vectors and
+    matrices, then the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`)."""
     return (rope_work_size(n) + 2 * 6 + 10 * 3 + XI + 2 * n + 6 * 9 + 3 * 4 + 3
-            + 4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n + XI + 6 * XI + 8 * 8)
+            + 4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n + XI + 6 * XI + 8 * 8 + track_work_size(n, d))
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -278,7 +279,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     size = state_size(n, d)
     # The buffers are the caller's, held for the whole call: borrowed views, and every
     # vector and matrix of the step is cut from ``work`` (no allocation in the step).
-    if work.shape[0] < step_work_size(n):
+    if work.shape[0] < step_work_size(n, d):
         return STEP_WORK_TOO_SMALL, -1, float(work.shape[0])
     old_buffer, _ = take(old_record, 0, (size,))
     old_rope_buffer, _ = take(old_record, size, (rope_size(n, d),))
@@ -301,6 +302,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     last_row, at = take(work, at, (XI,))
     d_force, at = take(work, at, (6, XI))
     system, at = take(work, at, (8, 8))
+    track_work, at = take(work, at, (track_work_size(n, d),))
     model = model_views(fm, n, d, borrow=True)
     body = model.body
     old = state_views(old_buffer, n, d, borrow=True)
@@ -651,7 +653,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     if status == STEP_OK and command[CMD_TRACK] > 0.5:
         # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
         track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], bridge, trolley,
-                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_RESIDUAL])
+                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_RESIDUAL], track_work)
     return status, where, value
 
 

@@ -178,7 +178,7 @@ class Simulator:
         self._state_size = int(state_size(self._n, self._d))
         self._record_size = int(record_size(self._n, self._d))
         # The step's scratch, reused by every step (it holds nothing between them).
-        self._work = np.empty(int(step_work_size(self._n)))
+        self._work = np.empty(int(step_work_size(self._n, self._d)))
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
@@ -646,7 +646,7 @@ class Simulator:
             np.ascontiguousarray(beta, dtype=float), hook_height is not None,
             float(drum_angle), 0.0 if hook_height is None else float(hook_height),
             float(drum_speed), float(hoist_speed), carrier, tolerances[0], tolerances[1],
-            views.static_inverse, False, rope, ratios, xi, solution)
+            views.static_inverse, False, rope, ratios, xi, solution, self._work)
         views.fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid and hook_height is None else 0.0
         self._last_static_residual = worst
         if status != STATIC_OK:

@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
-from crane_dynamics.model.body import matrix, rotate, turn_between
+from crane_dynamics.model.body import matrix_into, rotate_into, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
                                          CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
@@ -44,7 +44,7 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
                                          STATIC_TENSION, STATIC_VALID, XI, model_views,
-                                         rope_size, rope_views, rope_work_size)
+                                         rope_size, rope_views, rope_work_size, take)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
@@ -69,30 +69,64 @@ STATIC_OK = 0
 STATIC_NOT_CONVERGED = 1
 STATIC_TANGENT_FAILED = 2
 STATIC_NOT_FINITE = 3
+STATIC_WORK_TOO_SMALL = 4       # the caller's work buffer is shorter than solve_work_size
+
+
+# The solver's scratch is cut from a work buffer its caller owns (the simulator's, which the
+# step shares), as the step's is (:func:`crane_dynamics.model.layout.take`): tracking runs
+# every step, and its allocations cost as much as a tenth of an evaluation. Each function's
+# own vectors come first, then its callee's work.
+
+@numba.njit(**KERNEL_OPTIONS)
+def residual_work_size(n):
+    """:func:`static_residual`'s scratch: the pose, the block force, one rope evaluation's."""
+    return 3 + 4 + 9 + 3 + 6 + rope_work_size(n)
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def solve_work_size(n, d):
+    """:func:`solve_equilibrium`'s scratch: its vectors, the trial rope, the residual's."""
+    return 6 * 8 + n + XI + 2 * n + rope_size(n, d) + residual_work_size(n)
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def track_work_size(n, d):
+    """:func:`track_equilibrium`'s scratch: its vectors, the rope it solves, the solve's."""
+    return (6 + 3 + 3 + 4 + 4 + 8 + 2 * n + 6 + rope_size(n, d) + n + XI + 8 + CARRIER_SIZE
+            + 3 + 4 + 3 + solve_work_size(n, d))
 
 
 @numba.njit(**KERNEL_OPTIONS)
 def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
-                    drum_speed, hoist_speed, carrier, beta_guess, rope, ratios, xi, residual):
+                    drum_speed, hoist_speed, carrier, beta_guess, rope, ratios, xi, residual,
+                    work):
     """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
 
     ``carrier`` (CARRIER_SIZE,) is the trolley's pose and the field the block hangs in (gravity
     minus the trolley's acceleration: a uniform field acting at the centre of mass). Leaves the
     rope at that pose (with rates about the centre of mass) in ``rope``, its quasi-static
     friction ratios in ``ratios`` and generalised velocity (relative to the trolley) in ``xi``.
+    ``work`` is its scratch (:func:`residual_work_size`).
     """
     body = model.body
-    com = base_com + y[:3]
-    orientation = rotate(base_orientation, y[3:6])
-    rotation = matrix(orientation)
+    n = model.end_val.shape[2]
+    com, at = take(work, 0, (3,))
+    orientation, at = take(work, at, (4,))
+    rotation, at = take(work, at, (3, 3))
+    centroid, at = take(work, at, (3,))
+    force, at = take(work, at, (6,))
+    rope_work, _ = take(work, at, (rope_work_size(n),))
+    for i in range(3):
+        com[i] = base_com[i] + y[i]
+    rotate_into(base_orientation, y[3:6], orientation)
+    matrix_into(orientation, rotation)
     angle = y[7] if height_mode else drum_angle
-    centroid = np.empty(3)
     for i in range(3):
         centroid[i] = com[i] - (rotation[i, 0] * body[COM_OFFSET] + rotation[i, 1] * body[
             COM_OFFSET + 1] + rotation[i, 2] * body[COM_OFFSET + 2])
     status, _ = evaluate_rope_views(model, rotation, centroid, angle, carrier[CARRIER_BRIDGE],
                                     carrier[CARRIER_TROLLEY], beta_guess, com, True, rope,
-                                    np.empty(rope_work_size(model.end_val.shape[2])))
+                                    rope_work)
     if status != TANGENT_OK:
         return status
     jac = rope.totals
@@ -105,7 +139,6 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
         xi[6] = drum_speed
         xi[2] = -jac[6] * drum_speed / jac[2]
     tension_ratios(rope, xi, body[EFFICIENCY], body[SMOOTHING], ratios)
-    force = np.empty(6)
     block_force(rope, ratios, force)
     weight = body[MASS] * body[GRAVITY]
     for c in range(6):
@@ -123,7 +156,7 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
 @numba.njit(**KERNEL_OPTIONS)
 def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
                          hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight,
-                         scratch, jacobian):
+                         scratch, jacobian, work):
     size = y.shape[0]
     n = model.end_val.shape[2]
     ratios = np.empty(n)
@@ -135,7 +168,7 @@ def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum
         shifted[i] += step
         status = static_residual(model, base_com, base_orientation, shifted, height_mode,
                                  drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                                 beta, scratch, ratios, xi, shifted_residual)
+                                 beta, scratch, ratios, xi, shifted_residual, work)
         if status != TANGENT_OK:
             return False
         for r in range(size):
@@ -155,16 +188,18 @@ def _max_abs(values):
 @numba.njit(**KERNEL_OPTIONS)
 def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
                      hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight, scale,
-                     inverse):
+                     inverse, work):
     """A fresh forward-difference Jacobian at y, stored as the pseudo-inverse of its
-    column-scaled form (a neutral direction gets no step rather than an amplified one)."""
+    column-scaled form (a neutral direction gets no step rather than an amplified one); its
+    own arrays are allocated (it runs when the chord stops contracting), ``work`` is the
+    residual's."""
     size = y.shape[0]
     jacobian = np.empty((size, size))
     n = model.end_val.shape[2]
     scratch = rope_views(np.empty(rope_size(n, model.drum.shape[1])), n, model.drum.shape[1])
     if not _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
                                 hook_height, drum_speed, hoist_speed, carrier, beta, residual,
-                                weight, scratch, jacobian):
+                                weight, scratch, jacobian, work):
         return False
     for r in range(size):
         for c in range(size):
@@ -179,7 +214,7 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
 def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
                       drum_angle, hook_height, drum_speed, hoist_speed, carrier,
                       position_tolerance, force_tolerance, inverse, inverse_valid, rope_buffer,
-                      ratios, xi, solution):
+                      ratios, xi, solution, work):
     """Newton from ``y0`` about the base pose; see the module docstring.
 
     ``y0`` (8,) is the start: offset of the centre of mass from ``base_com``, rotation vector
@@ -188,41 +223,50 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     ``inverse_valid`` (a chord from a nearby equilibrium), rebuilt when it stops contracting.
     Converged when the Newton step at the last evaluated point is below the position
     tolerance and its residual below the force tolerance; that point plus that step is
-    returned in ``solution``, with the rope, ratios and xi at the point. Returns (status, iterations, worst residual,
-    inverse valid).
+    returned in ``solution``, with the rope, ratios and xi at the point. ``work`` is its
+    scratch (:func:`solve_work_size`). Returns (status, iterations, worst residual, inverse
+    valid).
     """
+    if work.shape[0] < solve_work_size(n, d):
+        return STATIC_WORK_TOO_SMALL, 0, math.inf, inverse_valid
     model = model_views(fm, n, d, borrow=True)
     weight = model.body[MASS] * model.body[GRAVITY]
     size = 8 if height_mode else 7
-    y = y0[:size].copy()
-    residual = np.empty(size)
-    trial = np.empty(size)
-    trial_residual = np.empty(size)
+    y, at = take(work, 0, (size,))
+    residual, at = take(work, at, (size,))
+    trial, at = take(work, at, (size,))
+    trial_residual, at = take(work, at, (size,))
+    scale, at = take(work, at, (size,))
+    scaled, at = take(work, at, (size,))
+    at += 6 * (8 - size)
+    trial_ratios, at = take(work, at, (n,))
+    trial_xi, at = take(work, at, (XI,))
+    beta_now, at = take(work, at, (2, n))
+    trial_buffer, at = take(work, at, (rope_size(n, d),))
+    residual_work, _ = take(work, at, (residual_work_size(n),))
+    for c in range(size):
+        y[c] = y0[c]
+    beta_now[:] = beta
     rope = rope_views(rope_buffer, n, d, borrow=True)      # the caller's buffers
-    # The trial rope is cut when a step is tried (usually the tracked equilibrium needs none).
-    trial_buffer = rope_buffer
-    trial_cut = False
-    trial_ratios = np.empty(n)
-    trial_xi = np.empty(XI)
-    beta_now = beta.copy()
+    trial_rope = rope_views(trial_buffer, n, d, borrow=True)
     status = static_residual(model, base_com, base_orientation, y, height_mode, drum_angle,
                              hook_height, drum_speed, hoist_speed, carrier, beta_now, rope,
-                             ratios, xi, residual)
+                             ratios, xi, residual, residual_work)
     if status != TANGENT_OK:
         return STATIC_TANGENT_FAILED, 0, math.inf, inverse_valid
     beta_now[:] = rope.val[BETA]
-    scale = np.ones(size)
+    for c in range(size):
+        scale[c] = 1.0
     scale[6] = weight
     fresh = False
     if not inverse_valid:
         if not _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
                                 hook_height, drum_speed, hoist_speed, carrier, beta_now,
-                                residual, weight, scale, inverse):
+                                residual, weight, scale, inverse, residual_work):
             return STATIC_NOT_FINITE, 0, _max_abs(residual), False
         fresh = True
     worst = _max_abs(residual)
     previous_step = math.inf
-    scaled = np.empty(size)
     for iteration in range(1, MAX_ITERATIONS + 1):
         for r in range(size):
             value = 0.0
@@ -241,7 +285,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
             # The chord has stopped contracting: rebuild it here.
             if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
                                     drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                                    beta_now, residual, weight, scale, inverse):
+                                    beta_now, residual, weight, scale, inverse, residual_work):
                 return STATIC_NOT_FINITE, iteration, worst, False
             fresh = True
             previous_step = math.inf
@@ -253,17 +297,13 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         # Backtrack until the residual falls (or the step is negligible).
         accepted = False
         factor = 1.0
-        if not trial_cut:
-            trial_buffer = np.empty(rope_buffer.shape[0])
-            trial_cut = True
-        trial_rope = rope_views(trial_buffer, n, d)
         for _ in range(12):
             for c in range(size):
                 trial[c] = y[c] + factor * scaled[c] * scale[c]
             status = static_residual(model, base_com, base_orientation, trial, height_mode,
                                      drum_angle, hook_height, drum_speed, hoist_speed, carrier,
                                      beta_now, trial_rope, trial_ratios, trial_xi,
-                                     trial_residual)
+                                     trial_residual, residual_work)
             if status == TANGENT_OK:
                 trial_worst = _max_abs(trial_residual)
                 if trial_worst < worst or trial_worst < force_tolerance:
@@ -275,7 +315,8 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
                 # A chord taken elsewhere may point the wrong way: rebuild it here.
                 if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
                                         drum_angle, hook_height, drum_speed, hoist_speed,
-                                        carrier, beta_now, residual, weight, scale, inverse):
+                                        carrier, beta_now, residual, weight, scale, inverse,
+                                        residual_work):
                     return STATIC_NOT_FINITE, iteration, worst, False
                 fresh = True
                 previous_step = math.inf
@@ -306,16 +347,18 @@ def carry(point, bridge_from, trolley_from, bridge_to, trolley_to, out):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def turn_about_z(orientation, angle):
-    """The orientation turned by ``angle`` about the world z axis."""
-    turn = np.zeros(3)
+def turn_about_z(orientation, angle, turn):
+    """The orientation turned by ``angle`` about the world z axis, in place (``turn`` (3,) is
+    scratch for the rotation vector)."""
+    turn[0] = 0.0
+    turn[1] = 0.0
     turn[2] = angle
-    return rotate(orientation, turn)
+    rotate_into(orientation, turn, orientation)
 
 
 @numba.njit(**KERNEL_OPTIONS)
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
-                      trolley_position, position_tolerance, force_tolerance):
+                      trolley_position, position_tolerance, force_tolerance, work):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
     from the ones tracked before it, carried with the trolley (a quadratic predictor in the
     drum angle through the last three at the same inputs, else a secant through two; chord
@@ -323,8 +366,26 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     below a quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY
     of it, since the predictions made from it multiply its error. Updates the state's tracked
     equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
-    simulator then solves from the plumb guess."""
+    simulator then solves from the plumb guess. ``work`` is its scratch
+    (:func:`track_work_size`: the caller checks its size)."""
     fixed = state_buffer
+    step, at = take(work, 0, (6,))
+    base_com, at = take(work, at, (3,))
+    previous_com, at = take(work, at, (3,))
+    base_orientation, at = take(work, at, (4,))
+    previous_orientation, at = take(work, at, (4,))
+    y0, at = take(work, at, (8,))
+    beta, at = take(work, at, (2, n))
+    secant, at = take(work, at, (6,))
+    rope_buffer, at = take(work, at, (rope_size(n, d),))
+    ratios, at = take(work, at, (n,))
+    xi, at = take(work, at, (XI,))
+    solution, at = take(work, at, (8,))
+    carrier, at = take(work, at, (CARRIER_SIZE,))
+    shown_com, at = take(work, at, (3,))
+    orientation, at = take(work, at, (4,))
+    turn_vector, at = take(work, at, (3,))
+    solve_work, _ = take(work, at, (solve_work_size(n, d),))
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
     if (drum_angle == fixed[STATIC_DRUM_ANGLE] and drum_speed == fixed[STATIC_DRUM_SPEED]
@@ -360,7 +421,6 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     shown_linear = (same_inputs and linear and near <= MAX_REACH * spacing
                     and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance)
     if shown_quadratic or shown_linear:
-        step = np.empty(6)
         if shown_quadratic:
             _quadratic(drum_angle, last_angle, previous_angle, older_angle, last_com,
                        fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
@@ -370,26 +430,29 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
             _secant((drum_angle - last_angle) / (last_angle - previous_angle), last_com,
                     fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
                     fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
-        _show(fixed, last_com + step[:3], rotate(last_orientation, step[3:]))
+        for i in range(3):
+            shown_com[i] = last_com[i] + step[i]
+        _show(fixed, shown_com, rotate_into(last_orientation, step[3:], orientation))
         return STATIC_OK, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
-    base_com = np.empty(3)
-    previous_com = np.empty(3)
     turn = bridge_angle - fixed[STATIC_BRIDGE]
     carry(fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
           bridge_angle, trolley_position, base_com)
     carry(fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
           bridge_angle, trolley_position, previous_com)
-    base_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4].copy()
-    previous_orientation = fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4].copy()
+    for i in range(4):
+        base_orientation[i] = fixed[STATIC_ORIENTATION + i]
+        previous_orientation[i] = fixed[PREVIOUS_ORIENTATION + i]
     if turn != 0.0:
-        base_orientation = turn_about_z(base_orientation, turn)
-        previous_orientation = turn_about_z(previous_orientation, turn)
-    y0 = np.zeros(8)
+        turn_about_z(base_orientation, turn, turn_vector)
+        turn_about_z(previous_orientation, turn, turn_vector)
+    for i in range(8):
+        y0[i] = 0.0
     y0[6] = fixed[STATIC_TENSION]
-    beta = spans[STATIC_BETA].copy()
-    secant = np.zeros(6)
+    beta[:] = spans[STATIC_BETA]
+    for i in range(6):
+        secant[i] = 0.0
     if linear:
         ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
         _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
@@ -409,11 +472,10 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
                 if abs(change) < MAX_BETA_EXTRAPOLATION:
                     beta[e, k] += ratio * change
     inverse = fixed[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
-    rope_buffer = np.empty(rope_size(n, d))
-    ratios = np.empty(n)
-    xi = np.empty(XI)
-    solution = np.zeros(8)
-    carrier = np.zeros(CARRIER_SIZE)
+    for i in range(8):
+        solution[i] = 0.0
+    for i in range(CARRIER_SIZE):
+        carrier[i] = 0.0
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
     carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
@@ -421,7 +483,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         fm, n, d, base_com, base_orientation, y0, beta, False, drum_angle, 0.0,
         drum_speed, 0.0, carrier, POINT_ACCURACY * position_tolerance, force_tolerance,
         inverse,
-        fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution)
+        fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution, solve_work)
     fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
     if status != STATIC_OK:
         fixed[STATIC_VALID] = 0.0
@@ -454,7 +516,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[PREVIOUS_TENSION] = fixed[STATIC_TENSION]
     fixed[PREVIOUS_DRUM_ANGLE] = last_angle
     fixed[PREVIOUS_VALID] = 1.0
-    orientation = rotate(base_orientation, solution[3:6])
+    rotate_into(base_orientation, solution[3:6], orientation)
     for i in range(3):
         fixed[STATIC_COM + i] = base_com[i] + solution[i]
     for i in range(4):
@@ -465,7 +527,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_TROLLEY] = trolley_position
     fixed[STATIC_DRUM_SPEED] = drum_speed
     spans[PREVIOUS_BETA] = spans[STATIC_BETA]
-    spans[STATIC_BETA] = rope_views(rope_buffer, n, d).val[BETA]
+    spans[STATIC_BETA] = rope_views(rope_buffer, n, d, borrow=True).val[BETA]
     _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], orientation)
     return STATIC_OK, iterations
 
