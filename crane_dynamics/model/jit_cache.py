@@ -99,3 +99,22 @@ def configure() -> None:
     # numba reads the list from its config module (NUMBA_CACHE_LOCATOR_CLASSES); not in stubs.
     setattr(numba.config, "CACHE_LOCATOR_CLASSES",  # noqa: B010
             ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)))
+
+
+def direct_entry(kernel: Any, *arguments: Any) -> Any:
+    """The compiled overload of ``kernel`` for the types of ``arguments``, to be called without
+    numba's dispatcher; ``kernel`` itself where there is none (not compiled for those types
+    yet, or the JIT disabled).
+
+    The dispatcher types every argument on every call to choose an overload: a quarter of
+    the step's 2 us call, for its seven. A caller whose arguments keep their types, as the
+    simulator's own arrays and counts do, can skip that; the entry point unboxes them as
+    the dispatcher would, but does not type them again, so it must only ever get arguments of
+    the same types (float64 C-contiguous arrays stay float64 C-contiguous arrays).
+    """
+    overloads = getattr(kernel, "overloads", None)
+    if not overloads:
+        return kernel
+    signature = tuple(kernel.typeof_pyval(argument) for argument in arguments)
+    result = overloads.get(signature)
+    return kernel if result is None else result.entry_point

@@ -33,6 +33,7 @@ from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, Rope
                                            TangentError,
                                            compile_crane)
 from crane_dynamics.model.config import Crane, with_load_mass
+from crane_dynamics.model.jit_cache import direct_entry
 from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROLLEY_SPEED,
                                            CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
                                            CMD_HOIST_MODE, CMD_HOIST_SPEED, CMD_TRACK,
@@ -179,6 +180,9 @@ class Simulator:
         self._record_size = int(record_size(self._n, self._d))
         # The step's scratch, reused by every step (it holds nothing between them).
         self._work = np.empty(int(step_work_size(self._n, self._d)))
+        # The step's compiled entry once it is loaded (the first step): its arguments are the
+        # simulator's own float64 arrays and int counts, always of the same types.
+        self._step_kernel: Any = rattle_step
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
@@ -508,8 +512,12 @@ class Simulator:
     def _advance(self, command: np.ndarray, hoist: bool) -> CraneState:
         old = self._record
         record = np.empty(self._record_size)
-        status, where, value = rattle_step(self._model, self._n, self._d, old, record, command,
-                                           self._work)
+        kernel = self._step_kernel
+        status, where, value = kernel(self._model, self._n, self._d, old, record, command,
+                                      self._work)
+        if kernel is rattle_step:
+            self._step_kernel = direct_entry(rattle_step, self._model, self._n, self._d, old,
+                                             record, command, self._work)
         if status:      # STEP_OK is 0
             self._raise_fault(status, where, value, float(old[T] + command[CMD_DT]),
                               self._state)
