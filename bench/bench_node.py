@@ -71,7 +71,8 @@ COMMANDER = textwrap.dedent("""
                                      counter(name), to_rclpy(topic.qos))
     executor = SingleThreadedExecutor()
     executor.add_node(listener)
-    threading.Thread(target=executor.spin, daemon=True).start()
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
     pub = node.create_publisher(Float64, "drum_speed_cmd", 10)
     trolley = node.create_publisher(Float64, "trolley_speed_cmd", 10)
     bridge = node.create_publisher(Float64, "bridge_speed_cmd", 10)
@@ -97,6 +98,9 @@ COMMANDER = textwrap.dedent("""
     time.sleep(0.2)
     print(json.dumps({"sent": sent, "received": received}))
     executor.shutdown(timeout_sec=1.0)
+    # Joined before the interpreter exits: a thread still inside rclpy's wait then aborts
+    # the process ("terminate called without an active exception").
+    spinner.join(timeout=2.0)
     listener.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()
