@@ -658,6 +658,21 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
 
 
 @numba.njit(**KERNEL_OPTIONS)
+def drive_step(fm, n, d, old_record, new_record, command, work, hoist_mode, drum_speed, dt,
+               trolley_speed, bridge_speed):
+    """:func:`rattle_step` with the drive's requests given as numbers: they are written into
+    ``command`` here (``hoist_mode`` 1.0 for a prescribed height, whose height and rate the
+    command already holds; ``drum_speed`` is then unused). One compiled call instead of five
+    numpy item writes from Python, some 0.4 us a step."""
+    command[CMD_HOIST_MODE] = hoist_mode
+    command[CMD_DRUM_SPEED] = drum_speed
+    command[CMD_DT] = dt
+    command[CMD_TROLLEY_SPEED] = trolley_speed
+    command[CMD_BRIDGE_SPEED] = bridge_speed
+    return rattle_step(fm, n, d, old_record, new_record, command, work)
+
+
+@numba.njit(**KERNEL_OPTIONS)
 def check_faults(model, state, rope):
     """(status, span or drum end, value) of the first fault of a state, STEP_OK if none."""
     n = state.spans.shape[2]

@@ -1,9 +1,10 @@
 """The simulator: a template step over the compiled kernel, as a chain of named stages.
 
 :class:`Simulator` owns the run's buffers (:mod:`crane_dynamics.model.layout`) and does only
-what Python must: it checks the arguments, turns a drive into the kernel's command
-(:meth:`Simulator._command_drum`, :meth:`Simulator._command_hoist`), calls the RATTLE step
-(:func:`crane_dynamics.model.dynamics.rattle_step`), words a fault
+what Python must: it checks the arguments (:meth:`Simulator._checked_drum`,
+:meth:`Simulator._command_hoist`), calls the RATTLE step with them
+(:func:`crane_dynamics.model.dynamics.drive_step` over
+:func:`~crane_dynamics.model.dynamics.rattle_step`), words a fault
 (:meth:`Simulator._raise_fault`), tracks the static pose (:meth:`Simulator._track`) and
 commits. States are built from the buffers lazily (:class:`~crane_dynamics.model.state.CraneState`).
 
@@ -34,9 +35,8 @@ from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, Rope
                                            compile_crane)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.jit_cache import direct_entry
-from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROLLEY_SPEED,
-                                           CMD_DRUM_SPEED, CMD_DT, CMD_HEIGHT,
-                                           CMD_HOIST_MODE, CMD_HOIST_SPEED, CMD_TRACK,
+from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_HEIGHT,
+                                           CMD_HOIST_SPEED, CMD_TRACK,
                                            CMD_TRACK_RESIDUAL, CMD_TRACK_TOLERANCE,
                                            COMMAND_SIZE,
                                            LENGTH_TOLERANCE, STEP_CONSTRAINT_NOT_CONVERGED,
@@ -44,7 +44,7 @@ from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_BRIDGE_SPEED, CMD_TROL
                                            STEP_SINGULAR, STEP_SLACK_ROPE,
                                            STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
                                            STEP_VELOCITY_NOT_CONVERGED,
-                                           STEP_WORK_TOO_SMALL, check_faults, rattle_step,
+                                           STEP_WORK_TOO_SMALL, check_faults, drive_step,
                                            step_work_size)
 from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PAIR, CENTRE, COM,
                                          DEAD_WRAPS, DRUM_TORQUE, GROOVE_HIGH, GROOVE_LOW,
@@ -181,8 +181,8 @@ class Simulator:
         # The step's scratch, reused by every step (it holds nothing between them).
         self._work = np.empty(int(step_work_size(self._n, self._d)))
         # The step's compiled entry once it is loaded (the first step): its arguments are the
-        # simulator's own float64 arrays and int counts, always of the same types.
-        self._step_kernel: Any = rattle_step
+        # simulator's own float64 arrays, int counts and floats, always of the same types.
+        self._step_kernel: Any = drive_step
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
@@ -393,22 +393,15 @@ class Simulator:
         request. Returns the new state; raises a CraneFault subclass on a fault, keeping the
         last good state.
         """
-        command = self._command
         # The node's and the studies' hot path: Python floats, finite (x - x is 0.0 only for
         # a finite x), checked in one expression; anything else gets the full checks below.
-        if (type(drum_speed) is float and type(dt) is float and type(trolley_speed) is float
+        if not (type(drum_speed) is float and type(dt) is float and type(trolley_speed) is float
                 and type(bridge_speed) is float and drum_speed - drum_speed == 0.0
                 and trolley_speed - trolley_speed == 0.0 and bridge_speed - bridge_speed == 0.0
                 and MIN_STEP <= dt < math.inf):
-            command[CMD_DRUM_SPEED] = drum_speed
-            command[CMD_DT] = dt
-            command[CMD_HOIST_MODE] = 0.0
-            command[CMD_TROLLEY_SPEED] = trolley_speed
-            command[CMD_BRIDGE_SPEED] = bridge_speed
-        else:
-            self._command_drum(drum_speed, dt)
-            self._command_travel(command, trolley_speed, bridge_speed)
-        return self._advance(command, False)
+            drum_speed, dt = self._checked_drum(drum_speed, dt)
+            trolley_speed, bridge_speed = self._checked_travel(trolley_speed, bridge_speed)
+        return self._advance(0.0, drum_speed, dt, trolley_speed, bridge_speed)
 
     def step_hoist(self, height: float, dt: float, hoist_speed: float | None = None,
                    trolley_speed: float = 0.0, bridge_speed: float = 0.0) -> CraneState:
@@ -418,14 +411,14 @@ class Simulator:
         (m/s) is the height's rate at the end of the step; by default the mean rate over it.
         A drive that would need the drum beyond its speed limit is a DrumLimitFault.
         """
-        command = self._command_hoist(height, dt, hoist_speed)
-        self._command_travel(command, trolley_speed, bridge_speed)
-        return self._advance(command, True)
+        dt = self._command_hoist(height, dt, hoist_speed)
+        trolley_speed, bridge_speed = self._checked_travel(trolley_speed, bridge_speed)
+        return self._advance(1.0, 0.0, dt, trolley_speed, bridge_speed)
 
-    def _command_travel(self, command: np.ndarray, trolley_speed: Any,
-                        bridge_speed: Any) -> None:
-        command[CMD_TROLLEY_SPEED] = _finite_number(trolley_speed, "trolley_speed")
-        command[CMD_BRIDGE_SPEED] = _finite_number(bridge_speed, "bridge_speed")
+    @staticmethod
+    def _checked_travel(trolley_speed: Any, bridge_speed: Any) -> tuple[float, float]:
+        return (_finite_number(trolley_speed, "trolley_speed"),
+                _finite_number(bridge_speed, "bridge_speed"))
 
     def emergency_stop(self) -> None:
         """Engage the hoist brake: from the next step the drum decelerates at the brake's
@@ -472,16 +465,13 @@ class Simulator:
             raise ConfigError("dt", dt, f"must be at least {MIN_STEP:g} s")
         return dt
 
-    def _command_drum(self, drum_speed: Any, dt: Any) -> np.ndarray:
-        # The kernel neither keeps nor writes the command, so one array serves every step; it
-        # also applies the drum's limits.
-        command = self._command
-        command[CMD_DRUM_SPEED] = _finite_number(drum_speed, "drum_speed")
-        command[CMD_DT] = self._check_dt(dt)
-        command[CMD_HOIST_MODE] = 0.0
-        return command
+    def _checked_drum(self, drum_speed: Any, dt: Any) -> tuple[float, float]:
+        # The step applies the drum's limits; here only what the kernel could not word.
+        return _finite_number(drum_speed, "drum_speed"), self._check_dt(dt)
 
-    def _command_hoist(self, height: Any, dt: Any, hoist_speed: Any) -> np.ndarray:
+    def _command_hoist(self, height: Any, dt: Any, hoist_speed: Any) -> float:
+        """Writes the prescribed height and its rate into the command; returns the checked
+        ``dt``. (One command array serves every step: the kernel keeps none of it.)"""
         if self._model_views.body[COMPLIANCE] > 0.0:
             # The paper's prescribed height holds the hook with an inextensible rope; on an
             # elastic one the hook's height is the drum's and the rope's spring's outcome.
@@ -495,11 +485,9 @@ class Simulator:
         else:
             hoist_speed = _finite_number(hoist_speed, "hoist_speed")
         command = self._command
-        command[CMD_DT] = dt
-        command[CMD_HOIST_MODE] = 1.0
         command[CMD_HEIGHT] = height
         command[CMD_HOIST_SPEED] = hoist_speed
-        return command
+        return dt
 
     def _centroid_height(self) -> float:
         """The block centroid's z now (cheaper than building the state's hook position)."""
@@ -509,24 +497,27 @@ class Simulator:
                     + (1.0 - 2.0 * (x * x + y * y)) * c[2])
         return float(self._buffer[COM + 2] - offset_z)
 
-    def _advance(self, command: np.ndarray, hoist: bool) -> CraneState:
+    def _advance(self, hoist_mode: float, drum_speed: float, dt: float, trolley_speed: float,
+                 bridge_speed: float) -> CraneState:
         old = self._record
         record = np.empty(self._record_size)
+        command = self._command
         kernel = self._step_kernel
         status, where, value = kernel(self._model, self._n, self._d, old, record, command,
-                                      self._work)
-        if kernel is rattle_step:
-            self._step_kernel = direct_entry(rattle_step, self._model, self._n, self._d, old,
-                                             record, command, self._work)
+                                      self._work, hoist_mode, drum_speed, dt, trolley_speed,
+                                      bridge_speed)
+        if kernel is drive_step:
+            self._step_kernel = direct_entry(drive_step, self._model, self._n, self._d, old,
+                                             record, command, self._work, hoist_mode,
+                                             drum_speed, dt, trolley_speed, bridge_speed)
         if status:      # STEP_OK is 0
-            self._raise_fault(status, where, value, float(old[T] + command[CMD_DT]),
-                              self._state)
-        if hoist:
+            self._raise_fault(status, where, value, float(old[T] + dt), self._state)
+        if hoist_mode:
             speed = record[DRUM_SPEED_NOW]
             if abs(speed) > self.max_drum_speed * (1.0 + 1e-9):
                 raise DrumLimitFault(
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
-                    f"{old[T] + command[CMD_DT]:.4f} s, beyond its limit "
+                    f"{old[T] + dt:.4f} s, beyond its limit "
                     f"{self.max_drum_speed:.3f} rad/s", self._state)
         if self._brake_pending:
             command[CMD_BRAKE] = 0.0    # engaged or released: the state holds it now
