@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+TURN = 250          # steps a simulator takes in one turn of the interleaved comparison
 
 
 def start_time() -> float:
@@ -138,18 +139,26 @@ def main() -> None:
         share = (means[True, dt] - means[False, dt]) / means[True, dt]
         print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} % (medians of "
               f"separate runs)")
-    # The share again from pairs run back to back, tracking and not, so that both see the
-    # machine at the same speed: the median of the pairs' shares.
+    # The share again with the two interleaved: a tracked and an untracked simulator step the
+    # same lift in turns of TURN steps, the first of each turn alternating, so that both see
+    # the machine at the same speed and neither always runs first. (Whole lifts run back to
+    # back, tracked first, read 20 % at dt 0.05 s, and 9 % the other way round: at that dt a
+    # lift is 0.1 s, and the second run of a pair ran faster.)
     for dt in (0.02, 0.05):
         inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
                   for k in range(int(duration / dt))]
         shares = []
         for _ in range(repeats):
-            pair = [_timed(fresh(track).step, inputs).mean() for track in (True, False)]
-            shares.append((pair[0] - pair[1]) / pair[0])
+            steps = {True: fresh(True).step, False: fresh(False).step}
+            spent = {True: 0.0, False: 0.0}
+            for turn, start in enumerate(range(0, len(inputs), TURN)):
+                order = (True, False) if turn % 2 == 0 else (False, True)
+                for track in order:
+                    spent[track] += float(_timed(steps[track], inputs[start:start + TURN]).sum())
+            shares.append((spent[True] - spent[False]) / spent[True])
         listed = ", ".join(f"{100 * x:.0f}" for x in sorted(shares))
-        print(f"tracking's share, paired runs, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
-              f" (pairs: {listed} %)")
+        print(f"tracking's share, interleaved, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
+              f" (runs: {listed} %)")
 
 
 if __name__ == "__main__":
