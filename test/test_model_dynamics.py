@@ -281,6 +281,85 @@ def test_same_inputs_give_bit_identical_states(crane):
             assert np.array_equal(value, b.as_dict()[name], equal_nan=True), name
 
 
+def _travelling_lift(sim, before_each=None):
+    """2 s of hoisting while the trolley moves and the bridge slews (every tracking path:
+    solves, shown predictions, the trolley carried), a drum-speed change, then the
+    equilibrium at a new height; the states and that equilibrium."""
+    states = []
+    for k in range(100):
+        if before_each is not None:
+            before_each(sim)
+        states.append(sim.step(0.6 if k < 60 else 0.3, 0.02, 0.2, 0.01))
+    if before_each is not None:
+        before_each(sim)
+    return states, sim.equilibrium(hook_height=-25.0)
+
+
+def test_the_step_keeps_nothing_in_its_work_buffer(crane):
+    """The step's, the tracking's and the solver's scratch is one buffer the simulator reuses
+    (docs/model.md, the work buffer): a run whose buffer is filled with NaN before every step
+    and solve gives the same bits as one that leaves it alone."""
+    def poison(sim):
+        sim._work[:] = np.nan
+
+    plain, plain_eq = _travelling_lift(cd.Simulator(crane))
+    poisoned, poisoned_eq = _travelling_lift(cd.Simulator(crane), poison)
+    for a, b in zip(plain, poisoned):
+        for name, value in a.as_dict().items():
+            assert np.array_equal(value, b.as_dict()[name], equal_nan=True), name
+    assert np.all(np.isfinite(plain[-1].static_position))
+    assert np.array_equal(plain_eq.hook_position, poisoned_eq.hook_position)
+    assert np.array_equal(plain_eq.span_tensions, poisoned_eq.span_tensions)
+
+
+def test_the_direct_entry_gives_the_dispatchers_states(crane):
+    """After its first step the simulator calls the compiled step without numba's dispatcher
+    (jit_cache.direct_entry); through the dispatcher every step, the states are the same."""
+    from crane_dynamics.model.dynamics import drive_step
+
+    def through_dispatcher(sim):
+        sim._step_kernel = drive_step
+
+    direct_sim = cd.Simulator(crane)
+    direct, _ = _travelling_lift(direct_sim)
+    dispatched, _ = _travelling_lift(cd.Simulator(crane), through_dispatcher)
+    if getattr(drive_step, "overloads", None):     # compiled (not NUMBA_DISABLE_JIT)
+        assert direct_sim._step_kernel is not drive_step
+    for a, b in zip(direct, dispatched):
+        for name, value in a.as_dict().items():
+            assert np.array_equal(value, b.as_dict()[name], equal_nan=True), name
+
+
+def test_a_short_work_buffer_is_refused_not_overrun(crane):
+    """The kernels cut their scratch from the caller's buffer without bounds checks, so they
+    check its length once, at entry: a buffer one value short is refused before anything is
+    written, and the simulator words it."""
+    from crane_dynamics.model.dynamics import STEP_WORK_TOO_SMALL, rattle_step, step_work_size
+    from crane_dynamics.model.layout import CARRIER_SIZE
+    from crane_dynamics.model.statics import (STATIC_WORK_TOO_SMALL, solve_equilibrium,
+                                              solve_work_size)
+
+    sim = cd.Simulator(crane)
+    n, d = sim._n, sim._d
+    short = np.zeros(int(step_work_size(n, d)) - 1)
+    new = np.full(sim._record_size, 7.0)
+    status, _, value = rattle_step(sim._model, n, d, sim._record, new, sim._command.copy(),
+                                   short)
+    assert status == STEP_WORK_TOO_SMALL and value == short.shape[0]
+    assert np.all(new == 7.0)
+    status, *_ = solve_equilibrium(
+        sim._model, n, d, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(8),
+        np.zeros((2, n)), False, 0.0, 0.0, 0.0, 0.0, np.zeros(CARRIER_SIZE), 1e-9, 1e-9,
+        np.zeros((8, 8)), False, sim.compiled.new_rope(), np.empty(n), np.empty(7),
+        np.zeros(8), np.zeros(int(solve_work_size(n, d)) - 1))
+    assert status == STATIC_WORK_TOO_SMALL
+    last = sim.state
+    sim._work = short
+    with pytest.raises(cd.SolverFault, match="work buffer of .* values is too small"):
+        sim.step(0.5, 0.02)
+    assert sim.state is last
+
+
 def test_slack_rope_is_a_fault_and_keeps_the_last_state(crane):
     """Unwinding faster than free fall (drum acceleration lifted) slackens the rope."""
     sim = cd.Simulator(crane, track_equilibrium=False)
