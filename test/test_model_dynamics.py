@@ -353,6 +353,12 @@ def test_a_short_work_buffer_is_refused_not_overrun(crane):
         np.zeros((8, 8)), False, sim.compiled.new_rope(), np.empty(n), np.empty(7),
         np.zeros(8), np.zeros(int(solve_work_size(n, d)) - 1))
     assert status == STATIC_WORK_TOO_SMALL
+    # Each view is bounds-checked too: a size function out of step with its cuts raises.
+    from crane_dynamics.model.layout import take
+    view, after = take(np.zeros(10), 4, (2, 3))
+    assert view.shape == (2, 3) and after == 10
+    with pytest.raises(IndexError):
+        take(np.zeros(10), 5, (2, 3))
     last = sim.state
     sim._work = short
     with pytest.raises(cd.SolverFault, match="work buffer of .* values is too small"):

@@ -314,11 +314,15 @@ def take(work, offset, shape):
     A kernel's scratch is cut from a buffer its caller owns and holds for the whole call
     (the simulator keeps one): a borrowed view (:func:`_cut`), so the step neither allocates
     nor counts references (an allocation and its atomic reference counts cost some 0.1 us
-    each, and the step made about twenty and two hundred). The caller checks the buffer's
-    size once, at the kernel's entry."""
+    each, and the step made about twenty and two hundred). A view that would run past the
+    buffer raises IndexError (a size function out of step with the cuts is a programming
+    error, never a silent overrun); the kernels also check their buffer's size at entry,
+    and report a short one as a status."""
     size = 1
     for extent in shape:
         size *= extent
+    if offset < 0 or offset + size > work.shape[0]:
+        raise IndexError("a view past the end of a kernel's buffer")
     return _cut(work, offset, shape, True), offset + size
 
 
