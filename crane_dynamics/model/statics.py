@@ -238,7 +238,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     trial_residual, at = take(work, at, (size,))
     scale, at = take(work, at, (size,))
     scaled, at = take(work, at, (size,))
-    at += 6 * (8 - size)
+    at += 6 * (8 - size)        # the six are sized for eight unknowns (a hook height too)
     trial_ratios, at = take(work, at, (n,))
     trial_xi, at = take(work, at, (XI,))
     beta_now, at = take(work, at, (2, n))
