@@ -356,6 +356,25 @@ def test_a_topic_alone_is_filled_and_published_for_its_subscriber(world):
     assert math.dist((last.x, last.y, last.z), (hook.x, hook.y, hook.z)) < 1e-3
 
 
+def test_the_ticks_time_in_publish_is_a_part_of_the_tick_and_zero_unheard(world):
+    """``stats.publish_s`` (the benchmark's and the diagnostics' split of a tick's latency)
+    is the time in rclpy's publish: zero while no one listens (nothing is published), and
+    once someone does, more than zero in a tick that published and never more than the
+    tick's own wall time, which contains it."""
+    node = world.crane(namespace="/timed")
+    assert world.spin(lambda: node.stats.ticks >= 5, 5.0)
+    assert len(node.stats.publish_s) == len(node.stats.tick_s)
+    assert set(node.stats.publish_s) == {0.0}
+    listener = rclpy.create_node("timed_listener", namespace="/timed", context=world.context)
+    poses: list[PoseStamped] = []
+    listener.create_subscription(PoseStamped, "hook_pose", poses.append, DEEP)
+    world.add(listener)
+    ticks = node.stats.ticks
+    assert world.spin(lambda: len(poses) >= 5 and node.stats.ticks >= ticks + 5, 5.0)
+    heard = list(zip(node.stats.publish_s, node.stats.tick_s))[-5:]
+    assert all(0.0 < publishing <= tick for publishing, tick in heard), heard
+
+
 def test_commands_beyond_the_limit_are_clamped(world, example_crane):
     node = world.crane(diagnostics_rate=10.0, drum_max_acceleration=10.0)
     probe = world.probe()

@@ -124,7 +124,9 @@ class TickStats:
     ``latency_s`` is, for each published state, the wall time from its publish period's
     boundary (when it became due) to the end of its publication. ``tick_cpu_s`` is
     the tick's CPU time in its thread: what the tick costs, apart from the time it waited
-    (preempted on a busy machine, or blocked in the middleware).
+    (preempted on a busy machine, or blocked in the middleware). ``publish_s`` is the wall
+    time a tick spent inside rclpy's ``publish`` (the middleware's write to each matched
+    subscriber), so that a latency can be told apart into the model's and the middleware's.
     """
 
     def __init__(self, window: int = TIMING_WINDOW):
@@ -132,6 +134,8 @@ class TickStats:
         self.tick_cpu_s: collections.deque[float] = collections.deque(maxlen=window)
         self.step_s: collections.deque[float] = collections.deque(maxlen=window)
         self.latency_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.publish_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.publishing = 0.0          # the running tick's time in publish so far
         self.ticks = 0
         self.commands = 0
         self.missed_periods = 0
@@ -376,6 +380,7 @@ class CraneNode(Node):
         # arrives, never before the step due): the recorder may write it, in log-time order.
         release_ns = self.stamp_ns()
         self._record(lambda recorder: recorder.release(release_ns))
+        self.stats.publishing = 0.0
         for _ in range(due):
             self._step_once()
             self._steps += 1
@@ -388,6 +393,7 @@ class CraneNode(Node):
         self.stats.ticks += 1
         self.stats.tick_s.append(time.perf_counter() - start)
         self.stats.tick_cpu_s.append(time.thread_time() - start_cpu)
+        self.stats.publish_s.append(self.stats.publishing)
 
     def _step_once(self) -> None:
         if self._fault is not None:
@@ -449,7 +455,9 @@ class CraneNode(Node):
         """
         publisher = self._pubs[name]
         if publisher.get_subscription_count():
+            started = time.perf_counter()
             publisher.publish(msg)
+            self.stats.publishing += time.perf_counter() - started
 
     def _wanted(self, name: str) -> bool:
         """Whether a message for ``name`` is worth building: a subscriber or the recording
@@ -656,6 +664,7 @@ class CraneNode(Node):
         values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
         values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
         values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
+        values["publish_time_p99_ms"] = self.stats.percentile_ms("publish_s", 99)
         values["commands_received"] = self.stats.commands
         unheard = self._unheard_command_publishers()
         values["unheard_command_publishers"] = len(unheard)
