@@ -7,8 +7,9 @@ the run it prints:
 
 - latency: from each publish period's boundary (the state is due) to the end of its
   publication, wall time, p50 / p99 / max (issue 7's target: p99 < 1 ms);
-- the tick's work (wall time), its CPU time in the node's thread, the model step alone and
-  the time inside rclpy's ``publish`` calls (p50 / p99);
+- the tick's work (wall time), its CPU time in the node's thread, the model step alone, the
+  time inside rclpy's ``publish`` calls, and the tick's start delay from the last boundary it
+  is due for (the executor's wake-up) (p50 / p99);
 - missed publish periods (target: 0) and simulation time dropped for overload;
 - CPU used by the node's process and by the commander, as a share of one core;
 - commands received against commands sent, and the state messages the commander received.
@@ -186,6 +187,7 @@ def main() -> int:
     step = percentiles(stats.step_s)
     tick_cpu = percentiles(getattr(stats, "tick_cpu_s", ()))
     publishing = percentiles(getattr(stats, "publish_s", ()))
+    start_delay = percentiles(getattr(stats, "start_delay_s", ()))
     report = json.loads(sent_text.strip() or '{"sent": 0, "received": {}}')
     sent = int(report["sent"])
     print(f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
@@ -203,6 +205,8 @@ def main() -> int:
           f"p99 {step[1]:.2f} ms  max {step[2]:.2f} ms")
     print(f"  in rclpy publish (per tick):             p50 {publishing[0]:.2f} ms  "
           f"p99 {publishing[1]:.2f} ms  max {publishing[2]:.2f} ms")
+    print(f"  tick start after its boundary:           p50 {start_delay[0]:.2f} ms  "
+          f"p99 {start_delay[1]:.2f} ms  max {start_delay[2]:.2f} ms")
     print(f"  publish periods: {len(stats.latency_s)} published, {stats.missed_periods} missed "
           f"(target 0), {stats.dropped_s:.2f} s dropped; {steps} steps in all")
     print(f"  CPU: node process {100.0 * cpu / wall:.1f} % of one core; commander "

@@ -360,10 +360,13 @@ def test_the_ticks_time_in_publish_is_a_part_of_the_tick_and_zero_unheard(world)
     """``stats.publish_s`` (the benchmark's and the diagnostics' split of a tick's latency)
     is the time in rclpy's publish: zero while no one listens (nothing is published), and
     once someone does, more than zero in a tick that published and never more than the
-    tick's own wall time, which contains it."""
+    tick's own wall time, which contains it. ``stats.start_delay_s``, from the last
+    boundary a tick is due for to its start, is within one step: a later boundary would be
+    due too."""
     node = world.crane(namespace="/timed")
     assert world.spin(lambda: node.stats.ticks >= 5, 5.0)
     assert len(node.stats.publish_s) == len(node.stats.tick_s)
+    assert all(0.0 <= delay < node._dt for delay in node.stats.start_delay_s)
     assert set(node.stats.publish_s) == {0.0}
     listener = rclpy.create_node("timed_listener", namespace="/timed", context=world.context)
     poses: list[PoseStamped] = []

@@ -126,7 +126,9 @@ class TickStats:
     the tick's CPU time in its thread: what the tick costs, apart from the time it waited
     (preempted on a busy machine, or blocked in the middleware). ``publish_s`` is the wall
     time a tick spent inside rclpy's ``publish`` (the middleware's write to each matched
-    subscriber), so that a latency can be told apart into the model's and the middleware's.
+    subscriber), and ``start_delay_s`` the wall time from the last boundary due to the tick's
+    start (the executor's wake-up), so that a latency can be told apart into the executor's,
+    the model's and the middleware's.
     """
 
     def __init__(self, window: int = TIMING_WINDOW):
@@ -135,6 +137,7 @@ class TickStats:
         self.step_s: collections.deque[float] = collections.deque(maxlen=window)
         self.latency_s: collections.deque[float] = collections.deque(maxlen=window)
         self.publish_s: collections.deque[float] = collections.deque(maxlen=window)
+        self.start_delay_s: collections.deque[float] = collections.deque(maxlen=window)
         self.publishing = 0.0          # the running tick's time in publish so far
         self.ticks = 0
         self.commands = 0
@@ -381,6 +384,8 @@ class CraneNode(Node):
         release_ns = self.stamp_ns()
         self._record(lambda recorder: recorder.release(release_ns))
         self.stats.publishing = 0.0
+        self.stats.start_delay_s.append(
+            (now_ns - (self._steps + due) * self._step_ns) * 1e-9 / self._rtf)
         for _ in range(due):
             self._step_once()
             self._steps += 1
