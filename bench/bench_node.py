@@ -24,6 +24,7 @@ With ``--travel`` the commander also moves the trolley and slews the bridge (slo
 
 Usage: python bench/bench_node.py [--duration 20] [--rate 50] [--command-rate 1000]
        [--no-equilibrium] [--record PATH] [--travel] [--subscribe control|all|none]
+       [--thread-priority N]
 """
 
 from __future__ import annotations
@@ -136,6 +137,8 @@ def main() -> int:
                         help="also command the trolley and the bridge (slow sines)")
     parser.add_argument("--subscribe", choices=tuple(SUBSCRIPTIONS), default="control",
                         help="state topics the commander subscribes to (default control)")
+    parser.add_argument("--thread-priority", type=int, default=0,
+                        help="the node's thread_priority (SCHED_FIFO 1-99; default 0: normal)")
     args = parser.parse_args()
 
     namespace = f"/bench{uuid.uuid4().hex[:6]}"
@@ -147,7 +150,8 @@ def main() -> int:
             Parameter("internal_step", value=1.0 / args.rate),
             Parameter("track_equilibrium", value=not args.no_equilibrium),
             Parameter("marker_rate", value=args.marker_rate),
-            Parameter("record_path", value=args.record)])
+            Parameter("record_path", value=args.record),
+            Parameter("thread_priority", value=args.thread_priority)])
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         commander = subprocess.Popen(
@@ -155,6 +159,9 @@ def main() -> int:
              str(args.duration), "travel" if args.travel else "drum",
              ",".join(SUBSCRIPTIONS[args.subscribe])],
             stdout=subprocess.PIPE, text=True)
+        # As crane_node's main() does; after the commander started, which must not inherit it
+        # (a controller of its own runs at normal priority).
+        realtime = node.use_thread_priority()
         # Warm up (discovery, first allocations), then measure from a clean slate.
         warm_until = time.monotonic() + 1.0
         wanted = [node._pubs[name] for name in SUBSCRIPTIONS[args.subscribe]]
@@ -194,7 +201,8 @@ def main() -> int:
           f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
           + f", subscribed: {args.subscribe}"
           + (", trolley and bridge moving" if args.travel else "")
-          + (f", recording to {args.record}" if args.record else ""))
+          + (f", recording to {args.record}" if args.record else "")
+          + (f", node thread SCHED_FIFO {args.thread_priority}" if realtime else ""))
     print(f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
           f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 1 ms)")
     print(f"  tick work (step + publish):              p50 {tick[0]:.2f} ms  "

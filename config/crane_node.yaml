@@ -28,3 +28,4 @@
     real_time_factor: 1.0
     marker_rate: 10.0             # Hz; 0 = no markers
     diagnostics_rate: 1.0         # Hz (wall clock)
+    thread_priority: 0            # SCHED_FIFO 1-99 for the node's thread; 0 = normal (an integer)

@@ -47,6 +47,12 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
         assert rate.type == ParameterType.PARAMETER_DOUBLE
         assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) \
             == (1.0, 1000.0)
+        # An integer parameter gets an integer range (SCHED_FIFO's priorities), not a float one.
+        (priority,) = node.describe_parameters(["thread_priority"])
+        assert priority.type == ParameterType.PARAMETER_INTEGER
+        assert (priority.integer_range[0].from_value, priority.integer_range[0].to_value) \
+            == (0, 99) and not priority.floating_point_range
+        assert node.settings.thread_priority == 0
         # Crane-dependent defaults show the crane file's values, so `param get` is truthful.
         assert node.get_parameter("load_mass").value == example_crane.load.mass
         assert node.get_parameter("drum_max_speed").value == example_crane.drum.max_speed
@@ -70,6 +76,8 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
     ([("trolley_frame_id", "world")], "trolley_frame_id", "must differ from frame_id"),
     ([("bridge_frame_id", "hook_block")], "block_frame_id", "must differ from bridge_frame_id"),
     ([("start_position", [0.0, 0.0, 5.0])], "start_position", "cannot start there"),
+    ([("thread_priority", 120)], "thread_priority", "[0, 99]"),
+    ([("thread_priority", 50.0)], "thread_priority", "must be of type integer"),
 ])
 def test_bad_values_are_refused_with_the_field_and_value(ros_context, overrides, field,
                                                          fragment):

@@ -4,6 +4,8 @@ and SIGTERM, and bad input stops it at start with one line and exit code 2.
 
 from __future__ import annotations
 
+import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -97,6 +99,68 @@ def test_a_second_sigint_while_stopping_still_exits_0(tmp_path):
     from crane_dynamics.recording.reader import scan_file
 
     assert scan_file(record).complete
+
+
+def _fifo_permitted() -> bool:
+    """Whether this machine lets this user make a process SCHED_FIFO (tried on a sleeper)."""
+    sleeper = subprocess.Popen(["sleep", "5"])
+    try:
+        os.sched_setscheduler(sleeper.pid, os.SCHED_FIFO, os.sched_param(1))
+        return True
+    except PermissionError:
+        return False
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def _scheduling(pid: int) -> tuple[int, int, set[int]]:
+    """The policy and priority of process ``pid``'s main thread and the policies of the rest."""
+    others = {os.sched_getscheduler(int(tid))
+              for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid}
+    return os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority, others
+
+
+def test_thread_priority_makes_the_spinning_thread_fifo():
+    """``thread_priority`` gives the thread that spins the node (the process's main thread,
+    whose id is the process id) SCHED_FIFO at that priority. The middleware's threads,
+    started before, keep normal scheduling."""
+    if not _fifo_permitted():
+        pytest.skip("this user may not use SCHED_FIFO here (the refusal is tested below)")
+    process, _ = run_until_publishing([*node_command(), "--ros-args", "-p",
+                                       "thread_priority:=7"])
+    try:
+        policy, priority, others = _scheduling(process.pid)
+    finally:
+        code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    assert (policy, priority) == (os.SCHED_FIFO, 7)
+    assert others == {os.SCHED_OTHER}
+    assert "thread_priority 7: the node's thread runs SCHED_FIFO" in err
+
+
+def test_a_refused_thread_priority_is_one_warning_and_the_node_runs():
+    """Where the system refuses real-time scheduling (here: root without CAP_SYS_NICE, or
+    a user without an rtprio limit), the node says so in one line and runs on, publishing,
+    at normal priority."""
+    prefix: list[str] = []
+    if os.geteuid() == 0:
+        if shutil.which("setpriv") is None:
+            pytest.skip("root without setpriv: cannot make the refusal happen")
+        prefix = ["setpriv", "--inh-caps=-sys_nice", "--bounding-set=-sys_nice"]
+    elif _fifo_permitted():
+        pytest.skip("this user may use SCHED_FIFO (an rtprio limit): nothing is refused")
+    process, _ = run_until_publishing([*prefix, *node_command(), "--ros-args", "-p",
+                                       "thread_priority:=7"])
+    try:
+        policy, _, _ = _scheduling(process.pid)
+    finally:
+        code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    assert policy == os.SCHED_OTHER
+    warning = [line for line in err.splitlines() if "real-time scheduling refused" in line]
+    assert len(warning) == 1 and "thread_priority 7" in warning[0], err
+    assert "Traceback" not in err
 
 
 def run_to_exit(args: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess:

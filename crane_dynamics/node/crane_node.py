@@ -24,6 +24,7 @@ import collections
 import functools
 import gc
 import math
+import os
 import signal
 import sys
 import threading
@@ -274,6 +275,32 @@ class CraneNode(Node):
             f", publishing at {settings.publish_rate:g} Hz"
             + (f", /clock at {self._rtf:g}x real time" if settings.publish_clock else "")
             + (", following /clock" if self._follow_ros_clock else ""))
+
+    def use_thread_priority(self) -> bool:
+        """Give the calling thread, the one about to spin this node (its ticks, commands and
+        services all run there), the real-time priority of ``thread_priority``. Returns
+        whether it now has it; 0 changes nothing. Without the permission the node warns and
+        runs on at normal priority: a priority is a request to the operating system, not
+        the simulation's correctness.
+
+        Why: on a machine whose cores the node shares (a controller, a recorder, a
+        visualiser), a normal thread waits behind them at every tick; FIFO scheduling lets
+        it preempt them. Measured on the 2-core development machine (docs/node.md): the tick
+        starts within 1 ms of its boundary at p99 instead of 2-3 ms. Threads this one starts
+        later inherit the priority; the middleware's, started earlier, keep theirs."""
+        priority = self.settings.thread_priority
+        if priority <= 0:
+            return False
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (AttributeError, OSError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else \
+                "not supported on this system"
+            self.get_logger().warn(f"thread_priority {priority}: real-time scheduling refused "
+                                   f"({reason}); running at normal priority")
+            return False
+        self.get_logger().info(f"thread_priority {priority}: the node's thread runs SCHED_FIFO")
+        return True
 
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, *,
                          event_callbacks: PublisherEventCallbacks | None = None,
@@ -870,6 +897,7 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         gc.freeze()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        node.use_thread_priority()
         executor.spin()
     except ConfigError as exc:
         print(f"crane_node: {exc}", file=sys.stderr)

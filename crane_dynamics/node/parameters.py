@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
@@ -57,6 +57,7 @@ class NodeSettings:
     real_time_factor: float
     marker_rate: float
     diagnostics_rate: float
+    thread_priority: int
 
     @property
     def steps_per_publish(self) -> int:
@@ -83,7 +84,12 @@ class _Spec:
         descriptor = ParameterDescriptor(name=self.name, description=self.description,
                                          read_only=self.read_only,
                                          additional_constraints=self.constraints)
-        if self.low is not None:
+        if self.low is not None and isinstance(self.default, int) \
+                and not isinstance(self.default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=int(self.low),
+                                                     to_value=int(self.high or self.low),
+                                                     step=1)]
+        elif self.low is not None:
             descriptor.floating_point_range = [
                 FloatingPointRange(from_value=float(self.low), to_value=float(self.high if self.high is not None else self.low),
                                    step=0.0)]
@@ -134,6 +140,10 @@ _SPECS = (
     _Spec("marker_rate", 10.0, "Markers publish rate (Hz of simulation time); 0 disables. "
           "Rounded to a whole number of publish periods.", 0.0, 1000.0),
     _Spec("diagnostics_rate", 1.0, "/diagnostics publish rate (Hz of wall time).", 0.1, 100.0),
+    _Spec("thread_priority", 0, "Real-time priority (SCHED_FIFO, 1-99) of the thread that "
+          "steps the model and publishes, so that other processes on its cores cannot delay "
+          "the tick; 0: normal scheduling. Needs the permission (root, CAP_SYS_NICE or an "
+          "rtprio limit): without it the node warns and runs at normal priority.", 0, 99),
 )
 
 
