@@ -114,11 +114,22 @@ def _fifo_permitted() -> bool:
         sleeper.wait()
 
 
-def _scheduling(pid: int) -> tuple[int, int, set[int]]:
-    """The policy and priority of process ``pid``'s main thread and the policies of the rest."""
-    others = {os.sched_getscheduler(int(tid))
-              for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid}
-    return os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority, others
+def _run_with_priority(prefix: list[str]) -> tuple[int, int, set[int], str]:
+    """Run ``crane_node`` (after ``prefix``) with ``thread_priority:=7`` until it publishes,
+    stop it with SIGINT (exit 0 asserted); return its main thread's scheduling policy and
+    priority, the policies of its other threads, and what it wrote to stderr."""
+    process, _ = run_until_publishing([*prefix, *node_command(), "--ros-args", "-p",
+                                       "thread_priority:=7"])
+    try:
+        pid = process.pid
+        others = {os.sched_getscheduler(int(tid))
+                  for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid}
+        policy, priority = os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority
+    finally:
+        code, err = stop(process, signal.SIGINT)
+    assert code == 0, err
+    assert "Traceback" not in err
+    return policy, priority, others, err
 
 
 def test_thread_priority_makes_the_spinning_thread_fifo():
@@ -127,13 +138,7 @@ def test_thread_priority_makes_the_spinning_thread_fifo():
     started before, keep normal scheduling."""
     if not _fifo_permitted():
         pytest.skip("this user may not use SCHED_FIFO here (the refusal is tested below)")
-    process, _ = run_until_publishing([*node_command(), "--ros-args", "-p",
-                                       "thread_priority:=7"])
-    try:
-        policy, priority, others = _scheduling(process.pid)
-    finally:
-        code, err = stop(process, signal.SIGINT)
-    assert code == 0, err
+    policy, priority, others, err = _run_with_priority([])
     assert (policy, priority) == (os.SCHED_FIFO, 7)
     assert others == {os.SCHED_OTHER}
     assert "thread_priority 7: the node's thread runs SCHED_FIFO" in err
@@ -150,17 +155,10 @@ def test_a_refused_thread_priority_is_one_warning_and_the_node_runs():
         prefix = ["setpriv", "--inh-caps=-sys_nice", "--bounding-set=-sys_nice"]
     elif _fifo_permitted():
         pytest.skip("this user may use SCHED_FIFO (an rtprio limit): nothing is refused")
-    process, _ = run_until_publishing([*prefix, *node_command(), "--ros-args", "-p",
-                                       "thread_priority:=7"])
-    try:
-        policy, _, _ = _scheduling(process.pid)
-    finally:
-        code, err = stop(process, signal.SIGINT)
-    assert code == 0, err
+    policy, _, _, err = _run_with_priority(prefix)
     assert policy == os.SCHED_OTHER
     warning = [line for line in err.splitlines() if "real-time scheduling refused" in line]
     assert len(warning) == 1 and "thread_priority 7" in warning[0], err
-    assert "Traceback" not in err
 
 
 def run_to_exit(args: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess:
