@@ -285,9 +285,10 @@ class CraneNode(Node):
 
         Why: on a machine whose cores the node shares (a controller, a recorder, a
         visualiser), a normal thread waits behind them at every tick; FIFO scheduling lets
-        it preempt them. Measured on the 2-core development machine (docs/node.md): the tick
-        starts within 1 ms of its boundary at p99 instead of 2-3 ms. Threads this one starts
-        later inherit the priority; the middleware's, started earlier, keep theirs."""
+        it preempt them. Measured on the 2-core development machine (docs/node.md, bench_node
+        with no subscriber): the latency's p99 fell from 4.4 to 1.7 ms; with a subscriber
+        less, since the tick then waits inside the middleware. Threads this one starts later
+        inherit the priority; the middleware's, started earlier, keep theirs."""
         priority = self.settings.thread_priority
         if priority <= 0:
             return False
