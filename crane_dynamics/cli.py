@@ -23,6 +23,7 @@ from typing import Any
 from crane_dynamics import __version__, table
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault
 from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.kernel_cache import announce_compiling
 from crane_dynamics.outputs import check_output, temporary_sibling
 from crane_dynamics.scenario import SummaryBuilder, load_scenario, run_scenario
 
@@ -81,6 +82,7 @@ class _CsvOutput:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    announce_compiling()        # loading the crane checks its geometry with the kernels
     scenario = load_scenario(args.scenario, crane_override=args.config)
     crane = load_crane(scenario.crane_path)
     inputs = [scenario.path or args.scenario, scenario.crane_path]
@@ -294,6 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
     from crane_dynamics.modes_cli import add_command as add_modes_command
 
     add_modes_command(commands)
+    from crane_dynamics.compile_cli import add_command as add_compile_command
+
+    add_compile_command(commands)
     from crane_dynamics.recording.cli import add_commands
 
     add_commands(commands, positive=_positive_float, non_negative=_non_negative_float)

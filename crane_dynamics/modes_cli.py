@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.kernel_cache import announce_compiling
 from crane_dynamics.model.simulator import Simulator
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "polar_crane.yaml"
@@ -23,6 +24,7 @@ COLUMNS = ("x swing", "y swing", "yaw", "roll", "pitch")
 
 
 def _modes(args: argparse.Namespace) -> int:
+    announce_compiling()        # loading the crane checks its geometry with the kernels
     crane = load_crane(args.config)
     sim = Simulator(crane, track_equilibrium=False)
     if args.heights:

@@ -161,6 +161,27 @@ def test_a_refused_thread_priority_is_one_warning_and_the_node_runs():
     assert len(warning) == 1 and "thread_priority 7" in warning[0], err
 
 
+def test_the_node_says_it_is_compiling_before_minutes_without_a_topic(tmp_path):
+    """With no compiled kernels (a fresh install: here an empty cache), the node's log says
+    why nothing is published yet, before it compiles (the test stops it there)."""
+    environment = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    process = subprocess.Popen([*node_command(), "--ros-args", "-r",
+                                f"__ns:={unique_namespace()}"], env=environment,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines = []
+    try:
+        assert process.stderr is not None
+        for line in process.stderr:
+            lines.append(line)
+            if "compiling the model's kernels" in line or len(lines) > 20:
+                break
+    finally:
+        process.kill()
+        process.wait()
+    assert "compiling the model's kernels" in lines[-1] and str(tmp_path) in lines[-1], lines
+    assert "[INFO]" in lines[-1]
+
+
 def run_to_exit(args: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess:
     return subprocess.run([*node_command(), *args], capture_output=True, text=True,
                           timeout=timeout)

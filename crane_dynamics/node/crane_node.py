@@ -68,6 +68,7 @@ from crane_dynamics.interface.recorder import (
     SimulatorSetup,
 )
 from crane_dynamics.model.config import Crane, with_load_mass
+from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_text
@@ -176,6 +177,11 @@ class CraneNode(Node):
     # ---------------------------------------------------------------------------- set-up
 
     def _setup(self, simulator_factory: Callable[..., Any]) -> None:
+        notice = cold_start_notice()
+        if notice is not None:
+            # Minutes without a topic (loading the crane checks it with the kernels): say
+            # why. `crane-dynamics compile` does it ahead.
+            self.get_logger().info(notice)
         settings, crane = declare_and_read(self)
         self.settings: NodeSettings = settings
         self.crane: Crane = crane

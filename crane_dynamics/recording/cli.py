@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from crane_dynamics.model.kernel_cache import announce_compiling
+
 
 def add_commands(subparsers: Any, positive: Callable[[str], float] = float,
                  non_negative: Callable[[str], float] = float) -> None:
@@ -113,6 +115,7 @@ def _replay(args: argparse.Namespace) -> int:
 def _resimulate(args: argparse.Namespace) -> int:
     from crane_dynamics.recording.resimulate import resimulate
 
+    announce_compiling()
     result = resimulate(args.file, progress=not args.quiet)
     print(result.report())
     return 0 if result.max_difference <= args.tolerance and result.states_compared else 1
@@ -137,6 +140,7 @@ def _analyze(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise_bad_output(out)
     check_output(out / "states.csv", "--out", [args.file])
+    announce_compiling()        # the analysis solves the static path
     with tqdm(total=9 + (0 if args.no_csv else 1), unit="file", desc="writing",
               disable=args.quiet, file=sys.stderr, leave=False) as bar:
         report = analyze(args.file, out, pulley=args.pulley, equaliser=args.equaliser,

@@ -16,6 +16,8 @@ import os
 import sys
 from typing import Any
 
+from crane_dynamics.model.kernel_cache import announce_compiling
+
 
 def add_command(subparsers: Any) -> None:
     """Register ``study`` on the main command's subparsers."""
@@ -60,6 +62,7 @@ def _study(args: argparse.Namespace) -> int:
     if args.workers is not None and args.scheduler:
         raise ConfigError("--workers", args.workers, "sizes the local cluster: not with "
                                                      "--scheduler")
+    announce_compiling()        # here and in the local workers, which share this cache
     study = load_study(args.study)
     if args.evaluate:
         study = study.evaluated_by(args.evaluate)
