@@ -69,8 +69,9 @@ def add_command(commands: Any) -> None:
     """Register the ``compile`` subcommand."""
     parser = commands.add_parser(
         "compile", help="compile the model's kernels now (not on the first run)",
-        description=__doc__.splitlines()[0].split(": ", 1)[1].capitalize() + " The cache is per user and per version of the "
-                    "kernels' sources; every crane file uses the same kernels.")
+        description="Compile the model's kernels now, not on the first run. The cache is per "
+                    "user and per version of the kernels' sources; every crane file uses the "
+                    "same kernels.")
     parser.add_argument("config", nargs="?", default=str(DEFAULT_CONFIG),
                         help="crane YAML to run them on (default: the paper's crane)")
     parser.add_argument("--prune", action="store_true",

@@ -50,7 +50,8 @@ def add_command(commands: Any) -> None:
     """Register the ``modes`` subcommand."""
     parser = commands.add_parser(
         "modes", help="the block's small-oscillation periods over the lift",
-        description=__doc__.splitlines()[0].split(": ", 1)[1].capitalize())
+        description="The block's small-oscillation periods over the lift, from the exact "
+                    "linearisation of the model.")
     parser.add_argument("config", nargs="?", default=str(DEFAULT_CONFIG),
                         help="crane YAML (default: the paper's crane)")
     parser.add_argument("--heights", nargs="+", metavar="Z", help="hook heights (m)")
