@@ -20,31 +20,14 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-from crane_dynamics import __version__, table
+from crane_dynamics import __version__, package_data, table
 from crane_dynamics.errors import ConfigError, CraneError, CraneFault
 from crane_dynamics.model.compiled import load_crane
 from crane_dynamics.model.kernel_cache import announce_compiling
 from crane_dynamics.outputs import check_output, temporary_sibling
 from crane_dynamics.scenario import SummaryBuilder, load_scenario, run_scenario
 
-PACKAGE_ROOT = Path(__file__).resolve().parent
 EXIT_BAD_INPUT, EXIT_FAULT, EXIT_OUTPUT_FAILED, EXIT_INTERRUPTED = 2, 3, 4, 130
-
-
-def default_scenario() -> Path:
-    """The paper's lift: from the source tree, or from the installed share directory."""
-    candidates = [PACKAGE_ROOT.parent / "config" / "scenarios" / "paper_lift.yaml"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("crane_dynamics")) / "config" /
-                          "scenarios" / "paper_lift.yaml")
-    except (ImportError, LookupError, OSError, ValueError):
-        pass  # no ament index here: the source tree is the answer
-    for candidate in candidates:
-        if candidate.exists():
-            return candidate
-    return candidates[0]
 
 
 class _CsvOutput:
@@ -272,7 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "lateral deviation per 10 m of lift against the 5 mm requirement, peak "
                     "tensions and pulley speeds, rope-length error. The CSV columns are "
                     "documented in crane_dynamics/table.py.")
-    simulate.add_argument("scenario", nargs="?", default=str(default_scenario()),
+    simulate.add_argument("scenario", nargs="?",
+                          default=str(package_data.config_file(package_data.DEFAULT_SCENARIO_FILE)),
                           help="scenario YAML (default: the paper's lift)")
     simulate.add_argument("--config", metavar="FILE", help="run on this crane file instead")
     simulate.add_argument("--csv", metavar="FILE",

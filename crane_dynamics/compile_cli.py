@@ -16,13 +16,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from crane_dynamics import package_data
 from crane_dynamics.model import kernel_cache
 from crane_dynamics.model.compiled import load_crane
 from crane_dynamics.model.jit_cache import PackageCacheLocator, cache_root
 from crane_dynamics.model.readout import READOUT_FIELDS
 from crane_dynamics.model.simulator import Simulator
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "polar_crane.yaml"
+DEFAULT_CONFIG = package_data.config_file(package_data.DEFAULT_CRANE_FILE)
 
 
 def compile_kernels(config: str | Path = DEFAULT_CONFIG) -> None:

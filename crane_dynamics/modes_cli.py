@@ -10,16 +10,16 @@ shapes at each height.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from crane_dynamics import package_data
 from crane_dynamics.model.compiled import load_crane
 from crane_dynamics.model.kernel_cache import announce_compiling
 from crane_dynamics.model.simulator import Simulator
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "config" / "polar_crane.yaml"
+DEFAULT_CONFIG = package_data.config_file(package_data.DEFAULT_CRANE_FILE)
 COLUMNS = ("x swing", "y swing", "yaw", "roll", "pitch")
 
 

@@ -60,12 +60,19 @@ def test_install_layout_is_what_ros2_run_needs(install):
     assert (share / "config" / "foxglove_layout.json").is_file()
 
 
-def test_installed_executable_runs_like_ros2_run(install):
+def sourced(install: Path) -> tuple[Path, dict[str, str]]:
+    """The installed site-packages and the environment ``source install/setup.bash`` gives."""
     prefix = install / "crane_dynamics"
     (site,) = (prefix / "lib").glob("python3*/site-packages")
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(prefix), sys.prefix])
+    return site, env
+
+
+def test_installed_executable_runs_like_ros2_run(install):
+    prefix = install / "crane_dynamics"
+    site, env = sourced(install)
     executable = prefix / "lib" / "crane_dynamics" / "crane_node"
     share = prefix / "share" / "crane_dynamics"
     process, pose = run_until_publishing(
@@ -82,6 +89,19 @@ def test_installed_executable_runs_like_ros2_run(install):
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
     assert pose.header.frame_id.endswith("/world")
+
+
+def test_installed_commands_find_the_installed_crane(install):
+    """``ros2 run crane_dynamics crane-dynamics modes`` (and ``compile``, which the docs ask
+    for after an install) default to the paper's crane in the installed share, not to a
+    ``config/`` beside the installed code, where there is none."""
+    _, env = sourced(install)
+    command = install / "crane_dynamics" / "lib" / "crane_dynamics" / "crane-dynamics"
+    for args in (["modes", "--heights", "-20"], ["compile"]):
+        result = subprocess.run([str(command), *args], env=env, cwd=install,
+                                capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert args[0] != "modes" or "paper_polar_crane" in result.stdout
 
 
 def test_colcon_test_runs_pytest(install):

@@ -21,12 +21,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
+from crane_dynamics import package_data
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.interface.tf import frame_prefix_for_namespace
 from crane_dynamics.model.config import Crane, load_crane, with_load_mass
 
-PACKAGE = "crane_dynamics"
-DEFAULT_CRANE_FILE = "polar_crane.yaml"
 SOURCE = None  # a parameter error names the parameter alone: "publish_rate = 50: ..."
 
 # Parameters that a set-parameters request may change while the node runs.
@@ -98,8 +97,9 @@ class _Spec:
 
 # Declared before the crane is loaded.
 _CRANE_SPEC = _Spec("crane_config", "", "Crane description YAML. Empty: the installed "
-                    f"share/{PACKAGE}/config/{DEFAULT_CRANE_FILE}. A relative path that does not "
-                    "exist is looked up in the package's config directory.")
+                    f"share/{package_data.PACKAGE}/config/{package_data.DEFAULT_CRANE_FILE}. "
+                    "A relative path that does not exist is looked up in the package's "
+                    "config directory.")
 
 # The rest; None defaults are filled from the crane.
 _SPECS = (
@@ -147,34 +147,14 @@ _SPECS = (
 )
 
 
-def package_config_dir() -> Path | None:
-    """The package's config directory: installed share first, else the source checkout's.
-
-    With ``colcon build`` the configs are in ``share/crane_dynamics/config``. In the editable
-    install of the venv there is no share directory on the ament index, so fall back to the
-    ``config/`` next to the package in the source tree.
-    """
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        share = Path(get_package_share_directory(PACKAGE)) / "config"
-        if share.is_dir():
-            return share
-    except (LookupError, OSError, ValueError):
-        # PackageNotFoundError is a KeyError; an unset AMENT_PREFIX_PATH raises OSError.
-        pass
-    source = Path(__file__).resolve().parents[2] / "config"
-    return source if source.is_dir() else None
-
-
 def resolve_crane_config(value: str) -> Path:
     """The crane config file for the ``crane_config`` parameter value."""
-    config_dir = package_config_dir()
+    config_dir = package_data.config_dir()
     if not value:
-        if config_dir is None or not (config_dir / DEFAULT_CRANE_FILE).is_file():
-            raise ConfigError("crane_config", value, f"no installed {DEFAULT_CRANE_FILE} found; "
-                              "give a path", SOURCE)
-        return config_dir / DEFAULT_CRANE_FILE
+        if config_dir is None or not (config_dir / package_data.DEFAULT_CRANE_FILE).is_file():
+            raise ConfigError("crane_config", value, "no installed "
+                              f"{package_data.DEFAULT_CRANE_FILE} found; give a path", SOURCE)
+        return config_dir / package_data.DEFAULT_CRANE_FILE
     path = Path(value).expanduser()
     if not path.is_absolute() and not path.exists() and config_dir is not None \
             and (config_dir / path).is_file():
