@@ -20,8 +20,8 @@ from crane_dynamics import package_data
 from crane_dynamics.model import kernel_cache
 from crane_dynamics.model.compiled import load_crane
 from crane_dynamics.model.jit_cache import PackageCacheLocator, cache_root
-from crane_dynamics.model.readout import READOUT_FIELDS
 from crane_dynamics.model.simulator import Simulator
+from crane_dynamics.model.state import readout
 
 DEFAULT_CONFIG = package_data.config_file(package_data.DEFAULT_CRANE_FILE)
 
@@ -35,7 +35,7 @@ def compile_kernels(config: str | Path = DEFAULT_CONFIG) -> None:
     sim = Simulator(crane)
     start = sim.reset(at_equilibrium=True)
     state = sim.step(0.1, 0.02)
-    getattr(state, READOUT_FIELDS[0][0])
+    readout(state)
     height = float(start.hook_position[2])
     sim.step_hoist(float(state.hook_position[2]) + 1e-4, 0.02)
     sim.equilibrium(hook_height=height)
