@@ -366,24 +366,53 @@ def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
     solved equilibria (the quadratic through three, the secant through two) could be off by
     more than a quarter of the tolerance (Lagrange's remainder with the derivative the last
     solve measured): at 0.9 rad/s nearly every step is shown from the prediction (the secant
-    alone showed about one step in two), and every shown pose, each step compared, is a fresh
-    solve's to 1e-9 m (the tolerance), skipped steps and solved ones alike."""
+    alone showed about one step in two). In the drum's acceleration to it (a ramp of the drum
+    speed: the curve is followed in time) some steps are shown too, where the friction steps
+    have saturated. Every shown pose, each step compared, is a fresh solve's to 1e-9 m (the
+    tolerance), skipped steps and solved ones alike, in the ramp and after it."""
     from crane_dynamics.model.layout import STATIC_DRUM_ANGLE
 
     sim = cd.Simulator(crane)
     check = cd.Simulator(crane, track_equilibrium=False)
-    shown = solved = 0
-    for k in range(1, 601):
+    shown = solved = shown_in_ramp = 0
+    for _ in range(600):
         state = sim.step(0.9, 0.02)
-        if k <= 100:
-            continue        # the drum accelerates: every step solves
-        if sim._buffer[STATIC_DRUM_ANGLE] == state.drum_angle:
+        new = sim._buffer[STATIC_DRUM_ANGLE] == state.drum_angle
+        if state.drum_speed < 0.9:
+            shown_in_ramp += not new
+        elif new:
             solved += 1
         else:
             shown += 1
         fresh = check.equilibrium(drum_angle=state.drum_angle, drum_speed=state.drum_speed)
         assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
     assert shown > 10 * solved
+    assert shown_in_ramp > 5
+
+
+def test_tracking_follows_a_travelling_trolley_by_prediction(crane):
+    """With the trolley travelling and the bridge slewing while the drum hoists, every input
+    lies on a line (or, accelerating, a quadratic) in time, and so does the equilibrium: most
+    steps are shown from the prediction, carried with the trolley (before, each one solved),
+    and each is a fresh solve's at the same drum angle, speed and trolley pose to 1e-9 m. The
+    untracked twin takes the same steps: the tracking does not touch the dynamics."""
+    from crane_dynamics.model.layout import STATIC_DRUM_ANGLE
+
+    sim = cd.Simulator(crane)
+    twin = cd.Simulator(crane, track_equilibrium=False)
+    shown = solved = 0
+    for _ in range(400):
+        state = sim.step(0.9, 0.02, trolley_speed=0.1, bridge_speed=0.01)
+        same = twin.step(0.9, 0.02, trolley_speed=0.1, bridge_speed=0.01)
+        assert same.trolley_position == state.trolley_position
+        if sim._buffer[STATIC_DRUM_ANGLE] == state.drum_angle:
+            solved += 1
+        else:
+            shown += 1
+        fresh = twin.equilibrium(drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+        assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
+    assert state.trolley_speed == pytest.approx(0.1) and state.bridge_speed == pytest.approx(0.01)
+    assert shown > 3 * solved
 
 
 def test_modes_of_parallel_falls_are_the_pendulum(repo_root):

@@ -187,16 +187,32 @@ STATIC_DRUM_SPEED = 130     # the drum speed whose friction steps it has
 STRETCH = 131               # m, the elastic rope's stretch the position stage held
 SHOWN_COM = 132             # (3,) the static pose the state shows: the tracked equilibrium
 SHOWN_ORIENTATION = 135     # (4,)  (STATIC_*) or its verified extrapolation (statics.py)
-STATIC_CURVATURE = 139      # half the second derivative of the tracked equilibrium in the drum
-                            # angle (scaled unknowns per rad^2), as the last solve measured it;
-                            # inf: not measured
+STATIC_CURVATURE = 139      # half the second derivative of the tracked equilibrium in its
+                            # clock (STATIC_CLOCK: scaled unknowns per rad^2 or per s^2), as the
+                            # last solve measured it; inf: not measured
 OLDER_COM = 140             # (3,) the equilibrium tracked before PREVIOUS_COM's
 OLDER_ORIENTATION = 143     # (4,)
 OLDER_DRUM_ANGLE = 147
 STATIC_RUN = 148            # how many of STATIC_*, PREVIOUS_*, OLDER_* were solved at the same
                             # drum speed and trolley pose (1 to 3)
-STATIC_THIRD = 149          # a sixth of the third derivative (per rad^3), as STATIC_CURVATURE
-FIXED_SIZE = 150
+STATIC_THIRD = 149          # a sixth of the third derivative (per rad^3 or s^3), as
+                            # STATIC_CURVATURE
+STATIC_TIME = 150           # s, the state's time at STATIC_*, PREVIOUS_* and OLDER_*
+PREVIOUS_TIME = 151
+OLDER_TIME = 152
+PREVIOUS_DRUM_SPEED = 153   # the inputs PREVIOUS_* and OLDER_* were solved at (STATIC_*'s
+OLDER_DRUM_SPEED = 154      # are STATIC_DRUM_SPEED, STATIC_BRIDGE and STATIC_TROLLEY)
+PREVIOUS_BRIDGE = 155
+OLDER_BRIDGE = 156
+PREVIOUS_TROLLEY = 157
+OLDER_TROLLEY = 158
+OLDER_VALID = 159
+STATIC_CLOCK = 160          # the parameter STATIC_CURVATURE and STATIC_THIRD were measured in:
+                            # CLOCK_DRUM_ANGLE (per rad^k) or CLOCK_TIME (per s^k)
+FIXED_SIZE = 161
+
+CLOCK_DRUM_ANGLE = 0.0      # the inputs but the drum angle held: the curve in the drum angle
+CLOCK_TIME = 1.0            # the inputs on a polynomial in time (a ramp): the curve in time
 
 # ---- state.spans (3, 2, n)
 BETA_SPEED = 0              # tangent-angle rates at this instant (rad/s)

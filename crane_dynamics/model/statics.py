@@ -44,6 +44,11 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
                                          STATIC_INVERSE_VALID, STATIC_ORIENTATION,
                                          STATIC_TENSION, STATIC_VALID, XI, model_views,
+                                         CLOCK_DRUM_ANGLE, CLOCK_TIME, OLDER_BRIDGE,
+                                         OLDER_DRUM_SPEED, OLDER_TIME, OLDER_TROLLEY,
+                                         OLDER_VALID, PREVIOUS_BRIDGE, PREVIOUS_DRUM_SPEED,
+                                         PREVIOUS_TIME, PREVIOUS_TROLLEY, STATIC_CLOCK,
+                                         STATIC_TIME, T,
                                          rope_size, rope_views, rope_work_size, take)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
@@ -62,6 +67,10 @@ POINT_ACCURACY = 0.1            # the tracked points are solved to a tenth of th
                                 # prediction multiplies their errors by its weights
 MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (there its weights, which multiply
                                 # the solved points' own errors, sum to 17 for equal spacings)
+INPUT_CURVE_TOLERANCE = 1e-12   # relative: an input this close to its line or quadratic in
+                                # time is on it. The drum angle is a sum of steps and carries
+                                # their rounding (~1e-14 of it); 1e-12 of it moves the hook by
+                                # some 1e-11 m, a hundredth of the tolerance.
 PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
                                 # neutral directions (no step), not noise to amplify
 
@@ -93,7 +102,7 @@ def solve_work_size(n, d):
 def track_work_size(n, d):
     """:func:`track_equilibrium`'s scratch: its vectors, the rope it solves, the solve's."""
     return (6 + 3 + 3 + 4 + 4 + 8 + 2 * n + 6 + rope_size(n, d) + n + XI + 8 + CARRIER_SIZE
-            + 3 + 4 + 3 + solve_work_size(n, d))
+            + 3 + 4 + 3 + 3 + 4 + solve_work_size(n, d))
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -360,11 +369,13 @@ def turn_about_z(orientation, angle, turn):
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
                       trolley_position, position_tolerance, force_tolerance, work):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
-    from the ones tracked before it, carried with the trolley (a quadratic predictor in the
-    drum angle through the last three at the same inputs, else a secant through two; chord
-    Jacobian): usually one evaluation, or none where the prediction's remainder is bounded
-    below a quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY
-    of it, since the predictions made from it multiply its error. Updates the state's tracked
+    from the ones tracked before it, carried with the trolley: a quadratic predictor through
+    the last three solved, else a secant through two, along the curve the equilibrium follows
+    (:func:`_clock`: in the drum angle while the other inputs hold, in time while every input
+    lies on a line or quadratic in time, as in a ramp of the drum speed); chord Jacobian.
+    Usually one evaluation, or none where the prediction's remainder is bounded below a
+    quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY of it,
+    since the predictions made from it multiply its error. Updates the state's tracked
     equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
     simulator then solves from the plumb guess. ``work`` is its scratch
     (:func:`track_work_size`: the caller checks its size)."""
@@ -385,6 +396,8 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     shown_com, at = take(work, at, (3,))
     orientation, at = take(work, at, (4,))
     turn_vector, at = take(work, at, (3,))
+    older_com, at = take(work, at, (3,))
+    older_orientation, at = take(work, at, (4,))
     solve_work, _ = take(work, at, (solve_work_size(n, d),))
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
@@ -394,73 +407,79 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_ORIENTATION:
                                                              STATIC_ORIENTATION + 4])
         return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
-    # The same drum speed and trolley pose as the last two solved: the equilibrium is a smooth
-    # curve in the drum angle, and the linear prediction's error is half its second
-    # derivative times (phi - phi_last)(phi - phi_previous) (Lagrange's remainder). With the
-    # curvature the last solve measured, a prediction whose error is a quarter of the tolerance
-    # is shown as it is, without evaluating the rope (docs/model.md, "Tracking").
-    last_angle = fixed[STATIC_DRUM_ANGLE]
-    previous_angle = fixed[PREVIOUS_DRUM_ANGLE]
-    linear = fixed[PREVIOUS_VALID] > 0.5 and previous_angle != last_angle
-    same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
-                   and trolley_position == fixed[STATIC_TROLLEY])
-    reach = abs(drum_angle - last_angle) * abs(drum_angle - previous_angle)
-    # With a third point at the same inputs the quadratic through the three has the remainder
-    # of the third derivative, times (phi - phi_last)(phi - phi_previous)(phi - phi_older):
-    # steps far apart at a steady hoist. (Its three points are all at this step's inputs.)
-    older_angle = fixed[OLDER_DRUM_ANGLE]
-    quadratic = (same_inputs and linear and fixed[STATIC_RUN] > 2.5
-                 and older_angle != last_angle and older_angle != previous_angle)
-    reach3 = reach * abs(drum_angle - older_angle)
+    # Along its clock the equilibrium is a smooth curve, and the secant's error is half its
+    # second derivative times (s - s_last)(s - s_previous) (Lagrange's remainder); the
+    # quadratic's, a sixth of the third times that and (s - s_older). With the derivatives the
+    # last solve measured in the same clock, a prediction whose error is a quarter of the
+    # tolerance is shown as it is, without evaluating the rope (docs/model.md, "Tracking").
+    clock, linear, quadratic = _clock(fixed, drum_angle, drum_speed, bridge_angle,
+                                      trolley_position)
+    if clock == CLOCK_TIME:
+        s, s_last = fixed[T], fixed[STATIC_TIME]
+        s_previous, s_older = fixed[PREVIOUS_TIME], fixed[OLDER_TIME]
+    else:
+        s, s_last = drum_angle, fixed[STATIC_DRUM_ANGLE]
+        s_previous, s_older = fixed[PREVIOUS_DRUM_ANGLE], fixed[OLDER_DRUM_ANGLE]
+    measured = fixed[STATIC_CLOCK] == clock     # the remainders' coefficients are in s
+    reach = abs(s - s_last) * abs(s - s_previous)
+    reach3 = reach * abs(s - s_older)
+    near = abs(s - s_last)
+    spacing = abs(s_last - s_previous)
     last_com = fixed[STATIC_COM:STATIC_COM + 3]
     last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
-    near = abs(drum_angle - last_angle)
-    spacing = abs(last_angle - previous_angle)
-    shown_quadratic = (quadratic and near <= MAX_QUADRATIC_REACH * spacing
+    shown_quadratic = (quadratic and measured and near <= MAX_QUADRATIC_REACH * spacing
                        and fixed[STATIC_THIRD] * reach3 <= EXTRAPOLATED_SHARE * position_tolerance)
-    shown_linear = (same_inputs and linear and near <= MAX_REACH * spacing
+    shown_linear = (linear and measured and near <= MAX_REACH * spacing
                     and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance)
+    turn = bridge_angle - fixed[STATIC_BRIDGE]
+    moved = turn != 0.0 or trolley_position != fixed[STATIC_TROLLEY]
     if shown_quadratic or shown_linear:
+        # The tracked points are kept in the trolley's frame at the last solve: the prediction
+        # is made there, then carried to where the trolley is now.
         if shown_quadratic:
-            _quadratic(drum_angle, last_angle, previous_angle, older_angle, last_com,
+            _quadratic(s, s_last, s_previous, s_older, last_com,
                        fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
                        last_orientation, fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4],
                        fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4], step)
         else:
-            _secant((drum_angle - last_angle) / (last_angle - previous_angle), last_com,
+            _secant((s - s_last) / (s_last - s_previous), last_com,
                     fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
                     fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
         for i in range(3):
-            shown_com[i] = last_com[i] + step[i]
-        _show(fixed, shown_com, rotate_into(last_orientation, step[3:], orientation))
+            base_com[i] = last_com[i] + step[i]
+        rotate_into(last_orientation, step[3:], orientation)
+        if moved:
+            carry(base_com, fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY], bridge_angle,
+                  trolley_position, shown_com)
+            turn_about_z(orientation, turn, turn_vector)
+            _show(fixed, shown_com, orientation)
+        else:
+            _show(fixed, base_com, orientation)
         return STATIC_OK, 0
     spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
         (STATE_SPAN_VALUES, 2, n))
-    turn = bridge_angle - fixed[STATIC_BRIDGE]
-    carry(fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
-          bridge_angle, trolley_position, base_com)
-    carry(fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY],
-          bridge_angle, trolley_position, previous_com)
-    for i in range(4):
-        base_orientation[i] = fixed[STATIC_ORIENTATION + i]
-        previous_orientation[i] = fixed[PREVIOUS_ORIENTATION + i]
-    if turn != 0.0:
-        turn_about_z(base_orientation, turn, turn_vector)
-        turn_about_z(previous_orientation, turn, turn_vector)
+    _carried(fixed, STATIC_COM, STATIC_ORIENTATION, bridge_angle, trolley_position, base_com,
+             base_orientation, turn_vector)
+    if fixed[PREVIOUS_VALID] > 0.5:     # (an invalid point's orientation may be zeros)
+        _carried(fixed, PREVIOUS_COM, PREVIOUS_ORIENTATION, bridge_angle, trolley_position,
+                 previous_com, previous_orientation, turn_vector)
+    if fixed[OLDER_VALID] > 0.5:
+        _carried(fixed, OLDER_COM, OLDER_ORIENTATION, bridge_angle, trolley_position,
+                 older_com, older_orientation, turn_vector)
     for i in range(8):
         y0[i] = 0.0
     y0[6] = fixed[STATIC_TENSION]
     beta[:] = spans[STATIC_BETA]
     for i in range(6):
         secant[i] = 0.0
-    if linear:
-        ratio = (drum_angle - last_angle) / (last_angle - previous_angle)
+    two = fixed[PREVIOUS_VALID] > 0.5 and s_previous != s_last
+    if two:
+        # Without a clock (an input jumped) the secant in the drum angle is the start.
+        ratio = (s - s_last) / (s_last - s_previous)
         _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
         if quadratic:
-            _quadratic(drum_angle, last_angle, previous_angle, older_angle, base_com,
-                       previous_com, fixed[OLDER_COM:OLDER_COM + 3], base_orientation,
-                       previous_orientation, fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4],
-                       y0)
+            _quadratic(s, s_last, s_previous, s_older, base_com, previous_com, older_com,
+                       base_orientation, previous_orientation, older_orientation, y0)
         else:
             y0[:6] = secant
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
@@ -488,11 +507,12 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     if status != STATIC_OK:
         fixed[STATIC_VALID] = 0.0
         return status, iterations
-    # How far the predictions were from the solution: their remainders' coefficients for the
-    # next steps (the secant's with the tension's error too, as a start it predicts that).
+    # How far the predictions were from the solution: their remainders' coefficients in this
+    # clock for the next steps (the secant's with the tension's error too, as a start it
+    # predicts that).
     curvature = math.inf
     third = math.inf
-    if linear and same_inputs and reach > 0.0:
+    if linear and reach > 0.0:
         error = abs(solution[6] - y0[6]) / (fm[MASS] * fm[GRAVITY])
         error3 = 0.0
         for i in range(6):
@@ -503,18 +523,29 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
             third = error3 / reach3
     fixed[STATIC_CURVATURE] = curvature
     fixed[STATIC_THIRD] = third
+    fixed[STATIC_CLOCK] = clock
+    same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
+                   and trolley_position == fixed[STATIC_TROLLEY])
     fixed[STATIC_RUN] = min(fixed[STATIC_RUN] + 1.0, 3.0) if same_inputs else 1.0
+    # The points shift back, each carried to the trolley's pose now; their inputs as solved.
     for i in range(3):
         fixed[OLDER_COM + i] = previous_com[i]
-    for i in range(4):
-        fixed[OLDER_ORIENTATION + i] = previous_orientation[i]
-    fixed[OLDER_DRUM_ANGLE] = previous_angle
-    for i in range(3):
         fixed[PREVIOUS_COM + i] = base_com[i]
     for i in range(4):
+        fixed[OLDER_ORIENTATION + i] = previous_orientation[i]
         fixed[PREVIOUS_ORIENTATION + i] = base_orientation[i]
+    fixed[OLDER_DRUM_ANGLE] = fixed[PREVIOUS_DRUM_ANGLE]
+    fixed[OLDER_TIME] = fixed[PREVIOUS_TIME]
+    fixed[OLDER_DRUM_SPEED] = fixed[PREVIOUS_DRUM_SPEED]
+    fixed[OLDER_BRIDGE] = fixed[PREVIOUS_BRIDGE]
+    fixed[OLDER_TROLLEY] = fixed[PREVIOUS_TROLLEY]
+    fixed[OLDER_VALID] = fixed[PREVIOUS_VALID]
     fixed[PREVIOUS_TENSION] = fixed[STATIC_TENSION]
-    fixed[PREVIOUS_DRUM_ANGLE] = last_angle
+    fixed[PREVIOUS_DRUM_ANGLE] = fixed[STATIC_DRUM_ANGLE]
+    fixed[PREVIOUS_TIME] = fixed[STATIC_TIME]
+    fixed[PREVIOUS_DRUM_SPEED] = fixed[STATIC_DRUM_SPEED]
+    fixed[PREVIOUS_BRIDGE] = fixed[STATIC_BRIDGE]
+    fixed[PREVIOUS_TROLLEY] = fixed[STATIC_TROLLEY]
     fixed[PREVIOUS_VALID] = 1.0
     rotate_into(base_orientation, solution[3:6], orientation)
     for i in range(3):
@@ -523,6 +554,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         fixed[STATIC_ORIENTATION + i] = orientation[i]
     fixed[STATIC_TENSION] = solution[6]
     fixed[STATIC_DRUM_ANGLE] = drum_angle
+    fixed[STATIC_TIME] = fixed[T]
     fixed[STATIC_BRIDGE] = bridge_angle
     fixed[STATIC_TROLLEY] = trolley_position
     fixed[STATIC_DRUM_SPEED] = drum_speed
@@ -530,6 +562,87 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d, borrow=True).val[BETA]
     _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], orientation)
     return STATIC_OK, iterations
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
+    """The parameter along which the tracked points and this step's inputs lie on one smooth
+    curve of equilibria, and which predictors it allows: (clock, linear, quadratic).
+
+    - CLOCK_DRUM_ANGLE while the drum speed and the trolley's pose hold (the equilibrium then
+      depends on the drum angle alone): the secant from two points, the quadratic from three
+      solved at those same inputs;
+    - CLOCK_TIME while every input (drum angle and speed, bridge angle, trolley position) lies,
+      to INPUT_CURVE_TOLERANCE, on the quadratic in time through its values at the three
+      points (both predictors), or on the line through two (the secant): a ramp of the drum
+      speed at a constant rate, a steady travel;
+    - otherwise none (-1.0): an input jumped or curves otherwise, and the next step solves.
+    """
+    last_angle = fixed[STATIC_DRUM_ANGLE]
+    previous_angle = fixed[PREVIOUS_DRUM_ANGLE]
+    two = fixed[PREVIOUS_VALID] > 0.5
+    if (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
+            and trolley_position == fixed[STATIC_TROLLEY]):
+        older_angle = fixed[OLDER_DRUM_ANGLE]
+        linear = two and previous_angle != last_angle
+        quadratic = (linear and fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
+                     and older_angle != previous_angle)
+        return CLOCK_DRUM_ANGLE, linear, quadratic
+    time, last, previous, older = (fixed[T], fixed[STATIC_TIME], fixed[PREVIOUS_TIME],
+                                   fixed[OLDER_TIME])
+    if not two or previous == last or time == last:
+        return -1.0, False, False
+    three = fixed[OLDER_VALID] > 0.5 and older != last and older != previous
+    quadratic = three
+    linear = not three
+    for k in range(4):
+        if k == 0:
+            now, a, b, c = drum_angle, last_angle, previous_angle, fixed[OLDER_DRUM_ANGLE]
+        elif k == 1:
+            now, a, b, c = (drum_speed, fixed[STATIC_DRUM_SPEED], fixed[PREVIOUS_DRUM_SPEED],
+                            fixed[OLDER_DRUM_SPEED])
+        elif k == 2:
+            now, a, b, c = (bridge_angle, fixed[STATIC_BRIDGE], fixed[PREVIOUS_BRIDGE],
+                            fixed[OLDER_BRIDGE])
+        else:
+            now, a, b, c = (trolley_position, fixed[STATIC_TROLLEY], fixed[PREVIOUS_TROLLEY],
+                            fixed[OLDER_TROLLEY])
+        if not _on_curve(now, time, a, b, c, last, previous, older, three):
+            return -1.0, False, False
+    if three:
+        linear = True   # the secant too, as a start and to measure the curvature
+    return CLOCK_TIME, linear, quadratic
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _on_curve(now, time, last, previous, older, last_time, previous_time, older_time,
+              quadratic):
+    """Whether an input's value ``now`` at ``time`` lies on the line through its last two
+    values in time (or the quadratic through the three) to INPUT_CURVE_TOLERANCE of its
+    size."""
+    slope = (last - previous) / (last_time - previous_time)
+    predicted = last + (time - last_time) * slope
+    size = max(abs(now), abs(last), abs(previous))
+    if quadratic:
+        slope_before = (previous - older) / (previous_time - older_time)
+        predicted += ((time - last_time) * (time - previous_time) * (slope - slope_before)
+                      / (last_time - older_time))
+        size = max(size, abs(older))
+    return abs(predicted - now) <= INPUT_CURVE_TOLERANCE * size
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _carried(fixed, com_at, orientation_at, bridge_angle, trolley_position, com, orientation,
+             turn_vector):
+    """A tracked point (its centre of mass at ``com_at``, orientation at ``orientation_at``,
+    kept in the trolley's frame at the last solve) carried to the trolley's pose now."""
+    carry(fixed[com_at:com_at + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY], bridge_angle,
+          trolley_position, com)
+    for i in range(4):
+        orientation[i] = fixed[orientation_at + i]
+    turn = bridge_angle - fixed[STATIC_BRIDGE]
+    if turn != 0.0:
+        turn_about_z(orientation, turn, turn_vector)
 
 
 @numba.njit(**KERNEL_OPTIONS)
