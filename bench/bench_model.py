@@ -6,7 +6,8 @@ Runs the paper's 25 m lift (config/scenarios/paper_lift.yaml) on one core with
   - the same at dt = 0.05 s, and driven by the prescribed hoist height (the paper's case),
   - the static model: the equilibrium path, one equilibrium per output step,
 and prints the real-time factor (simulated seconds per wall second), the mean and p99 step
-time, the tracking's share of the step, and the cold and warm start (first import compiles the
+time, the tracking's share of the step (three ways: medians of separate runs, interleaved
+runs, and each step's fastest of several runs), and the cold and warm start (first import compiles the
 kernels or loads them from numba's cache). Only the step is timed: reading a state's fields is
 the caller's cost (states are built lazily), and so is keeping every state (about 11 kB each,
 fresh memory the first time it is touched). Python's cyclic garbage collector is frozen after
@@ -159,6 +160,21 @@ def main() -> None:
         listed = ", ".join(f"{100 * x:.0f}" for x in sorted(shares))
         print(f"tracking's share, interleaved, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
               f" (runs: {listed} %)")
+    # The share once more from each step's fastest of 2 * repeats runs, tracked and untracked
+    # alternating: a step's minimum is its cost with the machine at its fast speed, so the
+    # machine's slow minutes (the step at half speed) drop out of both sums.
+    for dt in (0.02, 0.05):
+        inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
+                  for k in range(int(duration / dt))]
+        fastest = {True: np.full(len(inputs), np.inf), False: np.full(len(inputs), np.inf)}
+        for run_index in range(2 * repeats):
+            order = (True, False) if run_index % 2 == 0 else (False, True)
+            for track in order:
+                np.minimum(fastest[track], _timed(fresh(track).step, inputs), out=fastest[track])
+        tracked, untracked = float(fastest[True].sum()), float(fastest[False].sum())
+        print(f"tracking's share, each step's fastest of {2 * repeats} runs, dt {dt:g} s: "
+              f"{100 * (tracked - untracked) / tracked:.0f} % (mean step {tracked / len(inputs) * 1e6:.1f}"
+              f" us tracked, {untracked / len(inputs) * 1e6:.1f} us untracked)")
 
 
 if __name__ == "__main__":
