@@ -15,10 +15,10 @@ of mass on the axles, gets no step rather than an amplified one) and reused as a
 contracts, a cap on the pose step and a backtracking line search. It never divides by a step;
 a solve that stalls returns its residual. Tracking after each step
 (:func:`track_equilibrium`) predicts the next equilibrium from the last three solved (a
-quadratic in the drum angle; a secant from two), so that one evaluation of the residual
-usually confirms it; at a steady drum speed a prediction whose error bound (Lagrange's
-remainder with the derivative the last solve measured) is below a quarter of the tolerance
-is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and
+quadratic in the drum angle, or in time while every input lies on a quadratic in time, as in
+a ramp or a steady travel; a secant from two), so that one evaluation of the residual usually
+confirms it; a prediction whose error bound (Lagrange's remainder with the derivative the
+last solve measured) is below a quarter of the tolerance is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and
 continuation are the simulator's (:mod:`crane_dynamics.model.simulator`).
 """
 
