@@ -193,11 +193,11 @@ STATIC_CURVATURE = 139      # half the second derivative of the tracked equilibr
 OLDER_COM = 140             # (3,) the equilibrium tracked before PREVIOUS_COM's
 OLDER_ORIENTATION = 143     # (4,)
 OLDER_DRUM_ANGLE = 147
-STATIC_RUN = 148            # how many of STATIC_*, PREVIOUS_*, OLDER_* were solved at the same
-                            # drum speed and trolley pose (1 to 3)
+STATIC_RUN = 148            # how many of STATIC_*, PREVIOUS_*, OLDER_*, OLDEST_* were solved at
+                            # the same drum speed and trolley pose (1 to 4)
 STATIC_THIRD = 149          # a sixth of the third derivative (per rad^3 or s^3), as
                             # STATIC_CURVATURE
-STATIC_TIME = 150           # s, the state's time at STATIC_*, PREVIOUS_* and OLDER_*
+STATIC_TIME = 150           # s, the state's time at STATIC_*, PREVIOUS_*, OLDER_*, OLDEST_*
 PREVIOUS_TIME = 151
 OLDER_TIME = 152
 PREVIOUS_DRUM_SPEED = 153   # the inputs PREVIOUS_* and OLDER_* were solved at (STATIC_*'s
@@ -207,9 +207,19 @@ OLDER_BRIDGE = 156
 PREVIOUS_TROLLEY = 157
 OLDER_TROLLEY = 158
 OLDER_VALID = 159
-STATIC_CLOCK = 160          # the parameter STATIC_CURVATURE and STATIC_THIRD were measured in:
+STATIC_CLOCK = 160          # the parameter the remainders' coefficients were measured in:
                             # CLOCK_DRUM_ANGLE (per rad^k) or CLOCK_TIME (per s^k)
-FIXED_SIZE = 161
+OLDEST_COM = 161            # (3,) the equilibrium tracked before OLDER_COM's
+OLDEST_ORIENTATION = 164    # (4,)
+OLDEST_DRUM_ANGLE = 168
+OLDEST_TIME = 169
+OLDEST_DRUM_SPEED = 170
+OLDEST_BRIDGE = 171
+OLDEST_TROLLEY = 172
+OLDEST_VALID = 173
+STATIC_FOURTH = 174         # a 24th of the fourth derivative (per rad^4 or s^4), as
+                            # STATIC_CURVATURE: the cubic's remainder
+FIXED_SIZE = 175
 
 CLOCK_DRUM_ANGLE = 0.0      # the inputs but the drum angle held: the curve in the drum angle
 CLOCK_TIME = 1.0            # the inputs on a polynomial in time (a ramp): the curve in time

@@ -61,6 +61,7 @@ from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CA
                                          STATIC_DRUM_SPEED, STRETCH, SHOWN_COM,
                                          SHOWN_ORIENTATION, STATIC_CURVATURE, STATIC_RUN,
                                          STATIC_THIRD, STATIC_TIME, OLDER_VALID,
+                                         OLDEST_VALID, STATIC_FOURTH,
                                          STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
                                          StateArrays)
 from crane_dynamics.model.modes import Modes, simulator_modes
@@ -625,6 +626,7 @@ class Simulator:
                               getattr(self, "_state", None))
         views.fixed[PREVIOUS_VALID] = 0.0
         views.fixed[OLDER_VALID] = 0.0
+        views.fixed[OLDEST_VALID] = 0.0
         return eq
 
     def _solve_from(self, com: np.ndarray, orientation: np.ndarray, tension: float,
@@ -669,6 +671,7 @@ class Simulator:
         views.fixed[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4] = orientation_out
         views.fixed[STATIC_CURVATURE] = math.inf     # not measured: the next step solves
         views.fixed[STATIC_THIRD] = math.inf
+        views.fixed[STATIC_FOURTH] = math.inf
         views.fixed[STATIC_RUN] = 1.0                # the point alone: no predictor yet
         views.fixed[STATIC_TIME] = views.fixed[T]
         return eq

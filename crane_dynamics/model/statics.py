@@ -48,7 +48,10 @@ from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CA
                                          OLDER_DRUM_SPEED, OLDER_TIME, OLDER_TROLLEY,
                                          OLDER_VALID, PREVIOUS_BRIDGE, PREVIOUS_DRUM_SPEED,
                                          PREVIOUS_TIME, PREVIOUS_TROLLEY, STATIC_CLOCK,
-                                         STATIC_TIME, T,
+                                         STATIC_TIME, T, OLDEST_BRIDGE, OLDEST_COM,
+                                         OLDEST_DRUM_ANGLE, OLDEST_DRUM_SPEED,
+                                         OLDEST_ORIENTATION, OLDEST_TIME, OLDEST_TROLLEY,
+                                         OLDEST_VALID, STATIC_FOURTH,
                                          rope_size, rope_views, rope_work_size, take)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
@@ -67,6 +70,7 @@ POINT_ACCURACY = 0.1            # the tracked points are solved to a tenth of th
                                 # prediction multiplies their errors by its weights
 MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (there its weights, which multiply
                                 # the solved points' own errors, sum to 17 for equal spacings)
+MAX_CUBIC_REACH = 1.5           # the cubic's at most 1.5 times (its weights sum to 29 there)
 INPUT_CURVE_TOLERANCE = 1e-12   # relative: an input this close to its line or quadratic in
                                 # time is on it. The drum angle is a sum of steps and carries
                                 # their rounding (~1e-14 of it); 1e-12 of it moves the hook by
@@ -102,7 +106,7 @@ def solve_work_size(n, d):
 def track_work_size(n, d):
     """:func:`track_equilibrium`'s scratch: its vectors, the rope it solves, the solve's."""
     return (6 + 3 + 3 + 4 + 4 + 8 + 2 * n + 6 + rope_size(n, d) + n + XI + 8 + CARRIER_SIZE
-            + 3 + 4 + 3 + 3 + 4 + solve_work_size(n, d))
+            + 3 + 4 + 3 + 3 + 4 + 3 + 4 + 6 + solve_work_size(n, d))
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -369,13 +373,13 @@ def turn_about_z(orientation, angle, turn):
 def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
                       trolley_position, position_tolerance, force_tolerance, work):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
-    from the ones tracked before it, carried with the trolley: a quadratic predictor through
-    the last three solved, else a secant through two, along the curve the equilibrium follows
-    (:func:`_clock`: in the drum angle while the other inputs hold, in time while every input
-    lies on a line or quadratic in time, as in a ramp of the drum speed); chord Jacobian.
-    Usually one evaluation, or none where the prediction's remainder is bounded below a
-    quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY of it,
-    since the predictions made from it multiply its error. Updates the state's tracked
+    from the ones tracked before it, carried with the trolley: a cubic predictor through the
+    last four solved, a quadratic through three or a secant through two, along the curve the
+    equilibrium follows (:func:`_clock`: in the drum angle while the other inputs hold, in
+    time while every input lies on a polynomial in time, as in a ramp of the drum speed);
+    chord Jacobian. Usually one evaluation, or none where a prediction's remainder is bounded
+    below a quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY of
+    it, since the predictions made from it multiply its error. Updates the state's tracked
     equilibrium; returns (status, iterations). STATIC_NOT_CONVERGED leaves it invalid, and the
     simulator then solves from the plumb guess. ``work`` is its scratch
     (:func:`track_work_size`: the caller checks its size)."""
@@ -398,6 +402,9 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     turn_vector, at = take(work, at, (3,))
     older_com, at = take(work, at, (3,))
     older_orientation, at = take(work, at, (4,))
+    oldest_com, at = take(work, at, (3,))
+    oldest_orientation, at = take(work, at, (4,))
+    quadratic_start, at = take(work, at, (6,))
     solve_work, _ = take(work, at, (solve_work_size(n, d),))
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
@@ -407,44 +414,51 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_ORIENTATION:
                                                              STATIC_ORIENTATION + 4])
         return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
-    # Along its clock the equilibrium is a smooth curve, and the secant's error is half its
-    # second derivative times (s - s_last)(s - s_previous) (Lagrange's remainder); the
-    # quadratic's, a sixth of the third times that and (s - s_older). With the derivatives the
-    # last solve measured in the same clock, a prediction whose error is a quarter of the
-    # tolerance is shown as it is, without evaluating the rope (docs/model.md, "Tracking").
-    clock, linear, quadratic = _clock(fixed, drum_angle, drum_speed, bridge_angle,
-                                      trolley_position)
+    # Along its clock the equilibrium is a smooth curve, and a polynomial predictor's error
+    # through k points is the k-th derivative over k! times the product of (s - s_i) over its
+    # points (Lagrange's remainder): the secant's, the quadratic's, the cubic's. With the
+    # derivatives the last solve measured in the same clock, a prediction whose error is a
+    # quarter of the tolerance is shown as it is, without evaluating the rope (docs/model.md,
+    # "Tracking").
+    clock, points = _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position)
     if clock == CLOCK_TIME:
         s, s_last = fixed[T], fixed[STATIC_TIME]
         s_previous, s_older = fixed[PREVIOUS_TIME], fixed[OLDER_TIME]
+        s_oldest = fixed[OLDEST_TIME]
     else:
         s, s_last = drum_angle, fixed[STATIC_DRUM_ANGLE]
         s_previous, s_older = fixed[PREVIOUS_DRUM_ANGLE], fixed[OLDER_DRUM_ANGLE]
+        s_oldest = fixed[OLDEST_DRUM_ANGLE]
     measured = fixed[STATIC_CLOCK] == clock     # the remainders' coefficients are in s
     reach = abs(s - s_last) * abs(s - s_previous)
     reach3 = reach * abs(s - s_older)
+    reach4 = reach3 * abs(s - s_oldest)
     near = abs(s - s_last)
     spacing = abs(s_last - s_previous)
+    budget = EXTRAPOLATED_SHARE * position_tolerance
     last_com = fixed[STATIC_COM:STATIC_COM + 3]
     last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
-    shown_quadratic = (quadratic and measured and near <= MAX_QUADRATIC_REACH * spacing
-                       and fixed[STATIC_THIRD] * reach3 <= EXTRAPOLATED_SHARE * position_tolerance)
-    shown_linear = (linear and measured and near <= MAX_REACH * spacing
-                    and fixed[STATIC_CURVATURE] * reach <= EXTRAPOLATED_SHARE * position_tolerance)
+    shown = 0       # the points of the prediction shown (0: solve)
+    if measured and points >= 4 and near <= MAX_CUBIC_REACH * spacing \
+            and fixed[STATIC_FOURTH] * reach4 <= budget:
+        shown = 4
+    elif measured and points >= 3 and near <= MAX_QUADRATIC_REACH * spacing \
+            and fixed[STATIC_THIRD] * reach3 <= budget:
+        shown = 3
+    elif measured and points >= 2 and near <= MAX_REACH * spacing \
+            and fixed[STATIC_CURVATURE] * reach <= budget:
+        shown = 2
     turn = bridge_angle - fixed[STATIC_BRIDGE]
     moved = turn != 0.0 or trolley_position != fixed[STATIC_TROLLEY]
-    if shown_quadratic or shown_linear:
+    if shown > 0:
         # The tracked points are kept in the trolley's frame at the last solve: the prediction
         # is made there, then carried to where the trolley is now.
-        if shown_quadratic:
-            _quadratic(s, s_last, s_previous, s_older, last_com,
-                       fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
-                       last_orientation, fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4],
-                       fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4], step)
-        else:
-            _secant((s - s_last) / (s_last - s_previous), last_com,
-                    fixed[PREVIOUS_COM:PREVIOUS_COM + 3], last_orientation,
-                    fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4], step)
+        _polynomial(shown, s, s_last, s_previous, s_older, s_oldest, last_com,
+                    fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
+                    fixed[OLDEST_COM:OLDEST_COM + 3], last_orientation,
+                    fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4],
+                    fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4],
+                    fixed[OLDEST_ORIENTATION:OLDEST_ORIENTATION + 4], step)
         for i in range(3):
             base_com[i] = last_com[i] + step[i]
         rotate_into(last_orientation, step[3:], orientation)
@@ -466,22 +480,31 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     if fixed[OLDER_VALID] > 0.5:
         _carried(fixed, OLDER_COM, OLDER_ORIENTATION, bridge_angle, trolley_position,
                  older_com, older_orientation, turn_vector)
+    if fixed[OLDEST_VALID] > 0.5:
+        _carried(fixed, OLDEST_COM, OLDEST_ORIENTATION, bridge_angle, trolley_position,
+                 oldest_com, oldest_orientation, turn_vector)
     for i in range(8):
         y0[i] = 0.0
     y0[6] = fixed[STATIC_TENSION]
     beta[:] = spans[STATIC_BETA]
     for i in range(6):
         secant[i] = 0.0
+        quadratic_start[i] = 0.0
     two = fixed[PREVIOUS_VALID] > 0.5 and s_previous != s_last
     if two:
         # Without a clock (an input jumped) the secant in the drum angle is the start.
         ratio = (s - s_last) / (s_last - s_previous)
         _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
-        if quadratic:
-            _quadratic(s, s_last, s_previous, s_older, base_com, previous_com, older_com,
-                       base_orientation, previous_orientation, older_orientation, y0)
-        else:
-            y0[:6] = secant
+        y0[:6] = secant
+        if points >= 3:
+            _polynomial(3, s, s_last, s_previous, s_older, s_oldest, base_com, previous_com,
+                        older_com, oldest_com, base_orientation, previous_orientation,
+                        older_orientation, oldest_orientation, quadratic_start)
+            y0[:6] = quadratic_start
+        if points >= 4:
+            _polynomial(4, s, s_last, s_previous, s_older, s_oldest, base_com, previous_com,
+                        older_com, oldest_com, base_orientation, previous_orientation,
+                        older_orientation, oldest_orientation, y0)
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
         # The tangent angles too (they move with the trolley, so carrying leaves them), so
         # that each span's tangent Newton starts within its tolerance: one iteration.
@@ -512,28 +535,42 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     # predicts that).
     curvature = math.inf
     third = math.inf
-    if linear and reach > 0.0:
+    fourth = math.inf
+    if points >= 2 and reach > 0.0:
         error = abs(solution[6] - y0[6]) / (fm[MASS] * fm[GRAVITY])
         error3 = 0.0
+        error4 = 0.0
         for i in range(6):
             error = max(error, abs(solution[i] - secant[i]))
-            error3 = max(error3, abs(solution[i] - y0[i]))
+            error3 = max(error3, abs(solution[i] - quadratic_start[i]))
+            error4 = max(error4, abs(solution[i] - y0[i]))
         curvature = error / reach
-        if quadratic and reach3 > 0.0:
+        if points >= 3 and reach3 > 0.0:
             third = error3 / reach3
+        if points >= 4 and reach4 > 0.0:
+            fourth = error4 / reach4
     fixed[STATIC_CURVATURE] = curvature
     fixed[STATIC_THIRD] = third
+    fixed[STATIC_FOURTH] = fourth
     fixed[STATIC_CLOCK] = clock
     same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
                    and trolley_position == fixed[STATIC_TROLLEY])
-    fixed[STATIC_RUN] = min(fixed[STATIC_RUN] + 1.0, 3.0) if same_inputs else 1.0
+    fixed[STATIC_RUN] = min(fixed[STATIC_RUN] + 1.0, 4.0) if same_inputs else 1.0
     # The points shift back, each carried to the trolley's pose now; their inputs as solved.
     for i in range(3):
+        fixed[OLDEST_COM + i] = older_com[i]
         fixed[OLDER_COM + i] = previous_com[i]
         fixed[PREVIOUS_COM + i] = base_com[i]
     for i in range(4):
+        fixed[OLDEST_ORIENTATION + i] = older_orientation[i]
         fixed[OLDER_ORIENTATION + i] = previous_orientation[i]
         fixed[PREVIOUS_ORIENTATION + i] = base_orientation[i]
+    fixed[OLDEST_DRUM_ANGLE] = fixed[OLDER_DRUM_ANGLE]
+    fixed[OLDEST_TIME] = fixed[OLDER_TIME]
+    fixed[OLDEST_DRUM_SPEED] = fixed[OLDER_DRUM_SPEED]
+    fixed[OLDEST_BRIDGE] = fixed[OLDER_BRIDGE]
+    fixed[OLDEST_TROLLEY] = fixed[OLDER_TROLLEY]
+    fixed[OLDEST_VALID] = fixed[OLDER_VALID]
     fixed[OLDER_DRUM_ANGLE] = fixed[PREVIOUS_DRUM_ANGLE]
     fixed[OLDER_TIME] = fixed[PREVIOUS_TIME]
     fixed[OLDER_DRUM_SPEED] = fixed[PREVIOUS_DRUM_SPEED]
@@ -567,68 +604,94 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
 @numba.njit(**KERNEL_OPTIONS)
 def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
     """The parameter along which the tracked points and this step's inputs lie on one smooth
-    curve of equilibria, and which predictors it allows: (clock, linear, quadratic).
+    curve of equilibria, and how many of the points (last first) a predictor may use:
+    (clock, points), points 0 to 4.
 
     - CLOCK_DRUM_ANGLE while the drum speed and the trolley's pose hold (the equilibrium then
-      depends on the drum angle alone): the secant from two points, the quadratic from three
-      solved at those same inputs;
+      depends on the drum angle alone): the points solved at those same inputs
+      (``STATIC_RUN``), at distinct drum angles;
     - CLOCK_TIME while every input (drum angle and speed, bridge angle, trolley position) lies,
-      to INPUT_CURVE_TOLERANCE, on the quadratic in time through its values at the three
-      points (both predictors), or on the line through two (the secant): a ramp of the drum
-      speed at a constant rate, a steady travel;
-    - otherwise none (-1.0): an input jumped or curves otherwise, and the next step solves.
+      to INPUT_CURVE_TOLERANCE, on the polynomial in time through its values at the points:
+      the most of them (4, 3 or 2) for which all do (a ramp of the drum speed at a constant
+      rate, a steady travel);
+    - otherwise none (-1.0, 0 points): an input jumped or curves otherwise, and the step
+      solves.
     """
     last_angle = fixed[STATIC_DRUM_ANGLE]
     previous_angle = fixed[PREVIOUS_DRUM_ANGLE]
-    two = fixed[PREVIOUS_VALID] > 0.5
+    older_angle = fixed[OLDER_DRUM_ANGLE]
+    oldest_angle = fixed[OLDEST_DRUM_ANGLE]
+    if fixed[PREVIOUS_VALID] < 0.5:
+        return -1.0, 0
     if (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
             and trolley_position == fixed[STATIC_TROLLEY]):
-        older_angle = fixed[OLDER_DRUM_ANGLE]
-        linear = two and previous_angle != last_angle
-        quadratic = (linear and fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
-                     and older_angle != previous_angle)
-        return CLOCK_DRUM_ANGLE, linear, quadratic
-    time, last, previous, older = (fixed[T], fixed[STATIC_TIME], fixed[PREVIOUS_TIME],
-                                   fixed[OLDER_TIME])
-    if not two or previous == last or time == last:
-        return -1.0, False, False
-    three = fixed[OLDER_VALID] > 0.5 and older != last and older != previous
-    quadratic = three
-    linear = not three
-    for k in range(4):
-        if k == 0:
-            now, a, b, c = drum_angle, last_angle, previous_angle, fixed[OLDER_DRUM_ANGLE]
-        elif k == 1:
-            now, a, b, c = (drum_speed, fixed[STATIC_DRUM_SPEED], fixed[PREVIOUS_DRUM_SPEED],
-                            fixed[OLDER_DRUM_SPEED])
-        elif k == 2:
-            now, a, b, c = (bridge_angle, fixed[STATIC_BRIDGE], fixed[PREVIOUS_BRIDGE],
-                            fixed[OLDER_BRIDGE])
-        else:
-            now, a, b, c = (trolley_position, fixed[STATIC_TROLLEY], fixed[PREVIOUS_TROLLEY],
-                            fixed[OLDER_TROLLEY])
-        if not _on_curve(now, time, a, b, c, last, previous, older, three):
-            return -1.0, False, False
-    if three:
-        linear = True   # the secant too, as a start and to measure the curvature
-    return CLOCK_TIME, linear, quadratic
+        if previous_angle == last_angle:
+            return CLOCK_DRUM_ANGLE, 0
+        points = 2
+        if (fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
+                and older_angle != previous_angle):
+            points = 3
+            if (fixed[STATIC_RUN] > 3.5 and oldest_angle != last_angle
+                    and oldest_angle != previous_angle and oldest_angle != older_angle):
+                points = 4
+        return CLOCK_DRUM_ANGLE, points
+    time, last, previous = fixed[T], fixed[STATIC_TIME], fixed[PREVIOUS_TIME]
+    older, oldest = fixed[OLDER_TIME], fixed[OLDEST_TIME]
+    if previous == last or time == last:
+        return -1.0, 0
+    points = 2
+    if fixed[OLDER_VALID] > 0.5 and older != last and older != previous:
+        points = 3
+        if (fixed[OLDEST_VALID] > 0.5 and oldest != last and oldest != previous
+                and oldest != older):
+            points = 4
+    while points >= 2:
+        on = True
+        for k in range(4):
+            if k == 0:
+                now, a, b, c, e = (drum_angle, last_angle, previous_angle, older_angle,
+                                   oldest_angle)
+            elif k == 1:
+                now, a, b, c, e = (drum_speed, fixed[STATIC_DRUM_SPEED],
+                                   fixed[PREVIOUS_DRUM_SPEED], fixed[OLDER_DRUM_SPEED],
+                                   fixed[OLDEST_DRUM_SPEED])
+            elif k == 2:
+                now, a, b, c, e = (bridge_angle, fixed[STATIC_BRIDGE], fixed[PREVIOUS_BRIDGE],
+                                   fixed[OLDER_BRIDGE], fixed[OLDEST_BRIDGE])
+            else:
+                now, a, b, c, e = (trolley_position, fixed[STATIC_TROLLEY],
+                                   fixed[PREVIOUS_TROLLEY], fixed[OLDER_TROLLEY],
+                                   fixed[OLDEST_TROLLEY])
+            predicted = _newton(points, time, last, previous, older, oldest, a, b, c, e)
+            size = max(abs(now), abs(a), abs(b))
+            if points >= 3:
+                size = max(size, abs(c))
+            if points >= 4:
+                size = max(size, abs(e))
+            if not abs(predicted - now) <= INPUT_CURVE_TOLERANCE * size:
+                on = False
+                break
+        if on:
+            return CLOCK_TIME, points
+        points -= 1
+    return -1.0, 0
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _on_curve(now, time, last, previous, older, last_time, previous_time, older_time,
-              quadratic):
-    """Whether an input's value ``now`` at ``time`` lies on the line through its last two
-    values in time (or the quadratic through the three) to INPUT_CURVE_TOLERANCE of its
-    size."""
-    slope = (last - previous) / (last_time - previous_time)
-    predicted = last + (time - last_time) * slope
-    size = max(abs(now), abs(last), abs(previous))
-    if quadratic:
-        slope_before = (previous - older) / (previous_time - older_time)
-        predicted += ((time - last_time) * (time - previous_time) * (slope - slope_before)
-                      / (last_time - older_time))
-        size = max(size, abs(older))
-    return abs(predicted - now) <= INPUT_CURVE_TOLERANCE * size
+def _newton(points, s, s0, s1, s2, s3, v0, v1, v2, v3):
+    """The polynomial through the first ``points`` (2 to 4) of (s0, v0) ... (s3, v3), at s
+    (Newton's divided differences)."""
+    d01 = (v0 - v1) / (s0 - s1)
+    value = v0 + (s - s0) * d01
+    if points >= 3:
+        d12 = (v1 - v2) / (s1 - s2)
+        d012 = (d01 - d12) / (s0 - s2)
+        value += (s - s0) * (s - s1) * d012
+        if points >= 4:
+            d23 = (v2 - v3) / (s2 - s3)
+            d123 = (d12 - d23) / (s1 - s3)
+            value += (s - s0) * (s - s1) * (s - s2) * (d012 - d123) / (s0 - s3)
+    return value
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -656,23 +719,28 @@ def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _quadratic(angle, last_angle, previous_angle, older_angle, com, previous_com, older_com,
-               orientation, previous_orientation, older_orientation, step):
-    """The quadratic's step from the last equilibrium to ``angle`` through the last three
-    (Newton's divided differences in the drum angle): the centre of mass's into step[:3], the
-    rotation vector's (from the last orientation) into step[3:6]."""
+def _polynomial(points, s, s_last, s_previous, s_older, s_oldest, com, previous_com,
+                older_com, oldest_com, orientation, previous_orientation, older_orientation,
+                oldest_orientation, step):
+    """The step from the last equilibrium to ``s`` of the polynomial through the last
+    ``points`` (2 to 4) solved: the centre of mass's into step[:3], the rotation vector's
+    (from the last orientation, each point's as a rotation vector from it) into step[3:6].
+    The points beyond ``points`` are not read."""
     previous_spin = turn_between(previous_orientation, orientation)
-    older_spin = turn_between(older_orientation, orientation)
-    ahead = angle - last_angle
-    bend = ahead * (angle - previous_angle)
+    older_spin = previous_spin
+    oldest_spin = previous_spin
+    if points >= 3:
+        older_spin = turn_between(older_orientation, orientation)
+    if points >= 4:
+        oldest_spin = turn_between(oldest_orientation, orientation)
     for i in range(6):
         if i < 3:
-            last, previous, older = com[i], previous_com[i], older_com[i]
+            last, previous, older, oldest = com[i], previous_com[i], older_com[i], oldest_com[i]
         else:
-            last, previous, older = 0.0, previous_spin[i - 3], older_spin[i - 3]
-        slope = (last - previous) / (last_angle - previous_angle)
-        slope_before = (previous - older) / (previous_angle - older_angle)
-        step[i] = ahead * slope + bend * (slope - slope_before) / (last_angle - older_angle)
+            last, previous = 0.0, previous_spin[i - 3]
+            older, oldest = older_spin[i - 3], oldest_spin[i - 3]
+        step[i] = _newton(points, s, s_last, s_previous, s_older, s_oldest, last, previous,
+                          older, oldest) - last
 
 
 @numba.njit(**KERNEL_OPTIONS)
