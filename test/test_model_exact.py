@@ -390,6 +390,52 @@ def test_tracking_shows_verified_extrapolations_within_the_tolerance(crane):
     assert shown_in_ramp > 5
 
 
+def test_tracking_near_the_top_of_the_lift_shows_cubic_predictions(crane, repo_root):
+    """In the paper's lift, over the last 45 s of the steady hoist below the top, where the
+    equilibrium path bends fastest, the tracking at dt 0.05 s solves fewer than one step in
+    six: the cubic through the last four solved equilibria reaches where the quadratic's
+    remainder forbids (88 solves here; 267 with the quadratic alone). Every shown
+    pose is a fresh solve's to 1e-9 m, the tolerance."""
+    from crane_dynamics.model.layout import STATIC_TIME, T
+    from crane_dynamics.scenario import load_scenario
+
+    scenario = load_scenario(repo_root / "config" / "scenarios" / "paper_lift.yaml")
+    drum_rate = 12 / (2 * crane.drum.pitch_radius)
+    sim = cd.Simulator(crane)
+    sim.reset(hook_position=scenario.hook_position)
+    check = cd.Simulator(crane, track_equilibrium=False)
+    solved = compared = 0
+    for k in range(1, int(250.0 / 0.05) + 1):
+        state = sim.step(drum_rate * scenario.profile.speed(k * 0.05), 0.05)
+        if k * 0.05 <= 205.0 + 1e-9:
+            continue
+        compared += 1
+        solved += sim._buffer[STATIC_TIME] == sim._buffer[T]
+        fresh = check.equilibrium(drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+        assert np.abs(state.static_position - fresh.hook_position).max() < 1e-9
+    assert compared == 900
+    assert solved < compared / 6
+
+
+def test_tracking_in_time_holds_its_budget_where_drum_and_trolley_stop_together(crane):
+    """A drive of hoisting, lowering, travelling and slewing, ending with the drum and the
+    trolley braked to a standstill together (dt 0.05 s; it came from a random drive). As the
+    drum slows, the friction steps leave their saturation exponentially in time, so the
+    remainder a solve measured underestimates later ones: each shown pose stays within twice
+    the quarter-tolerance budget of a fresh solve (5e-10 m; 2.4e-10 here). A cubic in time,
+    tried, showed 7.7e-10 m; it is not used in time."""
+    drive = [(0.953, 0.11, 0.0, 99), (-1.187, 0.0, -0.0013, 248), (0.0, -0.098, 0.0, 183),
+             (1.189, 0.117, 0.0, 150), (0.0, 0.0, 0.0, 59)]
+    sim = cd.Simulator(crane)
+    twin = cd.Simulator(crane, track_equilibrium=False)
+    for drum_speed, trolley_speed, bridge_speed, steps in drive:
+        for _ in range(steps):
+            state = sim.step(drum_speed, 0.05, trolley_speed, bridge_speed)
+            twin.step(drum_speed, 0.05, trolley_speed, bridge_speed)
+            fresh = twin.equilibrium(drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+            assert np.abs(state.static_position - fresh.hook_position).max() < 5e-10
+
+
 def test_tracking_follows_a_travelling_trolley_by_prediction(crane):
     """With the trolley travelling and the bridge slewing while the drum hoists, every input
     lies on a line (or, accelerating, a quadratic) in time, and so does the equilibrium: most

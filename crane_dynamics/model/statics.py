@@ -14,12 +14,13 @@ the pseudo-inverse of its weight-scaled form (a neutral direction, e.g. pitch wi
 of mass on the axles, gets no step rather than an amplified one) and reused as a chord while it
 contracts, a cap on the pose step and a backtracking line search. It never divides by a step;
 a solve that stalls returns its residual. Tracking after each step
-(:func:`track_equilibrium`) predicts the next equilibrium from the last three solved (a
-quadratic in the drum angle, or in time while every input lies on a quadratic in time, as in
-a ramp or a steady travel; a secant from two), so that one evaluation of the residual usually
-confirms it; a prediction whose error bound (Lagrange's remainder with the derivative the
-last solve measured) is below a quarter of the tolerance is shown without any evaluation. Guesses from anywhere (the plumb pose under the reeving) and
-continuation are the simulator's (:mod:`crane_dynamics.model.simulator`).
+(:func:`track_equilibrium`) predicts the next equilibrium from the last ones solved (a
+quadratic through three, or a cubic through four, in the drum angle; a quadratic in time
+while every input lies on one, as in a ramp or a steady travel; a secant through two), so
+that one evaluation of the residual usually confirms it; a prediction whose error bound
+(Lagrange's remainder with the derivative the last solve measured) is below a quarter of the
+tolerance is shown without any evaluation. Guesses from anywhere (the plumb pose under the
+reeving) and continuation are the simulator's (:mod:`crane_dynamics.model.simulator`).
 """
 
 from __future__ import annotations
@@ -374,9 +375,9 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
                       trolley_position, position_tolerance, force_tolerance, work):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
     from the ones tracked before it, carried with the trolley: a cubic predictor through the
-    last four solved, a quadratic through three or a secant through two, along the curve the
-    equilibrium follows (:func:`_clock`: in the drum angle while the other inputs hold, in
-    time while every input lies on a polynomial in time, as in a ramp of the drum speed);
+    last four solved (in the drum angle), a quadratic through three or a secant through two,
+    along the curve the equilibrium follows (:func:`_clock`: in the drum angle while the other
+    inputs hold, in time while every input lies on a polynomial in time, as in a ramp);
     chord Jacobian. Usually one evaluation, or none where a prediction's remainder is bounded
     below a quarter of ``position_tolerance``. A solved point is converged to POINT_ACCURACY of
     it, since the predictions made from it multiply its error. Updates the state's tracked
@@ -612,7 +613,7 @@ def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
       (``STATIC_RUN``), at distinct drum angles;
     - CLOCK_TIME while every input (drum angle and speed, bridge angle, trolley position) lies,
       to INPUT_CURVE_TOLERANCE, on the polynomial in time through its values at the points:
-      the most of them (4, 3 or 2) for which all do (a ramp of the drum speed at a constant
+      the most of them (3 or 2) for which all do (a ramp of the drum speed at a constant
       rate, a steady travel);
     - otherwise none (-1.0, 0 points): an input jumped or curves otherwise, and the step
       solves.
@@ -639,12 +640,14 @@ def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
     older, oldest = fixed[OLDER_TIME], fixed[OLDEST_TIME]
     if previous == last or time == last:
         return -1.0, 0
+    # At most the quadratic in time: in a ramp the equilibrium's derivatives in time change
+    # fast where the drum slows toward a stop (the friction steps leave their saturation,
+    # exponentially in time), and a remainder measured a few steps back underestimates the
+    # cubic's, which reaches further: in a random drive the cubic showed poses 7.7e-10 m from a
+    # fresh solve against a budget of 2.5e-10 (the quadratic: 2.5e-10).
     points = 2
     if fixed[OLDER_VALID] > 0.5 and older != last and older != previous:
         points = 3
-        if (fixed[OLDEST_VALID] > 0.5 and oldest != last and oldest != previous
-                and oldest != older):
-            points = 4
     while points >= 2:
         on = True
         for k in range(4):
