@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -142,6 +143,32 @@ def test_thread_priority_makes_the_spinning_thread_fifo():
     assert (policy, priority) == (os.SCHED_FIFO, 7)
     assert others == {os.SCHED_OTHER}
     assert "thread_priority 7: the node's thread runs SCHED_FIFO" in err
+
+
+def test_the_node_tears_down_at_normal_priority():
+    """Before the node and its middleware are destroyed, the spinning thread is put back to
+    normal scheduling: torn down at real-time priority beside two CPU-bound processes, the
+    middleware's participant was destroyed under its own (preempted) threads, a SIGSEGV in
+    2 of 8 SIGINTs (the test above, exit 0, is the one that saw it). Checked on a thread of
+    this process."""
+    if not _fifo_permitted():
+        pytest.skip("this user may not use SCHED_FIFO here")
+    from crane_dynamics.node.crane_node import CraneNode
+
+    seen: list[int] = []
+
+    def thread() -> None:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(3))
+        seen.append(os.sched_getscheduler(0))
+        CraneNode.drop_thread_priority()
+        seen.append(os.sched_getscheduler(0))
+        CraneNode.drop_thread_priority()      # at normal priority already: nothing changes
+        seen.append(os.sched_getscheduler(0))
+
+    worker = threading.Thread(target=thread)
+    worker.start()
+    worker.join()
+    assert seen == [os.SCHED_FIFO, os.SCHED_OTHER, os.SCHED_OTHER]
 
 
 def test_a_refused_thread_priority_is_one_warning_and_the_node_runs():

@@ -309,6 +309,21 @@ class CraneNode(Node):
         self.get_logger().info(f"thread_priority {priority}: the node's thread runs SCHED_FIFO")
         return True
 
+    @staticmethod
+    def drop_thread_priority() -> None:
+        """Put the calling thread back to normal scheduling (if it runs real-time), before
+        the node and its middleware are torn down.
+
+        Why: tearing down at real-time priority, on a loaded machine, the middleware's
+        participant was destroyed while its own threads (normal priority, preempted) were
+        still in it: SIGSEGV in ``destroy_node`` in 2 of 8 SIGINTs beside two CPU-bound
+        processes (none at normal priority). At normal priority they finish first."""
+        try:
+            if os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR):
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except (AttributeError, OSError):
+            pass    # no real-time scheduling here: nothing to drop
+
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, *,
                          event_callbacks: PublisherEventCallbacks | None = None,
                          **kwargs: Any) -> Any:
@@ -920,6 +935,7 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         # The first signal started the shutdown; a second one (an impatient Ctrl-C) must not
         # cut the run file's finish short or kill the process by the signal.
         _ignore_stop_signals()
+        CraneNode.drop_thread_priority()
         # Tear down in order (executor, node, context) rather than leave it to the
         # interpreter's exit, whose order of destroying rclpy's handles is arbitrary (once
         # seen: a SIGSEGV on SIGINT under load).
