@@ -185,6 +185,7 @@ def main() -> int:
         sent_text, _ = commander.communicate(timeout=args.duration + 30)
         children = os.times()
         commander_cpu = children.children_user + children.children_system
+        CraneNode.drop_thread_priority()    # as crane_node's main does before tearing down
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
