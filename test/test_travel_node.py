@@ -108,10 +108,17 @@ def test_stale_travel_commands_stop_the_trolley_and_bridge(world):  # noqa: F811
     world.connect(node)
     assert world.spin(lambda: probe.travel and probe.travel[-1].velocity[1] == 0.01, 5.0,
                       every=lambda: probe.send(trolley=0.1, bridge=0.01))
-    count = len(probe.travel)
-    # No more commands: after the timeout (0.2 s = 10 steps) both requests are zero.
-    assert world.spin(lambda: len(probe.travel) > count + 15, 5.0)
+    # No more commands: after the timeout (0.2 s = 10 steps of the node's time) both requests
+    # are zero. Waited for by its content, not by a count of messages: on a loaded machine
+    # the node catches up on several steps a tick, and those before the timeout still apply
+    # the last command (it was fresh at their time).
+    assert world.spin(lambda: list(probe.travel[-1].velocity) == [0.0, 0.0], 5.0)
+    last_moving = max(messages.stamp_to_ns(m.header.stamp) for m in probe.travel
+                      if list(m.velocity) != [0.0, 0.0])
+    first_stopped = min(messages.stamp_to_ns(m.header.stamp) for m in probe.travel
+                        if messages.stamp_to_ns(m.header.stamp) > last_moving)
     assert list(probe.travel[-1].velocity) == [0.0, 0.0]
+    assert 0 < first_stopped - last_moving <= 20_000_000      # at the next step (0.02 s)
     assert world.spin(lambda: "trolley_speed_cmd timed out" in
                       probe.base.last_diagnostic()["message"], 3.0)
     assert probe.base.last_diagnostic()["level"] == DiagnosticStatus.WARN
