@@ -117,13 +117,16 @@ def main() -> None:
         sim.reset(hook_position=scenario.hook_position)
         return sim
 
+    def drum_inputs(dt: float) -> list[tuple]:
+        """The lift's drum-speed steps at ``dt``: (drum speed, dt) at each step's end."""
+        return [(drum_rate * profile.speed((k + 1) * dt), dt) for k in range(int(duration / dt))]
+
     z0 = fresh(False).state.hook_position[2]
     means = {}
     for track in (True, False):
         for dt in (0.02, 0.05):
             label = f"dynamic, drum speed, {'tracking' if track else 'no tracking'}"
-            inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
-                      for k in range(int(duration / dt))]
+            inputs = drum_inputs(dt)
             means[track, dt] = run(label, lambda track=track: fresh(track).step, inputs, dt,
                                    repeats)
     for dt in (0.02, 0.05):
@@ -146,8 +149,7 @@ def main() -> None:
     # back, tracked first, read 20 % at dt 0.05 s, and 9 % the other way round: at that dt a
     # lift is 0.1 s, and the second run of a pair ran faster.)
     for dt in (0.02, 0.05):
-        inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
-                  for k in range(int(duration / dt))]
+        inputs = drum_inputs(dt)
         shares = []
         for _ in range(repeats):
             steps = {True: fresh(True).step, False: fresh(False).step}
@@ -164,8 +166,7 @@ def main() -> None:
     # alternating: a step's minimum is its cost with the machine at its fast speed, so the
     # machine's slow minutes (the step at half speed) drop out of both sums.
     for dt in (0.02, 0.05):
-        inputs = [(drum_rate * profile.speed((k + 1) * dt), dt)
-                  for k in range(int(duration / dt))]
+        inputs = drum_inputs(dt)
         fastest = {True: np.full(len(inputs), np.inf), False: np.full(len(inputs), np.inf)}
         for run_index in range(2 * repeats):
             order = (True, False) if run_index % 2 == 0 else (False, True)
