@@ -28,16 +28,24 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-TURN = 250          # steps a simulator takes in one turn of the interleaved comparison
+TURN = 250  # steps a simulator takes in one turn of the interleaved comparison
 
 
 def start_time() -> float:
     """Seconds for a fresh interpreter to import the package and build a Simulator."""
-    code = ("import time; t = time.perf_counter(); import crane_dynamics as cd; "
-            "cd.Simulator(cd.load_crane('config/polar_crane.yaml')).step(0.5, 0.02); "
-            "print(time.perf_counter() - t)")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                         check=True, env=dict(os.environ))
+    code = (
+        "import time; t = time.perf_counter(); import crane_dynamics as cd; "
+        "cd.Simulator(cd.load_crane('config/polar_crane.yaml')).step(0.5, 0.02); "
+        "print(time.perf_counter() - t)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+        env=dict(os.environ),
+    )
     return float(out.stdout.strip())
 
 
@@ -53,9 +61,11 @@ def run(label: str, make_step, inputs: list[tuple], dt: float, repeats: int) -> 
     runs.sort(key=lambda t: float(t.mean()))
     times = runs[len(runs) // 2]
     means = ", ".join(f"{t.mean() * 1e6:.0f}" for t in runs)
-    print(f"{label:<46} RTF {len(inputs) * dt / times.sum():8.1f}x  mean step "
-          f"{times.mean() * 1e6:7.1f} us  p99 {np.percentile(times, 99) * 1e6:7.1f} us  "
-          f"dt {dt:g} s  rope-length error {worst[0]:.1e} m  (runs' means {means} us)")
+    print(
+        f"{label:<46} RTF {len(inputs) * dt / times.sum():8.1f}x  mean step "
+        f"{times.mean() * 1e6:7.1f} us  p99 {np.percentile(times, 99) * 1e6:7.1f} us  "
+        f"dt {dt:g} s  rope-length error {worst[0]:.1e} m  (runs' means {means} us)"
+    )
     return float(times.mean())
 
 
@@ -75,13 +85,19 @@ def _timed(step, inputs: list[tuple], worst: list[float] | None = None) -> np.nd
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=None,
-                        help="simulated seconds per case (default: the whole lift)")
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="simulated seconds per case (default: the whole lift)",
+    )
     parser.add_argument("--no-start", action="store_true", help="skip the start-time runs")
-    parser.add_argument("--repeats", type=int, default=3,
-                        help="runs per case; the median is printed (default 3)")
-    parser.add_argument("--gc", action="store_true",
-                        help="leave Python's garbage collector running (not frozen)")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="runs per case; the median is printed (default 3)"
+    )
+    parser.add_argument(
+        "--gc", action="store_true", help="leave Python's garbage collector running (not frozen)"
+    )
     args = parser.parse_args()
     if not args.no_start:
         cold_dir = ROOT / "out" / "bench-numba-cold"
@@ -93,8 +109,9 @@ def main() -> None:
             del os.environ["NUMBA_CACHE_DIR"]
         else:
             os.environ["NUMBA_CACHE_DIR"] = env_backup
-        print(f"start: cold (compiling the kernels) {cold:.1f} s, warm (numba's cache) "
-              f"{warm:.2f} s")
+        print(
+            f"start: cold (compiling the kernels) {cold:.1f} s, warm (numba's cache) {warm:.2f} s"
+        )
 
     import crane_dynamics as cd
     from crane_dynamics.scenario import load_scenario
@@ -103,10 +120,12 @@ def main() -> None:
     crane = cd.load_crane(scenario.crane_path)
     duration = args.seconds or scenario.profile.duration
     profile = scenario.profile
-    print(f"paper lift: {crane.name}, {len(crane.span_names)} spans, {len(crane.pulley_ids)} "
-          f"pulleys, {duration:.0f} s simulated per case")
-    drum_rate = 12 / (2 * crane.drum.pitch_radius)   # rad of drum per metre of lift
-    cd.Simulator(crane).step(0.1, 0.02)             # warm: every kernel loaded
+    print(
+        f"paper lift: {crane.name}, {len(crane.span_names)} spans, {len(crane.pulley_ids)} "
+        f"pulleys, {duration:.0f} s simulated per case"
+    )
+    drum_rate = 12 / (2 * crane.drum.pitch_radius)  # rad of drum per metre of lift
+    cd.Simulator(crane).step(0.1, 0.02)  # warm: every kernel loaded
     if not args.gc:
         gc.freeze()
     print(f"garbage collector: {'running' if args.gc else 'frozen after the warm-up'}")
@@ -127,22 +146,38 @@ def main() -> None:
         for dt in (0.02, 0.05):
             label = f"dynamic, drum speed, {'tracking' if track else 'no tracking'}"
             inputs = drum_inputs(dt)
-            means[track, dt] = run(label, lambda track=track: fresh(track).step, inputs, dt,
-                                   repeats)
+            means[track, dt] = run(
+                label, lambda track=track: fresh(track).step, inputs, dt, repeats
+            )
     for dt in (0.02, 0.05):
-        inputs = [(z0 + profile.distance((k + 1) * dt), dt, profile.speed((k + 1) * dt))
-                  for k in range(int(duration / dt))]
-        run("dynamic, prescribed hoist height, no tracking", lambda: fresh(False).step_hoist,
-            inputs, dt, repeats)
+        inputs = [
+            (z0 + profile.distance((k + 1) * dt), dt, profile.speed((k + 1) * dt))
+            for k in range(int(duration / dt))
+        ]
+        run(
+            "dynamic, prescribed hoist height, no tracking",
+            lambda: fresh(False).step_hoist,
+            inputs,
+            dt,
+            repeats,
+        )
     period = scenario.output_period
-    inputs = [(None, z0 + profile.distance((k + 1) * period))
-              for k in range(int(duration / period))]
-    run("static, equilibrium path at each output step", lambda: fresh(False).equilibrium,
-        inputs, period, 1)
+    inputs = [
+        (None, z0 + profile.distance((k + 1) * period)) for k in range(int(duration / period))
+    ]
+    run(
+        "static, equilibrium path at each output step",
+        lambda: fresh(False).equilibrium,
+        inputs,
+        period,
+        1,
+    )
     for dt in (0.02, 0.05):
         share = (means[True, dt] - means[False, dt]) / means[True, dt]
-        print(f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} % (medians of "
-              f"separate runs)")
+        print(
+            f"tracking's share of the step at dt {dt:g} s: {100 * share:.0f} % (medians of "
+            f"separate runs)"
+        )
     # The share again with the two interleaved: a tracked and an untracked simulator step the
     # same lift in turns of TURN steps, the first of each turn alternating, so that both see
     # the machine at the same speed and neither always runs first. (Whole lifts run back to
@@ -157,11 +192,13 @@ def main() -> None:
             for turn, start in enumerate(range(0, len(inputs), TURN)):
                 order = (True, False) if turn % 2 == 0 else (False, True)
                 for track in order:
-                    spent[track] += float(_timed(steps[track], inputs[start:start + TURN]).sum())
+                    spent[track] += float(_timed(steps[track], inputs[start : start + TURN]).sum())
             shares.append((spent[True] - spent[False]) / spent[True])
         listed = ", ".join(f"{100 * x:.0f}" for x in sorted(shares))
-        print(f"tracking's share, interleaved, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
-              f" (runs: {listed} %)")
+        print(
+            f"tracking's share, interleaved, dt {dt:g} s: {100 * float(np.median(shares)):.0f} %"
+            f" (runs: {listed} %)"
+        )
     # The share once more from each step's fastest of 2 * repeats runs, tracked and untracked
     # alternating: a step's minimum is its cost with the machine at its fast speed, so the
     # machine's slow minutes (the step at half speed) drop out of both sums.
@@ -173,9 +210,11 @@ def main() -> None:
             for track in order:
                 np.minimum(fastest[track], _timed(fresh(track).step, inputs), out=fastest[track])
         tracked, untracked = float(fastest[True].sum()), float(fastest[False].sum())
-        print(f"tracking's share, each step's fastest of {2 * repeats} runs, dt {dt:g} s: "
-              f"{100 * (tracked - untracked) / tracked:.0f} % (mean step {tracked / len(inputs) * 1e6:.1f}"
-              f" us tracked, {untracked / len(inputs) * 1e6:.1f} us untracked)")
+        print(
+            f"tracking's share, each step's fastest of {2 * repeats} runs, dt {dt:g} s: "
+            f"{100 * (tracked - untracked) / tracked:.0f} % (mean step {tracked / len(inputs) * 1e6:.1f}"
+            f" us tracked, {untracked / len(inputs) * 1e6:.1f} us untracked)"
+        )
 
 
 if __name__ == "__main__":

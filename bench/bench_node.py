@@ -111,8 +111,17 @@ COMMANDER = textwrap.dedent("""
 
 SUBSCRIPTIONS = {
     "control": ("hook_pose", "hook_twist", "joint_states", "rope_tensions"),
-    "all": ("hook_pose", "hook_pose_trolley", "hook_twist", "static_pose", "joint_states",
-            "rope_tensions", "markers", "~/applied_drum_speed", "~/applied_travel_speed"),
+    "all": (
+        "hook_pose",
+        "hook_pose_trolley",
+        "hook_twist",
+        "static_pose",
+        "joint_states",
+        "rope_tensions",
+        "markers",
+        "~/applied_drum_speed",
+        "~/applied_travel_speed",
+    ),
     "none": (),
 }
 
@@ -129,36 +138,60 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=20.0, help="seconds (default 20)")
     parser.add_argument("--rate", type=float, default=50.0, help="publish rate, Hz")
     parser.add_argument("--command-rate", type=float, default=1000.0, help="commands per s")
-    parser.add_argument("--no-equilibrium", action="store_true",
-                        help="track_equilibrium false (no static_pose)")
+    parser.add_argument(
+        "--no-equilibrium", action="store_true", help="track_equilibrium false (no static_pose)"
+    )
     parser.add_argument("--marker-rate", type=float, default=10.0, help="markers, Hz")
     parser.add_argument("--record", default="", help="record_path (MCAP) during the run")
-    parser.add_argument("--travel", action="store_true",
-                        help="also command the trolley and the bridge (slow sines)")
-    parser.add_argument("--subscribe", choices=tuple(SUBSCRIPTIONS), default="control",
-                        help="state topics the commander subscribes to (default control)")
-    parser.add_argument("--thread-priority", type=int, default=0,
-                        help="the node's thread_priority (SCHED_FIFO 1-99; default 0: normal)")
+    parser.add_argument(
+        "--travel", action="store_true", help="also command the trolley and the bridge (slow sines)"
+    )
+    parser.add_argument(
+        "--subscribe",
+        choices=tuple(SUBSCRIPTIONS),
+        default="control",
+        help="state topics the commander subscribes to (default control)",
+    )
+    parser.add_argument(
+        "--thread-priority",
+        type=int,
+        default=0,
+        help="the node's thread_priority (SCHED_FIFO 1-99; default 0: normal)",
+    )
     args = parser.parse_args()
 
     namespace = f"/bench{uuid.uuid4().hex[:6]}"
     context = Context()
     rclpy.init(context=context)
     try:
-        node = CraneNode(context=context, namespace=namespace, parameter_overrides=[
-            Parameter("publish_rate", value=args.rate),
-            Parameter("internal_step", value=1.0 / args.rate),
-            Parameter("track_equilibrium", value=not args.no_equilibrium),
-            Parameter("marker_rate", value=args.marker_rate),
-            Parameter("record_path", value=args.record),
-            Parameter("thread_priority", value=args.thread_priority)])
+        node = CraneNode(
+            context=context,
+            namespace=namespace,
+            parameter_overrides=[
+                Parameter("publish_rate", value=args.rate),
+                Parameter("internal_step", value=1.0 / args.rate),
+                Parameter("track_equilibrium", value=not args.no_equilibrium),
+                Parameter("marker_rate", value=args.marker_rate),
+                Parameter("record_path", value=args.record),
+                Parameter("thread_priority", value=args.thread_priority),
+            ],
+        )
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         commander = subprocess.Popen(
-            [sys.executable, "-c", COMMANDER, namespace, str(args.command_rate),
-             str(args.duration), "travel" if args.travel else "drum",
-             ",".join(SUBSCRIPTIONS[args.subscribe])],
-            stdout=subprocess.PIPE, text=True)
+            [
+                sys.executable,
+                "-c",
+                COMMANDER,
+                namespace,
+                str(args.command_rate),
+                str(args.duration),
+                "travel" if args.travel else "drum",
+                ",".join(SUBSCRIPTIONS[args.subscribe]),
+            ],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         # As crane_node's main() does; after the commander started, which must not inherit it
         # (a controller of its own runs at normal priority).
         realtime = node.use_thread_priority()
@@ -166,12 +199,13 @@ def main() -> int:
         warm_until = time.monotonic() + 1.0
         wanted = [node._pubs[name] for name in SUBSCRIPTIONS[args.subscribe]]
         discovery_deadline = time.monotonic() + 10.0
-        while (time.monotonic() < discovery_deadline
-               and not all(pub.get_subscription_count() for pub in wanted)):
+        while time.monotonic() < discovery_deadline and not all(
+            pub.get_subscription_count() for pub in wanted
+        ):
             executor.spin_once(timeout_sec=0.05)
             warm_until = time.monotonic() + 1.0
         gc.collect()  # a full collection takes ~0.1 s here: the ticks catch up before the
-        gc.freeze()   # measurement (as crane_node's main() does after start-up)
+        gc.freeze()  # measurement (as crane_node's main() does after start-up)
         while time.monotonic() < warm_until:
             executor.spin_once(timeout_sec=0.05)
         node.stats = TickStats(window=int(args.duration * args.rate * 2) + 100)
@@ -185,7 +219,7 @@ def main() -> int:
         sent_text, _ = commander.communicate(timeout=args.duration + 30)
         children = os.times()
         commander_cpu = children.children_user + children.children_system
-        CraneNode.drop_thread_priority()    # as crane_node's main does before tearing down
+        CraneNode.drop_thread_priority()  # as crane_node's main does before tearing down
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
@@ -198,34 +232,56 @@ def main() -> int:
     start_delay = percentiles(getattr(stats, "start_delay_s", ()))
     report = json.loads(sent_text.strip() or '{"sent": 0, "received": {}}')
     sent = int(report["sent"])
-    print(f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
-          f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
-          + f", subscribed: {args.subscribe}"
-          + (", trolley and bridge moving" if args.travel else "")
-          + (f", recording to {args.record}" if args.record else "")
-          + (f", node thread SCHED_FIFO {args.thread_priority}" if realtime else ""))
-    print(f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
-          f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 1 ms)")
-    print(f"  tick work (step + publish):              p50 {tick[0]:.2f} ms  "
-          f"p99 {tick[1]:.2f} ms  max {tick[2]:.2f} ms")
-    print(f"  tick CPU time (its thread):              p50 {tick_cpu[0]:.2f} ms  "
-          f"p99 {tick_cpu[1]:.2f} ms  max {tick_cpu[2]:.2f} ms")
-    print(f"  model step alone:                        p50 {step[0]:.2f} ms  "
-          f"p99 {step[1]:.2f} ms  max {step[2]:.2f} ms")
-    print(f"  in rclpy publish (per tick):             p50 {publishing[0]:.2f} ms  "
-          f"p99 {publishing[1]:.2f} ms  max {publishing[2]:.2f} ms")
-    print(f"  tick start after its boundary:           p50 {start_delay[0]:.2f} ms  "
-          f"p99 {start_delay[1]:.2f} ms  max {start_delay[2]:.2f} ms")
-    print(f"  publish periods: {len(stats.latency_s)} published, {stats.missed_periods} missed "
-          f"(target 0), {stats.dropped_s:.2f} s dropped; {steps} steps in all")
-    print(f"  CPU: node process {100.0 * cpu / wall:.1f} % of one core; commander "
-          f"{100.0 * commander_cpu / args.duration:.1f} %")
-    print(f"  commands: {sent / args.duration:.0f} /s sent, {stats.commands / wall:.0f} /s "
-          "received during the measurement"
-          + (f"; FAULT {fault.code}: {fault.message}" if fault else ""))
+    print(
+        f"crane_node benchmark: {args.rate:g} Hz publish, {args.command_rate:g} Hz commands, "
+        f"{wall:.1f} s measured, track_equilibrium={not args.no_equilibrium}"
+        + f", subscribed: {args.subscribe}"
+        + (", trolley and bridge moving" if args.travel else "")
+        + (f", recording to {args.record}" if args.record else "")
+        + (f", node thread SCHED_FIFO {args.thread_priority}" if realtime else "")
+    )
+    print(
+        f"  latency (period boundary -> published): p50 {latency[0]:.2f} ms  "
+        f"p99 {latency[1]:.2f} ms  max {latency[2]:.2f} ms   (target p99 < 1 ms)"
+    )
+    print(
+        f"  tick work (step + publish):              p50 {tick[0]:.2f} ms  "
+        f"p99 {tick[1]:.2f} ms  max {tick[2]:.2f} ms"
+    )
+    print(
+        f"  tick CPU time (its thread):              p50 {tick_cpu[0]:.2f} ms  "
+        f"p99 {tick_cpu[1]:.2f} ms  max {tick_cpu[2]:.2f} ms"
+    )
+    print(
+        f"  model step alone:                        p50 {step[0]:.2f} ms  "
+        f"p99 {step[1]:.2f} ms  max {step[2]:.2f} ms"
+    )
+    print(
+        f"  in rclpy publish (per tick):             p50 {publishing[0]:.2f} ms  "
+        f"p99 {publishing[1]:.2f} ms  max {publishing[2]:.2f} ms"
+    )
+    print(
+        f"  tick start after its boundary:           p50 {start_delay[0]:.2f} ms  "
+        f"p99 {start_delay[1]:.2f} ms  max {start_delay[2]:.2f} ms"
+    )
+    print(
+        f"  publish periods: {len(stats.latency_s)} published, {stats.missed_periods} missed "
+        f"(target 0), {stats.dropped_s:.2f} s dropped; {steps} steps in all"
+    )
+    print(
+        f"  CPU: node process {100.0 * cpu / wall:.1f} % of one core; commander "
+        f"{100.0 * commander_cpu / args.duration:.1f} %"
+    )
+    print(
+        f"  commands: {sent / args.duration:.0f} /s sent, {stats.commands / wall:.0f} /s "
+        "received during the measurement"
+        + (f"; FAULT {fault.code}: {fault.message}" if fault else "")
+    )
     if report["received"]:
-        print("  state messages received by the commander (whole run): " + ", ".join(
-            f"{name} {count}" for name, count in report["received"].items()))
+        print(
+            "  state messages received by the commander (whole run): "
+            + ", ".join(f"{name} {count}" for name, count in report["received"].items())
+        )
     return 0
 
 

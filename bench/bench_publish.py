@@ -65,16 +65,19 @@ def timed(publisher, msg, count: int, pause: float) -> tuple[list[float], list[f
 
 
 def figure(values: list[float]) -> str:
-    return (f"median {1e6 * values[len(values) // 2]:6.1f} us  "
-            f"p99 {1e6 * values[min(len(values) - 1, int(0.99 * len(values)))]:7.1f} us")
+    return (
+        f"median {1e6 * values[len(values) // 2]:6.1f} us  "
+        f"p99 {1e6 * values[min(len(values) - 1, int(0.99 * len(values)))]:7.1f} us"
+    )
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=1000, help="publishes per case")
     args = parser.parse_args()
-    crane = cd.load_crane(os.path.join(os.path.dirname(__file__), "..", "config",
-                                       "polar_crane.yaml"))
+    crane = cd.load_crane(
+        os.path.join(os.path.dirname(__file__), "..", "config", "polar_crane.yaml")
+    )
     sim = cd.Simulator(crane)
     sim.reset(at_equilibrium=True)
     state = sim.step(0.3, 0.02)
@@ -85,8 +88,10 @@ def main() -> int:
     rclpy.init(context=context)
     try:
         node = rclpy.create_node("bench_publish", namespace=namespace, context=context)
-        print(f"one rclpy publish ({os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')}, "
-              f"the node's state QoS), {args.count} per case:")
+        print(
+            f"one rclpy publish ({os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')}, "
+            f"the node's state QoS), {args.count} per case:"
+        )
         for name in ("hook_pose", "joint_states", "rope_tensions"):
             topic = topics.topic(name)
             publisher = node.create_publisher(topic.msg_type, name, to_rclpy(topic.qos))
@@ -104,8 +109,9 @@ def main() -> int:
                     return 1
                 time.sleep(1.0)
                 wall, cpu = timed(publisher, msg, args.count, 0.002)
-                print(f"  {name:<14} subscriber in a process: wall {figure(wall)}  "
-                      f"CPU {figure(cpu)}")
+                print(
+                    f"  {name:<14} subscriber in a process: wall {figure(wall)}  CPU {figure(cpu)}"
+                )
             finally:
                 listener.terminate()
                 listener.wait(timeout=10)

@@ -41,8 +41,7 @@ DT = 0.02
 MARKER_EVERY = 5
 
 
-def overhead(periods: int, tmp: Path, background: bool, paced: bool
-             ) -> tuple[float, float, float]:
+def overhead(periods: int, tmp: Path, background: bool, paced: bool) -> tuple[float, float, float]:
     """Median node period (ms) without recording, the median added by recording (ms, the
     difference of the two medians: noisy on a shared machine), and the median time the
     period spends in the recorder's calls (ms: exactly what recording adds to the tick)."""
@@ -74,9 +73,15 @@ def overhead(periods: int, tmp: Path, background: bool, paced: bool
     sim_a, sim_b = cd.Simulator(crane), cd.Simulator(crane)
     sim_a.reset(at_equilibrium=True)
     sim_b.reset(at_equilibrium=True)
-    with RunRecorder(tmp / f"overhead_{background}.mcap", crane, CONFIG.read_text(),
-                     {"bench": True}, dt=DT, background=background) as rec:
-        node_period(sim_b, 0, rec)           # first-use costs (type support, schemas)
+    with RunRecorder(
+        tmp / f"overhead_{background}.mcap",
+        crane,
+        CONFIG.read_text(),
+        {"bench": True},
+        dt=DT,
+        background=background,
+    ) as rec:
+        node_period(sim_b, 0, rec)  # first-use costs (type support, schemas)
         next_slot = time.monotonic()
         # One period per 20 ms slot, alternating plain and recorded ones, so that both see the
         # same machine load and the writer thread has the rest of its slot, as in the node.
@@ -89,8 +94,7 @@ def overhead(periods: int, tmp: Path, background: bool, paced: bool
                 next_slot += DT
                 time.sleep(max(0.0, next_slot - time.monotonic()))
     base = float(np.median(plain)) * 1e3
-    return (base, float(np.median(recorded)) * 1e3 - base,
-            float(np.median(in_calls[1:])) * 1e3)
+    return (base, float(np.median(recorded)) * 1e3 - base, float(np.median(in_calls[1:])) * 1e3)
 
 
 def write_hour(path: Path, states: int) -> float:
@@ -98,12 +102,18 @@ def write_hour(path: Path, states: int) -> float:
     crane = cd.load_crane(CONFIG)
     sim = cd.Simulator(crane)
     source = [sim.reset(at_equilibrium=True)]
-    for k in range(3000):                      # one simulated minute, then cycled
+    for k in range(3000):  # one simulated minute, then cycled
         source.append(sim.step(0.3 if k < 1500 else -0.3, DT))
     started = time.perf_counter()
     step_ns = int(DT * 1e9)
-    with RunRecorder(path, crane, CONFIG.read_text(), {"bench": "one hour"}, dt=DT,
-                     marker_period_ns=MARKER_EVERY * step_ns) as rec:
+    with RunRecorder(
+        path,
+        crane,
+        CONFIG.read_text(),
+        {"bench": "one hour"},
+        dt=DT,
+        marker_period_ns=MARKER_EVERY * step_ns,
+    ) as rec:
         rec.record_reset(0, None, True)
         for k in range(states):
             state = dataclasses.replace(source[k % len(source)], t=k * DT)
@@ -116,8 +126,9 @@ def write_hour(path: Path, states: int) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=180_000, help="states in the long run")
-    parser.add_argument("--periods", type=int, default=1000,
-                        help="node periods timed (paced at 50 Hz)")
+    parser.add_argument(
+        "--periods", type=int, default=1000, help="node periods timed (paced at 50 Hz)"
+    )
     parser.add_argument("--keep", metavar="FILE", help="keep (or reuse) the long run here")
     args = parser.parse_args()
     ok = True
@@ -127,26 +138,35 @@ def main() -> int:
         share = 100.0 * calls / base
         ok &= share < 10.0
         print(f"node period (model step + messages) at 50 Hz: median {base:.3f} ms")
-        print(f"  recording (background writer, as the node records) adds {calls:.3f} ms to the "
-              f"tick = {share:.1f} % (target < 10 %)")
-        print(f"  cross-check, difference of the period medians with and without: "
-              f"{added:+.3f} ms ({100.0 * added / base:+.1f} %; includes machine noise)")
-        base_s, _, calls_s = overhead(min(args.periods, 500), tmp, background=False,
-                                      paced=False)
-        print(f"  synchronous recording (simulate --out; the writer thread's work per period): "
-              f"{calls_s:.3f} ms = {100.0 * calls_s / base_s:.1f} % of a period")
+        print(
+            f"  recording (background writer, as the node records) adds {calls:.3f} ms to the "
+            f"tick = {share:.1f} % (target < 10 %)"
+        )
+        print(
+            f"  cross-check, difference of the period medians with and without: "
+            f"{added:+.3f} ms ({100.0 * added / base:+.1f} %; includes machine noise)"
+        )
+        base_s, _, calls_s = overhead(min(args.periods, 500), tmp, background=False, paced=False)
+        print(
+            f"  synchronous recording (simulate --out; the writer thread's work per period): "
+            f"{calls_s:.3f} ms = {100.0 * calls_s / base_s:.1f} % of a period"
+        )
 
         path = Path(args.keep) if args.keep else tmp / "hour.mcap"
         if not path.exists():
             seconds = write_hour(path, args.states)
-            print(f"wrote {args.states} states ({args.states * DT / 3600:.2f} h at 50 Hz) in "
-                  f"{seconds:.1f} s: {path.stat().st_size / 1e6:.1f} MB")
+            print(
+                f"wrote {args.states} states ({args.states * DT / 3600:.2f} h at 50 Hz) in "
+                f"{seconds:.1f} s: {path.stat().st_size / 1e6:.1f} MB"
+            )
         started = time.perf_counter()
         report = analyze(path, tmp / "analysis", progress=False)
         seconds = time.perf_counter() - started
         ok &= seconds < 30.0
-        print(f"analyze {args.states} states (load, 8 plots, CSV, summary): {seconds:.1f} s "
-              f"(target < 30 s); {len(report.files)} files")
+        print(
+            f"analyze {args.states} states (load, 8 plots, CSV, summary): {seconds:.1f} s "
+            f"(target < 30 s); {len(report.files)} files"
+        )
     print("all targets met" if ok else "TARGET MISSED")
     return 0 if ok else 1
 

@@ -58,8 +58,12 @@ def per_state_us(function, states: list, repeat: int = 3) -> tuple[float, float]
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=300.0,
-                        help="simulated seconds of the recording to repair (default 300)")
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=300.0,
+        help="simulated seconds of the recording to repair (default 300)",
+    )
     args = parser.parse_args()
     crane = cd.load_crane(CONFIG)
     states = _states(crane, 250)
@@ -72,21 +76,24 @@ def main() -> int:
 
     median, p99 = per_state_us(tf_and_odom, states)
     base_median, base_p99 = per_state_us(
-        lambda s, stamp: builder.state_messages(s, stamp, with_markers=False), states)
-    print(f"hook_odom + block transform per publish: median {median:.1f} us, p99 {p99:.1f} us "
-          f"(the state messages: median {base_median:.1f} us, p99 {base_p99:.1f} us)")
+        lambda s, stamp: builder.state_messages(s, stamp, with_markers=False), states
+    )
+    print(
+        f"hook_odom + block transform per publish: median {median:.1f} us, p99 {p99:.1f} us "
+        f"(the state messages: median {base_median:.1f} us, p99 {base_p99:.1f} us)"
+    )
 
     started = time.perf_counter()
     for _ in range(20):
         urdf.robot_description(crane)
-    print(f"robot description of {crane.name}: {(time.perf_counter() - started) / 20 * 1e3:.2f}"
-          " ms")
+    print(f"robot description of {crane.name}: {(time.perf_counter() - started) / 20 * 1e3:.2f} ms")
 
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "run.mcap"
         count = int(args.seconds / DT)
-        with RunRecorder(source, crane, CONFIG.read_text(), {"bench": True}, dt=DT,
-                         ordered=True) as recorder:
+        with RunRecorder(
+            source, crane, CONFIG.read_text(), {"bench": True}, dt=DT, ordered=True
+        ) as recorder:
             for k in range(count):
                 stamp_ns = k * 20_000_000
                 state = states[k % len(states)]
@@ -95,14 +102,16 @@ def main() -> int:
                 recorder.release(stamp_ns + 20_000_000)
         data = source.read_bytes()
         cut = Path(tmp) / "cut.mcap"
-        cut.write_bytes(data[:len(data) * 9 // 10])
+        cut.write_bytes(data[: len(data) * 9 // 10])
         started = time.perf_counter()
         report = repair(cut, Path(tmp) / "repaired.mcap")
         elapsed = time.perf_counter() - started
         size_mb = len(data) * 0.9 / 1e6
-        print(f"repair of a cut {args.seconds:g} s node-like recording ({size_mb:.1f} MB, "
-              f"{report.messages} messages): {elapsed:.2f} s, "
-              f"{report.messages / elapsed:,.0f} messages/s, {size_mb / elapsed:.1f} MB/s")
+        print(
+            f"repair of a cut {args.seconds:g} s node-like recording ({size_mb:.1f} MB, "
+            f"{report.messages} messages): {elapsed:.2f} s, "
+            f"{report.messages / elapsed:,.0f} messages/s, {size_mb / elapsed:.1f} MB/s"
+        )
     return 0
 
 

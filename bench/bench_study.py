@@ -31,14 +31,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("study", nargs="?", default=str(ROOT / "config" / "studies" /
-                                                        "tolerances.yaml"))
+    parser.add_argument(
+        "study", nargs="?", default=str(ROOT / "config" / "studies" / "tolerances.yaml")
+    )
     parser.add_argument("--cases", type=int, default=8, help="cases on Dask (default 8)")
-    parser.add_argument("--serial", type=int, default=1,
-                        help="cases run serially in this process (default 1)")
+    parser.add_argument(
+        "--serial", type=int, default=1, help="cases run serially in this process (default 1)"
+    )
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--evaluate", choices=("scenario", "statics"),
-                        help="override the study's evaluation")
+    parser.add_argument(
+        "--evaluate", choices=("scenario", "statics"), help="override the study's evaluation"
+    )
     parser.add_argument("--batch-size", type=int, help="override the study's batch size")
     args = parser.parse_args()
 
@@ -55,9 +58,11 @@ def main() -> None:
         changes["batch_size"] = args.batch_size
     study = dataclasses.replace(study, **changes)
     cases = min(args.cases, study.case_count)
-    print(f"study {study.name}: {cases} cases of {study.scenario.name} ({study.evaluate}), "
-          f"{len(study.parameters)} parameters, batches of {study.batch_size}; "
-          f"{args.workers} worker(s)")
+    print(
+        f"study {study.name}: {cases} cases of {study.scenario.name} ({study.evaluate}), "
+        f"{len(study.parameters)} parameters, batches of {study.batch_size}; "
+        f"{args.workers} worker(s)"
+    )
 
     wall, cpu = time.perf_counter(), time.process_time()
     builder = SummaryBuilder()
@@ -70,18 +75,19 @@ def main() -> None:
 
     serial = min(args.serial, cases)
     if serial:
-        first = dataclasses.replace(study, samples=serial) if study.kind == "monte_carlo" \
-            else study
+        first = dataclasses.replace(study, samples=serial) if study.kind == "monte_carlo" else study
         wall, cpu = time.perf_counter(), time.process_time()
         rows = run(first) if study.kind == "monte_carlo" else None
-        if rows is None:   # a grid: its first cases, through the same per-case function
+        if rows is None:  # a grid: its first cases, through the same per-case function
             from crane_dynamics.study import evaluate_case
 
             rows = [evaluate_case(study, case) for case in study.cases()[:serial]]
         serial_wall, serial_cpu = time.perf_counter() - wall, time.process_time() - cpu
-        print(f"serial study, {serial} case(s): {serial_wall / serial:.2f} s wall, "
-              f"{serial_cpu / serial:.2f} s CPU per case; CPU per case / single run = "
-              f"{serial_cpu / serial / single_cpu:.3f}")
+        print(
+            f"serial study, {serial} case(s): {serial_wall / serial:.2f} s wall, "
+            f"{serial_cpu / serial:.2f} s CPU per case; CPU per case / single run = "
+            f"{serial_cpu / serial / single_cpu:.3f}"
+        )
 
     from crane_dynamics.study.metrics import build_crane
 
@@ -90,12 +96,15 @@ def main() -> None:
     for case in sample * max(1, 200 // len(sample)):
         build_crane(study.crane, case)
     replacements = max(1, 200 // len(sample)) * len(sample)
-    print(f"building a case's crane ({len(study.parameters)} fields replaced): "
-          f"{(time.perf_counter() - wall) / replacements * 1e3:.2f} ms")
+    print(
+        f"building a case's crane ({len(study.parameters)} fields replaced): "
+        f"{(time.perf_counter() - wall) / replacements * 1e3:.2f} ms"
+    )
 
     start = time.perf_counter()
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0")
+    cluster = LocalCluster(
+        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
     client = Client(cluster)
     started = time.perf_counter() - start
     try:
@@ -108,9 +117,11 @@ def main() -> None:
         cluster.close()
     statuses = ", ".join(f"{n} {s}" for s, n in frame["status"].value_counts().items())
     per_case = wall / len(frame)
-    print(f"dask: cluster start-up {started:.1f} s; {len(frame)} cases ({statuses}) in "
-          f"{wall:.1f} s: {len(frame) / wall:.3f} cases/s, {per_case:.2f} s wall per case "
-          f"({per_case / single_wall:.2f} x the single run's wall time)")
+    print(
+        f"dask: cluster start-up {started:.1f} s; {len(frame)} cases ({statuses}) in "
+        f"{wall:.1f} s: {len(frame) / wall:.3f} cases/s, {per_case:.2f} s wall per case "
+        f"({per_case / single_wall:.2f} x the single run's wall time)"
+    )
     print(f"a study of 1000 such cases: about {1000 * per_case / 60:.0f} min here")
     sys.stdout.flush()
 

@@ -23,6 +23,18 @@ from crane_dynamics.model.state import CraneState
 __version__ = "0.1.0"
 
 __all__ = [
-    "ConfigError", "Crane", "CraneError", "CraneFault", "CraneState", "DrumLimitFault", "Modes",
-    "Simulator", "SlackRopeFault", "SolverFault", "TwoBlockFault", "load_crane", "modes", "__version__",
+    "ConfigError",
+    "Crane",
+    "CraneError",
+    "CraneFault",
+    "CraneState",
+    "DrumLimitFault",
+    "Modes",
+    "Simulator",
+    "SlackRopeFault",
+    "SolverFault",
+    "TwoBlockFault",
+    "load_crane",
+    "modes",
+    "__version__",
 ]

@@ -65,25 +65,30 @@ class _CsvOutput:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    announce_compiling()        # loading the crane checks its geometry with the kernels
+    announce_compiling()  # loading the crane checks its geometry with the kernels
     scenario = load_scenario(args.scenario, crane_override=args.config)
     crane = load_crane(scenario.crane_path)
     inputs = [scenario.path or args.scenario, scenario.crane_path]
-    csv_path = (Path("out") / f"{scenario.name}.csv") if args.csv is None else \
-        (Path(args.csv) if args.csv else None)
+    csv_path = (
+        (Path("out") / f"{scenario.name}.csv")
+        if args.csv is None
+        else (Path(args.csv) if args.csv else None)
+    )
     if csv_path is not None:
         csv_path = check_output(csv_path, "--csv", inputs)
     out_path = check_output(args.out, "--out", inputs) if args.out else None
-    if csv_path is not None and out_path is not None and csv_path.resolve() == \
-            out_path.resolve():
+    if csv_path is not None and out_path is not None and csv_path.resolve() == out_path.resolve():
         raise ConfigError("--out", str(args.out), "is the same file as --csv")
     builder = SummaryBuilder()
     steps = scenario.steps
-    print(f"simulating {scenario.name} on {crane.name}: {scenario.duration:.1f} s in "
-          f"{steps} steps of {scenario.step:g} s ({scenario.mode})", file=sys.stderr)
+    print(
+        f"simulating {scenario.name} on {crane.name}: {scenario.duration:.1f} s in "
+        f"{steps} steps of {scenario.step:g} s ({scenario.mode})",
+        file=sys.stderr,
+    )
     fault: CraneFault | None = None
     output_errors: list[str] = []
-    stop_states: list[Any] = []   # the output states, for the emergency stop's summary
+    stop_states: list[Any] = []  # the output states, for the emergency stop's summary
     with ExitStack() as stack:
         table_out = None
         if csv_path is not None:
@@ -91,16 +96,18 @@ def _simulate(args: argparse.Namespace) -> int:
                 csv_path.parent.mkdir(parents=True, exist_ok=True)
                 table_out = _CsvOutput(csv_path, table.columns(crane))
             except OSError as exc:
-                raise ConfigError("--csv", str(csv_path),
-                                  f"cannot be written ({exc.strerror or exc})") from None
+                raise ConfigError(
+                    "--csv", str(csv_path), f"cannot be written ({exc.strerror or exc})"
+                ) from None
             stack.callback(table_out.close)
         recording = _Recording(out_path, scenario, crane) if out_path is not None else None
         if recording is not None:
             stack.callback(recording.close)
         from tqdm import tqdm
 
-        progress = stack.enter_context(tqdm(total=steps, unit="step", disable=args.quiet,
-                                            file=sys.stderr, mininterval=0.5))
+        progress = stack.enter_context(
+            tqdm(total=steps, unit="step", disable=args.quiet, file=sys.stderr, mininterval=0.5)
+        )
         try:
             for record in run_scenario(scenario, crane):
                 if recording is not None:
@@ -132,9 +139,12 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"crane-dynamics: output failed: {line}", file=sys.stderr)
     if fault is not None:
         last = fault.last_good_state
-        where = (f"stopped at t = {last.t:.3f} s" if last is not None and builder.empty is False
-                 else "at the start (start.hook_position "
-                      f"{list(scenario.hook_position) if scenario.hook_position else 'default'})")
+        where = (
+            f"stopped at t = {last.t:.3f} s"
+            if last is not None and builder.empty is False
+            else "at the start (start.hook_position "
+            f"{list(scenario.hook_position) if scenario.hook_position else 'default'})"
+        )
         print(f"crane-dynamics: fault ({fault.code}): {fault}; {where}", file=sys.stderr)
         return EXIT_FAULT
     return EXIT_OUTPUT_FAILED if output_errors else 0
@@ -147,9 +157,13 @@ def _print_stop_summary(crane: Any, stop_time: float, states: list[Any]) -> None
     from crane_dynamics.recording.analysis import braking_summary
 
     try:
-        summary = braking_summary(crane, stop_time, np.array([s.t for s in states]),
-                                  np.array([s.hook_position[2] for s in states]),
-                                  np.array([s.span_tensions for s in states]))
+        summary = braking_summary(
+            crane,
+            stop_time,
+            np.array([s.t for s in states]),
+            np.array([s.hook_position[2] for s in states]),
+            np.array([s.span_tensions for s in states]),
+        )
     except ValueError as exc:
         print(f"crane-dynamics: no emergency-stop summary: {exc}", file=sys.stderr)
         return
@@ -169,12 +183,12 @@ class _Recording:
         self.error: str | None = None
         self._temp = temporary_sibling(path)
         try:
-            self._recorder: Any = open_scenario_recorder(self._temp, scenario, crane,
-                                                         file_name=path.name)
+            self._recorder: Any = open_scenario_recorder(
+                self._temp, scenario, crane, file_name=path.name
+            )
         except CraneError as exc:
             self._temp.unlink(missing_ok=True)
-            raise ConfigError("--out", str(path), f"cannot be recorded ({_reason(exc)})") \
-                from None
+            raise ConfigError("--out", str(path), f"cannot be recorded ({_reason(exc)})") from None
 
     def add(self, record: Any) -> None:
         if self.error is not None:
@@ -182,8 +196,9 @@ class _Recording:
         try:
             self._recorder.record_step(record)
         except CraneError as exc:
-            self.error = f"{self.path}: recording stopped at t = {record.state.t:.3f} s " \
-                         f"({_reason(exc)})"
+            self.error = (
+                f"{self.path}: recording stopped at t = {record.state.t:.3f} s ({_reason(exc)})"
+            )
 
     def close(self) -> None:
         try:
@@ -225,9 +240,11 @@ def _non_negative_float(text: str) -> float:
 def _urdf(args: argparse.Namespace) -> int:
     from crane_dynamics.interface import messages, urdf
 
-    text = urdf.robot_description(load_crane(args.config),
-                                  args.frame_id or messages.DEFAULT_TROLLEY_FRAME_ID,
-                                  args.block_frame_id or messages.DEFAULT_BLOCK_FRAME_ID)
+    text = urdf.robot_description(
+        load_crane(args.config),
+        args.frame_id or messages.DEFAULT_TROLLEY_FRAME_ID,
+        args.block_frame_id or messages.DEFAULT_BLOCK_FRAME_ID,
+    )
     if args.output is None:
         sys.stdout.write(text)
         return 0
@@ -237,8 +254,9 @@ def _urdf(args: argparse.Namespace) -> int:
     try:
         output.write_text(text, encoding="utf-8")
     except OSError as exc:
-        raise ConfigError("--output", args.output, f"cannot be written ({exc.strerror or exc})"
-                          ) from None
+        raise ConfigError(
+            "--output", args.output, f"cannot be written ({exc.strerror or exc})"
+        ) from None
     print(f"robot description: {output}", file=sys.stderr)
     return 0
 
@@ -246,35 +264,51 @@ def _urdf(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="crane-dynamics",
-        description="Hook-block dynamics of a polar crane, rope by rope and pulley by pulley.")
+        description="Hook-block dynamics of a polar crane, rope by rope and pulley by pulley.",
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     simulate = commands.add_parser(
-        "simulate", help="run a scenario and print the lift summary",
+        "simulate",
+        help="run a scenario and print the lift summary",
         description="Run a scenario (crane, start pose, drive profile) and print the summary: "
-                    "lateral deviation per 10 m of lift against the 5 mm requirement, peak "
-                    "tensions and pulley speeds, rope-length error. The CSV columns are "
-                    "documented in crane_dynamics/table.py.")
-    simulate.add_argument("scenario", nargs="?",
-                          default=str(package_data.config_file(package_data.DEFAULT_SCENARIO_FILE)),
-                          help="scenario YAML (default: the paper's lift)")
+        "lateral deviation per 10 m of lift against the 5 mm requirement, peak "
+        "tensions and pulley speeds, rope-length error. The CSV columns are "
+        "documented in crane_dynamics/table.py.",
+    )
+    simulate.add_argument(
+        "scenario",
+        nargs="?",
+        default=str(package_data.config_file(package_data.DEFAULT_SCENARIO_FILE)),
+        help="scenario YAML (default: the paper's lift)",
+    )
     simulate.add_argument("--config", metavar="FILE", help="run on this crane file instead")
-    simulate.add_argument("--csv", metavar="FILE",
-                          help="the state table, one row per output step (default: "
-                               "out/<scenario name>.csv; '' for none)")
+    simulate.add_argument(
+        "--csv",
+        metavar="FILE",
+        help="the state table, one row per output step (default: "
+        "out/<scenario name>.csv; '' for none)",
+    )
     simulate.add_argument("--out", metavar="RUN.mcap", help="record the run as MCAP")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     simulate.set_defaults(func=_simulate)
     urdf = commands.add_parser(
-        "urdf", help="write the crane's robot description (URDF)",
+        "urdf",
+        help="write the crane's robot description (URDF)",
         description="Print the URDF of a crane file: the trolley with the drum and fixed "
-                    "pulleys, the block on a floating joint, one continuous joint per pulley "
-                    "named as on joint_states (see docs/ros.md).")
+        "pulleys, the block on a floating joint, one continuous joint per pulley "
+        "named as on joint_states (see docs/ros.md).",
+    )
     urdf.add_argument("config", help="crane YAML, e.g. config/polar_crane.yaml")
-    urdf.add_argument("--trolley-frame-id", "--frame-id", dest="frame_id",
-                      help="root link: the node's trolley_frame_id (default crane_trolley)")
-    urdf.add_argument("--block-frame-id", help="block link: the node's block_frame_id "
-                      "(default hook_block)")
+    urdf.add_argument(
+        "--trolley-frame-id",
+        "--frame-id",
+        dest="frame_id",
+        help="root link: the node's trolley_frame_id (default crane_trolley)",
+    )
+    urdf.add_argument(
+        "--block-frame-id", help="block link: the node's block_frame_id (default hook_block)"
+    )
     urdf.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
     urdf.set_defaults(func=_urdf)
     from crane_dynamics.modes_cli import add_command as add_modes_command

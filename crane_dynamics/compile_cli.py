@@ -46,9 +46,12 @@ def _compile(args: argparse.Namespace) -> int:
     cached = kernel_cache.kernels_cached()
     where = PackageCacheLocator.root
     if cached is None:
-        print("the kernels are cached by numba's own settings (NUMBA_CACHE_DIR, "
-              "NUMBA_CACHE_LOCATOR_CLASSES) or not compiled (NUMBA_DISABLE_JIT): compiling "
-              "them there", file=sys.stderr)
+        print(
+            "the kernels are cached by numba's own settings (NUMBA_CACHE_DIR, "
+            "NUMBA_CACHE_LOCATOR_CLASSES) or not compiled (NUMBA_DISABLE_JIT): compiling "
+            "them there",
+            file=sys.stderr,
+        )
     elif not cached:
         print(f"compiling the model's kernels into {where} (1-3 minutes)", file=sys.stderr)
     started = time.perf_counter()
@@ -57,24 +60,37 @@ def _compile(args: argparse.Namespace) -> int:
     if cached:
         print(f"the kernels were already compiled: loaded from {where} in {seconds:.1f} s")
     else:
-        print(f"kernels compiled in {seconds:.0f} s" + (f" into {where}" if cached is not None
-                                                        else ""))
+        print(
+            f"kernels compiled in {seconds:.0f} s"
+            + (f" into {where}" if cached is not None else "")
+        )
     if args.prune:
         removed, size = kernel_cache.remove_other_versions()
-        print(f"removed {removed} cache(s) of other versions of the kernels "
-              f"({size / 1e6:.0f} MB) from {cache_root()}")
+        print(
+            f"removed {removed} cache(s) of other versions of the kernels "
+            f"({size / 1e6:.0f} MB) from {cache_root()}"
+        )
     return 0
 
 
 def add_command(commands: Any) -> None:
     """Register the ``compile`` subcommand."""
     parser = commands.add_parser(
-        "compile", help="compile the model's kernels now (not on the first run)",
+        "compile",
+        help="compile the model's kernels now (not on the first run)",
         description="Compile the model's kernels now, not on the first run. The cache is per "
-                    "user and per version of the kernels' sources; every crane file uses the "
-                    "same kernels.")
-    parser.add_argument("config", nargs="?", default=str(DEFAULT_CONFIG),
-                        help="crane YAML to run them on (default: the paper's crane)")
-    parser.add_argument("--prune", action="store_true",
-                        help="also delete the caches of other versions of the kernels")
+        "user and per version of the kernels' sources; every crane file uses the "
+        "same kernels.",
+    )
+    parser.add_argument(
+        "config",
+        nargs="?",
+        default=str(DEFAULT_CONFIG),
+        help="crane YAML to run them on (default: the paper's crane)",
+    )
+    parser.add_argument(
+        "--prune",
+        action="store_true",
+        help="also delete the caches of other versions of the kernels",
+    )
     parser.set_defaults(func=_compile)

@@ -12,8 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 
 PACKAGE = "crane_dynamics"
-DEFAULT_CRANE_FILE = "polar_crane.yaml"                 # the paper's example crane
-DEFAULT_SCENARIO_FILE = Path("scenarios") / "paper_lift.yaml"   # the paper's lift
+DEFAULT_CRANE_FILE = "polar_crane.yaml"  # the paper's example crane
+DEFAULT_SCENARIO_FILE = Path("scenarios") / "paper_lift.yaml"  # the paper's lift
 SOURCE_CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 
 

@@ -66,17 +66,25 @@ from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
 # Scenario ``drive.mode`` values: the drive kinds, and the paper's name for hook_height.
 DRIVE_MODES = {DRUM_SPEED: DRUM_SPEED, HOOK_HEIGHT: HOOK_HEIGHT, "hoist_speed": HOOK_HEIGHT}
-LATERAL_LIMIT = 0.005       # m of sideways motion allowed per 10 m of lift (the paper's crane)
-MAX_DURATION = 86_400.0     # s: a day of simulated time; longer is a typo, not a lift
-MAX_STEP = 1.0                  # s: above, the step is unstable (the block pitches in 0.3 s)
+LATERAL_LIMIT = 0.005  # m of sideways motion allowed per 10 m of lift (the paper's crane)
+MAX_DURATION = 86_400.0  # s: a day of simulated time; longer is a typo, not a lift
+MAX_STEP = 1.0  # s: above, the step is unstable (the block pitches in 0.3 s)
 MAX_STEPS = 20_000_000
-MAX_SPEED = 1e3             # |peak| in m/s or rad/s: far beyond any hoist or drum
-MAX_DISTANCE = 1e5          # |distance| in m or rad
-TRAVEL_SECTIONS = ("trolley", "bridge")   # optional profiles: m/s along the bridge, rad/s
+MAX_SPEED = 1e3  # |peak| in m/s or rad/s: far beyond any hoist or drum
+MAX_DISTANCE = 1e5  # |distance| in m or rad
+TRAVEL_SECTIONS = ("trolley", "bridge")  # optional profiles: m/s along the bridge, rad/s
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
 
-__all__ = ["DRIVE_MODES", "Profile", "Scenario", "StepRecord", "Summary", "SummaryBuilder",
-           "load_scenario", "run_scenario"]
+__all__ = [
+    "DRIVE_MODES",
+    "Profile",
+    "Scenario",
+    "StepRecord",
+    "Summary",
+    "SummaryBuilder",
+    "load_scenario",
+    "run_scenario",
+]
 
 
 @dataclass(frozen=True)
@@ -92,7 +100,7 @@ class Scenario:
     drive: Drive
     source_text: str
     path: Path | None = None
-    emergency_stop: float | None = None   # s: when the hoist brake engages (None: never)
+    emergency_stop: float | None = None  # s: when the hoist brake engages (None: never)
 
     @property
     def mode(self) -> str:
@@ -114,8 +122,15 @@ class Scenario:
         return self.drive.duration
 
 
-def _number(value: Any, field: str, source: str, *, positive: bool = False,
-            low: float | None = None, high: float | None = None) -> float:
+def _number(
+    value: Any,
+    field: str,
+    source: str,
+    *,
+    positive: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ConfigError(field, value, "must be a finite number", source)
     if positive and value <= 0:
@@ -131,43 +146,67 @@ def _profile(raw: Mapping[str, Any], source: str, section: str = "drive") -> Pro
     """The speed profile of the ``section`` mapping (``drive``, ``trolley`` or ``bridge``)."""
     kind = raw.get("profile", "trapezoid")
     if kind == "trapezoid":
-        peak = _number(raw.get("peak"), f"{section}.peak", source, low=-MAX_SPEED,
-                       high=MAX_SPEED)
-        ramp = _number(raw.get("ramp"), f"{section}.ramp", source, positive=True,
-                       high=MAX_DURATION)
-        distance = _number(raw.get("distance"), f"{section}.distance", source,
-                           low=-MAX_DISTANCE, high=MAX_DISTANCE)
-        settle = _number(raw.get("settle", 0.0), f"{section}.settle", source, low=0.0,
-                         high=MAX_DURATION)
+        peak = _number(raw.get("peak"), f"{section}.peak", source, low=-MAX_SPEED, high=MAX_SPEED)
+        ramp = _number(raw.get("ramp"), f"{section}.ramp", source, positive=True, high=MAX_DURATION)
+        distance = _number(
+            raw.get("distance"), f"{section}.distance", source, low=-MAX_DISTANCE, high=MAX_DISTANCE
+        )
+        settle = _number(
+            raw.get("settle", 0.0), f"{section}.settle", source, low=0.0, high=MAX_DURATION
+        )
         if peak == 0.0 or distance * peak <= 0.0:
-            raise ConfigError(f"{section}.peak", peak,
-                              "must be non-zero, with the sign of distance", source)
+            raise ConfigError(
+                f"{section}.peak", peak, "must be non-zero, with the sign of distance", source
+            )
         cruise = distance / peak - ramp
         if cruise < 0.0:
-            raise ConfigError(f"{section}.distance", distance,
-                              f"is too short to reach the peak with a {ramp:g} s ramp", source)
+            raise ConfigError(
+                f"{section}.distance",
+                distance,
+                f"is too short to reach the peak with a {ramp:g} s ramp",
+                source,
+            )
         if 2 * ramp + cruise + settle > MAX_DURATION:
-            raise ConfigError(f"{section}.distance", distance, f"makes the run longer than "
-                              f"{MAX_DURATION:g} s at a peak of {peak:g}", source)
-        return Profile(((0.0, 0.0), (ramp, peak), (ramp + cruise, peak),
-                        (2 * ramp + cruise, 0.0), (2 * ramp + cruise + settle, 0.0)))
+            raise ConfigError(
+                f"{section}.distance",
+                distance,
+                f"makes the run longer than {MAX_DURATION:g} s at a peak of {peak:g}",
+                source,
+            )
+        return Profile(
+            (
+                (0.0, 0.0),
+                (ramp, peak),
+                (ramp + cruise, peak),
+                (2 * ramp + cruise, 0.0),
+                (2 * ramp + cruise + settle, 0.0),
+            )
+        )
     if kind == "points":
         raw_points = raw.get("points")
-        if isinstance(raw_points, (str, bytes)) or not isinstance(raw_points, Sequence) \
-                or not 2 <= len(raw_points) <= 100_000:
-            raise ConfigError(f"{section}.points", raw_points,
-                              "must list 2 to 100000 [t, value] pairs", source)
+        if (
+            isinstance(raw_points, (str, bytes))
+            or not isinstance(raw_points, Sequence)
+            or not 2 <= len(raw_points) <= 100_000
+        ):
+            raise ConfigError(
+                f"{section}.points", raw_points, "must list 2 to 100000 [t, value] pairs", source
+            )
         points: list[tuple[float, float]] = []
         for i, pair in enumerate(raw_points):
             if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
                 raise ConfigError(f"{section}.points[{i}]", pair, "must be [t, value]", source)
-            t = _number(pair[0], f"{section}.points[{i}][0]", source, low=0.0,
-                        high=MAX_DURATION)
+            t = _number(pair[0], f"{section}.points[{i}][0]", source, low=0.0, high=MAX_DURATION)
             if points and t <= points[-1][0]:
-                raise ConfigError(f"{section}.points[{i}][0]", t, "times must increase",
-                                  source)
-            points.append((t, _number(pair[1], f"{section}.points[{i}][1]", source,
-                                      low=-MAX_SPEED, high=MAX_SPEED)))
+                raise ConfigError(f"{section}.points[{i}][0]", t, "times must increase", source)
+            points.append(
+                (
+                    t,
+                    _number(
+                        pair[1], f"{section}.points[{i}][1]", source, low=-MAX_SPEED, high=MAX_SPEED
+                    ),
+                )
+            )
         if points[0][0] != 0.0:
             raise ConfigError(f"{section}.points[0][0]", points[0][0], "must be 0", source)
         return Profile(tuple(points))
@@ -206,8 +245,12 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
         crane_path = (path.parent / raw["crane"]).resolve()
     name = raw.get("name", path.stem)
     if "name" in raw and (not isinstance(name, str) or not _NAME.match(name)):
-        raise ConfigError("name", name, "must be a plain file name (letters, digits, '.', "
-                          "'_', '-'; no '/')", source)
+        raise ConfigError(
+            "name",
+            name,
+            "must be a plain file name (letters, digits, '.', '_', '-'; no '/')",
+            source,
+        )
     start = raw.get("start", {}) or {}
     if not isinstance(start, Mapping):
         raise ConfigError("start", start, "must be a mapping", source)
@@ -215,8 +258,10 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     if hook is not None:
         if isinstance(hook, (str, bytes)) or not isinstance(hook, Sequence) or len(hook) != 3:
             raise ConfigError("start.hook_position", hook, "must be [x, y, z]", source)
-        hook = tuple(_number(v, f"start.hook_position[{i}]", source, low=-1e4, high=1e4)
-                     for i, v in enumerate(hook))
+        hook = tuple(
+            _number(v, f"start.hook_position[{i}]", source, low=-1e4, high=1e4)
+            for i, v in enumerate(hook)
+        )
     at_equilibrium = start.get("at_equilibrium", False)
     if not isinstance(at_equilibrium, bool):
         raise ConfigError("start.at_equilibrium", at_equilibrium, "must be true or false", source)
@@ -231,32 +276,42 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     for section in TRAVEL_SECTIONS:
         section_raw = raw.get(section)
         if section_raw is not None and not isinstance(section_raw, Mapping):
-            raise ConfigError(section, section_raw, "must be a mapping (a speed profile)",
-                              source)
-        travel[section] = None if section_raw is None else _profile(section_raw, source,
-                                                                     section)
+            raise ConfigError(section, section_raw, "must be a mapping (a speed profile)", source)
+        travel[section] = None if section_raw is None else _profile(section_raw, source, section)
     run_drive = Drive(DRIVE_MODES[mode], profile, **travel)
     duration = run_drive.duration
     step = _number(raw.get("step", 0.05), "step", source, low=MIN_STEP, high=MAX_STEP)
     if step > duration:
         raise ConfigError("step", step, f"is longer than the run ({duration:g} s)", source)
     if duration / step > MAX_STEPS:
-        raise ConfigError("step", step, f"gives more than {MAX_STEPS} steps over "
-                          f"{duration:g} s", source)
+        raise ConfigError(
+            "step", step, f"gives more than {MAX_STEPS} steps over {duration:g} s", source
+        )
     stop_at = raw.get("emergency_stop")
     if stop_at is not None:
         stop_at = _number(stop_at, "emergency_stop", source, low=0.0)
         if stop_at >= duration:
-            raise ConfigError("emergency_stop", stop_at,
-                              f"must be before the end of the run ({duration:g} s)", source)
-    output_period = _number(raw.get("output_period", 0.1), "output_period", source,
-                            positive=True)
+            raise ConfigError(
+                "emergency_stop",
+                stop_at,
+                f"must be before the end of the run ({duration:g} s)",
+                source,
+            )
+    output_period = _number(raw.get("output_period", 0.1), "output_period", source, positive=True)
     if output_period < step:
-        raise ConfigError("output_period", output_period, f"must be >= step ({step:g} s)",
-                          source)
-    return Scenario(name=name, crane_path=crane_path, hook_position=hook,
-                    at_equilibrium=at_equilibrium, step=step, output_period=output_period,
-                    drive=run_drive, source_text=text, path=path, emergency_stop=stop_at)
+        raise ConfigError("output_period", output_period, f"must be >= step ({step:g} s)", source)
+    return Scenario(
+        name=name,
+        crane_path=crane_path,
+        hook_position=hook,
+        at_equilibrium=at_equilibrium,
+        step=step,
+        output_period=output_period,
+        drive=run_drive,
+        source_text=text,
+        path=path,
+        emergency_stop=stop_at,
+    )
 
 
 @dataclass(frozen=True)
@@ -264,9 +319,9 @@ class StepRecord:
     """One model step of a scenario run: the state, the drive input, and if it is an output."""
 
     state: CraneState
-    input: DriveInput | None   # None for the start state
+    input: DriveInput | None  # None for the start state
     is_output: bool
-    events: tuple[str, ...] = ()   # what happened before this step (EMERGENCY_STOP)
+    events: tuple[str, ...] = ()  # what happened before this step (EMERGENCY_STOP)
 
     @property
     def mode(self) -> str:
@@ -288,15 +343,17 @@ def run_scenario(scenario: Scenario, crane: Crane | None = None) -> Iterator[Ste
     """
     crane = load_crane(scenario.crane_path) if crane is None else crane
     sim = Simulator(crane, track_equilibrium=True)
-    state = sim.reset(hook_position=scenario.hook_position,
-                      at_equilibrium=scenario.at_equilibrium)
+    state = sim.reset(hook_position=scenario.hook_position, at_equilibrium=scenario.at_equilibrium)
     start_height = float(state.hook_position[2])
     yield StepRecord(state, None, True)
     steps = scenario.steps
     every = max(1, int(round(scenario.output_period / scenario.step)))
     # The first step that starts at or after the stop time (a step starts at (k - 1) * step).
-    stop_step = (None if scenario.emergency_stop is None else
-                 1 + math.ceil(scenario.emergency_stop / scenario.step - 1e-9))
+    stop_step = (
+        None
+        if scenario.emergency_stop is None
+        else 1 + math.ceil(scenario.emergency_stop / scenario.step - 1e-9)
+    )
     for k in range(1, steps + 1):
         is_output = k % every == 0 or k == steps
         sim.track_equilibrium = is_output
@@ -313,13 +370,13 @@ def run_scenario(scenario: Scenario, crane: Crane | None = None) -> Iterator[Ste
 class Summary:
     """The figures a crane designer checks after a lift."""
 
-    lift: float                         # m
-    dynamic_deviation_per_10m: float    # m, largest horizontal offset from the start plumb line
-                                        #   (in the trolley frame: it travels with the trolley)
-    static_deviation_per_10m: float     # m, the same for the equilibrium path
-    peak_tensions: np.ndarray           # (n_spans,) N
-    peak_pulley_speeds: np.ndarray      # (n_pulleys,) rad/s, largest |speed|
-    max_rope_length_error: float        # m
+    lift: float  # m
+    dynamic_deviation_per_10m: float  # m, largest horizontal offset from the start plumb line
+    #   (in the trolley frame: it travels with the trolley)
+    static_deviation_per_10m: float  # m, the same for the equilibrium path
+    peak_tensions: np.ndarray  # (n_spans,) N
+    peak_pulley_speeds: np.ndarray  # (n_pulleys,) rad/s, largest |speed|
+    max_rope_length_error: float  # m
     final_time: float
 
     def lines(self, crane: Crane) -> list[str]:
@@ -338,14 +395,18 @@ class Summary:
             f"lateral deviation per 10 m of lift, static path:  "
             f"{self.static_deviation_per_10m * 1e3:.2f} mm ({verdict(self.static_deviation_per_10m)}"
             f" the {limit_mm:g} mm requirement)",
-            "peak tensions (kN): " + ", ".join(
-                f"{name} {value / 1e3:.2f}" for name, value in zip(crane.span_names,
-                                                                  self.peak_tensions)),
+            "peak tensions (kN): "
+            + ", ".join(
+                f"{name} {value / 1e3:.2f}"
+                for name, value in zip(crane.span_names, self.peak_tensions)
+            ),
             f"largest tension: {self.peak_tensions[top] / 1e3:.2f} kN in span "
             f"{crane.span_names[top]}",
-            "peak pulley speeds (rad/s): " + ", ".join(
-                f"{pid} {value:.3f}" for pid, value in zip(crane.pulley_ids,
-                                                           self.peak_pulley_speeds)),
+            "peak pulley speeds (rad/s): "
+            + ", ".join(
+                f"{pid} {value:.3f}"
+                for pid, value in zip(crane.pulley_ids, self.peak_pulley_speeds)
+            ),
             f"fastest pulley: {crane.pulley_ids[fastest]} at "
             f"{self.peak_pulley_speeds[fastest]:.3f} rad/s",
             f"rope-length error: {self.max_rope_length_error:.2e} m (largest |error| over the run)",
@@ -372,18 +433,18 @@ class SummaryBuilder:
 
     def add(self, state: CraneState) -> None:
         hook = np.asarray(state.hook_position_trolley, dtype=float)
-        static = to_trolley_frame(state.static_position, state.bridge_angle,
-                                  state.trolley_position)
+        static = to_trolley_frame(state.static_position, state.bridge_angle, state.trolley_position)
         if self._start is None:
             self._start = hook.copy()
             self._static_start = static
             self._tensions = state.span_tensions.copy()
             self._speeds = np.abs(state.pulley_speeds)
         start, static_start = self._start, self._static_start
-        assert static_start is not None and self._tensions is not None and \
-            self._speeds is not None    # set together with _start
+        assert (
+            static_start is not None and self._tensions is not None and self._speeds is not None
+        )  # set together with _start
         lift = float(hook[2] - start[2])
-        scale = max(abs(lift) / 10.0, 1.0)   # per 10 m; over shorter lifts, the offset itself
+        scale = max(abs(lift) / 10.0, 1.0)  # per 10 m; over shorter lifts, the offset itself
         offset = float(np.linalg.norm(hook[:2] - start[:2]))
         self._dynamic = max(self._dynamic, offset / scale)
         if np.all(np.isfinite(static)) and np.all(np.isfinite(static_start)):
@@ -403,5 +464,12 @@ class SummaryBuilder:
         """The summary; ValueError if no state was added (check :attr:`empty`)."""
         if self._start is None or self._tensions is None or self._speeds is None:
             raise ValueError("no states were added")
-        return Summary(self._lift, self._dynamic, self._static, self._tensions, self._speeds,
-                       self._length_error, self._t)
+        return Summary(
+            self._lift,
+            self._dynamic,
+            self._static,
+            self._tensions,
+            self._speeds,
+            self._length_error,
+            self._t,
+        )

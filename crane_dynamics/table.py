@@ -31,40 +31,98 @@ from crane_dynamics.model.state import CraneState
 
 def columns(crane: Crane) -> list[str]:
     """The column names for this crane, in row order."""
-    names = ["t", "hoist_height", "hook_x", "hook_y", "hook_z", "hook_qx", "hook_qy", "hook_qz",
-             "hook_qw", "hook_vx", "hook_vy", "hook_vz", "hook_wx", "hook_wy", "hook_wz",
-             "static_x", "static_y", "static_z", "drum_angle", "drum_speed"]
+    names = [
+        "t",
+        "hoist_height",
+        "hook_x",
+        "hook_y",
+        "hook_z",
+        "hook_qx",
+        "hook_qy",
+        "hook_qz",
+        "hook_qw",
+        "hook_vx",
+        "hook_vy",
+        "hook_vz",
+        "hook_wx",
+        "hook_wy",
+        "hook_wz",
+        "static_x",
+        "static_y",
+        "static_z",
+        "drum_angle",
+        "drum_speed",
+    ]
     names += [f"entry_angle_{end.id}" for end in crane.drum.ends]
     names += [f"tension_{span}" for span in crane.span_names]
     for prefix in ("speed", "angle", "tight_angle", "slack_angle"):
         names += [f"{prefix}_pulley_{pid}" for pid in crane.pulley_ids]
-    names += ["kinetic_energy", "potential_energy", "drum_work", "friction_loss",
-              "rope_length_error"]
-    names += ["trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-              "hook_x_trolley", "hook_y_trolley", "hook_z_trolley", "travel_work",
-              "brake_engaged", "rope_stretch"]
+    names += [
+        "kinetic_energy",
+        "potential_energy",
+        "drum_work",
+        "friction_loss",
+        "rope_length_error",
+    ]
+    names += [
+        "trolley_position",
+        "trolley_speed",
+        "bridge_angle",
+        "bridge_speed",
+        "hook_x_trolley",
+        "hook_y_trolley",
+        "hook_z_trolley",
+        "travel_work",
+        "brake_engaged",
+        "rope_stretch",
+    ]
     return names
 
 
 # The CraneState fields of a row, in column order (scalars and arrays, flattened).
-ROW_FIELDS = ("t", "hoist_height", "hook_position", "hook_orientation", "hook_velocity",
-              "hook_angular_velocity", "static_position", "drum_angle", "drum_speed",
-              "drum_entry_angles", "span_tensions", "pulley_speeds", "pulley_angles",
-              "pulley_tight_angles", "pulley_slack_angles", "kinetic_energy",
-              "potential_energy", "drum_work", "friction_loss", "rope_length_error",
-              "trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-              "hook_position_trolley", "travel_work", "brake_engaged", "rope_stretch")
+ROW_FIELDS = (
+    "t",
+    "hoist_height",
+    "hook_position",
+    "hook_orientation",
+    "hook_velocity",
+    "hook_angular_velocity",
+    "static_position",
+    "drum_angle",
+    "drum_speed",
+    "drum_entry_angles",
+    "span_tensions",
+    "pulley_speeds",
+    "pulley_angles",
+    "pulley_tight_angles",
+    "pulley_slack_angles",
+    "kinetic_energy",
+    "potential_energy",
+    "drum_work",
+    "friction_loss",
+    "rope_length_error",
+    "trolley_position",
+    "trolley_speed",
+    "bridge_angle",
+    "bridge_speed",
+    "hook_position_trolley",
+    "travel_work",
+    "brake_engaged",
+    "rope_stretch",
+)
 
 
 def row(state: CraneState) -> np.ndarray:
     """One row of floats in :func:`columns` order."""
-    return np.concatenate([np.ravel(np.asarray(getattr(state, name), dtype=np.float64))
-                           for name in ROW_FIELDS])
+    return np.concatenate(
+        [np.ravel(np.asarray(getattr(state, name), dtype=np.float64)) for name in ROW_FIELDS]
+    )
 
 
 def matrix(fields: Mapping[str, np.ndarray]) -> np.ndarray:
     """The rows of many states at once, from per-field arrays of shape (n, *field shape)
     (as :meth:`crane_dynamics.recording.reader.Run.fields` holds them)."""
     n = len(fields["t"])
-    return np.hstack([np.asarray(fields[name], dtype=np.float64).reshape(n, -1)
-                      for name in ROW_FIELDS])
+    return np.hstack(
+        [np.asarray(fields[name], dtype=np.float64).reshape(n, -1) for name in ROW_FIELDS]
+    )

@@ -41,8 +41,8 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the message packages
 
-CONTROL_RATE = 50.0   # Hz (of the node's clock: simulated time with use_sim_time)
-PRINT_PERIOD = 2.0    # s between progress lines
+CONTROL_RATE = 50.0  # Hz (of the node's clock: simulated time with use_sim_time)
+PRINT_PERIOD = 2.0  # s between progress lines
 WAIT_FOR_CRANE = 15.0  # s (wall clock) for the first hook pose
 
 
@@ -71,10 +71,10 @@ class LiftController(Node):
         self.position = (math.nan, math.nan, math.nan)
         self.drum_angle = math.nan
         self.drum_speed = 0.0
-        self.largest = (0.0, "")        # the largest span tension seen during the lift
+        self.largest = (0.0, "")  # the largest span tension seen during the lift
         self.now_tension = (0.0, "")
         self.command = 0.0
-        self.phase = "wait"             # wait -> accelerate -> cruise -> brake -> settle -> done
+        self.phase = "wait"  # wait -> accelerate -> cruise -> brake -> settle -> done
         self.started_at: float | None = None
         self.last_print = -math.inf
         self.fault = ""
@@ -101,8 +101,10 @@ class LiftController(Node):
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name.startswith(self.get_namespace().rstrip("/") + "/crane_node") \
-                    and status.level == DiagnosticStatus.ERROR:
+            if (
+                status.name.startswith(self.get_namespace().rstrip("/") + "/crane_node")
+                and status.level == DiagnosticStatus.ERROR
+            ):
                 self.fault = status.message
 
     # -- the profile ------------------------------------------------------------------------
@@ -120,15 +122,18 @@ class LiftController(Node):
             self.start_z, self.start_drum = self.z, self.drum_angle
             self.started_at = self.seconds()
             self.phase = "accelerate"
-            print(f"lifting {self.lift_height:g} m from z = {self.z:.3f} m "
-                  f"(drum {self.top_speed:g} rad/s, {self.acceleration:g} rad/s^2)", flush=True)
+            print(
+                f"lifting {self.lift_height:g} m from z = {self.z:.3f} m "
+                f"(drum {self.top_speed:g} rad/s, {self.acceleration:g} rad/s^2)",
+                flush=True,
+            )
         step = self.acceleration / CONTROL_RATE
         lifted = self.z - self.start_z
         turned = self.drum_angle - self.start_drum
         # Hook rise per drum radian, measured so far (the reeving's ratio, e.g. 2 r / 12).
         rise_per_rad = lifted / turned if turned > 0.5 else None
         if self.phase in ("accelerate", "cruise") and rise_per_rad:
-            braking = rise_per_rad * self.command ** 2 / (2.0 * self.acceleration)
+            braking = rise_per_rad * self.command**2 / (2.0 * self.acceleration)
             if lifted + braking >= self.lift_height:
                 self.phase = "brake"
         if self.phase == "accelerate":
@@ -139,8 +144,9 @@ class LiftController(Node):
             # Brake to arrive at the target: v^2 = 2 a d, re-planned on the remaining height.
             if rise_per_rad:
                 remaining = max(self.lift_height - lifted, 0.0) / rise_per_rad
-                self.command = min(max(self.command - step, 0.0),
-                                   math.sqrt(2.0 * self.acceleration * remaining))
+                self.command = min(
+                    max(self.command - step, 0.0), math.sqrt(2.0 * self.acceleration * remaining)
+                )
             else:
                 self.command = max(self.command - step, 0.0)
             if self.command <= 0.0:
@@ -153,12 +159,18 @@ class LiftController(Node):
         if now - self.last_print >= PRINT_PERIOD or self.phase == "done":
             self.last_print = now
             x, y, z = self.position
-            print(f"t = {now - self.started_at:6.1f} s  hook ({x:+.3f}, {y:+.3f}, {z:+.3f}) m  "
-                  f"lifted {lifted:6.3f} m  drum {self.drum_speed:5.3f} rad/s  largest tension "
-                  f"{self.now_tension[0] / 1e3:7.2f} kN ({self.now_tension[1]})", flush=True)
+            print(
+                f"t = {now - self.started_at:6.1f} s  hook ({x:+.3f}, {y:+.3f}, {z:+.3f}) m  "
+                f"lifted {lifted:6.3f} m  drum {self.drum_speed:5.3f} rad/s  largest tension "
+                f"{self.now_tension[0] / 1e3:7.2f} kN ({self.now_tension[1]})",
+                flush=True,
+            )
         if self.phase == "done":
-            print(f"lifted {lifted:.2f} m in {now - self.started_at:.1f} s; largest tension "
-                  f"{self.largest[0] / 1e3:.2f} kN on span {self.largest[1]}", flush=True)
+            print(
+                f"lifted {lifted:.2f} m in {now - self.started_at:.1f} s; largest tension "
+                f"{self.largest[0] / 1e3:.2f} kN on span {self.largest[1]}",
+                flush=True,
+            )
             self.finish(0)
 
     def finish(self, code: int) -> None:
@@ -175,9 +187,11 @@ def main(args: list[str] | None = None) -> int:
         while rclpy.ok() and node.result is None:
             rclpy.spin_once(node, timeout_sec=0.1)
             if node.phase == "wait" and time.monotonic() > wall_deadline:
-                print(f"no crane: nothing on {node.resolve_topic_name('hook_pose')} and "
-                      f"{node.resolve_topic_name('joint_states')} within {WAIT_FOR_CRANE:g} s",
-                      file=sys.stderr)
+                print(
+                    f"no crane: nothing on {node.resolve_topic_name('hook_pose')} and "
+                    f"{node.resolve_topic_name('joint_states')} within {WAIT_FOR_CRANE:g} s",
+                    file=sys.stderr,
+                )
                 return 1
         return node.result if node.result is not None else 1
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -63,11 +63,18 @@ def params_file_values(path: str, namespace: str) -> dict[str, Any]:
         raw = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
         # launch prints this one line ("Caught exception in launch: ...") and stops.
-        raise RuntimeError(f"params_file = {path!r}: cannot be read "
-                           f"({getattr(exc, 'strerror', None) or exc})") from None
+        raise RuntimeError(
+            f"params_file = {path!r}: cannot be read ({getattr(exc, 'strerror', None) or exc})"
+        ) from None
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    matching = ("/**", f"/**/{NODE_NAME}", NODE_NAME, f"/{NODE_NAME}", f"{ns}/{NODE_NAME}",
-                f"{ns.lstrip('/')}/{NODE_NAME}")
+    matching = (
+        "/**",
+        f"/**/{NODE_NAME}",
+        NODE_NAME,
+        f"/{NODE_NAME}",
+        f"{ns}/{NODE_NAME}",
+        f"{ns.lstrip('/')}/{NODE_NAME}",
+    )
     values: dict[str, Any] = {}
     for key in matching:
         entry = raw.get(key) if isinstance(raw, dict) else None
@@ -76,8 +83,7 @@ def params_file_values(path: str, namespace: str) -> dict[str, Any]:
     return values
 
 
-def rviz_config_for(namespace: str, frame_prefix: str, frame_id: str,
-                    block_frame_id: str) -> str:
+def rviz_config_for(namespace: str, frame_prefix: str, frame_id: str, block_frame_id: str) -> str:
     """The installed RViz config with topics, frames and the RobotModel prefix for this crane."""
     config = yaml.safe_load(RVIZ_CONFIG.read_text(encoding="utf-8"))
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
@@ -109,11 +115,11 @@ def launch_setup(context: Any) -> list[Any]:
     for name in ("crane_config", "record_path"):
         if arg[name]:  # empty: leave the params file's value (or the node's default)
             overrides[name] = arg[name]
-    node_parameters: list[Any] = ([arg["params_file"]] if arg["params_file"] else []) + \
-        [overrides]
+    node_parameters: list[Any] = ([arg["params_file"]] if arg["params_file"] else []) + [overrides]
 
-    crane_file = resolve_crane_config(str(overrides.get("crane_config",
-                                                        from_file.get("crane_config", ""))))
+    crane_file = resolve_crane_config(
+        str(overrides.get("crane_config", from_file.get("crane_config", "")))
+    )
     frame_id = str(from_file.get("frame_id", "world"))
     trolley_frame_id = str(from_file.get("trolley_frame_id", "crane_trolley"))
     block_frame_id = str(from_file.get("block_frame_id", "hook_block"))
@@ -123,26 +129,52 @@ def launch_setup(context: Any) -> list[Any]:
     description = robot_description(load_crane(crane_file), trolley_frame_id, block_frame_id)
 
     actions: list[Any] = [
-        Node(package="crane_dynamics", executable="crane_node", name=NODE_NAME,
-             namespace=namespace, parameters=node_parameters, output="screen"),
-        Node(package="robot_state_publisher", executable="robot_state_publisher",
-             namespace=namespace, output="screen",
-             parameters=[{"robot_description": description, "frame_prefix": frame_prefix,
-                          "use_sim_time": use_sim_time}],
-             remappings=[("robot_description", "robot_state_publisher/robot_description")]),
+        Node(
+            package="crane_dynamics",
+            executable="crane_node",
+            name=NODE_NAME,
+            namespace=namespace,
+            parameters=node_parameters,
+            output="screen",
+        ),
+        Node(
+            package="robot_state_publisher",
+            executable="robot_state_publisher",
+            namespace=namespace,
+            output="screen",
+            parameters=[
+                {
+                    "robot_description": description,
+                    "frame_prefix": frame_prefix,
+                    "use_sim_time": use_sim_time,
+                }
+            ],
+            remappings=[("robot_description", "robot_state_publisher/robot_description")],
+        ),
     ]
     if _true(arg["rviz"]):
-        with tempfile.NamedTemporaryFile("w", prefix="crane_", suffix=".rviz",
-                                         delete=False) as view:
+        with tempfile.NamedTemporaryFile(
+            "w", prefix="crane_", suffix=".rviz", delete=False
+        ) as view:
             view.write(rviz_config_for(namespace, frame_prefix, frame_id, block_frame_id))
-        actions.append(Node(package="rviz2", executable="rviz2", namespace=namespace,
-                            arguments=["-d", view.name],
-                            parameters=[{"use_sim_time": use_sim_time}], output="screen"))
+        actions.append(
+            Node(
+                package="rviz2",
+                executable="rviz2",
+                namespace=namespace,
+                arguments=["-d", view.name],
+                parameters=[{"use_sim_time": use_sim_time}],
+                output="screen",
+            )
+        )
     return actions
 
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription(
-        [DeclareLaunchArgument(name, default_value=default, description=description)
-         for name, (default, description) in ARGUMENTS.items()]
-        + [OpaqueFunction(function=launch_setup)])
+        [
+            DeclareLaunchArgument(name, default_value=default, description=description)
+            for name, (default, description) in ARGUMENTS.items()
+        ]
+        + [OpaqueFunction(function=launch_setup)]
+    )

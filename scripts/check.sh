@@ -5,13 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=.venv/bin
 echo "== ruff check"
-"$bin/ruff" check crane_dynamics test bench examples
-echo "== ruff format --check (the files formatted so far)"
-"$bin/ruff" format --check crane_dynamics/drive.py crane_dynamics/outputs.py \
-    crane_dynamics/model/yaml_source.py crane_dynamics/model/readout.py \
-    crane_dynamics/interface/recorder.py \
-    crane_dynamics/interface/format.py test/test_packaging.py test/test_drive.py \
-    test/test_hardening.py test/test_fuzz.py test/test_fuzz_api.py
+"$bin/ruff" check crane_dynamics test bench examples scripts launch setup.py
+echo "== ruff format --check"
+"$bin/ruff" format --check crane_dynamics test bench examples scripts launch setup.py
 echo "== mypy"
 if [ -n "${CRANE_MYPY_SKIP_MODEL:-}" ]; then
   # While the model is reworked elsewhere: check the rest, reading the model silently.

@@ -45,9 +45,13 @@ def capture(sim_time: float) -> tuple[CraneNode, MarkerArray, Odometry]:
     context = Context()
     rclpy.init(context=context)
     try:
-        node = CraneNode(context=context, parameter_overrides=[
-            Parameter("start_position", value=[0.35, 0.25, -8.0]),
-            Parameter("marker_rate", value=50.0)])
+        node = CraneNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("start_position", value=[0.35, 0.25, -8.0]),
+                Parameter("marker_rate", value=50.0),
+            ],
+        )
         probe = rclpy.create_node("scene_probe", context=context)
         markers: list[MarkerArray] = []
         odoms: list[Odometry] = []
@@ -57,8 +61,11 @@ def capture(sim_time: float) -> tuple[CraneNode, MarkerArray, Odometry]:
         executor.add_node(node)
         executor.add_node(probe)
         target_ns = node.stamp_ns(int(sim_time * 1e9))
-        while not (markers and odoms
-                   and messages.stamp_to_ns(markers[-1].markers[0].header.stamp) >= target_ns):
+        while not (
+            markers
+            and odoms
+            and messages.stamp_to_ns(markers[-1].markers[0].header.stamp) >= target_ns
+        ):
             executor.spin_once(timeout_sec=0.05)
         marker = markers[-1]
         stamp = marker.markers[0].header.stamp
@@ -88,12 +95,17 @@ def draw_cylinder(ax, marker: Marker) -> None:
     angles = np.linspace(0.0, 2.0 * np.pi, 73)
     colour = (marker.color.r, marker.color.g, marker.color.b)
     for z in (-half, half):
-        rim = np.stack([radius * np.cos(angles), radius * np.sin(angles),
-                        np.full_like(angles, z)], axis=1)
+        rim = np.stack(
+            [radius * np.cos(angles), radius * np.sin(angles), np.full_like(angles, z)], axis=1
+        )
         ax.plot(*(centre + rotation.apply(rim)).T, color=colour, lw=1.2, axlim_clip=True)
     for angle in np.linspace(0.0, 2.0 * np.pi, 4, endpoint=False):
-        line = np.array([[radius * np.cos(angle), radius * np.sin(angle), -half],
-                         [radius * np.cos(angle), radius * np.sin(angle), half]])
+        line = np.array(
+            [
+                [radius * np.cos(angle), radius * np.sin(angle), -half],
+                [radius * np.cos(angle), radius * np.sin(angle), half],
+            ]
+        )
         ax.plot(*(centre + rotation.apply(line)).T, color=colour, lw=0.6, axlim_clip=True)
 
 
@@ -105,15 +117,22 @@ def draw_rope(ax, marker: Marker) -> None:
         start, end = points[index], points[index + 1]
         # Sampled densely: the view clips at its limits point by point, and a span runs far
         # outside a close-up.
-        ax.plot(*(start + steps * (end - start)).T, color=(colour.r, colour.g, colour.b),
-                lw=1.5, axlim_clip=True)
+        ax.plot(
+            *(start + steps * (end - start)).T,
+            color=(colour.r, colour.g, colour.b),
+            lw=1.5,
+            axlim_clip=True,
+        )
 
 
-def draw_frame(ax, origin: np.ndarray, rotation: Rotation, length: float, label: str = ""
-               ) -> None:
+def draw_frame(ax, origin: np.ndarray, rotation: Rotation, length: float, label: str = "") -> None:
     for axis, colour in zip(np.eye(3), ("#d62728", "#2ca02c", "#1f77b4")):
-        ax.plot(*np.stack([origin, origin + length * rotation.apply(axis)]).T, color=colour,
-                lw=2.0, axlim_clip=True)
+        ax.plot(
+            *np.stack([origin, origin + length * rotation.apply(axis)]).T,
+            color=colour,
+            lw=2.0,
+            axlim_clip=True,
+        )
     if label:
         ax.text(*(origin + np.array([0.05, 0.05, -0.12])), label, fontsize=8)
 
@@ -122,14 +141,15 @@ def frames(node: CraneNode, odom: Odometry) -> list[tuple[np.ndarray, Rotation, 
     """Every TF frame in the world frame: the trolley, the block, the axles."""
     block_origin = _point(odom.pose.pose.position)
     block_rotation = _rotation(odom.pose.pose.orientation)
-    out = [(np.zeros(3), Rotation.identity(), node._frames.frame_id),
-           (block_origin, block_rotation, node._frames.block_frame_id)]
+    out = [
+        (np.zeros(3), Rotation.identity(), node._frames.frame_id),
+        (block_origin, block_rotation, node._frames.block_frame_id),
+    ]
     for transform in node._frames.static_transforms(odom.header.stamp):
         local = _point(transform.transform.translation)
         rotation = _rotation(transform.transform.rotation)
         if transform.header.frame_id == node._frames.block_frame_id:
-            local, rotation = block_origin + block_rotation.apply(local), \
-                block_rotation * rotation
+            local, rotation = block_origin + block_rotation.apply(local), block_rotation * rotation
         out.append((local, rotation, transform.child_frame_id))
     return out
 
@@ -137,11 +157,16 @@ def frames(node: CraneNode, odom: Odometry) -> list[tuple[np.ndarray, Rotation, 
 def render(node: CraneNode, markers: MarkerArray, odom: Odometry, out: Path) -> None:
     figure = plt.figure(figsize=(13, 6.5))
     block = _point(odom.pose.pose.position)
-    views = [("trolley: drum and fixed pulleys", np.array([0.0, 0.0, 0.6]), 1.6),
-             ("hook block (moving, on /tf)", block + np.array([0.0, 0.0, 0.3]), 1.0)]
-    labelled = {node._frames.frame_id, node._frames.block_frame_id,
-                node._frames.frame(tf.axle_frame("drum")),
-                node._frames.frame(tf.axle_frame("pulley_5"))}
+    views = [
+        ("trolley: drum and fixed pulleys", np.array([0.0, 0.0, 0.6]), 1.6),
+        ("hook block (moving, on /tf)", block + np.array([0.0, 0.0, 0.3]), 1.0),
+    ]
+    labelled = {
+        node._frames.frame_id,
+        node._frames.block_frame_id,
+        node._frames.frame(tf.axle_frame("drum")),
+        node._frames.frame(tf.axle_frame("pulley_5")),
+    }
     for index, (title, centre, half) in enumerate(views):
         ax = figure.add_subplot(1, 2, index + 1, projection="3d")
         for marker in markers.markers:
@@ -161,8 +186,11 @@ def render(node: CraneNode, markers: MarkerArray, odom: Odometry, out: Path) -> 
         ax.view_init(elev=18, azim=-60)
         ax.set_title(title, fontsize=10)
     t = messages.stamp_to_ns(odom.header.stamp) - node.stamp_ns(0)
-    figure.suptitle(f"crane_node at t = {t * 1e-9:.2f} s: markers, TF frames (x red, y green, "
-                    "z blue), rope coloured by tension", fontsize=11)
+    figure.suptitle(
+        f"crane_node at t = {t * 1e-9:.2f} s: markers, TF frames (x red, y green, "
+        "z blue), rope coloured by tension",
+        fontsize=11,
+    )
     figure.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=110)

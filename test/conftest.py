@@ -30,14 +30,33 @@ DEADLINE_SCALE = float(os.environ.get("CRANE_TEST_DEADLINE_SCALE", "6"))
 
 # Markers by module (pyproject.toml declares them): ``-m "not ros and not slow"`` is the fast
 # set a developer runs alone.
-ROS_MODULES = {"test_node_behaviour", "test_node_example", "test_node_parameters",
-               "test_node_process", "test_node_recording", "test_node_time",
-               "test_recording_node", "test_recording_replay", "test_recording_crash",
-               "test_colcon_install"}
-SLOW_MODULES = {"test_model_dynamics", "test_colcon_install", "test_fuzz", "test_packaging",
-                "test_recording_crash", "test_hardening", "test_recording_analysis",
-                "test_recording_scenario", "test_recording_run", "test_recording_cli",
-                "test_recording_reference", "test_cli_simulate", "test_model_config"}
+ROS_MODULES = {
+    "test_node_behaviour",
+    "test_node_example",
+    "test_node_parameters",
+    "test_node_process",
+    "test_node_recording",
+    "test_node_time",
+    "test_recording_node",
+    "test_recording_replay",
+    "test_recording_crash",
+    "test_colcon_install",
+}
+SLOW_MODULES = {
+    "test_model_dynamics",
+    "test_colcon_install",
+    "test_fuzz",
+    "test_packaging",
+    "test_recording_crash",
+    "test_hardening",
+    "test_recording_analysis",
+    "test_recording_scenario",
+    "test_recording_run",
+    "test_recording_cli",
+    "test_recording_reference",
+    "test_cli_simulate",
+    "test_model_config",
+}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -90,8 +109,9 @@ def ros_context():
         rclpy.try_shutdown(context=context)
 
 
-def spin_until(executor, done: Callable[[], bool], timeout: float,
-               every: Callable[[], None] | None = None) -> bool:
+def spin_until(
+    executor, done: Callable[[], bool], timeout: float, every: Callable[[], None] | None = None
+) -> bool:
     """Spin ``executor`` until ``done()`` or ``timeout`` seconds; True if done.
 
     ``every`` runs between spins (e.g. to publish a command stream). Never sleeps blindly: each

@@ -16,15 +16,41 @@ from crane_dynamics import table
 
 def test_simulate_writes_the_table_and_the_summary(tmp_path, repo_root):
     scenario = tmp_path / "short.yaml"
-    scenario.write_text(yaml.safe_dump({
-        "name": "short", "crane": str(repo_root / "config" / "polar_crane.yaml"),
-        "start": {"at_equilibrium": True}, "step": 0.05, "output_period": 0.1,
-        "drive": {"mode": "drum_speed", "profile": "trapezoid", "peak": 0.9, "ramp": 2.0,
-                  "distance": 9.0, "settle": 1.0}}))
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "name": "short",
+                "crane": str(repo_root / "config" / "polar_crane.yaml"),
+                "start": {"at_equilibrium": True},
+                "step": 0.05,
+                "output_period": 0.1,
+                "drive": {
+                    "mode": "drum_speed",
+                    "profile": "trapezoid",
+                    "peak": 0.9,
+                    "ramp": 2.0,
+                    "distance": 9.0,
+                    "settle": 1.0,
+                },
+            }
+        )
+    )
     out = tmp_path / "run.csv"
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "simulate",
-                             str(scenario), "--csv", str(out), "--quiet"],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "simulate",
+            str(scenario),
+            "--csv",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert "lateral deviation per 10 m of lift" in result.stdout
     assert "rope-length error" in result.stdout
@@ -44,6 +70,10 @@ def test_simulate_writes_the_table_and_the_summary(tmp_path, repo_root):
 
 
 def test_simulate_help():
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "simulate", "--help"],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [sys.executable, "-m", "crane_dynamics.cli", "simulate", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0 and "--config" in result.stdout

@@ -18,8 +18,17 @@ from pathlib import Path
 import pytest
 from test_node_process import run_until_publishing, stop
 
-PACKAGE_FILES = ("setup.py", "setup.cfg", "pyproject.toml", "package.xml", "resource", "config",
-                 "launch", "crane_dynamics", "test")
+PACKAGE_FILES = (
+    "setup.py",
+    "setup.cfg",
+    "pyproject.toml",
+    "package.xml",
+    "resource",
+    "config",
+    "launch",
+    "crane_dynamics",
+    "test",
+)
 
 
 @pytest.fixture(scope="module")
@@ -30,16 +39,33 @@ def install(tmp_path_factory, repo_root) -> Path:
     for name in PACKAGE_FILES:
         origin = repo_root / name
         if origin.is_dir():
-            shutil.copytree(origin, source / name,
-                            ignore=shutil.ignore_patterns("__pycache__", "*.egg-info",
-                                                          "*.mcap"))
+            shutil.copytree(
+                origin,
+                source / name,
+                ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "*.mcap"),
+            )
         else:
             shutil.copy2(origin, source / name)
     result = subprocess.run(
-        [sys.executable, "-m", "colcon", "--log-base", str(base / "log"), "build",
-         "--paths", str(source), "--build-base", str(base / "build"),
-         "--install-base", str(base / "install")],
-        cwd=base, capture_output=True, text=True, timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "colcon",
+            "--log-base",
+            str(base / "log"),
+            "build",
+            "--paths",
+            str(source),
+            "--build-base",
+            str(base / "build"),
+            "--install-base",
+            str(base / "install"),
+        ],
+        cwd=base,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return base / "install"
 
@@ -48,8 +74,9 @@ def test_install_layout_is_what_ros2_run_needs(install):
     prefix = install / "crane_dynamics"
     executable = prefix / "lib" / "crane_dynamics" / "crane_node"
     assert executable.is_file() and os.access(executable, os.X_OK)
-    assert (prefix / "share" / "ament_index" / "resource_index" / "packages"
-            / "crane_dynamics").is_file()
+    assert (
+        prefix / "share" / "ament_index" / "resource_index" / "packages" / "crane_dynamics"
+    ).is_file()
     share = prefix / "share" / "crane_dynamics"
     assert (share / "package.xml").is_file()
     assert (share / "config" / "polar_crane.yaml").is_file()
@@ -77,7 +104,8 @@ def test_installed_executable_runs_like_ros2_run(install):
     share = prefix / "share" / "crane_dynamics"
     process, pose = run_until_publishing(
         [str(executable), "--ros-args", "--params-file", str(share / "config" / "crane_node.yaml")],
-        env=env)
+        env=env,
+    )
     code, err = stop(process, signal.SIGINT)
     assert code == 0, err
     # The default crane came from the installed share, found through the ament index, and
@@ -85,7 +113,12 @@ def test_installed_executable_runs_like_ros2_run(install):
     assert f"from {share / 'config' / 'polar_crane.yaml'}" in err
     probe = subprocess.run(
         [sys.executable, "-c", "import crane_dynamics.node.crane_node as m; print(m.__file__)"],
-        env=env, cwd=install, capture_output=True, text=True, timeout=60)
+        env=env,
+        cwd=install,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
     assert pose.header.frame_id.endswith("/world")
@@ -98,8 +131,9 @@ def test_installed_commands_find_the_installed_crane(install):
     _, env = sourced(install)
     command = install / "crane_dynamics" / "lib" / "crane_dynamics" / "crane-dynamics"
     for args in (["modes", "--heights", "-20"], ["compile"]):
-        result = subprocess.run([str(command), *args], env=env, cwd=install,
-                                capture_output=True, text=True, timeout=600)
+        result = subprocess.run(
+            [str(command), *args], env=env, cwd=install, capture_output=True, text=True, timeout=600
+        )
         assert result.returncode == 0, result.stdout + result.stderr
         assert args[0] != "modes" or "paper_polar_crane" in result.stdout
 
@@ -109,11 +143,31 @@ def test_colcon_test_runs_pytest(install):
     here the fast, ROS-free part of it, and the result counts its tests."""
     base = install.parent
     result = subprocess.run(
-        [sys.executable, "-m", "colcon", "--log-base", str(base / "log"), "test",
-         "--paths", str(base / "src" / "crane_dynamics"), "--build-base", str(base / "build"),
-         "--install-base", str(install), "--test-result-base", str(base / "test_results"),
-         "--pytest-args", "-m", "not ros and not slow", "test/test_drive.py"],
-        cwd=base, capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            "-m",
+            "colcon",
+            "--log-base",
+            str(base / "log"),
+            "test",
+            "--paths",
+            str(base / "src" / "crane_dynamics"),
+            "--build-base",
+            str(base / "build"),
+            "--install-base",
+            str(install),
+            "--test-result-base",
+            str(base / "test_results"),
+            "--pytest-args",
+            "-m",
+            "not ros and not slow",
+            "test/test_drive.py",
+        ],
+        cwd=base,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     report = next((base / "test_results").rglob("pytest.xml")).read_text()
     assert 'tests="3"' in report and 'failures="0"' in report and 'errors="0"' in report

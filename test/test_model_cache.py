@@ -14,17 +14,28 @@ import crane_dynamics as cd
 from crane_dynamics.model import kernel_cache
 from crane_dynamics.model.jit_cache import SOURCE_HASH
 
-PROBE = ("import json; from crane_dynamics.model import kernel_cache as k, jit_cache as j; "
-         "print(json.dumps([k.kernels_cached(), k.cold_start_notice(), str(j.PackageCacheLocator.root)]))")
+PROBE = (
+    "import json; from crane_dynamics.model import kernel_cache as k, jit_cache as j; "
+    "print(json.dumps([k.kernels_cached(), k.cold_start_notice(), str(j.PackageCacheLocator.root)]))"
+)
 
 
 def probe(**env: str) -> tuple[bool | None, str | None, str]:
     """What a fresh interpreter with ``env`` added says of the cache (nothing is compiled)."""
-    environment = {k: v for k, v in os.environ.items()
-                   if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
+    environment = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")
+    }
     environment.update(env)
-    out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True,
-                         env=environment, check=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        capture_output=True,
+        text=True,
+        env=environment,
+        check=True,
+        timeout=120,
+    )
     cached, notice, root = json.loads(out.stdout)
     return cached, notice, root
 
@@ -37,7 +48,7 @@ def test_an_empty_cache_is_announced_with_where_it_goes(tmp_path: Path) -> None:
 
 
 def test_a_warm_cache_is_not_announced(example_crane) -> None:
-    cd.Simulator(example_crane).step(0.1, 0.02)    # compiled or loaded into this user's cache
+    cd.Simulator(example_crane).step(0.1, 0.02)  # compiled or loaded into this user's cache
     assert kernel_cache.kernels_cached() is True
     assert probe()[:2] == (True, None)
 
@@ -53,8 +64,13 @@ def test_a_tool_says_it_is_compiling_before_it_does(tmp_path: Path) -> None:
     still one line, after the notice."""
     environment = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"))
     command = [sys.executable, "-m", "crane_dynamics.cli", "modes"]
-    process = subprocess.Popen([*command, "--heights", "-20"], stderr=subprocess.PIPE,
-                               stdout=subprocess.DEVNULL, text=True, env=environment)
+    process = subprocess.Popen(
+        [*command, "--heights", "-20"],
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=environment,
+    )
     try:
         assert process.stderr is not None
         first = process.stderr.readline()
@@ -65,8 +81,9 @@ def test_a_tool_says_it_is_compiling_before_it_does(tmp_path: Path) -> None:
     assert str(tmp_path / "cache") in first and "crane-dynamics compile" in first
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: [\n")
-    out = subprocess.run([*command, str(bad)], capture_output=True, text=True,
-                         env=environment, timeout=120)
+    out = subprocess.run(
+        [*command, str(bad)], capture_output=True, text=True, env=environment, timeout=120
+    )
     assert out.returncode == 2
     notice, error = out.stderr.strip().splitlines()
     assert notice == first.strip() and error.startswith("crane-dynamics: error:")
@@ -75,8 +92,12 @@ def test_a_tool_says_it_is_compiling_before_it_does(tmp_path: Path) -> None:
 
 def test_compile_on_a_warm_cache_loads_and_says_where(example_crane) -> None:
     cd.Simulator(example_crane).step(0.1, 0.02)
-    out = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "compile"],
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "crane_dynamics.cli", "compile"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     assert "already compiled: loaded from" in out.stdout and SOURCE_HASH in out.stdout
     assert "compiling" not in out.stderr
@@ -89,9 +110,10 @@ def test_prune_removes_the_other_versions_only(tmp_path: Path) -> None:
     (older / "dynamics.drive_step-660.py311.1.nbc").write_bytes(b"x" * 1000)
     (root / SOURCE_HASH / "dynamics").mkdir(parents=True)
     (root / "not-a-version").mkdir()
-    (root / "0123456789abcdeX").mkdir()                  # not a source hash: left alone
+    (root / "0123456789abcdeX").mkdir()  # not a source hash: left alone
     assert kernel_cache.other_versions(root) == [root / "0123456789abcdef"]
     assert kernel_cache.remove_other_versions(root) == (1, 1000)
     assert sorted(p.name for p in root.iterdir()) == sorted(
-        [SOURCE_HASH, "not-a-version", "0123456789abcdeX"])
+        [SOURCE_HASH, "not-a-version", "0123456789abcdeX"]
+    )
     assert kernel_cache.other_versions(tmp_path / "missing") == []

@@ -26,21 +26,40 @@ def broken(raw, change):
 
 
 CASES = [
-    ("unknown pulley id", lambda d: d["reeving"]["via"][3].update(pulley=99),
-     "reeving.via[3].pulley = 99", "unknown pulley id"),
-    ("overlapping circles", lambda d: d["pulleys"][2].update(centre=[0.0, 0.1, -29.0]),
-     "reeving.via[5].pulley", "overlap"),
-    ("zero shaft", lambda d: d["pulleys"][0].update(shaft=[0, 0, 0]),
-     "pulleys[0].shaft = [0, 0, 0]", "zero vector"),
-    ("negative mass", lambda d: d["block"].update(mass=-4800.0),
-     "block.mass = -4800.0", ">"),
+    (
+        "unknown pulley id",
+        lambda d: d["reeving"]["via"][3].update(pulley=99),
+        "reeving.via[3].pulley = 99",
+        "unknown pulley id",
+    ),
+    (
+        "overlapping circles",
+        lambda d: d["pulleys"][2].update(centre=[0.0, 0.1, -29.0]),
+        "reeving.via[5].pulley",
+        "overlap",
+    ),
+    (
+        "zero shaft",
+        lambda d: d["pulleys"][0].update(shaft=[0, 0, 0]),
+        "pulleys[0].shaft = [0, 0, 0]",
+        "zero vector",
+    ),
+    ("negative mass", lambda d: d["block"].update(mass=-4800.0), "block.mass = -4800.0", ">"),
     ("efficiency above 1", lambda d: d.update(efficiency=1.2), "efficiency = 1.2", "<= 1"),
     ("efficiency zero", lambda d: d.update(efficiency=0.0), "efficiency = 0.0", "> 0"),
     ("missing field", lambda d: d["load"].pop("mass"), "load.mass = None", "missing field"),
-    ("wrong wrap sense", lambda d: d["reeving"]["via"][0].update(wrap="left"),
-     "reeving.via[0].wrap = 'left'", "ccw, cw"),
-    ("entry off the drum", lambda d: d["drum"]["ends"][0].update(entry=[0.5, 1.3, 1.2]),
-     "drum.ends[0].entry", "pitch radius"),
+    (
+        "wrong wrap sense",
+        lambda d: d["reeving"]["via"][0].update(wrap="left"),
+        "reeving.via[0].wrap = 'left'",
+        "ccw, cw",
+    ),
+    (
+        "entry off the drum",
+        lambda d: d["drum"]["ends"][0].update(entry=[0.5, 1.3, 1.2]),
+        "drum.ends[0].entry",
+        "pitch radius",
+    ),
 ]
 
 
@@ -71,9 +90,20 @@ def test_cli_reports_a_bad_config_in_one_line(tmp_path, raw, repo_root):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(broken(raw, lambda d: d["block"].update(mass=-1))))
     result = subprocess.run(
-        [sys.executable, "-m", "crane_dynamics.cli", "simulate",
-         str(repo_root / "config" / "scenarios" / "paper_lift.yaml"), "--config", str(bad),
-         "--quiet"], capture_output=True, text=True, timeout=60)
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "simulate",
+            str(repo_root / "config" / "scenarios" / "paper_lift.yaml"),
+            "--config",
+            str(bad),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0
     assert "block.mass = -1" in result.stderr and "Traceback" not in result.stderr

@@ -39,8 +39,9 @@ def block_wrench(state: cd.CraneState, crane, point: np.ndarray) -> np.ndarray:
     """Force and moment about ``point`` of the spans on the block, from the state alone."""
     force, moment = np.zeros(3), np.zeros(3)
     nodes = [crane.reeving.start, *crane.pulley_ids, crane.reeving.end]
-    on_block = {p.id for p in crane.pulleys if p.on_block} | {a.id for a in crane.anchors
-                                                               if a.on_block}
+    on_block = {p.id for p in crane.pulleys if p.on_block} | {
+        a.id for a in crane.anchors if a.on_block
+    }
     for k, tension in enumerate(state.span_tensions):
         a, b = state.span_starts[k], state.span_ends[k]
         u = (b - a) / np.linalg.norm(b - a)
@@ -79,10 +80,14 @@ def test_static_equilibrium_balances_force_and_moment(crane):
         rotation = matrix(eq.hook_orientation)
         com = eq.hook_position + rotation @ sim.body.centre_of_mass
         reference = sim.compiled.views(sim.model_buffer).end_val[REF_BETA]
-        rope = sim.compiled.evaluate(rotation, eq.hook_position, eq.drum_angle,
-                                     sim.compiled.closed_form(rotation, eq.hook_position,
-                                                              reference=reference),
-                                     com, model=sim.model_buffer)
+        rope = sim.compiled.evaluate(
+            rotation,
+            eq.hook_position,
+            eq.drum_angle,
+            sim.compiled.closed_form(rotation, eq.hook_position, reference=reference),
+            com,
+            model=sim.model_buffer,
+        )
         exact = -(eq.span_tensions @ rope.gradient[:, :6])
         exact[2] -= weight
         assert np.abs(exact[:3]).max() < 1e-8 * weight
@@ -109,8 +114,9 @@ def test_lossless_crane_balances_energy_with_uniform_tension(crane):
     for state in states[::50]:
         spread = state.span_tensions.max() / state.span_tensions.min() - 1.0
         assert spread < 1e-12
-    gained = (end.kinetic_energy + end.potential_energy) - (start.kinetic_energy
-                                                            + start.potential_energy)
+    gained = (end.kinetic_energy + end.potential_energy) - (
+        start.kinetic_energy + start.potential_energy
+    )
     assert end.hoist_height > 25.0
     assert abs(end.drum_work - gained) < 1e-6 * end.drum_work
     assert end.friction_loss == pytest.approx(0.0, abs=1e-6)
@@ -125,8 +131,7 @@ def test_lossless_free_swing_conserves_energy(crane):
     eq = sim.equilibrium(drum_speed=0.0)
     swing_energy = start.potential_energy - eq.potential_energy
     assert swing_energy > 10.0
-    energies = np.array([s.kinetic_energy + s.potential_energy for s in lift(sim, 40.0, 0.0,
-                                                                             0.02)])
+    energies = np.array([s.kinetic_energy + s.potential_energy for s in lift(sim, 40.0, 0.0, 0.02)])
     total0 = start.kinetic_energy + start.potential_energy
     assert np.abs(energies - total0).max() < 0.02 * swing_energy
 
@@ -136,43 +141,61 @@ def test_drum_pull_follows_the_multi_fall_formula(crane, four_fall, direction):
     """eta = 0.98, quasi-static hoisting (lowering): each drum end carries its falls' share of
     the weight with W_share / T_drum = sum eta^(+-k), k over the falls from that drum end. The
     falls lean by at most 0.026 rad, so 1 - cos <= 3.4e-4 bounds the error: tolerance 5e-4."""
-    eta = crane.efficiency ** direction
+    eta = crane.efficiency**direction
     sim = cd.Simulator(crane, track_equilibrium=False)
     eq = sim.equilibrium(drum_speed=0.8 * direction)
     t = eq.span_tensions
-    u = (eq.span_ends - eq.span_starts)
+    u = eq.span_ends - eq.span_starts
     vertical = np.abs(u[:, 2]) / np.linalg.norm(u, axis=1)
     left_share = (t[:6] * vertical[:6]).sum()
     right_share = (t[6:] * vertical[6:]).sum()
-    expected = sum(eta ** k for k in range(6))
+    expected = sum(eta**k for k in range(6))
     assert left_share / t[0] == pytest.approx(expected, rel=5e-4)
     assert right_share / t[-1] == pytest.approx(expected, rel=5e-4)
     # Single drum, 4 falls, dead end: W / T_drum = 1 + eta + eta^2 + eta^3.
     sim4 = cd.Simulator(four_fall, track_equilibrium=False)
     eq4 = sim4.equilibrium(drum_speed=0.8 * direction)
     weight = four_fall.total_mass * four_fall.gravity
-    assert weight / eq4.span_tensions[0] == pytest.approx(sum(eta ** k for k in range(4)),
-                                                           rel=5e-4)
+    assert weight / eq4.span_tensions[0] == pytest.approx(sum(eta**k for k in range(4)), rel=5e-4)
 
 
 def parallel_fall_crane(length: float):
     """Two vertical falls of length ``length`` (between circle centres) from a drum and a dead
     end, through one movable pulley whose centre is the block's centre of mass."""
-    return crane_from_dict({
-        "name": "parallel_falls", "efficiency": 1.0,
-        "block": {"mass": 1000.0, "inertia": [100.0, 100.0, 100.0],
-                  "start_position": [0.0, 0.0, -length]},
-        "load": {"mass": 9000.0, "mount_point": [0.0, 0.0, 0.0]},
-        "pulleys": [{"id": 1, "diameter": 0.5, "centre": [0, 0, 0], "shaft": [0, 1, 0],
-                     "body": "block"}],
-        "drum": {"type": "single", "pitch_radius": 0.3, "groove_pitch": 0.015,
-                 "centre": [-0.55, 0.0, 0.0], "axis": [0, -1, 0], "max_speed": 1.0,
-                 "max_acceleration": 1.0,
-                 "ends": [{"id": "drum", "entry": [-0.25, 0.1, 0.0], "travel": "toward_centre",
-                           "groove_limits": [-0.5, -0.05]}]},
-        "anchors": [{"id": "dead_end", "point": [0.25, 0.0, 0.0], "body": "trolley"}],
-        "reeving": {"from": "drum", "via": [{"pulley": 1, "wrap": "cw"}], "to": "dead_end"},
-    })
+    return crane_from_dict(
+        {
+            "name": "parallel_falls",
+            "efficiency": 1.0,
+            "block": {
+                "mass": 1000.0,
+                "inertia": [100.0, 100.0, 100.0],
+                "start_position": [0.0, 0.0, -length],
+            },
+            "load": {"mass": 9000.0, "mount_point": [0.0, 0.0, 0.0]},
+            "pulleys": [
+                {"id": 1, "diameter": 0.5, "centre": [0, 0, 0], "shaft": [0, 1, 0], "body": "block"}
+            ],
+            "drum": {
+                "type": "single",
+                "pitch_radius": 0.3,
+                "groove_pitch": 0.015,
+                "centre": [-0.55, 0.0, 0.0],
+                "axis": [0, -1, 0],
+                "max_speed": 1.0,
+                "max_acceleration": 1.0,
+                "ends": [
+                    {
+                        "id": "drum",
+                        "entry": [-0.25, 0.1, 0.0],
+                        "travel": "toward_centre",
+                        "groove_limits": [-0.5, -0.05],
+                    }
+                ],
+            },
+            "anchors": [{"id": "dead_end", "point": [0.25, 0.0, 0.0], "body": "trolley"}],
+            "reeving": {"from": "drum", "via": [{"pulley": 1, "wrap": "cw"}], "to": "dead_end"},
+        }
+    )
 
 
 def zero_crossing_period(t: np.ndarray, x: np.ndarray) -> float:
@@ -197,29 +220,37 @@ def test_small_swing_period_is_the_pendulum_period():
     states = lift(sim, 40.0, 0.0, dt=0.01)
     t = np.array([s.t for s in states])
     x = np.array([s.hook_position[0] for s in states]) - centre[0]
-    assert zero_crossing_period(t, x) == pytest.approx(2 * math.pi * math.sqrt(length / G),
-                                                       rel=1e-3)
+    assert zero_crossing_period(t, x) == pytest.approx(
+        2 * math.pi * math.sqrt(length / G), rel=1e-3
+    )
 
 
 def mirrored(crane):
     """The crane reflected in the x-z plane (y -> -y): positions and shafts mirror, wrap senses
     swap, and the drum axis (an axial vector) becomes -M a."""
     flip = lambda v: (v[0], -v[1], v[2])  # noqa: E731
-    pulleys = tuple(dataclasses.replace(p, centre=flip(p.centre), shaft=flip(p.shaft))
-                    for p in crane.pulleys)
+    pulleys = tuple(
+        dataclasses.replace(p, centre=flip(p.centre), shaft=flip(p.shaft)) for p in crane.pulleys
+    )
     axis = crane.drum.axis
-    ends = tuple(dataclasses.replace(e, entry=flip(e.entry),
-                                     groove_limits=(-e.groove_limits[1], -e.groove_limits[0]))
-                 for e in crane.drum.ends)
-    drum = dataclasses.replace(crane.drum, centre=flip(crane.drum.centre),
-                               axis=(-axis[0], axis[1], -axis[2]), ends=ends)
+    ends = tuple(
+        dataclasses.replace(
+            e, entry=flip(e.entry), groove_limits=(-e.groove_limits[1], -e.groove_limits[0])
+        )
+        for e in crane.drum.ends
+    )
+    drum = dataclasses.replace(
+        crane.drum, centre=flip(crane.drum.centre), axis=(-axis[0], axis[1], -axis[2]), ends=ends
+    )
     swap = {"ccw": "cw", "cw": "ccw"}
-    reeving = dataclasses.replace(crane.reeving, via=tuple((pid, swap[w])
-                                                           for pid, w in crane.reeving.via))
+    reeving = dataclasses.replace(
+        crane.reeving, via=tuple((pid, swap[w]) for pid, w in crane.reeving.via)
+    )
     block = dataclasses.replace(crane.block, start_position=flip(crane.block.start_position))
     load = dataclasses.replace(crane.load, mount_point=flip(crane.load.mount_point))
-    return dataclasses.replace(crane, pulleys=pulleys, drum=drum, reeving=reeving, block=block,
-                               load=load)
+    return dataclasses.replace(
+        crane, pulleys=pulleys, drum=drum, reeving=reeving, block=block, load=load
+    )
 
 
 def test_mirror_symmetry(crane):
@@ -244,7 +275,7 @@ def test_dynamic_path_swings_about_the_static_path(crane):
     start = sim.state
     offset = start.static_position[0] - start.hook_position[0]
     assert abs(offset) > 0.02
-    states = lift(sim, 12.0, 0.9, dt=0.05)   # about one swing period (11 s at 30 m)
+    states = lift(sim, 12.0, 0.9, dt=0.05)  # about one swing period (11 s at 30 m)
     swing = np.array([s.hook_position[0] - s.static_position[0] for s in states])
     amplitude = 0.5 * (swing.max() - swing.min())
     assert amplitude == pytest.approx(abs(offset), rel=0.25)
@@ -299,6 +330,7 @@ def test_the_step_keeps_nothing_in_its_work_buffer(crane):
     """The step's, the tracking's and the solver's scratch is one buffer the simulator reuses
     (docs/model.md, the work buffer): a run whose buffer is filled with NaN before every step
     and solve gives the same bits as one that leaves it alone."""
+
     def poison(sim):
         sim._work[:] = np.nan
 
@@ -323,7 +355,7 @@ def test_the_direct_entry_gives_the_dispatchers_states(crane):
     direct_sim = cd.Simulator(crane)
     direct, _ = _travelling_lift(direct_sim)
     dispatched, _ = _travelling_lift(cd.Simulator(crane), through_dispatcher)
-    if getattr(drive_step, "overloads", None):     # compiled (not NUMBA_DISABLE_JIT)
+    if getattr(drive_step, "overloads", None):  # compiled (not NUMBA_DISABLE_JIT)
         assert direct_sim._step_kernel is not drive_step
     for a, b in zip(direct, dispatched):
         for name, value in a.as_dict().items():
@@ -336,25 +368,47 @@ def test_a_short_work_buffer_is_refused_not_overrun(crane):
     written, and the simulator words it."""
     from crane_dynamics.model.dynamics import STEP_WORK_TOO_SMALL, rattle_step, step_work_size
     from crane_dynamics.model.layout import CARRIER_SIZE
-    from crane_dynamics.model.statics import (STATIC_WORK_TOO_SMALL, solve_equilibrium,
-                                              solve_work_size)
+    from crane_dynamics.model.statics import (
+        STATIC_WORK_TOO_SMALL,
+        solve_equilibrium,
+        solve_work_size,
+    )
 
     sim = cd.Simulator(crane)
     n, d = sim._n, sim._d
     short = np.zeros(int(step_work_size(n, d)) - 1)
     new = np.full(sim._record_size, 7.0)
-    status, _, value = rattle_step(sim._model, n, d, sim._record, new, sim._command.copy(),
-                                   short)
+    status, _, value = rattle_step(sim._model, n, d, sim._record, new, sim._command.copy(), short)
     assert status == STEP_WORK_TOO_SMALL and value == short.shape[0]
     assert np.all(new == 7.0)
     status, *_ = solve_equilibrium(
-        sim._model, n, d, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(8),
-        np.zeros((2, n)), False, 0.0, 0.0, 0.0, 0.0, np.zeros(CARRIER_SIZE), 1e-9, 1e-9,
-        np.zeros((8, 8)), False, sim.compiled.new_rope(), np.empty(n), np.empty(7),
-        np.zeros(8), np.zeros(int(solve_work_size(n, d)) - 1))
+        sim._model,
+        n,
+        d,
+        np.zeros(3),
+        np.array([0.0, 0.0, 0.0, 1.0]),
+        np.zeros(8),
+        np.zeros((2, n)),
+        False,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        np.zeros(CARRIER_SIZE),
+        1e-9,
+        1e-9,
+        np.zeros((8, 8)),
+        False,
+        sim.compiled.new_rope(),
+        np.empty(n),
+        np.empty(7),
+        np.zeros(8),
+        np.zeros(int(solve_work_size(n, d)) - 1),
+    )
     assert status == STATIC_WORK_TOO_SMALL
     # Each view is bounds-checked too: a size function out of step with its cuts raises.
     from crane_dynamics.model.layout import take
+
     view, after = take(np.zeros(10), 4, (2, 3))
     assert view.shape == (2, 3) and after == 10
     with pytest.raises(IndexError):
@@ -388,9 +442,16 @@ def test_running_out_of_rope_and_grooves_are_faults(crane):
     sim = cd.Simulator(crane, track_equilibrium=False)
     with pytest.raises(cd.DrumLimitFault, match="out of rope"):
         lift(sim, 60.0, -1.2)
-    short = dataclasses.replace(crane, drum=dataclasses.replace(crane.drum, ends=(
-        dataclasses.replace(crane.drum.ends[0], groove_limits=(-1.45, -1.2)),
-        crane.drum.ends[1])))
+    short = dataclasses.replace(
+        crane,
+        drum=dataclasses.replace(
+            crane.drum,
+            ends=(
+                dataclasses.replace(crane.drum.ends[0], groove_limits=(-1.45, -1.2)),
+                crane.drum.ends[1],
+            ),
+        ),
+    )
     sim = cd.Simulator(short, track_equilibrium=False)
     with pytest.raises(cd.DrumLimitFault, match="out of grooves"):
         lift(sim, 60.0, 1.2)
@@ -429,7 +490,7 @@ def test_equaliser_friction_does_not_chatter(crane):
     (an explicit friction update alternates on nearly every step)."""
     sim = cd.Simulator(crane, track_equilibrium=False)
     sim.reset(at_equilibrium=True)
-    states = lift(sim, 30.0, 0.9)[100:]          # after the 2 s drum ramp and its transient
+    states = lift(sim, 30.0, 0.9)[100:]  # after the 2 s drum ramp and its transient
     step6 = np.array([s.span_tensions[6] / s.span_tensions[5] for s in states])
     changes = np.diff(step6)
     alternations = np.count_nonzero(changes[1:] * changes[:-1] < 0.0)

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 import crane_dynamics as cd
 from crane_dynamics.model.config import Rope
 
-EA = 5.9e7      # N: a 36 mm steel wire rope (0.58 fill, E = 100 GPa on the metallic area)
+EA = 5.9e7  # N: a 36 mm steel wire rope (0.58 fill, E = 100 GPa on the metallic area)
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +50,7 @@ def test_the_static_stretch_is_the_spans_tension_times_length_over_ea(elastic):
     for height in (-30.0, -20.0, -10.0):
         rest = sim.equilibrium(hook_height=height, drum_speed=0.0)
         expected = float(rest.span_tensions @ rest.span_lengths) / EA
-        assert rest.rope_stretch == pytest.approx(expected, rel=1e-9)   # the statics tolerance
+        assert rest.rope_stretch == pytest.approx(expected, rel=1e-9)  # the statics tolerance
         assert abs(rest.rope_length_error) < 1e-6 * expected
         stiff = rigid.equilibrium(drum_angle=rest.drum_angle, drum_speed=0.0)
         lower = stiff.hook_position[2] - rest.hook_position[2]
@@ -75,7 +75,7 @@ def test_the_bounce_period_is_the_reevings_spring(elastic):
     for _ in range(20):
         sim.step(-1.0, dt)
     states = [sim.step(0.0, dt) for _ in range(int(6 * expected / dt))]
-    states = states[int(0.5 / dt):]     # the drum has stopped (its acceleration limit)
+    states = states[int(0.5 / dt) :]  # the drum has stopped (its acceleration limit)
     t = np.array([s.t for s in states])
     z = np.array([s.hook_position[2] for s in states])
     z -= z.mean()
@@ -96,8 +96,10 @@ def test_a_stiffer_rope_converges_to_the_inextensible_one(elastic, example_crane
         return np.array([sim.step(0.8, 0.01).hook_position[2] for _ in range(500)])
 
     rigid = heights(lossless)
-    gaps = [np.abs(heights(dataclasses.replace(lossless, rope=Rope(axial_stiffness=ea)))
-                   - rigid).max() for ea in (1e8, 1e9, 1e10)]
+    gaps = [
+        np.abs(heights(dataclasses.replace(lossless, rope=Rope(axial_stiffness=ea))) - rigid).max()
+        for ea in (1e8, 1e9, 1e10)
+    ]
     assert gaps[0] > gaps[1] > gaps[2]
     assert gaps[2] < 0.02 * gaps[0]
 
@@ -107,8 +109,9 @@ def test_the_emergency_stop_matches_the_single_degree_of_freedom_result(elastic)
     tension over the static one (the dynamic factor) is that of a mass on the reeving's
     spring whose support decelerates so (5 %), and the rope stays taut."""
     brake = 2.0
-    crane = dataclasses.replace(elastic, drum=dataclasses.replace(elastic.drum,
-                                                                  brake_deceleration=brake))
+    crane = dataclasses.replace(
+        elastic, drum=dataclasses.replace(elastic.drum, brake_deceleration=brake)
+    )
     sim = cd.Simulator(crane, track_equilibrium=False)
     static = sim.reset(at_equilibrium=True).span_tensions.max()
     dt = 0.002
@@ -116,8 +119,8 @@ def test_the_emergency_stop_matches_the_single_degree_of_freedom_result(elastic)
     for _ in range(int(4.0 / dt)):
         sim.step(-speed, dt)
     lowering = sim.state
-    k, m = spring(sim)                      # the spring where the stop happens
-    rate = abs(lowering.hook_velocity[2] / lowering.drum_speed)    # hook m per drum rad
+    k, m = spring(sim)  # the spring where the stop happens
+    rate = abs(lowering.hook_velocity[2] / lowering.drum_speed)  # hook m per drum rad
     sim.emergency_stop()
     states = [sim.step(-speed, dt) for _ in range(int(2.0 / dt))]
     tensions = [s.span_tensions for s in states]
@@ -130,10 +133,10 @@ def test_the_emergency_stop_matches_the_single_degree_of_freedom_result(elastic)
     stop = v / a
 
     def support_acceleration(t: float) -> float:
-        return a if t < stop else 0.0       # upward deceleration of a downward motion
+        return a if t < stop else 0.0  # upward deceleration of a downward motion
 
     def rhs(t, y):
-        stretch, stretch_rate = y           # relative to the static stretch
+        stretch, stretch_rate = y  # relative to the static stretch
         return [stretch_rate, support_acceleration(t) - k / m * stretch]
 
     sdof = solve_ivp(rhs, (0.0, 2.0), [0.0, 0.0], max_step=1e-4, rtol=1e-10, atol=1e-12)

@@ -16,8 +16,12 @@ from scipy.spatial.transform import Rotation
 import crane_dynamics as cd
 from crane_dynamics.model.body import matrix
 from crane_dynamics.model.layout import REF_BETA, rope_views
-from crane_dynamics.model.tension import (SATURATED, block_force, force_ratio_derivatives,
-                                          tension_ratios)
+from crane_dynamics.model.tension import (
+    SATURATED,
+    block_force,
+    force_ratio_derivatives,
+    tension_ratios,
+)
 
 
 def run_reference(sim) -> np.ndarray:
@@ -48,17 +52,27 @@ def test_rope_force_is_the_gradient_of_the_length(crane):
     base = Rotation.from_rotvec([0.02, -0.03, 0.05]).as_quat()
     centroid = np.array([0.05, 0.02, -28.0])
     com = centroid + matrix(base) @ compiled.body.centre_of_mass
-    rope = compiled.evaluate(matrix(base), centroid, 3.0,
-                             compiled.closed_form(matrix(base), centroid, reference=run_reference(sim)), com,
-                             model=sim.model_buffer)
+    rope = compiled.evaluate(
+        matrix(base),
+        centroid,
+        3.0,
+        compiled.closed_form(matrix(base), centroid, reference=run_reference(sim)),
+        com,
+        model=sim.model_buffer,
+    )
     assert np.abs(rope.gradient.sum(axis=0) - rope.jacobian).max() < 1e-12
     h = 1e-6
 
     def length(delta: np.ndarray) -> float:
         rotation = Rotation.from_rotvec(delta[3:6]).as_matrix() @ matrix(base)
         centre = com + delta[:3]
-        moved = compiled.evaluate(rotation, centre - rotation @ compiled.body.centre_of_mass,
-                                  3.0 + delta[6], rope.beta, model=sim.model_buffer)
+        moved = compiled.evaluate(
+            rotation,
+            centre - rotation @ compiled.body.centre_of_mass,
+            3.0 + delta[6],
+            rope.beta,
+            model=sim.model_buffer,
+        )
         return moved.residual
 
     numeric = np.array([(length(h * e) - length(-h * e)) / (2 * h) for e in np.eye(7)])
@@ -67,7 +81,7 @@ def test_rope_force_is_the_gradient_of_the_length(crane):
     for k in range(compiled.spans):
         u = rope.direction[k]
         for end, sign in ((0, -1.0), (1, 1.0)):
-            if compiled.views(sim.model_buffer).end_val[0, end, k] > 0.5:    # on the block
+            if compiled.views(sim.model_buffer).end_val[0, end, k] > 0.5:  # on the block
                 along[:3] += sign * -u
                 along[3:] += np.cross(rope.points[end, k] - com, sign * -u)
     # Same force to first order (the fleet angles are ~1 degree), different beyond it.
@@ -82,17 +96,27 @@ def test_velocity_maps_match_finite_differences(crane):
     rotation0 = Rotation.from_rotvec([0.01, -0.02, 0.03]).as_matrix()
     centroid = np.array([0.1, -0.05, -20.0])
     com = centroid + rotation0 @ compiled.body.centre_of_mass
-    rope = compiled.evaluate(rotation0, centroid, 3.0, compiled.closed_form(rotation0, centroid,
-                                                                    reference=run_reference(sim)),
-                             com, model=sim.model_buffer)
+    rope = compiled.evaluate(
+        rotation0,
+        centroid,
+        3.0,
+        compiled.closed_form(rotation0, centroid, reference=run_reference(sim)),
+        com,
+        model=sim.model_buffer,
+    )
     xi = np.random.default_rng(7).normal(size=7)
     h = 1e-6
 
     def moved(s: float):
         rotation = Rotation.from_rotvec(s * xi[3:6]).as_matrix() @ rotation0
         centre = com + s * xi[:3]
-        return compiled.evaluate(rotation, centre - rotation @ compiled.body.centre_of_mass,
-                                 3.0 + s * xi[6], rope.beta, model=sim.model_buffer)
+        return compiled.evaluate(
+            rotation,
+            centre - rotation @ compiled.body.centre_of_mass,
+            3.0 + s * xi[6],
+            rope.beta,
+            model=sim.model_buffer,
+        )
 
     plus, minus = moved(h), moved(-h)
 
@@ -119,10 +143,14 @@ def test_friction_columns_match_finite_differences(crane):
     rotation = Rotation.from_rotvec([0.01, -0.02, 0.03]).as_matrix()
     centroid = np.array([0.1, -0.05, -20.0])
     com = centroid + rotation @ compiled.body.centre_of_mass
-    buffer = compiled.evaluate_buffer(rotation, centroid, 3.0,
-                                      compiled.closed_form(rotation, centroid, reference=run_reference(sim)),
-                                      com,
-                                      model=sim.model_buffer)
+    buffer = compiled.evaluate_buffer(
+        rotation,
+        centroid,
+        3.0,
+        compiled.closed_form(rotation, centroid, reference=run_reference(sim)),
+        com,
+        model=sim.model_buffer,
+    )
     rope = rope_views(buffer, compiled.spans, compiled.drum_ends)
     smoothing = crane.friction_smoothing_speed
     # The hook rising at 4 cm/s: pulley i (from the drum) sees ~0.04 i m/s, the first four on
@@ -143,9 +171,8 @@ def test_friction_columns_match_finite_differences(crane):
     columns = np.empty((6, 7))
     force_ratio_derivatives(rope, xi, ratios, crane.efficiency, smoothing, columns)
     h = 1e-6
-    numeric = np.array([(force(xi + h * e) - force(xi - h * e)) / (2 * h)
-                        for e in np.eye(7)]).T
-    assert np.abs(columns).max() > 1e-2     # N of force per N of tension per m/s: not noise
+    numeric = np.array([(force(xi + h * e) - force(xi - h * e)) / (2 * h) for e in np.eye(7)]).T
+    assert np.abs(columns).max() > 1e-2  # N of force per N of tension per m/s: not noise
     assert np.abs(columns + numeric).max() < 1e-6 * np.abs(columns).max()
 
 
@@ -158,8 +185,11 @@ def test_lossless_lift_at_the_node_step_balances_energy(lossless):
     state = start
     while state.hoist_height < 25.0:
         state = sim.step(1.0, dt)
-    gained = state.kinetic_energy + state.potential_energy - (start.kinetic_energy
-                                                              + start.potential_energy)
+    gained = (
+        state.kinetic_energy
+        + state.potential_energy
+        - (start.kinetic_energy + start.potential_energy)
+    )
     assert abs(state.drum_work - gained) < 1e-6 * state.drum_work
 
 
@@ -170,8 +200,11 @@ def test_friction_loss_closes_the_energy_balance(crane):
     start = sim.reset(at_equilibrium=True)
     for k in range(2000):
         state = sim.step(1.0 if k < 1500 else 0.0, 0.05)
-    gained = state.kinetic_energy + state.potential_energy - (start.kinetic_energy
-                                                              + start.potential_energy)
+    gained = (
+        state.kinetic_energy
+        + state.potential_energy
+        - (start.kinetic_energy + start.potential_energy)
+    )
     assert state.friction_loss > 0.03 * state.drum_work
     assert abs(state.drum_work - state.friction_loss - gained) < 1e-8 * state.drum_work
 
@@ -241,8 +274,9 @@ def simulated_period(lossless, height: float, label: str, dt: float, periods: in
     rest0 = sim.equilibrium(hook_height=height, drum_speed=0.0)
     # Start displaced along the mode (the rope's length is fixed by the start pose), then
     # measure about the equilibrium that rope length has.
-    delta = 0.02 * shape / np.abs(shape[:3]).max() if label != "yaw" else 0.01 * shape / abs(
-        shape[5])
+    delta = (
+        0.02 * shape / np.abs(shape[:3]).max() if label != "yaw" else 0.01 * shape / abs(shape[5])
+    )
     start_rotation = Rotation.from_rotvec(delta[3:]) * Rotation.from_quat(rest0.hook_orientation)
     offset = sim.body.centre_of_mass
     com0 = rest0.hook_position + matrix(rest0.hook_orientation) @ offset + delta[:3]
@@ -255,9 +289,15 @@ def simulated_period(lossless, height: float, label: str, dt: float, periods: in
     modes = sim.modes()
     shape = modes.shapes[modes.labels.index(label)]
     rotation = matrix(rest.hook_orientation)
-    mass = {"offset": offset, "matrix": np.block([
-        [sim.body.mass * np.eye(3), np.zeros((3, 3))],
-        [np.zeros((3, 3)), rotation @ sim.body.inertia @ rotation.T]])}
+    mass = {
+        "offset": offset,
+        "matrix": np.block(
+            [
+                [sim.body.mass * np.eye(3), np.zeros((3, 3))],
+                [np.zeros((3, 3)), rotation @ sim.body.inertia @ rotation.T],
+            ]
+        ),
+    }
     states = [sim.step(0.0, dt) for _ in range(int(round(periods * modes.period(label) / dt)))]
     t = np.array([s.t for s in states])
     q = modal_coordinate(states, rest, shape, mass)
@@ -266,8 +306,7 @@ def simulated_period(lossless, height: float, label: str, dt: float, periods: in
 
 @pytest.mark.parametrize("height", [-30.0, -20.0])
 @pytest.mark.parametrize("label, dt", [("x swing", 0.02), ("y swing", 0.02), ("yaw", 0.01)])
-def test_simulated_periods_match_the_modes_and_converge_as_dt_squared(lossless, height, label,
-                                                                      dt):
+def test_simulated_periods_match_the_modes_and_converge_as_dt_squared(lossless, height, label, dt):
     """Lossless, drum held, started along one mode shape: the period between zero crossings of
     its modal coordinate matches modes() to 1e-4, and its error shrinks by about 4 when dt
     halves (Stormer-Verlet's (omega dt)^2 / 24; amplitudes of 2 cm and 0.01 rad add < 1e-6)."""
@@ -288,10 +327,15 @@ def test_equilibrium_converges_from_a_fresh_simulator_at_every_height(crane, los
         for drum_speed in (0.0, 0.5, -0.5):
             walker = cd.Simulator(model, track_equilibrium=False)
             walked = {}
-            for z in np.concatenate((np.arange(-30.0, heights[0] - 0.25, -0.5),
-                                     np.arange(-29.5, heights[-1] + 0.25, 0.5))):
+            for z in np.concatenate(
+                (
+                    np.arange(-30.0, heights[0] - 0.25, -0.5),
+                    np.arange(-29.5, heights[-1] + 0.25, 0.5),
+                )
+            ):
                 walked[round(float(z), 3)] = walker.equilibrium(
-                    hook_height=float(z), drum_speed=drum_speed).hook_position
+                    hook_height=float(z), drum_speed=drum_speed
+                ).hook_position
             for z in heights:
                 fresh = cd.Simulator(model, track_equilibrium=False)
                 state = fresh.equilibrium(hook_height=float(z), drum_speed=drum_speed)
@@ -305,8 +349,9 @@ def test_equilibrium_at_a_drum_angle_from_anywhere(crane):
     sim = cd.Simulator(crane, track_equilibrium=False)
     low, high = sim.drum_angle_range()
     for angle in (low + 0.05, 0.0, 100.0, high - 0.05):
-        rest = cd.Simulator(crane, track_equilibrium=False).equilibrium(drum_angle=angle,
-                                                                       drum_speed=0.0)
+        rest = cd.Simulator(crane, track_equilibrium=False).equilibrium(
+            drum_angle=angle, drum_speed=0.0
+        )
         swinging = cd.Simulator(crane, track_equilibrium=False)
         for _ in range(137):
             swinging.step(0.0, 0.02)
@@ -337,7 +382,8 @@ def test_tracked_equilibrium_does_not_depend_on_the_path(crane):
         state = sim.step(0.9 if k < 900 else -0.4, 0.02)
         if k % 200 == 0:
             fresh = cd.Simulator(crane, track_equilibrium=False).equilibrium(
-                drum_angle=state.drum_angle, drum_speed=state.drum_speed)
+                drum_angle=state.drum_angle, drum_speed=state.drum_speed
+            )
             assert np.abs(state.static_position - fresh.hook_position).max() < 1e-8
 
 
@@ -355,8 +401,9 @@ def test_the_committed_rope_length_is_the_evaluated_one(crane):
         if k % 30 == 0:
             rotation = Rotation.from_quat(state.hook_orientation).as_matrix()
             beta = sim.compiled.rope_arrays(sim._rope).beta
-            rope = sim.compiled.evaluate(rotation, state.hook_position, state.drum_angle, beta,
-                                         model=sim._model)
+            rope = sim.compiled.evaluate(
+                rotation, state.hook_position, state.drum_angle, beta, model=sim._model
+            )
             assert abs(rope.residual - state.rope_length_error) < 1e-12
             assert abs(rope.residual) < 1e-10
 
@@ -424,8 +471,13 @@ def test_tracking_in_time_holds_its_budget_where_drum_and_trolley_stop_together(
     remainder a solve measured underestimates later ones: each shown pose stays within twice
     the quarter-tolerance budget of a fresh solve (5e-10 m; 2.4e-10 here). A cubic in time,
     tried, showed 7.7e-10 m; it is not used in time."""
-    drive = [(0.953, 0.11, 0.0, 99), (-1.187, 0.0, -0.0013, 248), (0.0, -0.098, 0.0, 183),
-             (1.189, 0.117, 0.0, 150), (0.0, 0.0, 0.0, 59)]
+    drive = [
+        (0.953, 0.11, 0.0, 99),
+        (-1.187, 0.0, -0.0013, 248),
+        (0.0, -0.098, 0.0, 183),
+        (1.189, 0.117, 0.0, 150),
+        (0.0, 0.0, 0.0, 59),
+    ]
     sim = cd.Simulator(crane)
     twin = cd.Simulator(crane, track_equilibrium=False)
     for drum_speed, trolley_speed, bridge_speed, steps in drive:

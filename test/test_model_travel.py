@@ -21,8 +21,14 @@ from crane_dynamics.model.config import Travel
 from crane_dynamics.model.readout import ReadoutLayout
 from crane_dynamics.model.state import from_trolley_frame, readout
 
-LIMITS = dict(trolley_range=(-20.0, 20.0), trolley_start=-15.0, trolley_max_speed=5.0,
-              trolley_max_acceleration=0.05, bridge_max_speed=0.2, bridge_max_acceleration=0.002)
+LIMITS = dict(
+    trolley_range=(-20.0, 20.0),
+    trolley_start=-15.0,
+    trolley_max_speed=5.0,
+    trolley_max_acceleration=0.05,
+    bridge_max_speed=0.2,
+    bridge_max_acceleration=0.002,
+)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +58,7 @@ def test_the_tilted_field_statics_is_the_pendulum_tilt(moving):
     a = 0.2
     tilted = sim.equilibrium(drum_speed=0.0, acceleration=(a, 0.0, 0.0))
     back = tilted.hook_position_trolley[0] - rest.hook_position_trolley[0]
-    assert back < 0.0       # the load lags behind an accelerating trolley
+    assert back < 0.0  # the load lags behind an accelerating trolley
     # The total tension scales with the field's magnitude (the block's weight tilted).
     ratio = tilted.span_tensions.sum() / rest.span_tensions.sum()
     assert ratio == pytest.approx(math.hypot(1.0, a / moving.gravity), rel=1e-6)
@@ -70,15 +76,18 @@ def test_a_constant_trolley_acceleration_swings_from_rest_to_twice_the_offset(mo
     sim = settled(moving)
     x0 = sim.state.hook_position_trolley[0]
     a = LIMITS["trolley_max_acceleration"]
-    offset = sim.equilibrium(drum_speed=0.0,
-                             acceleration=(a, 0.0, 0.0)).hook_position_trolley[0] - x0
+    offset = (
+        sim.equilibrium(drum_speed=0.0, acceleration=(a, 0.0, 0.0)).hook_position_trolley[0] - x0
+    )
     period = sim.modes().period("x swing")
     dt = 0.02
-    states = [sim.step(0.0, dt, trolley_speed=LIMITS["trolley_max_speed"])
-              for _ in range(int(round(2.0 * period / dt)))]
+    states = [
+        sim.step(0.0, dt, trolley_speed=LIMITS["trolley_max_speed"])
+        for _ in range(int(round(2.0 * period / dt)))
+    ]
     t = np.array([s.t for s in states])
     speed = np.array([s.trolley_speed for s in states])
-    assert np.allclose(speed, a * t, rtol=1e-12)     # the drive accelerates at exactly a
+    assert np.allclose(speed, a * t, rtol=1e-12)  # the drive accelerates at exactly a
     relative = np.array([s.hook_position_trolley[0] for s in states]) - x0
     assert relative.mean() == pytest.approx(offset, rel=0.02)
     assert relative.min() == pytest.approx(2.0 * offset, rel=0.02)
@@ -94,8 +103,9 @@ def test_an_acceleration_lasting_one_period_leaves_no_swing(moving):
     sim = settled(moving)
     x0 = sim.state.hook_position_trolley[0]
     a = LIMITS["trolley_max_acceleration"]
-    offset = abs(sim.equilibrium(drum_speed=0.0,
-                                 acceleration=(a, 0.0, 0.0)).hook_position_trolley[0] - x0)
+    offset = abs(
+        sim.equilibrium(drum_speed=0.0, acceleration=(a, 0.0, 0.0)).hook_position_trolley[0] - x0
+    )
     period = sim.modes().period("x swing")
     steps = int(round(period / 0.02))
     dt = period / steps
@@ -119,8 +129,12 @@ def test_a_slewing_bridge_throws_the_block_out_to_the_centrifugal_equilibrium(mo
     trolley at R = 10 m: relative to the trolley the block settles outward, about the static
     equilibrium under gravity plus the centrifugal field w^2 rho (rho the block's radius,
     iterated to the equilibrium's own), to 2 %; for small w about w^2 R L / g."""
-    crane = dataclasses.replace(moving, travel=dataclasses.replace(
-        moving.travel, trolley_start=10.0, bridge_max_acceleration=0.0005))
+    crane = dataclasses.replace(
+        moving,
+        travel=dataclasses.replace(
+            moving.travel, trolley_start=10.0, bridge_max_acceleration=0.0005
+        ),
+    )
     sim = settled(crane)
     x0, y0 = sim.state.hook_position_trolley[:2]
     omega = 0.06
@@ -134,9 +148,9 @@ def test_a_slewing_bridge_throws_the_block_out_to_the_centrifugal_equilibrium(mo
     tangential = np.array([s.hook_position_trolley[1] for s in states]) - y0
     relative = sim.state.hook_position_trolley.copy()
     relative[:2] = (x0, y0)
-    for _ in range(2):      # the field where the block hangs, which the field moves
+    for _ in range(2):  # the field where the block hangs, which the field moves
         world = from_trolley_frame(relative, sim.state.bridge_angle, sim.state.trolley_position)
-        field = -omega**2 * np.array([world[0], world[1], 0.0])
+        field = -(omega**2) * np.array([world[0], world[1], 0.0])
         relative = sim.equilibrium(drum_speed=0.0, acceleration=field).hook_position_trolley
     expected = relative[0] - x0
     length = crane.gravity * (period / (2.0 * math.pi)) ** 2
@@ -149,28 +163,36 @@ def test_a_slewing_bridge_throws_the_block_out_to_the_centrifugal_equilibrium(mo
 def test_the_drives_work_is_the_blocks_energy(moving):
     """Lossless: the drum's work plus the trolley's and the bridge's equals the block's
     kinetic plus potential energy change, to 1e-6 of the work, while all three move."""
-    crane = dataclasses.replace(moving, travel=dataclasses.replace(moving.travel,
-                                                                   trolley_start=5.0))
+    crane = dataclasses.replace(
+        moving, travel=dataclasses.replace(moving.travel, trolley_start=5.0)
+    )
     sim = settled(crane)
     first = sim.state
     dt = 0.02
     for k in range(1000):
         t = (k + 1) * dt
-        sim.step(0.8 if t < 12.0 else 0.0, dt, trolley_speed=1.0 if t < 8.0 else -0.5,
-                 bridge_speed=0.05 if t < 15.0 else 0.0)
+        sim.step(
+            0.8 if t < 12.0 else 0.0,
+            dt,
+            trolley_speed=1.0 if t < 8.0 else -0.5,
+            bridge_speed=0.05 if t < 15.0 else 0.0,
+        )
     last = sim.state
     assert last.trolley_position != first.trolley_position and last.bridge_angle > 0.0
     work = last.drum_work + last.travel_work
-    energy = (last.kinetic_energy + last.potential_energy
-              - first.kinetic_energy - first.potential_energy)
+    energy = (
+        last.kinetic_energy + last.potential_energy - first.kinetic_energy - first.potential_energy
+    )
     assert abs(last.travel_work) > 100.0 and abs(last.drum_work) > 1e4
     assert abs(work - energy) < 1e-6 * (abs(last.drum_work) + abs(last.travel_work))
     assert abs(last.rope_length_error) < 1e-9
 
 
 def test_the_trolley_stops_within_its_range_at_its_deceleration(moving):
-    crane = dataclasses.replace(moving, travel=dataclasses.replace(
-        moving.travel, trolley_range=(-15.0, 15.0), trolley_start=12.0))
+    crane = dataclasses.replace(
+        moving,
+        travel=dataclasses.replace(moving.travel, trolley_range=(-15.0, 15.0), trolley_start=12.0),
+    )
     sim = settled(crane)
     dt = 0.02
     states = [sim.step(0.0, dt, trolley_speed=5.0) for _ in range(1500)]
@@ -188,8 +210,9 @@ def test_the_hoist_brake_decelerates_the_load_at_the_rope_s_rate(moving):
     load with it, so the ropes carry m (g + a) (a the hook's deceleration, from the reeving's
     ratio): a dynamic factor of 1 + a / g (1 %)."""
     brake = 1.5
-    crane = dataclasses.replace(moving, drum=dataclasses.replace(moving.drum,
-                                                                  brake_deceleration=brake))
+    crane = dataclasses.replace(
+        moving, drum=dataclasses.replace(moving.drum, brake_deceleration=brake)
+    )
     sim = settled(crane)
     static = sim.state.span_tensions.sum()
     dt = 0.01
@@ -202,12 +225,12 @@ def test_the_hoist_brake_decelerates_the_load_at_the_rope_s_rate(moving):
     states = [sim.step(-crane.drum.max_speed, dt) for _ in range(300)]
     speeds = np.array([s.drum_speed for s in states])
     stopping = int(math.ceil(crane.drum.max_speed / (brake * dt)))
-    assert np.allclose(np.diff(speeds[:stopping - 1]), brake * dt, rtol=1e-9)
+    assert np.allclose(np.diff(speeds[: stopping - 1]), brake * dt, rtol=1e-9)
     assert np.all(speeds[stopping:] == 0.0) and all(s.brake_engaged for s in states)
     # Hook metres per drum radian, from the hook's own motion while lowering steadily.
     rate = abs(lowering.hook_velocity[2] / lowering.drum_speed)
     a = rate * brake
-    during = np.array([s.span_tensions.sum() for s in states[5:stopping - 5]])
+    during = np.array([s.span_tensions.sum() for s in states[5 : stopping - 5]])
     assert during.mean() / static == pytest.approx(1.0 + a / crane.gravity, rel=0.01)
     sim.release_brake()
     assert not sim.brake_engaged
@@ -238,8 +261,9 @@ def test_the_readout_fields_mean_what_they_name(example_crane):
         np.testing.assert_array_equal(np.atleast_1d(getattr(state, name)), packed[cut], name)
     assert abs(state.trolley_position) > 1.0 and abs(state.bridge_angle) > 1e-3
     assert np.isfinite(state.static_position).all()
-    back = from_trolley_frame(state.hook_position_trolley, state.bridge_angle,
-                              state.trolley_position)
+    back = from_trolley_frame(
+        state.hook_position_trolley, state.bridge_angle, state.trolley_position
+    )
     np.testing.assert_allclose(back, state.hook_position, rtol=0.0, atol=1e-12)
     rate = (after.hook_position - before.hook_position) / (2.0 * dt)
     assert np.abs(rate - state.hook_velocity).max() < 1e-3 * np.abs(state.hook_velocity).max()

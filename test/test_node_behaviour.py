@@ -71,8 +71,11 @@ class Probe:
 
     def last_diagnostic(self) -> dict:
         status = self.diagnostics[-1]
-        return {"level": status.level, "message": status.message,
-                **{kv.key: kv.value for kv in status.values}}
+        return {
+            "level": status.level,
+            "message": status.message,
+            **{kv.key: kv.value for kv in status.values},
+        }
 
 
 def stamp_s(msg) -> float:
@@ -90,10 +93,13 @@ def world(ros_context, tick_clock):
         context = ros_context
 
         def crane(self, namespace="/", simulator_factory=None, **params) -> CraneNode:
-            node = CraneNode(recorder_factory=open_recorder, simulator_factory=simulator_factory,
-                             context=ros_context, namespace=namespace,
-                             parameter_overrides=[Parameter(k, value=v)
-                                                  for k, v in params.items()])
+            node = CraneNode(
+                recorder_factory=open_recorder,
+                simulator_factory=simulator_factory,
+                context=ros_context,
+                namespace=namespace,
+                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+            )
             made.append(node)
             executor.add_node(node)
             return node
@@ -165,26 +171,41 @@ def _lift_run():
     executor = SingleThreadedExecutor(context=context)
     try:
         probe = Probe(context)
-        node = CraneNode(context=context, parameter_overrides=[
-            Parameter(k, value=v) for k, v in LIFT.items()])
+        node = CraneNode(
+            context=context, parameter_overrides=[Parameter(k, value=v) for k, v in LIFT.items()]
+        )
         executor.add_node(probe.node)
         executor.add_node(node)
         start = time.monotonic()
         # Discovery before the first tick, so that the probe sees every step from step 0.
         deadline = start + 5.0
-        while time.monotonic() < deadline and node._pubs["~/applied_drum_speed"] \
-                .get_subscription_count() == 0:
+        while (
+            time.monotonic() < deadline
+            and node._pubs["~/applied_drum_speed"].get_subscription_count() == 0
+        ):
             time.sleep(0.005)
-        spin_until(executor, lambda: len(probe.poses) >= 120, 10.0,
-                   every=lambda: probe.send(LIFT_SPEED))
+        spin_until(
+            executor, lambda: len(probe.poses) >= 120, 10.0, every=lambda: probe.send(LIFT_SPEED)
+        )
         sim = node._steps * node._dt
         # Stop stepping, then collect the messages still in flight.
         node._tick_timer.cancel()
-        spin_until(executor, lambda: len(probe.poses) == len(probe.joints) == len(
-            probe.tensions) and len(probe.applied) >= node._steps
-            and len(probe.markers) >= (len(probe.poses) + 4) // 5, 2.0)
-        yield {"probe": probe, "node": node, "sim": sim,
-               "epoch_ns": node._epoch_ns, "step_ns": node._step_ns}
+        spin_until(
+            executor,
+            lambda: (
+                len(probe.poses) == len(probe.joints) == len(probe.tensions)
+                and len(probe.applied) >= node._steps
+                and len(probe.markers) >= (len(probe.poses) + 4) // 5
+            ),
+            2.0,
+        )
+        yield {
+            "probe": probe,
+            "node": node,
+            "sim": sim,
+            "epoch_ns": node._epoch_ns,
+            "step_ns": node._step_ns,
+        }
         executor.remove_node(node)
         node.destroy_node()
         probe.node.destroy_node()
@@ -196,12 +217,15 @@ def test_command_stream_lifts_hook_at_the_drum_kinematic_rate(lift_run, example_
     probe = lift_run["probe"]
     assert len(probe.poses) == len(probe.joints)
     # Keep the poses where the drum turns at the commanded speed (after its 0.2 s ramp).
-    steady = [(stamp_s(p), p.pose.position.z) for p, j in zip(probe.poses, probe.joints)
-              if abs(j.velocity[0] - LIFT_SPEED) < 1e-9]
+    steady = [
+        (stamp_s(p), p.pose.position.z)
+        for p, j in zip(probe.poses, probe.joints)
+        if abs(j.velocity[0] - LIFT_SPEED) < 1e-9
+    ]
     assert len(steady) >= 60, "the drum did not reach the commanded speed for 1.2 s"
     t, z = np.array(steady).T
     rate = np.polyfit(t - t[0], z, 1)[0]
-    expected = LIFT_SPEED * rise_rate_per_drum_speed(example_crane)   # 0.1083 m/s
+    expected = LIFT_SPEED * rise_rate_per_drum_speed(example_crane)  # 0.1083 m/s
     # 1 %: the block's vertical bounce modulates the instantaneous rate by < 0.3 %, and the
     # fleet angles and the helix lead change the winding by < 0.01 %; averaged over > 1.2 s.
     assert rate == pytest.approx(expected, rel=0.01)
@@ -262,8 +286,11 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     node = world.crane(command_timeout=0.3, drum_max_acceleration=5.0, diagnostics_rate=10.0)
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: len(probe.joints) > 0 and probe.joints[-1].velocity[0] == 1.0, 5.0,
-                      every=lambda: probe.send(1.0))
+    assert world.spin(
+        lambda: len(probe.joints) > 0 and probe.joints[-1].velocity[0] == 1.0,
+        5.0,
+        every=lambda: probe.send(1.0),
+    )
     assert world.spin(lambda: abs(probe.joints[-1].velocity[0]) < 1e-9, 3.0)
     # The last command to arrive (commands sent before the first wait ended may still have
     # been in flight then): the timeout counts from its receipt.
@@ -277,7 +304,7 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
             assert msg.velocity[0] == 1.0
     # The stop is a ramp at the drum's acceleration limit (5 rad/s^2: 0.2 s from 1 rad/s).
     speeds = [j.velocity[0] for j in probe.joints]
-    falling = [s for s in speeds[speeds.index(1.0):] if 1e-9 < s < 1.0]
+    falling = [s for s in speeds[speeds.index(1.0) :] if 1e-9 < s < 1.0]
     assert len(falling) >= 5
     assert world.spin(lambda: "timed out" in probe.last_diagnostic()["message"], 2.0)
     assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
@@ -287,16 +314,20 @@ def test_non_finite_commands_are_rejected_and_counted(world):
     node = world.crane(diagnostics_rate=10.0)
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: probe.applied and probe.applied[-1].velocity[0] == 0.5, 5.0,
-                      every=lambda: probe.send(0.5))
+    assert world.spin(
+        lambda: probe.applied and probe.applied[-1].velocity[0] == 0.5,
+        5.0,
+        every=lambda: probe.send(0.5),
+    )
     for bad in (math.nan, math.inf, -math.inf):
         probe.send(bad)
-    assert world.spin(lambda: probe.diagnostics
-                      and probe.last_diagnostic()["rejected_nonfinite"] == "3", 3.0)
+    assert world.spin(
+        lambda: probe.diagnostics and probe.last_diagnostic()["rejected_nonfinite"] == "3", 3.0
+    )
     assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
     assert "non-finite" in probe.last_diagnostic()["message"]
     assert all(math.isfinite(m.velocity[0]) for m in probe.applied)
-    assert probe.applied[-1].velocity[0] == 0.5   # the last good command still applies
+    assert probe.applied[-1].velocity[0] == 0.5  # the last good command still applies
     assert all(math.isfinite(p.pose.position.z) for p in probe.poses)
 
 
@@ -318,9 +349,12 @@ def test_command_publishers_the_node_cannot_hear_are_reported(world):
 
         def reported() -> bool:
             # Both named: the graph may hold an endpoint before its node's name.
-            return bool(probe.diagnostics) and probe.last_diagnostic()[
-                "unheard_command_publishers"] == "2" and "/stranger" in probe.last_diagnostic()[
-                "message"] and "/probe" in probe.last_diagnostic()["message"]
+            return (
+                bool(probe.diagnostics)
+                and probe.last_diagnostic()["unheard_command_publishers"] == "2"
+                and "/stranger" in probe.last_diagnostic()["message"]
+                and "/probe" in probe.last_diagnostic()["message"]
+            )
 
         assert world.spin(reported, 5.0)
         status = probe.last_diagnostic()
@@ -329,10 +363,11 @@ def test_command_publishers_the_node_cannot_hear_are_reported(world):
         rclpy.try_shutdown(context=other)
     assert status["level"] == DiagnosticStatus.WARN
     assert "/probe publishes /drum_speed_cmd with an incompatible QoS" in status["message"]
-    assert ("/stranger publishes /trolley_speed_cmd as std_msgs/msg/Int32, not "
-            "std_msgs/msg/Float64") in status["message"]
+    assert (
+        "/stranger publishes /trolley_speed_cmd as std_msgs/msg/Int32, not std_msgs/msg/Float64"
+    ) in status["message"]
     assert "bridge_speed_cmd" not in status["message"]
-    assert len(node._unheard_logged) == 2     # each logged once, whatever the rate
+    assert len(node._unheard_logged) == 2  # each logged once, whatever the rate
 
 
 def test_a_topic_alone_is_filled_and_published_for_its_subscriber(world):
@@ -383,11 +418,15 @@ def test_commands_beyond_the_limit_are_clamped(world, example_crane):
     probe = world.probe()
     world.connect(node)
     limit = example_crane.drum.max_speed
-    assert world.spin(lambda: probe.joints and probe.joints[-1].velocity[0] == limit, 5.0,
-                      every=lambda: probe.send(5 * limit))
+    assert world.spin(
+        lambda: probe.joints and probe.joints[-1].velocity[0] == limit,
+        5.0,
+        every=lambda: probe.send(5 * limit),
+    )
     assert max(m.velocity[0] for m in probe.applied) == limit
-    assert world.spin(lambda: probe.diagnostics and "clamped" in probe.last_diagnostic()["message"],
-                      2.0)
+    assert world.spin(
+        lambda: probe.diagnostics and "clamped" in probe.last_diagnostic()["message"], 2.0
+    )
 
 
 def test_load_mass_changes_at_run_time_and_tensions_follow(world, example_crane):
@@ -418,9 +457,12 @@ def test_reset_returns_to_the_start_and_waits_for_a_new_command(world, example_c
     probe = world.probe()
     world.connect(node)
     start_z = example_crane.block.start_position[2]
-    assert world.spin(lambda: probe.poses and probe.poses[-1].pose.position.z > start_z + 0.03,
-                      5.0, every=lambda: probe.send(1.2))
-    world.spin(lambda: False, 0.1)   # let the commands in flight arrive: the controller stopped
+    assert world.spin(
+        lambda: probe.poses and probe.poses[-1].pose.position.z > start_z + 0.03,
+        5.0,
+        every=lambda: probe.send(1.2),
+    )
+    world.spin(lambda: False, 0.1)  # let the commands in flight arrive: the controller stopped
     response = world.call(probe.reset, Trigger.Request())
     assert response.success, response.message
     count = len(probe.poses)
@@ -439,13 +481,19 @@ def test_reset_returns_to_the_start_and_waits_for_a_new_command(world, example_c
 
 def test_model_fault_stops_the_drum_with_error_and_reset_recovers(world, example_crane):
     # Start 0.2 m below the two-block limit (rims 0.3 m apart at z = -1.605) and hoist.
-    node = world.crane(start_position=[0.0, 0.0, -1.8], drum_max_acceleration=5.0,
-                       diagnostics_rate=10.0, track_equilibrium=False)
+    node = world.crane(
+        start_position=[0.0, 0.0, -1.8],
+        drum_max_acceleration=5.0,
+        diagnostics_rate=10.0,
+        track_equilibrium=False,
+    )
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: probe.diagnostics
-                      and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR, 6.0,
-                      every=lambda: probe.send(1.2))
+    assert world.spin(
+        lambda: probe.diagnostics and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR,
+        6.0,
+        every=lambda: probe.send(1.2),
+    )
     status = probe.last_diagnostic()
     assert status["fault"] == "two_block" and "two_block" in status["message"]
     # Halted: no more state messages, but the node serves its reset.
@@ -455,8 +503,13 @@ def test_model_fault_stops_the_drum_with_error_and_reset_recovers(world, example
     assert all(p.pose.position.z < -1.59 for p in probe.poses)
     response = world.call(probe.reset, Trigger.Request())
     assert response.success and "two_block" in response.message
-    assert world.spin(lambda: len(probe.poses) > count + 5
-                      and probe.last_diagnostic()["level"] != DiagnosticStatus.ERROR, 3.0)
+    assert world.spin(
+        lambda: (
+            len(probe.poses) > count + 5
+            and probe.last_diagnostic()["level"] != DiagnosticStatus.ERROR
+        ),
+        3.0,
+    )
     assert probe.poses[count].pose.position.z == pytest.approx(-1.8, abs=1e-3)
 
 
@@ -476,13 +529,16 @@ def test_a_non_finite_state_halts_the_node_before_it_reaches_a_topic(world):
             tensions[3] = math.nan
             return dataclasses.replace(state, span_tensions=tensions)
 
-    node = world.crane(simulator_factory=NanFromStepTen, track_equilibrium=False,
-                       diagnostics_rate=10.0)
+    node = world.crane(
+        simulator_factory=NanFromStepTen, track_equilibrium=False, diagnostics_rate=10.0
+    )
     probe = world.probe()
     world.connect(node)
-    assert world.spin(lambda: probe.diagnostics
-                      and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR, 6.0,
-                      every=lambda: probe.send(0.2))
+    assert world.spin(
+        lambda: probe.diagnostics and probe.last_diagnostic()["level"] == DiagnosticStatus.ERROR,
+        6.0,
+        every=lambda: probe.send(0.2),
+    )
     assert probe.last_diagnostic()["fault"] == "non_finite"
     assert node._fault is not None and node._steps >= 9
     world.spin(lambda: False, 0.2)
@@ -522,8 +578,15 @@ def test_two_cranes_run_in_two_namespaces(world, example_crane):
     world.connect(two)
     start_z = example_crane.block.start_position[2]
     assert one.get_fully_qualified_name() == "/crane1/crane_node"
-    assert world.spin(lambda: probe1.poses and probe1.poses[-1].pose.position.z > start_z + 0.01
-                      and len(probe2.joints) > 20, 5.0, every=lambda: probe1.send(1.2))
+    assert world.spin(
+        lambda: (
+            probe1.poses
+            and probe1.poses[-1].pose.position.z > start_z + 0.01
+            and len(probe2.joints) > 20
+        ),
+        5.0,
+        every=lambda: probe1.send(1.2),
+    )
     assert all(abs(j.velocity[0]) < 1e-9 for j in probe2.joints)
     assert all(p.pose.position.z < start_z + 0.005 for p in probe2.poses)
     assert world.call(probe2.reset, Trigger.Request()).success
@@ -533,8 +596,9 @@ def test_published_clock_starts_at_zero_and_stamps_the_states(world):
     """With publish_clock the simulation has its own clock from 0, and every state is
     stamped with a time that clock showed (the rate is tested on a controlled clock in
     test_node_time.py)."""
-    node = world.crane(publish_clock=True, real_time_factor=4.0, track_equilibrium=False,
-                       marker_rate=0.0)
+    node = world.crane(
+        publish_clock=True, real_time_factor=4.0, track_equilibrium=False, marker_rate=0.0
+    )
     probe = world.probe()
     world.connect(node)
     assert world.spin(lambda: len(probe.clock) > 20 and len(probe.poses) > 20, 5.0)

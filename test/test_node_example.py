@@ -18,13 +18,35 @@ from test_node_process import node_command, run_until_publishing, stop, unique_n
 def test_lift_controller_lifts_the_hook_to_the_target(repo_root):
     namespace = unique_namespace()
     node, _ = run_until_publishing(
-        [*node_command(), "--ros-args", "-p", "publish_clock:=true", "-p",
-         "real_time_factor:=1.0", "-p", "track_equilibrium:=false"], namespace=namespace)
+        [
+            *node_command(),
+            "--ros-args",
+            "-p",
+            "publish_clock:=true",
+            "-p",
+            "real_time_factor:=1.0",
+            "-p",
+            "track_equilibrium:=false",
+        ],
+        namespace=namespace,
+    )
     try:
         controller = subprocess.run(
-            [sys.executable, str(repo_root / "examples" / "lift_controller.py"), "--ros-args",
-             "-r", f"__ns:={namespace}", "-p", "use_sim_time:=true", "-p", "lift_height:=1.0"],
-            capture_output=True, text=True, timeout=60)
+            [
+                sys.executable,
+                str(repo_root / "examples" / "lift_controller.py"),
+                "--ros-args",
+                "-r",
+                f"__ns:={namespace}",
+                "-p",
+                "use_sim_time:=true",
+                "-p",
+                "lift_height:=1.0",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         code, err = stop(node, signal.SIGINT)
     assert controller.returncode == 0, controller.stdout + controller.stderr

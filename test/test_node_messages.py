@@ -27,20 +27,34 @@ def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> Crane
         hook_angular_velocity=np.array([0.001, -0.002, 0.003]),
         static_position=np.array([0.0, 0.0, -29.4]) if static else np.full(3, np.nan),
         static_orientation=np.array([0.0, 0.0, 0.0, 1.0]) if static else np.full(4, np.nan),
-        drum_angle=2.5, drum_speed=1.0,
-        drum_entry_points=np.zeros((2, 3)), drum_entry_angles=np.zeros(2),
+        drum_angle=2.5,
+        drum_speed=1.0,
+        drum_entry_points=np.zeros((2, 3)),
+        drum_entry_angles=np.zeros(2),
         wound_length=np.zeros(2),
         span_tensions=np.linspace(80e3, 91e3, n_spans),
-        span_starts=starts, span_ends=starts + 1.0, span_lengths=np.full(n_spans, math.sqrt(3)),
+        span_starts=starts,
+        span_ends=starts + 1.0,
+        span_lengths=np.full(n_spans, math.sqrt(3)),
         pulley_angles=np.arange(n_pulleys, dtype=float),
         pulley_speeds=-np.arange(n_pulleys, dtype=float) / 10.0,
-        pulley_tight_angles=np.zeros(n_pulleys), pulley_slack_angles=np.zeros(n_pulleys),
-        kinetic_energy=0.0, potential_energy=0.0, drum_work=0.0, friction_loss=0.0,
-        rope_length_error=0.0, hoist_height=0.5,
+        pulley_tight_angles=np.zeros(n_pulleys),
+        pulley_slack_angles=np.zeros(n_pulleys),
+        kinetic_energy=0.0,
+        potential_energy=0.0,
+        drum_work=0.0,
+        friction_loss=0.0,
+        rope_length_error=0.0,
+        hoist_height=0.5,
         # The trolley and the bridge at 0: the trolley frame is the world's.
-        trolley_position=0.0, trolley_speed=0.0, bridge_angle=0.0, bridge_speed=0.0,
-        travel_work=0.0, hook_position_trolley=np.array([0.1, -0.2, -29.5]),
-        brake_engaged=False)
+        trolley_position=0.0,
+        trolley_speed=0.0,
+        bridge_angle=0.0,
+        bridge_speed=0.0,
+        travel_work=0.0,
+        hook_position_trolley=np.array([0.1, -0.2, -29.5]),
+        brake_engaged=False,
+    )
 
 
 @pytest.fixture
@@ -111,11 +125,14 @@ def test_rope_markers_join_span_ends_and_pulley_markers_ride_the_block(builder, 
     np.testing.assert_array_equal([[p.x, p.y, p.z] for p in rope.points[1::2]], state.span_ends)
 
     ids = example_crane.pulley_ids
-    one = by_ns["pulleys"][ids.index("1")]       # movable, centre (0, 0.515, 0.55) on the block
-    np.testing.assert_allclose([one.pose.position.x, one.pose.position.y, one.pose.position.z],
-                               [0.1 - 0.515, -0.2 + 0.0, -29.5 + 0.55], atol=1e-12)
+    one = by_ns["pulleys"][ids.index("1")]  # movable, centre (0, 0.515, 0.55) on the block
+    np.testing.assert_allclose(
+        [one.pose.position.x, one.pose.position.y, one.pose.position.z],
+        [0.1 - 0.515, -0.2 + 0.0, -29.5 + 0.55],
+        atol=1e-12,
+    )
     assert one.scale.x == pytest.approx(0.8)
-    two = by_ns["pulleys"][ids.index("2")]       # fixed at (0, 0.415, 0) on the trolley
+    two = by_ns["pulleys"][ids.index("2")]  # fixed at (0, 0.415, 0) on the trolley
     assert [two.pose.position.x, two.pose.position.y, two.pose.position.z] == [0.0, 0.415, 0.0]
     # The cylinder's axis (marker z) is the shaft +y for the fixed pulley; on the block it is
     # turned with the block, to world -x.
@@ -157,14 +174,21 @@ def _moved(state, step):
 
     turn = 0.3 * step
     return replace(
-        state, hook_position=state.hook_position + step,
+        state,
+        hook_position=state.hook_position + step,
         hook_orientation=np.array([0.0, 0.0, math.sin(turn / 2), math.cos(turn / 2)]),
-        hook_velocity=state.hook_velocity * (step + 2), hook_angular_velocity=-state.hook_angular_velocity * step,
-        static_position=state.static_position - step, drum_angle=state.drum_angle + step,
-        drum_speed=-state.drum_speed * step, span_tensions=state.span_tensions + 1e3 * step,
-        pulley_angles=state.pulley_angles * (step + 1), pulley_speeds=state.pulley_speeds + step,
-        trolley_position=1.5 * step, bridge_angle=0.1 * step,
-        hook_position_trolley=state.hook_position_trolley - 2.0 * step)
+        hook_velocity=state.hook_velocity * (step + 2),
+        hook_angular_velocity=-state.hook_angular_velocity * step,
+        static_position=state.static_position - step,
+        drum_angle=state.drum_angle + step,
+        drum_speed=-state.drum_speed * step,
+        span_tensions=state.span_tensions + 1e3 * step,
+        pulley_angles=state.pulley_angles * (step + 1),
+        pulley_speeds=state.pulley_speeds + step,
+        trolley_position=1.5 * step,
+        bridge_angle=0.1 * step,
+        hook_position_trolley=state.hook_position_trolley - 2.0 * step,
+    )
 
 
 def test_reused_messages_equal_fresh_ones_and_carry_the_latest_state(builder, example_crane):
@@ -181,7 +205,7 @@ def test_reused_messages_equal_fresh_ones_and_carry_the_latest_state(builder, ex
         assert ("static_pose" in out) is static
         if first_ids is None:
             first_ids = {k: id(v) for k, v in out.items()}
-        assert all(id(v) == first_ids[k] for k, v in out.items())   # refilled, not rebuilt
+        assert all(id(v) == first_ids[k] for k, v in out.items())  # refilled, not rebuilt
 
 
 def test_reused_applied_speeds_carry_each_steps_command_and_stamp(builder):
@@ -189,21 +213,35 @@ def test_reused_applied_speeds_carry_each_steps_command_and_stamp(builder):
     for step, (drum, trolley, bridge) in enumerate(((0.5, 0.0, 0.0), (-0.25, 0.2, -0.01))):
         stamp_ns = 20_000_000 * step
         assert reused.applied_drum_speed(drum, stamp_ns) == builder.applied_drum_speed(
-            drum, messages.stamp_from_ns(stamp_ns))
-        assert reused.applied_travel_speed(trolley, bridge, stamp_ns) == \
-            builder.applied_travel_speed(trolley, bridge, messages.stamp_from_ns(stamp_ns))
+            drum, messages.stamp_from_ns(stamp_ns)
+        )
+        assert reused.applied_travel_speed(
+            trolley, bridge, stamp_ns
+        ) == builder.applied_travel_speed(trolley, bridge, messages.stamp_from_ns(stamp_ns))
 
 
-@pytest.mark.parametrize("field, index", [
-    ("hook_position", 2), ("hook_orientation", 3), ("hook_velocity", 0),
-    ("hook_angular_velocity", 1), ("hook_position_trolley", 0), ("span_tensions", 5),
-    ("pulley_angles", 0), ("pulley_speeds", 3), ("drum_angle", None), ("drum_speed", None),
-    ("trolley_position", None), ("bridge_angle", None)])
+@pytest.mark.parametrize(
+    "field, index",
+    [
+        ("hook_position", 2),
+        ("hook_orientation", 3),
+        ("hook_velocity", 0),
+        ("hook_angular_velocity", 1),
+        ("hook_position_trolley", 0),
+        ("span_tensions", 5),
+        ("pulley_angles", 0),
+        ("pulley_speeds", 3),
+        ("drum_angle", None),
+        ("drum_speed", None),
+        ("trolley_position", None),
+        ("bridge_angle", None),
+    ],
+)
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_a_non_finite_published_value_is_caught(example_crane, field, index, bad):
     from dataclasses import replace
 
-    state = make_state(example_crane, static=False)     # a NaN static pose is no fault
+    state = make_state(example_crane, static=False)  # a NaN static pose is no fault
     assert messages.published_values_finite(state)
     if index is None:
         broken = replace(state, **{field: bad})

@@ -19,8 +19,12 @@ from crane_dynamics.node.crane_node import CraneNode
 
 
 def make_node(context, overrides=(), cli_args=None, namespace=None):
-    return CraneNode(context=context, namespace=namespace, cli_args=cli_args,
-                     parameter_overrides=[Parameter(k, value=v) for k, v in overrides])
+    return CraneNode(
+        context=context,
+        namespace=namespace,
+        cli_args=cli_args,
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides],
+    )
 
 
 def test_params_file_declares_only_known_parameters(ros_context, repo_root):
@@ -45,13 +49,17 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
             assert descriptor.read_only == (spec.name not in parameters.RUNTIME_PARAMETERS)
         (rate,) = node.describe_parameters(["publish_rate"])
         assert rate.type == ParameterType.PARAMETER_DOUBLE
-        assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) \
-            == (1.0, 1000.0)
+        assert (rate.floating_point_range[0].from_value, rate.floating_point_range[0].to_value) == (
+            1.0,
+            1000.0,
+        )
         # An integer parameter gets an integer range (SCHED_FIFO's priorities), not a float one.
         (priority,) = node.describe_parameters(["thread_priority"])
         assert priority.type == ParameterType.PARAMETER_INTEGER
-        assert (priority.integer_range[0].from_value, priority.integer_range[0].to_value) \
-            == (0, 99) and not priority.floating_point_range
+        assert (priority.integer_range[0].from_value, priority.integer_range[0].to_value) == (
+            0,
+            99,
+        ) and not priority.floating_point_range
         assert node.settings.thread_priority == 0
         # Crane-dependent defaults show the crane file's values, so `param get` is truthful.
         assert node.get_parameter("load_mass").value == example_crane.load.mass
@@ -63,24 +71,26 @@ def test_parameters_have_descriptions_ranges_and_crane_defaults(ros_context, exa
         node.destroy_node()
 
 
-@pytest.mark.parametrize("overrides, field, fragment", [
-    ([("publish_rate", 50)], "publish_rate", "write 50.0"),
-    ([("publish_rate", 5000.0)], "publish_rate", "[1, 1000]"),
-    ([("internal_step", 0.015)], "internal_step", "whole number"),
-    ([("real_time_factor", 10.0)], "real_time_factor", "publish_clock"),
-    ([("start_position", [0.0, 1.0])], "start_position", "3 finite numbers"),
-    ([("crane_config", "/nonexistent/crane.yaml")], "crane_config", "cannot be read"),
-    ([("load_mass", -5.0)], "load_mass", "[0, 1e+07]"),
-    ([("frame_id", "")], "frame_id", "must not be empty"),
-    ([("trolley_frame_id", "")], "trolley_frame_id", "must not be empty"),
-    ([("trolley_frame_id", "world")], "trolley_frame_id", "must differ from frame_id"),
-    ([("bridge_frame_id", "hook_block")], "block_frame_id", "must differ from bridge_frame_id"),
-    ([("start_position", [0.0, 0.0, 5.0])], "start_position", "cannot start there"),
-    ([("thread_priority", 120)], "thread_priority", "[0, 99]"),
-    ([("thread_priority", 50.0)], "thread_priority", "must be of type integer"),
-])
-def test_bad_values_are_refused_with_the_field_and_value(ros_context, overrides, field,
-                                                         fragment):
+@pytest.mark.parametrize(
+    "overrides, field, fragment",
+    [
+        ([("publish_rate", 50)], "publish_rate", "write 50.0"),
+        ([("publish_rate", 5000.0)], "publish_rate", "[1, 1000]"),
+        ([("internal_step", 0.015)], "internal_step", "whole number"),
+        ([("real_time_factor", 10.0)], "real_time_factor", "publish_clock"),
+        ([("start_position", [0.0, 1.0])], "start_position", "3 finite numbers"),
+        ([("crane_config", "/nonexistent/crane.yaml")], "crane_config", "cannot be read"),
+        ([("load_mass", -5.0)], "load_mass", "[0, 1e+07]"),
+        ([("frame_id", "")], "frame_id", "must not be empty"),
+        ([("trolley_frame_id", "")], "trolley_frame_id", "must not be empty"),
+        ([("trolley_frame_id", "world")], "trolley_frame_id", "must differ from frame_id"),
+        ([("bridge_frame_id", "hook_block")], "block_frame_id", "must differ from bridge_frame_id"),
+        ([("start_position", [0.0, 0.0, 5.0])], "start_position", "cannot start there"),
+        ([("thread_priority", 120)], "thread_priority", "[0, 99]"),
+        ([("thread_priority", 50.0)], "thread_priority", "must be of type integer"),
+    ],
+)
+def test_bad_values_are_refused_with_the_field_and_value(ros_context, overrides, field, fragment):
     with pytest.raises(ConfigError) as info:
         make_node(ros_context, overrides)
     message = str(info.value)
@@ -97,8 +107,7 @@ def test_bad_crane_config_names_the_crane_field(ros_context, tmp_path, repo_root
     assert info.value.field == "drum.pitch_radius" and info.value.value == -0.65
 
 
-def test_crane_config_that_is_not_utf8_or_is_a_bomb_is_one_line(ros_context, tmp_path,
-                                                                 repo_root):
+def test_crane_config_that_is_not_utf8_or_is_a_bomb_is_one_line(ros_context, tmp_path, repo_root):
     text = (repo_root / "config" / "polar_crane.yaml").read_text()
     latin = tmp_path / "latin.yaml"
     latin.write_bytes((text + "\n# caf\xe9\n").encode("latin-1"))

@@ -34,13 +34,18 @@ def unique_namespace() -> str:
     return f"/t{uuid.uuid4().hex[:10]}"
 
 
-def run_until_publishing(command: list[str], env: dict | None = None,
-                         namespace: str | None = None, timeout: float = 30.0):
+def run_until_publishing(
+    command: list[str], env: dict | None = None, namespace: str | None = None, timeout: float = 30.0
+):
     """Start ``command`` in ``namespace``; return (process, first hook_pose) once it publishes."""
     namespace = namespace or unique_namespace()
-    process = subprocess.Popen([*command, "--ros-args", "-r", f"__ns:={namespace}"],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True)
+    process = subprocess.Popen(
+        [*command, "--ros-args", "-r", f"__ns:={namespace}"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     context = Context()
     rclpy.init(context=context)
     try:
@@ -56,8 +61,9 @@ def run_until_publishing(command: list[str], env: dict | None = None,
     if not poses:
         process.kill()
         out, err = process.communicate()
-        raise AssertionError(f"the node published no hook_pose in {timeout} s "
-                             f"(exit {process.returncode}):\n{err}")
+        raise AssertionError(
+            f"the node published no hook_pose in {timeout} s (exit {process.returncode}):\n{err}"
+        )
     return process, poses[0]
 
 
@@ -76,7 +82,8 @@ def stop(process: subprocess.Popen, sig: int, timeout: float = 15.0) -> tuple[in
 def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
     record = tmp_path / "run.mcap"
     process, pose = run_until_publishing(
-        [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
+        [*node_command(), "--ros-args", "-p", f"record_path:={record}"]
+    )
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
     assert pose.header.frame_id.endswith("/world")
     code, err = stop(process, sig)
@@ -91,9 +98,10 @@ def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):
 def test_a_second_sigint_while_stopping_still_exits_0(tmp_path):
     record = tmp_path / "run.mcap"
     process, _ = run_until_publishing(
-        [*node_command(), "--ros-args", "-p", f"record_path:={record}"])
+        [*node_command(), "--ros-args", "-p", f"record_path:={record}"]
+    )
     process.send_signal(signal.SIGINT)
-    time.sleep(0.05)                      # the user's second Ctrl-C, 50 ms later
+    time.sleep(0.05)  # the user's second Ctrl-C, 50 ms later
     code, err = stop(process, signal.SIGINT)
     assert code == 0, err
     assert "Traceback" not in err
@@ -119,12 +127,16 @@ def _run_with_priority(prefix: list[str]) -> tuple[int, int, set[int], str]:
     """Run ``crane_node`` (after ``prefix``) with ``thread_priority:=7`` until it publishes,
     stop it with SIGINT (exit 0 asserted); return its main thread's scheduling policy and
     priority, the policies of its other threads, and what it wrote to stderr."""
-    process, _ = run_until_publishing([*prefix, *node_command(), "--ros-args", "-p",
-                                       "thread_priority:=7"])
+    process, _ = run_until_publishing(
+        [*prefix, *node_command(), "--ros-args", "-p", "thread_priority:=7"]
+    )
     try:
         pid = process.pid
-        others = {os.sched_getscheduler(int(tid))
-                  for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid}
+        others = {
+            os.sched_getscheduler(int(tid))
+            for tid in os.listdir(f"/proc/{pid}/task")
+            if int(tid) != pid
+        }
         policy, priority = os.sched_getscheduler(pid), os.sched_getparam(pid).sched_priority
     finally:
         code, err = stop(process, signal.SIGINT)
@@ -162,7 +174,7 @@ def test_the_node_tears_down_at_normal_priority():
         seen.append(os.sched_getscheduler(0))
         CraneNode.drop_thread_priority()
         seen.append(os.sched_getscheduler(0))
-        CraneNode.drop_thread_priority()      # at normal priority already: nothing changes
+        CraneNode.drop_thread_priority()  # at normal priority already: nothing changes
         seen.append(os.sched_getscheduler(0))
 
     worker = threading.Thread(target=thread)
@@ -192,9 +204,13 @@ def test_the_node_says_it_is_compiling_before_minutes_without_a_topic(tmp_path):
     """With no compiled kernels (a fresh install: here an empty cache), the node's log says
     why nothing is published yet, before it compiles (the test stops it there)."""
     environment = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
-    process = subprocess.Popen([*node_command(), "--ros-args", "-r",
-                                f"__ns:={unique_namespace()}"], env=environment,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [*node_command(), "--ros-args", "-r", f"__ns:={unique_namespace()}"],
+        env=environment,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lines = []
     try:
         assert process.stderr is not None
@@ -210,8 +226,7 @@ def test_the_node_says_it_is_compiling_before_minutes_without_a_topic(tmp_path):
 
 
 def run_to_exit(args: list[str], timeout: float = 30.0) -> subprocess.CompletedProcess:
-    return subprocess.run([*node_command(), *args], capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run([*node_command(), *args], capture_output=True, text=True, timeout=timeout)
 
 
 def test_bad_parameter_stops_the_node_with_one_line_and_exit_2(tmp_path):
@@ -226,8 +241,11 @@ def test_bad_parameter_stops_the_node_with_one_line_and_exit_2(tmp_path):
 
 def test_bad_crane_config_stops_the_node_naming_the_field(tmp_path, repo_root):
     crane = tmp_path / "crane.yaml"
-    crane.write_text((repo_root / "config" / "polar_crane.yaml").read_text()
-                     .replace("max_speed: 1.2", "max_speed: fast"))
+    crane.write_text(
+        (repo_root / "config" / "polar_crane.yaml")
+        .read_text()
+        .replace("max_speed: 1.2", "max_speed: fast")
+    )
     result = run_to_exit(["--ros-args", "-p", f"crane_config:={crane}"])
     assert result.returncode == 2
     assert "drum.max_speed = 'fast': must be a number" in result.stderr
@@ -236,7 +254,7 @@ def test_bad_crane_config_stops_the_node_naming_the_field(tmp_path, repo_root):
 
 def test_unparsable_params_file_is_one_line(tmp_path):
     params = tmp_path / "params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    a: [1, \"x\"\n")
+    params.write_text('/**:\n  ros__parameters:\n    a: [1, "x"\n')
     result = run_to_exit(["--ros-args", "--params-file", str(params)])
     assert result.returncode == 2
     assert "Traceback" not in result.stderr

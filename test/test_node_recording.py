@@ -16,8 +16,13 @@ from crane_dynamics.recording.resimulate import resimulate
 
 def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
     path = tmp_path / "run.mcap"
-    node = world.crane(record_path=str(path), start_at_equilibrium=True, load_mass=60000.0,
-                       drum_max_acceleration=2.0, diagnostics_rate=5.0)
+    node = world.crane(
+        record_path=str(path),
+        start_at_equilibrium=True,
+        load_mass=60000.0,
+        drum_max_acceleration=2.0,
+        diagnostics_rate=5.0,
+    )
     probe = world.probe()
     world.connect(node)
     assert world.spin(lambda: len(probe.poses) >= 30, 5.0, every=lambda: probe.send(0.8))
@@ -26,7 +31,7 @@ def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
     world.spin(lambda: False, 0.1)
     assert world.call(probe.reset, Trigger.Request()).success
     assert world.spin(lambda: len(probe.poses) >= 70, 5.0, every=lambda: probe.send(-0.5))
-    node.destroy_node()   # finalises the file, as SIGINT/SIGTERM do through main()
+    node.destroy_node()  # finalises the file, as SIGINT/SIGTERM do through main()
 
     scan = scan_file(path)
     assert scan.complete
@@ -42,7 +47,7 @@ def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
 def test_unwritable_record_path_keeps_the_node_running_with_error(world, tmp_path):  # noqa: F811
     blocker = tmp_path / "file"
     blocker.write_text("")
-    bad = blocker / "run.mcap"     # a path under a regular file cannot be created
+    bad = blocker / "run.mcap"  # a path under a regular file cannot be created
     node = world.crane(record_path=str(bad), diagnostics_rate=10.0)
     probe = world.probe()
     world.connect(node)

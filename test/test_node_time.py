@@ -46,8 +46,11 @@ class FakeSimulator:
 def test_late_ticks_catch_up_and_never_accumulate_drift(ros_context, monkeypatch):
     clock = {"ns": 10**12}
     monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
-    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
-                     parameter_overrides=[Parameter("marker_rate", value=0.0)])
+    node = CraneNode(
+        context=ros_context,
+        simulator_factory=FakeSimulator,
+        parameter_overrides=[Parameter("marker_rate", value=0.0)],
+    )
     try:
         start = clock["ns"]
         rng = random.Random(7)
@@ -72,10 +75,15 @@ def test_publish_clock_runs_at_the_real_time_factor(ros_context, monkeypatch):
     80 ms of simulated time, exactly, and the published clock is that time from 0."""
     clock = {"ns": 10**12}
     monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
-    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
-                     parameter_overrides=[Parameter("marker_rate", value=0.0),
-                                          Parameter("publish_clock", value=True),
-                                          Parameter("real_time_factor", value=4.0)])
+    node = CraneNode(
+        context=ros_context,
+        simulator_factory=FakeSimulator,
+        parameter_overrides=[
+            Parameter("marker_rate", value=0.0),
+            Parameter("publish_clock", value=True),
+            Parameter("real_time_factor", value=4.0),
+        ],
+    )
     published: list[int] = []
     real_publish = node._publish
 
@@ -86,7 +94,7 @@ def test_publish_clock_runs_at_the_real_time_factor(ros_context, monkeypatch):
 
     monkeypatch.setattr(node, "_publish", capture)
     try:
-        for tick in range(1, 51):                  # one wall second in 20 ms ticks
+        for tick in range(1, 51):  # one wall second in 20 ms ticks
             clock["ns"] += 20_000_000
             node._on_tick()
             assert node._steps * node._step_ns == tick * 80_000_000
@@ -107,7 +115,7 @@ def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
     assert not probe.poses
     now = {"ns": 5_000_000_000}
 
-    def advance():   # an external clock at 2 ms per spin: not the wall clock's pace
+    def advance():  # an external clock at 2 ms per spin: not the wall clock's pace
         now["ns"] += 2_000_000
         clock_pub.publish(Clock(clock=messages.stamp_from_ns(now["ns"])))
 
@@ -122,9 +130,14 @@ def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
 def test_several_internal_steps_per_publish_period(ros_context, monkeypatch):
     clock = {"ns": 10**12}
     monkeypatch.setattr(crane_node.time, "monotonic_ns", lambda: clock["ns"])
-    node = CraneNode(context=ros_context, simulator_factory=FakeSimulator,
-                     parameter_overrides=[Parameter("internal_step", value=0.005),
-                                          Parameter("marker_rate", value=0.0)])
+    node = CraneNode(
+        context=ros_context,
+        simulator_factory=FakeSimulator,
+        parameter_overrides=[
+            Parameter("internal_step", value=0.005),
+            Parameter("marker_rate", value=0.0),
+        ],
+    )
     try:
         for _ in range(40):
             clock["ns"] += 20_000_000

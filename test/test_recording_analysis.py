@@ -13,10 +13,19 @@ from crane_dynamics.recording.analysis import analyze
 from crane_dynamics.recording.plots import drum_spans, equaliser_pulley
 from crane_dynamics.recording.reader import load_run
 
-FIGURES = ["fig12_fore_aft.png", "fig13_lateral.png", "fig14_pulley_speeds.png",
-           "fig15_equaliser_pulley.png", "fig16_drum_tensions.png",
-           "fig17_drum_entry_angles.png", "fig18_slack_angle.png", "fig19_tight_angle.png",
-           "travel_motion.png", "swing_trolley_frame.png", "tension_peaks.png"]
+FIGURES = [
+    "fig12_fore_aft.png",
+    "fig13_lateral.png",
+    "fig14_pulley_speeds.png",
+    "fig15_equaliser_pulley.png",
+    "fig16_drum_tensions.png",
+    "fig17_drum_entry_angles.png",
+    "fig18_slack_angle.png",
+    "fig19_tight_angle.png",
+    "travel_motion.png",
+    "swing_trolley_frame.png",
+    "tension_peaks.png",
+]
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +80,9 @@ def test_static_tangent_angles_match_the_recorded_static_pose(lift: Path) -> Non
     sim = cd.Simulator(run.crane())
     sim.reset()
     i = len(run) - 1
-    state = sim.equilibrium(drum_angle=float(run.drum_angle[i]),
-                            drum_speed=float(run.drum_speed[i]))
+    state = sim.equilibrium(
+        drum_angle=float(run.drum_angle[i]), drum_speed=float(run.drum_speed[i])
+    )
     np.testing.assert_allclose(state.hook_position, run.static_position[i], atol=1e-6)
 
 
@@ -116,8 +126,7 @@ def test_cli_subcommands(lift: Path, tmp_path: Path, capsys: pytest.CaptureFixtu
     add_commands(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["resimulate", str(lift), "--quiet"])
     assert args.func(args) == 0
-    assert "largest difference from the recorded states: 0 (identical)" in \
-        capsys.readouterr().out
+    assert "largest difference from the recorded states: 0 (identical)" in capsys.readouterr().out
     args = parser.parse_args(["analyze", str(lift), "--out", str(tmp_path / "cli"), "--quiet"])
     assert args.func(args) == 0
     out = capsys.readouterr().out

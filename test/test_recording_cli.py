@@ -22,8 +22,9 @@ DEADLINE_S = 30.0
 def simulated(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("cli")
     source = tmp / "lift.yaml"
-    source.write_text(SCENARIO.format(mode="hoist_speed", crane=REPO / "config" /
-                                      "polar_crane.yaml", peak=0.1))
+    source.write_text(
+        SCENARIO.format(mode="hoist_speed", crane=REPO / "config" / "polar_crane.yaml", peak=0.1)
+    )
     out = tmp / "lift.mcap"
     assert main(["simulate", str(source), "--out", str(out), "--quiet"]) == 0
     return out
@@ -40,16 +41,22 @@ def test_simulate_out_opens_in_rosbags_with_every_topic_decoded(simulated: Path)
             reader.deserialize(raw, conn.msgtype)
             decoded[conn.topic] += 1
     assert decoded == topics
-    for name in ("/hook_pose", "/hook_twist", "/static_pose", "/joint_states", "/rope_tensions",
-                 "/markers", "/crane_node/crane_state", "/crane_node/applied_hook_height"):
+    for name in (
+        "/hook_pose",
+        "/hook_twist",
+        "/static_pose",
+        "/joint_states",
+        "/rope_tensions",
+        "/markers",
+        "/crane_node/crane_state",
+        "/crane_node/applied_hook_height",
+    ):
         assert topics[name] > 0, name
 
 
-def test_resimulate_command_reports_zero(simulated: Path, capsys: pytest.CaptureFixture
-                                         ) -> None:
+def test_resimulate_command_reports_zero(simulated: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["resimulate", str(simulated), "--quiet"]) == 0
-    assert "largest difference from the recorded states: 0 (identical)" in \
-        capsys.readouterr().out
+    assert "largest difference from the recorded states: 0 (identical)" in capsys.readouterr().out
 
 
 def test_analyze_command(simulated: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -67,8 +74,9 @@ def test_bad_file_is_one_line_error(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert len(err.splitlines()) == 1
 
 
-def test_replay_process_feeds_a_subscriber_and_stops_on_sigint(simulated: Path,
-                                                                ros_context) -> None:
+def test_replay_process_feeds_a_subscriber_and_stops_on_sigint(
+    simulated: Path, ros_context
+) -> None:
     from geometry_msgs.msg import PoseStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -80,17 +88,31 @@ def test_replay_process_feeds_a_subscriber_and_stops_on_sigint(simulated: Path,
     executor.add_node(listener)
     env = dict(os.environ)
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-    proc = subprocess.Popen([sys.executable, "-m", "crane_dynamics.cli", "replay",
-                             str(simulated), "--loop", "--rate", "4"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "replay",
+            str(simulated),
+            "--loop",
+            "--rate",
+            "4",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         deadline = time.monotonic() + DEADLINE_S
         while len(received) < 40 and time.monotonic() < deadline and proc.poll() is None:
             executor.spin_once(timeout_sec=0.05)
-        assert len(received) >= 40, proc.stderr.read() if proc.poll() is not None else \
-            "no hook poses received"
+        assert len(received) >= 40, (
+            proc.stderr.read() if proc.poll() is not None else "no hook poses received"
+        )
         zs = [m.pose.position.z for m in received]
-        assert min(zs) >= -30.0 - 1e-6 and max(zs) <= -29.0   # the short lift's heights
+        assert min(zs) >= -30.0 - 1e-6 and max(zs) <= -29.0  # the short lift's heights
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=DEADLINE_S)
         assert proc.returncode == 0, err

@@ -26,10 +26,13 @@ class Child:
     def __init__(self, out: Path, background: bool = False):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-        self.proc = subprocess.Popen([sys.executable, str(CHILD), str(out), "30",
-                                      "background" if background else "sync"],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     env=env)
+        self.proc = subprocess.Popen(
+            [sys.executable, str(CHILD), str(out), "30", "background" if background else "sync"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         self.lines: queue.Queue[str | None] = queue.Queue()
         self.written = 0
         self.history: list[tuple[float, int, int]] = []  # (monotonic time, messages, states)
@@ -64,11 +67,12 @@ class Child:
             if line is None:
                 break
             self._take(line)
-            if self.first_line_at is not None and \
-                    time.monotonic() - self.first_line_at >= seconds:
+            if self.first_line_at is not None and time.monotonic() - self.first_line_at >= seconds:
                 return time.monotonic() - self.first_line_at
-        pytest.fail(f"child did not record for {seconds} s: "
-                    f"{self.proc.stderr.read() if self.proc.poll() is not None else ''}")
+        pytest.fail(
+            f"child did not record for {seconds} s: "
+            f"{self.proc.stderr.read() if self.proc.poll() is not None else ''}"
+        )
 
     def drain(self) -> None:
         """After the child exited: read every remaining progress line."""
@@ -93,7 +97,7 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, background: bool)
     child.drain()
     written = child.written
     scan = scan_file(out)
-    assert not scan.complete                 # no footer: the process died
+    assert not scan.complete  # no footer: the process died
     in_file = sum(t.count for t in scan.topics.values())
     assert 0 < in_file <= written
     # Chunks close every second of wall time: everything written more than ~1 s before the
@@ -104,10 +108,12 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path, background: bool)
     # written, when the count was printed): all but the last ~second are in the file.
     states_safe = max((k for t, _, k in child.history if t <= killed_at - 1.1), default=0)
     run = load_run(out)
-    assert len(run) >= states_safe + 1 > 1      # + the start state
-    recent = written - safe                 # (what the last 1.1 s may lose; reported with -s)
-    print(f"written {written}, in file {in_file}, lost {written - in_file}; "
-          f"{recent} written in the last 1.1 s")
+    assert len(run) >= states_safe + 1 > 1  # + the start state
+    recent = written - safe  # (what the last 1.1 s may lose; reported with -s)
+    print(
+        f"written {written}, in file {in_file}, lost {written - in_file}; "
+        f"{recent} written in the last 1.1 s"
+    )
     # The complete chunks decode into a contiguous run from t = 0.
     assert run.t[0] == 0.0
     steps = (run.t[1:] - run.t[:-1]).round(9)

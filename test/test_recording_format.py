@@ -27,7 +27,7 @@ from crane_dynamics.recording.errors import RecordingError
 from crane_dynamics.recording.reader import iter_messages, scan_file
 from crane_dynamics.recording.writer import McapRos2Writer
 
-SHARE = Path(sys.prefix) / "share"   # where the venv installs the message packages
+SHARE = Path(sys.prefix) / "share"  # where the venv installs the message packages
 
 
 def _pose(i: int) -> PoseStamped:
@@ -43,8 +43,9 @@ def _pose(i: int) -> PoseStamped:
 
 
 def _joints(i: int) -> JointState:
-    return JointState(name=["drum", "pulley_6"], position=[0.1 * i, -0.2 * i],
-                      velocity=[1.0, math.pi], effort=[])
+    return JointState(
+        name=["drum", "pulley_6"], position=[0.1 * i, -0.2 * i], velocity=[1.0, math.pi], effort=[]
+    )
 
 
 def _tensions(i: int) -> Float64MultiArray:
@@ -92,8 +93,12 @@ def test_schema_names_and_concatenated_definition(sample: Path) -> None:
         summary = make_reader(f).get_summary()
     assert summary is not None
     schemas = {s.name: s for s in summary.schemas.values()}
-    assert set(schemas) == {"geometry_msgs/msg/PoseStamped", "sensor_msgs/msg/JointState",
-                            "std_msgs/msg/Float64MultiArray", "std_msgs/msg/Float64"}
+    assert set(schemas) == {
+        "geometry_msgs/msg/PoseStamped",
+        "sensor_msgs/msg/JointState",
+        "std_msgs/msg/Float64MultiArray",
+        "std_msgs/msg/Float64",
+    }
     pose = schemas["geometry_msgs/msg/PoseStamped"]
     assert pose.encoding == "ros2msg"
     text = pose.data.decode()
@@ -102,8 +107,13 @@ def test_schema_names_and_concatenated_definition(sample: Path) -> None:
     assert text.startswith(top_file)
     top, deps = parse_full_definition(text)
     assert top.rstrip("\n") == top_file.rstrip("\n")
-    assert set(deps) == {"geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion",
-                         "std_msgs/Header", "builtin_interfaces/Time"}
+    assert set(deps) == {
+        "geometry_msgs/Pose",
+        "geometry_msgs/Point",
+        "geometry_msgs/Quaternion",
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+    }
     for dep, body in deps.items():
         pkg, name = dep.split("/")
         assert body.rstrip("\n") == (SHARE / pkg / "msg" / f"{name}.msg").read_text().rstrip("\n")
@@ -113,8 +123,10 @@ def test_schema_names_and_concatenated_definition(sample: Path) -> None:
             assert lines[i - 1] == "=" * 80
     assert text.count(DELIMITER + "\nMSG: ") == 5
     # Float64 has no dependencies: the definition is the file alone.
-    assert schemas["std_msgs/msg/Float64"].data.decode() == \
-        (SHARE / "std_msgs" / "msg" / "Float64.msg").read_text()
+    assert (
+        schemas["std_msgs/msg/Float64"].data.decode()
+        == (SHARE / "std_msgs" / "msg" / "Float64.msg").read_text()
+    )
 
 
 def test_qos_metadata_is_rosbag2_yaml(sample: Path) -> None:
@@ -126,9 +138,17 @@ def test_qos_metadata_is_rosbag2_yaml(sample: Path) -> None:
         text = channels[topic].metadata["offered_qos_profiles"]
         raw = yaml.safe_load(text)
         assert isinstance(raw, list) and len(raw) == 1
-        assert list(raw[0]) == ["history", "depth", "reliability", "durability", "deadline",
-                                "lifespan", "liveliness", "liveliness_lease_duration",
-                                "avoid_ros_namespace_conventions"]
+        assert list(raw[0]) == [
+            "history",
+            "depth",
+            "reliability",
+            "durability",
+            "deadline",
+            "lifespan",
+            "liveliness",
+            "liveliness_lease_duration",
+            "avoid_ros_namespace_conventions",
+        ]
         assert raw[0]["reliability"] == "reliable"
         assert raw[0]["durability"] == expected.durability
         assert raw[0]["deadline"] == {"sec": 0, "nsec": 0}
@@ -140,18 +160,25 @@ def test_qos_metadata_is_rosbag2_yaml(sample: Path) -> None:
     bag = yaml.safe_load(records[-1].metadata["serialized_metadata"])
     assert bag["version"] == 9 and bag["storage_identifier"] == "mcap"
     assert bag["message_count"] == 4 * N
-    assert {t["topic_metadata"]["name"]: t["message_count"]
-            for t in bag["topics_with_message_count"]}["/hook_pose"] == N
+    assert {
+        t["topic_metadata"]["name"]: t["message_count"] for t in bag["topics_with_message_count"]
+    }["/hook_pose"] == N
 
 
 def test_qos_integer_form_of_older_bags_parses() -> None:
-    old = "- history: 1\n  depth: 10\n  reliability: 2\n  durability: 1\n" \
-          "  deadline: {sec: 0, nsec: 0}\n  lifespan: {sec: 0, nsec: 0}\n  liveliness: 1\n" \
-          "  liveliness_lease_duration: {sec: 0, nsec: 0}\n" \
-          "  avoid_ros_namespace_conventions: false"
+    old = (
+        "- history: 1\n  depth: 10\n  reliability: 2\n  durability: 1\n"
+        "  deadline: {sec: 0, nsec: 0}\n  lifespan: {sec: 0, nsec: 0}\n  liveliness: 1\n"
+        "  liveliness_lease_duration: {sec: 0, nsec: 0}\n"
+        "  avoid_ros_namespace_conventions: false"
+    )
     (qos,) = load_profiles(old)
-    assert (qos.history, qos.reliability, qos.durability, qos.liveliness) == \
-        ("keep_last", "best_effort", "transient_local", "automatic")
+    assert (qos.history, qos.reliability, qos.durability, qos.liveliness) == (
+        "keep_last",
+        "best_effort",
+        "transient_local",
+        "automatic",
+    )
     assert dump_profiles([]) == ""
     with pytest.raises(ValueError):
         Qos(reliability="sometimes")
@@ -168,13 +195,16 @@ def test_round_trip_project_reader(sample: Path) -> None:
     for i, raw in enumerate(poses):
         assert raw.log_time_ns == 1_000_000_000 + i * 20_000_000
         assert deserialize(raw.data, raw.type_name) == _pose(i)
-    tensions = [deserialize(m.data, m.type_name) for m in iter_messages(sample,
-                                                                         ["/rope_tensions"])]
+    tensions = [deserialize(m.data, m.type_name) for m in iter_messages(sample, ["/rope_tensions"])]
     assert [list(m.data) for m in tensions] == [list(_tensions(i).data) for i in range(N)]
     scan = scan_file(sample)
     assert scan.complete and scan.truncated is None
     assert {k: v.count for k, v in scan.topics.items()} == {
-        "/hook_pose": N, "/joint_states": N, "/rope_tensions": N, "/drum_speed_cmd": N}
+        "/hook_pose": N,
+        "/joint_states": N,
+        "/rope_tensions": N,
+        "/drum_speed_cmd": N,
+    }
     assert scan.attachments["crane.yaml"].data == b"name: test\n"
 
 
@@ -188,10 +218,15 @@ def test_round_trip_mcap_ros2_decoder(sample: Path) -> None:
     for i, msg in enumerate(got["/hook_pose"]):
         ref = _pose(i)
         assert msg.header.frame_id == ref.header.frame_id
-        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == \
-            (ref.header.stamp.sec, ref.header.stamp.nanosec)
-        assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == \
-            (ref.pose.position.x, ref.pose.position.y, ref.pose.position.z)
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (
+            ref.header.stamp.sec,
+            ref.header.stamp.nanosec,
+        )
+        assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == (
+            ref.pose.position.x,
+            ref.pose.position.y,
+            ref.pose.position.z,
+        )
     for i, msg in enumerate(got["/joint_states"]):
         assert list(msg.name) == ["drum", "pulley_6"]
         assert list(msg.position) == list(_joints(i).position)
@@ -208,16 +243,21 @@ def test_round_trip_rosbags(sample: Path) -> None:
     store = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([sample], default_typestore=store) as reader:
         by_topic = {c.topic: c for c in reader.connections}
-        assert set(by_topic) == {"/hook_pose", "/joint_states", "/rope_tensions",
-                                 "/drum_speed_cmd"}
+        assert set(by_topic) == {"/hook_pose", "/joint_states", "/rope_tensions", "/drum_speed_cmd"}
         assert by_topic["/hook_pose"].msgtype == "geometry_msgs/msg/PoseStamped"
-        assert by_topic["/rope_tensions"].ext.offered_qos_profiles[0].durability.name == \
-            "TRANSIENT_LOCAL"
+        assert (
+            by_topic["/rope_tensions"].ext.offered_qos_profiles[0].durability.name
+            == "TRANSIENT_LOCAL"
+        )
         assert reader.message_count == 4 * N
-        poses = [reader.deserialize(raw, c.msgtype)
-                 for c, _, raw in reader.messages(connections=[by_topic["/hook_pose"]])]
-        joints = [reader.deserialize(raw, c.msgtype)
-                  for c, _, raw in reader.messages(connections=[by_topic["/joint_states"]])]
+        poses = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=[by_topic["/hook_pose"]])
+        ]
+        joints = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=[by_topic["/joint_states"]])
+        ]
     assert len(poses) == N
     for i, msg in enumerate(poses):
         ref = _pose(i)
@@ -246,7 +286,7 @@ def test_chunks_close_every_interval(tmp_path: Path) -> None:
     path = tmp_path / "c.mcap"
     with McapRos2Writer(path, clock=lambda: now[0], max_chunk_interval=1.0) as writer:
         writer.add_topic("/x", "std_msgs/msg/Float64")
-        for i in range(80):           # 10 s of wall time at 8 Hz (exact binary times)
+        for i in range(80):  # 10 s of wall time at 8 Hz (exact binary times)
             now[0] = 0.125 * i
             writer.write("/x", serialize_message(Float64(data=float(i))), i)
         # A chunk opens with a message and closes with the first one >= 1 s later:
@@ -254,7 +294,7 @@ def test_chunks_close_every_interval(tmp_path: Path) -> None:
         assert writer.chunks_closed == 8
         now[0] += 0.0625
         writer.poll()
-        assert writer.chunks_closed == 8   # 9.9375 - 9.0 < 1 s: still open
+        assert writer.chunks_closed == 8  # 9.9375 - 9.0 < 1 s: still open
         # A chunk that stops receiving messages is still closed by poll().
         now[0] += 1.0
         writer.poll()
@@ -277,9 +317,14 @@ def test_unwritable_path_and_full_disk_raise_naming_the_path(tmp_path: Path) -> 
 
 
 def test_definitions_of_every_node_type_resolve() -> None:
-    for name in ("geometry_msgs/msg/TwistStamped", "sensor_msgs/msg/JointState",
-                 "visualization_msgs/msg/MarkerArray", "diagnostic_msgs/msg/DiagnosticArray",
-                 "std_msgs/msg/String", "rosgraph_msgs/msg/Clock"):
+    for name in (
+        "geometry_msgs/msg/TwistStamped",
+        "sensor_msgs/msg/JointState",
+        "visualization_msgs/msg/MarkerArray",
+        "diagnostic_msgs/msg/DiagnosticArray",
+        "std_msgs/msg/String",
+        "rosgraph_msgs/msg/Clock",
+    ):
         text = full_definition(name)
         top, deps = parse_full_definition(text)
         assert top and all(body for body in deps.values())
@@ -293,12 +338,18 @@ def test_joint_state_bytes_are_exact_for_every_shape() -> None:
 
     store = get_typestore(Stores.ROS2_JAZZY)
     msgdef = store.get_msgdef("sensor_msgs/msg/JointState")
-    shapes = [(["drum"], 0, 1), (["drum"], 1, 1), (["drum", "pulley_6"], 2, 2),
-              ([f"pulley_{i}" for i in range(12)], 12, 12), (["a", "bb", "ccc"], 3, 0)]
+    shapes = [
+        (["drum"], 0, 1),
+        (["drum"], 1, 1),
+        (["drum", "pulley_6"], 2, 2),
+        ([f"pulley_{i}" for i in range(12)], 12, 12),
+        (["a", "bb", "ccc"], 3, 0),
+    ]
     for extra in range(2):
         for names, n_pos, n_vel in shapes:
-            msg = JointState(name=names, position=[0.5 + extra] * n_pos,
-                             velocity=[-1.5] * n_vel, effort=[])
+            msg = JointState(
+                name=names, position=[0.5 + extra] * n_pos, velocity=[-1.5] * n_vel, effort=[]
+            )
             msg.header.frame_id = "f" * (len(names) + extra * 3)
             data = serialize(msg)
             _, end = msgdef.deserialize_cdr_le(memoryview(data)[4:], 0, msgdef.cls, store)

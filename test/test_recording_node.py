@@ -20,9 +20,15 @@ from crane_dynamics.recording.resimulate import resimulate
 
 
 def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneNode:
-    node = CraneNode(recorder_factory=open_recorder, context=context, namespace="/crane1", parameter_overrides=[
-        Parameter("record_path", value=str(out)),
-        Parameter("start_at_equilibrium", value=True)])
+    node = CraneNode(
+        recorder_factory=open_recorder,
+        context=context,
+        namespace="/crane1",
+        parameter_overrides=[
+            Parameter("record_path", value=str(out)),
+            Parameter("start_at_equilibrium", value=True),
+        ],
+    )
     probe = rclpy.create_node("recording_probe", namespace="/crane1", context=context)
     command = probe.create_publisher(Float64, "drum_speed_cmd", 10)
     reset = probe.create_client(Trigger, "crane_node/reset")
@@ -30,24 +36,36 @@ def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneN
     executor.add_node(node)
     executor.add_node(probe)
     try:
-        assert spin_until(executor, lambda: node._steps >= steps_before, 30.0,
-                          every=lambda: command.publish(Float64(data=0.8)))
+        assert spin_until(
+            executor,
+            lambda: node._steps >= steps_before,
+            30.0,
+            every=lambda: command.publish(Float64(data=0.8)),
+        )
         # A load picked up at run time, then a reset: both must be in the file.
         node.set_parameters([Parameter("load_mass", value=60000.0)])
         target = node._steps + steps_after
-        assert spin_until(executor, lambda: node._steps >= target, 30.0,
-                          every=lambda: command.publish(Float64(data=0.8)))
+        assert spin_until(
+            executor,
+            lambda: node._steps >= target,
+            30.0,
+            every=lambda: command.publish(Float64(data=0.8)),
+        )
         assert reset.wait_for_service(timeout_sec=10.0)
         future = reset.call_async(Trigger.Request())
         assert spin_until(executor, future.done, 10.0)
         assert future.result().success
         target = node._steps + steps_after
-        assert spin_until(executor, lambda: node._steps >= target, 30.0,
-                          every=lambda: command.publish(Float64(data=-0.5)))
+        assert spin_until(
+            executor,
+            lambda: node._steps >= target,
+            30.0,
+            every=lambda: command.publish(Float64(data=-0.5)),
+        )
     finally:
         executor.shutdown()
         probe.destroy_node()
-        node.destroy_node()    # finishes the recording
+        node.destroy_node()  # finishes the recording
     return node
 
 
@@ -57,9 +75,14 @@ def test_node_recording_resimulates_exactly(ros_context, tick_clock, tmp_path: P
     scan = scan_file(out)
     assert scan.complete
     counts = {k: v.count for k, v in scan.topics.items()}
-    for topic in ("/crane1/drum_speed_cmd", "/crane1/hook_pose", "/crane1/joint_states",
-                  "/crane1/rope_tensions", "/crane1/crane_node/applied_drum_speed",
-                  "/crane1/crane_node/crane_state"):
+    for topic in (
+        "/crane1/drum_speed_cmd",
+        "/crane1/hook_pose",
+        "/crane1/joint_states",
+        "/crane1/rope_tensions",
+        "/crane1/crane_node/applied_drum_speed",
+        "/crane1/crane_node/crane_state",
+    ):
         assert counts[topic] > 0, topic
     run = load_run(out)
     kinds = [event["event"] for _, event in run.events]
@@ -70,7 +93,7 @@ def test_node_recording_resimulates_exactly(ros_context, tick_clock, tmp_path: P
     resets = [stamp for stamp, event in run.events if event["event"] == "reset"]
     after = int(np.searchsorted(run.stamp_ns, resets[1], side="right"))
     assert 0 < after < len(run)
-    assert run.hoist_height[after - 1] > 0.01       # it had lifted before the reset
+    assert run.hoist_height[after - 1] > 0.01  # it had lifted before the reset
     assert abs(run.hoist_height[after] - run.hoist_height[0]) < 1e-3
     result = resimulate(out)
     assert result.steps == counts["/crane1/crane_node/applied_drum_speed"]
@@ -80,8 +103,11 @@ def test_node_recording_resimulates_exactly(ros_context, tick_clock, tmp_path: P
 
 def test_unwritable_record_path_leaves_the_node_running(ros_context, tmp_path: Path) -> None:
     bad = tmp_path / "missing" / "run.mcap"
-    node = CraneNode(recorder_factory=open_recorder, context=ros_context, parameter_overrides=[
-        Parameter("record_path", value=str(bad))])
+    node = CraneNode(
+        recorder_factory=open_recorder,
+        context=ros_context,
+        parameter_overrides=[Parameter("record_path", value=str(bad))],
+    )
     try:
         status = node.diagnostic_status()
         assert status.level == status.ERROR

@@ -38,11 +38,18 @@ def test_reference_counts_with_project_reader() -> None:
     assert {k: (v.type_name, v.count) for k, v in scan.topics.items()} == COUNTS
     stats = scan.statistics
     assert stats is not None
-    assert (stats.message_count, stats.schema_count, stats.channel_count,
-            stats.attachment_count) == (174, 8, 11, 2)
+    assert (
+        stats.message_count,
+        stats.schema_count,
+        stats.channel_count,
+        stats.attachment_count,
+    ) == (174, 8, 11, 2)
     assert sorted(scan.attachments) == ["crane.yaml", "run_info.yaml"]
     assert yaml.safe_load(scan.attachments["run_info.yaml"].data) == {
-        "purpose": "reference file", "steps": 20, "command": 0.5}
+        "purpose": "reference file",
+        "steps": 20,
+        "command": 0.5,
+    }
 
 
 def test_reference_counts_with_mcap_and_rosbags() -> None:
@@ -53,8 +60,9 @@ def test_reference_counts_with_mcap_and_rosbags() -> None:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics is not None
     by_id = {c.id: c.topic for c in summary.channels.values()}
-    assert {by_id[i]: n for i, n in summary.statistics.channel_message_counts.items()} == \
-        {k: n for k, (_, n) in COUNTS.items()}
+    assert {by_id[i]: n for i, n in summary.statistics.channel_message_counts.items()} == {
+        k: n for k, (_, n) in COUNTS.items()
+    }
     with AnyReader([REFERENCE], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         assert reader.message_count == 174
         decoded = 0

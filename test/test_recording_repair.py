@@ -36,9 +36,13 @@ def killed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     env = dict(os.environ)
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     namespace = unique_namespace()
-    process = subprocess.Popen([*node_command(), "--ros-args", "-p", f"record_path:={out}",
-                                "-r", f"__ns:={namespace}"], env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [*node_command(), "--ros-args", "-p", f"record_path:={out}", "-r", f"__ns:={namespace}"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     state_topic = f"{namespace}/crane_node/crane_state"
     deadline = time.monotonic() + DEADLINE_S
     states = 0
@@ -69,8 +73,9 @@ def _cut_file_messages(path: Path) -> list[tuple[str, int, bytes]]:
     return [(m.topic, m.log_time_ns, m.data) for m in scan_messages(path)]
 
 
-def _check_complete(repaired: Path, expected: list[tuple[str, int, bytes]],
-                    channels: set[str]) -> None:
+def _check_complete(
+    repaired: Path, expected: list[tuple[str, int, bytes]], channels: set[str]
+) -> None:
     # The specification's parts: footer last, summary with statistics, chunk indexes with
     # message indexes, schemas and channels repeated, attachment and metadata indexes.
     records = list(StreamReader(str(repaired), validate_crcs=True).records)
@@ -110,8 +115,10 @@ def _check_complete(repaired: Path, expected: list[tuple[str, int, bytes]],
     assert len(rosbag2) == 1
     bag_info = yaml.safe_load(rosbag2[0].metadata["serialized_metadata"])
     assert bag_info["version"] == 9 and bag_info["message_count"] == len(expected)
-    per_topic = {e["topic_metadata"]["name"]: e["message_count"]
-                 for e in bag_info["topics_with_message_count"]}
+    per_topic = {
+        e["topic_metadata"]["name"]: e["message_count"]
+        for e in bag_info["topics_with_message_count"]
+    }
     expected_counts: dict[str, int] = {}
     for topic, _, _ in expected:
         expected_counts[topic] = expected_counts.get(topic, 0) + 1
@@ -119,15 +126,16 @@ def _check_complete(repaired: Path, expected: list[tuple[str, int, bytes]],
     assert bag_info["files"][0]["path"] == repaired.name
 
 
-def test_killed_node_recording_repairs_into_a_complete_file(killed: Path, tmp_path: Path,
-                                                            capsys) -> None:
+def test_killed_node_recording_repairs_into_a_complete_file(
+    killed: Path, tmp_path: Path, capsys
+) -> None:
     expected = _cut_file_messages(killed)
     assert len(expected) > 500
     before = killed.read_bytes()
     out = tmp_path / "repaired.mcap"
     assert main(["repair", str(killed), str(out)]) == 0
     assert f"repaired {killed} -> {out}" in capsys.readouterr().out
-    assert killed.read_bytes() == before             # the input is untouched
+    assert killed.read_bytes() == before  # the input is untouched
     _check_complete(out, expected, set(scan_file(killed).topics))
     # The package's own reader gets the same run from both.
     assert len(load_run(out)) == len(load_run(killed)) >= STATES_BEFORE_KILL
@@ -136,7 +144,7 @@ def test_killed_node_recording_repairs_into_a_complete_file(killed: Path, tmp_pa
 def test_a_partial_last_record_is_dropped(killed: Path, tmp_path: Path) -> None:
     cut = tmp_path / "cut.mcap"
     data = killed.read_bytes()
-    cut.write_bytes(data[:len(data) * 2 // 3])       # into a chunk (they are most of it)
+    cut.write_bytes(data[: len(data) * 2 // 3])  # into a chunk (they are most of it)
     expected = _cut_file_messages(cut)
     assert 0 < len(expected) < len(_cut_file_messages(killed))
     report = repair(cut)
@@ -145,9 +153,9 @@ def test_a_partial_last_record_is_dropped(killed: Path, tmp_path: Path) -> None:
     _check_complete(report.output, expected, set(scan_file(cut).topics))
 
 
-def test_complete_file_is_left_alone_and_outputs_are_not_overwritten(killed: Path,
-                                                                     tmp_path: Path,
-                                                                     capsys) -> None:
+def test_complete_file_is_left_alone_and_outputs_are_not_overwritten(
+    killed: Path, tmp_path: Path, capsys
+) -> None:
     source = tmp_path / "run.mcap"
     shutil.copyfile(killed, source)
     first = repair(source)
@@ -176,12 +184,12 @@ def test_messages_out_of_order_come_out_sorted(tmp_path: Path) -> None:
     source = tmp_path / "unordered.mcap"
     writer = McapRos2Writer(source)
     writer.add_topic("/a", "std_msgs/msg/String", definition="string data\n")
-    times = [0, 30, 10, 20, 50, 40, 45, 60]          # ns, as an unordered recorder wrote them
+    times = [0, 30, 10, 20, 50, 40, 45, 60]  # ns, as an unordered recorder wrote them
     for t in times:
         writer.write("/a", bytes([t]), t)
     writer.flush()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(source.read_bytes())              # no summary yet: a cut file
+    cut.write_bytes(source.read_bytes())  # no summary yet: a cut file
     writer.finish()
     report = repair(cut)
     assert report.messages == len(times)

@@ -29,8 +29,9 @@ def _replay_into_subscriber(ros_context, path: Path, **options):
     listener = Node("listener", context=ros_context)
     player = Node("player", context=ros_context)
     received: list[tuple[float, PoseStamped]] = []
-    listener.create_subscription(PoseStamped, "/hook_pose",
-                                 lambda m: received.append((time.monotonic(), m)), 100)
+    listener.create_subscription(
+        PoseStamped, "/hook_pose", lambda m: received.append((time.monotonic(), m)), 100
+    )
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(listener)
     done = threading.Event()
@@ -72,8 +73,9 @@ def test_replay_republishes_hook_poses_with_timing(ros_context, run_file: Path) 
 
 def test_replay_filter_and_start_offset(ros_context, run_file: Path) -> None:
     run = load_run(run_file)
-    stats, received = _replay_into_subscriber(ros_context, run_file, rate=8.0,
-                                              topics=["/hook_pose"], start_offset=0.6)
+    stats, received = _replay_into_subscriber(
+        ros_context, run_file, rate=8.0, topics=["/hook_pose"], start_offset=0.6
+    )
     assert set(stats.published) == {"/hook_pose"}
     later = int((run.t >= 0.6 - 1e-9).sum())
     assert 0 < later < len(run)
@@ -96,10 +98,17 @@ def test_replay_loops_until_stopped(run_file: Path) -> None:
         def create_publisher(self, *args: object) -> Publisher:
             return Publisher()
 
-    stats = replay(run_file, CountingNode(), rate=1000.0, loop=True, topics=["/hook_pose"],
-                   should_stop=lambda: len(published) >= 3 * per_loop + 5)
+    stats = replay(
+        run_file,
+        CountingNode(),
+        rate=1000.0,
+        loop=True,
+        topics=["/hook_pose"],
+        should_stop=lambda: len(published) >= 3 * per_loop + 5,
+    )
     assert stats.stopped and stats.loops == 4
     assert stats.published["/hook_pose"] == len(published) == 3 * per_loop + 5
+
 
 def test_replay_rejects_unknown_topic(ros_context, run_file: Path) -> None:
     from rclpy.node import Node
@@ -126,8 +135,9 @@ def test_replay_publishes_clock(ros_context, run_file: Path) -> None:
     listener = Node("clock_listener", context=ros_context)
     player = Node("clock_player", context=ros_context)
     ticks: list[int] = []
-    listener.create_subscription(Clock, "/clock", lambda m: ticks.append(stamp_to_ns(m.clock)),
-                                 to_rclpy(CLOCK))
+    listener.create_subscription(
+        Clock, "/clock", lambda m: ticks.append(stamp_to_ns(m.clock)), to_rclpy(CLOCK)
+    )
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(listener)
 
@@ -137,10 +147,17 @@ def test_replay_publishes_clock(ros_context, run_file: Path) -> None:
             executor.spin_once(timeout_sec=min(0.01, max(0.0, deadline - time.monotonic())))
 
     try:
-        stats = replay(run_file, player, rate=2.0, topics=["/hook_pose"], clock_rate=10.0,
-                       delay=0.5, sleep=sleep)
+        stats = replay(
+            run_file,
+            player,
+            rate=2.0,
+            topics=["/hook_pose"],
+            clock_rate=10.0,
+            delay=0.5,
+            sleep=sleep,
+        )
         last = max(load_run(run_file).stamp_ns)
-        deadline = time.monotonic() + 10.0     # a bound, not a rate: the last tick arrives
+        deadline = time.monotonic() + 10.0  # a bound, not a rate: the last tick arrives
         while not (ticks and ticks[-1] == last) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
     finally:

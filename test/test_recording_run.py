@@ -17,7 +17,7 @@ from crane_dynamics.recording.resimulate import resimulate
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config" / "polar_crane.yaml"
 DT = 0.01
-STEPS = 120          # 1.2 s, states published every 2 steps (50 Hz)
+STEPS = 120  # 1.2 s, states published every 2 steps (50 Hz)
 EVERY = 2
 
 
@@ -25,8 +25,14 @@ def record_drum_run(path: Path, crane: cd.Crane, steps: int = STEPS) -> list[cd.
     """Drive the model like the node does and record it; return the recorded states."""
     sim = cd.Simulator(crane)
     states = []
-    with RunRecorder(path, crane, CONFIG.read_text(), {"source": "test", "steps": steps},
-                     dt=DT, simulator={"track_equilibrium": True}) as rec:
+    with RunRecorder(
+        path,
+        crane,
+        CONFIG.read_text(),
+        {"source": "test", "steps": steps},
+        dt=DT,
+        simulator={"track_equilibrium": True},
+    ) as rec:
         state = sim.reset(at_equilibrium=True)
         rec.record_reset(0, None, True)
         rec.record_state(state)
@@ -57,8 +63,9 @@ def test_load_run_arrays_equal_the_states(recorded: tuple[Path, list[cd.CraneSta
     assert run.complete and len(run) == len(states) == STEPS // EVERY + 1
     np.testing.assert_array_equal(run.t, [s.t for s in states])
     np.testing.assert_array_equal(run.hook_position, np.array([s.hook_position for s in states]))
-    np.testing.assert_array_equal(run.static_position,
-                                  np.array([s.static_position for s in states]))
+    np.testing.assert_array_equal(
+        run.static_position, np.array([s.static_position for s in states])
+    )
     np.testing.assert_array_equal(run.span_tensions, np.array([s.span_tensions for s in states]))
     np.testing.assert_array_equal(run.pulley_speeds, np.array([s.pulley_speeds for s in states]))
     np.testing.assert_array_equal(run.drum_angle, [s.drum_angle for s in states])
@@ -82,16 +89,17 @@ def test_embedded_config_parameters_and_version(recorded: tuple[Path, list]) -> 
     run = load_run(path)
     assert run.crane_config == CONFIG.read_text()
     assert run.scan.attachments["crane.yaml"].data.decode() == CONFIG.read_text()
-    assert yaml.safe_load(run.scan.attachments["run_info.yaml"].data) == {"source": "test",
-                                                                         "steps": STEPS}
+    assert yaml.safe_load(run.scan.attachments["run_info.yaml"].data) == {
+        "source": "test",
+        "steps": STEPS,
+    }
     assert run.run_info == {"source": "test", "steps": STEPS}
     assert run.package_version == cd.__version__
     assert run.crane() == cd.load_crane(CONFIG)
     assert run.dt == DT and run.drive == "drum_speed"
 
 
-def test_every_node_topic_is_recorded_and_decodes_with_rosbags(recorded: tuple[Path, list]
-                                                                ) -> None:
+def test_every_node_topic_is_recorded_and_decodes_with_rosbags(recorded: tuple[Path, list]) -> None:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -102,7 +110,7 @@ def test_every_node_topic_is_recorded_and_decodes_with_rosbags(recorded: tuple[P
     assert counts["/rope_tensions"] == counts["/static_pose"] == n
     assert counts["/crane_node/applied_drum_speed"] == STEPS
     assert counts["/crane_node/crane_state"] == n
-    assert 1 <= counts["/markers"] < n       # markers at 10 Hz
+    assert 1 <= counts["/markers"] < n  # markers at 10 Hz
     store = get_typestore(Stores.ROS2_JAZZY)
     with AnyReader([path], default_typestore=store) as reader:
         decoded = {c.topic: 0 for c in reader.connections}
@@ -135,7 +143,7 @@ def test_resimulate_detects_a_different_model(recorded: tuple[Path, list]) -> No
         return cd.Simulator(dataclasses.replace(crane, efficiency=1.0), **kwargs)
 
     result = resimulate(path, simulator_factory=lossless)
-    assert result.max_difference > 1.0   # tensions differ by ~1 % of ~85 kN
+    assert result.max_difference > 1.0  # tensions differ by ~1 % of ~85 kN
     assert not result.identical
 
 
@@ -175,8 +183,7 @@ def test_background_recorder_writes_the_same_run(tmp_path: Path) -> None:
     assert resimulate(path).max_difference == 0.0
 
 
-def test_background_queue_is_bounded_and_counts_what_it_drops(tmp_path: Path,
-                                                               monkeypatch) -> None:
+def test_background_queue_is_bounded_and_counts_what_it_drops(tmp_path: Path, monkeypatch) -> None:
     """A writer that cannot keep up (held here on its first action): the queue takes
     ``max_queue`` actions and drops and counts the rest; what it took is written."""
     import threading
@@ -213,25 +220,24 @@ def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> Non
     from crane_dynamics.recording.writer import McapRos2Writer
 
     crane = cd.load_crane(CONFIG)
-    rec = RunRecorder(tmp_path / "fail.mcap", crane, CONFIG.read_text(), {}, dt=DT,
-                      background=True)
+    rec = RunRecorder(tmp_path / "fail.mcap", crane, CONFIG.read_text(), {}, dt=DT, background=True)
 
     def full_disk(self, *args, **kwargs):
         raise RecordingError(self.path, "write failed (No space left on device)")
 
     monkeypatch.setattr(McapRos2Writer, "write", full_disk)
     state = cd.Simulator(crane).reset()
-    rec.record_state(state)            # queued; the writer thread hits the error
+    rec.record_state(state)  # queued; the writer thread hits the error
     deadline = time.monotonic() + 10.0
     while rec.error is None and time.monotonic() < deadline:
         rec._thread.join(0.01)
     assert isinstance(rec.error, RecordingError) and "No space left" in str(rec.error)
     with pytest.raises(RecordingError, match="fail.mcap"):
-        rec.record_state(state)        # the owner learns it once...
-    rec.record_state(state)            # ...and then recording is a no-op
+        rec.record_state(state)  # the owner learns it once...
+    rec.record_state(state)  # ...and then recording is a no-op
     rec.finish()
     rec.finish()
-    assert rec.finished                # the file was released
+    assert rec.finished  # the file was released
 
 
 @pytest.mark.parametrize("fraction", [0.1, 0.5, 0.9])
@@ -243,8 +249,7 @@ def test_a_file_cut_short_still_loads_and_resimulates(tmp_path: Path, fraction: 
     path = tmp_path / "many_chunks.mcap"
     states = []
     # A tiny chunk interval closes a chunk at almost every write: many chunks to cut between.
-    with RunRecorder(path, crane, CONFIG.read_text(), {}, dt=DT,
-                     max_chunk_interval=1e-6) as rec:
+    with RunRecorder(path, crane, CONFIG.read_text(), {}, dt=DT, max_chunk_interval=1e-6) as rec:
         state = sim.reset()
         rec.record_reset(0)
         rec.record_state(state)
@@ -259,8 +264,9 @@ def test_a_file_cut_short_still_loads_and_resimulates(tmp_path: Path, fraction: 
     with open(path, "rb") as f:
         reader = make_reader(f)
         first_chunk = min(c.chunk_start_offset for c in reader.get_summary().chunk_indexes)
-        data_end = max(c.chunk_start_offset + c.chunk_length
-                       for c in reader.get_summary().chunk_indexes)
+        data_end = max(
+            c.chunk_start_offset + c.chunk_length for c in reader.get_summary().chunk_indexes
+        )
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     # Cut inside the chunks: at a fraction of the way from the first to the end of the last.
@@ -269,8 +275,7 @@ def test_a_file_cut_short_still_loads_and_resimulates(tmp_path: Path, fraction: 
     assert not scan.complete and scan.truncated
     run = load_run(cut)
     assert 0 < len(run) < len(states)
-    np.testing.assert_array_equal(run.hook_position,
-                                  [s.hook_position for s in states[:len(run)]])
+    np.testing.assert_array_equal(run.hook_position, [s.hook_position for s in states[: len(run)]])
     result = resimulate(cut)
     assert not result.complete_file and result.states_compared == len(run)
     assert result.max_difference == 0.0, result.report()

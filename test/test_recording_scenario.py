@@ -31,8 +31,13 @@ def record_scenario(tmp_path: Path, mode: str) -> tuple[Path, list]:
     from crane_dynamics.scenario import load_scenario, run_scenario
 
     source = tmp_path / f"{mode}.yaml"
-    source.write_text(SCENARIO.format(mode=mode, crane=REPO / "config" / "polar_crane.yaml",
-                                      peak=0.1 if mode == "hoist_speed" else 0.8))
+    source.write_text(
+        SCENARIO.format(
+            mode=mode,
+            crane=REPO / "config" / "polar_crane.yaml",
+            peak=0.1 if mode == "hoist_speed" else 0.8,
+        )
+    )
     scenario = load_scenario(source)
     crane = load_crane(scenario.crane_path)
     out = tmp_path / f"{mode}.mcap"
@@ -49,7 +54,7 @@ def record_scenario(tmp_path: Path, mode: str) -> tuple[Path, list]:
 def test_scenario_recording_resimulates_exactly(tmp_path: Path, mode: str) -> None:
     out, outputs = record_scenario(tmp_path, mode)
     run = load_run(out)
-    assert len(run) == len(outputs) == 31          # t = 0, 0.1, ..., 3.0
+    assert len(run) == len(outputs) == 31  # t = 0, 0.1, ..., 3.0
     np.testing.assert_array_equal(run.hook_position, [s.hook_position for s in outputs])
     assert run.drive == ("hook_height" if mode == "hoist_speed" else "drum_speed")
     assert run.run_info["scenario"] == f"short_{mode}"

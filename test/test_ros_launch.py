@@ -48,8 +48,10 @@ class _LaunchConfiguration:
 def launch_module(monkeypatch):
     stand_ins = {
         "launch": {"LaunchDescription": type("LaunchDescription", (_Kept,), {})},
-        "launch.actions": {"DeclareLaunchArgument": type("DeclareLaunchArgument", (_Kept,), {}),
-                           "OpaqueFunction": type("OpaqueFunction", (_Kept,), {})},
+        "launch.actions": {
+            "DeclareLaunchArgument": type("DeclareLaunchArgument", (_Kept,), {}),
+            "OpaqueFunction": type("OpaqueFunction", (_Kept,), {}),
+        },
         "launch.substitutions": {"LaunchConfiguration": _LaunchConfiguration},
         "launch_ros": {},
         "launch_ros.actions": {"Node": type("Node", (_Kept,), {})},
@@ -68,8 +70,11 @@ def launch_module(monkeypatch):
 
 def _declared(description) -> dict[str, dict[str, Any]]:
     (entities,) = description.args
-    return {e.kwargs.get("name", e.args[0] if e.args else None): e.kwargs for e in entities
-            if type(e).__name__ == "DeclareLaunchArgument"}
+    return {
+        e.kwargs.get("name", e.args[0] if e.args else None): e.kwargs
+        for e in entities
+        if type(e).__name__ == "DeclareLaunchArgument"
+    }
 
 
 def _setup(description):
@@ -102,8 +107,9 @@ def test_arguments_are_the_issues_and_name_node_parameters(launch_module) -> Non
     assert all(kwargs["description"] for kwargs in declared.values())
 
 
-def test_default_launch_runs_the_node_and_robot_state_publisher(launch_module,
-                                                                example_crane) -> None:
+def test_default_launch_runs_the_node_and_robot_state_publisher(
+    launch_module, example_crane
+) -> None:
     actions = _run(launch_module)
     assert [a.kwargs["executable"] for a in actions] == ["crane_node", "robot_state_publisher"]
     node, rsp = actions
@@ -112,22 +118,42 @@ def test_default_launch_runs_the_node_and_robot_state_publisher(launch_module,
     (rsp_parameters,) = rsp.kwargs["parameters"]
     assert rsp_parameters["frame_prefix"] == ""
     assert rsp_parameters["robot_description"] == robot_description(example_crane)
-    assert ("robot_description", "robot_state_publisher/robot_description") in \
-        rsp.kwargs["remappings"]
+    assert ("robot_description", "robot_state_publisher/robot_description") in rsp.kwargs[
+        "remappings"
+    ]
 
 
-def test_namespaced_launch_with_params_file_record_and_rviz(launch_module, tmp_path: Path,
-                                                            example_crane) -> None:
+def test_namespaced_launch_with_params_file_record_and_rviz(
+    launch_module, tmp_path: Path, example_crane
+) -> None:
     params = tmp_path / "params.yaml"
-    params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {
-        "crane_config": str(REPO / "config" / "single_drum_4fall.yaml"),
-        "block_frame_id": "block", "publish_rate": 50.0}}}))
-    actions = _run(launch_module, namespace="/crane1", params_file=str(params),
-                   record_path=str(tmp_path / "run.mcap"), use_sim_time="true", rviz="true")
+    params.write_text(
+        yaml.safe_dump(
+            {
+                "/**": {
+                    "ros__parameters": {
+                        "crane_config": str(REPO / "config" / "single_drum_4fall.yaml"),
+                        "block_frame_id": "block",
+                        "publish_rate": 50.0,
+                    }
+                }
+            }
+        )
+    )
+    actions = _run(
+        launch_module,
+        namespace="/crane1",
+        params_file=str(params),
+        record_path=str(tmp_path / "run.mcap"),
+        use_sim_time="true",
+        rviz="true",
+    )
     node, rsp, rviz = actions
     assert node.kwargs["namespace"] == rsp.kwargs["namespace"] == "crane1"
-    assert node.kwargs["parameters"] == [str(params), {
-        "use_sim_time": True, "record_path": str(tmp_path / "run.mcap")}]
+    assert node.kwargs["parameters"] == [
+        str(params),
+        {"use_sim_time": True, "record_path": str(tmp_path / "run.mcap")},
+    ]
     for entry in node.kwargs["parameters"][1:]:
         assert set(entry) <= {spec.name for spec in parameters.specs()} | {"use_sim_time"}
     (rsp_parameters,) = rsp.kwargs["parameters"]
@@ -137,8 +163,10 @@ def test_namespaced_launch_with_params_file_record_and_rviz(launch_module, tmp_p
     robot = URDF.from_xml_string(rsp_parameters["robot_description"])
     assert any(j.type == "floating" and j.child == "block" for j in robot.joints)
     four_fall = load_crane(REPO / "config" / "single_drum_4fall.yaml")
-    assert {j.name for j in robot.joints if j.type == "continuous"} == \
-        {"drum", *(f"pulley_{p}" for p in four_fall.pulley_ids)}
+    assert {j.name for j in robot.joints if j.type == "continuous"} == {
+        "drum",
+        *(f"pulley_{p}" for p in four_fall.pulley_ids),
+    }
     assert rviz.kwargs["executable"] == "rviz2"
     flag, path = rviz.kwargs["arguments"]
     assert flag == "-d"
@@ -153,15 +181,29 @@ def test_namespaced_launch_with_params_file_record_and_rviz(launch_module, tmp_p
     assert displays["RobotModel"]["TF Prefix"] == "crane1"
 
 
-def test_crane_config_argument_wins_over_the_params_file(launch_module, tmp_path: Path,
-                                                          example_crane) -> None:
+def test_crane_config_argument_wins_over_the_params_file(
+    launch_module, tmp_path: Path, example_crane
+) -> None:
     params = tmp_path / "params.yaml"
-    params.write_text(yaml.safe_dump({"crane_node": {"ros__parameters": {
-        "crane_config": str(REPO / "config" / "single_drum_4fall.yaml")}}}))
-    node, rsp = _run(launch_module, params_file=str(params),
-                     crane_config=str(REPO / "config" / "polar_crane.yaml"))
-    assert node.kwargs["parameters"][-1]["crane_config"] == str(REPO / "config" /
-                                                                "polar_crane.yaml")
+    params.write_text(
+        yaml.safe_dump(
+            {
+                "crane_node": {
+                    "ros__parameters": {
+                        "crane_config": str(REPO / "config" / "single_drum_4fall.yaml")
+                    }
+                }
+            }
+        )
+    )
+    node, rsp = _run(
+        launch_module,
+        params_file=str(params),
+        crane_config=str(REPO / "config" / "polar_crane.yaml"),
+    )
+    assert node.kwargs["parameters"][-1]["crane_config"] == str(
+        REPO / "config" / "polar_crane.yaml"
+    )
     assert rsp.kwargs["parameters"][0]["robot_description"] == robot_description(example_crane)
 
 

@@ -17,8 +17,9 @@ BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 COMMAND = 0.8  # rad/s
 
 
-def _drive(context, overrides: list[Parameter], steps: int,
-           wait_for_commands: bool) -> tuple[CraneNode, float, int]:
+def _drive(
+    context, overrides: list[Parameter], steps: int, wait_for_commands: bool
+) -> tuple[CraneNode, float, int]:
     """Run the node with a best-effort controller for ``steps`` steps (counted from the first
     command received, if ``wait_for_commands``); return the drum speed and the steps run."""
     node = CraneNode(context=context, namespace="/crane5", parameter_overrides=overrides)
@@ -27,6 +28,7 @@ def _drive(context, overrides: list[Parameter], steps: int,
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(controller)
+
     def send() -> None:
         publisher.publish(Float64(data=COMMAND))
 
@@ -45,17 +47,25 @@ def _drive(context, overrides: list[Parameter], steps: int,
 
 def test_default_is_reliable_and_ignores_a_best_effort_controller(ros_context) -> None:
     node, speed, _ = _drive(ros_context, [], 60, wait_for_commands=False)
-    assert node.get_parameter(
-        "qos_overrides./crane5/drum_speed_cmd.subscription.reliability").value == "reliable"
-    assert node.get_parameter("qos_overrides./crane5/drum_speed_cmd.subscription.depth"
-                              ).value == 10
+    assert (
+        node.get_parameter("qos_overrides./crane5/drum_speed_cmd.subscription.reliability").value
+        == "reliable"
+    )
+    assert node.get_parameter("qos_overrides./crane5/drum_speed_cmd.subscription.depth").value == 10
     assert node.stats.commands == 0 and speed == 0.0
 
 
 def test_best_effort_override_takes_a_best_effort_controller(ros_context) -> None:
-    node, speed, steps = _drive(ros_context, [Parameter(
-        "qos_overrides./crane5/drum_speed_cmd.subscription.reliability",
-        value="best_effort")], 30, wait_for_commands=True)
+    node, speed, steps = _drive(
+        ros_context,
+        [
+            Parameter(
+                "qos_overrides./crane5/drum_speed_cmd.subscription.reliability", value="best_effort"
+            )
+        ],
+        30,
+        wait_for_commands=True,
+    )
     assert node.stats.commands > 0
     # The drum follows the command at the crane's acceleration limit (0.5 rad/s^2) from the
     # step after the first command: limit * (steps - 1) * 0.02 s, far below the 0.8 rad/s

@@ -28,8 +28,10 @@ def _steps_reached(node: CraneNode, target: int) -> Callable[[], bool]:
 def _file_order(path: Path) -> list[tuple[str, int, bytes]]:
     """(topic, log time, data) in the order the messages are stored in the file."""
     with open(path, "rb") as f:
-        return [(channel.topic, message.log_time, message.data) for _, channel, message in
-                make_reader(f).iter_messages(log_time_order=False)]
+        return [
+            (channel.topic, message.log_time, message.data)
+            for _, channel, message in make_reader(f).iter_messages(log_time_order=False)
+        ]
 
 
 def test_ordered_writer_sorts_what_it_holds(tmp_path: Path) -> None:
@@ -40,17 +42,24 @@ def test_ordered_writer_sorts_what_it_holds(tmp_path: Path) -> None:
         writer.write("/a", b"a30", 30)
         writer.write("/b", b"b10", 10)
         writer.write("/a", b"a20", 20)
-        writer.write("/b", b"b20", 20)      # same log time as a20: after it (write order)
+        writer.write("/b", b"b20", 20)  # same log time as a20: after it (write order)
         writer.release(25)
-        assert writer.held == 1             # a30 waits
+        assert writer.held == 1  # a30 waits
         writer.write("/b", b"b25", 25)
         writer.release(40)
         writer.write("/a", b"a50", 50)
         writer.write("/a", b"a45", 45)
     # finish wrote what was still held
     order = _file_order(out)
-    assert [data for _, _, data in order] == [b"b10", b"a20", b"b20", b"b25", b"a30", b"a45",
-                                              b"a50"]
+    assert [data for _, _, data in order] == [
+        b"b10",
+        b"a20",
+        b"b20",
+        b"b25",
+        b"a30",
+        b"a45",
+        b"a50",
+    ]
 
 
 def test_release_backwards_writes_everything_held(tmp_path: Path) -> None:
@@ -60,20 +69,27 @@ def test_release_backwards_writes_everything_held(tmp_path: Path) -> None:
         writer.write("/a", b"x", 100)
         writer.release(90)
         assert writer.held == 1
-        writer.release(10)                  # the clock jumped back (a looping bag)
+        writer.release(10)  # the clock jumped back (a looping bag)
         assert writer.held == 0
     assert [data for _, _, data in _file_order(out)] == [b"x"]
 
 
 def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> None:
     out = tmp_path / "node.mcap"
-    node = CraneNode(recorder_factory=open_recorder, context=ros_context, parameter_overrides=[
-        Parameter("record_path", value=str(out)), Parameter("marker_rate", value=50.0)])
+    node = CraneNode(
+        recorder_factory=open_recorder,
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("record_path", value=str(out)),
+            Parameter("marker_rate", value=50.0),
+        ],
+    )
     controller = rclpy.create_node("controller", context=ros_context)
     command = controller.create_publisher(Float64, "drum_speed_cmd", 10)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
     executor.add_node(controller)
+
     def send() -> None:
         command.publish(Float64(data=0.6))
 
@@ -92,10 +108,19 @@ def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> Non
         node.destroy_node()
     order = _file_order(out)
     topics = {topic for topic, _, _ in order}
-    for name in ("/drum_speed_cmd", "/crane_node/applied_drum_speed", "/hook_pose", "/markers",
-                 "/hook_odom", "/robot_description"):
+    for name in (
+        "/drum_speed_cmd",
+        "/crane_node/applied_drum_speed",
+        "/hook_pose",
+        "/markers",
+        "/hook_odom",
+        "/robot_description",
+    ):
         assert name in topics, name
-    backwards = [(i, order[i - 1][:2], order[i][:2]) for i in range(1, len(order))
-                 if order[i][1] < order[i - 1][1]]
+    backwards = [
+        (i, order[i - 1][:2], order[i][:2])
+        for i in range(1, len(order))
+        if order[i][1] < order[i - 1][1]
+    ]
     assert not backwards, backwards[:5]
     assert len(order) > 500

@@ -61,11 +61,13 @@ def test_frame_prefix_from_namespace() -> None:
 
 
 def test_block_transform_is_hook_pose_trolley_and_odometry_twist_is_in_block_axes(
-        example_crane, moving_state):
+    example_crane, moving_state
+):
     stamp = messages.stamp_from_ns(1_234_567_890)
     frames = tf.CraneFrames(example_crane, "world", "hook_block", "crane1/")
-    builder = messages.StateMessages(example_crane, "crane1/world", "crane1/hook_block",
-                                     "crane1/crane_trolley")
+    builder = messages.StateMessages(
+        example_crane, "crane1/world", "crane1/hook_block", "crane1/crane_trolley"
+    )
     pose = builder.hook_pose(moving_state, stamp)
     relative = builder.hook_pose_trolley(moving_state, stamp)
     twist = builder.hook_twist(moving_state, stamp)
@@ -74,27 +76,37 @@ def test_block_transform_is_hook_pose_trolley_and_odometry_twist_is_in_block_axe
     assert pose.header.frame_id == "crane1/world"
     assert transform.child_frame_id == "crane1/hook_block"
     assert transform.header.stamp == relative.header.stamp
-    np.testing.assert_allclose(_vec(transform.transform.translation),
-                               _vec(relative.pose.position), rtol=0, atol=EXACT)
-    np.testing.assert_allclose(_quat(transform.transform.rotation),
-                               _quat(relative.pose.orientation), rtol=0, atol=EXACT)
+    np.testing.assert_allclose(
+        _vec(transform.transform.translation), _vec(relative.pose.position), rtol=0, atol=EXACT
+    )
+    np.testing.assert_allclose(
+        _quat(transform.transform.rotation), _quat(relative.pose.orientation), rtol=0, atol=EXACT
+    )
     # The trolley and the bridge stand at 0 here: the trolley frame is the world's.
-    np.testing.assert_allclose(_vec(relative.pose.position), _vec(pose.pose.position),
-                               rtol=0, atol=EXACT)
+    np.testing.assert_allclose(
+        _vec(relative.pose.position), _vec(pose.pose.position), rtol=0, atol=EXACT
+    )
 
     odom = frames.odometry(moving_state, stamp)
     assert odom.header.frame_id == "crane1/world"
     assert odom.child_frame_id == "crane1/hook_block"
-    np.testing.assert_allclose(_vec(odom.pose.pose.position), _vec(pose.pose.position),
-                               rtol=0, atol=EXACT)
-    np.testing.assert_allclose(_quat(odom.pose.pose.orientation),
-                               _quat(pose.pose.orientation), rtol=0, atol=EXACT)
+    np.testing.assert_allclose(
+        _vec(odom.pose.pose.position), _vec(pose.pose.position), rtol=0, atol=EXACT
+    )
+    np.testing.assert_allclose(
+        _quat(odom.pose.pose.orientation), _quat(pose.pose.orientation), rtol=0, atol=EXACT
+    )
     # REP 105: the twist is in the child frame. Rotated back to the world it is hook_twist.
     to_world = Rotation.from_quat(moving_state.hook_orientation)
-    np.testing.assert_allclose(to_world.apply(_vec(odom.twist.twist.linear)),
-                               _vec(twist.twist.linear), rtol=0, atol=EXACT)
-    np.testing.assert_allclose(to_world.apply(_vec(odom.twist.twist.angular)),
-                               _vec(twist.twist.angular), rtol=0, atol=EXACT)
+    np.testing.assert_allclose(
+        to_world.apply(_vec(odom.twist.twist.linear)), _vec(twist.twist.linear), rtol=0, atol=EXACT
+    )
+    np.testing.assert_allclose(
+        to_world.apply(_vec(odom.twist.twist.angular)),
+        _vec(twist.twist.angular),
+        rtol=0,
+        atol=EXACT,
+    )
     # ... and it differs from the world-axes twist (the block is turned), so the test can fail.
     assert np.linalg.norm(_vec(odom.twist.twist.linear) - _vec(twist.twist.linear)) > 1e-9
 
@@ -102,24 +114,32 @@ def test_block_transform_is_hook_pose_trolley_and_odometry_twist_is_in_block_axe
 def test_static_frames_place_every_shaft(example_crane):
     frames = tf.CraneFrames(example_crane, "world", "hook_block", "p/")
     static = {t.child_frame_id: t for t in frames.static_transforms(messages.stamp_from_ns(0))}
-    assert set(static) == {f"p/{tf.axle_frame(j)}" for j in
-                           ["drum", *(f"pulley_{p}" for p in example_crane.pulley_ids)]}
+    assert set(static) == {
+        f"p/{tf.axle_frame(j)}"
+        for j in ["drum", *(f"pulley_{p}" for p in example_crane.pulley_ids)]
+    }
     for pulley_id in example_crane.pulley_ids:
         pulley = example_crane.pulley(pulley_id)
         transform = static[f"p/pulley_{pulley_id}_axle"]
-        assert transform.header.frame_id == ("p/hook_block" if pulley.on_block
-                                             else "p/crane_trolley")
-        np.testing.assert_allclose(_vec(transform.transform.translation), pulley.centre,
-                                   rtol=0, atol=EXACT)
+        assert transform.header.frame_id == (
+            "p/hook_block" if pulley.on_block else "p/crane_trolley"
+        )
+        np.testing.assert_allclose(
+            _vec(transform.transform.translation), pulley.centre, rtol=0, atol=EXACT
+        )
         z_axis = Rotation.from_quat(_quat(transform.transform.rotation)).apply([0.0, 0.0, 1.0])
         np.testing.assert_allclose(z_axis, pulley.shaft, rtol=0, atol=EXACT)
     drum = static["p/drum_axle"]
     assert drum.header.frame_id == "p/crane_trolley"
-    np.testing.assert_allclose(_vec(drum.transform.translation), example_crane.drum.centre,
-                               rtol=0, atol=EXACT)
+    np.testing.assert_allclose(
+        _vec(drum.transform.translation), example_crane.drum.centre, rtol=0, atol=EXACT
+    )
     np.testing.assert_allclose(
         Rotation.from_quat(_quat(drum.transform.rotation)).apply([0.0, 0.0, 1.0]),
-        example_crane.drum.axis, rtol=0, atol=EXACT)
+        example_crane.drum.axis,
+        rtol=0,
+        atol=EXACT,
+    )
 
 
 def test_tf_message_type_absent_here_and_found_when_installed(monkeypatch):
@@ -155,11 +175,18 @@ def _by_stamp(msgs) -> dict[int, object]:
 
 
 def test_node_without_tf2_msgs_publishes_odometry_and_says_tf_is_off(ros_context, capfd):
-    node = CraneNode(context=ros_context, namespace="/crane7", parameter_overrides=[
-        Parameter("start_position", value=[0.3, -0.2, -28.0])])
+    node = CraneNode(
+        context=ros_context,
+        namespace="/crane7",
+        parameter_overrides=[Parameter("start_position", value=[0.3, -0.2, -28.0])],
+    )
     # No /tf publisher; hook_odom and the description are there.
-    topics = {name for name, _ in node.get_publisher_names_and_types_by_node(
-        node.get_name(), node.get_namespace())}
+    topics = {
+        name
+        for name, _ in node.get_publisher_names_and_types_by_node(
+            node.get_name(), node.get_namespace()
+        )
+    }
     assert "/tf" not in topics and "/tf_static" not in topics
     assert "/crane7/hook_odom" in topics and "/crane7/robot_description" in topics
     probe = _Probe(ros_context, "/crane7")
@@ -167,8 +194,11 @@ def test_node_without_tf2_msgs_publishes_odometry_and_says_tf_is_off(ros_context
     executor.add_node(node)
     executor.add_node(probe.node)
     try:
-        assert spin_until(executor, lambda: len(probe.odoms) >= 20 and len(probe.poses) >= 20
-                          and len(probe.twists) >= 20, 30.0)
+        assert spin_until(
+            executor,
+            lambda: len(probe.odoms) >= 20 and len(probe.poses) >= 20 and len(probe.twists) >= 20,
+            30.0,
+        )
     finally:
         executor.shutdown()
         probe.node.destroy_node()
@@ -185,14 +215,20 @@ def test_node_without_tf2_msgs_publishes_odometry_and_says_tf_is_off(ros_context
         # Namespaced node: every frame carries the namespace as prefix.
         assert pose.header.frame_id == odom.header.frame_id == "crane7/world"
         assert odom.child_frame_id == "crane7/hook_block"
-        np.testing.assert_allclose(_vec(odom.pose.pose.position), _vec(pose.pose.position),
-                                   rtol=0, atol=EXACT)
+        np.testing.assert_allclose(
+            _vec(odom.pose.pose.position), _vec(pose.pose.position), rtol=0, atol=EXACT
+        )
         orientation = _quat(pose.pose.orientation)
-        np.testing.assert_allclose(_quat(odom.pose.pose.orientation), orientation,
-                                   rtol=0, atol=EXACT)
+        np.testing.assert_allclose(
+            _quat(odom.pose.pose.orientation), orientation, rtol=0, atol=EXACT
+        )
         to_world = Rotation.from_quat(orientation)
-        np.testing.assert_allclose(to_world.apply(_vec(odom.twist.twist.linear)),
-                                   _vec(twist.twist.linear), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            to_world.apply(_vec(odom.twist.twist.linear)),
+            _vec(twist.twist.linear),
+            rtol=0,
+            atol=1e-12,
+        )
         compared += 1
     assert compared >= 10
 
@@ -207,7 +243,7 @@ class _KeptPublisher:
         self.published.append(msg)
 
     def get_subscription_count(self) -> int:
-        return 1    # a TF listener (the node publishes only on topics someone listens to)
+        return 1  # a TF listener (the node publishes only on topics someone listens to)
 
 
 def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
@@ -226,8 +262,10 @@ def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
             return super().create_publisher(msg_type, topic, qos, **kwargs)
 
     monkeypatch.setattr(tf, "tf_message_type", lambda: TFMessage)
-    node = Node(context=ros_context, parameter_overrides=[
-        Parameter("start_position", value=[0.3, -0.2, -28.0])])
+    node = Node(
+        context=ros_context,
+        parameter_overrides=[Parameter("start_position", value=[0.3, -0.2, -28.0])],
+    )
     assert set(kept) == {"/tf", "/tf_static"}
     assert kept["/tf_static"].qos.durability.short_key == "transient_local"
     # The static frames went out once, at start.
@@ -238,8 +276,9 @@ def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
     executor.add_node(node)
     executor.add_node(probe.node)
     try:
-        assert spin_until(executor, lambda: len(kept["/tf"].published) >= 20
-                          and len(probe.poses) >= 20, 30.0)
+        assert spin_until(
+            executor, lambda: len(kept["/tf"].published) >= 20 and len(probe.poses) >= 20, 30.0
+        )
     finally:
         executor.shutdown()
         probe.node.destroy_node()
@@ -249,21 +288,24 @@ def test_node_with_tf2_msgs_puts_the_block_on_tf(ros_context, monkeypatch):
     for msg in kept["/tf"].published:
         bridge, trolley, transform = msg.transforms
         assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == [
-            ("world", "crane_bridge"), ("crane_bridge", "crane_trolley"),
-            ("crane_trolley", "hook_block")]
+            ("world", "crane_bridge"),
+            ("crane_bridge", "crane_trolley"),
+            ("crane_trolley", "hook_block"),
+        ]
         # The trolley and the bridge stand at 0: the block's transform is its world pose.
         pose = poses.get(messages.stamp_to_ns(transform.header.stamp))
         if pose is None:
             continue
-        np.testing.assert_allclose(_vec(transform.transform.translation),
-                                   _vec(pose.pose.position), rtol=0, atol=EXACT)
-        np.testing.assert_allclose(_quat(transform.transform.rotation),
-                                   _quat(pose.pose.orientation), rtol=0, atol=EXACT)
+        np.testing.assert_allclose(
+            _vec(transform.transform.translation), _vec(pose.pose.position), rtol=0, atol=EXACT
+        )
+        np.testing.assert_allclose(
+            _quat(transform.transform.rotation), _quat(pose.pose.orientation), rtol=0, atol=EXACT
+        )
         compared += 1
     assert compared >= 10
     # One transform per published state: as many /tf messages as hook_pose stamps so far.
-    stamps = [messages.stamp_to_ns(m.transforms[0].header.stamp)
-              for m in kept["/tf"].published]
+    stamps = [messages.stamp_to_ns(m.transforms[0].header.stamp) for m in kept["/tf"].published]
     assert stamps == sorted(set(stamps))
 
 
@@ -272,15 +314,22 @@ def test_into_body_axes_is_the_inverse_rotation() -> None:
     for _ in range(200):
         rotation = Rotation.random(random_state=rng)
         vector = rng.normal(size=3) * 10.0
-        np.testing.assert_allclose(tf.into_body_axes(rotation.as_quat(), vector),
-                                   rotation.inv().apply(vector), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            tf.into_body_axes(rotation.as_quat(), vector),
+            rotation.inv().apply(vector),
+            rtol=0,
+            atol=1e-12,
+        )
 
 
 def test_frame_prefix_parameter_overrides_the_namespace(ros_context) -> None:
     from crane_dynamics.errors import ConfigError
 
-    node = CraneNode(context=ros_context, namespace="/crane8", parameter_overrides=[
-        Parameter("frame_prefix", value="site_a/")])
+    node = CraneNode(
+        context=ros_context,
+        namespace="/crane8",
+        parameter_overrides=[Parameter("frame_prefix", value="site_a/")],
+    )
     try:
         assert node.get_parameter("frame_prefix").value == "site_a/"
         assert node._builder.frame_id == "site_a/world"
@@ -288,15 +337,19 @@ def test_frame_prefix_parameter_overrides_the_namespace(ros_context) -> None:
         assert node._frames.block_frame_id == "site_a/hook_block"
     finally:
         node.destroy_node()
-    bare = CraneNode(context=ros_context, namespace="/crane8", parameter_overrides=[
-        Parameter("frame_prefix", value="")])
+    bare = CraneNode(
+        context=ros_context,
+        namespace="/crane8",
+        parameter_overrides=[Parameter("frame_prefix", value="")],
+    )
     try:
         assert bare._builder.frame_id == "world"
     finally:
         bare.destroy_node()
     with pytest.raises(ConfigError, match="frame_prefix"):
-        CraneNode(context=ros_context, parameter_overrides=[
-            Parameter("frame_prefix", value="/absolute/")])
+        CraneNode(
+            context=ros_context, parameter_overrides=[Parameter("frame_prefix", value="/absolute/")]
+        )
 
 
 def test_refilled_odometry_equals_a_fresh_one_for_each_state(example_crane, moving_state):
@@ -307,9 +360,11 @@ def test_refilled_odometry_equals_a_fresh_one_for_each_state(example_crane, movi
     reused = frames.odometry_message(stamp)
     for step in range(3):
         turn = 0.4 * step
-        state = replace(moving_state, hook_position=moving_state.hook_position + step,
-                        hook_orientation=np.array([0.0, math.sin(turn / 2), 0.0,
-                                                   math.cos(turn / 2)]),
-                        hook_velocity=moving_state.hook_velocity * (1 + step))
+        state = replace(
+            moving_state,
+            hook_position=moving_state.hook_position + step,
+            hook_orientation=np.array([0.0, math.sin(turn / 2), 0.0, math.cos(turn / 2)]),
+            hook_velocity=moving_state.hook_velocity * (1 + step),
+        )
         assert frames.fill_odometry(reused, state) is reused
         assert reused == frames.odometry(state, stamp)

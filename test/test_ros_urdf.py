@@ -42,20 +42,23 @@ def test_joints_are_the_joint_states_names(example_crane, robot: URDF) -> None:
 
 
 def test_fixed_frames_are_the_static_transforms(example_crane, robot: URDF) -> None:
-    frames = tf.CraneFrames(example_crane, "world", "hook_block")   # axles under the trolley
+    frames = tf.CraneFrames(example_crane, "world", "hook_block")  # axles under the trolley
     static = {t.child_frame_id: t for t in frames.static_transforms(messages.stamp_from_ns(0))}
     fixed = {j.child: j for j in robot.joints if j.type == "fixed"}
     assert set(fixed) == set(static)
     for child, joint in fixed.items():
         transform = static[child].transform
         assert joint.parent == static[child].header.frame_id
-        np.testing.assert_allclose(joint.origin.xyz, [transform.translation.x,
-                                                      transform.translation.y,
-                                                      transform.translation.z],
-                                   rtol=0, atol=EXACT)
+        np.testing.assert_allclose(
+            joint.origin.xyz,
+            [transform.translation.x, transform.translation.y, transform.translation.z],
+            rtol=0,
+            atol=EXACT,
+        )
         from_urdf = Rotation.from_euler("xyz", joint.origin.rpy).as_matrix()
-        from_tf = Rotation.from_quat([transform.rotation.x, transform.rotation.y,
-                                      transform.rotation.z, transform.rotation.w]).as_matrix()
+        from_tf = Rotation.from_quat(
+            [transform.rotation.x, transform.rotation.y, transform.rotation.z, transform.rotation.w]
+        ).as_matrix()
         np.testing.assert_allclose(from_urdf, from_tf, rtol=0, atol=EXACT)
 
 
@@ -83,8 +86,21 @@ def test_urdf_command_prints_a_description_naming_every_pulley(capsys, example_c
 
 def test_urdf_command_with_frames_and_output(tmp_path, capsys) -> None:
     out = tmp_path / "crane.urdf"
-    assert main(["urdf", str(REPO / "config" / "single_drum_4fall.yaml"), "--frame-id",
-                 "world", "--block-frame-id", "block", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "urdf",
+                str(REPO / "config" / "single_drum_4fall.yaml"),
+                "--frame-id",
+                "world",
+                "--block-frame-id",
+                "block",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     robot = URDF.from_xml_string(out.read_text())
     assert robot.get_root() == "world"
     assert any(j.type == "floating" and j.child == "block" for j in robot.joints)

@@ -12,8 +12,10 @@ from conftest import REPO
 
 from crane_dynamics.interface import messages, tf, topics, urdf
 
-NODE_TOPICS = {"/" + t.name for t in topics.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} \
-    | {"/" + tf.ODOM_TOPIC, "/" + urdf.DESCRIPTION_TOPIC}
+NODE_TOPICS = {"/" + t.name for t in topics.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} | {
+    "/" + tf.ODOM_TOPIC,
+    "/" + urdf.DESCRIPTION_TOPIC,
+}
 
 
 def test_rviz_config_shows_model_tf_markers_from_the_node() -> None:
@@ -22,8 +24,11 @@ def test_rviz_config_shows_model_tf_markers_from_the_node() -> None:
     assert manager["Global Options"]["Fixed Frame"] == messages.DEFAULT_FRAME_ID
     assert manager["Views"]["Current"]["Target Frame"] == messages.DEFAULT_BLOCK_FRAME_ID
     displays = {d["Class"]: d for d in manager["Displays"]}
-    assert {"rviz_default_plugins/RobotModel", "rviz_default_plugins/TF",
-            "rviz_default_plugins/MarkerArray"} <= set(displays)
+    assert {
+        "rviz_default_plugins/RobotModel",
+        "rviz_default_plugins/TF",
+        "rviz_default_plugins/MarkerArray",
+    } <= set(displays)
     model = displays["rviz_default_plugins/RobotModel"]
     assert model["Description Source"] == "Topic"
     # The node's description is latched: RViz must ask for transient local to get it.
@@ -61,14 +66,19 @@ def test_foxglove_layout_plots_every_span_and_joint_by_name(example_crane) -> No
     # rope_tensions (Float64MultiArray) has no header: its plot must use the receive (log) time.
     assert {e["timestampMethod"] for e in panels["Plot!tensions"]["paths"]} == {"receiveTime"}
     tensions = series("Plot!tensions")
-    assert [(field, index) for field, index, _ in tensions] == \
-        [("data", i) for i in range(len(example_crane.span_names))]
-    assert [label for _, _, label in tensions] == list(example_crane.span_names) == \
-        list(messages.span_names_from_layout(builder.rope_tensions(_any_state(example_crane))))
+    assert [(field, index) for field, index, _ in tensions] == [
+        ("data", i) for i in range(len(example_crane.span_names))
+    ]
+    assert (
+        [label for _, _, label in tensions]
+        == list(example_crane.span_names)
+        == list(messages.span_names_from_layout(builder.rope_tensions(_any_state(example_crane))))
+    )
     speeds = series("Plot!pulleys")
     assert [label for _, _, label in speeds] == builder.joint_names
-    assert [(field, index) for field, index, _ in speeds] == \
-        [("velocity", i) for i in range(len(builder.joint_names))]
+    assert [(field, index) for field, index, _ in speeds] == [
+        ("velocity", i) for i in range(len(builder.joint_names))
+    ]
     lateral = {entry["value"] for entry in panels["Plot!lateral"]["paths"]}
     assert {"/hook_pose.pose.position.x", "/hook_pose.pose.position.y"} <= lateral
 

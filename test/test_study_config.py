@@ -72,23 +72,36 @@ def test_replace_field_changes_only_that_field(example_crane):
     crane = example_crane
     moved = replace_field(crane, "pulleys[id=7].centre[0]", 0.002)
     index = crane.pulleys.index(crane.pulley("7"))
-    expected = dataclasses.replace(crane, pulleys=crane.pulleys[:index] + (
-        dataclasses.replace(crane.pulleys[index], centre=(0.002, *crane.pulleys[index].centre[1:])),
-    ) + crane.pulleys[index + 1:])
+    expected = dataclasses.replace(
+        crane,
+        pulleys=crane.pulleys[:index]
+        + (
+            dataclasses.replace(
+                crane.pulleys[index], centre=(0.002, *crane.pulleys[index].centre[1:])
+            ),
+        )
+        + crane.pulleys[index + 1 :],
+    )
     assert moved == expected and moved != crane
     assert replace_field(crane, "pulleys[id=1].diameter", 0.81).pulley("1").radius == 0.405
     assert replace_field(crane, "load.mount_point", (0.01, 0.0, -0.4)).load.mount_point == (
-        0.01, 0.0, -0.4)
+        0.01,
+        0.0,
+        -0.4,
+    )
     assert replace_field(crane, "efficiency", crane.efficiency) == crane
 
 
-@pytest.mark.parametrize("path, reason", [
-    ("pulleys[id=99].centre", "no item with id 99"),
-    ("pulleys[40].centre", "out of range"),
-    ("load.weight", "no field 'weight'"),
-    ("name", "number"),
-    ("pulleys[x].centre", "index"),
-])
+@pytest.mark.parametrize(
+    "path, reason",
+    [
+        ("pulleys[id=99].centre", "no item with id 99"),
+        ("pulleys[40].centre", "out of range"),
+        ("load.weight", "no field 'weight'"),
+        ("name", "number"),
+        ("pulleys[x].centre", "index"),
+    ],
+)
 def test_bad_field_paths_say_why(example_crane, path, reason):
     with pytest.raises(FieldError) as info:
         get_field(example_crane, path)
@@ -98,23 +111,41 @@ def test_bad_field_paths_say_why(example_crane, path, reason):
 # ------------------------------------------------------------------ validation
 
 
-@pytest.mark.parametrize("body, field, value", [
-    (MC.replace("efficiency,", "\"pulleys[id=42].centre[0]\","),
-     "monte_carlo.parameters[0].field", "pulleys[id=42].centre[0]"),
-    (MC.replace("normal, sd: 0.001", "gamma, sd: 0.001"),
-     "monte_carlo.parameters[0].distribution", "gamma"),
-    (MC.replace("sd: 0.001", "sd: -0.001"), "monte_carlo.parameters[0].sd", -0.001),
-    (MC.replace("sd: 0.001", "mu: 0.001"), "monte_carlo.parameters[0].mu", 0.001),
-    (MC.replace("samples: 4", "samples: 0"), "monte_carlo.samples", 0),
-    ("evaluate: quickly\n" + MC, "evaluate", "quickly"),
-    ("metrics: [swing]\n" + MC, "metrics[0]", "swing"),
-    ("requirement: {metric: peak_span_tensions}\n" + MC, "requirement.metric",
-     "peak_span_tensions"),
-    ("grid:\n  parameters:\n    - {field: load.mass, range: {start: 1, stop: 2, num: 0}}\n",
-     "grid.parameters[0].range.num", 0),
-    ("grid:\n  parameters:\n    - {field: load.mount_point, values: [[0, 0]]}\n",
-     "grid.parameters[0].values[0]", [0, 0]),
-])
+@pytest.mark.parametrize(
+    "body, field, value",
+    [
+        (
+            MC.replace("efficiency,", '"pulleys[id=42].centre[0]",'),
+            "monte_carlo.parameters[0].field",
+            "pulleys[id=42].centre[0]",
+        ),
+        (
+            MC.replace("normal, sd: 0.001", "gamma, sd: 0.001"),
+            "monte_carlo.parameters[0].distribution",
+            "gamma",
+        ),
+        (MC.replace("sd: 0.001", "sd: -0.001"), "monte_carlo.parameters[0].sd", -0.001),
+        (MC.replace("sd: 0.001", "mu: 0.001"), "monte_carlo.parameters[0].mu", 0.001),
+        (MC.replace("samples: 4", "samples: 0"), "monte_carlo.samples", 0),
+        ("evaluate: quickly\n" + MC, "evaluate", "quickly"),
+        ("metrics: [swing]\n" + MC, "metrics[0]", "swing"),
+        (
+            "requirement: {metric: peak_span_tensions}\n" + MC,
+            "requirement.metric",
+            "peak_span_tensions",
+        ),
+        (
+            "grid:\n  parameters:\n    - {field: load.mass, range: {start: 1, stop: 2, num: 0}}\n",
+            "grid.parameters[0].range.num",
+            0,
+        ),
+        (
+            "grid:\n  parameters:\n    - {field: load.mount_point, values: [[0, 0]]}\n",
+            "grid.parameters[0].values[0]",
+            [0, 0],
+        ),
+    ],
+)
 def test_bad_study_files_name_the_field_and_value(tmp_path, body, field, value):
     with pytest.raises(ConfigError) as info:
         load_study(write_study(tmp_path, body))
@@ -130,9 +161,20 @@ def test_both_or_neither_design_is_an_error(tmp_path):
 
 def test_command_reports_a_bad_study_in_one_line(tmp_path):
     path = write_study(tmp_path, MC.replace("efficiency,", "load.weight,"))
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "study", str(path),
-                             "--out", str(tmp_path / "out")], capture_output=True, text=True,
-                            timeout=120)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "study",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "monte_carlo.parameters[0].field = 'load.weight'" in lines[0]
@@ -144,8 +186,9 @@ def test_command_reports_a_bad_study_in_one_line(tmp_path):
 
 def test_case_values_depend_on_seed_and_number_only(tmp_path):
     small = load_study(write_study(tmp_path, MC, "small.yaml")).cases()
-    large = load_study(write_study(tmp_path, MC.replace("samples: 4", "samples: 9"),
-                                   "large.yaml")).cases()
+    large = load_study(
+        write_study(tmp_path, MC.replace("samples: 4", "samples: 9"), "large.yaml")
+    ).cases()
     assert small == large[:4]
     other = load_study(write_study(tmp_path, MC.replace("seed: 3", "seed: 4"), "o.yaml")).cases()
     assert [c.values for c in other] != [c.values for c in small]

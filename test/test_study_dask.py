@@ -29,9 +29,12 @@ CASES = 40
 def study_file(tmp_path_factory) -> Path:
     text = (DATA / "statics_tolerances.yaml").read_text(encoding="utf-8")
     path = tmp_path_factory.mktemp("dask") / "study.yaml"
-    path.write_text(text.replace("scenario: short_lift.yaml",
-                                 f"scenario: {DATA / 'short_lift.yaml'}").replace(
-        "samples: 12", f"samples: {CASES}"), encoding="utf-8")
+    path.write_text(
+        text.replace("scenario: short_lift.yaml", f"scenario: {DATA / 'short_lift.yaml'}").replace(
+            "samples: 12", f"samples: {CASES}"
+        ),
+        encoding="utf-8",
+    )
     return path
 
 
@@ -44,8 +47,9 @@ def serial_rows(study_file) -> pd.DataFrame:
 def client():
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=":0")
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
     client = Client(cluster)
     try:
         yield client
@@ -65,17 +69,28 @@ def test_two_workers_give_the_serial_rows(study_file, serial_rows, client, tmp_p
     assert frame.equals(serial_rows)
     assert read_rows(out).equals(serial_rows)
     parts = sorted(p.name for p in (out / PARTS).iterdir())
-    assert len(parts) == CASES // 2            # one file per batch of 2
+    assert len(parts) == CASES // 2  # one file per batch of 2
 
 
 def test_resumed_after_a_kill_gives_the_serial_rows(study_file, serial_rows, client, tmp_path):
     """Kill the command (and its local cluster) with SIGKILL once some batches are written;
     --resume computes the rest only, and the rows are those of the serial run."""
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "crane_dynamics.cli", "study", str(study_file), "--out",
-               str(out), "--workers", "1", "--quiet"]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               start_new_session=True)
+    command = [
+        sys.executable,
+        "-m",
+        "crane_dynamics.cli",
+        "study",
+        str(study_file),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--quiet",
+    ]
+    process = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
     parts = out / PARTS
     deadline = time.monotonic() + 240.0
     try:
@@ -84,7 +99,7 @@ def test_resumed_after_a_kill_gives_the_serial_rows(study_file, serial_rows, cli
                 break
             time.sleep(0.01)
     finally:
-        os.killpg(process.pid, signal.SIGKILL)      # the command and its worker processes
+        os.killpg(process.pid, signal.SIGKILL)  # the command and its worker processes
         _, stderr = process.communicate(timeout=60)
     written = sorted(parts.glob("part-*.parquet"))
     assert written, f"no batch written before the deadline: {stderr.decode()[-500:]}"
@@ -103,16 +118,32 @@ def test_command_refuses_to_overwrite_results(study_file, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "study.json").write_text("{}", encoding="utf-8")
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "study",
-                             str(study_file), "--out", str(out)], capture_output=True,
-                            text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-m", "crane_dynamics.cli", "study", str(study_file), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         f"crane-dynamics: error: --out = {str(out)!r}: already holds a study's results: "
-        "--resume to complete them, or choose another directory"]
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "study",
-                             str(study_file), "--out", str(out), "--resume"],
-                            capture_output=True, text=True, timeout=120)
+        "--resume to complete them, or choose another directory"
+    ]
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "study",
+            str(study_file),
+            "--out",
+            str(out),
+            "--resume",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 2 and "holds the results of another study" in result.stderr
 
 
@@ -128,8 +159,9 @@ def failing_batch(study, cases):
     return run_batch(study, cases)
 
 
-def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(study_file, serial_rows,
-                                                                  tmp_path, monkeypatch):
+def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(
+    study_file, serial_rows, tmp_path, monkeypatch
+):
     """Dask retries a failing batch `retries` times, no more; its cases are then written with
     status 'lost' and the error, the others are kept, and --resume computes the lost ones."""
     from distributed import Client, LocalCluster
@@ -140,8 +172,12 @@ def test_a_batch_that_keeps_failing_is_recorded_lost_then_resumed(study_file, se
     out = tmp_path / "out"
     FAILED_CALLS.clear()
     # Threads in this process, so that the patched batch function is the one that runs.
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         monkeypatch.setattr(runner, "run_batch", failing_batch)
         frame = run(study, client=client, out=out)
         assert len(FAILED_CALLS) == 1 + study.retries
@@ -161,10 +197,23 @@ def test_command_on_an_existing_cluster(study_file, serial_rows, client, tmp_pat
     """--scheduler ADDRESS: the command runs on that cluster (and leaves it running), prints
     its dashboard, and writes the serial rows."""
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "crane_dynamics.cli", "study",
-                             str(study_file), "--out", str(out), "--scheduler",
-                             client.scheduler.address, "--quiet"], capture_output=True,
-                            text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "crane_dynamics.cli",
+            "study",
+            str(study_file),
+            "--out",
+            str(out),
+            "--scheduler",
+            client.scheduler.address,
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-1000:]
     assert f"dask: scheduler {client.scheduler.address}, 2 worker(s); dashboard" in result.stderr
     assert "P(static_deviation_per_10m > 5 mm) = 0.0000 (0 of 40 cases)" in result.stdout

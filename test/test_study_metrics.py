@@ -47,9 +47,9 @@ def test_zero_tolerances_reproduce_the_nominal_lift_exactly():
 def test_swing_period_of_a_damped_sinusoid():
     times = np.arange(0.0, 30.0, 0.2)
     swing = 0.05 * np.exp(-times / 40.0) * np.cos(2 * np.pi * times / 7.3 + 0.4)
-    lateral = np.column_stack((0.01 + 0.8 * swing, 0.6 * swing))    # an oblique swing
+    lateral = np.column_stack((0.01 + 0.8 * swing, 0.6 * swing))  # an oblique swing
     assert swing_period(times, lateral) == pytest.approx(7.3, rel=0.01)
-    assert math.isnan(swing_period(times[:10], lateral[:10]))        # less than a half period
+    assert math.isnan(swing_period(times[:10], lateral[:10]))  # less than a half period
 
 
 def test_swing_period_ignores_the_faster_rocking_of_the_block():
@@ -59,7 +59,7 @@ def test_swing_period_ignores_the_faster_rocking_of_the_block():
     swing = 0.002 * np.sin(2 * np.pi * times / 8.0)
     rocking = 0.002 * np.sin(2 * np.pi * times / 0.6 + 1.0)
     lateral = np.column_stack((swing + rocking, 0.1 * swing))
-    assert swing_period(times, lateral) < 1.0                         # unfiltered: the rocking
+    assert swing_period(times, lateral) < 1.0  # unfiltered: the rocking
     assert swing_period(times, lateral, shortest_period=4.0) == pytest.approx(8.0, rel=0.03)
 
 
@@ -72,19 +72,22 @@ def test_swing_period_of_the_lift_is_the_pendulums():
     centre_z = -30.0 + crane.load.mass * crane.load.mount_point[2] / crane.total_mass
     pendulum = 2 * np.pi * math.sqrt(-centre_z / crane.gravity)
     assert row["swing_period"] == pytest.approx(pendulum, rel=0.05)
-    assert 0.03 < row["swing_amplitude"] < 0.1       # the start is 67 mm off the equilibrium
+    assert 0.03 < row["swing_amplitude"] < 0.1  # the start is 67 mm off the equilibrium
 
 
 def test_a_faulting_case_is_a_row_with_its_fault(tmp_path):
     """A two-block clearance the lift reaches half-way: the row says so, with the time and the
     metrics of the part of the lift that ran."""
     path = tmp_path / "fault.yaml"
-    path.write_text(f"""
-scenario: {DATA / 'short_lift.yaml'}
+    path.write_text(
+        f"""
+scenario: {DATA / "short_lift.yaml"}
 grid:
   parameters:
     - {{field: limits.two_block_clearance, values: [0.3, 28.5]}}
-""", encoding="utf-8")
+""",
+        encoding="utf-8",
+    )
     study = load_study(path)
     frame = run(study)
     good, bad = frame.iloc[0], frame.iloc[1]

@@ -20,9 +20,12 @@ def statics_rows(tmp_path_factory):
     """80 cases of the statics tolerance study (about 10 s on today's model)."""
     text = (DATA / "statics_tolerances.yaml").read_text(encoding="utf-8")
     path = tmp_path_factory.mktemp("se") / "study.yaml"
-    path.write_text(text.replace("scenario: short_lift.yaml",
-                                 f"scenario: {DATA / 'short_lift.yaml'}").replace(
-        "samples: 12", "samples: 80"), encoding="utf-8")
+    path.write_text(
+        text.replace("scenario: short_lift.yaml", f"scenario: {DATA / 'short_lift.yaml'}").replace(
+            "samples: 12", "samples: 80"
+        ),
+        encoding="utf-8",
+    )
     study = load_study(path)
     return study, run(study)
 
@@ -55,11 +58,12 @@ def test_wilson_interval_without_any_exceedance():
 
 def test_sensitivity_ranks_the_parameter_that_drives_the_output():
     rng = np.random.default_rng(5)
-    inputs = pd.DataFrame({"weak": rng.normal(size=200), "strong": rng.normal(size=200),
-                           "fixed": np.zeros(200)})
+    inputs = pd.DataFrame(
+        {"weak": rng.normal(size=200), "strong": rng.normal(size=200), "fixed": np.zeros(200)}
+    )
     output = np.exp(2.0 * inputs["strong"]) + 0.3 * inputs["weak"] + 0.05 * rng.normal(size=200)
     ranked = sensitivity(inputs, output.to_numpy())
-    assert [s.column for s in ranked] == ["strong", "weak"]     # constant inputs left out
+    assert [s.column for s in ranked] == ["strong", "weak"]  # constant inputs left out
     assert ranked[0].spearman > 0.9 and ranked[0].p_value < 1e-10
     assert ranked[0].rbd_fast_s1 > ranked[1].rbd_fast_s1
 
@@ -69,8 +73,10 @@ def test_summary_files_and_plots(statics_rows, tmp_path):
     summary = summarize(study, frame, out=tmp_path)
     lines = summary.lines()
     assert lines[0].startswith("study statics_tolerances: monte carlo, 80 cases (80 ok)")
-    assert any(line.startswith("P(static_deviation_per_10m > 5 mm) = 0.0000 (0 of 80 cases)")
-               for line in lines)
+    assert any(
+        line.startswith("P(static_deviation_per_10m > 5 mm) = 0.0000 (0 of 80 cases)")
+        for line in lines
+    )
     stored = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     assert stored["exceedance"]["n"] == 80
     # The lateral offset of the load's centre of gravity moves the static path most.

@@ -39,8 +39,10 @@ def test_tf_chain_world_bridge_trolley_block_composes_to_hook_pose(example_crane
     stamp = messages.stamp_from_ns(123)
     bridge, trolley, block = frames.dynamic_transforms(moved_state, stamp)
     assert [(t.header.frame_id, t.child_frame_id) for t in (bridge, trolley, block)] == [
-        ("c1/world", "c1/crane_bridge"), ("c1/crane_bridge", "c1/crane_trolley"),
-        ("c1/crane_trolley", "c1/hook_block")]
+        ("c1/world", "c1/crane_bridge"),
+        ("c1/crane_bridge", "c1/crane_trolley"),
+        ("c1/crane_trolley", "c1/hook_block"),
+    ]
     position, rotation = np.zeros(3), Rotation.identity()
     for transform in (bridge, trolley, block):
         p, r = _placement(transform)
@@ -78,8 +80,7 @@ def test_markers_put_the_fixed_sheaves_where_the_rope_leaves_them(example_crane,
         if pulley.on_block:
             continue
         marker = sheaves[index]
-        centre = np.array([marker.pose.position.x, marker.pose.position.y,
-                           marker.pose.position.z])
+        centre = np.array([marker.pose.position.x, marker.pose.position.y, marker.pose.position.z])
         q = marker.pose.orientation
         shaft = Rotation.from_quat([q.x, q.y, q.z, q.w]).apply([0.0, 0.0, 1.0])
         offset = moved_state.span_starts[k] - centre
@@ -90,8 +91,9 @@ def test_markers_put_the_fixed_sheaves_where_the_rope_leaves_them(example_crane,
     (drum,) = [m for m in markers if m.ns == "drum"]
     origin, yaw = messages.trolley_pose(moved_state)
     expected = np.asarray(origin) + Rotation.from_quat(yaw).apply(example_crane.drum.centre)
-    np.testing.assert_allclose([drum.pose.position.x, drum.pose.position.y,
-                                drum.pose.position.z], expected, atol=1e-12)
+    np.testing.assert_allclose(
+        [drum.pose.position.x, drum.pose.position.y, drum.pose.position.z], expected, atol=1e-12
+    )
 
 
 def test_applied_travel_speed_message_names_its_joints(example_crane):
@@ -106,7 +108,8 @@ def test_at_rest_the_three_upper_frames_coincide(example_crane):
     sim = Simulator(example_crane, track_equilibrium=False)
     state = sim.reset()
     bridge, trolley, _ = tf.CraneFrames(example_crane, "world", "hook_block").dynamic_transforms(
-        state, messages.stamp_from_ns(0))
+        state, messages.stamp_from_ns(0)
+    )
     for transform in (bridge, trolley):
         position, rotation = _placement(transform)
         assert np.all(position == 0.0) and rotation.magnitude() == 0.0

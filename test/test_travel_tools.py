@@ -70,33 +70,43 @@ def record(tmp_path: Path, text: str) -> tuple[Path, list]:
 
 # ---------------------------------------------------------------------------- scenarios
 
+
 def test_the_shipped_travel_scenarios_load_as_described() -> None:
     move = load_scenario(SCENARIOS / "trolley_move.yaml")
     assert move.drive.trolley is not None and move.drive.bridge is None
     assert move.drive.trolley.distance(move.duration) == pytest.approx(5.0, rel=1e-12)
     slew = load_scenario(SCENARIOS / "slew.yaml")
     assert slew.drive.bridge is not None
-    assert np.degrees(slew.drive.bridge.distance(slew.duration)) == pytest.approx(30.0,
-                                                                               abs=1e-3)
+    assert np.degrees(slew.drive.bridge.distance(slew.duration)) == pytest.approx(30.0, abs=1e-3)
     stop = load_scenario(SCENARIOS / "emergency_stop.yaml")
     assert stop.emergency_stop == 30.0 and stop.drive.trolley is None
     # The run lasts as long as its longest profile.
     assert move.duration == max(move.drive.profile.duration, move.drive.trolley.duration)
 
 
-@pytest.mark.parametrize(("extra", "field", "reason"), [
-    ("trolley: fast\n", "trolley", "must be a mapping"),
-    ("trolley: {profile: trapezoid, ramp: 1.0, distance: 1.0}\n", "trolley.peak",
-     "must be a finite number"),
-    ("bridge: {profile: points, points: [[1, 0], [2, 0.01]]}\n", "bridge.points[0][0]",
-     "must be 0"),
-    ("bridge: {profile: spline}\n", "bridge.profile", "must be trapezoid or points"),
-    ("emergency_stop: 99.0\n", "emergency_stop", "must be before the end of the run"),
-    ("emergency_stop: -1.0\n", "emergency_stop", "must be >= 0"),
-    ("emergency_stop: .nan\n", "emergency_stop", "must be a finite number"),
-])
-def test_bad_travel_sections_are_one_line_naming_the_field(tmp_path: Path, extra: str,
-                                                           field: str, reason: str) -> None:
+@pytest.mark.parametrize(
+    ("extra", "field", "reason"),
+    [
+        ("trolley: fast\n", "trolley", "must be a mapping"),
+        (
+            "trolley: {profile: trapezoid, ramp: 1.0, distance: 1.0}\n",
+            "trolley.peak",
+            "must be a finite number",
+        ),
+        (
+            "bridge: {profile: points, points: [[1, 0], [2, 0.01]]}\n",
+            "bridge.points[0][0]",
+            "must be 0",
+        ),
+        ("bridge: {profile: spline}\n", "bridge.profile", "must be trapezoid or points"),
+        ("emergency_stop: 99.0\n", "emergency_stop", "must be before the end of the run"),
+        ("emergency_stop: -1.0\n", "emergency_stop", "must be >= 0"),
+        ("emergency_stop: .nan\n", "emergency_stop", "must be a finite number"),
+    ],
+)
+def test_bad_travel_sections_are_one_line_naming_the_field(
+    tmp_path: Path, extra: str, field: str, reason: str
+) -> None:
     base = MOVING.split("trolley:")[0]
     with pytest.raises(ConfigError) as caught:
         load_scenario(write(tmp_path, base + extra))
@@ -119,8 +129,7 @@ def test_scenario_steps_the_trolley_and_bridge_and_engages_the_brake(tmp_path: P
     final = records[-1].state
     # The trolley went out under a profile whose integral is 0.6 m; it follows its request
     # (at its acceleration limit) lagging by at most a step's travel (0.2 m/s * 0.05 s).
-    assert final.trolley_position == pytest.approx(scenario.drive.trolley.distance(6.0),
-                                                   abs=0.01)
+    assert final.trolley_position == pytest.approx(scenario.drive.trolley.distance(6.0), abs=0.01)
     assert final.bridge_angle == pytest.approx(0.03, abs=0.01 * 0.05)
     # Held by the brake: the drum is at rest at the end whatever the hoist drive asks.
     assert final.drum_speed == 0.0
@@ -131,8 +140,9 @@ def test_drive_step_passes_the_travel_speeds_like_the_simulator_call(example_cra
     a.reset(at_equilibrium=True)
     b.reset(at_equilibrium=True)
     for _ in range(20):
-        via_drive = step(a, DriveInput(DRUM_SPEED, 0.3, trolley_speed=0.1, bridge_speed=-0.004),
-                         0.05)
+        via_drive = step(
+            a, DriveInput(DRUM_SPEED, 0.3, trolley_speed=0.1, bridge_speed=-0.004), 0.05
+        )
         direct = b.step(0.3, 0.05, trolley_speed=0.1, bridge_speed=-0.004)
     assert via_drive.trolley_position > 0.0 and via_drive.bridge_angle < 0.0
     np.testing.assert_array_equal(via_drive.hook_position, direct.hook_position)
@@ -140,22 +150,29 @@ def test_drive_step_passes_the_travel_speeds_like_the_simulator_call(example_cra
 
 # ------------------------------------------------------------------ recording round trips
 
+
 def test_travel_and_the_stop_are_recorded_and_resimulate_exactly(tmp_path: Path) -> None:
     out, records = record(tmp_path, MOVING)
     run = load_run(out)
     outputs = [r.state for r in records if r.is_output]
     assert len(run) == len(outputs) == 61
-    for name in ("trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-                 "travel_work", "hook_position_trolley"):
-        np.testing.assert_array_equal(getattr(run, name),
-                                      np.array([getattr(s, name) for s in outputs]))
+    for name in (
+        "trolley_position",
+        "trolley_speed",
+        "bridge_angle",
+        "bridge_speed",
+        "travel_work",
+        "hook_position_trolley",
+    ):
+        np.testing.assert_array_equal(
+            getattr(run, name), np.array([getattr(s, name) for s in outputs])
+        )
     np.testing.assert_array_equal(run.brake_engaged, [float(s.brake_engaged) for s in outputs])
     assert run.state(len(run) - 1).brake_engaged is True
     # The applied travel speeds: one per step, as the scenario's inputs.
     times, trolley = run.inputs["applied_trolley"]
     assert trolley.tolist() == [r.input.trolley_speed for r in records[1:]]
-    assert run.inputs["applied_bridge"][1].tolist() == [r.input.bridge_speed
-                                                         for r in records[1:]]
+    assert run.inputs["applied_bridge"][1].tolist() == [r.input.bridge_speed for r in records[1:]]
     stops = [(t, e) for t, e in run.events if e.get("event") == EMERGENCY_STOP]
     assert len(stops) == 1 and stops[0][0] == 4_000_000_000
     result = resimulate(out)
@@ -167,7 +184,7 @@ def test_travel_and_the_stop_are_recorded_and_resimulate_exactly(tmp_path: Path)
 
 
 def test_old_recordings_load_with_the_trolley_and_bridge_at_rest() -> None:
-    run = load_run(REFERENCE)      # written before the trolley moved (format 2)
+    run = load_run(REFERENCE)  # written before the trolley moved (format 2)
     assert len(run) == 21
     assert np.all(run.trolley_position == 0.0) and np.all(run.bridge_angle == 0.0)
     assert np.all(run.brake_engaged == 0.0) and np.all(run.travel_work == 0.0)
@@ -181,6 +198,7 @@ def test_old_recordings_load_with_the_trolley_and_bridge_at_rest() -> None:
 
 
 # ------------------------------------------------------------------------------- analyze
+
 
 def test_swing_in_the_trolley_frame_follows_the_trolley_acceleration(tmp_path: Path) -> None:
     """The trolley accelerates at its limit a from rest for 2 s: the block, a pendulum of
@@ -203,7 +221,7 @@ trolley: {{profile: points, points: [[0, 0], [2.0, 0.2], [3.0, 0.2]]}}
     run = load_run(out)
     crane = run.crane()
     a = 0.2 / 2.0
-    assert a == pytest.approx(crane.travel.trolley_max_acceleration)   # the ramp is at the limit
+    assert a == pytest.approx(crane.travel.trolley_max_acceleration)  # the ramp is at the limit
     w = 2.0 * np.pi / cd.modes(crane, float(run.hook_position[0, 2])).period("x swing")
     swing = swing_angles(run)
     ramp = (run.time > 0.5) & (run.time <= 2.0)
@@ -221,23 +239,29 @@ def test_emergency_stop_summary_reports_the_braking_load(tmp_path: Path) -> None
     """Braking the drum at alpha decelerates the hoisting block at a = alpha * k (k: hook
     rise per drum radian, measured from the run); with an inextensible rope the falls then
     carry m (g - a): the sum of the span tensions drops to 1 - a / g of static."""
-    text = MOVING.split("trolley:")[0].replace("output_period: 0.1", "output_period: 0.05") \
+    text = (
+        MOVING.split("trolley:")[0].replace("output_period: 0.1", "output_period: 0.05")
         + "emergency_stop: 4.0\n"
+    )
     out, _ = record(tmp_path, text)
     run = load_run(out)
     summary = emergency_stop_summary(run)
     assert summary is not None and summary.stop_time == pytest.approx(4.0)
     crane = run.crane()
-    before = (run.time > 3.0) & (run.time < 4.0)     # hoisting steadily at 0.05 m/s
-    k = float(np.mean(np.gradient(run.hook_position[before, 2], run.time[before])
-                      / run.drum_speed[before]))
+    before = (run.time > 3.0) & (run.time < 4.0)  # hoisting steadily at 0.05 m/s
+    k = float(
+        np.mean(
+            np.gradient(run.hook_position[before, 2], run.time[before]) / run.drum_speed[before]
+        )
+    )
     a = crane.drum.brake_deceleration * k
     lowest, highest = summary.load_ratio_range
     # 0.001: 3 % of the drop (0.033); the block's pitch and swing modulate the falls' angles.
     assert lowest == pytest.approx(1.0 - a / crane.gravity, abs=0.001)
     # At rest afterwards the falls carry the weight again: the sum returns to static.
     assert run.span_tensions[-1].sum() / summary.static_tensions.sum() == pytest.approx(
-        1.0, abs=1e-3)
+        1.0, abs=1e-3
+    )
     assert highest == pytest.approx(1.0, abs=0.01)
     assert summary.dynamic_factor > 1.0 and summary.lowest_ratio < 1.0 - a / crane.gravity
     assert not summary.slack
@@ -248,11 +272,19 @@ def test_analyze_reports_travel_and_the_stop(tmp_path: Path) -> None:
     out, _ = record(tmp_path, MOVING)
     report = analyze(out, tmp_path / "out")
     text = (tmp_path / "out" / "summary.txt").read_text()
-    for expected in ("dynamic factor", "lowest tension after the stop", "trolley: 0.000 m ->",
-                     "bridge: 0.00 deg ->", "swing in the trolley frame"):
+    for expected in (
+        "dynamic factor",
+        "lowest tension after the stop",
+        "trolley: 0.000 m ->",
+        "bridge: 0.00 deg ->",
+        "swing in the trolley frame",
+    ):
         assert expected in text
-    assert {p.name for p in report.files} >= {"travel_motion.png", "swing_trolley_frame.png",
-                                              "tension_peaks.png"}
+    assert {p.name for p in report.files} >= {
+        "travel_motion.png",
+        "swing_trolley_frame.png",
+        "tension_peaks.png",
+    }
     # A run without travel or stop has neither section.
     still = MOVING.split("trolley:")[0]
     (tmp_path / "still").mkdir()
@@ -270,8 +302,9 @@ def test_simulate_prints_the_stop_summary_that_analyze_gives(tmp_path: Path, cap
     out = tmp_path / "cli.mcap"
     assert main(["simulate", str(source), "--csv", "", "--out", str(out), "--quiet"]) == 0
     printed = capsys.readouterr().out.splitlines()
-    stop_lines = printed[[i for i, line in enumerate(printed)
-                          if line.startswith("emergency stop at")][0]:][:4]
+    stop_lines = printed[
+        [i for i, line in enumerate(printed) if line.startswith("emergency stop at")][0] :
+    ][:4]
     assert len(stop_lines) == 4 and "dynamic factor" in stop_lines[1]
     summary = emergency_stop_summary(load_run(out))
     assert summary is not None and summary.lines() == stop_lines

@@ -47,14 +47,17 @@ def _plain(value: Any, kind: str) -> Any:
     if hasattr(value, "get_fields_and_field_types"):
         return _Fields(value)
     if kind == "octet":
-        return value[0]                          # rclpy: bytes of length 1
+        return value[0]  # rclpy: bytes of length 1
     if kind == "char":
         return ord(value) if isinstance(value, str) else value
     if isinstance(value, np.ndarray):
-        value = value.tolist()                   # fixed-size arrays
+        value = value.tolist()  # fixed-size arrays
     if isinstance(value, list):
-        item_kind = kind.split("<", 1)[1].rsplit(">", 1)[0].split(",")[0] if "<" in kind \
+        item_kind = (
+            kind.split("<", 1)[1].rsplit(">", 1)[0].split(",")[0]
+            if "<" in kind
             else kind.split("[", 1)[0]
+        )
         return [_plain(item, item_kind) for item in value]
     return value
 

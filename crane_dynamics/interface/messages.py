@@ -74,8 +74,9 @@ def yawed(yaw: float, xyzw: Sequence[float] | np.ndarray) -> tuple[float, float,
     return (cz * x - sz * y, cz * y + sz * x, cz * z + sz * w, cz * w - sz * z)
 
 
-def trolley_pose(state: CraneState) -> tuple[tuple[float, float, float],
-                                             tuple[float, float, float, float]]:
+def trolley_pose(
+    state: CraneState,
+) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
     """The trolley frame's origin and orientation (x, y, z, w) in the world frame.
 
     The bridge turns by ``bridge_angle`` about the world's z axis through the origin; the
@@ -84,6 +85,7 @@ def trolley_pose(state: CraneState) -> tuple[tuple[float, float, float],
     angle = float(state.bridge_angle)
     along = float(state.trolley_position)
     return ((along * math.cos(angle), along * math.sin(angle), 0.0), yaw_quaternion(angle))
+
 
 def pulley_joint_name(pulley_id: str) -> str:
     """The joint name of a pulley in ``joint_states``."""
@@ -99,7 +101,7 @@ def span_names_from_layout(msg: Float64MultiArray) -> tuple[str, ...]:
     """The span names from a ``rope_tensions`` message's layout (inverse of the label)."""
     if len(msg.layout.dim) != 1 or not msg.layout.dim[0].label.startswith(SPANS_LABEL_PREFIX):
         raise ValueError(f"not a rope_tensions layout: {msg.layout}")
-    return tuple(msg.layout.dim[0].label[len(SPANS_LABEL_PREFIX):].split(","))
+    return tuple(msg.layout.dim[0].label[len(SPANS_LABEL_PREFIX) :].split(","))
 
 
 def stamp_from_ns(nanoseconds: int) -> Time:
@@ -146,12 +148,16 @@ class StateMessages:
     fixed-pulley placements) is computed once here.
     """
 
-    ROPE_WIDTH = 0.03     # m, drawn width of a rope span (visual only)
-    SHEAVE_WIDTH = 0.08   # m, drawn thickness of a sheave (visual only)
+    ROPE_WIDTH = 0.03  # m, drawn width of a rope span (visual only)
+    SHEAVE_WIDTH = 0.08  # m, drawn thickness of a sheave (visual only)
 
-    def __init__(self, crane: Crane, frame_id: str = DEFAULT_FRAME_ID,
-                 block_frame_id: str = DEFAULT_BLOCK_FRAME_ID,
-                 trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID):
+    def __init__(
+        self,
+        crane: Crane,
+        frame_id: str = DEFAULT_FRAME_ID,
+        block_frame_id: str = DEFAULT_BLOCK_FRAME_ID,
+        trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
+    ):
         self.crane = crane
         self.frame_id = frame_id
         self.block_frame_id = block_frame_id
@@ -159,9 +165,15 @@ class StateMessages:
         self.span_names = crane.span_names
         self.joint_names = [DRUM_JOINT] + [pulley_joint_name(p) for p in crane.pulley_ids]
         self.tension_layout = MultiArrayLayout(
-            dim=[MultiArrayDimension(label=tensions_label(self.span_names),
-                                     size=len(self.span_names), stride=len(self.span_names))],
-            data_offset=0)
+            dim=[
+                MultiArrayDimension(
+                    label=tensions_label(self.span_names),
+                    size=len(self.span_names),
+                    stride=len(self.span_names),
+                )
+            ],
+            data_offset=0,
+        )
         # Marker placement: a sheave's cylinder axis is its shaft; the shaft's orientation is
         # fixed in its carrier (trolley or block), so it is precomputed per carrier.
         self._pulleys = [crane.pulley(pid) for pid in crane.pulley_ids]
@@ -170,8 +182,9 @@ class StateMessages:
         # One stacked rotation for all sheaves: the block's pose is applied in one call.
         self._local_rotations = Rotation.concatenate([_z_to(p.shaft) for p in self._pulleys])
         drum = crane.drum
-        half_length = max(max(abs(lo), abs(hi)) for lo, hi in
-                          (end.groove_limits for end in drum.ends))
+        half_length = max(
+            max(abs(lo), abs(hi)) for lo, hi in (end.groove_limits for end in drum.ends)
+        )
         self._drum_pose = (drum.centre, _z_to(drum.axis).as_quat())
         self._drum_scale = (2.0 * drum.pitch_radius, 2.0 * drum.pitch_radius, 2.0 * half_length)
 
@@ -179,16 +192,23 @@ class StateMessages:
         return Header(stamp=stamp, frame_id=self.frame_id)
 
     def hook_pose(self, state: CraneState, stamp: Time) -> PoseStamped:
-        return PoseStamped(header=self.header(stamp),
-                           pose=Pose(position=_point(state.hook_position),
-                                     orientation=_quaternion(state.hook_orientation)))
+        return PoseStamped(
+            header=self.header(stamp),
+            pose=Pose(
+                position=_point(state.hook_position),
+                orientation=_quaternion(state.hook_orientation),
+            ),
+        )
 
     def hook_pose_trolley(self, state: CraneState, stamp: Time) -> PoseStamped:
         """The block's pose relative to the trolley, in ``trolley_frame_id``."""
-        return PoseStamped(header=Header(stamp=stamp, frame_id=self.trolley_frame_id),
-                           pose=Pose(position=_point(state.hook_position_trolley),
-                                     orientation=_quaternion(yawed(-float(state.bridge_angle),
-                                                                   state.hook_orientation))))
+        return PoseStamped(
+            header=Header(stamp=stamp, frame_id=self.trolley_frame_id),
+            pose=Pose(
+                position=_point(state.hook_position_trolley),
+                orientation=_quaternion(yawed(-float(state.bridge_angle), state.hook_orientation)),
+            ),
+        )
 
     def hook_twist(self, state: CraneState, stamp: Time) -> TwistStamped:
         msg = TwistStamped(header=self.header(stamp))
@@ -198,12 +218,18 @@ class StateMessages:
 
     def static_pose(self, state: CraneState, stamp: Time) -> PoseStamped | None:
         """The static equilibrium pose, or None when the model did not compute it (NaN)."""
-        if not (np.all(np.isfinite(state.static_position))
-                and np.all(np.isfinite(state.static_orientation))):
+        if not (
+            np.all(np.isfinite(state.static_position))
+            and np.all(np.isfinite(state.static_orientation))
+        ):
             return None
-        return PoseStamped(header=self.header(stamp),
-                           pose=Pose(position=_point(state.static_position),
-                                     orientation=_quaternion(state.static_orientation)))
+        return PoseStamped(
+            header=self.header(stamp),
+            pose=Pose(
+                position=_point(state.static_position),
+                orientation=_quaternion(state.static_orientation),
+            ),
+        )
 
     def joint_states(self, state: CraneState, stamp: Time) -> JointState:
         return JointState(
@@ -211,24 +237,36 @@ class StateMessages:
             name=list(self.joint_names),
             position=[float(state.drum_angle), *map(float, state.pulley_angles)],
             velocity=[float(state.drum_speed), *map(float, state.pulley_speeds)],
-            effort=[])
+            effort=[],
+        )
 
     def rope_tensions(self, state: CraneState) -> Float64MultiArray:
-        return Float64MultiArray(layout=self.tension_layout,
-                                 data=[float(t) for t in state.span_tensions])
+        return Float64MultiArray(
+            layout=self.tension_layout, data=[float(t) for t in state.span_tensions]
+        )
 
     def applied_drum_speed(self, command: float, stamp: Time) -> JointState:
         """The command a model step used, stamped with the simulation time the step starts."""
-        return JointState(header=Header(stamp=stamp, frame_id=""), name=[DRUM_JOINT],
-                          position=[], velocity=[float(command)], effort=[])
+        return JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=[DRUM_JOINT],
+            position=[],
+            velocity=[float(command)],
+            effort=[],
+        )
 
-    def applied_travel_speed(self, trolley_speed: float, bridge_speed: float, stamp: Time
-                             ) -> JointState:
+    def applied_travel_speed(
+        self, trolley_speed: float, bridge_speed: float, stamp: Time
+    ) -> JointState:
         """The trolley (m/s) and bridge (rad/s) speed commands a model step used, stamped with
         the simulation time the step starts."""
-        return JointState(header=Header(stamp=stamp, frame_id=""),
-                          name=[TROLLEY_JOINT, BRIDGE_JOINT], position=[],
-                          velocity=[float(trolley_speed), float(bridge_speed)], effort=[])
+        return JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=[TROLLEY_JOINT, BRIDGE_JOINT],
+            position=[],
+            velocity=[float(trolley_speed), float(bridge_speed)],
+            effort=[],
+        )
 
     def markers(self, state: CraneState, stamp: Time) -> MarkerArray:
         """Pulleys as cylinders (ns ``pulleys``), the drum (``drum``), spans (``rope``), all in
@@ -238,31 +276,59 @@ class StateMessages:
         block_origin = np.asarray(state.hook_position, dtype=float)
         trolley_origin, trolley_quat = trolley_pose(state)
         trolley_rotation = Rotation.from_quat(trolley_quat)
-        centres = np.where(self._on_block[:, None],
-                           block_origin + block_rotation.apply(self._local_centres),
-                           np.asarray(trolley_origin) + trolley_rotation.apply(
-                               self._local_centres))
-        quats = np.where(self._on_block[:, None],
-                         (block_rotation * self._local_rotations).as_quat(),
-                         (trolley_rotation * self._local_rotations).as_quat())
+        centres = np.where(
+            self._on_block[:, None],
+            block_origin + block_rotation.apply(self._local_centres),
+            np.asarray(trolley_origin) + trolley_rotation.apply(self._local_centres),
+        )
+        quats = np.where(
+            self._on_block[:, None],
+            (block_rotation * self._local_rotations).as_quat(),
+            (trolley_rotation * self._local_rotations).as_quat(),
+        )
         markers = []
         for index, pulley in enumerate(self._pulleys):
-            markers.append(Marker(
-                header=header, ns="pulleys", id=index, type=Marker.CYLINDER, action=Marker.ADD,
-                pose=Pose(position=_point(centres[index]),
-                          orientation=_quaternion(quats[index])),
-                scale=_vector((2.0 * pulley.radius, 2.0 * pulley.radius, self.SHEAVE_WIDTH)),
-                color=(ColorRGBA(r=0.9, g=0.6, b=0.1, a=1.0) if pulley.on_block
-                       else ColorRGBA(r=0.5, g=0.5, b=0.5, a=1.0))))
+            markers.append(
+                Marker(
+                    header=header,
+                    ns="pulleys",
+                    id=index,
+                    type=Marker.CYLINDER,
+                    action=Marker.ADD,
+                    pose=Pose(
+                        position=_point(centres[index]), orientation=_quaternion(quats[index])
+                    ),
+                    scale=_vector((2.0 * pulley.radius, 2.0 * pulley.radius, self.SHEAVE_WIDTH)),
+                    color=(
+                        ColorRGBA(r=0.9, g=0.6, b=0.1, a=1.0)
+                        if pulley.on_block
+                        else ColorRGBA(r=0.5, g=0.5, b=0.5, a=1.0)
+                    ),
+                )
+            )
         drum_centre = np.asarray(trolley_origin) + trolley_rotation.apply(self._drum_pose[0])
         drum_quat = (trolley_rotation * Rotation.from_quat(self._drum_pose[1])).as_quat()
-        markers.append(Marker(
-            header=header, ns="drum", id=0, type=Marker.CYLINDER, action=Marker.ADD,
-            pose=Pose(position=_point(drum_centre), orientation=_quaternion(drum_quat)),
-            scale=_vector(self._drum_scale), color=ColorRGBA(r=0.3, g=0.3, b=0.8, a=0.8)))
-        rope = Marker(header=header, ns="rope", id=0, type=Marker.LINE_LIST, action=Marker.ADD,
-                      pose=Pose(orientation=Quaternion(w=1.0)),
-                      scale=Vector3(x=self.ROPE_WIDTH))
+        markers.append(
+            Marker(
+                header=header,
+                ns="drum",
+                id=0,
+                type=Marker.CYLINDER,
+                action=Marker.ADD,
+                pose=Pose(position=_point(drum_centre), orientation=_quaternion(drum_quat)),
+                scale=_vector(self._drum_scale),
+                color=ColorRGBA(r=0.3, g=0.3, b=0.8, a=0.8),
+            )
+        )
+        rope = Marker(
+            header=header,
+            ns="rope",
+            id=0,
+            type=Marker.LINE_LIST,
+            action=Marker.ADD,
+            pose=Pose(orientation=Quaternion(w=1.0)),
+            scale=Vector3(x=self.ROPE_WIDTH),
+        )
         limit = self.crane.limits.max_tension
         for start, end, tension in zip(state.span_starts, state.span_ends, state.span_tensions):
             colour = tension_colour(float(tension), limit)
@@ -271,8 +337,9 @@ class StateMessages:
         markers.append(rope)
         return MarkerArray(markers=markers)
 
-    def state_messages(self, state: CraneState, stamp: Time,
-                       with_markers: bool = True) -> dict[str, Any]:
+    def state_messages(
+        self, state: CraneState, stamp: Time, with_markers: bool = True
+    ) -> dict[str, Any]:
         """Every state topic's message for ``state``, keyed by topic name.
 
         ``static_pose`` is left out when the equilibrium was not computed.
@@ -320,40 +387,52 @@ class PublishedStateMessages:
         stamp = self.stamp
         self._hook_pose = PoseStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
         self._hook_pose_trolley = PoseStamped(
-            header=Header(stamp=stamp, frame_id=builder.trolley_frame_id))
+            header=Header(stamp=stamp, frame_id=builder.trolley_frame_id)
+        )
         self._hook_twist = TwistStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
         self._static_pose = PoseStamped(header=Header(stamp=stamp, frame_id=builder.frame_id))
         joints = len(builder.joint_names)
-        self._joint_states = JointState(header=Header(stamp=stamp, frame_id=""),
-                                        name=list(builder.joint_names),
-                                        position=array.array("d", bytes(8 * joints)),
-                                        velocity=array.array("d", bytes(8 * joints)),
-                                        effort=[])
+        self._joint_states = JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=list(builder.joint_names),
+            position=array.array("d", bytes(8 * joints)),
+            velocity=array.array("d", bytes(8 * joints)),
+            effort=[],
+        )
         self._positions: array.array[float] = self._joint_states.position
         self._velocities: array.array[float] = self._joint_states.velocity
         self._rope_tensions = Float64MultiArray(
-            layout=builder.tension_layout,
-            data=array.array("d", bytes(8 * len(builder.span_names))))
+            layout=builder.tension_layout, data=array.array("d", bytes(8 * len(builder.span_names)))
+        )
         self._tensions: array.array[float] = self._rope_tensions.data
         self._slices = ReadoutLayout(len(builder.span_names)).slices
         # The messages with a static pose and without one (not computed: NaN), so that the
         # dictionary handed out never holds a message of an earlier period.
-        self._with_static = {"hook_pose": self._hook_pose,
-                             "hook_pose_trolley": self._hook_pose_trolley,
-                             "hook_twist": self._hook_twist,
-                             "joint_states": self._joint_states,
-                             "rope_tensions": self._rope_tensions,
-                             "static_pose": self._static_pose}
-        self._without_static = {k: v for k, v in self._with_static.items()
-                                if k != "static_pose"}
-        self.topics: tuple[str, ...] = tuple(self._with_static)   # what state_messages fills
+        self._with_static = {
+            "hook_pose": self._hook_pose,
+            "hook_pose_trolley": self._hook_pose_trolley,
+            "hook_twist": self._hook_twist,
+            "joint_states": self._joint_states,
+            "rope_tensions": self._rope_tensions,
+            "static_pose": self._static_pose,
+        }
+        self._without_static = {k: v for k, v in self._with_static.items() if k != "static_pose"}
+        self.topics: tuple[str, ...] = tuple(self._with_static)  # what state_messages fills
         self._applied_stamp = Time()
-        self._applied_drum = JointState(header=Header(stamp=self._applied_stamp, frame_id=""),
-                                        name=[DRUM_JOINT], position=[],
-                                        velocity=array.array("d", bytes(8)), effort=[])
-        self._applied_travel = JointState(header=Header(stamp=self._applied_stamp, frame_id=""),
-                                          name=[TROLLEY_JOINT, BRIDGE_JOINT], position=[],
-                                          velocity=array.array("d", bytes(16)), effort=[])
+        self._applied_drum = JointState(
+            header=Header(stamp=self._applied_stamp, frame_id=""),
+            name=[DRUM_JOINT],
+            position=[],
+            velocity=array.array("d", bytes(8)),
+            effort=[],
+        )
+        self._applied_travel = JointState(
+            header=Header(stamp=self._applied_stamp, frame_id=""),
+            name=[TROLLEY_JOINT, BRIDGE_JOINT],
+            position=[],
+            velocity=array.array("d", bytes(16)),
+            effort=[],
+        )
 
     def state_messages(self, state: CraneState, stamp_ns: int) -> dict[str, Any]:
         """:meth:`StateMessages.state_messages` without markers, in the reused messages.
@@ -393,16 +472,15 @@ class PublishedStateMessages:
     def applied_drum_speed(self, command: float, stamp_ns: int) -> JointState:
         """:meth:`StateMessages.applied_drum_speed` in a reused message (shares its stamp with
         :meth:`applied_travel_speed`: publish one before refilling the other for a new step)."""
-        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns),
-                                                                      1_000_000_000)
+        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         self._applied_drum.velocity[0] = float(command)
         return self._applied_drum
 
-    def applied_travel_speed(self, trolley_speed: float, bridge_speed: float, stamp_ns: int
-                             ) -> JointState:
+    def applied_travel_speed(
+        self, trolley_speed: float, bridge_speed: float, stamp_ns: int
+    ) -> JointState:
         """:meth:`StateMessages.applied_travel_speed` in a reused message."""
-        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns),
-                                                                      1_000_000_000)
+        self._applied_stamp.sec, self._applied_stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
         velocity = self._applied_travel.velocity
         velocity[0] = float(trolley_speed)
         velocity[1] = float(bridge_speed)
@@ -426,17 +504,23 @@ def diagnostic_array(stamp: Time, statuses: Sequence[DiagnosticStatus]) -> Diagn
     return DiagnosticArray(header=Header(stamp=stamp), status=list(statuses))
 
 
-def diagnostic_status(level: bytes, name: str, message: str, hardware_id: str,
-                      values: dict[str, Any]) -> DiagnosticStatus:
+def diagnostic_status(
+    level: bytes, name: str, message: str, hardware_id: str, values: dict[str, Any]
+) -> DiagnosticStatus:
     """A DiagnosticStatus (``level`` is ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``).
 
     Values become strings, floats with 6 significant digits.
     """
+
     def fmt(value: Any) -> str:
         if isinstance(value, float):
             return f"{value:.6g}"
         return str(value)
 
-    return DiagnosticStatus(level=level, name=name, message=message,
-                            hardware_id=hardware_id,
-                            values=[KeyValue(key=k, value=fmt(v)) for k, v in values.items()])
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=fmt(v)) for k, v in values.items()],
+    )

@@ -22,10 +22,25 @@ DELIMITER = "=" * 80
 # The first token of a line that is not a comment: a field or constant type, with an optional
 # array suffix ("foo_msgs/Bar[] bar", "float64[9] covariance", "uint8 OK=0").
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_PRIMITIVES = frozenset({
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
-    "uint32", "int64", "uint64", "string", "wstring",
-})
+_PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 _NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_NAME = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 
@@ -70,8 +85,10 @@ def msg_file_text(type_name: str) -> str:
         path = share / namespace / f"{name}.msg"
         if path.is_file():
             return path.read_text(encoding="utf-8")
-    raise DefinitionNotFound(f"no {namespace}/{name}.msg for {type_name} under "
-                             f"{', '.join(str(s) for s in share_directories(package))}")
+    raise DefinitionNotFound(
+        f"no {namespace}/{name}.msg for {type_name} under "
+        f"{', '.join(str(s) for s in share_directories(package))}"
+    )
 
 
 def dependencies(text: str, package: str) -> list[str]:

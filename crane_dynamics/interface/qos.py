@@ -34,8 +34,14 @@ HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
 RELIABILITY = ("system_default", "reliable", "best_effort", "unknown", "best_available")
 DURABILITY = ("system_default", "transient_local", "volatile", "unknown", "best_available")
 # Index = the rmw enum value (liveliness 2 is the removed manual_by_node).
-LIVELINESS = ("system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown",
-              "best_available")
+LIVELINESS = (
+    "system_default",
+    "automatic",
+    "manual_by_node",
+    "manual_by_topic",
+    "unknown",
+    "best_available",
+)
 
 INFINITE_DURATION_NS = 9223372036854775807  # RMW_DURATION_INFINITE, {9223372036, 854775807}
 
@@ -59,11 +65,16 @@ class Qos:
     avoid_ros_namespace_conventions: bool = False
 
     def __post_init__(self) -> None:
-        for name, allowed in (("history", HISTORY), ("reliability", RELIABILITY),
-                              ("durability", DURABILITY), ("liveliness", LIVELINESS)):
+        for name, allowed in (
+            ("history", HISTORY),
+            ("reliability", RELIABILITY),
+            ("durability", DURABILITY),
+            ("liveliness", LIVELINESS),
+        ):
             if getattr(self, name) not in allowed:
-                raise ValueError(f"QoS {name} = {getattr(self, name)!r}: must be one of "
-                                 f"{', '.join(allowed)}")
+                raise ValueError(
+                    f"QoS {name} = {getattr(self, name)!r}: must be one of {', '.join(allowed)}"
+                )
         if self.depth < 0:
             raise ValueError(f"QoS depth = {self.depth}: must be >= 0")
 
@@ -84,6 +95,7 @@ class Qos:
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> Qos:
         """Parse one profile as written by rosbag2 (names, or the integers of version <= 8)."""
+
         def policy(key: str, names: Sequence[str]) -> str:
             value = raw.get(key, "system_default")
             if isinstance(value, int) and not isinstance(value, bool):
@@ -94,14 +106,17 @@ class Qos:
             value = raw.get(key) or {}
             return int(value.get("sec", 0)) * 1_000_000_000 + int(value.get("nsec", 0))
 
-        return cls(history=policy("history", HISTORY), depth=int(raw.get("depth", 0)),
-                   reliability=policy("reliability", RELIABILITY),
-                   durability=policy("durability", DURABILITY),
-                   deadline_ns=ns("deadline"), lifespan_ns=ns("lifespan"),
-                   liveliness=policy("liveliness", LIVELINESS),
-                   liveliness_lease_duration_ns=ns("liveliness_lease_duration"),
-                   avoid_ros_namespace_conventions=bool(
-                       raw.get("avoid_ros_namespace_conventions", False)))
+        return cls(
+            history=policy("history", HISTORY),
+            depth=int(raw.get("depth", 0)),
+            reliability=policy("reliability", RELIABILITY),
+            durability=policy("durability", DURABILITY),
+            deadline_ns=ns("deadline"),
+            lifespan_ns=ns("lifespan"),
+            liveliness=policy("liveliness", LIVELINESS),
+            liveliness_lease_duration_ns=ns("liveliness_lease_duration"),
+            avoid_ros_namespace_conventions=bool(raw.get("avoid_ros_namespace_conventions", False)),
+        )
 
 
 RELIABLE = Qos()
@@ -120,8 +135,9 @@ def dump_profiles(profiles: Sequence[Qos]) -> str:
     """The ``offered_qos_profiles`` string: a YAML block sequence of profile mappings."""
     if not profiles:
         return ""
-    return yaml.safe_dump([p.as_dict() for p in profiles], default_flow_style=False,
-                          sort_keys=False).rstrip("\n")
+    return yaml.safe_dump(
+        [p.as_dict() for p in profiles], default_flow_style=False, sort_keys=False
+    ).rstrip("\n")
 
 
 def load_profiles(text: str) -> list[Qos]:

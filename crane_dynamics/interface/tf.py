@@ -65,8 +65,9 @@ AXLE_SUFFIX = "_axle"
 # tf2_ros's own profiles: /tf reliable keep-last 100; /tf_static latched (transient local,
 # depth 1) so that a listener started later still gets the fixed frames.
 TF_QOS = Qos(history="keep_last", depth=100, reliability="reliable", durability="volatile")
-TF_STATIC_QOS = Qos(history="keep_last", depth=1, reliability="reliable",
-                    durability="transient_local")
+TF_STATIC_QOS = Qos(
+    history="keep_last", depth=1, reliability="reliable", durability="transient_local"
+)
 
 
 def frame_prefix_for_namespace(namespace: str) -> str:
@@ -112,20 +113,35 @@ def mounts(crane: Crane, sheave_width: float) -> list[Mount]:
     ``sheave_width`` is the drawn thickness of a pulley; the drum's is its grooved length.
     """
     drum = crane.drum
-    half_length = max(max(abs(lo), abs(hi)) for lo, hi in
-                      (end.groove_limits for end in drum.ends))
-    out = [Mount(DRUM_JOINT, "trolley", _triple(drum.centre), z_onto(drum.axis),
-                 float(drum.pitch_radius), 2.0 * half_length)]
+    half_length = max(max(abs(lo), abs(hi)) for lo, hi in (end.groove_limits for end in drum.ends))
+    out = [
+        Mount(
+            DRUM_JOINT,
+            "trolley",
+            _triple(drum.centre),
+            z_onto(drum.axis),
+            float(drum.pitch_radius),
+            2.0 * half_length,
+        )
+    ]
     for pulley_id in crane.pulley_ids:
         pulley = crane.pulley(pulley_id)
-        out.append(Mount(pulley_joint_name(pulley_id), "block" if pulley.on_block else "trolley",
-                         _triple(pulley.centre), z_onto(pulley.shaft), float(pulley.radius),
-                         sheave_width))
+        out.append(
+            Mount(
+                pulley_joint_name(pulley_id),
+                "block" if pulley.on_block else "trolley",
+                _triple(pulley.centre),
+                z_onto(pulley.shaft),
+                float(pulley.radius),
+                sheave_width,
+            )
+        )
     return out
 
 
-def into_body_axes(xyzw: Sequence[float] | np.ndarray, vector: Sequence[float] | np.ndarray
-                   ) -> tuple[float, float, float]:
+def into_body_axes(
+    xyzw: Sequence[float] | np.ndarray, vector: Sequence[float] | np.ndarray
+) -> tuple[float, float, float]:
     """``vector`` (world axes) in the axes of a body with orientation ``xyzw`` (body to world).
 
     That is R^T v for the rotation R of the unit quaternion, as the conjugate quaternion
@@ -137,9 +153,11 @@ def into_body_axes(xyzw: Sequence[float] | np.ndarray, vector: Sequence[float] |
     w = float(xyzw[3])
     vx, vy, vz = float(vector[0]), float(vector[1]), float(vector[2])
     tx, ty, tz = 2.0 * (uy * vz - uz * vy), 2.0 * (uz * vx - ux * vz), 2.0 * (ux * vy - uy * vx)
-    return (vx + w * tx + (uy * tz - uz * ty),
-            vy + w * ty + (uz * tx - ux * tz),
-            vz + w * tz + (ux * ty - uy * tx))
+    return (
+        vx + w * tx + (uy * tz - uz * ty),
+        vy + w * ty + (uz * tx - ux * tz),
+        vz + w * tz + (ux * ty - uy * tx),
+    )
 
 
 def _triple(values: Sequence[float]) -> tuple[float, float, float]:
@@ -165,10 +183,17 @@ class CraneFrames:
         trolley_frame_id, bridge_frame_id: the trolley's and the bridge's frame names.
     """
 
-    def __init__(self, crane: Crane, frame_id: str, block_frame_id: str,
-                 frame_prefix: str = "", sheave_width: float = 0.08, *,
-                 trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
-                 bridge_frame_id: str = DEFAULT_BRIDGE_FRAME_ID):
+    def __init__(
+        self,
+        crane: Crane,
+        frame_id: str,
+        block_frame_id: str,
+        frame_prefix: str = "",
+        sheave_width: float = 0.08,
+        *,
+        trolley_frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
+        bridge_frame_id: str = DEFAULT_BRIDGE_FRAME_ID,
+    ):
         self.prefix = frame_prefix
         self.frame_id = frame_prefix + frame_id
         self.block_frame_id = frame_prefix + block_frame_id
@@ -185,14 +210,20 @@ class CraneFrames:
         trolley's position along the bridge's x)."""
         header = Header(stamp=stamp, frame_id=self.frame_id)
         bridge = TransformStamped(
-            header=header, child_frame_id=self.bridge_frame_id,
-            transform=Transform(translation=Vector3(),
-                                rotation=_quaternion(yaw_quaternion(float(state.bridge_angle)))))
+            header=header,
+            child_frame_id=self.bridge_frame_id,
+            transform=Transform(
+                translation=Vector3(),
+                rotation=_quaternion(yaw_quaternion(float(state.bridge_angle))),
+            ),
+        )
         trolley = TransformStamped(
             header=Header(stamp=stamp, frame_id=self.bridge_frame_id),
             child_frame_id=self.trolley_frame_id,
-            transform=Transform(translation=Vector3(x=float(state.trolley_position)),
-                                rotation=Quaternion(w=1.0)))
+            transform=Transform(
+                translation=Vector3(x=float(state.trolley_position)), rotation=Quaternion(w=1.0)
+            ),
+        )
         return [bridge, trolley]
 
     def block_transform(self, state: CraneState, stamp: Time) -> TransformStamped:
@@ -201,9 +232,11 @@ class CraneFrames:
         return TransformStamped(
             header=Header(stamp=stamp, frame_id=self.trolley_frame_id),
             child_frame_id=self.block_frame_id,
-            transform=Transform(translation=_vector(state.hook_position_trolley),
-                                rotation=_quaternion(yawed(-float(state.bridge_angle),
-                                                           state.hook_orientation))))
+            transform=Transform(
+                translation=_vector(state.hook_position_trolley),
+                rotation=_quaternion(yawed(-float(state.bridge_angle), state.hook_orientation)),
+            ),
+        )
 
     def dynamic_transforms(self, state: CraneState, stamp: Time) -> list[TransformStamped]:
         """Everything the node puts on ``/tf`` with a state: bridge, trolley and block."""
@@ -215,11 +248,16 @@ class CraneFrames:
         out = []
         for mount in self.mounts:
             parent = self.trolley_frame_id if mount.carrier == "trolley" else self.block_frame_id
-            out.append(TransformStamped(
-                header=Header(stamp=stamp, frame_id=parent),
-                child_frame_id=self.frame(axle_frame(mount.joint)),
-                transform=Transform(translation=_vector(mount.centre),
-                                    rotation=_quaternion(mount.rotation.as_quat()))))
+            out.append(
+                TransformStamped(
+                    header=Header(stamp=stamp, frame_id=parent),
+                    child_frame_id=self.frame(axle_frame(mount.joint)),
+                    transform=Transform(
+                        translation=_vector(mount.centre),
+                        rotation=_quaternion(mount.rotation.as_quat()),
+                    ),
+                )
+            )
         return out
 
     def odometry(self, state: CraneState, stamp: Time) -> Odometry:
@@ -229,8 +267,9 @@ class CraneFrames:
     def odometry_message(self, stamp: Time) -> Odometry:
         """A ``hook_odom`` with this crane's frames and ``stamp`` (the object, not a copy),
         to be filled by :meth:`fill_odometry`: a publisher reuses it from period to period."""
-        return Odometry(header=Header(stamp=stamp, frame_id=self.frame_id),
-                        child_frame_id=self.block_frame_id)
+        return Odometry(
+            header=Header(stamp=stamp, frame_id=self.frame_id), child_frame_id=self.block_frame_id
+        )
 
     def fill_odometry(self, msg: Odometry, state: CraneState) -> Odometry:
         """Write ``state``'s pose and twist into ``msg`` (see :meth:`odometry`); returns it."""
@@ -243,7 +282,8 @@ class CraneFrames:
         linear, angular = twist.linear, twist.angular
         linear.x, linear.y, linear.z = into_body_axes(orientation, state.hook_velocity.tolist())
         angular.x, angular.y, angular.z = into_body_axes(
-            orientation, state.hook_angular_velocity.tolist())
+            orientation, state.hook_angular_velocity.tolist()
+        )
         return msg
 
 

@@ -53,12 +53,24 @@ class Topic:
         return message_class(self.type_name)
 
 
-COMMAND_TOPIC = Topic("drum_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
-                      "drum speed command (rad/s, positive hoists)")
-TROLLEY_COMMAND_TOPIC = Topic("trolley_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
-                              "trolley speed command (m/s along the bridge's +x)")
-BRIDGE_COMMAND_TOPIC = Topic("bridge_speed_cmd", "std_msgs/msg/Float64", _qos.COMMAND,
-                             "bridge slewing speed command (rad/s about the world's +z)")
+COMMAND_TOPIC = Topic(
+    "drum_speed_cmd",
+    "std_msgs/msg/Float64",
+    _qos.COMMAND,
+    "drum speed command (rad/s, positive hoists)",
+)
+TROLLEY_COMMAND_TOPIC = Topic(
+    "trolley_speed_cmd",
+    "std_msgs/msg/Float64",
+    _qos.COMMAND,
+    "trolley speed command (m/s along the bridge's +x)",
+)
+BRIDGE_COMMAND_TOPIC = Topic(
+    "bridge_speed_cmd",
+    "std_msgs/msg/Float64",
+    _qos.COMMAND,
+    "bridge slewing speed command (rad/s about the world's +z)",
+)
 # Every speed command, in the order of the drives: drum, trolley, bridge.
 COMMAND_TOPICS: tuple[Topic, ...] = (COMMAND_TOPIC, TROLLEY_COMMAND_TOPIC, BRIDGE_COMMAND_TOPIC)
 APPLIED_DRUM_SPEED = "~/applied_drum_speed"
@@ -71,28 +83,69 @@ DIAGNOSTICS = "/diagnostics"
 CLOCK = "/clock"
 
 OUTPUT_TOPICS: tuple[Topic, ...] = (
-    Topic("hook_pose", "geometry_msgs/msg/PoseStamped", _qos.STATE,
-          "hook block centroid and orientation in the world frame"),
-    Topic(HOOK_POSE_TROLLEY, "geometry_msgs/msg/PoseStamped", _qos.STATE,
-          "hook block centroid and orientation relative to the trolley (its frame)"),
-    Topic("hook_twist", "geometry_msgs/msg/TwistStamped", _qos.STATE,
-          "centroid velocity and angular velocity"),
-    Topic("static_pose", "geometry_msgs/msg/PoseStamped", _qos.STATE,
-          "static equilibrium at the current drum angle"),
-    Topic("joint_states", "sensor_msgs/msg/JointState", _qos.STATE,
-          "drum and pulley angles and speeds"),
-    Topic("rope_tensions", "std_msgs/msg/Float64MultiArray", _qos.STATE,
-          "span tensions in reeving order (N)"),
-    Topic("markers", "visualization_msgs/msg/MarkerArray", _qos.STATE,
-          "pulleys, drum and rope spans for RViz/Foxglove"),
-    Topic(APPLIED_DRUM_SPEED, "sensor_msgs/msg/JointState", _qos.STATE,
-          "the drum speed command the model was stepped with, per internal step"),
-    Topic(APPLIED_TRAVEL_SPEED, "sensor_msgs/msg/JointState", _qos.STATE,
-          "the trolley (m/s) and bridge (rad/s) speed commands the model was stepped with"),
-    Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", _qos.STATE,
-          "OK/WARN/ERROR and the node's figures"),
-    Topic(CLOCK, "rosgraph_msgs/msg/Clock", _qos.CLOCK,
-          "simulation time (only with publish_clock)"),
+    Topic(
+        "hook_pose",
+        "geometry_msgs/msg/PoseStamped",
+        _qos.STATE,
+        "hook block centroid and orientation in the world frame",
+    ),
+    Topic(
+        HOOK_POSE_TROLLEY,
+        "geometry_msgs/msg/PoseStamped",
+        _qos.STATE,
+        "hook block centroid and orientation relative to the trolley (its frame)",
+    ),
+    Topic(
+        "hook_twist",
+        "geometry_msgs/msg/TwistStamped",
+        _qos.STATE,
+        "centroid velocity and angular velocity",
+    ),
+    Topic(
+        "static_pose",
+        "geometry_msgs/msg/PoseStamped",
+        _qos.STATE,
+        "static equilibrium at the current drum angle",
+    ),
+    Topic(
+        "joint_states",
+        "sensor_msgs/msg/JointState",
+        _qos.STATE,
+        "drum and pulley angles and speeds",
+    ),
+    Topic(
+        "rope_tensions",
+        "std_msgs/msg/Float64MultiArray",
+        _qos.STATE,
+        "span tensions in reeving order (N)",
+    ),
+    Topic(
+        "markers",
+        "visualization_msgs/msg/MarkerArray",
+        _qos.STATE,
+        "pulleys, drum and rope spans for RViz/Foxglove",
+    ),
+    Topic(
+        APPLIED_DRUM_SPEED,
+        "sensor_msgs/msg/JointState",
+        _qos.STATE,
+        "the drum speed command the model was stepped with, per internal step",
+    ),
+    Topic(
+        APPLIED_TRAVEL_SPEED,
+        "sensor_msgs/msg/JointState",
+        _qos.STATE,
+        "the trolley (m/s) and bridge (rad/s) speed commands the model was stepped with",
+    ),
+    Topic(
+        DIAGNOSTICS,
+        "diagnostic_msgs/msg/DiagnosticArray",
+        _qos.STATE,
+        "OK/WARN/ERROR and the node's figures",
+    ),
+    Topic(
+        CLOCK, "rosgraph_msgs/msg/Clock", _qos.CLOCK, "simulation time (only with publish_clock)"
+    ),
 )
 
 

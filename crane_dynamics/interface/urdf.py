@@ -37,12 +37,17 @@ from crane_dynamics.model.config import Crane
 
 DESCRIPTION_TOPIC = "robot_description"
 # Latched, as robot_state_publisher publishes it: a display started later still gets it.
-DESCRIPTION_QOS = Qos(history="keep_last", depth=1, reliability="reliable",
-                      durability="transient_local")
-SHEAVE_WIDTH = 0.08     # m, drawn thickness of a sheave (visual only; as the markers draw it)
+DESCRIPTION_QOS = Qos(
+    history="keep_last", depth=1, reliability="reliable", durability="transient_local"
+)
+SHEAVE_WIDTH = 0.08  # m, drawn thickness of a sheave (visual only; as the markers draw it)
 BLOCK_MARK_RADIUS = 0.1  # m, a sphere drawn at the block's centroid (visual only)
-MATERIALS = {"fixed_sheave": (0.5, 0.5, 0.5, 1.0), "block_sheave": (0.9, 0.6, 0.1, 1.0),
-             "drum": (0.3, 0.3, 0.8, 0.8), "block": (0.9, 0.8, 0.1, 1.0)}
+MATERIALS = {
+    "fixed_sheave": (0.5, 0.5, 0.5, 1.0),
+    "block_sheave": (0.9, 0.6, 0.1, 1.0),
+    "drum": (0.3, 0.3, 0.8, 0.8),
+    "block": (0.9, 0.8, 0.1, 1.0),
+}
 
 
 def floating_joint_name(block_frame_id: str) -> str:
@@ -64,13 +69,17 @@ def _numbers(values: Sequence[float]) -> str:
     return " ".join(_number(v) for v in values)
 
 
-def _origin(parent: ET.Element, xyz: Sequence[float] = (0.0, 0.0, 0.0),
-            rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+def _origin(
+    parent: ET.Element,
+    xyz: Sequence[float] = (0.0, 0.0, 0.0),
+    rpy: Sequence[float] = (0.0, 0.0, 0.0),
+) -> None:
     ET.SubElement(parent, "origin", xyz=_numbers(xyz), rpy=_numbers(rpy))
 
 
-def _cylinder_link(robot: ET.Element, name: str, radius: float, length: float,
-                   material: str) -> None:
+def _cylinder_link(
+    robot: ET.Element, name: str, radius: float, length: float, material: str
+) -> None:
     link = ET.SubElement(robot, "link", name=name)
     visual = ET.SubElement(link, "visual")
     _origin(visual)
@@ -100,8 +109,11 @@ def _add_mount(robot: ET.Element, mount: Mount, carrier_link: str) -> None:
     ET.SubElement(turning, "axis", xyz="0 0 1")
 
 
-def robot_description(crane: Crane, frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
-                      block_frame_id: str = DEFAULT_BLOCK_FRAME_ID) -> str:
+def robot_description(
+    crane: Crane,
+    frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
+    block_frame_id: str = DEFAULT_BLOCK_FRAME_ID,
+) -> str:
     """The URDF of ``crane`` as an XML string (see the module docstring); ``frame_id`` is the
     root link, the trolley."""
     robot = ET.Element("robot", name=crane.name)
@@ -115,15 +127,23 @@ def robot_description(crane: Crane, frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
     _origin(inertial)
     ET.SubElement(inertial, "mass", value=_number(crane.block.mass))
     inertia = np.asarray(crane.block.inertia, dtype=float)
-    ET.SubElement(inertial, "inertia", ixx=_number(inertia[0, 0]), ixy=_number(inertia[0, 1]),
-                  ixz=_number(inertia[0, 2]), iyy=_number(inertia[1, 1]),
-                  iyz=_number(inertia[1, 2]), izz=_number(inertia[2, 2]))
+    ET.SubElement(
+        inertial,
+        "inertia",
+        ixx=_number(inertia[0, 0]),
+        ixy=_number(inertia[0, 1]),
+        ixz=_number(inertia[0, 2]),
+        iyy=_number(inertia[1, 1]),
+        iyz=_number(inertia[1, 2]),
+        izz=_number(inertia[2, 2]),
+    )
     visual = ET.SubElement(block, "visual")
     _origin(visual)
     ET.SubElement(ET.SubElement(visual, "geometry"), "sphere", radius=_number(BLOCK_MARK_RADIUS))
     ET.SubElement(visual, "material", name="block")
-    floating = ET.SubElement(robot, "joint", name=floating_joint_name(block_frame_id),
-                             type="floating")
+    floating = ET.SubElement(
+        robot, "joint", name=floating_joint_name(block_frame_id), type="floating"
+    )
     ET.SubElement(floating, "parent", link=frame_id)
     ET.SubElement(floating, "child", link=block_frame_id)
 

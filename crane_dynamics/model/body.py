@@ -24,9 +24,9 @@ class RigidBody:
     """Mass (kg), centre of mass in the block frame (m, from the centroid), inertia about it."""
 
     mass: float
-    centre_of_mass: np.ndarray      # (3,) block frame
-    inertia: np.ndarray             # (3, 3) about the centre of mass, block axes (kg m^2)
-    inertia_inverse: np.ndarray     # (3, 3)
+    centre_of_mass: np.ndarray  # (3,) block frame
+    inertia: np.ndarray  # (3, 3) about the centre of mass, block axes (kg m^2)
+    inertia_inverse: np.ndarray  # (3, 3)
 
     @classmethod
     def from_crane(cls, crane: Crane) -> "RigidBody":
@@ -35,10 +35,12 @@ class RigidBody:
         mass = block_mass + load_mass
         com = load_mass * mount / mass
         inertia = np.array(crane.block.inertia, dtype=float)
-        inertia = inertia + _point_inertia(block_mass, -com) + _point_inertia(load_mass,
-                                                                               mount - com)
-        return cls(mass=mass, centre_of_mass=com, inertia=inertia,
-                   inertia_inverse=np.linalg.inv(inertia))
+        inertia = (
+            inertia + _point_inertia(block_mass, -com) + _point_inertia(load_mass, mount - com)
+        )
+        return cls(
+            mass=mass, centre_of_mass=com, inertia=inertia, inertia_inverse=np.linalg.inv(inertia)
+        )
 
     def world_inertia(self, rotation: np.ndarray) -> np.ndarray:
         """(3, 3) inertia about the centre of mass in world axes."""
@@ -74,8 +76,7 @@ def rotate(quaternion: np.ndarray, rotation_vector: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def rotate_into(quaternion: np.ndarray, rotation_vector: np.ndarray,
-                out: np.ndarray) -> np.ndarray:
+def rotate_into(quaternion: np.ndarray, rotation_vector: np.ndarray, out: np.ndarray) -> np.ndarray:
     """:func:`rotate` into ``out`` (4,), which it returns (the step's buffers: no
     allocation). ``out`` may be ``quaternion`` itself."""
     rx, ry, rz = rotation_vector[0], rotation_vector[1], rotation_vector[2]

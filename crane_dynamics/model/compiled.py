@@ -110,21 +110,54 @@ class TangentError(RuntimeError):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def evaluate_rope(fm, n, d, rotation, centroid, drum_angle, bridge_angle, trolley_position,
-                  beta_guess, reference, with_rates, buffer):
+def evaluate_rope(
+    fm,
+    n,
+    d,
+    rotation,
+    centroid,
+    drum_angle,
+    bridge_angle,
+    trolley_position,
+    beta_guess,
+    reference,
+    with_rates,
+    buffer,
+):
     """The rope at a block pose (and the trolley's) into ``buffer``: tangents, winding,
     residual and (optionally) the velocity maps about ``reference``. Returns (status, span)
     of the tangent solve."""
     model = model_views(fm, n, d, borrow=True)
     work = np.empty(rope_work_size(n))
-    return evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle,
-                               trolley_position, beta_guess, reference, with_rates,
-                               rope_views(buffer, n, d, borrow=True), work)
+    return evaluate_rope_views(
+        model,
+        rotation,
+        centroid,
+        drum_angle,
+        bridge_angle,
+        trolley_position,
+        beta_guess,
+        reference,
+        with_rates,
+        rope_views(buffer, n, d, borrow=True),
+        work,
+    )
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def evaluate_rope_views(model, rotation, centroid, drum_angle, bridge_angle, trolley_position,
-                        beta_guess, reference, with_rates, rope, work):
+def evaluate_rope_views(
+    model,
+    rotation,
+    centroid,
+    drum_angle,
+    bridge_angle,
+    trolley_position,
+    beta_guess,
+    reference,
+    with_rates,
+    rope,
+    work,
+):
     """:func:`evaluate_rope` on views already cut (inside other kernels); ``work`` is its
     scratch (:func:`~crane_dynamics.model.layout.rope_work_size`)."""
     n = model.end_val.shape[2]
@@ -162,7 +195,7 @@ class RopeArrays:
         self.points = views.vec[POINT]
         self.centres = views.vec[CENTRE_NOW]
         self.direction = views.vec[DIRECTION, 0]
-        self.beta_rate = views.span_rows[BETA_RATE_A:BETA_RATE_B + 1]
+        self.beta_rate = views.span_rows[BETA_RATE_A : BETA_RATE_B + 1]
         self.length_rate = views.span_rows[LENGTH_RATE]
         self.gradient = views.span_rows[GRADIENT]
         self.wrap_rate = views.pulley_rows[WRAP_RATE]
@@ -182,8 +215,7 @@ class RopeArrays:
 TANGENT_MESSAGES = {
     TANGENT_NOT_CONVERGED: "tangent Newton did not converge",
     TANGENT_NOT_FINITE: "tangent Newton produced a non-finite step",
-    TANGENT_WRONG_TYPE: "converged to a tangent of the wrong type (the rope would run "
-                        "backwards)",
+    TANGENT_WRONG_TYPE: "converged to a tangent of the wrong type (the rope would run backwards)",
     TANGENT_NONE: "no common tangent: the circles overlap",
 }
 
@@ -222,40 +254,67 @@ class CompiledCrane:
     def span_label(self, k: int) -> str:
         return f"{self.node_ids[k]}-{self.node_ids[k + 1]}"
 
-    def evaluate(self, rotation: np.ndarray, centroid: np.ndarray, drum_angle: float,
-                 beta_guess: np.ndarray, reference: np.ndarray | None = None,
-                 model: np.ndarray | None = None, carrier: tuple[float, float] = (0.0, 0.0)):
+    def evaluate(
+        self,
+        rotation: np.ndarray,
+        centroid: np.ndarray,
+        drum_angle: float,
+        beta_guess: np.ndarray,
+        reference: np.ndarray | None = None,
+        model: np.ndarray | None = None,
+        carrier: tuple[float, float] = (0.0, 0.0),
+    ):
         """The rope (named views of a fresh buffer) at a pose; raises TangentError.
 
         With a ``reference`` point (the centre of mass) the velocity maps are filled in too.
         ``model`` is a model buffer with the run's rope reference (default: this crane's);
         ``carrier`` the bridge angle (rad) and the trolley position (m).
         """
-        return RopeArrays(self.evaluate_buffer(rotation, centroid, drum_angle, beta_guess,
-                                               reference, model, carrier),
-                          self.spans, self.drum_ends)
+        return RopeArrays(
+            self.evaluate_buffer(
+                rotation, centroid, drum_angle, beta_guess, reference, model, carrier
+            ),
+            self.spans,
+            self.drum_ends,
+        )
 
-    def evaluate_buffer(self, rotation: np.ndarray, centroid: np.ndarray, drum_angle: float,
-                        beta_guess: np.ndarray, reference: np.ndarray | None = None,
-                        model: np.ndarray | None = None,
-                        carrier: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    def evaluate_buffer(
+        self,
+        rotation: np.ndarray,
+        centroid: np.ndarray,
+        drum_angle: float,
+        beta_guess: np.ndarray,
+        reference: np.ndarray | None = None,
+        model: np.ndarray | None = None,
+        carrier: tuple[float, float] = (0.0, 0.0),
+    ) -> np.ndarray:
         """As :meth:`evaluate`, returning the flat rope buffer."""
         buffer = self.new_rope()
         status, span = evaluate_rope(
-            self.model if model is None else model, self.spans, self.drum_ends,
+            self.model if model is None else model,
+            self.spans,
+            self.drum_ends,
             np.ascontiguousarray(rotation, dtype=float),
-            np.asarray(centroid, dtype=float), float(drum_angle), float(carrier[0]),
+            np.asarray(centroid, dtype=float),
+            float(drum_angle),
+            float(carrier[0]),
             float(carrier[1]),
             np.ascontiguousarray(beta_guess, dtype=float),
             np.zeros(3) if reference is None else np.asarray(reference, dtype=float),
-            reference is not None, buffer)
+            reference is not None,
+            buffer,
+        )
         if status != TANGENT_OK:
             raise TangentError(f"span {self.span_label(span)}: {TANGENT_MESSAGES[status]}")
         return buffer
 
-    def closed_form(self, rotation: np.ndarray, centroid: np.ndarray,
-                    carrier: tuple[float, float] = (0.0, 0.0),
-                    reference: np.ndarray | None = None) -> np.ndarray:
+    def closed_form(
+        self,
+        rotation: np.ndarray,
+        centroid: np.ndarray,
+        carrier: tuple[float, float] = (0.0, 0.0),
+        reference: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(2, n) closed-form tangent angles at a pose; raises TangentError if none exist.
 
         The closed form gives angles in [0, 2 pi). A drum entry's angle also counts the rope
@@ -265,18 +324,25 @@ class CompiledCrane:
         it left at the reset, never a whole groove away.
         """
         beta = np.zeros((2, self.spans))
-        status, span = closed_form_at(self.model, self.spans, self.drum_ends,
-                                      np.ascontiguousarray(rotation, dtype=float),
-                                      np.asarray(centroid, dtype=float), float(carrier[0]),
-                                      float(carrier[1]), beta)
+        status, span = closed_form_at(
+            self.model,
+            self.spans,
+            self.drum_ends,
+            np.ascontiguousarray(rotation, dtype=float),
+            np.asarray(centroid, dtype=float),
+            float(carrier[0]),
+            float(carrier[1]),
+            beta,
+        )
         if status != TANGENT_OK:
             raise TangentError(f"span {self.span_label(span)}: {TANGENT_MESSAGES[status]}")
         if reference is not None:
             drum = self.views().drum
             for j in range(self.drum_ends):
                 e, k = int(drum[DRUM_END, j]), int(drum[DRUM_SPAN, j])
-                beta[e, k] = reference[e, k] + (beta[e, k] - reference[e, k] + np.pi) % (
-                    2.0 * np.pi) - np.pi
+                beta[e, k] = (
+                    reference[e, k] + (beta[e, k] - reference[e, k] + np.pi) % (2.0 * np.pi) - np.pi
+                )
         return beta
 
 
@@ -312,9 +378,12 @@ def compile_crane(crane: Crane) -> CompiledCrane:
             axial = float((entry - drum_centre) @ axis)
             travel = -np.sign(axial) if end.travel == "toward_centre" else np.sign(axial)
             if travel == 0.0:
-                raise ConfigError(f"drum.ends[{index}].travel", end.travel,
-                                  "an entry at the drum centre has no centre to travel from",
-                                  crane.source)
+                raise ConfigError(
+                    f"drum.ends[{index}].travel",
+                    end.travel,
+                    "an entry at the drum centre has no centre to travel from",
+                    crane.source,
+                )
             centre[k] = drum_centre + axial * axis
             normal[k] = axis
             e1[k], e2[k] = circle_frame(axis)
@@ -349,8 +418,12 @@ def compile_crane(crane: Crane) -> CompiledCrane:
             on_block[k] = float(pulley.on_block)
             labels.append(f"pulley {pulley.id}")
     if len(drum_ids) != d:
-        raise ConfigError("drum.ends", [e.id for e in drum.ends],
-                          "every drum rope end must be an end of the reeving", crane.source)
+        raise ConfigError(
+            "drum.ends",
+            [e.id for e in drum.ends],
+            "every drum rope end must be an end of the reeving",
+            crane.source,
+        )
     ends = np.stack([np.arange(n), np.arange(1, count)])
     body = RigidBody.from_crane(crane)
 
@@ -388,20 +461,26 @@ def compile_crane(crane: Crane) -> CompiledCrane:
     body_values[MAX_DRUM_SPEED] = drum.max_speed
     body_values[MAX_DRUM_ACCELERATION] = drum.max_acceleration
     body_values[BRAKE_DECELERATION] = drum.brake_deceleration or drum.max_acceleration
-    body_values[COMPLIANCE] = 1.0 / crane.rope.axial_stiffness     # 0 for an inextensible rope
+    body_values[COMPLIANCE] = 1.0 / crane.rope.axial_stiffness  # 0 for an inextensible rope
     travel = crane.travel
     body_values[TROLLEY_LOW], body_values[TROLLEY_HIGH] = travel.trolley_range
     body_values[MAX_TROLLEY_SPEED] = travel.trolley_max_speed
     body_values[MAX_TROLLEY_ACCELERATION] = travel.trolley_max_acceleration
     body_values[MAX_BRIDGE_SPEED] = travel.bridge_max_speed
     body_values[MAX_BRIDGE_ACCELERATION] = travel.bridge_max_acceleration
-    body_values[COM_OFFSET:COM_OFFSET + 3] = body.centre_of_mass
-    body_values[INERTIA:INERTIA + 9] = body.inertia.ravel()
-    body_values[INERTIA_INVERSE:INERTIA_INVERSE + 9] = body.inertia_inverse.ravel()
-    compiled = CompiledCrane(crane=crane, body=body, model=buffer,
-                             spans=n, drum_ends=d, node_ids=tuple(node_ids),
-                             node_labels=tuple(labels),
-                             drum_end_ids=tuple(drum_ids))
+    body_values[COM_OFFSET : COM_OFFSET + 3] = body.centre_of_mass
+    body_values[INERTIA : INERTIA + 9] = body.inertia.ravel()
+    body_values[INERTIA_INVERSE : INERTIA_INVERSE + 9] = body.inertia_inverse.ravel()
+    compiled = CompiledCrane(
+        crane=crane,
+        body=body,
+        model=buffer,
+        spans=n,
+        drum_ends=d,
+        node_ids=tuple(node_ids),
+        node_labels=tuple(labels),
+        drum_end_ids=tuple(drum_ids),
+    )
     _check_start_geometry(compiled)
     return compiled
 
@@ -418,12 +497,17 @@ def _check_start_geometry(compiled: CompiledCrane) -> None:
     rotation = np.eye(3)
     position = np.array(crane.block.start_position, dtype=float)
     beta = np.zeros((2, compiled.spans))
-    status, k = closed_form_at(compiled.model, compiled.spans, compiled.drum_ends, rotation,
-                               position, 0.0, 0.0, beta)
+    status, k = closed_form_at(
+        compiled.model, compiled.spans, compiled.drum_ends, rotation, position, 0.0, 0.0, beta
+    )
     if status != TANGENT_OK:
-        raise ConfigError(_span_field(compiled, k), compiled.span_label(k),
-                          f"{TANGENT_MESSAGES[status]} (span {compiled.node_labels[k]} to "
-                          f"{compiled.node_labels[k + 1]})", crane.source)
+        raise ConfigError(
+            _span_field(compiled, k),
+            compiled.span_label(k),
+            f"{TANGENT_MESSAGES[status]} (span {compiled.node_labels[k]} to "
+            f"{compiled.node_labels[k + 1]})",
+            crane.source,
+        )
     try:
         rope = compiled.evaluate(rotation, position, 0.0, beta)
     except TangentError as exc:
@@ -437,9 +521,12 @@ def _check_start_geometry(compiled: CompiledCrane) -> None:
         solved = rope.points[e, span]
         if np.linalg.norm(given - solved) > 0.05:
             raise ConfigError(
-                f"drum.ends[{index}].entry", list(given),
+                f"drum.ends[{index}].entry",
+                list(given),
                 "is not where the rope leaves the drum for this reeving (the tangent leaves at "
-                f"{np.round(solved, 3).tolist()})", crane.source)
+                f"{np.round(solved, 3).tolist()})",
+                crane.source,
+            )
 
 
 def load_crane(path) -> Crane:

@@ -35,11 +35,11 @@ TRAVEL_CHOICES = ("toward_centre", "away_from_centre")
 BODIES = ("trolley", "block")
 # Physical ranges of the numbers (issue 10): far beyond any real crane, so that a typo (or a
 # 1e300) is refused with its field instead of overflowing the physics.
-MAX_COORDINATE = 1e4        # m
-MAX_MASS = 1e7              # kg
-MAX_LENGTH = 100.0          # m: pulley diameter, drum radius
-MAX_RATE = 100.0            # rad/s, rad/s^2
-MAX_RESISTANCE = 1.0        # eta_f, eta_e: real sheaves are at 0.01-0.05
+MAX_COORDINATE = 1e4  # m
+MAX_MASS = 1e7  # kg
+MAX_LENGTH = 100.0  # m: pulley diameter, drum radius
+MAX_RATE = 100.0  # rad/s, rad/s^2
+MAX_RESISTANCE = 1.0  # eta_f, eta_e: real sheaves are at 0.01-0.05
 
 
 @dataclass(frozen=True)
@@ -90,8 +90,8 @@ class Drum:
     max_speed: float
     max_acceleration: float
     ends: tuple[DrumEnd, ...]
-    brake_deceleration: float = 0.0     # rad/s^2, the hoist brake's (emergency stop); 0: the
-                                        # drive's own max_acceleration
+    brake_deceleration: float = 0.0  # rad/s^2, the hoist brake's (emergency stop); 0: the
+    # drive's own max_acceleration
 
 
 @dataclass(frozen=True)
@@ -105,14 +105,14 @@ class Travel:
     two coincide, which is the default: a crane file without ``travel`` stands still there.
     """
 
-    runway_radius: float = 0.0                      # m, the bridge's rail (0: not given)
+    runway_radius: float = 0.0  # m, the bridge's rail (0: not given)
     trolley_range: tuple[float, float] = (0.0, 0.0)  # m along the bridge
-    trolley_start: float = 0.0                      # m
-    bridge_start: float = 0.0                       # rad
-    trolley_max_speed: float = 0.0                  # m/s (0: the trolley does not move)
-    trolley_max_acceleration: float = 0.0           # m/s^2
-    bridge_max_speed: float = 0.0                   # rad/s (0: the bridge does not turn)
-    bridge_max_acceleration: float = 0.0            # rad/s^2
+    trolley_start: float = 0.0  # m
+    bridge_start: float = 0.0  # rad
+    trolley_max_speed: float = 0.0  # m/s (0: the trolley does not move)
+    trolley_max_acceleration: float = 0.0  # m/s^2
+    bridge_max_speed: float = 0.0  # rad/s (0: the bridge does not turn)
+    bridge_max_acceleration: float = 0.0  # rad/s^2
 
 
 @dataclass(frozen=True)
@@ -237,8 +237,16 @@ class _Reader:
             return default
         return raw[key]
 
-    def number(self, value: Any, path: str, *, low: float | None = None, high: float | None = None,
-               low_open: bool = False, high_open: bool = False) -> float:
+    def number(
+        self,
+        value: Any,
+        path: str,
+        *,
+        low: float | None = None,
+        high: float | None = None,
+        low_open: bool = False,
+        high_open: bool = False,
+    ) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(path, value, "must be a number")
         number = float(value)
@@ -253,8 +261,10 @@ class _Reader:
     def vector(self, value: Any, path: str, *, unit: bool = False) -> Vector:
         if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 3:
             raise self.fail(path, value, "must be a list of 3 numbers")
-        vec = tuple(self.number(v, f"{path}[{i}]", low=-MAX_COORDINATE, high=MAX_COORDINATE)
-                    for i, v in enumerate(value))
+        vec = tuple(
+            self.number(v, f"{path}[{i}]", low=-MAX_COORDINATE, high=MAX_COORDINATE)
+            for i, v in enumerate(value)
+        )
         if unit:
             norm = math.sqrt(sum(v * v for v in vec))
             if norm < 1e-9:
@@ -274,8 +284,11 @@ class _Reader:
 
 
 def _inertia(reader: _Reader, value: Any, path: str) -> Matrix:
-    if isinstance(value, Sequence) and len(value) == 3 and not any(
-            isinstance(v, Sequence) for v in value):
+    if (
+        isinstance(value, Sequence)
+        and len(value) == 3
+        and not any(isinstance(v, Sequence) for v in value)
+    ):
         diag = reader.vector(value, path)
         matrix = tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
     elif isinstance(value, Sequence) and len(value) == 3:
@@ -303,14 +316,27 @@ def _symmetric_eigenvalues(matrix: Sequence[Sequence[float]]) -> list[float]:
 
 def _efficiency(reader: _Reader, value: Any) -> float:
     if isinstance(value, Mapping):
-        eta_f = reader.number(reader.get(value, "bearing_friction", "efficiency"),
-                              "efficiency.bearing_friction", low=0.0, high=MAX_RESISTANCE)
-        eta_e = reader.number(reader.get(value, "rope_stiffness", "efficiency"),
-                              "efficiency.rope_stiffness", low=0.0, high=MAX_RESISTANCE)
+        eta_f = reader.number(
+            reader.get(value, "bearing_friction", "efficiency"),
+            "efficiency.bearing_friction",
+            low=0.0,
+            high=MAX_RESISTANCE,
+        )
+        eta_e = reader.number(
+            reader.get(value, "rope_stiffness", "efficiency"),
+            "efficiency.rope_stiffness",
+            low=0.0,
+            high=MAX_RESISTANCE,
+        )
         # The derived efficiency is checked like a given one.
         derived = efficiency_from_resistances(eta_f, eta_e)
-        return reader.number(derived, "efficiency (from bearing_friction and rope_stiffness)",
-                             low=0.0, high=1.0, low_open=True)
+        return reader.number(
+            derived,
+            "efficiency (from bearing_friction and rope_stiffness)",
+            low=0.0,
+            high=1.0,
+            low_open=True,
+        )
     return reader.number(value, "efficiency", low=0.0, high=1.0, low_open=True)
 
 
@@ -321,19 +347,26 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     get = reader.get
 
     name = str(get(raw, "name", "", "crane"))
-    gravity = reader.number(get(raw, "gravity", "", 9.80665), "gravity", low=0.0, low_open=True,
-                            high=100.0)
+    gravity = reader.number(
+        get(raw, "gravity", "", 9.80665), "gravity", low=0.0, low_open=True, high=100.0
+    )
     efficiency = _efficiency(reader, get(raw, "efficiency", ""))
-    smoothing = reader.number(get(raw, "friction_smoothing_speed", "", 0.01),
-                              "friction_smoothing_speed", low=0.0, low_open=True)
+    smoothing = reader.number(
+        get(raw, "friction_smoothing_speed", "", 0.01),
+        "friction_smoothing_speed",
+        low=0.0,
+        low_open=True,
+    )
 
     raw_block = reader.mapping(get(raw, "block", ""), "block")
     block = Block(
-        mass=reader.number(get(raw_block, "mass", "block"), "block.mass", low=0.0, low_open=True,
-                           high=MAX_MASS),
+        mass=reader.number(
+            get(raw_block, "mass", "block"), "block.mass", low=0.0, low_open=True, high=MAX_MASS
+        ),
         inertia=_inertia(reader, get(raw_block, "inertia", "block"), "block.inertia"),
-        start_position=reader.vector(get(raw_block, "start_position", "block"),
-                                     "block.start_position"),
+        start_position=reader.vector(
+            get(raw_block, "start_position", "block"), "block.start_position"
+        ),
     )
     raw_load = reader.mapping(get(raw, "load", ""), "load")
     load = Load(
@@ -351,15 +384,22 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
         pid = reader.ident(get(raw_p, "id", path), f"{path}.id")
         if any(p.id == pid for p in pulleys):
             raise reader.fail(f"{path}.id", raw_p["id"], "duplicate pulley id")
-        diameter = reader.number(get(raw_p, "diameter", path), f"{path}.diameter", low=0.0,
-                                 low_open=True, high=MAX_LENGTH)
-        pulleys.append(Pulley(
-            id=pid,
-            radius=0.5 * diameter,
-            centre=reader.vector(get(raw_p, "centre", path), f"{path}.centre"),
-            shaft=reader.vector(get(raw_p, "shaft", path), f"{path}.shaft", unit=True),
-            on_block=reader.choice(get(raw_p, "body", path), f"{path}.body", BODIES) == "block",
-        ))
+        diameter = reader.number(
+            get(raw_p, "diameter", path),
+            f"{path}.diameter",
+            low=0.0,
+            low_open=True,
+            high=MAX_LENGTH,
+        )
+        pulleys.append(
+            Pulley(
+                id=pid,
+                radius=0.5 * diameter,
+                centre=reader.vector(get(raw_p, "centre", path), f"{path}.centre"),
+                shaft=reader.vector(get(raw_p, "shaft", path), f"{path}.shaft", unit=True),
+                on_block=reader.choice(get(raw_p, "body", path), f"{path}.body", BODIES) == "block",
+            )
+        )
 
     drum = _drum(reader, reader.mapping(get(raw, "drum", ""), "drum"))
 
@@ -370,11 +410,13 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     for i, raw_a in enumerate(raw_anchors):
         path = f"anchors[{i}]"
         raw_a = reader.mapping(raw_a, path)
-        anchors.append(Anchor(
-            id=reader.ident(get(raw_a, "id", path), f"{path}.id"),
-            point=reader.vector(get(raw_a, "point", path), f"{path}.point"),
-            on_block=reader.choice(get(raw_a, "body", path), f"{path}.body", BODIES) == "block",
-        ))
+        anchors.append(
+            Anchor(
+                id=reader.ident(get(raw_a, "id", path), f"{path}.id"),
+                point=reader.vector(get(raw_a, "point", path), f"{path}.point"),
+                on_block=reader.choice(get(raw_a, "body", path), f"{path}.body", BODIES) == "block",
+            )
+        )
 
     end_ids = [e.id for e in drum.ends] + [a.id for a in anchors]
     for i, eid in enumerate(end_ids):
@@ -386,8 +428,9 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     end = reader.ident(get(raw_reeving, "to", "reeving"), "reeving.to")
     for key, value in (("from", start), ("to", end)):
         if value not in end_ids:
-            raise reader.fail(f"reeving.{key}", value,
-                              f"unknown rope end (known: {', '.join(end_ids)})")
+            raise reader.fail(
+                f"reeving.{key}", value, f"unknown rope end (known: {', '.join(end_ids)})"
+            )
     if start == end:
         raise reader.fail("reeving.to", end, "must differ from reeving.from")
     raw_via = get(raw_reeving, "via", "reeving")
@@ -414,22 +457,40 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     raw_limits = reader.mapping(get(raw, "limits", "", {}), "limits")
     raw_max_tension = get(raw_limits, "max_tension", "limits", None)
     limits = Limits(
-        two_block_clearance=reader.number(get(raw_limits, "two_block_clearance", "limits", 0.3),
-                                          "limits.two_block_clearance", low=0.0),
-        max_tension=math.inf if raw_max_tension is None else reader.number(
-            raw_max_tension, "limits.max_tension", low=0.0, low_open=True),
+        two_block_clearance=reader.number(
+            get(raw_limits, "two_block_clearance", "limits", 0.3),
+            "limits.two_block_clearance",
+            low=0.0,
+        ),
+        max_tension=math.inf
+        if raw_max_tension is None
+        else reader.number(raw_max_tension, "limits.max_tension", low=0.0, low_open=True),
     )
 
     travel = _travel(reader, reader.mapping(get(raw, "travel", "", {}), "travel"))
     raw_rope = reader.mapping(get(raw, "rope", "", {}), "rope")
     raw_stiffness = get(raw_rope, "axial_stiffness", "rope", None)
-    rope = Rope(axial_stiffness=math.inf if raw_stiffness is None else reader.number(
-        raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12))
-    crane = Crane(name=name, gravity=gravity, efficiency=efficiency,
-                  friction_smoothing_speed=smoothing, block=block, load=load,
-                  pulleys=tuple(pulleys), drum=drum, anchors=tuple(anchors),
-                  reeving=Reeving(start=start, via=tuple(via), end=end), limits=limits,
-                  travel=travel, rope=rope, source=source)
+    rope = Rope(
+        axial_stiffness=math.inf
+        if raw_stiffness is None
+        else reader.number(raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12)
+    )
+    crane = Crane(
+        name=name,
+        gravity=gravity,
+        efficiency=efficiency,
+        friction_smoothing_speed=smoothing,
+        block=block,
+        load=load,
+        pulleys=tuple(pulleys),
+        drum=drum,
+        anchors=tuple(anchors),
+        reeving=Reeving(start=start, via=tuple(via), end=end),
+        limits=limits,
+        travel=travel,
+        rope=rope,
+        source=source,
+    )
     return crane
 
 
@@ -438,10 +499,20 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
     kind = reader.choice(get(raw, "type", "drum"), "drum.type", DRUM_TYPES)
     centre = reader.vector(get(raw, "centre", "drum"), "drum.centre")
     axis = reader.vector(get(raw, "axis", "drum"), "drum.axis", unit=True)
-    radius = reader.number(get(raw, "pitch_radius", "drum"), "drum.pitch_radius", low=0.0,
-                           low_open=True, high=MAX_LENGTH)
-    pitch = reader.number(get(raw, "groove_pitch", "drum"), "drum.groove_pitch", low=0.0,
-                          low_open=True, high=MAX_LENGTH)
+    radius = reader.number(
+        get(raw, "pitch_radius", "drum"),
+        "drum.pitch_radius",
+        low=0.0,
+        low_open=True,
+        high=MAX_LENGTH,
+    )
+    pitch = reader.number(
+        get(raw, "groove_pitch", "drum"),
+        "drum.groove_pitch",
+        low=0.0,
+        low_open=True,
+        high=MAX_LENGTH,
+    )
     raw_ends = get(raw, "ends", "drum")
     expected = 2 if kind == "duplex" else 1
     if not isinstance(raw_ends, Sequence) or isinstance(raw_ends, str) or len(raw_ends) != expected:
@@ -455,68 +526,103 @@ def _drum(reader: _Reader, raw: Mapping[str, Any]) -> Drum:
         axial = sum(rel[k] * axis[k] for k in range(3))
         radial = math.sqrt(max(sum(r * r for r in rel) - axial * axial, 0.0))
         if abs(radial - radius) > 1e-3 * radius:
-            raise reader.fail(f"{path}.entry", list(entry),
-                              f"is {radial:.4f} m from the drum axis, not the pitch radius "
-                              f"{radius:.4f} m")
+            raise reader.fail(
+                f"{path}.entry",
+                list(entry),
+                f"is {radial:.4f} m from the drum axis, not the pitch radius {radius:.4f} m",
+            )
         limits_raw = get(raw_e, "groove_limits", path)
-        if not isinstance(limits_raw, Sequence) or isinstance(limits_raw, str) or len(
-                limits_raw) != 2:
+        if (
+            not isinstance(limits_raw, Sequence)
+            or isinstance(limits_raw, str)
+            or len(limits_raw) != 2
+        ):
             raise reader.fail(f"{path}.groove_limits", limits_raw, "must be [min, max] (m)")
         lo, hi = (reader.number(v, f"{path}.groove_limits[{k}]") for k, v in enumerate(limits_raw))
         if not lo < axial < hi:
-            raise reader.fail(f"{path}.groove_limits", list(limits_raw),
-                              f"must contain the entry's axial coordinate {axial:.4f} m")
-        ends.append(DrumEnd(
-            id=reader.ident(get(raw_e, "id", path), f"{path}.id"),
-            entry=entry,
-            travel=reader.choice(get(raw_e, "travel", path, "toward_centre"), f"{path}.travel",
-                                 TRAVEL_CHOICES),
-            groove_limits=(lo, hi),
-            dead_wraps=reader.number(get(raw_e, "dead_wraps", path, 2.0), f"{path}.dead_wraps",
-                                     low=0.0),
-        ))
-    return Drum(kind=kind, pitch_radius=radius, groove_pitch=pitch, centre=centre, axis=axis,
-                max_speed=reader.number(get(raw, "max_speed", "drum"), "drum.max_speed", low=0.0,
-                                        low_open=True, high=MAX_RATE),
-                max_acceleration=reader.number(get(raw, "max_acceleration", "drum"),
-                                               "drum.max_acceleration", low=0.0, low_open=True,
-                                               high=MAX_RATE),
-                ends=tuple(ends),
-                brake_deceleration=reader.number(get(raw, "brake_deceleration", "drum", 0.0),
-                                                 "drum.brake_deceleration", low=0.0,
-                                                 high=MAX_RATE))
+            raise reader.fail(
+                f"{path}.groove_limits",
+                list(limits_raw),
+                f"must contain the entry's axial coordinate {axial:.4f} m",
+            )
+        ends.append(
+            DrumEnd(
+                id=reader.ident(get(raw_e, "id", path), f"{path}.id"),
+                entry=entry,
+                travel=reader.choice(
+                    get(raw_e, "travel", path, "toward_centre"), f"{path}.travel", TRAVEL_CHOICES
+                ),
+                groove_limits=(lo, hi),
+                dead_wraps=reader.number(
+                    get(raw_e, "dead_wraps", path, 2.0), f"{path}.dead_wraps", low=0.0
+                ),
+            )
+        )
+    return Drum(
+        kind=kind,
+        pitch_radius=radius,
+        groove_pitch=pitch,
+        centre=centre,
+        axis=axis,
+        max_speed=reader.number(
+            get(raw, "max_speed", "drum"), "drum.max_speed", low=0.0, low_open=True, high=MAX_RATE
+        ),
+        max_acceleration=reader.number(
+            get(raw, "max_acceleration", "drum"),
+            "drum.max_acceleration",
+            low=0.0,
+            low_open=True,
+            high=MAX_RATE,
+        ),
+        ends=tuple(ends),
+        brake_deceleration=reader.number(
+            get(raw, "brake_deceleration", "drum", 0.0),
+            "drum.brake_deceleration",
+            low=0.0,
+            high=MAX_RATE,
+        ),
+    )
 
 
 def _travel(reader: _Reader, raw: Mapping[str, Any]) -> Travel:
     get = reader.get
 
-    def number(key: str, default: float, low: float | None = 0.0,
-               high: float = MAX_COORDINATE) -> float:
-        return reader.number(get(raw, key, "travel", default), f"travel.{key}", low=low,
-                             high=high)
+    def number(
+        key: str, default: float, low: float | None = 0.0, high: float = MAX_COORDINATE
+    ) -> float:
+        return reader.number(get(raw, key, "travel", default), f"travel.{key}", low=low, high=high)
 
     raw_range = get(raw, "trolley_range", "travel", [0.0, 0.0])
     if not isinstance(raw_range, Sequence) or isinstance(raw_range, str) or len(raw_range) != 2:
         raise reader.fail("travel.trolley_range", raw_range, "must be [min, max] (m)")
-    low, high = (reader.number(v, f"travel.trolley_range[{k}]", low=-MAX_COORDINATE,
-                               high=MAX_COORDINATE) for k, v in enumerate(raw_range))
+    low, high = (
+        reader.number(v, f"travel.trolley_range[{k}]", low=-MAX_COORDINATE, high=MAX_COORDINATE)
+        for k, v in enumerate(raw_range)
+    )
     if low > high:
         raise reader.fail("travel.trolley_range", list(raw_range), "min must not exceed max")
     runway = number("runway_radius", 0.0)
     if runway > 0.0 and max(abs(low), abs(high)) > runway:
-        raise reader.fail("travel.trolley_range", list(raw_range),
-                          f"must lie within the runway radius {runway:g} m")
+        raise reader.fail(
+            "travel.trolley_range",
+            list(raw_range),
+            f"must lie within the runway radius {runway:g} m",
+        )
     start = number("trolley_start", 0.0, low=-MAX_COORDINATE)
     if not low <= start <= high:
-        raise reader.fail("travel.trolley_start", start,
-                          f"must lie in the trolley range [{low:g}, {high:g}] m")
+        raise reader.fail(
+            "travel.trolley_start", start, f"must lie in the trolley range [{low:g}, {high:g}] m"
+        )
     return Travel(
-        runway_radius=runway, trolley_range=(low, high), trolley_start=start,
+        runway_radius=runway,
+        trolley_range=(low, high),
+        trolley_start=start,
         bridge_start=number("bridge_start", 0.0, low=-2.0 * math.pi, high=2.0 * math.pi),
         trolley_max_speed=number("trolley_max_speed", 0.0, high=MAX_RATE),
         trolley_max_acceleration=number("trolley_max_acceleration", 0.0, high=MAX_RATE),
         bridge_max_speed=number("bridge_max_speed", 0.0, high=MAX_RATE),
-        bridge_max_acceleration=number("bridge_max_acceleration", 0.0, high=MAX_RATE))
+        bridge_max_acceleration=number("bridge_max_acceleration", 0.0, high=MAX_RATE),
+    )
 
 
 def load_crane(path: str | Path) -> Crane:

@@ -54,12 +54,21 @@ def world_tensor(rotation, body_tensor, offset, out):
     """rotation @ T @ rotation.T into ``out`` (3, 3), for the 3 x 3 body tensor T stored
     row-major at ``offset`` of the flat ``body_tensor``; returns ``out``."""
     for i in range(3):
-        t0 = (rotation[i, 0] * body_tensor[offset] + rotation[i, 1] * body_tensor[offset + 3]
-              + rotation[i, 2] * body_tensor[offset + 6])
-        t1 = (rotation[i, 0] * body_tensor[offset + 1] + rotation[i, 1] * body_tensor[offset + 4]
-              + rotation[i, 2] * body_tensor[offset + 7])
-        t2 = (rotation[i, 0] * body_tensor[offset + 2] + rotation[i, 1] * body_tensor[offset + 5]
-              + rotation[i, 2] * body_tensor[offset + 8])
+        t0 = (
+            rotation[i, 0] * body_tensor[offset]
+            + rotation[i, 1] * body_tensor[offset + 3]
+            + rotation[i, 2] * body_tensor[offset + 6]
+        )
+        t1 = (
+            rotation[i, 0] * body_tensor[offset + 1]
+            + rotation[i, 1] * body_tensor[offset + 4]
+            + rotation[i, 2] * body_tensor[offset + 7]
+        )
+        t2 = (
+            rotation[i, 0] * body_tensor[offset + 2]
+            + rotation[i, 1] * body_tensor[offset + 5]
+            + rotation[i, 2] * body_tensor[offset + 8]
+        )
         for j in range(3):
             out[i, j] = t0 * rotation[j, 0] + t1 * rotation[j, 1] + t2 * rotation[j, 2]
     return out

@@ -53,8 +53,9 @@ def wind(model, drum_angle, rope):
         free += rope.val[LENGTH, 0, k]
     pulley = model.pulley
     for i in range(n - 1):
-        wrap = (pulley[PULLEY_SENSE, i] * (rope.val[BETA, 0, i + 1] - rope.val[BETA, 1, i])
-                ) % TWO_PI
+        wrap = (
+            pulley[PULLEY_SENSE, i] * (rope.val[BETA, 0, i + 1] - rope.val[BETA, 1, i])
+        ) % TWO_PI
         rope.wraps[i] = wrap
         free += pulley[PULLEY_RADIUS, i] * wrap
     helix = model.body[HELIX]

@@ -112,30 +112,30 @@ from crane_dynamics.model.tension import (
     tension_ratios,
 )
 
-LENGTH_TOLERANCE = 1e-10        # m, on the rope-length residual after each step: absolute and
-                                # re-targeted every step, so it cannot accumulate
+LENGTH_TOLERANCE = 1e-10  # m, on the rope-length residual after each step: absolute and
+# re-targeted every step, so it cannot accumulate
 MAX_CONSTRAINT_ITERATIONS = 12
-LINEAR_RANGE = 1e-6             # m: a length residual below this is removed by one Newton step
-                                # on the exact gradient, not re-evaluated (its remainder, the
-                                # length's curvature times the nanometre motion squared, is
-                                # below 1e-15 m)
+LINEAR_RANGE = 1e-6  # m: a length residual below this is removed by one Newton step
+# on the exact gradient, not re-evaluated (its remainder, the
+# length's curvature times the nanometre motion squared, is
+# below 1e-15 m)
 MAX_VELOCITY_ITERATIONS = 30
-VELOCITY_TOLERANCE = 1e-10      # m/s: velocity-stage residual, rows scaled to velocities
+VELOCITY_TOLERANCE = 1e-10  # m/s: velocity-stage residual, rows scaled to velocities
 
 # Command vector.
 CMD_DT = 0
-CMD_HOIST_MODE = 1              # 0: the drum follows a speed request; 1: the hook height is given
-CMD_DRUM_SPEED = 2              # requested drum speed (rad/s): clamped to the drum's speed
-                                # limit and followed within its acceleration limit (the step
-                                # is the drive's rate limiter, so every caller gets the same)
+CMD_HOIST_MODE = 1  # 0: the drum follows a speed request; 1: the hook height is given
+CMD_DRUM_SPEED = 2  # requested drum speed (rad/s): clamped to the drum's speed
+# limit and followed within its acceleration limit (the step
+# is the drive's rate limiter, so every caller gets the same)
 CMD_HEIGHT = 3
 CMD_HOIST_SPEED = 4
-CMD_TRACK = 5                   # 1: also track the static equilibrium at the new drum angle
-CMD_TRACK_TOLERANCE = 6         # its position tolerance (m, rad: on the Newton step)
-CMD_TROLLEY_SPEED = 7           # requested trolley speed (m/s), limited like the drum's
-CMD_BRIDGE_SPEED = 8            # requested bridge speed (rad/s)
-CMD_BRAKE = 9                   # 1: engage the hoist brake (it stays engaged: state BRAKE)
-CMD_TRACK_RESIDUAL = 10         # and the residual it accepts (of the weight; m of rope)
+CMD_TRACK = 5  # 1: also track the static equilibrium at the new drum angle
+CMD_TRACK_TOLERANCE = 6  # its position tolerance (m, rad: on the Newton step)
+CMD_TROLLEY_SPEED = 7  # requested trolley speed (m/s), limited like the drum's
+CMD_BRIDGE_SPEED = 8  # requested bridge speed (rad/s)
+CMD_BRAKE = 9  # 1: engage the hoist brake (it stays engaged: state BRAKE)
+CMD_TRACK_RESIDUAL = 10  # and the residual it accepts (of the weight; m of rope)
 COMMAND_SIZE = 11
 
 STEP_OK = 0
@@ -148,7 +148,7 @@ STEP_SLACK_ROPE = 6
 STEP_TWO_BLOCK = 7
 STEP_OUT_OF_ROPE = 8
 STEP_OUT_OF_GROOVES = 9
-STEP_WORK_TOO_SMALL = 10        # the caller's work buffer is shorter than step_work_size
+STEP_WORK_TOO_SMALL = 10  # the caller's work buffer is shorter than step_work_size
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -156,14 +156,48 @@ def step_work_size(n, d):
     """The length of :func:`rattle_step`'s work buffer (its scratch, owned by the caller) for
     ``n`` spans and ``d`` drum ends: one rope evaluation's, the step's own vectors and
     matrices, then the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`)."""
-    return (rope_work_size(n) + 2 * 6 + 10 * 3 + XI + 2 * n + 6 * 9 + 3 * 4 + 3
-            + 4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n + XI + 6 * XI + 8 * 8 + track_work_size(n, d))
+    return (
+        rope_work_size(n)
+        + 2 * 6
+        + 10 * 3
+        + XI
+        + 2 * n
+        + 6 * 9
+        + 3 * 4
+        + 3
+        + 4 * 6
+        + 3 * XI
+        + 2 * 3
+        + 5 * 8
+        + n
+        + XI
+        + 6 * XI
+        + 8 * 8
+        + track_work_size(n, d)
+    )
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, half, mass,
-                       inertia, momentum_free, last_row, last_target, efficiency, smoothing,
-                       ratios, force, residual):
+def _velocity_residual(
+    rope,
+    xi,
+    frame,
+    relative,
+    mu,
+    multiplier,
+    stretch_rate,
+    half,
+    mass,
+    inertia,
+    momentum_free,
+    last_row,
+    last_target,
+    efficiency,
+    smoothing,
+    ratios,
+    force,
+    residual,
+):
     """The velocity stage's residual at ``xi``; ``frame`` (6,) is the trolley's motion as a
     block velocity, and the rope's rates act on the motion relative to it (``relative``).
     An elastic rope's (``stretch_rate`` > 0) tension is its stretch's: ``mu`` is the position
@@ -184,7 +218,7 @@ def _velocity_residual(rope, xi, frame, relative, mu, multiplier, stretch_rate, 
         jacobian += rope.totals[c] * relative[c]
         last += last_row[c] * xi[c]
     if stretch_rate > 0.0:
-        residual[6] = stretch_rate * (mu - multiplier)     # scaled to a velocity
+        residual[6] = stretch_rate * (mu - multiplier)  # scaled to a velocity
     else:
         residual[6] = jacobian
     residual[7] = last - last_target
@@ -235,7 +269,7 @@ def _scaled_norm(residual, row_scale):
     worst = 0.0
     for i in range(residual.shape[0]):
         value = abs(residual[i] * row_scale[i])
-        if not value <= worst:      # NaN propagates as the worst
+        if not value <= worst:  # NaN propagates as the worst
             worst = value
     return worst
 
@@ -244,13 +278,31 @@ def _scaled_norm(residual, row_scale):
 def _apply(matrix3, vector, offset, out):
     """out = matrix3 @ vector[offset:offset + 3]."""
     for i in range(3):
-        out[i] = (matrix3[i, 0] * vector[offset] + matrix3[i, 1] * vector[offset + 1]
-                  + matrix3[i, 2] * vector[offset + 2])
+        out[i] = (
+            matrix3[i, 0] * vector[offset]
+            + matrix3[i, 1] * vector[offset + 1]
+            + matrix3[i, 2] * vector[offset + 2]
+        )
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
-          momentum, com, spin, offset, centroid, orientation, rotation):
+def _pose(
+    of,
+    multiplier,
+    h,
+    base_velocity,
+    force_dir,
+    inverse_old,
+    com_offset,
+    velocity,
+    momentum,
+    com,
+    spin,
+    offset,
+    centroid,
+    orientation,
+    rotation,
+):
     """The drift at a trial multiplier: fills the half-kicked velocity and angular momentum,
     the new centre of mass, spin, centroid offset and centroid, and the new orientation and
     its rotation matrix."""
@@ -262,7 +314,7 @@ def _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, 
     _apply(inverse_old, momentum, 0, spin)
     for i in range(3):
         spin[i] *= h
-    rotate_into(of[ORIENTATION:ORIENTATION + 4], spin, orientation)
+    rotate_into(of[ORIENTATION : ORIENTATION + 4], spin, orientation)
     matrix_into(orientation, rotation)
     _apply(rotation, com_offset, 0, offset)
     for i in range(3):
@@ -325,25 +377,33 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # the drum does); the trolley can still stop before each end of its range.
     trolley_speed_old, bridge_speed_old = of[TROLLEY_SPEED], of[BRIDGE_SPEED]
     deceleration = body[MAX_TROLLEY_ACCELERATION]
-    request = min(max(command[CMD_TROLLEY_SPEED],
-                      -_stoppable(of[TROLLEY_POSITION] - body[TROLLEY_LOW], -trolley_speed_old,
-                                  deceleration, h)),
-                  _stoppable(body[TROLLEY_HIGH] - of[TROLLEY_POSITION], trolley_speed_old,
-                             deceleration, h))
-    trolley_speed = follow(request, trolley_speed_old, body[MAX_TROLLEY_SPEED],
-                           deceleration * h)
+    request = min(
+        max(
+            command[CMD_TROLLEY_SPEED],
+            -_stoppable(
+                of[TROLLEY_POSITION] - body[TROLLEY_LOW], -trolley_speed_old, deceleration, h
+            ),
+        ),
+        _stoppable(body[TROLLEY_HIGH] - of[TROLLEY_POSITION], trolley_speed_old, deceleration, h),
+    )
+    trolley_speed = follow(request, trolley_speed_old, body[MAX_TROLLEY_SPEED], deceleration * h)
     trolley = of[TROLLEY_POSITION] + half * (trolley_speed_old + trolley_speed)
     if trolley > body[TROLLEY_HIGH] or trolley < body[TROLLEY_LOW]:
         trolley = min(max(trolley, body[TROLLEY_LOW]), body[TROLLEY_HIGH])
         trolley_speed = 0.0
-    bridge_speed = follow(command[CMD_BRIDGE_SPEED], bridge_speed_old, body[MAX_BRIDGE_SPEED],
-                          body[MAX_BRIDGE_ACCELERATION] * h)
+    bridge_speed = follow(
+        command[CMD_BRIDGE_SPEED],
+        bridge_speed_old,
+        body[MAX_BRIDGE_SPEED],
+        body[MAX_BRIDGE_ACCELERATION] * h,
+    )
     bridge = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
     frame_old, scratch = scratch[:6], scratch[6:]
-    frame_motion(of[COM:COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old,
-                 frame_old)
+    frame_motion(
+        of[COM : COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old, frame_old
+    )
 
-    matrix_into(of[ORIENTATION:ORIENTATION + 4], rotation)
+    matrix_into(of[ORIENTATION : ORIENTATION + 4], rotation)
     world_tensor(rotation, body, INERTIA_INVERSE, inverse_old)
     force_dir, scratch = scratch[:3], scratch[3:]
     base_velocity, scratch = scratch[:3], scratch[3:]
@@ -354,7 +414,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # Predict the tangent angles forward (second order, from the last two rates) to start
     # each Newton close to its root.
     old_xi, scratch = scratch[:XI], scratch[XI:]
-    _relative_motion(of[XI_NOW:XI_NOW + XI], frame_old, old_xi)
+    _relative_motion(of[XI_NOW : XI_NOW + XI], frame_old, old_xi)
     old_rows = old_rope.span_rows
     for e in range(2):
         for k in range(n):
@@ -362,7 +422,8 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
             for c in range(XI):
                 speed += old_rows[BETA_RATE_A + e, k, c] * old_xi[c]
             beta_guess[e, k] = old_rope.val[BETA, e, k] + h * (
-                1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k])
+                1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k]
+            )
             new.spans[BETA_SPEED, e, k] = speed
     moment_mobility, scratch = scratch[:3], scratch[3:]
     _apply(inverse_old, of, WRENCH + 3, moment_mobility)
@@ -373,13 +434,19 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     slope = 0.0
     free_drift = 0.0
     frame_mid, scratch = scratch[:6], scratch[6:]
-    frame_motion(of[COM:COM + 3], 0.5 * (trolley_speed_old + trolley_speed), of[BRIDGE_ANGLE],
-                 0.5 * (bridge_speed_old + bridge_speed), frame_mid)
+    frame_motion(
+        of[COM : COM + 3],
+        0.5 * (trolley_speed_old + trolley_speed),
+        of[BRIDGE_ANGLE],
+        0.5 * (bridge_speed_old + bridge_speed),
+        frame_mid,
+    )
     for i in range(3):
         slope += jac_old[i] * force_dir[i] + jac_old[3 + i] * moment_mobility[i]
         # The trolley's motion shortens the rope as the block's opposite motion would.
         free_drift += jac_old[i] * (base_velocity[i] - frame_mid[i]) + jac_old[3 + i] * (
-            spin_old[i] - frame_mid[3 + i])
+            spin_old[i] - frame_mid[3 + i]
+        )
     slope *= half * h
     # The rope length linearised about the old pose, plus last step's remainder (the length's
     # curvature, which changes slowly): this follows the block's fast swings.
@@ -388,13 +455,17 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     old_residual = jac_old[RESIDUAL]
     old_angle = of[DRUM_ANGLE]
     offset, scratch = scratch[:3], scratch[3:]
-    com_offset = body[COM_OFFSET:COM_OFFSET + 3]
+    com_offset = body[COM_OFFSET : COM_OFFSET + 3]
     drum_speed = of[DRUM_SPEED_NOW]
     if braking:
         drum_speed = follow(0.0, drum_speed, math.inf, body[BRAKE_DECELERATION] * h)
     elif not hoist:
-        drum_speed = follow(command[CMD_DRUM_SPEED], drum_speed, body[MAX_DRUM_SPEED],
-                            body[MAX_DRUM_ACCELERATION] * h)
+        drum_speed = follow(
+            command[CMD_DRUM_SPEED],
+            drum_speed,
+            body[MAX_DRUM_SPEED],
+            body[MAX_DRUM_ACCELERATION] * h,
+        )
     # An elastic rope: the length it holds is its unstretched length, the spans' stretch
     # (tension times ``compliance``, with last step's tension ratios) taken off the geometry's.
     ratios_old = old.spans[RATIOS, 0]
@@ -407,7 +478,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     else:
         for i in range(3):
             offset[i] = h * spin_old[i]
-        rotate_into(of[ORIENTATION:ORIENTATION + 4], offset, spin_orientation)
+        rotate_into(of[ORIENTATION : ORIENTATION + 4], offset, spin_orientation)
         _apply(matrix_into(spin_orientation, turned), com_offset, 0, offset)
         free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
         multiplier = (command[CMD_HEIGHT] - free_height) / d_height
@@ -424,10 +495,36 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     rates_done = False
     residual = math.inf
     for _ in range(MAX_CONSTRAINT_ITERATIONS):
-        _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset, velocity,
-              momentum, com, spin_new, offset, centroid, orientation, new_rotation)
-        status, span = evaluate_rope_views(model, new_rotation, centroid, drum_angle, bridge,
-                                           trolley, beta_guess, com, False, rope, rope_work)
+        _pose(
+            of,
+            multiplier,
+            h,
+            base_velocity,
+            force_dir,
+            inverse_old,
+            com_offset,
+            velocity,
+            momentum,
+            com,
+            spin_new,
+            offset,
+            centroid,
+            orientation,
+            new_rotation,
+        )
+        status, span = evaluate_rope_views(
+            model,
+            new_rotation,
+            centroid,
+            drum_angle,
+            bridge,
+            trolley,
+            beta_guess,
+            com,
+            False,
+            rope,
+            rope_work,
+        )
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta_guess[:] = rope.val[BETA]
@@ -446,27 +543,45 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
                 rates_done = True
                 exact_slope = -compliance
                 for i in range(3):
-                    exact_slope += half * h * (rope.totals[i] * force_dir[i]
-                                               + rope.totals[3 + i] * moment_mobility[i])
+                    exact_slope += (
+                        half
+                        * h
+                        * (rope.totals[i] * force_dir[i] + rope.totals[3 + i] * moment_mobility[i])
+                    )
                 multiplier -= residual / exact_slope
                 for i in range(3):
                     previous_com[i] = com[i]
                 for i in range(4):
                     previous_orientation[i] = orientation[i]
-                _pose(of, multiplier, h, base_velocity, force_dir, inverse_old, com_offset,
-                      velocity, momentum, com, spin_new, offset, centroid, orientation,
-                      new_rotation)
+                _pose(
+                    of,
+                    multiplier,
+                    h,
+                    base_velocity,
+                    force_dir,
+                    inverse_old,
+                    com_offset,
+                    velocity,
+                    momentum,
+                    com,
+                    spin_new,
+                    offset,
+                    centroid,
+                    orientation,
+                    new_rotation,
+                )
                 turn = turn_between(orientation, previous_orientation)
                 change = 0.0
                 for i in range(3):
-                    change += (rope.totals[i] * (com[i] - previous_com[i])
-                               + rope.totals[3 + i] * turn[i])
+                    change += (
+                        rope.totals[i] * (com[i] - previous_com[i]) + rope.totals[3 + i] * turn[i]
+                    )
                 rope.totals[RESIDUAL] += change
                 residual = rope.totals[RESIDUAL] - multiplier * compliance
                 if abs(residual) < LENGTH_TOLERANCE:
                     converged = True
                     break
-                rates_done = False      # not reached in practice: solve at the new pose
+                rates_done = False  # not reached in practice: solve at the new pose
                 continue
             multiplier -= residual / stiff_slope
         else:
@@ -530,9 +645,26 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # The inextensible rope's length rate is zero; the elastic rope's tension at the step's end
     # is the one its stretch gives, found by the position stage (the length rate is free).
     stretch_rate = compliance / half
-    _velocity_residual(rope, xi, frame_new, relative, mu, multiplier, stretch_rate, half, mass,
-                       inertia, momentum_free, last_row, last_target, efficiency, smoothing,
-                       ratios, force, residual_v)
+    _velocity_residual(
+        rope,
+        xi,
+        frame_new,
+        relative,
+        mu,
+        multiplier,
+        stretch_rate,
+        half,
+        mass,
+        inertia,
+        momentum_free,
+        last_row,
+        last_target,
+        efficiency,
+        smoothing,
+        ratios,
+        force,
+        residual_v,
+    )
     norm = _scaled_norm(residual_v, row_scale)
     update, work = work[:8], work[8:]
     rhs, work = work[:8], work[8:]
@@ -570,10 +702,26 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         for _ in range(30):
             for c in range(XI):
                 trial_xi[c] = xi[c] + update[c]
-            _velocity_residual(rope, trial_xi, frame_new, relative, mu + update[7], multiplier,
-                               stretch_rate, half, mass, inertia, momentum_free, last_row,
-                               last_target, efficiency, smoothing, trial_ratios, trial_force,
-                               trial_residual)
+            _velocity_residual(
+                rope,
+                trial_xi,
+                frame_new,
+                relative,
+                mu + update[7],
+                multiplier,
+                stretch_rate,
+                half,
+                mass,
+                inertia,
+                momentum_free,
+                last_row,
+                last_target,
+                efficiency,
+                smoothing,
+                trial_ratios,
+                trial_force,
+                trial_residual,
+            )
             trial_norm = _scaled_norm(trial_residual, row_scale)
             # Near the root rounding, not overshoot, decides which norm is smaller.
             if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:
@@ -615,7 +763,8 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         for c in range(XI):
             speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * relative[c]
         new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
-            old.pulleys[PULLEY_SPEED, i] + speed)
+            old.pulleys[PULLEY_SPEED, i] + speed
+        )
         new.pulleys[PULLEY_SPEED, i] = speed
     torque = drum_torque(rope, ratios)
     drum_power = mu * torque * xi[6]
@@ -634,8 +783,9 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # The drum's work over the step with the multipliers the two half kicks used: the position
     # stage's on the old geometry, the velocity stage's on the new (the trapezoidal rule with
     # the old step's velocity multiplier would leave an O(h) error in the energy balance).
-    nf[DRUM_WORK] = of[DRUM_WORK] + half * (multiplier * of[DRUM_TORQUE] * of[DRUM_SPEED_NOW]
-                                            + drum_power)
+    nf[DRUM_WORK] = of[DRUM_WORK] + half * (
+        multiplier * of[DRUM_TORQUE] * of[DRUM_SPEED_NOW] + drum_power
+    )
     old_loss_rate = of[FRICTION_POWER] / of[TENSION] if of[TENSION] != 0.0 else 0.0
     nf[FRICTION_LOSS] = of[FRICTION_LOSS] + half * (multiplier * old_loss_rate + loss_power)
     nf[DRUM_POWER] = drum_power
@@ -652,14 +802,37 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     status, where, value = check_faults(model, new, rope)
     if status == STEP_OK and command[CMD_TRACK] > 0.5:
         # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
-        track_equilibrium(fm, n, d, new_buffer, drum_angle, xi[6], bridge, trolley,
-                          command[CMD_TRACK_TOLERANCE], command[CMD_TRACK_RESIDUAL], track_work)
+        track_equilibrium(
+            fm,
+            n,
+            d,
+            new_buffer,
+            drum_angle,
+            xi[6],
+            bridge,
+            trolley,
+            command[CMD_TRACK_TOLERANCE],
+            command[CMD_TRACK_RESIDUAL],
+            track_work,
+        )
     return status, where, value
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def drive_step(fm, n, d, old_record, new_record, command, work, hoist_mode, drum_speed, dt,
-               trolley_speed, bridge_speed):
+def drive_step(
+    fm,
+    n,
+    d,
+    old_record,
+    new_record,
+    command,
+    work,
+    hoist_mode,
+    drum_speed,
+    dt,
+    trolley_speed,
+    bridge_speed,
+):
     """:func:`rattle_step` with the drive's requests given as numbers: they are written into
     ``command`` here (``hoist_mode`` 1.0 for a prescribed height, whose height and rate the
     command already holds; ``drum_speed`` is then unused). One compiled call instead of five
@@ -676,7 +849,7 @@ def drive_step(fm, n, d, old_record, new_record, command, work, hoist_mode, drum
 def check_faults(model, state, rope):
     """(status, span or drum end, value) of the first fault of a state, STEP_OK if none."""
     n = state.spans.shape[2]
-    for value in state.fixed[:COM + 13]:
+    for value in state.fixed[: COM + 13]:
         if not math.isfinite(value):
             return STEP_NOT_FINITE, -1, 0.0
     ratios = state.spans[RATIOS, 0]
@@ -697,8 +870,7 @@ def check_faults(model, state, rope):
             for i in range(3):
                 delta = rope.vec[CENTRE_NOW, 0, k, i] - rope.vec[CENTRE_NOW, 1, k, i]
                 distance += delta * delta
-            value = math.sqrt(distance) - model.end_val[RADIUS, 0, k] - model.end_val[
-                RADIUS, 1, k]
+            value = math.sqrt(distance) - model.end_val[RADIUS, 0, k] - model.end_val[RADIUS, 1, k]
             if value < gap:
                 gap = value
                 gap_span = k

@@ -30,10 +30,14 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 # Not the other fast-math flags: nnan and ninf would let LLVM drop the finiteness checks, and
 # reassociation measured no gain. With FMA the compiled kernels and the same source run as
 # plain Python (NUMBA_DISABLE_JIT=1) differ in the last bits; a build is deterministic.
-KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy",
-                                  "fastmath": {"contract"}}
-NUMBA_DEFAULT_LOCATORS = ("UserProvidedCacheLocator", "InTreeCacheLocator",
-                          "UserWideCacheLocator", "IPythonCacheLocator", "ZipCacheLocator")
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
+NUMBA_DEFAULT_LOCATORS = (
+    "UserProvidedCacheLocator",
+    "InTreeCacheLocator",
+    "UserWideCacheLocator",
+    "IPythonCacheLocator",
+    "ZipCacheLocator",
+)
 
 
 def source_hash() -> str:
@@ -88,7 +92,7 @@ class PackageCacheLocator(_CacheLocator):
             locator = cls(py_func, py_file)
             locator.ensure_cache_path()
         except OSError:
-            return None     # an unwritable home: numba's own locators take over
+            return None  # an unwritable home: numba's own locators take over
         return locator
 
 
@@ -97,8 +101,11 @@ def configure() -> None:
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return
     # numba reads the list from its config module (NUMBA_CACHE_LOCATOR_CLASSES); not in stubs.
-    setattr(numba.config, "CACHE_LOCATOR_CLASSES",  # noqa: B010
-            ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)))
+    setattr(  # noqa: B010
+        numba.config,
+        "CACHE_LOCATOR_CLASSES",
+        ",".join((f"{__name__}.PackageCacheLocator", *NUMBA_DEFAULT_LOCATORS)),
+    )
 
 
 def direct_entry(kernel: Any, *arguments: Any) -> Any:

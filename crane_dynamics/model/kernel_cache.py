@@ -22,8 +22,11 @@ def _package_owns_the_cache() -> bool:
     """Whether the kernels are cached by :class:`PackageCacheLocator` (not by the user's own
     numba settings, nor by numba's locators where the cache root cannot be written) and
     compiled at all (not ``NUMBA_DISABLE_JIT``)."""
-    if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES") \
-            or getattr(numba.config, "DISABLE_JIT", False):     # not in numba's stubs
+    if (
+        os.environ.get("NUMBA_CACHE_DIR")
+        or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES")
+        or getattr(numba.config, "DISABLE_JIT", False)
+    ):  # not in numba's stubs
         return False
     existing = PackageCacheLocator.root
     while not existing.exists() and existing != existing.parent:
@@ -45,8 +48,10 @@ def cold_start_notice() -> str | None:
     """One line for a user about to wait for the kernels to compile; None if they need not."""
     if kernels_cached() is not False:
         return None
-    return ("compiling the model's kernels: the first run after an install or a change of the "
-            f"model takes 1-3 minutes; later runs load them from {PackageCacheLocator.root}")
+    return (
+        "compiling the model's kernels: the first run after an install or a change of the "
+        f"model takes 1-3 minutes; later runs load them from {PackageCacheLocator.root}"
+    )
 
 
 def announce_compiling(program: str = "crane-dynamics") -> None:
@@ -54,8 +59,11 @@ def announce_compiling(program: str = "crane-dynamics") -> None:
     stderr, if there is one, so that the minutes of silence are explained."""
     notice = cold_start_notice()
     if notice is not None:
-        print(f"{program}: {notice} (`crane-dynamics compile` does it ahead)", file=sys.stderr,
-              flush=True)
+        print(
+            f"{program}: {notice} (`crane-dynamics compile` does it ahead)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def other_versions(root: Path | None = None) -> list[Path]:
@@ -64,9 +72,14 @@ def other_versions(root: Path | None = None) -> list[Path]:
     root = cache_root() if root is None else root
     if not root.is_dir():
         return []
-    return sorted(path for path in root.iterdir()
-                  if path.is_dir() and path.name != SOURCE_HASH and len(path.name) == 16
-                  and all(c in "0123456789abcdef" for c in path.name))
+    return sorted(
+        path
+        for path in root.iterdir()
+        if path.is_dir()
+        and path.name != SOURCE_HASH
+        and len(path.name) == 16
+        and all(c in "0123456789abcdef" for c in path.name)
+    )
 
 
 def remove_other_versions(root: Path | None = None) -> tuple[int, int]:

@@ -68,8 +68,7 @@ def _point_rows(vec, end_val, e, k, reference, w_kind, w_end, row):
     row[3] = (r1 * w2 - r2 * w1) * on_block
     row[4] = (r2 * w0 - r0 * w2) * on_block
     row[5] = (r0 * w1 - r1 * w0) * on_block
-    row[6] = w0 * vec[STEP_NOW, e, k, 0] + w1 * vec[STEP_NOW, e, k, 1] + w2 * vec[
-        STEP_NOW, e, k, 2]
+    row[6] = w0 * vec[STEP_NOW, e, k, 0] + w1 * vec[STEP_NOW, e, k, 1] + w2 * vec[STEP_NOW, e, k, 2]
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -80,8 +79,8 @@ def add_rates(model, rope, reference, work):
     p = n - 1
     vec, val, rows = rope.vec, rope.val, rope.span_rows
     end_val = model.end_val
-    row_a, row_b = work[:XI], work[XI:2 * XI]
-    df_a, df_b = work[2 * XI:3 * XI], work[3 * XI:4 * XI]
+    row_a, row_b = work[:XI], work[XI : 2 * XI]
+    df_a, df_b = work[2 * XI : 3 * XI], work[3 * XI : 4 * XI]
     for k in range(n):
         d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
         d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
@@ -99,8 +98,11 @@ def add_rates(model, rope, reference, work):
                 df[c] = row_a[c] - row_b[c]
             # The radius vector turns with its own circle's body.
             weight = end_val[ON_BLOCK, which, k]
-            m0, m1, m2 = vec[RADIAL, which, k, 0], vec[RADIAL, which, k, 1], vec[
-                RADIAL, which, k, 2]
+            m0, m1, m2 = (
+                vec[RADIAL, which, k, 0],
+                vec[RADIAL, which, k, 1],
+                vec[RADIAL, which, k, 2],
+            )
             df[3] += (m1 * d2 - m2 * d1) * weight
             df[4] += (m2 * d0 - m0 * d2) * weight
             df[5] += (m0 * d1 - m1 * d0) * weight
@@ -112,10 +114,8 @@ def add_rates(model, rope, reference, work):
         along_b = 0.0
         for i in range(3):
             u = vec[DIRECTION, 0, k, i]
-            along_a += u * (end_val[RADIUS, 0, k] * vec[TANGENT, 0, k, i]
-                            - vec[STEP_NOW, 0, k, i])
-            along_b += u * (end_val[RADIUS, 1, k] * vec[TANGENT, 1, k, i]
-                            - vec[STEP_NOW, 1, k, i])
+            along_a += u * (end_val[RADIUS, 0, k] * vec[TANGENT, 0, k, i] - vec[STEP_NOW, 0, k, i])
+            along_b += u * (end_val[RADIUS, 1, k] * vec[TANGENT, 1, k, i] - vec[STEP_NOW, 1, k, i])
         _point_rows(vec, end_val, 0, k, reference, DIRECTION, 0, row_a)
         _point_rows(vec, end_val, 1, k, reference, DIRECTION, 0, row_b)
         for c in range(XI):
@@ -153,7 +153,9 @@ def add_rates(model, rope, reference, work):
             arrival += rows[LENGTH_RATE, i, c]
             if i > 0:
                 arrival += prows[WRAP_RATE, i - 1, c]
-            speed = rows[BETA_RATE_B, i, c] - pulley[PULLEY_SENSE, i] / pulley[
-                PULLEY_RADIUS, i] * arrival
+            speed = (
+                rows[BETA_RATE_B, i, c]
+                - pulley[PULLEY_SENSE, i] / pulley[PULLEY_RADIUS, i] * arrival
+            )
             prows[PULLEY_SPEED_RATE, i, c] = speed
             prows[ROPE_SPEED_RATE, i, c] = pulley[LEVER, i] * speed

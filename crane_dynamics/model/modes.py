@@ -74,8 +74,10 @@ class Modes:
         rows = [f"hook height {self.hook_height:.3f} m, span tension {self.tension:.0f} N"]
         for label, period, frequency in zip(self.labels, self.periods, self.frequencies):
             if np.isfinite(frequency):
-                rows.append(f"  {label:<10} period {period:9.4f} s   "
-                            f"frequency {frequency / (2 * np.pi):8.4f} Hz")
+                rows.append(
+                    f"  {label:<10} period {period:9.4f} s   "
+                    f"frequency {frequency / (2 * np.pi):8.4f} Hz"
+                )
             else:
                 rows.append(f"  {label:<10} rigid (the inextensible rope forbids it)")
         return rows
@@ -104,17 +106,24 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     com = rest.hook_position + rotation @ body.centre_of_mass
     centroid = rest.hook_position
     carrier = (rest.bridge_angle, rest.trolley_position)
-    beta = compiled.closed_form(rotation, centroid, carrier,
-                                compiled.views(sim.model_buffer).end_val[REF_BETA])
+    beta = compiled.closed_form(
+        rotation, centroid, carrier, compiled.views(sim.model_buffer).end_val[REF_BETA]
+    )
     tension = float(rest.span_tensions[0])
 
     def gradient(delta: np.ndarray) -> np.ndarray:
         orientation = rotate(rest.hook_orientation, delta[3:])
         turned = matrix(orientation)
         centre = com + delta[:3]
-        rope = compiled.evaluate(turned, centre - turned @ body.centre_of_mass,
-                                 rest.drum_angle, beta, centre, model=sim.model_buffer,
-                                 carrier=carrier)
+        rope = compiled.evaluate(
+            turned,
+            centre - turned @ body.centre_of_mass,
+            rest.drum_angle,
+            beta,
+            centre,
+            model=sim.model_buffer,
+            carrier=carrier,
+        )
         return rope.jacobian[:6].copy()
 
     base = gradient(np.zeros(6))
@@ -139,13 +148,18 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
         with np.errstate(divide="ignore"):
             periods = 2.0 * np.pi / frequencies
         shapes = vectors.T
-        return Modes(hook_height=float(rest.hook_position[2]), periods=periods,
-                     frequencies=frequencies, shapes=shapes,
-                     labels=tuple(_label(shape, mass) for shape in shapes), tension=tension)
-    basis = null_space(base[None, :])                  # (6, 5)
+        return Modes(
+            hook_height=float(rest.hook_position[2]),
+            periods=periods,
+            frequencies=frequencies,
+            shapes=shapes,
+            labels=tuple(_label(shape, mass) for shape in shapes),
+            tension=tension,
+        )
+    basis = null_space(base[None, :])  # (6, 5)
     stiffness = tension * basis.T @ hessian @ basis
     squared, vectors = eigh(stiffness, basis.T @ mass @ basis)
-    shapes = (basis @ vectors).T                        # unit modal mass
+    shapes = (basis @ vectors).T  # unit modal mass
     frequencies = np.sqrt(np.clip(squared, 0.0, None))
     bounce = base / np.sqrt(base @ np.linalg.solve(mass, base)) @ np.linalg.inv(mass)
     shapes = np.vstack((shapes, bounce))
@@ -153,8 +167,14 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
     with np.errstate(divide="ignore"):
         periods = np.where(np.isfinite(frequencies), 2.0 * np.pi / frequencies, 0.0)
     labels = tuple(_label(shape, mass) for shape in shapes[:5]) + ("z bounce",)
-    return Modes(hook_height=float(rest.hook_position[2]), periods=periods,
-                 frequencies=frequencies, shapes=shapes, labels=labels, tension=tension)
+    return Modes(
+        hook_height=float(rest.hook_position[2]),
+        periods=periods,
+        frequencies=frequencies,
+        shapes=shapes,
+        labels=labels,
+        tension=tension,
+    )
 
 
 def _label(shape: np.ndarray, mass: np.ndarray) -> str:

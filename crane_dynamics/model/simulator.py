@@ -27,48 +27,118 @@ from typing import Any
 
 import numpy as np
 
-from crane_dynamics.errors import (ConfigError, DrumLimitFault, SlackRopeFault,
-                                   SolverFault, TwoBlockFault)
+from crane_dynamics.errors import (
+    ConfigError,
+    DrumLimitFault,
+    SlackRopeFault,
+    SolverFault,
+    TwoBlockFault,
+)
 from crane_dynamics.model.body import matrix, rotate
-from crane_dynamics.model.compiled import (TANGENT_MESSAGES, CompiledCrane, RopeArrays,
-                                           TangentError,
-                                           compile_crane)
+from crane_dynamics.model.compiled import (
+    TANGENT_MESSAGES,
+    CompiledCrane,
+    RopeArrays,
+    TangentError,
+    compile_crane,
+)
 from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.jit_cache import direct_entry
-from crane_dynamics.model.dynamics import (CMD_BRAKE, CMD_HEIGHT,
-                                           CMD_HOIST_SPEED, CMD_TRACK,
-                                           CMD_TRACK_RESIDUAL, CMD_TRACK_TOLERANCE,
-                                           COMMAND_SIZE,
-                                           LENGTH_TOLERANCE, STEP_CONSTRAINT_NOT_CONVERGED,
-                                           STEP_OK, STEP_OUT_OF_GROOVES, STEP_OUT_OF_ROPE,
-                                           STEP_SINGULAR, STEP_SLACK_ROPE,
-                                           STEP_TANGENT_FAILED, STEP_TWO_BLOCK,
-                                           STEP_VELOCITY_NOT_CONVERGED,
-                                           STEP_WORK_TOO_SMALL, check_faults, drive_step,
-                                           step_work_size)
-from crane_dynamics.model.layout import (AXIAL_PER_RADIAN, AXIAL_START, BLOCK_PAIR, CENTRE, COM,
-                                         DEAD_WRAPS, DRUM_TORQUE, GROOVE_HIGH, GROOVE_LOW,
-                                         RADIUS, TRAVEL, ON_BLOCK, ORIENTATION, DRUM_ANGLE,
-                                         DRUM_SPEED_NOW, EFFICIENCY, LENGTH_REF,
-                                         MAX_DRUM_ACCELERATION, MAX_DRUM_SPEED, REF_BETA,
-                                         SMOOTHING, STATIC_DRUM_ANGLE,
-                                         STATIC_INVERSE_VALID, PREVIOUS_VALID, STATIC_TENSION, STATIC_VALID,
-                                         TENSION, T, model_views,
-                                         record_size, rope_views, state_size, state_views)
-from crane_dynamics.model.layout import (BRAKE, BRIDGE_ANGLE, CARRIER_BRIDGE, CARRIER_FIELD,
-                                         CARRIER_SIZE, CARRIER_TROLLEY, MAX_BRIDGE_SPEED,
-                                         COMPLIANCE, MAX_TROLLEY_SPEED, PULLEY_RADIUS, STATIC_BRIDGE,
-                                         STATIC_DRUM_SPEED, STRETCH, SHOWN_COM,
-                                         SHOWN_ORIENTATION, STATIC_CURVATURE, STATIC_RUN,
-                                         STATIC_THIRD, STATIC_TIME, OLDER_VALID,
-                                         OLDEST_VALID, STATIC_FOURTH,
-                                         STATIC_TROLLEY, TROLLEY_POSITION, TROLLEY_SPEED, BRIDGE_SPEED,
-                                         StateArrays)
+from crane_dynamics.model.dynamics import (
+    CMD_BRAKE,
+    CMD_HEIGHT,
+    CMD_HOIST_SPEED,
+    CMD_TRACK,
+    CMD_TRACK_RESIDUAL,
+    CMD_TRACK_TOLERANCE,
+    COMMAND_SIZE,
+    LENGTH_TOLERANCE,
+    STEP_CONSTRAINT_NOT_CONVERGED,
+    STEP_OK,
+    STEP_OUT_OF_GROOVES,
+    STEP_OUT_OF_ROPE,
+    STEP_SINGULAR,
+    STEP_SLACK_ROPE,
+    STEP_TANGENT_FAILED,
+    STEP_TWO_BLOCK,
+    STEP_VELOCITY_NOT_CONVERGED,
+    STEP_WORK_TOO_SMALL,
+    check_faults,
+    drive_step,
+    step_work_size,
+)
+from crane_dynamics.model.layout import (
+    AXIAL_PER_RADIAN,
+    AXIAL_START,
+    BLOCK_PAIR,
+    CENTRE,
+    COM,
+    DEAD_WRAPS,
+    DRUM_TORQUE,
+    GROOVE_HIGH,
+    GROOVE_LOW,
+    RADIUS,
+    TRAVEL,
+    ON_BLOCK,
+    ORIENTATION,
+    DRUM_ANGLE,
+    DRUM_SPEED_NOW,
+    EFFICIENCY,
+    LENGTH_REF,
+    MAX_DRUM_ACCELERATION,
+    MAX_DRUM_SPEED,
+    REF_BETA,
+    SMOOTHING,
+    STATIC_DRUM_ANGLE,
+    STATIC_INVERSE_VALID,
+    PREVIOUS_VALID,
+    STATIC_TENSION,
+    STATIC_VALID,
+    TENSION,
+    T,
+    model_views,
+    record_size,
+    rope_views,
+    state_size,
+    state_views,
+)
+from crane_dynamics.model.layout import (
+    BRAKE,
+    BRIDGE_ANGLE,
+    CARRIER_BRIDGE,
+    CARRIER_FIELD,
+    CARRIER_SIZE,
+    CARRIER_TROLLEY,
+    MAX_BRIDGE_SPEED,
+    COMPLIANCE,
+    MAX_TROLLEY_SPEED,
+    PULLEY_RADIUS,
+    STATIC_BRIDGE,
+    STATIC_DRUM_SPEED,
+    STRETCH,
+    SHOWN_COM,
+    SHOWN_ORIENTATION,
+    STATIC_CURVATURE,
+    STATIC_RUN,
+    STATIC_THIRD,
+    STATIC_TIME,
+    OLDER_VALID,
+    OLDEST_VALID,
+    STATIC_FOURTH,
+    STATIC_TROLLEY,
+    TROLLEY_POSITION,
+    TROLLEY_SPEED,
+    BRIDGE_SPEED,
+    StateArrays,
+)
 from crane_dynamics.model.modes import Modes, simulator_modes
-from crane_dynamics.model.state import (CraneState, StateConstants, from_trolley_frame,
-                                        lazy_state)
-from crane_dynamics.model.statics import (FORCE_TOLERANCE, POSITION_TOLERANCE, STATIC_OK,
-                                          solve_equilibrium)
+from crane_dynamics.model.state import CraneState, StateConstants, from_trolley_frame, lazy_state
+from crane_dynamics.model.statics import (
+    FORCE_TOLERANCE,
+    POSITION_TOLERANCE,
+    STATIC_OK,
+    solve_equilibrium,
+)
 from crane_dynamics.model.tension import block_force, drum_torque, tension_ratios
 
 __all__ = ["Simulator", "LENGTH_TOLERANCE", "MIN_STEP"]
@@ -80,9 +150,9 @@ __all__ = ["Simulator", "LENGTH_TOLERANCE", "MIN_STEP"]
 # quarter of the tolerance gives over 12 falls), so that a prediction shown from the last two
 # equilibria is confirmed by one evaluation (statics.py, track_equilibrium).
 TRACKING_TOLERANCES = (POSITION_TOLERANCE, 10.0 * FORCE_TOLERANCE)
-CONTINUATION_STEP = 0.5         # m of hook height per continuation step
-MIN_STEP = 1e-4                 # s: below, the rope-length tolerance over the step squared
-                                # (1e-10 m / h^2 times the mass) swamps the tension
+CONTINUATION_STEP = 0.5  # m of hook height per continuation step
+MIN_STEP = 1e-4  # s: below, the rope-length tolerance over the step squared
+# (1e-10 m / h^2 times the mass) swamps the tension
 
 
 @dataclass(frozen=True)
@@ -90,12 +160,12 @@ class Equilibrium:
     """A solved equilibrium: pose, tension, drum angle and the rope there."""
 
     com_position: np.ndarray
-    orientation: np.ndarray     # (4,) x, y, z, w
-    tension: float              # span-0 tension (N)
+    orientation: np.ndarray  # (4,) x, y, z, w
+    tension: float  # span-0 tension (N)
     drum_angle: float
-    rope: np.ndarray            # rope buffer (compiled.RopeArrays names it)
+    rope: np.ndarray  # rope buffer (compiled.RopeArrays names it)
     ratios: np.ndarray
-    xi: np.ndarray              # the quasi-static generalised velocity used for friction
+    xi: np.ndarray  # the quasi-static generalised velocity used for friction
     iterations: int
 
 
@@ -104,12 +174,13 @@ def _finite_number(value: Any, name: str) -> float:
     # The step's hot path: a Python float is checked without the isinstance chain.
     if type(value) is float and value - value == 0.0:
         return value
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                     np.floating)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
         raise ConfigError(name, value, "must be a finite number")
     try:
         number = float(value)
-    except OverflowError:       # an integer beyond the float range
+    except OverflowError:  # an integer beyond the float range
         raise ConfigError(name, value, "must be a finite number") from None
     if not math.isfinite(number):
         raise ConfigError(name, value, "must be a finite number")
@@ -195,7 +266,7 @@ class Simulator:
 
     @track_equilibrium.setter
     def track_equilibrium(self, value: bool) -> None:
-        self._tracking = bool(value)        # read by every step, without numpy
+        self._tracking = bool(value)  # read by every step, without numpy
         self._command[CMD_TRACK] = 1.0 if value else 0.0
 
     @property
@@ -245,12 +316,15 @@ class Simulator:
         rope = self._refresh(buffer, self.compiled.rope_arrays(self._rope).beta)
         self._commit(buffer, rope, track=self.track_equilibrium)
 
-    def set_drum_limits(self, max_speed: float | None = None,
-                        max_acceleration: float | None = None) -> None:
+    def set_drum_limits(
+        self, max_speed: float | None = None, max_acceleration: float | None = None
+    ) -> None:
         """Override the drum's speed (rad/s) and acceleration (rad/s^2) limits."""
         values = {}
-        for name, value in (("drum.max_speed", max_speed),
-                            ("drum.max_acceleration", max_acceleration)):
+        for name, value in (
+            ("drum.max_speed", max_speed),
+            ("drum.max_acceleration", max_acceleration),
+        ):
             if value is not None:
                 number = _finite_number(value, name)
                 if number <= 0.0:
@@ -264,8 +338,9 @@ class Simulator:
 
     # ---------------------------------------------------------------- reset
 
-    def reset(self, hook_position: Any = None, at_equilibrium: bool = False,
-              hook_orientation: Any = None) -> CraneState:
+    def reset(
+        self, hook_position: Any = None, at_equilibrium: bool = False, hook_orientation: Any = None
+    ) -> CraneState:
         """Start at rest, the drum at angle 0.
 
         The rope's length is fixed by the block at ``hook_position`` (centroid, m; default the
@@ -277,8 +352,9 @@ class Simulator:
         travel = self.crane.travel
         carrier = (travel.bridge_start, travel.trolley_start)
         if hook_position is None:
-            centroid = from_trolley_frame(np.array(self.crane.block.start_position, dtype=float),
-                                          *carrier)
+            centroid = from_trolley_frame(
+                np.array(self.crane.block.start_position, dtype=float), *carrier
+            )
         else:
             centroid = _vector3(hook_position, "hook_position")
         # Block axes along the trolley's unless given.
@@ -292,8 +368,7 @@ class Simulator:
         try:
             # Each drum entry on the turn nearest angle 0 (in [-pi, pi)): an entry at 0 is
             # not a rounding away from 2 pi, a turn of rope off the closed form's [0, 2 pi).
-            beta = compiled.closed_form(rotation, centroid, carrier,
-                                        np.zeros((2, self._n)))
+            beta = compiled.closed_form(rotation, centroid, carrier, np.zeros((2, self._n)))
             model.end_val[REF_BETA][:] = 0.0
             model.body[LENGTH_REF] = 0.0
             # The drum entries' axial positions depend on their angles relative to the
@@ -301,16 +376,19 @@ class Simulator:
             # so that the reference is the solved entry itself.
             for _ in range(2):
                 model.end_val[REF_BETA][:] = beta
-                rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model,
-                                         carrier=carrier)
+                rope = compiled.evaluate(
+                    rotation, centroid, 0.0, beta, com, model=self._model, carrier=carrier
+                )
                 beta = rope.beta.copy()
             model.end_val[REF_BETA][:] = beta
-            rope = compiled.evaluate(rotation, centroid, 0.0, beta, com, model=self._model,
-                                     carrier=carrier)
+            rope = compiled.evaluate(
+                rotation, centroid, 0.0, beta, com, model=self._model, carrier=carrier
+            )
         except TangentError as exc:
             raise ConfigError("hook_position", centroid.tolist(), str(exc)) from None
-        model.body[LENGTH_REF] = float(rope.lengths.sum()
-                                       + model.pulley[PULLEY_RADIUS] @ rope.wraps)
+        model.body[LENGTH_REF] = float(
+            rope.lengths.sum() + model.pulley[PULLEY_RADIUS] @ rope.wraps
+        )
         self._start_height = float(centroid[2])
         buffer = np.zeros(state_size(self._n, self._d))
         views = StateArrays(buffer, self._n, self._d)
@@ -325,27 +403,36 @@ class Simulator:
             # An elastic rope is as long, unstretched, as it is here less the stretch of the
             # tension that holds the block at rest here (so a start at rest is one).
             rest = self.compiled.rope_arrays(self._refresh(buffer, guess, elastic=False))
-            model.body[LENGTH_REF] -= float(model.body[COMPLIANCE] * views.fixed[TENSION]
-                                            * (views.ratios @ rest.lengths))
+            model.body[LENGTH_REF] -= float(
+                model.body[COMPLIANCE] * views.fixed[TENSION] * (views.ratios @ rest.lengths)
+            )
         if at_equilibrium:
-            eq = self._solve(buffer, drum_angle=0.0, hook_height=None, drum_speed=0.0,
-                             tolerances=(POSITION_TOLERANCE, FORCE_TOLERANCE))
+            eq = self._solve(
+                buffer,
+                drum_angle=0.0,
+                hook_height=None,
+                drum_speed=0.0,
+                tolerances=(POSITION_TOLERANCE, FORCE_TOLERANCE),
+            )
             views.com[:] = eq.com_position
             views.orientation[:] = eq.orientation
             guess = self.compiled.rope_arrays(eq.rope).beta.copy()
         rope_buffer = self._refresh(buffer, guess)
         # A start the rope cannot hold (above the trolley: the at-rest tension is negative; the
         # block in the fixed pulleys; the drum out of rope) is a fault of the start itself.
-        status, where, value = check_faults(self._model_views,
-                                            state_views(buffer, self._n, self._d),
-                                            rope_views(rope_buffer, self._n, self._d))
+        status, where, value = check_faults(
+            self._model_views,
+            state_views(buffer, self._n, self._d),
+            rope_views(rope_buffer, self._n, self._d),
+        )
         if status != STEP_OK:
             self._raise_fault(status, where, value, 0.0, None)
         self._commit(buffer, rope_buffer, track=self.track_equilibrium)
         return self._state
 
-    def _refresh(self, buffer: np.ndarray, beta_guess: np.ndarray,
-                 elastic: bool = True) -> np.ndarray:
+    def _refresh(
+        self, buffer: np.ndarray, beta_guess: np.ndarray, elastic: bool = True
+    ) -> np.ndarray:
         """The rope, friction ratios, block force and tension at the buffer's pose: the one
         that holds the block at rest, or (``elastic``, an elastic rope) the one its stretch
         gives. Returns the rope buffer."""
@@ -353,8 +440,14 @@ class Simulator:
         rotation = matrix(views.orientation)
         centroid = views.com - rotation @ self.body.centre_of_mass
         rope_buffer = self.compiled.evaluate_buffer(
-            rotation, centroid, views.fixed[DRUM_ANGLE], beta_guess, views.com,
-            model=self._model, carrier=(views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION]))
+            rotation,
+            centroid,
+            views.fixed[DRUM_ANGLE],
+            beta_guess,
+            views.com,
+            model=self._model,
+            carrier=(views.fixed[BRIDGE_ANGLE], views.fixed[TROLLEY_POSITION]),
+        )
         rope = self.compiled.rope_arrays(rope_buffer)
         inverse = rotation @ self.body.inertia_inverse @ rotation.T
         views.xi[:3] = views.velocity
@@ -370,8 +463,7 @@ class Simulator:
         # The tension that keeps the rope-length acceleration zero (velocity terms neglected:
         # exact at rest, which is where this is used).
         jac = rope.jacobian[:6]
-        mobility = np.concatenate((views.wrench[:3] / self.body.mass,
-                                   inverse @ views.wrench[3:]))
+        mobility = np.concatenate((views.wrench[:3] / self.body.mass, inverse @ views.wrench[3:]))
         gravity = np.array([0.0, 0.0, -self.crane.gravity])
         views.fixed[TENSION] = float(-(jac[:3] @ gravity) / (jac @ mobility))
         views.fixed[STRETCH] = 0.0
@@ -383,8 +475,9 @@ class Simulator:
 
     # ---------------------------------------------------------------- stepping
 
-    def step(self, drum_speed: float, dt: float, trolley_speed: float = 0.0,
-             bridge_speed: float = 0.0) -> CraneState:
+    def step(
+        self, drum_speed: float, dt: float, trolley_speed: float = 0.0, bridge_speed: float = 0.0
+    ) -> CraneState:
         """Advance ``dt`` seconds with the drum following ``drum_speed`` (rad/s, + hoists), the
         trolley ``trolley_speed`` (m/s along the bridge) and the bridge ``bridge_speed``
         (rad/s about the world z axis).
@@ -396,16 +489,28 @@ class Simulator:
         """
         # The node's and the studies' hot path: Python floats, finite (x - x is 0.0 only for
         # a finite x), checked in one expression; anything else gets the full checks below.
-        if not (type(drum_speed) is float and type(dt) is float and type(trolley_speed) is float
-                and type(bridge_speed) is float and drum_speed - drum_speed == 0.0
-                and trolley_speed - trolley_speed == 0.0 and bridge_speed - bridge_speed == 0.0
-                and MIN_STEP <= dt < math.inf):
+        if not (
+            type(drum_speed) is float
+            and type(dt) is float
+            and type(trolley_speed) is float
+            and type(bridge_speed) is float
+            and drum_speed - drum_speed == 0.0
+            and trolley_speed - trolley_speed == 0.0
+            and bridge_speed - bridge_speed == 0.0
+            and MIN_STEP <= dt < math.inf
+        ):
             drum_speed, dt = self._checked_drum(drum_speed, dt)
             trolley_speed, bridge_speed = self._checked_travel(trolley_speed, bridge_speed)
         return self._advance(0.0, drum_speed, dt, trolley_speed, bridge_speed)
 
-    def step_hoist(self, height: float, dt: float, hoist_speed: float | None = None,
-                   trolley_speed: float = 0.0, bridge_speed: float = 0.0) -> CraneState:
+    def step_hoist(
+        self,
+        height: float,
+        dt: float,
+        hoist_speed: float | None = None,
+        trolley_speed: float = 0.0,
+        bridge_speed: float = 0.0,
+    ) -> CraneState:
         """Advance ``dt`` seconds with the hook centroid prescribed at ``height`` (m, world z).
 
         The drum angle and speed become outcomes (the paper's Section 7 case). ``hoist_speed``
@@ -418,8 +523,10 @@ class Simulator:
 
     @staticmethod
     def _checked_travel(trolley_speed: Any, bridge_speed: Any) -> tuple[float, float]:
-        return (_finite_number(trolley_speed, "trolley_speed"),
-                _finite_number(bridge_speed, "bridge_speed"))
+        return (
+            _finite_number(trolley_speed, "trolley_speed"),
+            _finite_number(bridge_speed, "bridge_speed"),
+        )
 
     def emergency_stop(self) -> None:
         """Engage the hoist brake: from the next step the drum decelerates at the brake's
@@ -447,8 +554,9 @@ class Simulator:
     def max_bridge_speed(self) -> float:
         return float(self._model_views.body[MAX_BRIDGE_SPEED])
 
-    def _carrier(self, buffer: np.ndarray | None = None,
-                 acceleration: np.ndarray | None = None) -> np.ndarray:
+    def _carrier(
+        self, buffer: np.ndarray | None = None, acceleration: np.ndarray | None = None
+    ) -> np.ndarray:
         """The statics' carrier: the trolley's pose in ``buffer`` (default: now) and the field
         the block hangs in (gravity minus the trolley's ``acceleration``, m/s^2)."""
         buffer = self._buffer if buffer is None else buffer
@@ -457,7 +565,7 @@ class Simulator:
         carrier[CARRIER_TROLLEY] = buffer[TROLLEY_POSITION]
         carrier[CARRIER_FIELD + 2] = -self.crane.gravity
         if acceleration is not None:
-            carrier[CARRIER_FIELD:CARRIER_FIELD + 3] -= acceleration
+            carrier[CARRIER_FIELD : CARRIER_FIELD + 3] -= acceleration
         return carrier
 
     def _check_dt(self, dt: Any) -> float:
@@ -476,9 +584,12 @@ class Simulator:
         if self._model_views.body[COMPLIANCE] > 0.0:
             # The paper's prescribed height holds the hook with an inextensible rope; on an
             # elastic one the hook's height is the drum's and the rope's spring's outcome.
-            raise ConfigError("rope.axial_stiffness", self.crane.rope.axial_stiffness,
-                              "a prescribed hook height needs the inextensible rope: drive "
-                              "the drum (step) instead")
+            raise ConfigError(
+                "rope.axial_stiffness",
+                self.crane.rope.axial_stiffness,
+                "a prescribed hook height needs the inextensible rope: drive "
+                "the drum (step) instead",
+            )
         height = _finite_number(height, "height")
         dt = self._check_dt(dt)
         if hoist_speed is None:
@@ -492,26 +603,58 @@ class Simulator:
 
     def _centroid_height(self) -> float:
         """The block centroid's z now (cheaper than building the state's hook position)."""
-        x, y, z, w = self._buffer[ORIENTATION:ORIENTATION + 4]
+        x, y, z, w = self._buffer[ORIENTATION : ORIENTATION + 4]
         c = self.body.centre_of_mass
-        offset_z = (2.0 * (x * z - y * w) * c[0] + 2.0 * (y * z + x * w) * c[1]
-                    + (1.0 - 2.0 * (x * x + y * y)) * c[2])
+        offset_z = (
+            2.0 * (x * z - y * w) * c[0]
+            + 2.0 * (y * z + x * w) * c[1]
+            + (1.0 - 2.0 * (x * x + y * y)) * c[2]
+        )
         return float(self._buffer[COM + 2] - offset_z)
 
-    def _advance(self, hoist_mode: float, drum_speed: float, dt: float, trolley_speed: float,
-                 bridge_speed: float) -> CraneState:
+    def _advance(
+        self,
+        hoist_mode: float,
+        drum_speed: float,
+        dt: float,
+        trolley_speed: float,
+        bridge_speed: float,
+    ) -> CraneState:
         old = self._record
         record = np.empty(self._record_size)
         command = self._command
         kernel = self._step_kernel
-        status, where, value = kernel(self._model, self._n, self._d, old, record, command,
-                                      self._work, hoist_mode, drum_speed, dt, trolley_speed,
-                                      bridge_speed)
+        status, where, value = kernel(
+            self._model,
+            self._n,
+            self._d,
+            old,
+            record,
+            command,
+            self._work,
+            hoist_mode,
+            drum_speed,
+            dt,
+            trolley_speed,
+            bridge_speed,
+        )
         if kernel is drive_step:
-            self._step_kernel = direct_entry(drive_step, self._model, self._n, self._d, old,
-                                             record, command, self._work, hoist_mode,
-                                             drum_speed, dt, trolley_speed, bridge_speed)
-        if status:      # STEP_OK is 0
+            self._step_kernel = direct_entry(
+                drive_step,
+                self._model,
+                self._n,
+                self._d,
+                old,
+                record,
+                command,
+                self._work,
+                hoist_mode,
+                drum_speed,
+                dt,
+                trolley_speed,
+                bridge_speed,
+            )
+        if status:  # STEP_OK is 0
             self._raise_fault(status, where, value, float(old[T] + dt), self._state)
         if hoist_mode:
             speed = record[DRUM_SPEED_NOW]
@@ -519,39 +662,54 @@ class Simulator:
                 raise DrumLimitFault(
                     f"hoist-height drive needs the drum at {speed:.3f} rad/s at t = "
                     f"{old[T] + dt:.4f} s, beyond its limit "
-                    f"{self.max_drum_speed:.3f} rad/s", self._state)
+                    f"{self.max_drum_speed:.3f} rad/s",
+                    self._state,
+                )
         if self._brake_pending:
-            command[CMD_BRAKE] = 0.0    # engaged or released: the state holds it now
+            command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
             self._brake_pending = False
         self._commit_record(record, self._tracking)
         return self._state
 
-    def _raise_fault(self, status: int, where: int, value: float, t: float,
-                     last: CraneState | None) -> None:
+    def _raise_fault(
+        self, status: int, where: int, value: float, t: float, last: CraneState | None
+    ) -> None:
         names = self.span_names
         if status == STEP_SLACK_ROPE:
-            raise SlackRopeFault(f"slack rope at t = {t:.4f} s: span {names[where]} tension "
-                                 f"{value:.1f} N", last)
+            raise SlackRopeFault(
+                f"slack rope at t = {t:.4f} s: span {names[where]} tension {value:.1f} N", last
+            )
         if status == STEP_TWO_BLOCK:
             clearance = self.crane.limits.two_block_clearance
-            raise TwoBlockFault(f"two-blocking at t = {t:.4f} s: span {names[where]} rims "
-                                f"{value:.3f} m apart (clearance {clearance:.3f} m)", last)
+            raise TwoBlockFault(
+                f"two-blocking at t = {t:.4f} s: span {names[where]} rims "
+                f"{value:.3f} m apart (clearance {clearance:.3f} m)",
+                last,
+            )
         if status in (STEP_OUT_OF_ROPE, STEP_OUT_OF_GROOVES):
             end_id = self.compiled.drum_end_ids[where]
             if status == STEP_OUT_OF_ROPE:
                 dead = self._model_views.drum[DEAD_WRAPS, where]
-                raise DrumLimitFault(f"drum end {end_id} out of rope at t = {t:.4f} s: "
-                                     f"{value:.2f} turns left, {dead:g} dead wraps required",
-                                     last)
-            raise DrumLimitFault(f"drum end {end_id} out of grooves at t = {t:.4f} s: entry at "
-                                 f"axial {value:.3f} m", last)
+                raise DrumLimitFault(
+                    f"drum end {end_id} out of rope at t = {t:.4f} s: "
+                    f"{value:.2f} turns left, {dead:g} dead wraps required",
+                    last,
+                )
+            raise DrumLimitFault(
+                f"drum end {end_id} out of grooves at t = {t:.4f} s: entry at axial {value:.3f} m",
+                last,
+            )
         reason = {
-            STEP_TANGENT_FAILED: lambda: f"span {names[where] if where >= 0 else '?'}: "
-                                         f"{TANGENT_MESSAGES.get(int(value), 'tangent failure')}",
-            STEP_CONSTRAINT_NOT_CONVERGED: lambda: "rope-length constraint did not converge "
-                                                   f"(residual {value:.3g} m)",
-            STEP_VELOCITY_NOT_CONVERGED: lambda: "velocity stage did not converge (residual "
-                                                 f"{value:.3g})",
+            STEP_TANGENT_FAILED: lambda: (
+                f"span {names[where] if where >= 0 else '?'}: "
+                f"{TANGENT_MESSAGES.get(int(value), 'tangent failure')}"
+            ),
+            STEP_CONSTRAINT_NOT_CONVERGED: lambda: (
+                f"rope-length constraint did not converge (residual {value:.3g} m)"
+            ),
+            STEP_VELOCITY_NOT_CONVERGED: lambda: (
+                f"velocity stage did not converge (residual {value:.3g})"
+            ),
             STEP_SINGULAR: lambda: "velocity stage: singular system",
             STEP_WORK_TOO_SMALL: lambda: f"work buffer of {value:.0f} values is too small",
         }.get(status, lambda: "non-finite state")()
@@ -565,19 +723,19 @@ class Simulator:
     def _commit_record(self, record: np.ndarray, track: bool) -> None:
         # The state buffer comes first in a record: its slots index the record itself.
         if track and record[STATIC_VALID] < 0.5:
-            self._track(record[:self._state_size])
+            self._track(record[: self._state_size])
         self._record = record
         self._state: CraneState = lazy_state(self._constants, record, track, self._start_height)
 
     @property
     def _buffer(self) -> np.ndarray:
         """The current state buffer (a view of the current record)."""
-        return self._record[:self._state_size]
+        return self._record[: self._state_size]
 
     @property
     def _rope(self) -> np.ndarray:
         """The current rope buffer (a view of the current record)."""
-        return self._record[self._state_size:]
+        return self._record[self._state_size :]
 
     def _views(self) -> StateArrays:
         return StateArrays(self._buffer, self._n, self._d)
@@ -590,19 +748,30 @@ class Simulator:
         solved from the plumb guess. Both converge to the same tolerance, so the result does
         not depend on the path. If none is found the state shows NaN; the dynamics go on."""
         try:
-            self._solve(buffer, drum_angle=float(buffer[DRUM_ANGLE]), hook_height=None,
-                        drum_speed=float(buffer[DRUM_SPEED_NOW]), tolerances=TRACKING_TOLERANCES)
+            self._solve(
+                buffer,
+                drum_angle=float(buffer[DRUM_ANGLE]),
+                hook_height=None,
+                drum_speed=float(buffer[DRUM_SPEED_NOW]),
+                tolerances=TRACKING_TOLERANCES,
+            )
         except SolverFault:
             buffer[STATIC_VALID] = 0.0
 
     def _centroid_pose(self, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
-        return eq.com_position - matrix(eq.orientation) @ self.body.centre_of_mass, \
-            eq.orientation
+        return eq.com_position - matrix(eq.orientation) @ self.body.centre_of_mass, eq.orientation
 
-    def _solve(self, buffer: np.ndarray, *, drum_angle: float | None,
-               hook_height: float | None, drum_speed: float, tolerances: tuple[float, float],
-               hoist_speed: float = 0.0, acceleration: np.ndarray | None = None
-               ) -> Equilibrium:
+    def _solve(
+        self,
+        buffer: np.ndarray,
+        *,
+        drum_angle: float | None,
+        hook_height: float | None,
+        drum_speed: float,
+        tolerances: tuple[float, float],
+        hoist_speed: float = 0.0,
+        acceleration: np.ndarray | None = None,
+    ) -> Equilibrium:
         """Equilibrium at a drum angle or hook height from the plumb guess, with continuation
         from the start height as the last resort; it becomes the buffer's tracked equilibrium.
         The trolley stands where the buffer has it, accelerating at ``acceleration`` (m/s^2,
@@ -613,26 +782,43 @@ class Simulator:
         guess = self._plumb_guess(views, drum_angle, hook_height, carrier)
         eq = None
         if guess is not None:
-            eq = self._solve_from(*guess, hook_height, drum_speed, hoist_speed, tolerances,
-                                  views, carrier)
+            eq = self._solve_from(
+                *guess, hook_height, drum_speed, hoist_speed, tolerances, views, carrier
+            )
         if eq is None:
-            eq = self._continuation(views, drum_angle, hook_height, drum_speed, hoist_speed,
-                                    tolerances, carrier)
+            eq = self._continuation(
+                views, drum_angle, hook_height, drum_speed, hoist_speed, tolerances, carrier
+            )
         if eq is None:
-            target = (f"hook height {hook_height:.4f} m" if height_mode
-                      else f"drum angle {drum_angle:.4f} rad")
-            raise SolverFault(f"static equilibrium not found at {target} (residual "
-                              f"{self._last_static_residual:.3g} of the weight)",
-                              getattr(self, "_state", None))
+            target = (
+                f"hook height {hook_height:.4f} m"
+                if height_mode
+                else f"drum angle {drum_angle:.4f} rad"
+            )
+            raise SolverFault(
+                f"static equilibrium not found at {target} (residual "
+                f"{self._last_static_residual:.3g} of the weight)",
+                getattr(self, "_state", None),
+            )
         views.fixed[PREVIOUS_VALID] = 0.0
         views.fixed[OLDER_VALID] = 0.0
         views.fixed[OLDEST_VALID] = 0.0
         return eq
 
-    def _solve_from(self, com: np.ndarray, orientation: np.ndarray, tension: float,
-                    drum_angle: float, beta: np.ndarray, hook_height: float | None,
-                    drum_speed: float, hoist_speed: float, tolerances: tuple[float, float],
-                    views: StateArrays, carrier: np.ndarray) -> Equilibrium | None:
+    def _solve_from(
+        self,
+        com: np.ndarray,
+        orientation: np.ndarray,
+        tension: float,
+        drum_angle: float,
+        beta: np.ndarray,
+        hook_height: float | None,
+        drum_speed: float,
+        hoist_speed: float,
+        tolerances: tuple[float, float],
+        views: StateArrays,
+        carrier: np.ndarray,
+    ) -> Equilibrium | None:
         """Newton from one guess (a fresh Jacobian); None if it does not converge. On success
         the result is written to the buffer's tracked equilibrium."""
         rope = self.compiled.new_rope()
@@ -643,12 +829,29 @@ class Simulator:
         start[6] = tension
         start[7] = drum_angle
         status, iterations, worst, inverse_valid = solve_equilibrium(
-            self._model, self._n, self._d, np.asarray(com, dtype=float),
-            np.asarray(orientation, dtype=float), start,
-            np.ascontiguousarray(beta, dtype=float), hook_height is not None,
-            float(drum_angle), 0.0 if hook_height is None else float(hook_height),
-            float(drum_speed), float(hoist_speed), carrier, tolerances[0], tolerances[1],
-            views.static_inverse, False, rope, ratios, xi, solution, self._work)
+            self._model,
+            self._n,
+            self._d,
+            np.asarray(com, dtype=float),
+            np.asarray(orientation, dtype=float),
+            start,
+            np.ascontiguousarray(beta, dtype=float),
+            hook_height is not None,
+            float(drum_angle),
+            0.0 if hook_height is None else float(hook_height),
+            float(drum_speed),
+            float(hoist_speed),
+            carrier,
+            tolerances[0],
+            tolerances[1],
+            views.static_inverse,
+            False,
+            rope,
+            ratios,
+            xi,
+            solution,
+            self._work,
+        )
         views.fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid and hook_height is None else 0.0
         self._last_static_residual = worst
         if status != STATIC_OK:
@@ -656,8 +859,16 @@ class Simulator:
         com_out = np.asarray(com, dtype=float) + solution[:3]
         orientation_out = rotate(np.asarray(orientation, dtype=float), solution[3:6])
         angle = solution[7] if hook_height is not None else drum_angle
-        eq = Equilibrium(com_out, orientation_out, float(solution[6]), float(angle), rope,
-                         ratios, xi, int(iterations))
+        eq = Equilibrium(
+            com_out,
+            orientation_out,
+            float(solution[6]),
+            float(angle),
+            rope,
+            ratios,
+            xi,
+            int(iterations),
+        )
         views.static_com[:] = com_out
         views.static_orientation[:] = orientation_out
         views.static_beta[:] = self.compiled.rope_arrays(rope).beta
@@ -667,18 +878,22 @@ class Simulator:
         views.fixed[STATIC_TROLLEY] = carrier[CARRIER_TROLLEY]
         views.fixed[STATIC_DRUM_SPEED] = drum_speed
         views.fixed[STATIC_VALID] = 1.0
-        views.fixed[SHOWN_COM:SHOWN_COM + 3] = com_out
-        views.fixed[SHOWN_ORIENTATION:SHOWN_ORIENTATION + 4] = orientation_out
-        views.fixed[STATIC_CURVATURE] = math.inf     # not measured: the next step solves
+        views.fixed[SHOWN_COM : SHOWN_COM + 3] = com_out
+        views.fixed[SHOWN_ORIENTATION : SHOWN_ORIENTATION + 4] = orientation_out
+        views.fixed[STATIC_CURVATURE] = math.inf  # not measured: the next step solves
         views.fixed[STATIC_THIRD] = math.inf
         views.fixed[STATIC_FOURTH] = math.inf
-        views.fixed[STATIC_RUN] = 1.0                # the point alone: no predictor yet
+        views.fixed[STATIC_RUN] = 1.0  # the point alone: no predictor yet
         views.fixed[STATIC_TIME] = views.fixed[T]
         return eq
 
-    def _plumb_guess(self, views: StateArrays, drum_angle: float | None,
-                     hook_height: float | None, carrier: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray] | None:
+    def _plumb_guess(
+        self,
+        views: StateArrays,
+        drum_angle: float | None,
+        hook_height: float | None,
+        carrier: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray] | None:
         """A pose that does not depend on the current one: block level, its pulleys under the
         fixed ones (block and trolley axes alike), at the hook height (the drum angle found
         from the rope length) or at the height the rope length gives at the drum angle. None
@@ -711,8 +926,15 @@ class Simulator:
         try:
             beta = compiled.closed_form(rotation, centroid, pose, model.end_val[REF_BETA])
             for _ in range(30):
-                rope = compiled.evaluate(rotation, centroid, angle, beta, centroid + offset,
-                                         model=self._model, carrier=pose)
+                rope = compiled.evaluate(
+                    rotation,
+                    centroid,
+                    angle,
+                    beta,
+                    centroid + offset,
+                    model=self._model,
+                    carrier=pose,
+                )
                 beta = rope.beta.copy()
                 residual = rope.residual
                 if abs(residual) < 1e-9:
@@ -722,8 +944,9 @@ class Simulator:
                 else:
                     centroid[2] -= residual / float(rope.jacobian[2])
                     if abs(residual) > 1e-3:
-                        beta = compiled.closed_form(rotation, centroid, pose,
-                                                    model.end_val[REF_BETA])
+                        beta = compiled.closed_form(
+                            rotation, centroid, pose, model.end_val[REF_BETA]
+                        )
         except TangentError:
             return None
         # At rest every span carries the same tension, whose force is -T times the gradient.
@@ -732,10 +955,16 @@ class Simulator:
         tension = weight / lift if lift > 0.0 else weight / self._n
         return centroid + offset, orientation, tension, angle, beta
 
-    def _continuation(self, views: StateArrays, drum_angle: float | None,
-                      hook_height: float | None, drum_speed: float, hoist_speed: float,
-                      tolerances: tuple[float, float], carrier: np.ndarray
-                      ) -> Equilibrium | None:
+    def _continuation(
+        self,
+        views: StateArrays,
+        drum_angle: float | None,
+        hook_height: float | None,
+        drum_speed: float,
+        hoist_speed: float,
+        tolerances: tuple[float, float],
+        carrier: np.ndarray,
+    ) -> Equilibrium | None:
         """Walk the hook height from the start in CONTINUATION_STEP steps to the target."""
         start = self._plumb_guess(views, None, self._start_height, carrier)
         if start is None:
@@ -749,22 +978,46 @@ class Simulator:
             # The height that the drum angle gives, to first order from the start.
             rope = self.compiled.rope_arrays(eq.rope)
             target = self._start_height - float(rope.jacobian[6]) * (
-                drum_angle - eq.drum_angle) / float(rope.jacobian[2])
-        heights = np.linspace(self._start_height, target, max(2, int(abs(
-            target - self._start_height) / CONTINUATION_STEP) + 2))[1:]
+                drum_angle - eq.drum_angle
+            ) / float(rope.jacobian[2])
+        heights = np.linspace(
+            self._start_height,
+            target,
+            max(2, int(abs(target - self._start_height) / CONTINUATION_STEP) + 2),
+        )[1:]
         for z in heights:
             beta = self.compiled.rope_arrays(eq.rope).beta.copy()
-            eq = self._solve_from(eq.com_position + np.array([0.0, 0.0, z - (
-                eq.com_position[2] - self.body.centre_of_mass[2])]), eq.orientation,
-                eq.tension, eq.drum_angle, beta, z, 0.0, 0.0, tolerances, views, carrier)
+            eq = self._solve_from(
+                eq.com_position
+                + np.array([0.0, 0.0, z - (eq.com_position[2] - self.body.centre_of_mass[2])]),
+                eq.orientation,
+                eq.tension,
+                eq.drum_angle,
+                beta,
+                z,
+                0.0,
+                0.0,
+                tolerances,
+                views,
+                carrier,
+            )
             if eq is None:
                 return None
         if hook_height is None or drum_speed != 0.0 or hoist_speed != 0.0:
             beta = self.compiled.rope_arrays(eq.rope).beta.copy()
-            eq = self._solve_from(eq.com_position, eq.orientation, eq.tension,
-                                  eq.drum_angle if drum_angle is None else drum_angle, beta,
-                                  hook_height, drum_speed, hoist_speed, tolerances, views,
-                                  carrier)
+            eq = self._solve_from(
+                eq.com_position,
+                eq.orientation,
+                eq.tension,
+                eq.drum_angle if drum_angle is None else drum_angle,
+                beta,
+                hook_height,
+                drum_speed,
+                hoist_speed,
+                tolerances,
+                views,
+                carrier,
+            )
         return eq
 
     def modes(self, hook_height: float | None = None) -> Modes:
@@ -793,10 +1046,12 @@ class Simulator:
         between the drum's limits (:meth:`drum_angle_range`, ``margin`` rad inside) and, at the
         top, the two-block clearance (found by bisection to 1 mm)."""
         low_angle, high_angle = self.drum_angle_range()
-        lowest = float(self.equilibrium(drum_angle=low_angle + margin,
-                                        drum_speed=0.0).hook_position[2])
-        highest = float(self.equilibrium(drum_angle=high_angle - margin,
-                                         drum_speed=0.0).hook_position[2])
+        lowest = float(
+            self.equilibrium(drum_angle=low_angle + margin, drum_speed=0.0).hook_position[2]
+        )
+        highest = float(
+            self.equilibrium(drum_angle=high_angle - margin, drum_speed=0.0).hook_position[2]
+        )
         if self._two_block_gap(highest) >= self.crane.limits.two_block_clearance:
             return lowest, highest
         below, above = self._start_height, highest
@@ -815,20 +1070,31 @@ class Simulator:
         rotation = matrix(rest.hook_orientation)
         com = rest.hook_position + rotation @ self.body.centre_of_mass
         carrier = (rest.bridge_angle, rest.trolley_position)
-        rope = self.compiled.evaluate(rotation, rest.hook_position, rest.drum_angle,
-                                      self.compiled.closed_form(
-                                          rotation, rest.hook_position, carrier,
-                                          self._model_views.end_val[REF_BETA]),
-                                      com, model=self._model, carrier=carrier)
+        rope = self.compiled.evaluate(
+            rotation,
+            rest.hook_position,
+            rest.drum_angle,
+            self.compiled.closed_form(
+                rotation, rest.hook_position, carrier, self._model_views.end_val[REF_BETA]
+            ),
+            com,
+            model=self._model,
+            carrier=carrier,
+        )
         pairs = self._model_views.end_val[BLOCK_PAIR, 0] > 0.5
         radii = self._model_views.end_val[RADIUS]
         gaps = np.linalg.norm(rope.centres[0] - rope.centres[1], axis=-1) - radii.sum(0)
         return float(gaps[pairs].min()) if pairs.any() else math.inf
 
-    def equilibrium(self, drum_angle: float | None = None, hook_height: float | None = None,
-                    drum_speed: float | None = None, *,
-                    tolerances: tuple[float, float] = (POSITION_TOLERANCE, FORCE_TOLERANCE),
-                    acceleration: Any = None) -> CraneState:
+    def equilibrium(
+        self,
+        drum_angle: float | None = None,
+        hook_height: float | None = None,
+        drum_speed: float | None = None,
+        *,
+        tolerances: tuple[float, float] = (POSITION_TOLERANCE, FORCE_TOLERANCE),
+        acceleration: Any = None,
+    ) -> CraneState:
         """The static equilibrium at ``drum_angle`` (default: the current one) or at the hook
         centroid height ``hook_height``, as a CraneState at rest.
 
@@ -843,14 +1109,18 @@ class Simulator:
         Raises SolverFault if no equilibrium is found, ConfigError for bad arguments.
         """
         if drum_angle is not None and hook_height is not None:
-            raise ConfigError("hook_height", hook_height, "give a drum angle or a hook height, "
-                              "not both")
+            raise ConfigError(
+                "hook_height", hook_height, "give a drum angle or a hook height, not both"
+            )
         angle = None if drum_angle is None else _finite_number(drum_angle, "drum_angle")
         height = None if hook_height is None else _finite_number(hook_height, "hook_height")
         state = self._views()
-        speed = float(state.fixed[DRUM_SPEED_NOW]) if drum_speed is None else _finite_number(
-            drum_speed, "drum_speed")
-        if (not isinstance(tolerances, (tuple, list)) or len(tolerances) != 2):
+        speed = (
+            float(state.fixed[DRUM_SPEED_NOW])
+            if drum_speed is None
+            else _finite_number(drum_speed, "drum_speed")
+        )
+        if not isinstance(tolerances, (tuple, list)) or len(tolerances) != 2:
             raise ConfigError("tolerances", tolerances, "must be (position m, force relative)")
         tol = tuple(_finite_number(v, f"tolerances[{i}]") for i, v in enumerate(tolerances))
         if min(tol) <= 0.0:
@@ -863,9 +1133,15 @@ class Simulator:
             angle = float(state.fixed[DRUM_ANGLE])
         field = None if acceleration is None else _vector3(acceleration, "acceleration")
         scratch = self._buffer.copy()
-        eq = self._solve(scratch, drum_angle=angle, hook_height=height, drum_speed=speed,
-                         tolerances=(tol[0], tol[1]), hoist_speed=hoist_speed,
-                         acceleration=field)
+        eq = self._solve(
+            scratch,
+            drum_angle=angle,
+            hook_height=height,
+            drum_speed=speed,
+            tolerances=(tol[0], tol[1]),
+            hoist_speed=hoist_speed,
+            acceleration=field,
+        )
         return self._static_state(eq, scratch)
 
     def _static_state(self, eq: Equilibrium, buffer: np.ndarray) -> CraneState:
@@ -887,8 +1163,7 @@ class Simulator:
         rope = eq.rope.copy()
         self.compiled.rope_arrays(rope).pulley_speed_rate[:] = 0.0
         views.pulley_speeds[:] = 0.0
-        return lazy_state(self._constants, np.concatenate((buffer, rope)), True,
-                          self._start_height)
+        return lazy_state(self._constants, np.concatenate((buffer, rope)), True, self._start_height)
 
     # ---------------------------------------------------------------- introspection
 
@@ -904,4 +1179,3 @@ class Simulator:
     @property
     def t(self) -> float:
         return float(self._buffer[T])
-

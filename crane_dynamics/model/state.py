@@ -136,8 +136,11 @@ class CraneState:
 
     def __post_init__(self) -> None:
         if self.hook_position_trolley is None:
-            object.__setattr__(self, "hook_position_trolley", to_trolley_frame(
-                self.hook_position, self.bridge_angle, self.trolley_position))
+            object.__setattr__(
+                self,
+                "hook_position_trolley",
+                to_trolley_frame(self.hook_position, self.bridge_angle, self.trolley_position),
+            )
 
     def as_dict(self) -> dict[str, float | np.ndarray]:
         """The fields by name (arrays are not copied)."""
@@ -149,8 +152,9 @@ class CraneState:
         return bool(np.isfinite(np.concatenate(values)).all())
 
 
-_CHECKED_FIELDS = tuple(f.name for f in fields(CraneState)
-                        if f.name not in ("static_position", "static_orientation"))
+_CHECKED_FIELDS = tuple(
+    f.name for f in fields(CraneState) if f.name not in ("static_position", "static_orientation")
+)
 FIELD_NAMES = tuple(f.name for f in fields(CraneState))
 
 
@@ -163,10 +167,10 @@ class StateConstants:
     drum_ends: int
     mass: float
     gravity: float
-    centre_of_mass: np.ndarray      # (3,) block frame
-    drum_end: np.ndarray            # (d,) end (0 = A, 1 = B) of each drum rope end
-    drum_span: np.ndarray           # (d,) span of each drum rope end
-    compliance: float = 0.0         # 1 / (E A) (1/N), 0 for an inextensible rope
+    centre_of_mass: np.ndarray  # (3,) block frame
+    drum_end: np.ndarray  # (d,) end (0 = A, 1 = B) of each drum rope end
+    drum_span: np.ndarray  # (d,) span of each drum rope end
+    compliance: float = 0.0  # 1 / (E A) (1/N), 0 for an inextensible rope
 
     @cached_property
     def state_size(self) -> int:
@@ -181,24 +185,28 @@ class StateConstants:
     @classmethod
     def from_compiled(cls, compiled: "CompiledCrane") -> "StateConstants":
         drum = compiled.views().drum
-        return cls(spans=compiled.spans, drum_ends=compiled.drum_ends, mass=compiled.body.mass,
-                   gravity=compiled.crane.gravity,
-                   centre_of_mass=compiled.body.centre_of_mass.copy(),
-                   drum_end=drum[DRUM_END].astype(np.int64),
-                   drum_span=drum[DRUM_SPAN].astype(np.int64),
-                   compliance=1.0 / compiled.crane.rope.axial_stiffness)
+        return cls(
+            spans=compiled.spans,
+            drum_ends=compiled.drum_ends,
+            mass=compiled.body.mass,
+            gravity=compiled.crane.gravity,
+            centre_of_mass=compiled.body.centre_of_mass.copy(),
+            drum_end=drum[DRUM_END].astype(np.int64),
+            drum_span=drum[DRUM_SPAN].astype(np.int64),
+            compliance=1.0 / compiled.crane.rope.axial_stiffness,
+        )
 
 
-def to_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float
-                     ) -> np.ndarray:
+def to_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float) -> np.ndarray:
     """A world point in the trolley's frame (the bridge turned back, the trolley moved back)."""
     c, s = math.cos(bridge_angle), math.sin(bridge_angle)
     x, y = float(point[0]), float(point[1])
     return np.array([c * x + s * y - trolley_position, -s * x + c * y, float(point[2])])
 
 
-def from_trolley_frame(point: np.ndarray, bridge_angle: float, trolley_position: float
-                       ) -> np.ndarray:
+def from_trolley_frame(
+    point: np.ndarray, bridge_angle: float, trolley_position: float
+) -> np.ndarray:
     """A point of the trolley's frame in the world (the inverse of :func:`to_trolley_frame`)."""
     c, s = math.cos(bridge_angle), math.sin(bridge_angle)
     x, y = float(point[0]) + trolley_position, float(point[1])
@@ -210,8 +218,9 @@ class _Source:
 
     __slots__ = ("constants", "state", "rope", "show_static", "start_height", "_readout")
 
-    def __init__(self, constants: StateConstants, record: np.ndarray, show_static: bool,
-                 start_height: float):
+    def __init__(
+        self, constants: StateConstants, record: np.ndarray, show_static: bool, start_height: float
+    ):
         self.constants = constants
         size = constants.state_size
         self.state = record[:size]
@@ -225,8 +234,9 @@ class _Source:
         if self._readout is None:
             constants = self.constants
             packed = np.empty(constants.readout_layout.size)
-            pack_readout(self.state, constants.spans, constants.centre_of_mass,
-                         self.show_static, packed)
+            pack_readout(
+                self.state, constants.spans, constants.centre_of_mass, self.show_static, packed
+            )
             packed.flags.writeable = False
             self._readout = packed
         return self._readout
@@ -236,23 +246,23 @@ class _Source:
         return self.readout()[self.constants.readout_layout.slices[name]].copy()
 
     def omega(self) -> np.ndarray:
-        return self.state[XI_NOW + 3:XI_NOW + 6].copy()
+        return self.state[XI_NOW + 3 : XI_NOW + 6].copy()
 
     # One array of the rope buffer each, where the layout puts it (the node reads a few
     # fields a tick: cutting all eight of rope_views costs some 14 us here, one 1-2 us).
     def vec(self) -> np.ndarray:
         n = self.constants.spans
-        return self.rope[:rope_values_offset(n)].reshape((ROPE_VECTORS, 2, n, 3))
+        return self.rope[: rope_values_offset(n)].reshape((ROPE_VECTORS, 2, n, 3))
 
     def val(self) -> np.ndarray:
         n = self.constants.spans
         start = rope_values_offset(n)
-        return self.rope[start:start + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
+        return self.rope[start : start + ROPE_VALUES * 2 * n].reshape((ROPE_VALUES, 2, n))
 
     def drum_values(self) -> np.ndarray:
         d = self.constants.drum_ends
         start = rope_drum_offset(self.constants.spans, d)
-        return self.rope[start:start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
+        return self.rope[start : start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
 
     def stretch(self) -> float:
         """The elastic rope's stretch (m) the step held: its tension times the spans' lengths
@@ -267,16 +277,20 @@ class _Source:
         beta_in, beta_out = beta[1, :-1] % TWO_PI, beta[0, 1:] % TWO_PI
         tensions = self.tensions()
         out_is_tight = tensions[1:] >= tensions[:-1]
-        return np.where(out_is_tight, beta_out, beta_in) if tight else np.where(
-            out_is_tight, beta_in, beta_out)
+        return (
+            np.where(out_is_tight, beta_out, beta_in)
+            if tight
+            else np.where(out_is_tight, beta_in, beta_out)
+        )
 
     def drum_index(self) -> tuple[np.ndarray, np.ndarray]:
         return self.constants.drum_end, self.constants.drum_span
 
     def kinetic(self) -> float:
-        velocity = self.state[VELOCITY:VELOCITY + 3]
+        velocity = self.state[VELOCITY : VELOCITY + 3]
         return 0.5 * self.constants.mass * float(velocity @ velocity) + 0.5 * float(
-            self.omega() @ self.state[MOMENTUM:MOMENTUM + 3])
+            self.omega() @ self.state[MOMENTUM : MOMENTUM + 3]
+        )
 
 
 # One function per field, so that reading a few fields of a state costs only those.
@@ -302,8 +316,7 @@ _FIELDS: dict[str, Any] = {
     "pulley_tight_angles": lambda s: s.sides(True),
     "pulley_slack_angles": lambda s: s.sides(False),
     "kinetic_energy": lambda s: s.kinetic(),
-    "potential_energy": lambda s: s.constants.mass * s.constants.gravity * float(
-        s.state[COM + 2]),
+    "potential_energy": lambda s: s.constants.mass * s.constants.gravity * float(s.state[COM + 2]),
     "drum_work": lambda s: float(s.state[DRUM_WORK]),
     "friction_loss": lambda s: float(s.state[FRICTION_LOSS]),
     "rope_length_error": lambda s: float(s.rope[-1]) - s.stretch(),
@@ -391,8 +404,9 @@ def _eager_state(values: dict[str, Any]) -> CraneState:
     return CraneState(**values)
 
 
-def lazy_state(constants: StateConstants, record: np.ndarray, show_static: bool,
-               start_height: float) -> CraneState:
+def lazy_state(
+    constants: StateConstants, record: np.ndarray, show_static: bool, start_height: float
+) -> CraneState:
     """A CraneState over a step record (state buffer, then rope buffer) that nobody writes
     again (the simulator allocates a new one for every step). ``show_static``: the state's
     tracked equilibrium is its static pose."""
@@ -416,5 +430,6 @@ def readout(state: CraneState) -> np.ndarray:
     values = state.__dict__
     if "_buffers" in values:
         return _source_of(state).readout()
-    return np.concatenate([np.atleast_1d(np.asarray(getattr(state, name), dtype=float))
-                           for name, _ in READOUT_FIELDS])
+    return np.concatenate(
+        [np.atleast_1d(np.asarray(getattr(state, name), dtype=float)) for name, _ in READOUT_FIELDS]
+    )

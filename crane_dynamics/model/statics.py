@@ -33,63 +33,113 @@ import numpy as np
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.body import matrix_into, rotate_into, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
-from crane_dynamics.model.layout import (BETA, CARRIER_BRIDGE, CARRIER_FIELD, CARRIER_SIZE,
-                                         CARRIER_TROLLEY, COM_OFFSET, COMPLIANCE, EFFICIENCY, FIXED_SIZE,
-                                         GRAVITY, STATIC_BRIDGE, STATIC_DRUM_SPEED, STATIC_TROLLEY,
-                                         MASS, OLDER_COM, OLDER_DRUM_ANGLE, OLDER_ORIENTATION,
-                                         PREVIOUS_COM, PREVIOUS_DRUM_ANGLE, STATIC_RUN,
-                                         STATIC_THIRD,
-                                         PREVIOUS_BETA, PREVIOUS_ORIENTATION, PREVIOUS_TENSION,
-                                         PREVIOUS_VALID, SHOWN_COM, SHOWN_ORIENTATION, STATIC_CURVATURE,
-                                         RESIDUAL, SMOOTHING, STATE_SPAN_VALUES, STATIC_BETA,
-                                         STATIC_COM, STATIC_DRUM_ANGLE, STATIC_INVERSE,
-                                         STATIC_INVERSE_VALID, STATIC_ORIENTATION,
-                                         STATIC_TENSION, STATIC_VALID, XI, model_views,
-                                         CLOCK_DRUM_ANGLE, CLOCK_TIME, OLDER_BRIDGE,
-                                         OLDER_DRUM_SPEED, OLDER_TIME, OLDER_TROLLEY,
-                                         OLDER_VALID, PREVIOUS_BRIDGE, PREVIOUS_DRUM_SPEED,
-                                         PREVIOUS_TIME, PREVIOUS_TROLLEY, STATIC_CLOCK,
-                                         STATIC_TIME, T, OLDEST_BRIDGE, OLDEST_COM,
-                                         OLDEST_DRUM_ANGLE, OLDEST_DRUM_SPEED,
-                                         OLDEST_ORIENTATION, OLDEST_TIME, OLDEST_TROLLEY,
-                                         OLDEST_VALID, STATIC_FOURTH,
-                                         rope_size, rope_views, rope_work_size, take)
+from crane_dynamics.model.layout import (
+    BETA,
+    CARRIER_BRIDGE,
+    CARRIER_FIELD,
+    CARRIER_SIZE,
+    CARRIER_TROLLEY,
+    COM_OFFSET,
+    COMPLIANCE,
+    EFFICIENCY,
+    FIXED_SIZE,
+    GRAVITY,
+    STATIC_BRIDGE,
+    STATIC_DRUM_SPEED,
+    STATIC_TROLLEY,
+    MASS,
+    OLDER_COM,
+    OLDER_DRUM_ANGLE,
+    OLDER_ORIENTATION,
+    PREVIOUS_COM,
+    PREVIOUS_DRUM_ANGLE,
+    STATIC_RUN,
+    STATIC_THIRD,
+    PREVIOUS_BETA,
+    PREVIOUS_ORIENTATION,
+    PREVIOUS_TENSION,
+    PREVIOUS_VALID,
+    SHOWN_COM,
+    SHOWN_ORIENTATION,
+    STATIC_CURVATURE,
+    RESIDUAL,
+    SMOOTHING,
+    STATE_SPAN_VALUES,
+    STATIC_BETA,
+    STATIC_COM,
+    STATIC_DRUM_ANGLE,
+    STATIC_INVERSE,
+    STATIC_INVERSE_VALID,
+    STATIC_ORIENTATION,
+    STATIC_TENSION,
+    STATIC_VALID,
+    XI,
+    model_views,
+    CLOCK_DRUM_ANGLE,
+    CLOCK_TIME,
+    OLDER_BRIDGE,
+    OLDER_DRUM_SPEED,
+    OLDER_TIME,
+    OLDER_TROLLEY,
+    OLDER_VALID,
+    PREVIOUS_BRIDGE,
+    PREVIOUS_DRUM_SPEED,
+    PREVIOUS_TIME,
+    PREVIOUS_TROLLEY,
+    STATIC_CLOCK,
+    STATIC_TIME,
+    T,
+    OLDEST_BRIDGE,
+    OLDEST_COM,
+    OLDEST_DRUM_ANGLE,
+    OLDEST_DRUM_SPEED,
+    OLDEST_ORIENTATION,
+    OLDEST_TIME,
+    OLDEST_TROLLEY,
+    OLDEST_VALID,
+    STATIC_FOURTH,
+    rope_size,
+    rope_views,
+    rope_work_size,
+    take,
+)
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
 
-FORCE_TOLERANCE = 1e-9          # relative to the weight
+FORCE_TOLERANCE = 1e-9  # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
-POSITION_TOLERANCE = 1e-9       # m and rad, on the Newton step
+POSITION_TOLERANCE = 1e-9  # m and rad, on the Newton step
 MAX_ITERATIONS = 60
-MAX_POSE_STEP = 0.05            # m and rad: larger Newton steps are shortened to this
-DIFFERENCE_STEP = 1e-7          # m and rad (and of the weight, for the tension)
-MAX_BETA_EXTRAPOLATION = 0.5   # rad between two tracked equilibria: beyond, a tangent angle is
-                                # not extrapolated (a jump of a turn is not a motion)
-EXTRAPOLATED_SHARE = 0.25      # of the position tolerance: the largest predicted error shown
-MAX_REACH = 4.0                 # a prediction reaches at most 4 times the spacing of its points
-POINT_ACCURACY = 0.1            # the tracked points are solved to a tenth of the tolerance: a
-                                # prediction multiplies their errors by its weights
-MAX_QUADRATIC_REACH = 2.0       # the quadratic's at most twice (there its weights, which multiply
-                                # the solved points' own errors, sum to 17 for equal spacings)
-MAX_CUBIC_REACH = 1.5           # the cubic's at most 1.5 times (its weights sum to 29 there)
-INPUT_CURVE_TOLERANCE = 1e-12   # relative: an input this close to its line or quadratic in
-                                # time is on it. The drum angle is a sum of steps and carries
-                                # their rounding (~1e-14 of it); 1e-12 of it moves the hook by
-                                # some 1e-11 m, a hundredth of the tolerance.
-PINV_RCOND = 1e-5               # singular values below this fraction of the largest are
-                                # neutral directions (no step), not noise to amplify
+MAX_POSE_STEP = 0.05  # m and rad: larger Newton steps are shortened to this
+DIFFERENCE_STEP = 1e-7  # m and rad (and of the weight, for the tension)
+MAX_BETA_EXTRAPOLATION = 0.5  # rad between two tracked equilibria: beyond, a tangent angle is
+# not extrapolated (a jump of a turn is not a motion)
+EXTRAPOLATED_SHARE = 0.25  # of the position tolerance: the largest predicted error shown
+MAX_REACH = 4.0  # a prediction reaches at most 4 times the spacing of its points
+POINT_ACCURACY = 0.1  # the tracked points are solved to a tenth of the tolerance: a
+# prediction multiplies their errors by its weights
+MAX_QUADRATIC_REACH = 2.0  # the quadratic's at most twice (there its weights, which multiply
+# the solved points' own errors, sum to 17 for equal spacings)
+MAX_CUBIC_REACH = 1.5  # the cubic's at most 1.5 times (its weights sum to 29 there)
+INPUT_CURVE_TOLERANCE = 1e-12  # relative: an input this close to its line or quadratic in
+# time is on it. The drum angle is a sum of steps and carries
+# their rounding (~1e-14 of it); 1e-12 of it moves the hook by
+# some 1e-11 m, a hundredth of the tolerance.
+PINV_RCOND = 1e-5  # singular values below this fraction of the largest are
+# neutral directions (no step), not noise to amplify
 
 STATIC_OK = 0
 STATIC_NOT_CONVERGED = 1
 STATIC_TANGENT_FAILED = 2
 STATIC_NOT_FINITE = 3
-STATIC_WORK_TOO_SMALL = 4       # the caller's work buffer is shorter than solve_work_size
+STATIC_WORK_TOO_SMALL = 4  # the caller's work buffer is shorter than solve_work_size
 
 
 # The solver's scratch is cut from a work buffer its caller owns (the simulator's, which the
 # step shares), as the step's is (:func:`crane_dynamics.model.layout.take`): tracking runs
 # every step, and its allocations cost as much as a tenth of an evaluation. Each function's
 # own vectors come first, then its callee's work.
+
 
 @numba.njit(**KERNEL_OPTIONS)
 def residual_work_size(n):
@@ -106,14 +156,51 @@ def solve_work_size(n, d):
 @numba.njit(**KERNEL_OPTIONS)
 def track_work_size(n, d):
     """:func:`track_equilibrium`'s scratch: its vectors, the rope it solves, the solve's."""
-    return (6 + 3 + 3 + 4 + 4 + 8 + 2 * n + 6 + rope_size(n, d) + n + XI + 8 + CARRIER_SIZE
-            + 3 + 4 + 3 + 3 + 4 + 3 + 4 + 6 + solve_work_size(n, d))
+    return (
+        6
+        + 3
+        + 3
+        + 4
+        + 4
+        + 8
+        + 2 * n
+        + 6
+        + rope_size(n, d)
+        + n
+        + XI
+        + 8
+        + CARRIER_SIZE
+        + 3
+        + 4
+        + 3
+        + 3
+        + 4
+        + 3
+        + 4
+        + 6
+        + solve_work_size(n, d)
+    )
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def static_residual(model, base_com, base_orientation, y, height_mode, drum_angle, hook_height,
-                    drum_speed, hoist_speed, carrier, beta_guess, rope, ratios, xi, residual,
-                    work):
+def static_residual(
+    model,
+    base_com,
+    base_orientation,
+    y,
+    height_mode,
+    drum_angle,
+    hook_height,
+    drum_speed,
+    hoist_speed,
+    carrier,
+    beta_guess,
+    rope,
+    ratios,
+    xi,
+    residual,
+    work,
+):
     """The equilibrium residual at unknowns ``y`` into ``residual``; returns the tangent status.
 
     ``carrier`` (CARRIER_SIZE,) is the trolley's pose and the field the block hangs in (gravity
@@ -136,11 +223,24 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     matrix_into(orientation, rotation)
     angle = y[7] if height_mode else drum_angle
     for i in range(3):
-        centroid[i] = com[i] - (rotation[i, 0] * body[COM_OFFSET] + rotation[i, 1] * body[
-            COM_OFFSET + 1] + rotation[i, 2] * body[COM_OFFSET + 2])
-    status, _ = evaluate_rope_views(model, rotation, centroid, angle, carrier[CARRIER_BRIDGE],
-                                    carrier[CARRIER_TROLLEY], beta_guess, com, True, rope,
-                                    rope_work)
+        centroid[i] = com[i] - (
+            rotation[i, 0] * body[COM_OFFSET]
+            + rotation[i, 1] * body[COM_OFFSET + 1]
+            + rotation[i, 2] * body[COM_OFFSET + 2]
+        )
+    status, _ = evaluate_rope_views(
+        model,
+        rotation,
+        centroid,
+        angle,
+        carrier[CARRIER_BRIDGE],
+        carrier[CARRIER_TROLLEY],
+        beta_guess,
+        com,
+        True,
+        rope,
+        rope_work,
+    )
     if status != TANGENT_OK:
         return status
     jac = rope.totals
@@ -160,17 +260,31 @@ def static_residual(model, base_com, base_orientation, y, height_mode, drum_angl
     for c in range(3):
         residual[c] += carrier[CARRIER_FIELD + c] / body[GRAVITY]
     # An elastic rope holds its unstretched length: the spans' stretch off the geometry's.
-    residual[6] = rope.totals[RESIDUAL] - y[6] * stretch_per_tension(rope, ratios,
-                                                                     body[COMPLIANCE])
+    residual[6] = rope.totals[RESIDUAL] - y[6] * stretch_per_tension(rope, ratios, body[COMPLIANCE])
     if height_mode:
         residual[7] = centroid[2] - hook_height
     return TANGENT_OK
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
-                         hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight,
-                         scratch, jacobian, work):
+def _difference_jacobian(
+    model,
+    base_com,
+    base_orientation,
+    y,
+    height_mode,
+    drum_angle,
+    hook_height,
+    drum_speed,
+    hoist_speed,
+    carrier,
+    beta,
+    residual,
+    weight,
+    scratch,
+    jacobian,
+    work,
+):
     size = y.shape[0]
     n = model.end_val.shape[2]
     ratios = np.empty(n)
@@ -180,9 +294,24 @@ def _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum
         step = DIFFERENCE_STEP * (max(abs(y[6]), weight) if i == 6 else 1.0)
         shifted = y.copy()
         shifted[i] += step
-        status = static_residual(model, base_com, base_orientation, shifted, height_mode,
-                                 drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                                 beta, scratch, ratios, xi, shifted_residual, work)
+        status = static_residual(
+            model,
+            base_com,
+            base_orientation,
+            shifted,
+            height_mode,
+            drum_angle,
+            hook_height,
+            drum_speed,
+            hoist_speed,
+            carrier,
+            beta,
+            scratch,
+            ratios,
+            xi,
+            shifted_residual,
+            work,
+        )
         if status != TANGENT_OK:
             return False
         for r in range(size):
@@ -200,9 +329,24 @@ def _max_abs(values):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
-                     hook_height, drum_speed, hoist_speed, carrier, beta, residual, weight, scale,
-                     inverse, work):
+def _refresh_inverse(
+    model,
+    base_com,
+    base_orientation,
+    y,
+    height_mode,
+    drum_angle,
+    hook_height,
+    drum_speed,
+    hoist_speed,
+    carrier,
+    beta,
+    residual,
+    weight,
+    scale,
+    inverse,
+    work,
+):
     """A fresh forward-difference Jacobian at y, stored as the pseudo-inverse of its
     column-scaled form (a neutral direction gets no step rather than an amplified one); its
     own arrays are allocated (it runs when the chord stops contracting), ``work`` is the
@@ -211,9 +355,24 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
     jacobian = np.empty((size, size))
     n = model.end_val.shape[2]
     scratch = rope_views(np.empty(rope_size(n, model.drum.shape[1])), n, model.drum.shape[1])
-    if not _difference_jacobian(model, base_com, base_orientation, y, height_mode, drum_angle,
-                                hook_height, drum_speed, hoist_speed, carrier, beta, residual,
-                                weight, scratch, jacobian, work):
+    if not _difference_jacobian(
+        model,
+        base_com,
+        base_orientation,
+        y,
+        height_mode,
+        drum_angle,
+        hook_height,
+        drum_speed,
+        hoist_speed,
+        carrier,
+        beta,
+        residual,
+        weight,
+        scratch,
+        jacobian,
+        work,
+    ):
         return False
     for r in range(size):
         for c in range(size):
@@ -225,10 +384,30 @@ def _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_ang
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mode,
-                      drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                      position_tolerance, force_tolerance, inverse, inverse_valid, rope_buffer,
-                      ratios, xi, solution, work):
+def solve_equilibrium(
+    fm,
+    n,
+    d,
+    base_com,
+    base_orientation,
+    y0,
+    beta,
+    height_mode,
+    drum_angle,
+    hook_height,
+    drum_speed,
+    hoist_speed,
+    carrier,
+    position_tolerance,
+    force_tolerance,
+    inverse,
+    inverse_valid,
+    rope_buffer,
+    ratios,
+    xi,
+    solution,
+    work,
+):
     """Newton from ``y0`` about the base pose; see the module docstring.
 
     ``y0`` (8,) is the start: offset of the centre of mass from ``base_com``, rotation vector
@@ -252,7 +431,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     trial_residual, at = take(work, at, (size,))
     scale, at = take(work, at, (size,))
     scaled, at = take(work, at, (size,))
-    at += 6 * (8 - size)        # the six are sized for eight unknowns (a hook height too)
+    at += 6 * (8 - size)  # the six are sized for eight unknowns (a hook height too)
     trial_ratios, at = take(work, at, (n,))
     trial_xi, at = take(work, at, (XI,))
     beta_now, at = take(work, at, (2, n))
@@ -261,11 +440,26 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     for c in range(size):
         y[c] = y0[c]
     beta_now[:] = beta
-    rope = rope_views(rope_buffer, n, d, borrow=True)      # the caller's buffers
+    rope = rope_views(rope_buffer, n, d, borrow=True)  # the caller's buffers
     trial_rope = rope_views(trial_buffer, n, d, borrow=True)
-    status = static_residual(model, base_com, base_orientation, y, height_mode, drum_angle,
-                             hook_height, drum_speed, hoist_speed, carrier, beta_now, rope,
-                             ratios, xi, residual, residual_work)
+    status = static_residual(
+        model,
+        base_com,
+        base_orientation,
+        y,
+        height_mode,
+        drum_angle,
+        hook_height,
+        drum_speed,
+        hoist_speed,
+        carrier,
+        beta_now,
+        rope,
+        ratios,
+        xi,
+        residual,
+        residual_work,
+    )
     if status != TANGENT_OK:
         return STATIC_TANGENT_FAILED, 0, math.inf, inverse_valid
     beta_now[:] = rope.val[BETA]
@@ -274,9 +468,24 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
     scale[6] = weight
     fresh = False
     if not inverse_valid:
-        if not _refresh_inverse(model, base_com, base_orientation, y, height_mode, drum_angle,
-                                hook_height, drum_speed, hoist_speed, carrier, beta_now,
-                                residual, weight, scale, inverse, residual_work):
+        if not _refresh_inverse(
+            model,
+            base_com,
+            base_orientation,
+            y,
+            height_mode,
+            drum_angle,
+            hook_height,
+            drum_speed,
+            hoist_speed,
+            carrier,
+            beta_now,
+            residual,
+            weight,
+            scale,
+            inverse,
+            residual_work,
+        ):
             return STATIC_NOT_FINITE, 0, _max_abs(residual), False
         fresh = True
     worst = _max_abs(residual)
@@ -288,8 +497,10 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
                 value -= inverse[r, c] * residual[c]
             scaled[r] = value
         step_size = _max_abs(scaled)
-        if step_size < position_tolerance and (worst < force_tolerance or (
-                worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * position_tolerance)):
+        if step_size < position_tolerance and (
+            worst < force_tolerance
+            or (worst < STALLED_FORCE_TOLERANCE and step_size < 1e-3 * position_tolerance)
+        ):
             # Converged: the root is within one (negligible) Newton step of y; take that step
             # too, which leaves the chord's error on it (the rope is the one at y).
             for c in range(size):
@@ -297,9 +508,24 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
             return STATIC_OK, iteration, worst, True
         if step_size > 0.5 * previous_step and not fresh:
             # The chord has stopped contracting: rebuild it here.
-            if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
-                                    drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                                    beta_now, residual, weight, scale, inverse, residual_work):
+            if not _refresh_inverse(
+                model,
+                base_com,
+                base_orientation,
+                y,
+                height_mode,
+                drum_angle,
+                hook_height,
+                drum_speed,
+                hoist_speed,
+                carrier,
+                beta_now,
+                residual,
+                weight,
+                scale,
+                inverse,
+                residual_work,
+            ):
                 return STATIC_NOT_FINITE, iteration, worst, False
             fresh = True
             previous_step = math.inf
@@ -314,10 +540,24 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         for _ in range(12):
             for c in range(size):
                 trial[c] = y[c] + factor * scaled[c] * scale[c]
-            status = static_residual(model, base_com, base_orientation, trial, height_mode,
-                                     drum_angle, hook_height, drum_speed, hoist_speed, carrier,
-                                     beta_now, trial_rope, trial_ratios, trial_xi,
-                                     trial_residual, residual_work)
+            status = static_residual(
+                model,
+                base_com,
+                base_orientation,
+                trial,
+                height_mode,
+                drum_angle,
+                hook_height,
+                drum_speed,
+                hoist_speed,
+                carrier,
+                beta_now,
+                trial_rope,
+                trial_ratios,
+                trial_xi,
+                trial_residual,
+                residual_work,
+            )
             if status == TANGENT_OK:
                 trial_worst = _max_abs(trial_residual)
                 if trial_worst < worst or trial_worst < force_tolerance:
@@ -327,10 +567,24 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         if not accepted:
             if not fresh:
                 # A chord taken elsewhere may point the wrong way: rebuild it here.
-                if not _refresh_inverse(model, base_com, base_orientation, y, height_mode,
-                                        drum_angle, hook_height, drum_speed, hoist_speed,
-                                        carrier, beta_now, residual, weight, scale, inverse,
-                                        residual_work):
+                if not _refresh_inverse(
+                    model,
+                    base_com,
+                    base_orientation,
+                    y,
+                    height_mode,
+                    drum_angle,
+                    hook_height,
+                    drum_speed,
+                    hoist_speed,
+                    carrier,
+                    beta_now,
+                    residual,
+                    weight,
+                    scale,
+                    inverse,
+                    residual_work,
+                ):
                     return STATIC_NOT_FINITE, iteration, worst, False
                 fresh = True
                 previous_step = math.inf
@@ -344,7 +598,7 @@ def solve_equilibrium(fm, n, d, base_com, base_orientation, y0, beta, height_mod
         beta_now[:] = rope.val[BETA]
         worst = _max_abs(residual)
         previous_step = factor * step_size
-        fresh = False   # the Jacobian was taken at another point now
+        fresh = False  # the Jacobian was taken at another point now
     return STATIC_NOT_CONVERGED, MAX_ITERATIONS, worst, True
 
 
@@ -371,8 +625,19 @@ def turn_about_z(orientation, angle, turn):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_angle,
-                      trolley_position, position_tolerance, force_tolerance, work):
+def track_equilibrium(
+    fm,
+    n,
+    d,
+    state_buffer,
+    drum_angle,
+    drum_speed,
+    bridge_angle,
+    trolley_position,
+    position_tolerance,
+    force_tolerance,
+    work,
+):
     """The equilibrium at ``drum_angle`` (the trolley where it is now, gravity the only field)
     from the ones tracked before it, carried with the trolley: a cubic predictor through the
     last four solved (in the drum angle), a quadratic through three or a secant through two,
@@ -409,12 +674,18 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     solve_work, _ = take(work, at, (solve_work_size(n, d),))
     if fixed[STATIC_VALID] < 0.5:
         return STATIC_NOT_CONVERGED, 0
-    if (drum_angle == fixed[STATIC_DRUM_ANGLE] and drum_speed == fixed[STATIC_DRUM_SPEED]
-            and bridge_angle == fixed[STATIC_BRIDGE]
-            and trolley_position == fixed[STATIC_TROLLEY]):
-        _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], fixed[STATIC_ORIENTATION:
-                                                             STATIC_ORIENTATION + 4])
-        return STATIC_OK, 0     # the same inputs: the same (converged) equilibrium
+    if (
+        drum_angle == fixed[STATIC_DRUM_ANGLE]
+        and drum_speed == fixed[STATIC_DRUM_SPEED]
+        and bridge_angle == fixed[STATIC_BRIDGE]
+        and trolley_position == fixed[STATIC_TROLLEY]
+    ):
+        _show(
+            fixed,
+            fixed[STATIC_COM : STATIC_COM + 3],
+            fixed[STATIC_ORIENTATION : STATIC_ORIENTATION + 4],
+        )
+        return STATIC_OK, 0  # the same inputs: the same (converged) equilibrium
     # Along its clock the equilibrium is a smooth curve, and a polynomial predictor's error
     # through k points is the k-th derivative over k! times the product of (s - s_i) over its
     # points (Lagrange's remainder): the secant's, the quadratic's, the cubic's. With the
@@ -430,60 +701,122 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         s, s_last = drum_angle, fixed[STATIC_DRUM_ANGLE]
         s_previous, s_older = fixed[PREVIOUS_DRUM_ANGLE], fixed[OLDER_DRUM_ANGLE]
         s_oldest = fixed[OLDEST_DRUM_ANGLE]
-    measured = fixed[STATIC_CLOCK] == clock     # the remainders' coefficients are in s
+    measured = fixed[STATIC_CLOCK] == clock  # the remainders' coefficients are in s
     reach = abs(s - s_last) * abs(s - s_previous)
     reach3 = reach * abs(s - s_older)
     reach4 = reach3 * abs(s - s_oldest)
     near = abs(s - s_last)
     spacing = abs(s_last - s_previous)
     budget = EXTRAPOLATED_SHARE * position_tolerance
-    last_com = fixed[STATIC_COM:STATIC_COM + 3]
-    last_orientation = fixed[STATIC_ORIENTATION:STATIC_ORIENTATION + 4]
-    shown = 0       # the points of the prediction shown (0: solve)
-    if measured and points >= 4 and near <= MAX_CUBIC_REACH * spacing \
-            and fixed[STATIC_FOURTH] * reach4 <= budget:
+    last_com = fixed[STATIC_COM : STATIC_COM + 3]
+    last_orientation = fixed[STATIC_ORIENTATION : STATIC_ORIENTATION + 4]
+    shown = 0  # the points of the prediction shown (0: solve)
+    if (
+        measured
+        and points >= 4
+        and near <= MAX_CUBIC_REACH * spacing
+        and fixed[STATIC_FOURTH] * reach4 <= budget
+    ):
         shown = 4
-    elif measured and points >= 3 and near <= MAX_QUADRATIC_REACH * spacing \
-            and fixed[STATIC_THIRD] * reach3 <= budget:
+    elif (
+        measured
+        and points >= 3
+        and near <= MAX_QUADRATIC_REACH * spacing
+        and fixed[STATIC_THIRD] * reach3 <= budget
+    ):
         shown = 3
-    elif measured and points >= 2 and near <= MAX_REACH * spacing \
-            and fixed[STATIC_CURVATURE] * reach <= budget:
+    elif (
+        measured
+        and points >= 2
+        and near <= MAX_REACH * spacing
+        and fixed[STATIC_CURVATURE] * reach <= budget
+    ):
         shown = 2
     turn = bridge_angle - fixed[STATIC_BRIDGE]
     moved = turn != 0.0 or trolley_position != fixed[STATIC_TROLLEY]
     if shown > 0:
         # The tracked points are kept in the trolley's frame at the last solve: the prediction
         # is made there, then carried to where the trolley is now.
-        _polynomial(shown, s, s_last, s_previous, s_older, s_oldest, last_com,
-                    fixed[PREVIOUS_COM:PREVIOUS_COM + 3], fixed[OLDER_COM:OLDER_COM + 3],
-                    fixed[OLDEST_COM:OLDEST_COM + 3], last_orientation,
-                    fixed[PREVIOUS_ORIENTATION:PREVIOUS_ORIENTATION + 4],
-                    fixed[OLDER_ORIENTATION:OLDER_ORIENTATION + 4],
-                    fixed[OLDEST_ORIENTATION:OLDEST_ORIENTATION + 4], step)
+        _polynomial(
+            shown,
+            s,
+            s_last,
+            s_previous,
+            s_older,
+            s_oldest,
+            last_com,
+            fixed[PREVIOUS_COM : PREVIOUS_COM + 3],
+            fixed[OLDER_COM : OLDER_COM + 3],
+            fixed[OLDEST_COM : OLDEST_COM + 3],
+            last_orientation,
+            fixed[PREVIOUS_ORIENTATION : PREVIOUS_ORIENTATION + 4],
+            fixed[OLDER_ORIENTATION : OLDER_ORIENTATION + 4],
+            fixed[OLDEST_ORIENTATION : OLDEST_ORIENTATION + 4],
+            step,
+        )
         for i in range(3):
             base_com[i] = last_com[i] + step[i]
         rotate_into(last_orientation, step[3:], orientation)
         if moved:
-            carry(base_com, fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY], bridge_angle,
-                  trolley_position, shown_com)
+            carry(
+                base_com,
+                fixed[STATIC_BRIDGE],
+                fixed[STATIC_TROLLEY],
+                bridge_angle,
+                trolley_position,
+                shown_com,
+            )
             turn_about_z(orientation, turn, turn_vector)
             _show(fixed, shown_com, orientation)
         else:
             _show(fixed, base_com, orientation)
         return STATIC_OK, 0
-    spans = state_buffer[FIXED_SIZE:FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
-        (STATE_SPAN_VALUES, 2, n))
-    _carried(fixed, STATIC_COM, STATIC_ORIENTATION, bridge_angle, trolley_position, base_com,
-             base_orientation, turn_vector)
-    if fixed[PREVIOUS_VALID] > 0.5:     # (an invalid point's orientation may be zeros)
-        _carried(fixed, PREVIOUS_COM, PREVIOUS_ORIENTATION, bridge_angle, trolley_position,
-                 previous_com, previous_orientation, turn_vector)
+    spans = state_buffer[FIXED_SIZE : FIXED_SIZE + STATE_SPAN_VALUES * 2 * n].reshape(
+        (STATE_SPAN_VALUES, 2, n)
+    )
+    _carried(
+        fixed,
+        STATIC_COM,
+        STATIC_ORIENTATION,
+        bridge_angle,
+        trolley_position,
+        base_com,
+        base_orientation,
+        turn_vector,
+    )
+    if fixed[PREVIOUS_VALID] > 0.5:  # (an invalid point's orientation may be zeros)
+        _carried(
+            fixed,
+            PREVIOUS_COM,
+            PREVIOUS_ORIENTATION,
+            bridge_angle,
+            trolley_position,
+            previous_com,
+            previous_orientation,
+            turn_vector,
+        )
     if fixed[OLDER_VALID] > 0.5:
-        _carried(fixed, OLDER_COM, OLDER_ORIENTATION, bridge_angle, trolley_position,
-                 older_com, older_orientation, turn_vector)
+        _carried(
+            fixed,
+            OLDER_COM,
+            OLDER_ORIENTATION,
+            bridge_angle,
+            trolley_position,
+            older_com,
+            older_orientation,
+            turn_vector,
+        )
     if fixed[OLDEST_VALID] > 0.5:
-        _carried(fixed, OLDEST_COM, OLDEST_ORIENTATION, bridge_angle, trolley_position,
-                 oldest_com, oldest_orientation, turn_vector)
+        _carried(
+            fixed,
+            OLDEST_COM,
+            OLDEST_ORIENTATION,
+            bridge_angle,
+            trolley_position,
+            oldest_com,
+            oldest_orientation,
+            turn_vector,
+        )
     for i in range(8):
         y0[i] = 0.0
     y0[6] = fixed[STATIC_TENSION]
@@ -498,14 +831,42 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
         _secant(ratio, base_com, previous_com, base_orientation, previous_orientation, secant)
         y0[:6] = secant
         if points >= 3:
-            _polynomial(3, s, s_last, s_previous, s_older, s_oldest, base_com, previous_com,
-                        older_com, oldest_com, base_orientation, previous_orientation,
-                        older_orientation, oldest_orientation, quadratic_start)
+            _polynomial(
+                3,
+                s,
+                s_last,
+                s_previous,
+                s_older,
+                s_oldest,
+                base_com,
+                previous_com,
+                older_com,
+                oldest_com,
+                base_orientation,
+                previous_orientation,
+                older_orientation,
+                oldest_orientation,
+                quadratic_start,
+            )
             y0[:6] = quadratic_start
         if points >= 4:
-            _polynomial(4, s, s_last, s_previous, s_older, s_oldest, base_com, previous_com,
-                        older_com, oldest_com, base_orientation, previous_orientation,
-                        older_orientation, oldest_orientation, y0)
+            _polynomial(
+                4,
+                s,
+                s_last,
+                s_previous,
+                s_older,
+                s_oldest,
+                base_com,
+                previous_com,
+                older_com,
+                oldest_com,
+                base_orientation,
+                previous_orientation,
+                older_orientation,
+                oldest_orientation,
+                y0,
+            )
         y0[6] += ratio * (fixed[STATIC_TENSION] - fixed[PREVIOUS_TENSION])
         # The tangent angles too (they move with the trolley, so carrying leaves them), so
         # that each span's tangent Newton starts within its tolerance: one iteration.
@@ -514,19 +875,38 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
                 change = spans[STATIC_BETA, e, k] - spans[PREVIOUS_BETA, e, k]
                 if abs(change) < MAX_BETA_EXTRAPOLATION:
                     beta[e, k] += ratio * change
-    inverse = fixed[STATIC_INVERSE:STATIC_INVERSE + 64].reshape((8, 8))
+    inverse = fixed[STATIC_INVERSE : STATIC_INVERSE + 64].reshape((8, 8))
     for i in range(8):
         solution[i] = 0.0
     for i in range(CARRIER_SIZE):
         carrier[i] = 0.0
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
-    carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]      # the model buffer starts with its body
+    carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]  # the model buffer starts with its body
     status, iterations, worst, inverse_valid = solve_equilibrium(
-        fm, n, d, base_com, base_orientation, y0, beta, False, drum_angle, 0.0,
-        drum_speed, 0.0, carrier, POINT_ACCURACY * position_tolerance, force_tolerance,
+        fm,
+        n,
+        d,
+        base_com,
+        base_orientation,
+        y0,
+        beta,
+        False,
+        drum_angle,
+        0.0,
+        drum_speed,
+        0.0,
+        carrier,
+        POINT_ACCURACY * position_tolerance,
+        force_tolerance,
         inverse,
-        fixed[STATIC_INVERSE_VALID] > 0.5, rope_buffer, ratios, xi, solution, solve_work)
+        fixed[STATIC_INVERSE_VALID] > 0.5,
+        rope_buffer,
+        ratios,
+        xi,
+        solution,
+        solve_work,
+    )
     fixed[STATIC_INVERSE_VALID] = 1.0 if inverse_valid else 0.0
     if status != STATIC_OK:
         fixed[STATIC_VALID] = 0.0
@@ -554,8 +934,11 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_THIRD] = third
     fixed[STATIC_FOURTH] = fourth
     fixed[STATIC_CLOCK] = clock
-    same_inputs = (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
-                   and trolley_position == fixed[STATIC_TROLLEY])
+    same_inputs = (
+        drum_speed == fixed[STATIC_DRUM_SPEED]
+        and bridge_angle == fixed[STATIC_BRIDGE]
+        and trolley_position == fixed[STATIC_TROLLEY]
+    )
     fixed[STATIC_RUN] = min(fixed[STATIC_RUN] + 1.0, 4.0) if same_inputs else 1.0
     # The points shift back, each carried to the trolley's pose now; their inputs as solved.
     for i in range(3):
@@ -598,7 +981,7 @@ def track_equilibrium(fm, n, d, state_buffer, drum_angle, drum_speed, bridge_ang
     fixed[STATIC_DRUM_SPEED] = drum_speed
     spans[PREVIOUS_BETA] = spans[STATIC_BETA]
     spans[STATIC_BETA] = rope_views(rope_buffer, n, d, borrow=True).val[BETA]
-    _show(fixed, fixed[STATIC_COM:STATIC_COM + 3], orientation)
+    _show(fixed, fixed[STATIC_COM : STATIC_COM + 3], orientation)
     return STATIC_OK, iterations
 
 
@@ -624,16 +1007,22 @@ def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
     oldest_angle = fixed[OLDEST_DRUM_ANGLE]
     if fixed[PREVIOUS_VALID] < 0.5:
         return -1.0, 0
-    if (drum_speed == fixed[STATIC_DRUM_SPEED] and bridge_angle == fixed[STATIC_BRIDGE]
-            and trolley_position == fixed[STATIC_TROLLEY]):
+    if (
+        drum_speed == fixed[STATIC_DRUM_SPEED]
+        and bridge_angle == fixed[STATIC_BRIDGE]
+        and trolley_position == fixed[STATIC_TROLLEY]
+    ):
         if previous_angle == last_angle:
             return CLOCK_DRUM_ANGLE, 0
         points = 2
-        if (fixed[STATIC_RUN] > 2.5 and older_angle != last_angle
-                and older_angle != previous_angle):
+        if fixed[STATIC_RUN] > 2.5 and older_angle != last_angle and older_angle != previous_angle:
             points = 3
-            if (fixed[STATIC_RUN] > 3.5 and oldest_angle != last_angle
-                    and oldest_angle != previous_angle and oldest_angle != older_angle):
+            if (
+                fixed[STATIC_RUN] > 3.5
+                and oldest_angle != last_angle
+                and oldest_angle != previous_angle
+                and oldest_angle != older_angle
+            ):
                 points = 4
         return CLOCK_DRUM_ANGLE, points
     time, last, previous = fixed[T], fixed[STATIC_TIME], fixed[PREVIOUS_TIME]
@@ -652,19 +1041,37 @@ def _clock(fixed, drum_angle, drum_speed, bridge_angle, trolley_position):
         on = True
         for k in range(4):
             if k == 0:
-                now, a, b, c, e = (drum_angle, last_angle, previous_angle, older_angle,
-                                   oldest_angle)
+                now, a, b, c, e = (
+                    drum_angle,
+                    last_angle,
+                    previous_angle,
+                    older_angle,
+                    oldest_angle,
+                )
             elif k == 1:
-                now, a, b, c, e = (drum_speed, fixed[STATIC_DRUM_SPEED],
-                                   fixed[PREVIOUS_DRUM_SPEED], fixed[OLDER_DRUM_SPEED],
-                                   fixed[OLDEST_DRUM_SPEED])
+                now, a, b, c, e = (
+                    drum_speed,
+                    fixed[STATIC_DRUM_SPEED],
+                    fixed[PREVIOUS_DRUM_SPEED],
+                    fixed[OLDER_DRUM_SPEED],
+                    fixed[OLDEST_DRUM_SPEED],
+                )
             elif k == 2:
-                now, a, b, c, e = (bridge_angle, fixed[STATIC_BRIDGE], fixed[PREVIOUS_BRIDGE],
-                                   fixed[OLDER_BRIDGE], fixed[OLDEST_BRIDGE])
+                now, a, b, c, e = (
+                    bridge_angle,
+                    fixed[STATIC_BRIDGE],
+                    fixed[PREVIOUS_BRIDGE],
+                    fixed[OLDER_BRIDGE],
+                    fixed[OLDEST_BRIDGE],
+                )
             else:
-                now, a, b, c, e = (trolley_position, fixed[STATIC_TROLLEY],
-                                   fixed[PREVIOUS_TROLLEY], fixed[OLDER_TROLLEY],
-                                   fixed[OLDEST_TROLLEY])
+                now, a, b, c, e = (
+                    trolley_position,
+                    fixed[STATIC_TROLLEY],
+                    fixed[PREVIOUS_TROLLEY],
+                    fixed[OLDER_TROLLEY],
+                    fixed[OLDEST_TROLLEY],
+                )
             predicted = _newton(points, time, last, previous, older, oldest, a, b, c, e)
             size = max(abs(now), abs(a), abs(b))
             if points >= 3:
@@ -698,12 +1105,19 @@ def _newton(points, s, s0, s1, s2, s3, v0, v1, v2, v3):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _carried(fixed, com_at, orientation_at, bridge_angle, trolley_position, com, orientation,
-             turn_vector):
+def _carried(
+    fixed, com_at, orientation_at, bridge_angle, trolley_position, com, orientation, turn_vector
+):
     """A tracked point (its centre of mass at ``com_at``, orientation at ``orientation_at``,
     kept in the trolley's frame at the last solve) carried to the trolley's pose now."""
-    carry(fixed[com_at:com_at + 3], fixed[STATIC_BRIDGE], fixed[STATIC_TROLLEY], bridge_angle,
-          trolley_position, com)
+    carry(
+        fixed[com_at : com_at + 3],
+        fixed[STATIC_BRIDGE],
+        fixed[STATIC_TROLLEY],
+        bridge_angle,
+        trolley_position,
+        com,
+    )
     for i in range(4):
         orientation[i] = fixed[orientation_at + i]
     turn = bridge_angle - fixed[STATIC_BRIDGE]
@@ -722,9 +1136,23 @@ def _secant(ratio, com, previous_com, orientation, previous_orientation, step):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def _polynomial(points, s, s_last, s_previous, s_older, s_oldest, com, previous_com,
-                older_com, oldest_com, orientation, previous_orientation, older_orientation,
-                oldest_orientation, step):
+def _polynomial(
+    points,
+    s,
+    s_last,
+    s_previous,
+    s_older,
+    s_oldest,
+    com,
+    previous_com,
+    older_com,
+    oldest_com,
+    orientation,
+    previous_orientation,
+    older_orientation,
+    oldest_orientation,
+    step,
+):
     """The step from the last equilibrium to ``s`` of the polynomial through the last
     ``points`` (2 to 4) solved: the centre of mass's into step[:3], the rotation vector's
     (from the last orientation, each point's as a rotation vector from it) into step[3:6].
@@ -742,8 +1170,10 @@ def _polynomial(points, s, s_last, s_previous, s_older, s_oldest, com, previous_
         else:
             last, previous = 0.0, previous_spin[i - 3]
             older, oldest = older_spin[i - 3], oldest_spin[i - 3]
-        step[i] = _newton(points, s, s_last, s_previous, s_older, s_oldest, last, previous,
-                          older, oldest) - last
+        step[i] = (
+            _newton(points, s, s_last, s_previous, s_older, s_oldest, last, previous, older, oldest)
+            - last
+        )
 
 
 @numba.njit(**KERNEL_OPTIONS)

@@ -56,18 +56,18 @@ from crane_dynamics.model.layout import (
 )
 
 TWO_PI = 2.0 * math.pi
-NEWTON_CONVERGED_STEP = 1e-9    # rad: a remaining Newton step this small is accepted (the
-                                # next would move the point by < 1e-18 m: quadratic convergence)
+NEWTON_CONVERGED_STEP = 1e-9  # rad: a remaining Newton step this small is accepted (the
+# next would move the point by < 1e-18 m: quadratic convergence)
 NEWTON_MAX_ITERATIONS = 30
-ROTATED_STEP = 1e-3             # rad: a Newton step this small turns the point's (cos, sin) by
-                                # the angle-addition formulas with the sine and cosine series
-                                # (remainders below 1e-19), instead of calling sin and cos again
+ROTATED_STEP = 1e-3  # rad: a Newton step this small turns the point's (cos, sin) by
+# the angle-addition formulas with the sine and cosine series
+# (remainders below 1e-19), instead of calling sin and cos again
 
 TANGENT_OK = 0
 TANGENT_NOT_CONVERGED = 1
 TANGENT_NOT_FINITE = 2
-TANGENT_WRONG_TYPE = 3          # converged to a tangent the rope would run backwards on
-TANGENT_NONE = 4                # no common tangent exists (the circles overlap)
+TANGENT_WRONG_TYPE = 3  # converged to a tangent the rope would run backwards on
+TANGENT_NONE = 4  # no common tangent exists (the circles overlap)
 
 
 def circle_frame(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,9 +115,11 @@ def world_frames(model, rotation, centroid, bridge_angle, trolley_position, fram
             for row in range(5):
                 if moving:
                     for i in range(3):
-                        value = (rotation[i, 0] * local[row, e, k, 0]
-                                 + rotation[i, 1] * local[row, e, k, 1]
-                                 + rotation[i, 2] * local[row, e, k, 2])
+                        value = (
+                            rotation[i, 0] * local[row, e, k, 0]
+                            + rotation[i, 1] * local[row, e, k, 1]
+                            + rotation[i, 2] * local[row, e, k, 2]
+                        )
                         if row == CENTRE:
                             value += centroid[i]
                         frames[row, e, k, i] = value
@@ -191,10 +193,18 @@ def closed_form_angles(model, frames, beta):
     n = frames.shape[2]
     val = model.end_val
     for k in range(n):
-        o_a, e1_a, e2_a, n_a = (frames[CENTRE, 0, k], frames[E1, 0, k], frames[E2, 0, k],
-                                frames[NORMAL, 0, k])
-        o_b, e1_b, e2_b, n_b = (frames[CENTRE, 1, k], frames[E1, 1, k], frames[E2, 1, k],
-                                frames[NORMAL, 1, k])
+        o_a, e1_a, e2_a, n_a = (
+            frames[CENTRE, 0, k],
+            frames[E1, 0, k],
+            frames[E2, 0, k],
+            frames[NORMAL, 0, k],
+        )
+        o_b, e1_b, e2_b, n_b = (
+            frames[CENTRE, 1, k],
+            frames[E1, 1, k],
+            frames[E2, 1, k],
+            frames[NORMAL, 1, k],
+        )
         if val[IS_POINT, 0, k] > 0.5:
             status, m_b = point_tangent(o_a, o_b, n_b, val[RADIUS, 1, k], val[SENSE, 1, k])
             if status != TANGENT_OK:
@@ -203,8 +213,16 @@ def closed_form_angles(model, frames, beta):
             beta[1, k] = angle_of(m_b, e1_b, e2_b)
         else:
             status, m_a, m_b = parallel_tangent(
-                o_a, n_a, val[RADIUS, 0, k], val[SENSE, 0, k], o_b, n_b, val[RADIUS, 1, k],
-                val[SENSE, 1, k], val[IS_POINT, 1, k] > 0.5)
+                o_a,
+                n_a,
+                val[RADIUS, 0, k],
+                val[SENSE, 0, k],
+                o_b,
+                n_b,
+                val[RADIUS, 1, k],
+                val[SENSE, 1, k],
+                val[IS_POINT, 1, k] > 0.5,
+            )
             if status != TANGENT_OK:
                 return status, k
             beta[0, k] = angle_of(m_a, e1_a, e2_a)
@@ -268,14 +286,30 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
             d0 = vec[POINT, 0, k, 0] - vec[POINT, 1, k, 0]
             d1 = vec[POINT, 0, k, 1] - vec[POINT, 1, k, 1]
             d2 = vec[POINT, 0, k, 2] - vec[POINT, 1, k, 2]
-            t_a_d = vec[TANGENT, 0, k, 0] * d0 + vec[TANGENT, 0, k, 1] * d1 + vec[
-                TANGENT, 0, k, 2] * d2
-            t_b_d = vec[TANGENT, 1, k, 0] * d0 + vec[TANGENT, 1, k, 1] * d1 + vec[
-                TANGENT, 1, k, 2] * d2
-            f_a = 0.0 if point_a else (vec[RADIAL, 0, k, 0] * d0 + vec[RADIAL, 0, k, 1] * d1
-                                       + vec[RADIAL, 0, k, 2] * d2)
-            f_b = 0.0 if point_b else (vec[RADIAL, 1, k, 0] * d0 + vec[RADIAL, 1, k, 1] * d1
-                                       + vec[RADIAL, 1, k, 2] * d2)
+            t_a_d = (
+                vec[TANGENT, 0, k, 0] * d0 + vec[TANGENT, 0, k, 1] * d1 + vec[TANGENT, 0, k, 2] * d2
+            )
+            t_b_d = (
+                vec[TANGENT, 1, k, 0] * d0 + vec[TANGENT, 1, k, 1] * d1 + vec[TANGENT, 1, k, 2] * d2
+            )
+            f_a = (
+                0.0
+                if point_a
+                else (
+                    vec[RADIAL, 0, k, 0] * d0
+                    + vec[RADIAL, 0, k, 1] * d1
+                    + vec[RADIAL, 0, k, 2] * d2
+                )
+            )
+            f_b = (
+                0.0
+                if point_b
+                else (
+                    vec[RADIAL, 1, k, 0] * d0
+                    + vec[RADIAL, 1, k, 1] * d1
+                    + vec[RADIAL, 1, k, 2] * d2
+                )
+            )
             j_aa = 1.0 if point_a else t_a_d
             j_bb = 1.0 if point_b else t_b_d
             if any_point:
@@ -286,10 +320,12 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
                 j_ab = 0.0
                 j_ba = 0.0
                 for i in range(3):
-                    j_ab -= vec[RADIAL, 0, k, i] * (r_b * vec[TANGENT, 1, k, i]
-                                                    - step[DRUM_STEP, 1, k, i])
-                    j_ba += vec[RADIAL, 1, k, i] * (r_a * vec[TANGENT, 0, k, i]
-                                                    - step[DRUM_STEP, 0, k, i])
+                    j_ab -= vec[RADIAL, 0, k, i] * (
+                        r_b * vec[TANGENT, 1, k, i] - step[DRUM_STEP, 1, k, i]
+                    )
+                    j_ba += vec[RADIAL, 1, k, i] * (
+                        r_a * vec[TANGENT, 0, k, i] - step[DRUM_STEP, 0, k, i]
+                    )
             det = j_aa * j_bb - j_ab * j_ba
             delta_a = (j_bb * f_a - j_ab * f_b) / det
             delta_b = (j_aa * f_b - j_ba * f_a) / det
@@ -329,9 +365,11 @@ def solve_tangents(model, frames, drum_angle, beta_guess, rope):
         rope.val[J_CROSS, 1, k] = j_ba
         rope.val[J_DIAG, 1, k] = j_bb
         for e in range(2):
-            t_dot_u = (vec[TANGENT, e, k, 0] * vec[DIRECTION, 0, k, 0]
-                       + vec[TANGENT, e, k, 1] * vec[DIRECTION, 0, k, 1]
-                       + vec[TANGENT, e, k, 2] * vec[DIRECTION, 0, k, 2])
+            t_dot_u = (
+                vec[TANGENT, e, k, 0] * vec[DIRECTION, 0, k, 0]
+                + vec[TANGENT, e, k, 1] * vec[DIRECTION, 0, k, 1]
+                + vec[TANGENT, e, k, 2] * vec[DIRECTION, 0, k, 2]
+            )
             rope.val[FLEET_COS, e, k] = abs(t_dot_u)
             if val[IS_POINT, e, k] < 0.5 and val[SENSE, e, k] * t_dot_u <= 0.0:
                 return TANGENT_WRONG_TYPE, k

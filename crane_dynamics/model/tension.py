@@ -23,8 +23,8 @@ import numpy as np
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.layout import GRADIENT, LENGTH, ROPE_SPEED_RATE, XI
 
-SATURATED = 20.0                # rope speed over smoothing speed beyond which tanh is +-1.0
-                                # exactly (it is from 19.06 on)
+SATURATED = 20.0  # rope speed over smoothing speed beyond which tanh is +-1.0
+# exactly (it is from 19.06 on)
 
 
 def efficiency_from_resistances(bearing_friction: float, rope_stiffness: float) -> float:
@@ -82,7 +82,7 @@ def force_ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
         return
     log_eta = math.log(efficiency)
     n = ratios.shape[0]
-    after = np.zeros(6)     # sum over spans k > i of ratio_k gradient_k, the block's columns
+    after = np.zeros(6)  # sum over spans k > i of ratio_k gradient_k, the block's columns
     for i in range(n - 2, -1, -1):
         for r in range(6):
             after[r] += ratios[i + 1] * rope.span_rows[GRADIENT, i + 1, r]
@@ -91,7 +91,7 @@ def force_ratio_derivatives(rope, xi, ratios, efficiency, smoothing_speed, out):
             speed += rope.pulley_rows[ROPE_SPEED_RATE, i, c] * xi[c]
         x = speed / smoothing_speed
         if abs(x) > SATURATED:
-            continue        # 1 - tanh^2 is exactly 0 here
+            continue  # 1 - tanh^2 is exactly 0 here
         motion = math.tanh(x)
         slope = -log_eta * (1.0 - motion * motion) / smoothing_speed
         for c in range(XI):

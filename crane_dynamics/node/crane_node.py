@@ -81,7 +81,7 @@ MAX_CATCH_UP_S = 1.0
 WARN_THROTTLE_S = 5.0
 # Tick durations kept for the figures in diagnostics and the benchmark.
 TIMING_WINDOW = 3000
-UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"   # rmw's name for an endpoint's undiscovered node
+UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint's undiscovered node
 
 
 @dataclass
@@ -140,7 +140,7 @@ class TickStats:
         self.latency_s: collections.deque[float] = collections.deque(maxlen=window)
         self.publish_s: collections.deque[float] = collections.deque(maxlen=window)
         self.start_delay_s: collections.deque[float] = collections.deque(maxlen=window)
-        self.publishing = 0.0          # the running tick's time in publish so far
+        self.publishing = 0.0  # the running tick's time in publish so far
         self.ticks = 0
         self.commands = 0
         self.missed_periods = 0
@@ -163,9 +163,14 @@ class CraneNode(Node):
     parameter_overrides, cli_args, ...). Raises ConfigError for a bad parameter or crane.
     """
 
-    def __init__(self, node_name: str = "crane_node", *,
-                 simulator_factory: Callable[..., Any] | None = None,
-                 recorder_factory: RecorderFactory | None = None, **node_kwargs: Any):
+    def __init__(
+        self,
+        node_name: str = "crane_node",
+        *,
+        simulator_factory: Callable[..., Any] | None = None,
+        recorder_factory: RecorderFactory | None = None,
+        **node_kwargs: Any,
+    ):
         super().__init__(node_name, **node_kwargs)
         self._recorder_factory = recorder_factory
         try:
@@ -186,16 +191,25 @@ class CraneNode(Node):
         self.settings: NodeSettings = settings
         self.crane: Crane = crane
         self._sim = simulator_factory(crane, track_equilibrium=settings.track_equilibrium)
-        self._sim.set_drum_limits(max_speed=settings.drum_max_speed,
-                                  max_acceleration=settings.drum_max_acceleration)
+        self._sim.set_drum_limits(
+            max_speed=settings.drum_max_speed, max_acceleration=settings.drum_max_acceleration
+        )
         self._state: CraneState = self._reset_model()
         prefix = settings.frame_prefix
-        self._builder = messages.StateMessages(crane, prefix + settings.frame_id,
-                                               prefix + settings.block_frame_id,
-                                               prefix + settings.trolley_frame_id)
-        self._frames = tf.CraneFrames(crane, settings.frame_id, settings.block_frame_id, prefix,
-                                      trolley_frame_id=settings.trolley_frame_id,
-                                      bridge_frame_id=settings.bridge_frame_id)
+        self._builder = messages.StateMessages(
+            crane,
+            prefix + settings.frame_id,
+            prefix + settings.block_frame_id,
+            prefix + settings.trolley_frame_id,
+        )
+        self._frames = tf.CraneFrames(
+            crane,
+            settings.frame_id,
+            settings.block_frame_id,
+            prefix,
+            trolley_frame_id=settings.trolley_frame_id,
+            bridge_frame_id=settings.bridge_frame_id,
+        )
         # What goes out every step and every period, refilled in place (nothing allocated per
         # message); a recorder, which keeps its messages, gets fresh ones from _builder.
         self._reused = messages.PublishedStateMessages(self._builder)
@@ -203,16 +217,21 @@ class CraneNode(Node):
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
-        self._steps = 0                   # internal steps since start: node simulation time
+        self._steps = 0  # internal steps since start: node simulation time
         self._publishes = 0
-        self._marker_every = (0 if settings.marker_rate <= 0.0 else
-                              max(1, round(settings.publish_rate / settings.marker_rate)))
+        self._marker_every = (
+            0
+            if settings.marker_rate <= 0.0
+            else max(1, round(settings.publish_rate / settings.marker_rate))
+        )
         self._command_timeout = settings.command_timeout
         self._drum = _SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
-        self._trolley = _SpeedInput("trolley", topics.TROLLEY_COMMAND_TOPIC, "m/s",
-                                    float(self._sim.max_trolley_speed))
-        self._bridge = _SpeedInput("bridge", topics.BRIDGE_COMMAND_TOPIC, "rad/s",
-                                   float(self._sim.max_bridge_speed))
+        self._trolley = _SpeedInput(
+            "trolley", topics.TROLLEY_COMMAND_TOPIC, "m/s", float(self._sim.max_trolley_speed)
+        )
+        self._bridge = _SpeedInput(
+            "bridge", topics.BRIDGE_COMMAND_TOPIC, "rad/s", float(self._sim.max_bridge_speed)
+        )
         self._inputs = (self._drum, self._trolley, self._bridge)
         self._fault: _Fault | None = None
         self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
@@ -231,31 +250,40 @@ class CraneNode(Node):
         else:
             self._epoch_ns = self.get_clock().now().nanoseconds
 
-        self._pubs = {t.name: self._create_output(t.msg_type, t.name, t.qos)
-                      for t in topics.OUTPUT_TOPICS
-                      if t.name != topics.CLOCK or settings.publish_clock}
+        self._pubs = {
+            t.name: self._create_output(t.msg_type, t.name, t.qos)
+            for t in topics.OUTPUT_TOPICS
+            if t.name != topics.CLOCK or settings.publish_clock
+        }
         self._pubs[tf.ODOM_TOPIC] = self._create_output(Odometry, tf.ODOM_TOPIC, STATE_QOS)
         self._pubs[urdf.DESCRIPTION_TOPIC] = self._create_output(
-            String, urdf.DESCRIPTION_TOPIC, urdf.DESCRIPTION_QOS)
+            String, urdf.DESCRIPTION_TOPIC, urdf.DESCRIPTION_QOS
+        )
         self._tf_type = tf.tf_message_type()
         if self._tf_type is None:
-            self.get_logger().info("tf2_msgs is not installed: no /tf or /tf_static (hook_odom "
-                                   "and hook_pose carry the block's pose)")
+            self.get_logger().info(
+                "tf2_msgs is not installed: no /tf or /tf_static (hook_odom "
+                "and hook_pose carry the block's pose)"
+            )
         else:
             self._pubs[tf.TF_TOPIC] = self._create_output(self._tf_type, tf.TF_TOPIC, tf.TF_QOS)
             self._pubs[tf.TF_STATIC_TOPIC] = self._create_output(
-                self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS)
+                self._tf_type, tf.TF_STATIC_TOPIC, tf.TF_STATIC_QOS
+            )
         # Reliability, depth and history are overridable at start:
         # -p qos_overrides./<ns>/drum_speed_cmd.subscription.reliability:=best_effort
         # Without rclpy's default QoS-event handlers: see _unheard_command_publishers.
         self._command_subscriptions = tuple(
             self.create_subscription(
-                speed_input.topic.msg_type, speed_input.topic.name,
+                speed_input.topic.msg_type,
+                speed_input.topic.name,
                 functools.partial(self._on_command, speed_input),
                 to_rclpy(speed_input.topic.qos),
                 qos_overriding_options=QoSOverridingOptions.with_default_policies(),
-                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
-            for speed_input in self._inputs)
+                event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False),
+            )
+            for speed_input in self._inputs
+        )
         self._unheard_logged: set[bytes] = set()
         self.create_service(Trigger, topics.RESET_SERVICE, self._on_reset)
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
@@ -274,13 +302,15 @@ class CraneNode(Node):
         tick_period = max(1.0 / (settings.publish_rate * self._rtf), 1e-3)
         self._start_mono_ns = time.monotonic_ns()
         self._tick_timer = self.create_timer(tick_period, self._on_tick, clock=steady)
-        self._diag_timer = self.create_timer(1.0 / settings.diagnostics_rate,
-                                             self._publish_diagnostics, clock=steady)
+        self._diag_timer = self.create_timer(
+            1.0 / settings.diagnostics_rate, self._publish_diagnostics, clock=steady
+        )
         self.get_logger().info(
             f"crane '{crane.name}' from {settings.crane_config}: step {settings.internal_step:g} s"
             f", publishing at {settings.publish_rate:g} Hz"
             + (f", /clock at {self._rtf:g}x real time" if settings.publish_clock else "")
-            + (", following /clock" if self._follow_ros_clock else ""))
+            + (", following /clock" if self._follow_ros_clock else "")
+        )
 
     def use_thread_priority(self) -> bool:
         """Give the calling thread, the one about to spin this node (its ticks, commands and
@@ -301,10 +331,15 @@ class CraneNode(Node):
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         except (AttributeError, OSError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else \
-                "not supported on this system"
-            self.get_logger().warn(f"thread_priority {priority}: real-time scheduling refused "
-                                   f"({reason}); running at normal priority")
+            reason = (
+                exc.strerror
+                if isinstance(exc, OSError) and exc.strerror
+                else "not supported on this system"
+            )
+            self.get_logger().warn(
+                f"thread_priority {priority}: real-time scheduling refused "
+                f"({reason}); running at normal priority"
+            )
             return False
         self.get_logger().info(f"thread_priority {priority}: the node's thread runs SCHED_FIFO")
         return True
@@ -322,11 +357,17 @@ class CraneNode(Node):
             if os.sched_getscheduler(0) in (os.SCHED_FIFO, os.SCHED_RR):
                 os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         except (AttributeError, OSError):
-            pass    # no real-time scheduling here: nothing to drop
+            pass  # no real-time scheduling here: nothing to drop
 
-    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, *,
-                         event_callbacks: PublisherEventCallbacks | None = None,
-                         **kwargs: Any) -> Any:
+    def create_publisher(
+        self,
+        msg_type: Any,
+        topic: str,
+        qos_profile: Any,
+        *,
+        event_callbacks: PublisherEventCallbacks | None = None,
+        **kwargs: Any,
+    ) -> Any:
         """Node.create_publisher, by default without rclpy's default QoS-event handlers.
 
         rclpy gives every publisher two event handlers (incompatible QoS, incompatible type)
@@ -340,8 +381,9 @@ class CraneNode(Node):
         """
         if event_callbacks is None:
             event_callbacks = PublisherEventCallbacks(use_default_callbacks=False)
-        return super().create_publisher(msg_type, topic, qos_profile,
-                                         event_callbacks=event_callbacks, **kwargs)
+        return super().create_publisher(
+            msg_type, topic, qos_profile, event_callbacks=event_callbacks, **kwargs
+        )
 
     def _create_output(self, msg_type: type, name: str, qos: Any) -> Any:
         """A publisher of the node's output, with the QoS of the interface's profile."""
@@ -352,11 +394,13 @@ class CraneNode(Node):
         start = self.settings.start_position
         value = list(start)
         try:
-            state = self._sim.reset(hook_position=start,
-                                    at_equilibrium=self.settings.start_at_equilibrium)
+            state = self._sim.reset(
+                hook_position=start, at_equilibrium=self.settings.start_at_equilibrium
+            )
         except CraneFault as fault:
-            raise ConfigError("start_position", value,
-                              f"the model cannot start there ({fault.code}: {fault})") from None
+            raise ConfigError(
+                "start_position", value, f"the model cannot start there ({fault.code}: {fault})"
+            ) from None
         if not state.is_finite():
             raise ConfigError("start_position", value, "the model's start state is not finite")
         return state
@@ -376,8 +420,7 @@ class CraneNode(Node):
 
     def stamp_ns(self, sim_ns: int | None = None) -> int:
         """The stamp (ns) of node simulation time ``sim_ns``; default: the current step's."""
-        return (self._epoch_ns or 0) + (self._steps * self._step_ns if sim_ns is None
-                                        else sim_ns)
+        return (self._epoch_ns or 0) + (self._steps * self._step_ns if sim_ns is None else sim_ns)
 
     # -------------------------------------------------------------------------- callbacks
 
@@ -394,15 +437,18 @@ class CraneNode(Node):
             self._record(lambda recorder: recorder.record_message(name, msg, stamp_ns))
         if not math.isfinite(value):
             channel.rejected += 1
-            self.get_logger().warn(f"rejected non-finite {name} {value!r} "
-                                   f"({channel.rejected} so far)",
-                                   throttle_duration_sec=WARN_THROTTLE_S)
+            self.get_logger().warn(
+                f"rejected non-finite {name} {value!r} ({channel.rejected} so far)",
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
             return
         if abs(value) > channel.limit:
             channel.clamped += 1
-            self.get_logger().warn(f"{name} {value:g} {channel.unit} beyond the limit "
-                                   f"{channel.limit:g} {channel.unit}: clamped",
-                                   throttle_duration_sec=WARN_THROTTLE_S)
+            self.get_logger().warn(
+                f"{name} {value:g} {channel.unit} beyond the limit "
+                f"{channel.limit:g} {channel.unit}: clamped",
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
         channel.command = _Command(value, received if received is not None else 0)
 
     def _on_tick(self) -> None:
@@ -434,7 +480,8 @@ class CraneNode(Node):
         self._record(lambda recorder: recorder.release(release_ns))
         self.stats.publishing = 0.0
         self.stats.start_delay_s.append(
-            (now_ns - (self._steps + due) * self._step_ns) * 1e-9 / self._rtf)
+            (now_ns - (self._steps + due) * self._step_ns) * 1e-9 / self._rtf
+        )
         for _ in range(due):
             self._step_once()
             self._steps += 1
@@ -456,13 +503,21 @@ class CraneNode(Node):
         for channel in self._inputs:
             channel.applied = channel.for_step(step_start_ns, self._command_timeout)
         stamp_ns = self.stamp_ns()
-        self._publish(topics.APPLIED_DRUM_SPEED,
-                      self._reused.applied_drum_speed(self._drum.applied, stamp_ns))
-        self._publish(topics.APPLIED_TRAVEL_SPEED, self._reused.applied_travel_speed(
-            self._trolley.applied, self._bridge.applied, stamp_ns))
-        applied = drive.DriveInput(drive.DRUM_SPEED, self._drum.applied,
-                                   trolley_speed=self._trolley.applied,
-                                   bridge_speed=self._bridge.applied)
+        self._publish(
+            topics.APPLIED_DRUM_SPEED, self._reused.applied_drum_speed(self._drum.applied, stamp_ns)
+        )
+        self._publish(
+            topics.APPLIED_TRAVEL_SPEED,
+            self._reused.applied_travel_speed(
+                self._trolley.applied, self._bridge.applied, stamp_ns
+            ),
+        )
+        applied = drive.DriveInput(
+            drive.DRUM_SPEED,
+            self._drum.applied,
+            trolley_speed=self._trolley.applied,
+            bridge_speed=self._bridge.applied,
+        )
         self._record(lambda recorder: recorder.record_applied(stamp_ns, applied))
         started = time.perf_counter()
         try:
@@ -496,8 +551,10 @@ class CraneNode(Node):
         self._fault = _Fault(code, message, self._steps * self._step_ns)
         for channel in self._inputs:
             channel.applied = 0.0
-        self.get_logger().error(f"model fault {code}: {message}; drum stopped, state frozen at "
-                                f"t = {self._state.t:.3f} s; call ~/reset to recover")
+        self.get_logger().error(
+            f"model fault {code}: {message}; drum stopped, state frozen at "
+            f"t = {self._state.t:.3f} s; call ~/reset to recover"
+        )
         self._publish_diagnostics()
 
     def _publish(self, name: str, msg: Any) -> None:
@@ -530,11 +587,15 @@ class CraneNode(Node):
         self._publishes += 1
         if self._recorder is None:
             # Only what someone takes is filled (and then published): see _publish.
-            published = (self._reused.state_messages(self._state, stamp_ns)
-                         if any(self._wanted(name) for name in self._reused.topics) else {})
+            published = (
+                self._reused.state_messages(self._state, stamp_ns)
+                if any(self._wanted(name) for name in self._reused.topics)
+                else {}
+            )
             if self._wanted(tf.ODOM_TOPIC):
-                published[tf.ODOM_TOPIC] = self._frames.fill_odometry(self._reused_odometry,
-                                                                      self._state)
+                published[tf.ODOM_TOPIC] = self._frames.fill_odometry(
+                    self._reused_odometry, self._state
+                )
         else:
             # The recorder queues these for its writer thread: they must not be refilled.
             published = self._builder.state_messages(self._state, stamp, with_markers=False)
@@ -542,18 +603,25 @@ class CraneNode(Node):
         for name, msg in published.items():
             self._publish(name, msg)
         if self._tf_type is not None and self._wanted(tf.TF_TOPIC):
-            transforms = tf.tf_message(self._tf_type,
-                                       self._frames.dynamic_transforms(self._state, stamp))
+            transforms = tf.tf_message(
+                self._tf_type, self._frames.dynamic_transforms(self._state, stamp)
+            )
             self._publish(tf.TF_TOPIC, transforms)
-            self._record(lambda recorder: recorder.record_message(tf.TF_TOPIC, transforms,
-                                                                  stamp_ns, tf.TF_QOS))
+            self._record(
+                lambda recorder: recorder.record_message(
+                    tf.TF_TOPIC, transforms, stamp_ns, tf.TF_QOS
+                )
+            )
         state = self._state
         self._record(lambda recorder: recorder.record_state(state, stamp_ns, published))
         # Markers on the first publish and every marker_every-th after it. They are for
         # display only and the costliest message to build, so they go out from their own
         # callback, right after this tick, instead of delaying the state.
-        if self._marker_every > 0 and (self._publishes - 1) % self._marker_every == 0 \
-                and self._wanted("markers"):
+        if (
+            self._marker_every > 0
+            and (self._publishes - 1) % self._marker_every == 0
+            and self._wanted("markers")
+        ):
             self._markers_due = (self._state, stamp, stamp_ns)
             self._markers_trigger.trigger()
 
@@ -563,17 +631,27 @@ class CraneNode(Node):
         settings = self.settings
         # The description's root is the trolley, which carries the drum and the fixed pulleys;
         # the node's /tf places it in the world.
-        description = String(data=urdf.robot_description(self.crane, settings.trolley_frame_id,
-                                                          settings.block_frame_id))
-        self._pubs[urdf.DESCRIPTION_TOPIC].publish(description)   # latched: for late joiners
-        self._record(lambda recorder: recorder.record_message(
-            urdf.DESCRIPTION_TOPIC, description, stamp_ns, urdf.DESCRIPTION_QOS))
+        description = String(
+            data=urdf.robot_description(
+                self.crane, settings.trolley_frame_id, settings.block_frame_id
+            )
+        )
+        self._pubs[urdf.DESCRIPTION_TOPIC].publish(description)  # latched: for late joiners
+        self._record(
+            lambda recorder: recorder.record_message(
+                urdf.DESCRIPTION_TOPIC, description, stamp_ns, urdf.DESCRIPTION_QOS
+            )
+        )
         if self._tf_type is not None:
-            static = tf.tf_message(self._tf_type,
-                                   self._frames.static_transforms(messages.stamp_from_ns(stamp_ns)))
+            static = tf.tf_message(
+                self._tf_type, self._frames.static_transforms(messages.stamp_from_ns(stamp_ns))
+            )
             self._pubs[tf.TF_STATIC_TOPIC].publish(static)
-            self._record(lambda recorder: recorder.record_message(
-                tf.TF_STATIC_TOPIC, static, stamp_ns, tf.TF_STATIC_QOS))
+            self._record(
+                lambda recorder: recorder.record_message(
+                    tf.TF_STATIC_TOPIC, static, stamp_ns, tf.TF_STATIC_QOS
+                )
+            )
 
     def _publish_markers(self) -> None:
         if self._markers_due is None:
@@ -584,8 +662,7 @@ class CraneNode(Node):
         self._publish("markers", markers)
         self._record(lambda recorder: recorder.record_message("markers", markers, stamp_ns))
 
-    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
-                  ) -> Trigger.Response:
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         try:
             self._state = self._reset_model()
         except CraneError as exc:
@@ -601,13 +678,15 @@ class CraneNode(Node):
             channel.applied = 0.0
         position = ", ".join(f"{v:.3f}" for v in self._state.hook_position)
         response.success = True
-        response.message = (f"reset to hook at ({position})"
-                            + (f"; cleared fault {previous.code}" if previous else ""))
+        response.message = f"reset to hook at ({position})" + (
+            f"; cleared fault {previous.code}" if previous else ""
+        )
         self.get_logger().info(response.message)
         return response
 
-    def _on_emergency_stop(self, request: Trigger.Request, response: Trigger.Response
-                           ) -> Trigger.Response:
+    def _on_emergency_stop(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
         """Engage the hoist brake: from the next step the drum decelerates at the brake's
         deceleration and stays held, whatever is commanded, until ~/release_brake or ~/reset.
         The trolley and bridge go on following their commands."""
@@ -619,15 +698,19 @@ class CraneNode(Node):
         # A crane file without a brake deceleration brakes at the drive's own limit (the
         # model's rule, crane_dynamics.model.config.Drum).
         deceleration = drum.brake_deceleration or drum.max_acceleration
-        response.message = ("hoist brake already engaged" if already else
-                            f"hoist brake engaged at t = {self._steps * self._dt:.3f} s: the drum "
-                            f"stops at {deceleration:g} rad/s^2 and is held until "
-                            "~/release_brake or ~/reset")
+        response.message = (
+            "hoist brake already engaged"
+            if already
+            else f"hoist brake engaged at t = {self._steps * self._dt:.3f} s: the drum "
+            f"stops at {deceleration:g} rad/s^2 and is held until "
+            "~/release_brake or ~/reset"
+        )
         self.get_logger().warn(f"emergency stop: {response.message}")
         return response
 
-    def _on_release_brake(self, request: Trigger.Request, response: Trigger.Response
-                          ) -> Trigger.Response:
+    def _on_release_brake(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
         """Release the hoist brake: the drum follows its commands again (from rest)."""
         if not self._sim.brake_engaged:
             response.success = False
@@ -691,8 +774,10 @@ class CraneNode(Node):
             values[key] = command.value
             if age > self._command_timeout:
                 what = "command" if channel is self._drum else channel.topic.name
-                warnings.append(f"{what} timed out ({age:.2f} s > {self._command_timeout:g} s)"
-                                f": {channel.name} stopping")
+                warnings.append(
+                    f"{what} timed out ({age:.2f} s > {self._command_timeout:g} s)"
+                    f": {channel.name} stopping"
+                )
         for channel in self._inputs:
             values[f"applied_{channel.name}_speed"] = channel.applied
         values["drum_speed"] = float(self._state.drum_speed)
@@ -702,8 +787,10 @@ class CraneNode(Node):
         values["bridge_speed"] = float(self._state.bridge_speed)
         values["brake_engaged"] = bool(self._state.brake_engaged)
         if self._state.brake_engaged:
-            warnings.append("hoist brake engaged (emergency stop): the drum is held; "
-                            "~/release_brake or ~/reset to go on")
+            warnings.append(
+                "hoist brake engaged (emergency stop): the drum is held; "
+                "~/release_brake or ~/reset to go on"
+            )
         tensions = self._state.span_tensions
         index = int(tensions.argmax()) if len(tensions) else 0
         limit = self.crane.limits.max_tension
@@ -711,8 +798,10 @@ class CraneNode(Node):
         values["max_tension_span"] = self.crane.span_names[index] if len(tensions) else ""
         values["max_tension_limit"] = limit
         if len(tensions) and tensions[index] > limit:
-            warnings.append(f"span {self.crane.span_names[index]} tension "
-                            f"{tensions[index]:.0f} N above the limit {limit:.0f} N")
+            warnings.append(
+                f"span {self.crane.span_names[index]} tension "
+                f"{tensions[index]:.0f} N above the limit {limit:.0f} N"
+            )
         values["load_mass"] = self.crane.load.mass
         values["step_time_last_ms"] = 1e3 * self.stats.step_s[-1] if self.stats.step_s else 0.0
         values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
@@ -723,9 +812,12 @@ class CraneNode(Node):
         unheard = self._unheard_command_publishers()
         values["unheard_command_publishers"] = len(unheard)
         warnings.extend(f"{problem}: not received" for problem in unheard)
-        counters = {"rejected": sum(channel.rejected for channel in self._inputs),
-                    "clamped": sum(channel.clamped for channel in self._inputs),
-                    "missed": self.stats.missed_periods, "dropped": self.stats.dropped_s}
+        counters = {
+            "rejected": sum(channel.rejected for channel in self._inputs),
+            "clamped": sum(channel.clamped for channel in self._inputs),
+            "missed": self.stats.missed_periods,
+            "dropped": self.stats.dropped_s,
+        }
         values["rejected_nonfinite"] = counters["rejected"]
         values["clamped_commands"] = counters["clamped"]
         values["missed_periods"] = counters["missed"]
@@ -734,8 +826,9 @@ class CraneNode(Node):
         if news["rejected"]:
             warnings.append(f"{news['rejected']} non-finite command(s) rejected")
         if news["clamped"]:
-            limits = ", ".join(f"±{channel.limit:g} {channel.unit}" for channel in self._inputs
-                               if channel.clamped)
+            limits = ", ".join(
+                f"±{channel.limit:g} {channel.unit}" for channel in self._inputs if channel.clamped
+            )
             warnings.append(f"{news['clamped']} command(s) clamped to {limits}")
         if news["missed"]:
             warnings.append(f"{news['missed']} publish period(s) missed")
@@ -762,8 +855,9 @@ class CraneNode(Node):
             level, text = DiagnosticStatus.WARN, "; ".join(warnings)
         else:
             level, text = DiagnosticStatus.OK, "running"
-        return messages.diagnostic_status(level, f"{self.get_fully_qualified_name()}: simulation",
-                                          text, self.crane.name, values)
+        return messages.diagnostic_status(
+            level, f"{self.get_fully_qualified_name()}: simulation", text, self.crane.name, values
+        )
 
     def _unheard_command_publishers(self) -> list[str]:
         """The publishers on the command topics whose messages never reach the node (another
@@ -782,13 +876,17 @@ class CraneNode(Node):
                 # The graph can hold an endpoint before its node's name (DDS discovers them
                 # apart): it is named, and logged, once the name is known.
                 named = info.node_name != UNKNOWN_NODE_NAME
-                who = (f"{info.node_namespace.rstrip('/')}/{info.node_name}" if named
-                       else "a node not yet discovered")
+                who = (
+                    f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                    if named
+                    else "a node not yet discovered"
+                )
                 if info.topic_type != expected:
                     problem = f"{who} publishes {topic} as {info.topic_type}, not {expected}"
                 else:
-                    compatible, reason = qos_check_compatible(info.qos_profile,
-                                                              subscription.qos_profile)
+                    compatible, reason = qos_check_compatible(
+                        info.qos_profile, subscription.qos_profile
+                    )
                     if compatible != QoSCompatibility.ERROR:
                         continue
                     problem = f"{who} publishes {topic} with an incompatible QoS ({reason})"
@@ -801,11 +899,11 @@ class CraneNode(Node):
 
     def _publish_diagnostics(self) -> None:
         stamp_ns = self.stamp_ns()
-        array = messages.diagnostic_array(messages.stamp_from_ns(stamp_ns),
-                                          [self.diagnostic_status()])
+        array = messages.diagnostic_array(
+            messages.stamp_from_ns(stamp_ns), [self.diagnostic_status()]
+        )
         self._publish(topics.DIAGNOSTICS, array)
-        self._record(lambda recorder: recorder.record_message(topics.DIAGNOSTICS, array,
-                                                              stamp_ns))
+        self._record(lambda recorder: recorder.record_message(topics.DIAGNOSTICS, array, stamp_ns))
         # Writes pause while halted: make sure the open chunk still closes within a second.
         self._record(lambda recorder: recorder.poll())
 
@@ -821,29 +919,44 @@ class CraneNode(Node):
         if not settings.record_path:
             return None
         if self._recorder_factory is None:
-            self._recording_problem = ("recording failed: this node was started without a "
-                                       "recorder (run the crane_node executable)")
+            self._recording_problem = (
+                "recording failed: this node was started without a "
+                "recorder (run the crane_node executable)"
+            )
             self.get_logger().error(self._recording_problem)
             return None
         try:
             config_text = read_text(settings.crane_config)
             request = RecordingRequest(
-                path=settings.record_path, crane=self.crane, config_text=config_text,
-                run_info={"node": self.get_fully_qualified_name(),
-                          "parameters": {p.name: p.value for p in self.get_parameters(
-                              self.list_parameters([], 0).names)}},
-                drive=drive.DRUM_SPEED, dt=self._dt,
+                path=settings.record_path,
+                crane=self.crane,
+                config_text=config_text,
+                run_info={
+                    "node": self.get_fully_qualified_name(),
+                    "parameters": {
+                        p.name: p.value
+                        for p in self.get_parameters(self.list_parameters([], 0).names)
+                    },
+                },
+                drive=drive.DRUM_SPEED,
+                dt=self._dt,
                 simulator=SimulatorSetup(
-                    equilibrium=EQUILIBRIUM_EVERY_STEP if settings.track_equilibrium
+                    equilibrium=EQUILIBRIUM_EVERY_STEP
+                    if settings.track_equilibrium
                     else EQUILIBRIUM_OFF,
                     drum_max_speed=settings.drum_max_speed,
-                    drum_max_acceleration=settings.drum_max_acceleration),
-                frame_id=self._builder.frame_id, block_frame=self._builder.block_frame_id,
+                    drum_max_acceleration=settings.drum_max_acceleration,
+                ),
+                frame_id=self._builder.frame_id,
+                block_frame=self._builder.block_frame_id,
                 trolley_frame=self._builder.trolley_frame_id,
-                namespace=self.get_namespace(), node_name=self.get_name(),
+                namespace=self.get_namespace(),
+                node_name=self.get_name(),
                 time_offset_ns=self._epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
-                background=True, ordered=True)
+                background=True,
+                ordered=True,
+            )
             recorder = self._recorder_factory(request)
         except (RecordingError, OSError, YamlSourceError) as exc:
             self._recording_problem = f"recording failed: {exc}"
@@ -885,8 +998,10 @@ class CraneNode(Node):
 
 
 def _usage() -> str:
-    return ("usage: crane_node [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]\n"
-            "Simulates a polar crane's hook block; see docs/node.md.")
+    return (
+        "usage: crane_node [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]\n"
+        "Simulates a polar crane's hook block; see docs/node.md."
+    )
 
 
 def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None = None) -> int:
@@ -906,8 +1021,12 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
         print(f"crane_node: {reason}", file=sys.stderr)
         return 2
     if own:
-        print(_usage() if own[0] in ("-h", "--help") else
-              f"crane_node: unexpected argument {own[0]!r}\n{_usage()}", file=sys.stderr)
+        print(
+            _usage()
+            if own[0] in ("-h", "--help")
+            else f"crane_node: unexpected argument {own[0]!r}\n{_usage()}",
+            file=sys.stderr,
+        )
         return 0 if own[0] in ("-h", "--help") else 2
     node = None
     executor = None

@@ -80,70 +80,161 @@ class _Spec:
     constraints: str = ""
 
     def descriptor(self) -> ParameterDescriptor:
-        descriptor = ParameterDescriptor(name=self.name, description=self.description,
-                                         read_only=self.read_only,
-                                         additional_constraints=self.constraints)
-        if self.low is not None and isinstance(self.default, int) \
-                and not isinstance(self.default, bool):
-            descriptor.integer_range = [IntegerRange(from_value=int(self.low),
-                                                     to_value=int(self.high or self.low),
-                                                     step=1)]
+        descriptor = ParameterDescriptor(
+            name=self.name,
+            description=self.description,
+            read_only=self.read_only,
+            additional_constraints=self.constraints,
+        )
+        if (
+            self.low is not None
+            and isinstance(self.default, int)
+            and not isinstance(self.default, bool)
+        ):
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(self.low), to_value=int(self.high or self.low), step=1)
+            ]
         elif self.low is not None:
             descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(self.low), to_value=float(self.high if self.high is not None else self.low),
-                                   step=0.0)]
+                FloatingPointRange(
+                    from_value=float(self.low),
+                    to_value=float(self.high if self.high is not None else self.low),
+                    step=0.0,
+                )
+            ]
         return descriptor
 
 
 # Declared before the crane is loaded.
-_CRANE_SPEC = _Spec("crane_config", "", "Crane description YAML. Empty: the installed "
-                    f"share/{package_data.PACKAGE}/config/{package_data.DEFAULT_CRANE_FILE}. "
-                    "A relative path that does not exist is looked up in the package's "
-                    "config directory.")
+_CRANE_SPEC = _Spec(
+    "crane_config",
+    "",
+    "Crane description YAML. Empty: the installed "
+    f"share/{package_data.PACKAGE}/config/{package_data.DEFAULT_CRANE_FILE}. "
+    "A relative path that does not exist is looked up in the package's "
+    "config directory.",
+)
 
 # The rest; None defaults are filled from the crane.
 _SPECS = (
     _Spec("publish_rate", 50.0, "State publish rate (Hz of simulation time).", 1.0, 1000.0),
-    _Spec("internal_step", 0.02, "Fixed model step (s). The publish period must be a whole "
-          "number of steps.", 0.0005, 0.1),
-    _Spec("start_position", None, "Hook block centroid at start and after reset, [x, y, z] in "
-          "the trolley frame (the crane config's; m). Default: the crane config's "
-          "block.start_position.",
-          constraints="3 floating-point numbers"),
-    _Spec("start_at_equilibrium", False, "Start (and reset) at rest at the static equilibrium "
-          "below the start position, instead of at the start position."),
-    _Spec("track_equilibrium", True, "Compute the static equilibrium every step (static_pose). "
-          "Off: static_pose is not published."),
-    _Spec("load_mass", None, "Load mass (kg). Default: the crane config's load.mass. Settable at "
-          "run time (a load picked up or set down).", 0.0, 1.0e7, read_only=False),
-    _Spec("drum_max_speed", None, "Drum speed limit (rad/s); commands beyond it are clamped. "
-          "Default: the crane config's drum.max_speed.", 1e-6, 100.0, read_only=False),
-    _Spec("drum_max_acceleration", None, "Drum acceleration limit (rad/s^2). Default: the crane "
-          "config's drum.max_acceleration.", 1e-6, 100.0, read_only=False),
-    _Spec("command_timeout", 0.5, "A command older than this (s of simulation time) is stale: "
-          "the drum (trolley, bridge) ramps to a stop and diagnostics WARN.", 0.01, 3600.0,
-          read_only=False),
-    _Spec("frame_id", "world", "World frame of poses, twists and markers (REP 103): the "
-          "containment's, origin on its vertical axis, z up."),
+    _Spec(
+        "internal_step",
+        0.02,
+        "Fixed model step (s). The publish period must be a whole number of steps.",
+        0.0005,
+        0.1,
+    ),
+    _Spec(
+        "start_position",
+        None,
+        "Hook block centroid at start and after reset, [x, y, z] in "
+        "the trolley frame (the crane config's; m). Default: the crane config's "
+        "block.start_position.",
+        constraints="3 floating-point numbers",
+    ),
+    _Spec(
+        "start_at_equilibrium",
+        False,
+        "Start (and reset) at rest at the static equilibrium "
+        "below the start position, instead of at the start position.",
+    ),
+    _Spec(
+        "track_equilibrium",
+        True,
+        "Compute the static equilibrium every step (static_pose). "
+        "Off: static_pose is not published.",
+    ),
+    _Spec(
+        "load_mass",
+        None,
+        "Load mass (kg). Default: the crane config's load.mass. Settable at "
+        "run time (a load picked up or set down).",
+        0.0,
+        1.0e7,
+        read_only=False,
+    ),
+    _Spec(
+        "drum_max_speed",
+        None,
+        "Drum speed limit (rad/s); commands beyond it are clamped. "
+        "Default: the crane config's drum.max_speed.",
+        1e-6,
+        100.0,
+        read_only=False,
+    ),
+    _Spec(
+        "drum_max_acceleration",
+        None,
+        "Drum acceleration limit (rad/s^2). Default: the crane config's drum.max_acceleration.",
+        1e-6,
+        100.0,
+        read_only=False,
+    ),
+    _Spec(
+        "command_timeout",
+        0.5,
+        "A command older than this (s of simulation time) is stale: "
+        "the drum (trolley, bridge) ramps to a stop and diagnostics WARN.",
+        0.01,
+        3600.0,
+        read_only=False,
+    ),
+    _Spec(
+        "frame_id",
+        "world",
+        "World frame of poses, twists and markers (REP 103): the "
+        "containment's, origin on its vertical axis, z up.",
+    ),
     _Spec("block_frame_id", "hook_block", "Frame of the hook block; hook_pose is its pose."),
-    _Spec("trolley_frame_id", "crane_trolley", "Frame of the trolley (the crane file's frame, "
-          "carrying the drum and the fixed pulleys); hook_pose_trolley is in it."),
-    _Spec("bridge_frame_id", "crane_bridge", "Frame of the bridge (turned by the slewing angle "
-          "about the world's z; the trolley runs along its x)."),
-    _Spec("frame_prefix", None, "Prepended to every frame id (messages, TF, odometry), e.g. "
-          "'crane1/'. Default: the node's namespace and a '/' (none in the root namespace)."),
+    _Spec(
+        "trolley_frame_id",
+        "crane_trolley",
+        "Frame of the trolley (the crane file's frame, "
+        "carrying the drum and the fixed pulleys); hook_pose_trolley is in it.",
+    ),
+    _Spec(
+        "bridge_frame_id",
+        "crane_bridge",
+        "Frame of the bridge (turned by the slewing angle "
+        "about the world's z; the trolley runs along its x).",
+    ),
+    _Spec(
+        "frame_prefix",
+        None,
+        "Prepended to every frame id (messages, TF, odometry), e.g. "
+        "'crane1/'. Default: the node's namespace and a '/' (none in the root namespace).",
+    ),
     _Spec("record_path", "", "Record the run to this MCAP file. Empty: no recording."),
-    _Spec("publish_clock", False, "Publish /clock from the simulation and run at "
-          "real_time_factor."),
-    _Spec("real_time_factor", 1.0, "Simulated seconds per wall-clock second (needs "
-          "publish_clock unless 1).", 0.01, 100.0),
-    _Spec("marker_rate", 10.0, "Markers publish rate (Hz of simulation time); 0 disables. "
-          "Rounded to a whole number of publish periods.", 0.0, 1000.0),
+    _Spec(
+        "publish_clock", False, "Publish /clock from the simulation and run at real_time_factor."
+    ),
+    _Spec(
+        "real_time_factor",
+        1.0,
+        "Simulated seconds per wall-clock second (needs publish_clock unless 1).",
+        0.01,
+        100.0,
+    ),
+    _Spec(
+        "marker_rate",
+        10.0,
+        "Markers publish rate (Hz of simulation time); 0 disables. "
+        "Rounded to a whole number of publish periods.",
+        0.0,
+        1000.0,
+    ),
     _Spec("diagnostics_rate", 1.0, "/diagnostics publish rate (Hz of wall time).", 0.1, 100.0),
-    _Spec("thread_priority", 0, "Real-time priority (SCHED_FIFO, 1-99) of the thread that "
-          "steps the model and publishes, so that other processes on its cores cannot delay "
-          "the tick; 0: normal scheduling. Needs the permission (root, CAP_SYS_NICE or an "
-          "rtprio limit): without it the node warns and runs at normal priority.", 0, 99),
+    _Spec(
+        "thread_priority",
+        0,
+        "Real-time priority (SCHED_FIFO, 1-99) of the thread that "
+        "steps the model and publishes, so that other processes on its cores cannot delay "
+        "the tick; 0: normal scheduling. Needs the permission (root, CAP_SYS_NICE or an "
+        "rtprio limit): without it the node warns and runs at normal priority.",
+        0,
+        99,
+    ),
 )
 
 
@@ -152,12 +243,20 @@ def resolve_crane_config(value: str) -> Path:
     config_dir = package_data.config_dir()
     if not value:
         if config_dir is None or not (config_dir / package_data.DEFAULT_CRANE_FILE).is_file():
-            raise ConfigError("crane_config", value, "no installed "
-                              f"{package_data.DEFAULT_CRANE_FILE} found; give a path", SOURCE)
+            raise ConfigError(
+                "crane_config",
+                value,
+                f"no installed {package_data.DEFAULT_CRANE_FILE} found; give a path",
+                SOURCE,
+            )
         return config_dir / package_data.DEFAULT_CRANE_FILE
     path = Path(value).expanduser()
-    if not path.is_absolute() and not path.exists() and config_dir is not None \
-            and (config_dir / path).is_file():
+    if (
+        not path.is_absolute()
+        and not path.exists()
+        and config_dir is not None
+        and (config_dir / path).is_file()
+    ):
         return config_dir / path
     return path
 
@@ -195,41 +294,62 @@ def declare_and_read(node: Node) -> tuple[NodeSettings, Crane]:
         if exc.field != "config":
             raise
         raise ConfigError("crane_config", str(crane_path), exc.reason, SOURCE) from None
-    crane_defaults = {"load_mass": crane.load.mass, "drum_max_speed": crane.drum.max_speed,
-                      "drum_max_acceleration": crane.drum.max_acceleration,
-                      "start_position": [float(v) for v in crane.block.start_position],
-                      "frame_prefix": frame_prefix_for_namespace(node.get_namespace())}
-    values = {spec.name: _declare(node, spec, crane_defaults.get(spec.name, spec.default))
-              for spec in _SPECS}
+    crane_defaults = {
+        "load_mass": crane.load.mass,
+        "drum_max_speed": crane.drum.max_speed,
+        "drum_max_acceleration": crane.drum.max_acceleration,
+        "start_position": [float(v) for v in crane.block.start_position],
+        "frame_prefix": frame_prefix_for_namespace(node.get_namespace()),
+    }
+    values = {
+        spec.name: _declare(node, spec, crane_defaults.get(spec.name, spec.default))
+        for spec in _SPECS
+    }
 
     start = list(values["start_position"])
     if len(start) == 3 and all(math.isfinite(v) for v in start):
         start_position = (start[0], start[1], start[2])
     else:
-        raise ConfigError("start_position", values["start_position"],
-                          "must be 3 finite numbers [x, y, z]", SOURCE)
+        raise ConfigError(
+            "start_position", values["start_position"], "must be 3 finite numbers [x, y, z]", SOURCE
+        )
 
-    settings = NodeSettings(crane_config=str(crane_path), start_position=start_position,
-                            **{k: v for k, v in values.items() if k != "start_position"})
+    settings = NodeSettings(
+        crane_config=str(crane_path),
+        start_position=start_position,
+        **{k: v for k, v in values.items() if k != "start_position"},
+    )
     _check_timing(settings)
     crane = with_load_mass(crane, settings.load_mass)
-    if settings.drum_max_speed > crane.drum.max_speed or \
-            settings.drum_max_acceleration > crane.drum.max_acceleration:
+    if (
+        settings.drum_max_speed > crane.drum.max_speed
+        or settings.drum_max_acceleration > crane.drum.max_acceleration
+    ):
         # Allowed (a faster drive), but worth knowing: the crane file states the real drum.
-        node.get_logger().warn("drum limits above the crane config's drum.max_speed/"
-                               "max_acceleration: using the parameters")
+        node.get_logger().warn(
+            "drum limits above the crane config's drum.max_speed/"
+            "max_acceleration: using the parameters"
+        )
     names = ("frame_id", "bridge_frame_id", "trolley_frame_id", "block_frame_id")
     for name in names:
         if not getattr(settings, name):
             raise ConfigError(name, "", "must not be empty", SOURCE)
     for index, name in enumerate(names):
-        for other in names[index + 1:]:
+        for other in names[index + 1 :]:
             if getattr(settings, name) == getattr(settings, other):
-                raise ConfigError(other, getattr(settings, other), f"must differ from {name} "
-                                  "(one TF frame cannot have two parents)", SOURCE)
+                raise ConfigError(
+                    other,
+                    getattr(settings, other),
+                    f"must differ from {name} (one TF frame cannot have two parents)",
+                    SOURCE,
+                )
     if settings.frame_prefix.startswith("/"):
-        raise ConfigError("frame_prefix", settings.frame_prefix, "must not start with '/' "
-                          "(TF frame ids are relative)", SOURCE)
+        raise ConfigError(
+            "frame_prefix",
+            settings.frame_prefix,
+            "must not start with '/' (TF frame ids are relative)",
+            SOURCE,
+        )
     return settings, crane
 
 
@@ -237,13 +357,20 @@ def _check_timing(settings: NodeSettings) -> None:
     period = 1.0 / settings.publish_rate
     ratio = period / settings.internal_step
     if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
-        raise ConfigError("internal_step", settings.internal_step,
-                          f"the publish period 1/publish_rate = {period:g} s must be a whole "
-                          "number of internal steps", SOURCE)
+        raise ConfigError(
+            "internal_step",
+            settings.internal_step,
+            f"the publish period 1/publish_rate = {period:g} s must be a whole "
+            "number of internal steps",
+            SOURCE,
+        )
     if settings.real_time_factor != 1.0 and not settings.publish_clock:
-        raise ConfigError("real_time_factor", settings.real_time_factor,
-                          "needs publish_clock: true (without /clock, stamps would run ahead "
-                          "of the wall clock)", SOURCE)
+        raise ConfigError(
+            "real_time_factor",
+            settings.real_time_factor,
+            "needs publish_clock: true (without /clock, stamps would run ahead of the wall clock)",
+            SOURCE,
+        )
 
 
 def check_runtime_update(name: str, value: Any, crane: Crane) -> str | None:

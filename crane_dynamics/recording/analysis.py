@@ -56,8 +56,9 @@ def suspension_point(run: Run) -> np.ndarray:
     """The swing's pivot in the trolley frame: the centroid of the fixed pulleys' centres (for
     a symmetric reeving, the point plumb above the block at rest)."""
     crane = run.crane()
-    centres = [crane.pulley(pid).centre for pid in crane.pulley_ids
-               if not crane.pulley(pid).on_block]
+    centres = [
+        crane.pulley(pid).centre for pid in crane.pulley_ids if not crane.pulley(pid).on_block
+    ]
     if not centres:
         raise RecordingError(run.path, "its crane has no fixed pulley to swing from")
     return np.mean(np.asarray(centres, dtype=float), axis=0)
@@ -74,8 +75,9 @@ def swing_angles(run: Run) -> np.ndarray:
 
 def moved(run: Run) -> bool:
     """Whether the trolley or the bridge moved during the run."""
-    return bool(np.ptp(run.trolley_position) > TRAVEL_EPSILON
-                or np.ptp(run.bridge_angle) > TRAVEL_EPSILON)
+    return bool(
+        np.ptp(run.trolley_position) > TRAVEL_EPSILON or np.ptp(run.bridge_angle) > TRAVEL_EPSILON
+    )
 
 
 def travel_lines(run: Run) -> list[str]:
@@ -107,10 +109,10 @@ class EmergencyStopSummary:
     """The tensions after an emergency stop (times in :attr:`Run.time` seconds)."""
 
     stop_time: float
-    hook_height: float                 # m, world z of the centroid where the block stopped
-    static_tensions: np.ndarray        # (n_spans,) N, at rest at that height
-    peak_tensions: np.ndarray          # (n_spans,) N, after the stop
-    lowest_tensions: np.ndarray        # (n_spans,) N, after the stop
+    hook_height: float  # m, world z of the centroid where the block stopped
+    static_tensions: np.ndarray  # (n_spans,) N, at rest at that height
+    peak_tensions: np.ndarray  # (n_spans,) N, after the stop
+    lowest_tensions: np.ndarray  # (n_spans,) N, after the stop
     span_names: tuple[str, ...]
     # The load's share: the sum of the span tensions over its static value, lowest and highest
     # after the stop (friction redistributes tension between spans, not their sum).
@@ -153,14 +155,24 @@ def emergency_stop_summary(run: Run) -> EmergencyStopSummary | None:
     if not stops or len(run) == 0:
         return None
     try:
-        return braking_summary(run.crane(), (stops[0] - run.stamp_ns[0]) * 1e-9, run.time,
-                               run.hook_position[:, 2], run.span_tensions)
+        return braking_summary(
+            run.crane(),
+            (stops[0] - run.stamp_ns[0]) * 1e-9,
+            run.time,
+            run.hook_position[:, 2],
+            run.span_tensions,
+        )
     except ValueError as exc:
         raise RecordingError(run.path, str(exc)) from None
 
 
-def braking_summary(crane: Crane, stop_time: float, times: np.ndarray, hook_heights: np.ndarray,
-                    span_tensions: np.ndarray) -> EmergencyStopSummary | None:
+def braking_summary(
+    crane: Crane,
+    stop_time: float,
+    times: np.ndarray,
+    hook_heights: np.ndarray,
+    span_tensions: np.ndarray,
+) -> EmergencyStopSummary | None:
     """The tensions of the states at or after ``stop_time`` (s, on the ``times`` axis), or
     None if there are none; ``hook_heights`` (n,) and ``span_tensions`` (n, n_spans) are the
     states' (``crane-dynamics simulate`` passes its output states, ``analyze`` a recording's).
@@ -180,20 +192,24 @@ def braking_summary(crane: Crane, stop_time: float, times: np.ndarray, hook_heig
     try:
         static = sim.equilibrium(hook_height=height, drum_speed=0.0).span_tensions
     except CraneFault as fault:
-        raise ValueError(f"no static equilibrium at the stop's hook height {height:.3f} m "
-                         f"({fault.code}: {fault})") from None
+        raise ValueError(
+            f"no static equilibrium at the stop's hook height {height:.3f} m "
+            f"({fault.code}: {fault})"
+        ) from None
     tensions = np.asarray(span_tensions)[after]
     load = tensions.sum(axis=1) / float(np.sum(static))
     return EmergencyStopSummary(
-        stop_time=float(stop_time), hook_height=height,
+        stop_time=float(stop_time),
+        hook_height=height,
         static_tensions=np.asarray(static, dtype=float).copy(),
-        peak_tensions=tensions.max(axis=0), lowest_tensions=tensions.min(axis=0),
+        peak_tensions=tensions.max(axis=0),
+        lowest_tensions=tensions.min(axis=0),
         span_names=tuple(crane.span_names),
-        load_ratio_range=(float(load.min()), float(load.max())))
+        load_ratio_range=(float(load.min()), float(load.max())),
+    )
 
 
-def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
-                          ) -> StaticCurves:
+def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES) -> StaticCurves:
     """Hoisting height, slack- and tight-side angles of ``pulley`` at static equilibrium, at
     ``samples`` recorded states spread over the run (states where it fails are left out).
 
@@ -209,8 +225,9 @@ def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
     heights, slack, tight = [], [], []
     for i in np.unique(np.linspace(0, len(run) - 1, samples).astype(int)):
         try:
-            state = sim.equilibrium(drum_angle=float(run.drum_angle[i]),
-                                    drum_speed=float(run.drum_speed[i]))
+            state = sim.equilibrium(
+                drum_angle=float(run.drum_angle[i]), drum_speed=float(run.drum_speed[i])
+            )
         except CraneFault:
             continue
         heights.append(run.hoist_height[i])
@@ -219,39 +236,63 @@ def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES
     return StaticCurves(np.asarray(heights), np.asarray(slack), np.asarray(tight))
 
 
-def analyze(path: str | Path, out_dir: str | Path, *, pulley: str | None = None,
-            equaliser: str | None = None, csv: bool = True, progress: bool = False,
-            on_file: Callable[[Path], None] | None = None) -> AnalysisReport:
+def analyze(
+    path: str | Path,
+    out_dir: str | Path,
+    *,
+    pulley: str | None = None,
+    equaliser: str | None = None,
+    csv: bool = True,
+    progress: bool = False,
+    on_file: Callable[[Path], None] | None = None,
+) -> AnalysisReport:
     """Load ``path``, write the plots (and CSV, and ``summary.txt``) into ``out_dir``."""
     run = load_run(path, progress=progress, inputs=False)
     if len(run) == 0:
-        raise RecordingError(path, "has no recorded states" + (
-            f"; to make a finished copy: crane-dynamics repair {path}" if not run.complete
-            else ""))
+        raise RecordingError(
+            path,
+            "has no recorded states"
+            + (
+                f"; to make a finished copy: crane-dynamics repair {path}"
+                if not run.complete
+                else ""
+            ),
+        )
     out = Path(out_dir)
     report = AnalysisReport()
     eq = equaliser or equaliser_pulley(run)
     chosen = str(pulley) if pulley is not None else eq
     for pid in (eq, chosen):
         if pid not in run.pulley_ids:
-            raise RecordingError(run.path, f"has no pulley {pid!r} (pulleys: "
-                                 f"{', '.join(run.pulley_ids)})")
+            raise RecordingError(
+                run.path, f"has no pulley {pid!r} (pulleys: {', '.join(run.pulley_ids)})"
+            )
     static = static_tangent_angles(run, chosen)
-    report.files.extend(write_plots(run, out, pulley=pulley, equaliser=eq, on_figure=on_file,
-                                    static=static))
+    report.files.extend(
+        write_plots(run, out, pulley=pulley, equaliser=eq, on_figure=on_file, static=static)
+    )
     stop = emergency_stop_summary(run)
-    report.files.extend(write_travel_plots(
-        run, out, np.degrees(swing_angles(run)),
-        stop_time=None if stop is None else stop.stop_time, on_figure=on_file))
+    report.files.extend(
+        write_travel_plots(
+            run,
+            out,
+            np.degrees(swing_angles(run)),
+            stop_time=None if stop is None else stop.stop_time,
+            on_figure=on_file,
+        )
+    )
     if csv:
         report.files.append(run.to_csv(out / "states.csv"))
         if on_file is not None:
             on_file(report.files[-1])
-    head = [f"{run.path}: {len(run)} states over {run.time[-1]:.1f} s"
-            + ("" if run.complete else " (file not finished: read up to its last chunk)"),
-            f"equaliser pulley: {eq}"]
-    report.lines = head + summary_lines(run) + travel_lines(run) + (
-        [] if stop is None else stop.lines())
+    head = [
+        f"{run.path}: {len(run)} states over {run.time[-1]:.1f} s"
+        + ("" if run.complete else " (file not finished: read up to its last chunk)"),
+        f"equaliser pulley: {eq}",
+    ]
+    report.lines = (
+        head + summary_lines(run) + travel_lines(run) + ([] if stop is None else stop.lines())
+    )
     summary_path = out / "summary.txt"
     from crane_dynamics.outputs import replace_atomically
 

@@ -17,62 +17,96 @@ from typing import Any
 from crane_dynamics.model.kernel_cache import announce_compiling
 
 
-def add_commands(subparsers: Any, positive: Callable[[str], float] = float,
-                 non_negative: Callable[[str], float] = float) -> None:
+def add_commands(
+    subparsers: Any,
+    positive: Callable[[str], float] = float,
+    non_negative: Callable[[str], float] = float,
+) -> None:
     """Register ``replay``, ``resimulate`` and ``analyze`` on an argparse subparsers object;
     ``positive`` and ``non_negative`` are the argparse types of such numbers."""
     replay = subparsers.add_parser(
-        "replay", help="republish a recorded run's topics with their timing",
+        "replay",
+        help="republish a recorded run's topics with their timing",
         description="Republish the topics of a run file with the recorded timing, as "
-                    "`ros2 bag play` would (no rosbag2 needed). Ctrl-C stops.")
+        "`ros2 bag play` would (no rosbag2 needed). Ctrl-C stops.",
+    )
     replay.add_argument("file", help="run file (.mcap)")
     replay.add_argument("--rate", type=positive, default=1.0, help="time factor (default 1.0)")
     replay.add_argument("--loop", action="store_true", help="start again at the end")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
-    replay.add_argument("--start-offset", type=non_negative, default=0.0, metavar="S",
-                        help="skip the first S seconds")
-    replay.add_argument("--delay", type=non_negative, default=0.0, metavar="S",
-                        help="wait S seconds after creating the publishers (discovery)")
-    replay.add_argument("--clock", type=non_negative, default=0.0, metavar="HZ",
-                        help="also publish /clock (the recorded time) at up to HZ, for nodes "
-                             "with use_sim_time (like ros2 bag play --clock)")
+    replay.add_argument(
+        "--start-offset",
+        type=non_negative,
+        default=0.0,
+        metavar="S",
+        help="skip the first S seconds",
+    )
+    replay.add_argument(
+        "--delay",
+        type=non_negative,
+        default=0.0,
+        metavar="S",
+        help="wait S seconds after creating the publishers (discovery)",
+    )
+    replay.add_argument(
+        "--clock",
+        type=non_negative,
+        default=0.0,
+        metavar="HZ",
+        help="also publish /clock (the recorded time) at up to HZ, for nodes "
+        "with use_sim_time (like ros2 bag play --clock)",
+    )
     replay.add_argument("--node-name", default="crane_replay", help="the replay node's name")
     replay.set_defaults(func=_replay)
 
     resim = subparsers.add_parser(
-        "resimulate", help="re-run a recording's inputs and compare with its states",
+        "resimulate",
+        help="re-run a recording's inputs and compare with its states",
         description="Rebuild the model from the crane config embedded in a run file, feed it "
-                    "the recorded inputs at their recorded times and report the largest "
-                    "difference from the recorded states (zero for the same version).")
+        "the recorded inputs at their recorded times and report the largest "
+        "difference from the recorded states (zero for the same version).",
+    )
     resim.add_argument("file", help="run file (.mcap)")
-    resim.add_argument("--tolerance", type=non_negative, default=0.0,
-                       help="exit 1 if the difference exceeds this (default 0: exact)")
+    resim.add_argument(
+        "--tolerance",
+        type=non_negative,
+        default=0.0,
+        help="exit 1 if the difference exceeds this (default 0: exact)",
+    )
     resim.add_argument("--quiet", action="store_true", help="no progress bar")
     resim.set_defaults(func=_resimulate)
 
     analyze = subparsers.add_parser(
-        "analyze", help="plot a run (the paper's Figs. 12-19), export CSV, print the summary",
+        "analyze",
+        help="plot a run (the paper's Figs. 12-19), export CSV, print the summary",
         description="Write PNG plots like the paper's Figs. 12-19, a CSV of every recorded "
-                    "state and the lift summary (lateral deviation per 10 m of lift against "
-                    "the 5 mm requirement) into --out.")
+        "state and the lift summary (lateral deviation per 10 m of lift against "
+        "the 5 mm requirement) into --out.",
+    )
     analyze.add_argument("file", help="run file (.mcap)")
     analyze.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    analyze.add_argument("--pulley", help="pulley for the slack/tight angle plots "
-                                          "(default: the equaliser pulley)")
+    analyze.add_argument(
+        "--pulley", help="pulley for the slack/tight angle plots (default: the equaliser pulley)"
+    )
     analyze.add_argument("--equaliser", help="equaliser pulley id (default: detected)")
     analyze.add_argument("--no-csv", action="store_true", help="skip the CSV export")
     analyze.add_argument("--quiet", action="store_true", help="no progress bar")
     analyze.set_defaults(func=_analyze)
 
     repair = subparsers.add_parser(
-        "repair", help="rewrite a recording cut by a crash into a complete MCAP file",
+        "repair",
+        help="rewrite a recording cut by a crash into a complete MCAP file",
         description="Read every complete record of a run file that was never finished (the "
-                    "process was killed) and write them into a complete MCAP file: indexes, "
-                    "summary, statistics, footer and the rosbag2 metadata, so that rosbag2, "
-                    "rosbags, mcap_ros2 and Foxglove open it. The input is not changed.")
+        "process was killed) and write them into a complete MCAP file: indexes, "
+        "summary, statistics, footer and the rosbag2 metadata, so that rosbag2, "
+        "rosbags, mcap_ros2 and Foxglove open it. The input is not changed.",
+    )
     repair.add_argument("file", help="the cut run file (.mcap)")
-    repair.add_argument("output", nargs="?", help="the repaired file (default: "
-                        "FILE.repaired.mcap beside it; must not exist)")
+    repair.add_argument(
+        "output",
+        nargs="?",
+        help="the repaired file (default: FILE.repaired.mcap beside it; must not exist)",
+    )
     repair.set_defaults(func=_repair)
 
 
@@ -94,21 +128,32 @@ def _replay(args: argparse.Namespace) -> int:
         with StopRequest() as stop:
             node = Node(args.node_name, context=context)
             try:
-                print(f"replaying {args.file} at rate {args.rate:g}"
-                      + (" (looping)" if args.loop else "") + "; Ctrl-C stops",
-                      file=sys.stderr)
-                stats = replay(args.file, node, rate=args.rate, loop=args.loop,
-                               topics=args.topics, start_offset=args.start_offset,
-                               delay=args.delay, clock_rate=args.clock,
-                               should_stop=lambda: stop.requested,
-                               sleep=stop.wait)
+                print(
+                    f"replaying {args.file} at rate {args.rate:g}"
+                    + (" (looping)" if args.loop else "")
+                    + "; Ctrl-C stops",
+                    file=sys.stderr,
+                )
+                stats = replay(
+                    args.file,
+                    node,
+                    rate=args.rate,
+                    loop=args.loop,
+                    topics=args.topics,
+                    start_offset=args.start_offset,
+                    delay=args.delay,
+                    clock_rate=args.clock,
+                    should_stop=lambda: stop.requested,
+                    sleep=stop.wait,
+                )
             finally:
                 node.destroy_node()
     finally:
         rclpy.utilities.try_shutdown(context=context)
-    print(f"published {stats.total} messages on {len(stats.published)} topics in "
-          f"{stats.wall_s:.1f} s ({stats.loops} loop(s))" + (", stopped" if stats.stopped
-                                                               else ""))
+    print(
+        f"published {stats.total} messages on {len(stats.published)} topics in "
+        f"{stats.wall_s:.1f} s ({stats.loops} loop(s))" + (", stopped" if stats.stopped else "")
+    )
     return 0
 
 
@@ -140,12 +185,24 @@ def _analyze(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise_bad_output(out)
     check_output(out / "states.csv", "--out", [args.file])
-    announce_compiling()        # the analysis solves the static path
-    with tqdm(total=9 + (0 if args.no_csv else 1), unit="file", desc="writing",
-              disable=args.quiet, file=sys.stderr, leave=False) as bar:
-        report = analyze(args.file, out, pulley=args.pulley, equaliser=args.equaliser,
-                         csv=not args.no_csv, progress=not args.quiet,
-                         on_file=lambda _: None if bar.update(1) else None)
+    announce_compiling()  # the analysis solves the static path
+    with tqdm(
+        total=9 + (0 if args.no_csv else 1),
+        unit="file",
+        desc="writing",
+        disable=args.quiet,
+        file=sys.stderr,
+        leave=False,
+    ) as bar:
+        report = analyze(
+            args.file,
+            out,
+            pulley=args.pulley,
+            equaliser=args.equaliser,
+            csv=not args.no_csv,
+            progress=not args.quiet,
+            on_file=lambda _: None if bar.update(1) else None,
+        )
     for line in report.lines:
         print(line)
     for path in report.files:

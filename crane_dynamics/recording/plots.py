@@ -76,7 +76,7 @@ def drum_spans(run: Run) -> list[str]:
     return out
 
 
-MAX_POINTS = 8000   # per curve: far more than the figure's pixel columns
+MAX_POINTS = 8000  # per curve: far more than the figure's pixel columns
 
 
 def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -116,10 +116,14 @@ def _save(plt: Any, fig: Any, path: Path) -> Path:
     return path
 
 
-def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
-                equaliser: str | None = None,
-                on_figure: Callable[[Path], None] | None = None,
-                static: StaticCurves | None = None) -> list[Path]:
+def write_plots(
+    run: Run,
+    out_dir: str | Path,
+    pulley: str | None = None,
+    equaliser: str | None = None,
+    on_figure: Callable[[Path], None] | None = None,
+    static: StaticCurves | None = None,
+) -> list[Path]:
     """Write the figures of the module docstring into ``out_dir``; returns their paths.
 
     ``static``: the static curves of Figs. 18-19 for the chosen pulley (none drawn if None)."""
@@ -128,16 +132,16 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise RecordingError(out, f"cannot create the output directory ({exc.strerror})") \
-            from None
+        raise RecordingError(out, f"cannot create the output directory ({exc.strerror})") from None
     if len(run) == 0:
         raise RecordingError(run.path, "has no recorded states to plot")
     eq = equaliser or equaliser_pulley(run)
     chosen = str(pulley) if pulley is not None else eq
     for pid in (eq, chosen):
         if pid not in run.pulley_ids:
-            raise RecordingError(run.path, f"has no pulley {pid!r} (pulleys: "
-                                 f"{', '.join(run.pulley_ids)})")
+            raise RecordingError(
+                run.path, f"has no pulley {pid!r} (pulleys: {', '.join(run.pulley_ids)})"
+            )
     t = run.time
     lift = run.hoist_height
     written: list[Path] = []
@@ -147,12 +151,18 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
         if on_figure is not None:
             on_figure(path)
 
-    for axis, name, title in ((0, "fig12_fore_aft.png", "fore-and-aft (x)"),
-                              (1, "fig13_lateral.png", "right-and-left (y)")):
+    for axis, name, title in (
+        (0, "fig12_fore_aft.png", "fore-and-aft (x)"),
+        (1, "fig13_lateral.png", "right-and-left (y)"),
+    ):
         fig, ax = plt.subplots(figsize=(7, 4))
         ax.plot(*_thin(lift, run.hook_position[:, axis] * 1e3), label="dynamic", lw=1.0)
-        ax.plot(*_thin(lift, run.static_position[:, axis] * 1e3), label="static (equilibrium)",
-                lw=1.0, ls="--")
+        ax.plot(
+            *_thin(lift, run.static_position[:, axis] * 1e3),
+            label="static (equilibrium)",
+            lw=1.0,
+            ls="--",
+        )
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel(f"hook {title} (mm)")
         ax.set_title(f"Trajectory of the hook block, {title}")
@@ -190,8 +200,7 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, end in enumerate(run.drum_ends):
-        ax.plot(*_thin(t, _degrees(run.drum_entry_angles[:, i])), lw=1.0,
-                label=f"drum end {end}")
+        ax.plot(*_thin(t, _degrees(run.drum_entry_angles[:, i])), lw=1.0, label=f"drum end {end}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("orientation angle (deg)")
     ax.set_title("Orientation angles of the rope entries on the drum")
@@ -204,16 +213,29 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     static_slack = static.slack if static is not None else empty
     static_tight = static.tight if static is not None else empty
     for field, name, side, static_angles in (
-            ("pulley_slack_angles", "fig18_slack_angle.png", "slack", static_slack),
-            ("pulley_tight_angles", "fig19_tight_angle.png", "tight", static_tight)):
+        ("pulley_slack_angles", "fig18_slack_angle.png", "slack", static_slack),
+        ("pulley_tight_angles", "fig19_tight_angle.png", "tight", static_tight),
+    ):
         fig, ax = plt.subplots(figsize=(7, 4))
         # Dots, not lines: where the pulley's direction of rotation reverses, the tight and
         # slack sides swap and the angle jumps between the two tangent points.
-        ax.plot(*_thin(lift, _degrees(run.pulley(chosen, field))), ls="none", marker=".",
-                ms=1.5, label="dynamic")
+        ax.plot(
+            *_thin(lift, _degrees(run.pulley(chosen, field))),
+            ls="none",
+            marker=".",
+            ms=1.5,
+            label="dynamic",
+        )
         if static_angles.size:
-            ax.plot(static_h, _degrees(static_angles), ls="none", marker="x", ms=4, color="C1",
-                    label=f"static (equilibrium, {static_angles.size} points)")
+            ax.plot(
+                static_h,
+                _degrees(static_angles),
+                ls="none",
+                marker="x",
+                ms=4,
+                color="C1",
+                label=f"static (equilibrium, {static_angles.size} points)",
+            )
         ax.set_xlabel("hoisting height (m)")
         ax.set_ylabel("orientation angle (deg)")
         ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")
@@ -223,9 +245,14 @@ def write_plots(run: Run, out_dir: str | Path, pulley: str | None = None,
     return written
 
 
-def write_travel_plots(run: Run, out_dir: str | Path, swing_deg: np.ndarray, *,
-                       stop_time: float | None = None,
-                       on_figure: Callable[[Path], None] | None = None) -> list[Path]:
+def write_travel_plots(
+    run: Run,
+    out_dir: str | Path,
+    swing_deg: np.ndarray,
+    *,
+    stop_time: float | None = None,
+    on_figure: Callable[[Path], None] | None = None,
+) -> list[Path]:
     """Write ``travel_motion.png``, ``swing_trolley_frame.png`` and ``tension_peaks.png`` into
     ``out_dir`` (which :func:`write_plots` created); ``swing_deg`` is (n, 2), along and across
     the bridge; ``stop_time`` (s of :attr:`Run.time`) marks the emergency stop."""
@@ -245,10 +272,11 @@ def write_travel_plots(run: Run, out_dir: str | Path, swing_deg: np.ndarray, *,
 
     fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
     for ax, values, label in (
-            (axes[0, 0], run.trolley_position, "trolley position (m)"),
-            (axes[1, 0], run.trolley_speed, "trolley speed (m/s)"),
-            (axes[0, 1], np.degrees(run.bridge_angle), "bridge angle (deg)"),
-            (axes[1, 1], np.degrees(run.bridge_speed), "bridge speed (deg/s)")):
+        (axes[0, 0], run.trolley_position, "trolley position (m)"),
+        (axes[1, 0], run.trolley_speed, "trolley speed (m/s)"),
+        (axes[0, 1], np.degrees(run.bridge_angle), "bridge angle (deg)"),
+        (axes[1, 1], np.degrees(run.bridge_speed), "bridge speed (deg/s)"),
+    ):
         ax.plot(*_thin(t, values), lw=1.0)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
@@ -271,7 +299,7 @@ def write_travel_plots(run: Run, out_dir: str | Path, swing_deg: np.ndarray, *,
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, span in enumerate(run.span_names):
         tension = run.span_tensions[:, i] / 1e3
-        line, = ax.plot(*_thin(t, tension), lw=0.8, label=f"span {span}")
+        (line,) = ax.plot(*_thin(t, tension), lw=0.8, label=f"span {span}")
         peak = int(np.argmax(tension))
         ax.plot(t[peak], tension[peak], marker="v", color=line.get_color(), ms=5)
     mark_stop(ax)

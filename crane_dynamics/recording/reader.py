@@ -80,8 +80,8 @@ class ScanResult:
     metadata: dict[str, list[dict[str, str]]] = field(default_factory=dict)
     attachments: dict[str, Attachment] = field(default_factory=dict)
     statistics: Statistics | None = None
-    complete: bool = False          # the footer was reached
-    truncated: str | None = None    # why the scan stopped early, for a file cut short
+    complete: bool = False  # the footer was reached
+    truncated: str | None = None  # why the scan stopped early, for a file cut short
     bytes_read: int = 0
 
     @property
@@ -163,15 +163,27 @@ def read_summary(path: str | Path) -> ScanResult | None:
         summary = reader.get_summary()
         if summary is None or summary.statistics is None:
             return None
-        scan = ScanResult(path, profile=header.profile, library=header.library,
-                          statistics=summary.statistics, complete=True)
+        scan = ScanResult(
+            path,
+            profile=header.profile,
+            library=header.library,
+            statistics=summary.statistics,
+            complete=True,
+        )
         scan.schemas = dict(summary.schemas)
         counts = summary.statistics.channel_message_counts
         for channel in summary.channels.values():
             schema = summary.schemas.get(channel.schema_id)
-            scan.topics.setdefault(channel.topic, TopicStats(
-                channel.topic, schema.name if schema else "", _qos_of(channel.metadata),
-                dict(channel.metadata), int(counts.get(channel.id, 0))))
+            scan.topics.setdefault(
+                channel.topic,
+                TopicStats(
+                    channel.topic,
+                    schema.name if schema else "",
+                    _qos_of(channel.metadata),
+                    dict(channel.metadata),
+                    int(counts.get(channel.id, 0)),
+                ),
+            )
         for record in reader.iter_metadata():
             scan.metadata.setdefault(record.name, []).append(dict(record.metadata))
         for attachment in reader.iter_attachments():
@@ -196,9 +208,12 @@ def scan_file(path: str | Path) -> ScanResult:
     return result
 
 
-def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
-                  result: ScanResult | None = None,
-                  on_message: Callable[[], None] | None = None) -> Iterator[RawMessage]:
+def iter_messages(
+    path: str | Path,
+    topics: Iterable[str] | None = None,
+    result: ScanResult | None = None,
+    on_message: Callable[[], None] | None = None,
+) -> Iterator[RawMessage]:
     """Yield the messages of ``topics`` (all if None) in write order (see the module
     docstring); the one reading path, for finished and cut files alike.
 
@@ -209,9 +224,12 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None,
     yield from scan_messages(path, topics, result, on_message)
 
 
-def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
-                  result: ScanResult | None = None,
-                  on_message: Callable[[], None] | None = None) -> Iterator[RawMessage]:
+def scan_messages(
+    path: str | Path,
+    topics: Iterable[str] | None = None,
+    result: ScanResult | None = None,
+    on_message: Callable[[], None] | None = None,
+) -> Iterator[RawMessage]:
     """Yield the messages of ``topics`` (all if None) in write order, scanning every record.
 
     Works on files that were never finished; fills ``result`` like :func:`scan_file`.
@@ -238,8 +256,7 @@ def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
             except Exception as exc:  # noqa: BLE001 - the tail of a file cut short
                 if first:
                     raise RecordingError(path, f"is not an MCAP file ({exc})") from None
-                scan.truncated = f"{type(exc).__name__}: {exc}" if str(exc) else \
-                    type(exc).__name__
+                scan.truncated = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
                 break
             if first:
                 first = False
@@ -257,15 +274,18 @@ def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
                 if wanted is None or info.name in wanted:
                     if on_message is not None:
                         on_message()
-                    yield RawMessage(info.name, info.type_name, t, record.publish_time,
-                                     record.data)
+                    yield RawMessage(info.name, info.type_name, t, record.publish_time, record.data)
             elif isinstance(record, Schema):
                 scan.schemas[record.id] = record
             elif isinstance(record, Channel):
                 if record.id not in by_channel:
                     schema = scan.schemas.get(record.schema_id)
-                    stats = TopicStats(record.topic, schema.name if schema else "",
-                                       _qos_of(record.metadata), dict(record.metadata))
+                    stats = TopicStats(
+                        record.topic,
+                        schema.name if schema else "",
+                        _qos_of(record.metadata),
+                        dict(record.metadata),
+                    )
                     by_channel[record.id] = stats
                     scan.topics.setdefault(record.topic, stats)
             elif isinstance(record, Metadata):
@@ -288,9 +308,15 @@ def scan_messages(path: str | Path, topics: Iterable[str] | None = None,
 class Run:
     """A recorded run as numpy arrays (see the module docstring). Built by :func:`load_run`."""
 
-    def __init__(self, scan: ScanResult, layout: StateLayout, stamp_ns: np.ndarray,
-                 matrix: np.ndarray, inputs: dict[str, tuple[np.ndarray, np.ndarray]],
-                 events: list[tuple[int, dict[str, Any]]]):
+    def __init__(
+        self,
+        scan: ScanResult,
+        layout: StateLayout,
+        stamp_ns: np.ndarray,
+        matrix: np.ndarray,
+        inputs: dict[str, tuple[np.ndarray, np.ndarray]],
+        events: list[tuple[int, dict[str, Any]]],
+    ):
         self.scan = scan
         self.path = scan.path
         self.layout = layout
@@ -307,7 +333,8 @@ class Run:
         self.load_mass: float | None = _float_field(self.path, meta, "load_mass")
         self.crane_config: str = meta.get("crane_config", "")
         self.run_info: dict[str, Any] = _mapping(
-            parse_metadata_yaml(self.path, "run_info", meta.get("run_info", "")))
+            parse_metadata_yaml(self.path, "run_info", meta.get("run_info", ""))
+        )
         self.package_version = meta.get("package_version", "")
         self.topic_names: dict[str, str] = run_topics(scan)
         self.inputs = inputs
@@ -372,8 +399,11 @@ class Run:
             return names, np.empty((0, len(names)))
         values = table.matrix(self.fields)
         if values.shape[1] != len(names):
-            raise RecordingError(self.path, f"its states have {values.shape[1]} table columns, "
-                                 f"its crane {len(names)}: the embedded config does not match")
+            raise RecordingError(
+                self.path,
+                f"its states have {values.shape[1]} table columns, "
+                f"its crane {len(names)}: the embedded config does not match",
+            )
         return names, values
 
     def to_csv(self, path: str | Path, fmt: str = "%.9g") -> Path:
@@ -385,8 +415,9 @@ class Run:
         names, matrix = self.table()
         try:
             with replace_atomically(path) as handle:
-                np.savetxt(handle, matrix, delimiter=",", fmt=fmt, header=",".join(names),
-                           comments="")
+                np.savetxt(
+                    handle, matrix, delimiter=",", fmt=fmt, header=",".join(names), comments=""
+                )
         except OSError as exc:
             raise RecordingError(path, f"cannot write CSV ({exc.strerror or exc})") from None
         return path
@@ -412,16 +443,16 @@ def embedded_crane(scan: ScanResult) -> Any:
     return crane
 
 
-def _float_field(path: Path, meta: dict[str, str], key: str, positive: bool = False
-                 ) -> float | None:
+def _float_field(
+    path: Path, meta: dict[str, str], key: str, positive: bool = False
+) -> float | None:
     text = meta.get(key, "")
     if not text:
         return None
     try:
         value = float(text)
     except ValueError:
-        raise RecordingError(path, f"metadata {key!r} = {text[:40]!r} is not a number") \
-            from None
+        raise RecordingError(path, f"metadata {key!r} = {text[:40]!r} is not a number") from None
     if not np.isfinite(value) or value < 0.0 or (positive and value == 0.0):
         raise RecordingError(path, f"metadata {key!r} = {text[:40]!r} is out of range")
     return value
@@ -444,11 +475,13 @@ def run_topics(scan: ScanResult) -> dict[str, str]:
     meta = scan.last_metadata(METADATA_NAME)
     if not meta:
         hint = cut_short_hint(scan.path) if scan.truncated else ""
-        raise RecordingError(scan.path, f"is not a crane_dynamics run (no '{METADATA_NAME}' "
-                             f"metadata record){hint}")
+        raise RecordingError(
+            scan.path, f"is not a crane_dynamics run (no '{METADATA_NAME}' metadata record){hint}"
+        )
     topics = parse_metadata_yaml(scan.path, "topics", meta.get("topics", ""))
-    if not isinstance(topics, dict) or not all(isinstance(k, str) and isinstance(v, str)
-                                               for k, v in topics.items()):
+    if not isinstance(topics, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in topics.items()
+    ):
         raise RecordingError(scan.path, "metadata 'topics' is not a mapping of role to topic")
     return dict(topics)
 
@@ -458,8 +491,14 @@ def message_progress(scan: ScanResult, topics: Iterable[str], description: str) 
     from tqdm import tqdm
 
     total = sum(scan.topics[t].count for t in topics if t in scan.topics)
-    return tqdm(total=total or None, unit="msg", unit_scale=True, desc=description,
-                leave=False, mininterval=0.5)
+    return tqdm(
+        total=total or None,
+        unit="msg",
+        unit_scale=True,
+        desc=description,
+        leave=False,
+        mininterval=0.5,
+    )
 
 
 def decode_message(path: Path, decode: Callable[[bytes, str], Any], msg: RawMessage) -> Any:
@@ -467,9 +506,11 @@ def decode_message(path: Path, decode: Callable[[bytes, str], Any], msg: RawMess
     try:
         return decode(msg.data, msg.type_name)
     except Exception as exc:  # noqa: BLE001 - any decoder error is a damaged message
-        raise RecordingError(path, f"message on {msg.topic} at log time {msg.log_time_ns} ns "
-                             f"cannot be decoded as {msg.type_name} ({type(exc).__name__})") \
-            from None
+        raise RecordingError(
+            path,
+            f"message on {msg.topic} at log time {msg.log_time_ns} ns "
+            f"cannot be decoded as {msg.type_name} ({type(exc).__name__})",
+        ) from None
 
 
 def event_of(path: Path, text: str) -> dict[str, Any]:
@@ -487,8 +528,11 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
     path = Path(path)
     scan = scan_file(path)
     topics = run_topics(scan)
-    wanted = (("state", "command", "applied", "applied_travel", "events") if inputs
-              else ("state", "events"))
+    wanted = (
+        ("state", "command", "applied", "applied_travel", "events")
+        if inputs
+        else ("state", "events")
+    )
     roles = {topics[r]: r for r in wanted if r in topics}
     layout = state_layout(scan)
     decode = decoder()
@@ -504,8 +548,11 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
             if role == "state":
                 vector = np.asarray(getattr(decoded, "data", ()), dtype=np.float64)
                 if vector.shape != (layout.width,):
-                    raise RecordingError(path, f"a state at log time {msg.log_time_ns} ns has "
-                                         f"{vector.size} values, the layout {layout.width}")
+                    raise RecordingError(
+                        path,
+                        f"a state at log time {msg.log_time_ns} ns has "
+                        f"{vector.size} values, the layout {layout.width}",
+                    )
                 vectors.append(vector)
                 stamps.append(msg.log_time_ns)
             elif role == "command":
@@ -519,8 +566,11 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
                 vs.append(values[0] if values else float("nan"))
             elif role == "applied_travel":
                 # Series "applied_trolley" (m/s) and "applied_bridge" (rad/s) by joint name.
-                speeds = dict(zip(getattr(decoded, "name", ()), getattr(decoded, "velocity", ()),
-                                  strict=False))
+                speeds = dict(
+                    zip(
+                        getattr(decoded, "name", ()), getattr(decoded, "velocity", ()), strict=False
+                    )
+                )
                 for joint in (TROLLEY_JOINT, BRIDGE_JOINT):
                     ts, vs = inputs_raw.setdefault(f"applied_{joint}", ([], []))
                     ts.append(msg.log_time_ns)
@@ -538,8 +588,9 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
         keep = np.argsort(t_arr, kind="stable")
         loaded[key] = (t_arr[keep], np.asarray(vs, dtype=np.float64)[keep])
     events.sort(key=lambda item: item[0])
-    return Run(scan, layout, np.asarray(stamps, dtype=np.int64)[order], matrix[order], loaded,
-               events)
+    return Run(
+        scan, layout, np.asarray(stamps, dtype=np.int64)[order], matrix[order], loaded, events
+    )
 
 
 def applied_values(decoded: Any) -> list[float]:
@@ -554,11 +605,12 @@ def state_layout(scan: ScanResult) -> StateLayout:
     """The file's state layout; RecordingError if it has none or it was damaged."""
     text = scan.last_metadata(METADATA_NAME).get("state_layout", "")
     if not text:
-        raise RecordingError(scan.path, "has no recorded states (no state layout in its "
-                             "metadata)" + (cut_short_hint(scan.path) if scan.truncated else ""))
+        raise RecordingError(
+            scan.path,
+            "has no recorded states (no state layout in its "
+            "metadata)" + (cut_short_hint(scan.path) if scan.truncated else ""),
+        )
     try:
         return StateLayout.from_yaml(text)
     except (ValueError, TypeError) as exc:
-        raise RecordingError(scan.path, f"metadata 'state_layout' is damaged ({exc})") \
-            from None
-
+        raise RecordingError(scan.path, f"metadata 'state_layout' is damaged ({exc})") from None

@@ -127,28 +127,43 @@ class RunRecorder:
             owners whose calls come slightly out of log-time order, like the node's).
     """
 
-    def __init__(self, path: str | Path, crane: Crane, config_text: str,
-                 run_info: Mapping[str, Any], *, frame_id: str | None = None,
-                 block_frame: str | None = None, trolley_frame: str | None = None,
-                 namespace: str = "",
-                 node_name: str = "crane_node", drive: str = "drum_speed",
-                 dt: float | None = None,
-                 simulator: SimulatorSetup | Mapping[str, Any] | None = None,
-                 time_offset_ns: int = 0,
-                 marker_period_ns: int | None = 100_000_000, compression: str = "zstd",
-                 max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
-                 background: bool = False, max_queue: int = 100_000,
-                 batch_quiet: float = 0.006, file_name: str | None = None,
-                 ordered: bool = False):
+    def __init__(
+        self,
+        path: str | Path,
+        crane: Crane,
+        config_text: str,
+        run_info: Mapping[str, Any],
+        *,
+        frame_id: str | None = None,
+        block_frame: str | None = None,
+        trolley_frame: str | None = None,
+        namespace: str = "",
+        node_name: str = "crane_node",
+        drive: str = "drum_speed",
+        dt: float | None = None,
+        simulator: SimulatorSetup | Mapping[str, Any] | None = None,
+        time_offset_ns: int = 0,
+        marker_period_ns: int | None = 100_000_000,
+        compression: str = "zstd",
+        max_chunk_interval: float = 1.0,
+        max_chunk_log_span_ns: int | None = None,
+        background: bool = False,
+        max_queue: int = 100_000,
+        batch_quiet: float = 0.006,
+        file_name: str | None = None,
+        ordered: bool = False,
+    ):
         if drive not in DRIVE_KINDS:
             raise ValueError(f"drive = {drive!r}: must be one of {', '.join(DRIVE_KINDS)}")
         self.crane = crane
         self.drive = drive
         self.dt = dt
         setup = _setup_of(simulator)
-        self.simulator = {"equilibrium": setup.equilibrium,
-                          "drum_max_speed": setup.drum_max_speed,
-                          "drum_max_acceleration": setup.drum_max_acceleration}
+        self.simulator = {
+            "equilibrium": setup.equilibrium,
+            "drum_max_speed": setup.drum_max_speed,
+            "drum_max_acceleration": setup.drum_max_acceleration,
+        }
         self.namespace = namespace
         self.node_name = node_name
         self.time_offset_ns = int(time_offset_ns)
@@ -156,8 +171,9 @@ class RunRecorder:
         self.frame_id = frame_id or messages.DEFAULT_FRAME_ID
         self.block_frame = block_frame or messages.DEFAULT_BLOCK_FRAME_ID
         self.trolley_frame = trolley_frame or messages.DEFAULT_TROLLEY_FRAME_ID
-        self.builder = messages.StateMessages(crane, self.frame_id, self.block_frame,
-                                              self.trolley_frame)
+        self.builder = messages.StateMessages(
+            crane, self.frame_id, self.block_frame, self.trolley_frame
+        )
         self._layout: StateLayout | None = None
         self._last_marker_ns: int | None = None
         self._error: RecordingError | None = None
@@ -169,20 +185,30 @@ class RunRecorder:
 
         self.version = str(__version__)
         self._model_hash = model_source_hash()
-        self._writer = McapRos2Writer(path, compression=compression,
-                                      max_chunk_interval=max_chunk_interval,
-                                      max_chunk_log_span_ns=max_chunk_log_span_ns,
-                                      file_name=file_name,
-                                      custom_data={"crane_dynamics_version": self.version},
-                                      ordered=ordered)
+        self._writer = McapRos2Writer(
+            path,
+            compression=compression,
+            max_chunk_interval=max_chunk_interval,
+            max_chunk_log_span_ns=max_chunk_log_span_ns,
+            file_name=file_name,
+            custom_data={"crane_dynamics_version": self.version},
+            ordered=ordered,
+        )
         self.path = self._writer.path
         try:
             self._register_topics()
-            self._writer.add_attachment(CRANE_ATTACHMENT, config_text.encode("utf-8"),
-                                        "application/yaml", self.time_offset_ns)
-            self._writer.add_attachment(RUN_INFO_ATTACHMENT,
-                                        self._dump(self._run_info).encode("utf-8"),
-                                        "application/yaml", self.time_offset_ns)
+            self._writer.add_attachment(
+                CRANE_ATTACHMENT,
+                config_text.encode("utf-8"),
+                "application/yaml",
+                self.time_offset_ns,
+            )
+            self._writer.add_attachment(
+                RUN_INFO_ATTACHMENT,
+                self._dump(self._run_info).encode("utf-8"),
+                "application/yaml",
+                self.time_offset_ns,
+            )
             self._write_metadata()
         except RecordingError:
             self._writer.finish()
@@ -199,8 +225,9 @@ class RunRecorder:
         self._max_batch_delay = self._poll_period
         if background:
             self._queue = queue.SimpleQueue()
-            self._thread = threading.Thread(target=self._work, name="crane-run-recorder",
-                                            daemon=True)
+            self._thread = threading.Thread(
+                target=self._work, name="crane-run-recorder", daemon=True
+            )
             self._thread.start()
 
     # -- public API -------------------------------------------------------------------------
@@ -230,8 +257,7 @@ class RunRecorder:
         from std_msgs.msg import Float64
 
         msg = Float64(data=float(drum_speed))
-        self._submit(lambda: self._write(self.topic(topics.COMMAND_TOPIC.name), msg,
-                                         int(stamp_ns)))
+        self._submit(lambda: self._write(self.topic(topics.COMMAND_TOPIC.name), msg, int(stamp_ns)))
 
     def record_applied(self, stamp_ns: int, drive_input: DriveInput | float) -> None:
         """The input one model step used, stamped with the time the step starts.
@@ -250,14 +276,18 @@ class RunRecorder:
             from sensor_msgs.msg import JointState
             from std_msgs.msg import Header
 
-            msg = JointState(header=Header(stamp=stamp, frame_id=""), name=[HOOK_JOINT],
-                             position=[float(drive_input.value)],
-                             velocity=[] if drive_input.rate is None
-                             else [float(drive_input.rate)], effort=[])
+            msg = JointState(
+                header=Header(stamp=stamp, frame_id=""),
+                name=[HOOK_JOINT],
+                position=[float(drive_input.value)],
+                velocity=[] if drive_input.rate is None else [float(drive_input.rate)],
+                effort=[],
+            )
         else:
             msg = self.builder.applied_drum_speed(float(drive_input.value), stamp)
-        travel = self.builder.applied_travel_speed(drive_input.trolley_speed,
-                                                   drive_input.bridge_speed, stamp)
+        travel = self.builder.applied_travel_speed(
+            drive_input.trolley_speed, drive_input.bridge_speed, stamp
+        )
 
         def write() -> None:
             self._write(self.topic(APPLIED_TRAVEL_TOPIC), travel, int(stamp_ns))
@@ -265,8 +295,12 @@ class RunRecorder:
 
         self._submit(write)
 
-    def record_state(self, state: CraneState, stamp_ns: int | None = None,
-                     published: Mapping[str, Any] | None = None) -> None:
+    def record_state(
+        self,
+        state: CraneState,
+        stamp_ns: int | None = None,
+        published: Mapping[str, Any] | None = None,
+    ) -> None:
         """A state: its complete vector, and the node's state topics.
 
         ``published`` are the messages the owner just published for this state, keyed by the
@@ -281,28 +315,32 @@ class RunRecorder:
                 self._write_metadata()
             state_messages = published
             if state_messages is None:
-                with_markers = (self.marker_period_ns is None or self._last_marker_ns is None
-                                or stamp - self._last_marker_ns >= self.marker_period_ns)
+                with_markers = (
+                    self.marker_period_ns is None
+                    or self._last_marker_ns is None
+                    or stamp - self._last_marker_ns >= self.marker_period_ns
+                )
                 if with_markers:
                     self._last_marker_ns = stamp
                 state_messages = self.builder.state_messages(
-                    state, messages.stamp_from_ns(stamp), with_markers=with_markers)
+                    state, messages.stamp_from_ns(stamp), with_markers=with_markers
+                )
             for name, msg in state_messages.items():
                 self._write(self.topic(name), msg, stamp)
             self._write(self.topic(STATE_TOPIC), to_message(self._layout.encode(state)), stamp)
 
         self._submit(write)
 
-    def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None
-                       ) -> None:
+    def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None) -> None:
         """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic;
         ``qos``: the profile it is offered with (default: the node's for a known topic)."""
         name = self.topic(topic)
 
         def write() -> None:
             if name not in self._writer.topics:
-                self._writer.add_topic(name, type_name_of(msg),
-                                       (qos or self._known_qos(topic) or Qos(),))
+                self._writer.add_topic(
+                    name, type_name_of(msg), (qos or self._known_qos(topic) or Qos(),)
+                )
             self._write(name, msg, int(stamp_ns))
 
         self._submit(write)
@@ -315,13 +353,19 @@ class RunRecorder:
         msg = String(data=text)
         self._submit(lambda: self._write(self.topic(EVENTS_TOPIC), msg, int(stamp_ns)))
 
-    def record_reset(self, stamp_ns: int, hook_position: Sequence[float] | None = None,
-                     at_equilibrium: bool = False) -> None:
+    def record_reset(
+        self,
+        stamp_ns: int,
+        hook_position: Sequence[float] | None = None,
+        at_equilibrium: bool = False,
+    ) -> None:
         """The simulator was reset (``Simulator.reset`` arguments)."""
-        self.record_event(stamp_ns, "reset",
-                          hook_position=None if hook_position is None else
-                          [float(v) for v in hook_position],
-                          at_equilibrium=bool(at_equilibrium))
+        self.record_event(
+            stamp_ns,
+            "reset",
+            hook_position=None if hook_position is None else [float(v) for v in hook_position],
+            at_equilibrium=bool(at_equilibrium),
+        )
 
     def release(self, stamp_ns: int) -> None:
         """With ``ordered``: nothing logged before ``stamp_ns`` will follow; write up to it."""
@@ -360,8 +404,12 @@ class RunRecorder:
     def __enter__(self) -> RunRecorder:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.finish()
 
     # -- internals --------------------------------------------------------------------------
@@ -421,8 +469,9 @@ class RunRecorder:
         except RecordingError as exc:
             self._worker_error = exc
         except Exception as exc:  # noqa: BLE001 - reported to the owner, not raised here
-            self._worker_error = RecordingError(self.path, f"recording failed "
-                                                f"({type(exc).__name__}: {exc})")
+            self._worker_error = RecordingError(
+                self.path, f"recording failed ({type(exc).__name__}: {exc})"
+            )
 
     def _guard(self, action: Callable[[], _T]) -> _T | None:
         if self._error is not None:
@@ -460,8 +509,12 @@ class RunRecorder:
         command = topics.COMMAND_TOPIC
         add(self.topic(command.name), command.type_name, (command.qos,))
         for item in topics.OUTPUT_TOPICS:
-            if item.name in (topics.DIAGNOSTICS, topics.CLOCK, topics.APPLIED_DRUM_SPEED,
-                             topics.APPLIED_TRAVEL_SPEED):
+            if item.name in (
+                topics.DIAGNOSTICS,
+                topics.CLOCK,
+                topics.APPLIED_DRUM_SPEED,
+                topics.APPLIED_TRAVEL_SPEED,
+            ):
                 continue
             if item.name == "markers" and self.marker_period_ns == 0:
                 continue
@@ -495,18 +548,20 @@ class RunRecorder:
             "span_names": ",".join(crane.span_names),
             "pulley_ids": ",".join(crane.pulley_ids),
             "drum_ends": ",".join(e.id for e in crane.drum.ends),
-            "topics": self._dump({
-                "command": self.topic(topics.COMMAND_TOPIC.name),
-                "applied": self.topic(APPLIED_TOPICS[self.drive]),
-                "applied_travel": self.topic(APPLIED_TRAVEL_TOPIC),
-                "state": self.topic(STATE_TOPIC),
-                "events": self.topic(EVENTS_TOPIC),
-                "hook_pose": self.topic("hook_pose"),
-                "hook_pose_trolley": self.topic(topics.HOOK_POSE_TROLLEY),
-                "static_pose": self.topic("static_pose"),
-                "joint_states": self.topic("joint_states"),
-                "rope_tensions": self.topic("rope_tensions"),
-            }),
+            "topics": self._dump(
+                {
+                    "command": self.topic(topics.COMMAND_TOPIC.name),
+                    "applied": self.topic(APPLIED_TOPICS[self.drive]),
+                    "applied_travel": self.topic(APPLIED_TRAVEL_TOPIC),
+                    "state": self.topic(STATE_TOPIC),
+                    "events": self.topic(EVENTS_TOPIC),
+                    "hook_pose": self.topic("hook_pose"),
+                    "hook_pose_trolley": self.topic(topics.HOOK_POSE_TROLLEY),
+                    "static_pose": self.topic("static_pose"),
+                    "joint_states": self.topic("joint_states"),
+                    "rope_tensions": self.topic("rope_tensions"),
+                }
+            ),
             "state_layout": "" if self._layout is None else self._layout.to_yaml(),
         }
         self._writer.add_metadata(METADATA_NAME, data)
@@ -528,9 +583,20 @@ def _setup_of(simulator: SimulatorSetup | Mapping[str, Any] | None) -> Simulator
 def open_recorder(request: RecordingRequest) -> RunRecorder:
     """The :data:`~crane_dynamics.interface.recorder.RecorderFactory` of the node: a
     RunRecorder for ``request``. Raises RecordingError (unwritable path, full disk)."""
-    return RunRecorder(request.path, request.crane, request.config_text, request.run_info,
-                       frame_id=request.frame_id, block_frame=request.block_frame,
-                       trolley_frame=request.trolley_frame, namespace=request.namespace, node_name=request.node_name,
-                       drive=request.drive, dt=request.dt, simulator=request.simulator,
-                       time_offset_ns=request.time_offset_ns, background=request.background,
-                       ordered=request.ordered)
+    return RunRecorder(
+        request.path,
+        request.crane,
+        request.config_text,
+        request.run_info,
+        frame_id=request.frame_id,
+        block_frame=request.block_frame,
+        trolley_frame=request.trolley_frame,
+        namespace=request.namespace,
+        node_name=request.node_name,
+        drive=request.drive,
+        dt=request.dt,
+        simulator=request.simulator,
+        time_offset_ns=request.time_offset_ns,
+        background=request.background,
+        ordered=request.ordered,
+    )

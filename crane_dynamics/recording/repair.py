@@ -71,9 +71,13 @@ class RepairReport:
         if self.already_complete:
             return [f"{self.source}: complete (summary and footer present); nothing to repair"]
         span = ((self.end_ns or 0) - (self.start_ns or 0)) * 1e-9
-        out = [(f"repaired {self.source} -> {self.output}: {self.messages} messages on "
+        out = [
+            (
+                f"repaired {self.source} -> {self.output}: {self.messages} messages on "
                 f"{self.channels} topics over {span:.2f} s, {self.attachments} attachment(s), "
-                f"{self.metadata} metadata record(s)")]
+                f"{self.metadata} metadata record(s)"
+            )
+        ]
         size = self.source.stat().st_size if self.source.exists() else 0
         lost = size - self.bytes_read
         if self.lost_tail is not None and lost > 0:
@@ -154,10 +158,10 @@ def _rewrite(source: Path, stream: CountingFile, out: BinaryIO) -> RepairReport:
         raise RecordingError(source, "is not an MCAP file (no header record)")
     writer = McapWriter(out, compression=CompressionType.ZSTD)
     writer.start(profile=header.profile, library=header.library)
-    schemas: dict[int, int] = {}          # old schema id -> new
-    schema_names: dict[int, str] = {}     # new schema id -> type name
-    channels: dict[int, Channel] = {}     # old channel id -> the old record
-    new_channel: dict[int, int] = {}      # old channel id -> new
+    schemas: dict[int, int] = {}  # old schema id -> new
+    schema_names: dict[int, str] = {}  # new schema id -> type name
+    channels: dict[int, Channel] = {}  # old channel id -> the old record
+    new_channel: dict[int, int] = {}  # old channel id -> new
     rosbag2: dict[str, str] | None = None
     # Messages wait here until one REORDER_WINDOW_NS later has been read, then go out sorted.
     held: list[tuple[int, int, int, Message]] = []
@@ -169,8 +173,7 @@ def _rewrite(source: Path, stream: CountingFile, out: BinaryIO) -> RepairReport:
         except StopIteration:
             break
         except Exception as exc:  # noqa: BLE001 - the cut: a partial or corrupt record
-            report.lost_tail = f"{type(exc).__name__}: {exc}" if str(exc) else \
-                type(exc).__name__
+            report.lost_tail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
             break
         if isinstance(record, Message):
             channel_id = new_channel.get(record.channel_id)
@@ -184,20 +187,27 @@ def _rewrite(source: Path, stream: CountingFile, out: BinaryIO) -> RepairReport:
                 _write_message(writer, report, channels, *heapq.heappop(held))
         elif isinstance(record, Schema):
             if record.id not in schemas:
-                schemas[record.id] = writer.register_schema(record.name, record.encoding,
-                                                            record.data)
+                schemas[record.id] = writer.register_schema(
+                    record.name, record.encoding, record.data
+                )
                 schema_names[schemas[record.id]] = record.name
         elif isinstance(record, Channel):
             if record.id not in new_channel:
                 new_channel[record.id] = writer.register_channel(
-                    topic=record.topic, message_encoding=record.message_encoding,
+                    topic=record.topic,
+                    message_encoding=record.message_encoding,
                     schema_id=schemas.get(record.schema_id, 0),
-                    metadata=dict(record.metadata))
+                    metadata=dict(record.metadata),
+                )
                 channels[record.id] = record
         elif isinstance(record, Attachment):
-            writer.add_attachment(create_time=record.create_time, log_time=record.log_time,
-                                  name=record.name, media_type=record.media_type,
-                                  data=record.data)
+            writer.add_attachment(
+                create_time=record.create_time,
+                log_time=record.log_time,
+                name=record.name,
+                media_type=record.media_type,
+                data=record.data,
+            )
             report.attachments += 1
         elif isinstance(record, Metadata):
             if record.name == ROSBAG2_METADATA:
@@ -213,17 +223,31 @@ def _rewrite(source: Path, stream: CountingFile, out: BinaryIO) -> RepairReport:
     report.channels = len({c.topic for c in channels.values()})
     if rosbag2 is not None:
         old_schema_names = {old: schema_names.get(new, "") for old, new in schemas.items()}
-        writer.add_metadata(ROSBAG2_METADATA, _updated_rosbag2(
-            rosbag2, report, channels, old_schema_names, Path(out.name).name))
+        writer.add_metadata(
+            ROSBAG2_METADATA,
+            _updated_rosbag2(rosbag2, report, channels, old_schema_names, Path(out.name).name),
+        )
         report.metadata += 1
     writer.finish()
     return report
 
 
-def _write_message(writer: McapWriter, report: RepairReport, channels: dict[int, Channel],
-                   log_time: int, _arrival: int, channel_id: int, record: Message) -> None:
-    writer.add_message(channel_id=channel_id, log_time=log_time, data=record.data,
-                       publish_time=record.publish_time, sequence=record.sequence)
+def _write_message(
+    writer: McapWriter,
+    report: RepairReport,
+    channels: dict[int, Channel],
+    log_time: int,
+    _arrival: int,
+    channel_id: int,
+    record: Message,
+) -> None:
+    writer.add_message(
+        channel_id=channel_id,
+        log_time=log_time,
+        data=record.data,
+        publish_time=record.publish_time,
+        sequence=record.sequence,
+    )
     report.messages += 1
     topic = channels[record.channel_id].topic
     report.counts[topic] = report.counts.get(topic, 0) + 1
@@ -231,9 +255,13 @@ def _write_message(writer: McapWriter, report: RepairReport, channels: dict[int,
     report.end_ns = log_time if report.end_ns is None else max(report.end_ns, log_time)
 
 
-def _updated_rosbag2(metadata: dict[str, str], report: RepairReport,
-                     channels: dict[int, Channel], schema_names: dict[int, str],
-                     file_name: str) -> dict[str, str]:
+def _updated_rosbag2(
+    metadata: dict[str, str],
+    report: RepairReport,
+    channels: dict[int, Channel],
+    schema_names: dict[int, str],
+    file_name: str,
+) -> dict[str, str]:
     """The ``rosbag2`` record's ``serialized_metadata`` updated to the repaired contents."""
     try:
         bag: Any = yaml.safe_load(metadata.get("serialized_metadata", "")) or {}
@@ -241,9 +269,11 @@ def _updated_rosbag2(metadata: dict[str, str], report: RepairReport,
         bag = {}
     if not isinstance(bag, dict):
         bag = {}
-    known = {entry.get("topic_metadata", {}).get("name"): entry
-             for entry in bag.get("topics_with_message_count", []) or []
-             if isinstance(entry, dict)}
+    known = {
+        entry.get("topic_metadata", {}).get("name"): entry
+        for entry in bag.get("topics_with_message_count", []) or []
+        if isinstance(entry, dict)
+    }
     topics = []
     for channel in channels.values():
         entry = known.get(channel.topic)
@@ -252,26 +282,37 @@ def _updated_rosbag2(metadata: dict[str, str], report: RepairReport,
                 qos = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "")) or []
             except yaml.YAMLError:
                 qos = []
-            entry = {"topic_metadata": {
-                "name": channel.topic, "type": schema_names.get(channel.schema_id, ""),
-                "serialization_format": channel.message_encoding,
-                "offered_qos_profiles": qos,
-                "type_description_hash": channel.metadata.get("topic_type_hash", "")}}
+            entry = {
+                "topic_metadata": {
+                    "name": channel.topic,
+                    "type": schema_names.get(channel.schema_id, ""),
+                    "serialization_format": channel.message_encoding,
+                    "offered_qos_profiles": qos,
+                    "type_description_hash": channel.metadata.get("topic_type_hash", ""),
+                }
+            }
         topics.append({**entry, "message_count": report.counts.get(channel.topic, 0)})
     start = report.start_ns or 0
     duration = (report.end_ns - start) if report.end_ns is not None else 0
     output_name = file_name.removesuffix(".part")
-    bag.update({
-        "duration": {"nanoseconds": duration},
-        "starting_time": {"nanoseconds_since_epoch": start},
-        "message_count": report.messages,
-        "topics_with_message_count": topics,
-        "relative_file_paths": [output_name],
-        "files": [{"path": output_name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": report.messages}],
-    })
+    bag.update(
+        {
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": report.messages,
+            "topics_with_message_count": topics,
+            "relative_file_paths": [output_name],
+            "files": [
+                {
+                    "path": output_name,
+                    "starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": report.messages,
+                }
+            ],
+        }
+    )
     custom = dict(bag.get("custom_data") or {})
     custom["repaired_from"] = report.source.name
     bag["custom_data"] = custom
-    return {"serialized_metadata": yaml.safe_dump(bag, default_flow_style=False,
-                                                  sort_keys=False)}
+    return {"serialized_metadata": yaml.safe_dump(bag, default_flow_style=False, sort_keys=False)}

@@ -37,8 +37,7 @@ class ReplayStats:
         return sum(self.published.values())
 
 
-def _ordered(path: Path, topics: set[str] | None, start_ns: int | None
-             ) -> Iterator[RawMessage]:
+def _ordered(path: Path, topics: set[str] | None, start_ns: int | None) -> Iterator[RawMessage]:
     """The messages from ``start_ns`` on, in write order: the package writes in log-time
     order, so this is the timing to replay (one reading path for finished and cut files)."""
     for msg in iter_messages(path, topics):
@@ -46,11 +45,19 @@ def _ordered(path: Path, topics: set[str] | None, start_ns: int | None
             yield msg
 
 
-def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False,
-           topics: Iterable[str] | None = None, start_offset: float = 0.0,
-           delay: float = 0.0, clock_rate: float = 0.0,
-           should_stop: Callable[[], bool] | None = None,
-           sleep: Callable[[float], Any] | None = None) -> ReplayStats:
+def replay(
+    path: str | Path,
+    node: Any,
+    *,
+    rate: float = 1.0,
+    loop: bool = False,
+    topics: Iterable[str] | None = None,
+    start_offset: float = 0.0,
+    delay: float = 0.0,
+    clock_rate: float = 0.0,
+    should_stop: Callable[[], bool] | None = None,
+    sleep: Callable[[float], Any] | None = None,
+) -> ReplayStats:
     """Republish ``path`` on ``node`` (an rclpy Node); returns when done or stopped.
 
     ``rate`` scales time (2.0 = twice as fast); ``start_offset`` skips that many seconds from
@@ -75,10 +82,16 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
     if wanted is not None:
         unknown = wanted - set(scan.topics)
         if unknown:
-            raise RecordingError(path, f"has no topic {', '.join(sorted(unknown))} (it has "
-                                 f"{', '.join(sorted(scan.topics))})")
-    selected = {name: info for name, info in scan.topics.items()
-                if (wanted is None or name in wanted) and info.count > 0}
+            raise RecordingError(
+                path,
+                f"has no topic {', '.join(sorted(unknown))} (it has "
+                f"{', '.join(sorted(scan.topics))})",
+            )
+    selected = {
+        name: info
+        for name, info in scan.topics.items()
+        if (wanted is None or name in wanted) and info.count > 0
+    }
     first = scan.start_ns
     if not selected or first is None:
         raise RecordingError(path, "has no messages to replay")
@@ -124,8 +137,11 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
                 wait(min(remaining, 0.1))
             if stats.stopped:
                 break
-            if clock_pub is not None and (last_clock is None or msg.log_time_ns < last_clock
-                                          or msg.log_time_ns - last_clock >= clock_every_ns):
+            if clock_pub is not None and (
+                last_clock is None
+                or msg.log_time_ns < last_clock
+                or msg.log_time_ns - last_clock >= clock_every_ns
+            ):
                 clock_pub.publish(Clock(clock=stamp_from_ns(msg.log_time_ns)))
                 last_clock = msg.log_time_ns
                 stats.clock_ticks += 1
@@ -133,9 +149,9 @@ def replay(path: str | Path, node: Any, *, rate: float = 1.0, loop: bool = False
             stats.published[msg.topic] += 1
             last_log = msg.log_time_ns
         stats.loops += 1
-        stats.log_span_s = max(stats.log_span_s,
-                               (last_log - (first_log if first_log is not None else last_log))
-                               * 1e-9)
+        stats.log_span_s = max(
+            stats.log_span_s, (last_log - (first_log if first_log is not None else last_log)) * 1e-9
+        )
         if stats.stopped or not loop:
             break
     stats.stopped = stats.stopped or stop()

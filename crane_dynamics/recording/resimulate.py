@@ -64,7 +64,7 @@ class ResimResult:
     worst_field: str = ""
     worst_time: float = float("nan")
     recorded_version: str = ""
-    same_model_code: bool | None = None   # None: the file does not say
+    same_model_code: bool | None = None  # None: the file does not say
     complete_file: bool = True
 
     @property
@@ -72,20 +72,29 @@ class ResimResult:
         return self.states_compared > 0 and self.max_difference == 0.0
 
     def report(self) -> str:
-        lines = [f"{self.path}: {self.steps} model steps, {self.states_compared} recorded states "
-                 f"compared (recorded with crane_dynamics {self.recorded_version or '?'})"]
+        lines = [
+            f"{self.path}: {self.steps} model steps, {self.states_compared} recorded states "
+            f"compared (recorded with crane_dynamics {self.recorded_version or '?'})"
+        ]
         if self.same_model_code is False:
-            lines.append("  the model's source differs from the one that recorded the file: "
-                         "differences are expected")
+            lines.append(
+                "  the model's source differs from the one that recorded the file: "
+                "differences are expected"
+            )
         elif self.same_model_code:
             lines.append("  the model's source is the one that recorded the file")
         if not self.complete_file:
             lines.append("  the file was not finished (cut short); compared what it holds")
         if self.faults:
             lines.append(f"  {self.faults} model fault(s) during re-simulation")
-        lines.append(f"  largest difference from the recorded states: {self.max_difference:.3g}"
-                     + (f" ({self.worst_field} at t = {self.worst_time:.3f} s)"
-                        if self.max_difference > 0 else " (identical)"))
+        lines.append(
+            f"  largest difference from the recorded states: {self.max_difference:.3g}"
+            + (
+                f" ({self.worst_field} at t = {self.worst_time:.3f} s)"
+                if self.max_difference > 0
+                else " (identical)"
+            )
+        )
         nonzero = {k: v for k, v in self.per_field.items() if v > 0}
         for name, value in sorted(nonzero.items(), key=lambda kv: -kv[1])[:8]:
             lines.append(f"    {name:24s} {value:.3g}")
@@ -101,24 +110,35 @@ def _options(path: Path, meta: dict[str, str]) -> tuple[str, float | None, float
         equilibrium = str(raw["equilibrium"])
     else:  # format 1: track_equilibrium true/false, or the string "recorded_states"
         old = raw.get("track_equilibrium", True)
-        equilibrium = (EQUILIBRIUM_AT_RECORDED_STATES if old == "recorded_states"
-                       else "every_step" if old else EQUILIBRIUM_OFF)
+        equilibrium = (
+            EQUILIBRIUM_AT_RECORDED_STATES
+            if old == "recorded_states"
+            else "every_step"
+            if old
+            else EQUILIBRIUM_OFF
+        )
 
     def limit(key: str) -> float | None:
         value = raw.get(key)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not np.isfinite(value) or value <= 0:
-            raise RecordingError(path, f"metadata 'simulator' {key} = {value!r} is not a "
-                                 "positive number")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not np.isfinite(value)
+            or value <= 0
+        ):
+            raise RecordingError(
+                path, f"metadata 'simulator' {key} = {value!r} is not a positive number"
+            )
         return float(value)
 
     return equilibrium, limit("drum_max_speed"), limit("drum_max_acceleration")
 
 
-def resimulate(path: str | Path, *, progress: bool = False,
-               simulator_factory: Callable[..., Any] | None = None) -> ResimResult:
+def resimulate(
+    path: str | Path, *, progress: bool = False, simulator_factory: Callable[..., Any] | None = None
+) -> ResimResult:
     """Re-run the recorded inputs of ``path`` through a fresh model; see the module docstring.
 
     Raises RecordingError (one line) for a file that is not a crane run or was damaged."""
@@ -127,14 +147,18 @@ def resimulate(path: str | Path, *, progress: bool = False,
     path = Path(path)
     scan = scan_file(path)
     result = ResimResult(path)
-    roles = {topic: role for role, topic in run_topics(scan).items()
-             if role in ("state", "applied", "applied_travel", "events")}
+    roles = {
+        topic: role
+        for role, topic in run_topics(scan).items()
+        if role in ("state", "applied", "applied_travel", "events")
+    }
     meta = scan.last_metadata(METADATA_NAME)
     run_crane = embedded_crane(scan)
     kind = drive_name(meta.get("drive", drive.DRUM_SPEED))
     if kind not in drive.DRIVE_KINDS:
-        raise RecordingError(path, f"metadata 'drive' = {kind!r} is not one of "
-                             f"{', '.join(drive.DRIVE_KINDS)}")
+        raise RecordingError(
+            path, f"metadata 'drive' = {kind!r} is not one of {', '.join(drive.DRIVE_KINDS)}"
+        )
     layout = state_layout(scan)
     dt = _step_of(path, meta)
     result.recorded_version = meta.get("package_version", "")
@@ -150,8 +174,8 @@ def resimulate(path: str | Path, *, progress: bool = False,
     bar = message_progress(scan, roles, f"resimulating {path.name}") if progress else None
     state: Any = None
     worst = -1.0
-    pending: list[drive.DriveInput] = []   # an input waiting to know if its state was recorded
-    travel = {TROLLEY_JOINT: 0.0, BRIDGE_JOINT: 0.0}   # the next step's travel speeds
+    pending: list[drive.DriveInput] = []  # an input waiting to know if its state was recorded
+    travel = {TROLLEY_JOINT: 0.0, BRIDGE_JOINT: 0.0}  # the next step's travel speeds
 
     def run_step(drive_input: drive.DriveInput, is_output: bool) -> None:
         nonlocal state
@@ -168,23 +192,27 @@ def resimulate(path: str | Path, *, progress: bool = False,
     def applied_input(decoded: Any, log_time_ns: int) -> drive.DriveInput:
         values = applied_values(decoded)
         if not values or not all(np.isfinite(values)):
-            raise RecordingError(path, f"an applied input at log time {log_time_ns} ns holds "
-                                 f"{values!r}, not finite values")
+            raise RecordingError(
+                path,
+                f"an applied input at log time {log_time_ns} ns holds "
+                f"{values!r}, not finite values",
+            )
         speeds = {"trolley_speed": travel[TROLLEY_JOINT], "bridge_speed": travel[BRIDGE_JOINT]}
         if kind == drive.DRUM_SPEED:
             return drive.DriveInput(kind, values[0], **speeds)
-        return drive.DriveInput(kind, values[0], values[1] if len(values) > 1 else None,
-                                **speeds)
+        return drive.DriveInput(kind, values[0], values[1] if len(values) > 1 else None, **speeds)
 
     def travel_speeds(decoded: Any, log_time_ns: int) -> dict[str, float]:
         names = list(getattr(decoded, "name", ()))
         values = [float(v) for v in getattr(decoded, "velocity", ())]
         speeds = dict(zip(names, values, strict=False))
-        if set(speeds) != set(travel) or len(values) != len(names) or \
-                not all(np.isfinite(values)):
-            raise RecordingError(path, f"an applied travel speed at log time {log_time_ns} ns "
-                                 f"holds {names!r} = {values!r}, not finite trolley and bridge "
-                                 "speeds")
+        if set(speeds) != set(travel) or len(values) != len(names) or not all(np.isfinite(values)):
+            raise RecordingError(
+                path,
+                f"an applied travel speed at log time {log_time_ns} ns "
+                f"holds {names!r} = {values!r}, not finite trolley and bridge "
+                "speeds",
+            )
         return speeds
 
     try:
@@ -207,8 +235,9 @@ def resimulate(path: str | Path, *, progress: bool = False,
                 try:
                     recorded = layout.decode(np.asarray(decoded.data, dtype=np.float64))
                 except ValueError as exc:
-                    raise RecordingError(path, f"a state at log time {msg.log_time_ns} ns: "
-                                         f"{exc}") from None
+                    raise RecordingError(
+                        path, f"a state at log time {msg.log_time_ns} ns: {exc}"
+                    ) from None
                 model = {f.name: getattr(state, f.name) for f in dataclasses.fields(state)}
                 for name, value in max_abs_difference(recorded, model).items():
                     if value > result.per_field.get(name, -1.0):
@@ -235,11 +264,11 @@ def _step_of(path: Path, meta: dict[str, str]) -> float:
     try:
         dt = float(text)
     except ValueError:
-        raise RecordingError(path, f"metadata 'dt' = {text[:40]!r} is not the model step") \
-            from None
+        raise RecordingError(path, f"metadata 'dt' = {text[:40]!r} is not the model step") from None
     if not (np.isfinite(dt) and 0.0 < dt <= 10.0):
-        raise RecordingError(path, f"metadata 'dt' = {text[:40]!r} is not a model step in "
-                             "(0, 10] s")
+        raise RecordingError(
+            path, f"metadata 'dt' = {text[:40]!r} is not a model step in (0, 10] s"
+        )
     return dt
 
 
@@ -249,22 +278,26 @@ def _apply_event(path: Path, sim: Any, event: dict[str, Any]) -> Any:
     try:
         if kind == "reset":
             position = event.get("hook_position")
-            return sim.reset(hook_position=position,
-                             at_equilibrium=bool(event.get("at_equilibrium", False)))
+            return sim.reset(
+                hook_position=position, at_equilibrium=bool(event.get("at_equilibrium", False))
+            )
         if kind == "load_mass":
             sim.set_load_mass(float(event["value"]))
         elif kind == "drum_limits":
-            sim.set_drum_limits(max_speed=event.get("max_speed"),
-                                max_acceleration=event.get("max_acceleration"))
+            sim.set_drum_limits(
+                max_speed=event.get("max_speed"), max_acceleration=event.get("max_acceleration")
+            )
         elif kind == EMERGENCY_STOP_EVENT:
             sim.emergency_stop()
         elif kind == RELEASE_BRAKE_EVENT:
             sim.release_brake()
     except (CraneError, KeyError, TypeError, ValueError) as exc:
         if isinstance(exc, CraneFault):
-            raise RecordingError(path, f"recorded {kind} event cannot be replayed "
-                                 f"({exc.code}: {exc})") from None
+            raise RecordingError(
+                path, f"recorded {kind} event cannot be replayed ({exc.code}: {exc})"
+            ) from None
         reason = str(exc) if isinstance(exc, ConfigError) else f"{type(exc).__name__}: {exc}"
-        raise RecordingError(path, f"recorded {kind} event {str(event)[:80]} is damaged "
-                             f"({reason})") from None
+        raise RecordingError(
+            path, f"recorded {kind} event {str(event)[:80]} is damaged ({reason})"
+        ) from None
     return None

@@ -28,15 +28,21 @@ if TYPE_CHECKING:
     from crane_dynamics.model.config import Crane
     from crane_dynamics.scenario import Scenario, StepRecord
 
-CHUNK_SPAN_NS = 1_000_000_000   # at most 1 s of simulated time per chunk
+CHUNK_SPAN_NS = 1_000_000_000  # at most 1 s of simulated time per chunk
 
 
 class ScenarioRecorder:
     """A RunRecorder fed with scenario step records (see the module docstring)."""
 
-    def __init__(self, path: str | Path, scenario: Scenario, crane: Crane,
-                 marker_period: float = 0.5, config_text: str | None = None,
-                 file_name: str | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        scenario: Scenario,
+        crane: Crane,
+        marker_period: float = 0.5,
+        config_text: str | None = None,
+        file_name: str | None = None,
+    ):
         self.scenario = scenario
         self.step = float(scenario.step)
         run_info = {
@@ -46,9 +52,12 @@ class ScenarioRecorder:
             "emergency_stop": scenario.emergency_stop,
             "step": self.step,
             "output_period": float(scenario.output_period),
-            "start": {"hook_position": None if scenario.hook_position is None
-                      else [float(v) for v in scenario.hook_position],
-                      "at_equilibrium": bool(scenario.at_equilibrium)},
+            "start": {
+                "hook_position": None
+                if scenario.hook_position is None
+                else [float(v) for v in scenario.hook_position],
+                "at_equilibrium": bool(scenario.at_equilibrium),
+            },
             "crane_path": str(scenario.crane_path),
             "scenario_yaml": scenario.source_text,
         }
@@ -56,11 +65,18 @@ class ScenarioRecorder:
             from crane_dynamics.model.yaml_source import read_text
 
             config_text = read_text(scenario.crane_path)
-        self.recorder = RunRecorder(path, crane, config_text, run_info,
-                                    drive=scenario.mode, dt=self.step,
-                                    simulator=SimulatorSetup(EQUILIBRIUM_AT_RECORDED_STATES),
-                                    marker_period_ns=int(round(marker_period * 1e9)),
-                                    max_chunk_log_span_ns=CHUNK_SPAN_NS, file_name=file_name)
+        self.recorder = RunRecorder(
+            path,
+            crane,
+            config_text,
+            run_info,
+            drive=scenario.mode,
+            dt=self.step,
+            simulator=SimulatorSetup(EQUILIBRIUM_AT_RECORDED_STATES),
+            marker_period_ns=int(round(marker_period * 1e9)),
+            max_chunk_log_span_ns=CHUNK_SPAN_NS,
+            file_name=file_name,
+        )
         self._steps = -1
 
     @property
@@ -80,7 +96,7 @@ class ScenarioRecorder:
             self._steps = 0
             return
         stamp_ns = rec.stamp_ns(self._steps * self.step)
-        for event in record.events:   # before the step they act on
+        for event in record.events:  # before the step they act on
             rec.record_event(stamp_ns, event)
         rec.record_applied(stamp_ns, record.input)
         self._steps += 1
@@ -93,14 +109,23 @@ class ScenarioRecorder:
     def __enter__(self) -> ScenarioRecorder:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.finish()
 
 
-def open_scenario_recorder(path: str | Path, scenario: Scenario, crane: Crane,
-                           marker_period: float = 0.5, config_text: str | None = None,
-                           file_name: str | None = None) -> ScenarioRecorder:
+def open_scenario_recorder(
+    path: str | Path,
+    scenario: Scenario,
+    crane: Crane,
+    marker_period: float = 0.5,
+    config_text: str | None = None,
+    file_name: str | None = None,
+) -> ScenarioRecorder:
     """The recorder ``crane-dynamics simulate --out`` uses (a context manager); ``file_name``
     is the final name when ``path`` is a temporary one."""
     return ScenarioRecorder(path, scenario, crane, marker_period, config_text, file_name)

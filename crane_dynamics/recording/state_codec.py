@@ -31,8 +31,16 @@ from crane_dynamics.model.state import CraneState
 LABEL = "crane_state"
 # CraneState fields a file may lack (added with the trolley's and the bridge's motion, the
 # brake and the elastic rope).
-LATER_FIELDS = ("trolley_position", "trolley_speed", "bridge_angle", "bridge_speed",
-                "travel_work", "hook_position_trolley", "brake_engaged", "rope_stretch")
+LATER_FIELDS = (
+    "trolley_position",
+    "trolley_speed",
+    "bridge_angle",
+    "bridge_speed",
+    "travel_work",
+    "hook_position_trolley",
+    "brake_engaged",
+    "rope_stretch",
+)
 # Fields that are bool in CraneState, float in the vector.
 BOOL_FIELDS = ("brake_engaged",)
 
@@ -62,8 +70,12 @@ class StateLayout:
 
     @classmethod
     def from_state(cls, state: CraneState) -> StateLayout:
-        return cls(tuple((f.name, tuple(int(n) for n in np.shape(getattr(state, f.name))))
-                         for f in fields(state)))
+        return cls(
+            tuple(
+                (f.name, tuple(int(n) for n in np.shape(getattr(state, f.name))))
+                for f in fields(state)
+            )
+        )
 
     @cached_property
     def width(self) -> int:
@@ -102,8 +114,12 @@ class StateLayout:
     def decode_many(self, matrix: np.ndarray) -> dict[str, np.ndarray]:
         """Columns of an (n, width) matrix as arrays of shape (n, *field shape)."""
         mat = np.asarray(matrix, dtype=np.float64).reshape(-1, self.width)
-        return with_later_defaults({name: mat[:, a:b].reshape((mat.shape[0], *shape))
-                                     for name, a, b, shape in self._slices})
+        return with_later_defaults(
+            {
+                name: mat[:, a:b].reshape((mat.shape[0], *shape))
+                for name, a, b, shape in self._slices
+            }
+        )
 
     def to_state(self, vector: Sequence[float] | np.ndarray) -> CraneState:
         """A CraneState from a vector (fields a legacy layout lacks are filled, see
@@ -114,8 +130,11 @@ class StateLayout:
         return CraneState(**values)
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump([[name, list(shape)] for name, shape in self.fields],
-                              default_flow_style=True, width=1 << 16).strip()
+        return yaml.safe_dump(
+            [[name, list(shape)] for name, shape in self.fields],
+            default_flow_style=True,
+            width=1 << 16,
+        ).strip()
 
     @classmethod
     def from_yaml(cls, text: str) -> StateLayout:
@@ -128,15 +147,21 @@ class StateLayout:
             raise ValueError("not a list of [field, shape]")
         out = []
         for item in raw:
-            if not (isinstance(item, list) and len(item) == 2 and item[0] in known
-                    and isinstance(item[1], list)
-                    and all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 4096
-                            for n in item[1]) and len(item[1]) <= 3):
+            if not (
+                isinstance(item, list)
+                and len(item) == 2
+                and item[0] in known
+                and isinstance(item[1], list)
+                and all(
+                    isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 4096
+                    for n in item[1]
+                )
+                and len(item[1]) <= 3
+            ):
                 raise ValueError(f"bad entry {str(item)[:60]}")
             out.append((str(item[0]), tuple(int(n) for n in item[1])))
         names = {name for name, _ in out}
-        if len(names) != len(out) or not names <= known or \
-                not known - names <= set(LATER_FIELDS):
+        if len(names) != len(out) or not names <= known or not known - names <= set(LATER_FIELDS):
             raise ValueError("its fields are not CraneState's")
         return cls(tuple(out))
 
@@ -149,9 +174,11 @@ def to_message(vector: np.ndarray) -> Any:
     data = array.array("d")
     data.frombytes(np.ascontiguousarray(vector, dtype=np.float64).tobytes())
     return Float64MultiArray(
-        layout=MultiArrayLayout(dim=[MultiArrayDimension(label=LABEL, size=width, stride=width)],
-                                data_offset=0),
-        data=data)
+        layout=MultiArrayLayout(
+            dim=[MultiArrayDimension(label=LABEL, size=width, stride=width)], data_offset=0
+        ),
+        data=data,
+    )
 
 
 def vectors_to_matrix(vectors: Iterable[Sequence[float]], width: int) -> np.ndarray:

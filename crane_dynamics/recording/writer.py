@@ -64,8 +64,11 @@ from crane_dynamics.interface.format import (
 from crane_dynamics.interface.msgdefs import DefinitionNotFound, full_definition, type_hash
 from crane_dynamics.interface.qos import RELIABLE, Qos, dump_profiles
 
-_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                "none": CompressionType.NONE}
+_COMPRESSION = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
 
 
 def _package_version() -> str:
@@ -125,16 +128,26 @@ class McapRos2Writer:
             file written under a temporary name and renamed when finished.
     """
 
-    def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
-                 max_chunk_interval: float = 1.0, max_chunk_log_span_ns: int | None = None,
-                 fsync: bool = False, custom_data: Mapping[str, str] | None = None,
-                 clock: Callable[[], float] = time.monotonic, file_name: str | None = None,
-                 ordered: bool = False):
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        compression: str = "zstd",
+        chunk_size: int = 1 << 20,
+        max_chunk_interval: float = 1.0,
+        max_chunk_log_span_ns: int | None = None,
+        fsync: bool = False,
+        custom_data: Mapping[str, str] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        file_name: str | None = None,
+        ordered: bool = False,
+    ):
         self.path = Path(path)
         self._file_name = file_name or self.path.name
         if compression not in _COMPRESSION:
-            raise ValueError(f"compression = {compression!r}: must be one of "
-                             f"{', '.join(_COMPRESSION)}")
+            raise ValueError(
+                f"compression = {compression!r}: must be one of {', '.join(_COMPRESSION)}"
+            )
         if not max_chunk_interval > 0.0:
             raise ValueError(f"max_chunk_interval = {max_chunk_interval!r}: must be > 0")
         self._compression = compression
@@ -162,13 +175,14 @@ class McapRos2Writer:
         try:
             self._file = open(self.path, "wb")  # noqa: SIM115 - closed by finish()
         except OSError as exc:
-            raise RecordingError(self.path, f"cannot open for writing ({exc.strerror or exc})") \
-                from None
-        self._mcap = _McapWriter(self._file, chunk_size=int(chunk_size),
-                                 compression=_COMPRESSION[compression])
+            raise RecordingError(
+                self.path, f"cannot open for writing ({exc.strerror or exc})"
+            ) from None
+        self._mcap = _McapWriter(
+            self._file, chunk_size=int(chunk_size), compression=_COMPRESSION[compression]
+        )
         with self._guard("open"):
-            self._mcap.start(profile=PROFILE,
-                             library=f"crane_dynamics {_package_version()}")
+            self._mcap.start(profile=PROFILE, library=f"crane_dynamics {_package_version()}")
             self._write_rosbag2_metadata()
             self._flush_now()
 
@@ -176,8 +190,12 @@ class McapRos2Writer:
     def __enter__(self) -> McapRos2Writer:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.finish()
 
     # -- state ------------------------------------------------------------------------------
@@ -205,8 +223,13 @@ class McapRos2Writer:
         return dict(self._topics)
 
     # -- writing ----------------------------------------------------------------------------
-    def add_topic(self, topic: str, type_name: str, qos: Sequence[Qos] = (RELIABLE,),
-                  definition: str | None = None) -> int:
+    def add_topic(
+        self,
+        topic: str,
+        type_name: str,
+        qos: Sequence[Qos] = (RELIABLE,),
+        definition: str | None = None,
+    ) -> int:
         """Register ``topic`` with ROS type ``pkg/msg/Type``; returns its channel id.
 
         The schema is the installed complete definition unless ``definition`` is given.
@@ -223,20 +246,33 @@ class McapRos2Writer:
                     try:
                         definition = full_definition(type_name)
                     except (DefinitionNotFound, ValueError) as exc:
-                        raise RecordingError(self.path, f"no definition for {type_name}: {exc}") \
-                            from None
+                        raise RecordingError(
+                            self.path, f"no definition for {type_name}: {exc}"
+                        ) from None
                 self._schemas[type_name] = self._mcap.register_schema(
-                    name=type_name, encoding=SCHEMA_ENCODING, data=definition.encode("utf-8"))
-            metadata = {"offered_qos_profiles": dump_profiles(list(qos)),
-                        "topic_type_hash": type_hash(type_name)}
+                    name=type_name, encoding=SCHEMA_ENCODING, data=definition.encode("utf-8")
+                )
+            metadata = {
+                "offered_qos_profiles": dump_profiles(list(qos)),
+                "topic_type_hash": type_hash(type_name),
+            }
             channel_id = self._mcap.register_channel(
-                topic=topic, message_encoding=MESSAGE_ENCODING,
-                schema_id=self._schemas[type_name], metadata=metadata)
+                topic=topic,
+                message_encoding=MESSAGE_ENCODING,
+                schema_id=self._schemas[type_name],
+                metadata=metadata,
+            )
             self._topics[topic] = TopicInfo(topic, type_name, tuple(qos), channel_id)
             return channel_id
 
-    def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None, sequence: int = 0) -> None:
+    def write(
+        self,
+        topic: str,
+        data: bytes,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
         """Append one CDR-serialised message on a registered topic (times: integer ns)."""
         if not isinstance(log_time_ns, int) or log_time_ns < 0:
             raise ValueError(f"log_time_ns = {log_time_ns!r}: must be a non-negative int")
@@ -245,8 +281,9 @@ class McapRos2Writer:
             if topic not in self._topics:
                 raise KeyError(f"topic {topic} is not registered")
             if self._ordered:
-                heapq.heappush(self._held, (log_time_ns, self._arrivals, topic, data, publish_ns,
-                                            sequence))
+                heapq.heappush(
+                    self._held, (log_time_ns, self._arrivals, topic, data, publish_ns, sequence)
+                )
                 self._arrivals += 1
             else:
                 self._emit(topic, data, log_time_ns, publish_ns, sequence)
@@ -275,28 +312,37 @@ class McapRos2Writer:
             log_time_ns, _, topic, data, publish_ns, sequence = heapq.heappop(held)
             self._emit(topic, data, log_time_ns, publish_ns, sequence)
 
-    def _emit(self, topic: str, data: bytes, log_time_ns: int, publish_ns: int,
-              sequence: int) -> None:
+    def _emit(
+        self, topic: str, data: bytes, log_time_ns: int, publish_ns: int, sequence: int
+    ) -> None:
         info = self._topics[topic]
         now = self._clock()
         if self._chunk.opened_wall is None:
             self._chunk.opened_wall = now
             self._chunk.first_log_ns = log_time_ns
-        self._mcap.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
-                               publish_time=publish_ns, sequence=sequence)
+        self._mcap.add_message(
+            channel_id=info.channel_id,
+            log_time=log_time_ns,
+            data=data,
+            publish_time=publish_ns,
+            sequence=sequence,
+        )
         info.message_count += 1
-        info.first_ns = log_time_ns if info.first_ns is None else min(info.first_ns,
-                                                                      log_time_ns)
+        info.first_ns = log_time_ns if info.first_ns is None else min(info.first_ns, log_time_ns)
         info.last_ns = log_time_ns if info.last_ns is None else max(info.last_ns, log_time_ns)
         self._span.add(log_time_ns)
         self._maybe_close_chunk(now, log_time_ns)
 
-    def add_attachment(self, name: str, data: bytes, media_type: str,
-                       log_time_ns: int = 0) -> None:
+    def add_attachment(self, name: str, data: bytes, media_type: str, log_time_ns: int = 0) -> None:
         """Embed a file (e.g. the crane config) as an MCAP attachment."""
         with self._guard("add attachment"):
-            self._mcap.add_attachment(create_time=time.time_ns(), log_time=int(log_time_ns),
-                                      name=name, media_type=media_type, data=bytes(data))
+            self._mcap.add_attachment(
+                create_time=time.time_ns(),
+                log_time=int(log_time_ns),
+                name=name,
+                media_type=media_type,
+                data=bytes(data),
+            )
             self._flush_stream()
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
@@ -350,8 +396,12 @@ class McapRos2Writer:
         if self._chunk.opened_wall is None:
             return
         old = now - self._chunk.opened_wall >= self._max_interval
-        if (not old and self._max_log_span is not None and log_time_ns is not None
-                and self._chunk.first_log_ns is not None):
+        if (
+            not old
+            and self._max_log_span is not None
+            and log_time_ns is not None
+            and self._chunk.first_log_ns is not None
+        ):
             old = log_time_ns - self._chunk.first_log_ns >= self._max_log_span
         if old:
             self._flush_now()
@@ -371,15 +421,18 @@ class McapRos2Writer:
     def _write_rosbag2_metadata(self) -> None:
         topics = []
         for info in self._topics.values():
-            topics.append({
-                "topic_metadata": {
-                    "name": info.name, "type": info.type_name,
-                    "serialization_format": MESSAGE_ENCODING,
-                    "offered_qos_profiles": [q.as_dict() for q in info.qos],
-                    "type_description_hash": type_hash(info.type_name),
-                },
-                "message_count": info.message_count,
-            })
+            topics.append(
+                {
+                    "topic_metadata": {
+                        "name": info.name,
+                        "type": info.type_name,
+                        "serialization_format": MESSAGE_ENCODING,
+                        "offered_qos_profiles": [q.as_dict() for q in info.qos],
+                        "type_description_hash": type_hash(info.type_name),
+                    },
+                    "message_count": info.message_count,
+                }
+            )
         start = self._span.first_ns or 0
         duration = (self._span.last_ns - start) if self._span.last_ns is not None else 0
         bag = {
@@ -392,10 +445,14 @@ class McapRos2Writer:
             "compression_format": "",
             "compression_mode": "",
             "relative_file_paths": [self._file_name],
-            "files": [{"path": self._file_name,
-                       "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration},
-                       "message_count": self._span.count}],
+            "files": [
+                {
+                    "path": self._file_name,
+                    "starting_time": {"nanoseconds_since_epoch": start},
+                    "duration": {"nanoseconds": duration},
+                    "message_count": self._span.count,
+                }
+            ],
             "custom_data": dict(self._custom_data),
             "ros_distro": ROS_DISTRO,
         }
@@ -426,8 +483,12 @@ class McapRos2Writer:
                 raise RecordingError(owner.path, f"cannot {self.what}: the recording is finished")
             owner._depth += 1
 
-        def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                     tb: TracebackType | None) -> None:
+        def __exit__(
+            self,
+            exc_type: type[BaseException] | None,
+            exc: BaseException | None,
+            tb: TracebackType | None,
+        ) -> None:
             owner = self.owner
             owner._depth -= 1
             try:

@@ -17,11 +17,18 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "Case": "config", "Parameter": "config", "Study": "config", "load_study": "config",
-    "get_field": "fields", "replace_field": "fields",
-    "METRICS": "metrics", "evaluate_case": "metrics",
+    "Case": "config",
+    "Parameter": "config",
+    "Study": "config",
+    "load_study": "config",
+    "get_field": "fields",
+    "replace_field": "fields",
+    "METRICS": "metrics",
+    "evaluate_case": "metrics",
     "run": "runner",
-    "StudySummary": "summary", "exceedance": "summary", "sensitivity": "summary",
+    "StudySummary": "summary",
+    "exceedance": "summary",
+    "sensitivity": "summary",
     "summarize": "summary",
 }
 

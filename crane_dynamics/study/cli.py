@@ -22,23 +22,38 @@ from crane_dynamics.model.kernel_cache import announce_compiling
 def add_command(subparsers: Any) -> None:
     """Register ``study`` on the main command's subparsers."""
     study = subparsers.add_parser(
-        "study", help="run a design study (grid or tolerance Monte Carlo) on Dask",
+        "study",
+        help="run a design study (grid or tolerance Monte Carlo) on Dask",
         description="Run every case of a study file (a grid or a Monte Carlo over dotted "
-                    "fields of the crane) on a Dask cluster, write one Parquet row per case "
-                    "to DIR as batches finish, and print the summary: the probability of "
-                    "exceeding the requirement with its confidence interval and the "
-                    "sensitivity ranking (Monte Carlo), or plots over the grid.")
+        "fields of the crane) on a Dask cluster, write one Parquet row per case "
+        "to DIR as batches finish, and print the summary: the probability of "
+        "exceeding the requirement with its confidence interval and the "
+        "sensitivity ranking (Monte Carlo), or plots over the grid.",
+    )
     study.add_argument("study", help="study YAML (see config/studies/)")
     study.add_argument("--out", required=True, metavar="DIR", help="results directory")
-    study.add_argument("--scheduler", metavar="ADDRESS",
-                       help="an existing Dask scheduler (default: a local cluster)")
-    study.add_argument("--workers", type=int, metavar="N",
-                       help="worker processes of the local cluster (default: one per core)")
-    study.add_argument("--resume", action="store_true",
-                       help="complete the results in DIR: run only the cases they lack")
-    study.add_argument("--evaluate", choices=("scenario", "statics"),
-                       help="override the study file's evaluation (statics: equilibria along "
-                            "the lift only, a quick first pass)")
+    study.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="an existing Dask scheduler (default: a local cluster)",
+    )
+    study.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="worker processes of the local cluster (default: one per core)",
+    )
+    study.add_argument(
+        "--resume",
+        action="store_true",
+        help="complete the results in DIR: run only the cases they lack",
+    )
+    study.add_argument(
+        "--evaluate",
+        choices=("scenario", "statics"),
+        help="override the study file's evaluation (statics: equilibria along "
+        "the lift only, a quick first pass)",
+    )
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_study)
 
@@ -51,8 +66,10 @@ def _study(args: argparse.Namespace) -> int:
         import pandas  # noqa: F401
         import pyarrow  # noqa: F401
     except ImportError as exc:
-        raise CraneError(f"study needs the package's study extra ({exc.name} is missing): "
-                         "pip install -r requirements.txt") from None
+        raise CraneError(
+            f"study needs the package's study extra ({exc.name} is missing): "
+            "pip install -r requirements.txt"
+        ) from None
     from crane_dynamics.study.config import load_study
     from crane_dynamics.study.runner import ResultStore, print_start, run
     from crane_dynamics.study.summary import summarize
@@ -60,17 +77,22 @@ def _study(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "must be >= 1")
     if args.workers is not None and args.scheduler:
-        raise ConfigError("--workers", args.workers, "sizes the local cluster: not with "
-                                                     "--scheduler")
-    announce_compiling()        # here and in the local workers, which share this cache
+        raise ConfigError(
+            "--workers", args.workers, "sizes the local cluster: not with --scheduler"
+        )
+    announce_compiling()  # here and in the local workers, which share this cache
     study = load_study(args.study)
     if args.evaluate:
         study = study.evaluated_by(args.evaluate)
     # Check the results directory before starting a cluster (one line if it is in the way).
     ResultStore(args.out, study, args.resume)
-    print(f"study {study.name}: {study.case_count} {study.kind.replace('_', ' ')} cases of "
-          f"{study.scenario.name} on {study.crane.name} ({study.evaluate}), batches of "
-          f"{study.batch_size}", file=sys.stderr, flush=True)
+    print(
+        f"study {study.name}: {study.case_count} {study.kind.replace('_', ' ')} cases of "
+        f"{study.scenario.name} on {study.crane.name} ({study.evaluate}), batches of "
+        f"{study.batch_size}",
+        file=sys.stderr,
+        flush=True,
+    )
 
     from distributed import Client, LocalCluster
 
@@ -80,13 +102,13 @@ def _study(args: argparse.Namespace) -> int:
             client = Client(args.scheduler)
         else:
             workers = args.workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0")
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+            )
             client = Client(cluster)
         try:
             print_start(client)
-            frame = run(study, client=client, out=args.out, resume=True,
-                        progress=not args.quiet)
+            frame = run(study, client=client, out=args.out, resume=True, progress=not args.quiet)
         finally:
             client.close()
     finally:
@@ -98,7 +120,9 @@ def _study(args: argparse.Namespace) -> int:
     print(f"cases: {os.path.join(args.out, 'cases.parquet')}")
     lost = int((frame["status"] == "lost").sum())
     if lost:
-        print(f"crane-dynamics: {lost} case(s) lost with their worker: --resume runs them "
-              "again", file=sys.stderr)
+        print(
+            f"crane-dynamics: {lost} case(s) lost with their worker: --resume runs them again",
+            file=sys.stderr,
+        )
         return 1
     return 0

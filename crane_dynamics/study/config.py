@@ -102,8 +102,9 @@ class Parameter:
             value = nominal * draw
         else:
             value = draw
-        return tuple(float(v) for v in value) if isinstance(self.nominal, tuple) else float(
-            value[0])
+        return (
+            tuple(float(v) for v in value) if isinstance(self.nominal, tuple) else float(value[0])
+        )
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """One draw of the distribution (shape: the field's number of components)."""
@@ -136,7 +137,7 @@ class Study:
 
     name: str
     source: Path
-    kind: str                       # "monte_carlo" or "grid"
+    kind: str  # "monte_carlo" or "grid"
     scenario: Scenario
     crane: Crane
     evaluate: str
@@ -149,7 +150,7 @@ class Study:
     parameters: tuple[Parameter, ...]
     samples: int
     seed: int
-    fingerprint: str                # of the study, scenario and crane texts (resume checks it)
+    fingerprint: str  # of the study, scenario and crane texts (resume checks it)
 
     @property
     def case_count(self) -> int:
@@ -165,13 +166,16 @@ class Study:
         """Every case, in case order (deterministic; see the module docstring)."""
         if self.kind == "grid":
             combos = itertools.product(*(p.values for p in self.parameters))
-            return [Case(i, tuple((p.field, v) for p, v in zip(self.parameters, combo)))
-                    for i, combo in enumerate(combos)]
+            return [
+                Case(i, tuple((p.field, v) for p, v in zip(self.parameters, combo)))
+                for i, combo in enumerate(combos)
+            ]
         cases = []
         for i in range(self.samples):
             rng = np.random.default_rng([self.seed, i])
-            cases.append(Case(i, tuple((p.field, p.applied(p.sample(rng)))
-                                       for p in self.parameters)))
+            cases.append(
+                Case(i, tuple((p.field, p.applied(p.sample(rng))) for p in self.parameters))
+            )
         return cases
 
     def evaluated_by(self, evaluate: str) -> Study:
@@ -200,8 +204,11 @@ class _Reader:
         return ConfigError(path, value, reason, self.source)
 
     def number(self, value: Any, path: str, *, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
-                value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise self.fail(path, value, "must be a finite number")
         if positive and value <= 0:
             raise self.fail(path, value, "must be > 0")
@@ -238,14 +245,29 @@ class _Reader:
                 raise self.fail(where, raw[key], f"unknown field (known: {', '.join(allowed)})")
 
 
-_TOP_KEYS = ("name", "scenario", "crane", "evaluate", "statics_step", "batch_size", "retries",
-             "metrics", "requirement", "monte_carlo", "grid")
-_SPEC_KEYS = {"normal": ("mean", "sd"), "uniform": ("low", "high"),
-              "truncated_normal": ("mean", "sd", "low", "high")}
+_TOP_KEYS = (
+    "name",
+    "scenario",
+    "crane",
+    "evaluate",
+    "statics_step",
+    "batch_size",
+    "retries",
+    "metrics",
+    "requirement",
+    "monte_carlo",
+    "grid",
+)
+_SPEC_KEYS = {
+    "normal": ("mean", "sd"),
+    "uniform": ("low", "high"),
+    "truncated_normal": ("mean", "sd", "low", "high"),
+}
 
 
-def _distribution(reader: _Reader, raw: Mapping[str, Any], path: str, nominal: Value,
-                  apply: str) -> tuple[str, tuple[tuple[str, tuple[float, ...]], ...]]:
+def _distribution(
+    reader: _Reader, raw: Mapping[str, Any], path: str, nominal: Value, apply: str
+) -> tuple[str, tuple[tuple[str, tuple[float, ...]], ...]]:
     kind = reader.choice(raw.get("distribution"), f"{path}.distribution", DISTRIBUTIONS)
     vector = isinstance(nominal, tuple)
     size = len(nominal) if vector else 1
@@ -257,8 +279,11 @@ def _distribution(reader: _Reader, raw: Mapping[str, Any], path: str, nominal: V
             if key == "mean" and apply != "value":
                 spec[key] = (default_mean,) * size
                 continue
-            raise reader.fail(f"{path}.{key}", None, f"missing field (a {kind} needs "
-                                                     f"{', '.join(_SPEC_KEYS[kind])})")
+            raise reader.fail(
+                f"{path}.{key}",
+                None,
+                f"missing field (a {kind} needs {', '.join(_SPEC_KEYS[kind])})",
+            )
         spec[key] = reader.shaped(raw[key], f"{path}.{key}", size, vector)
     if "sd" in spec and any(v < 0 for v in spec["sd"]):
         raise reader.fail(f"{path}.sd", raw["sd"], "must be >= 0")
@@ -268,13 +293,15 @@ def _distribution(reader: _Reader, raw: Mapping[str, Any], path: str, nominal: V
         if any(s <= 0 for s in spec["sd"]):
             raise reader.fail(f"{path}.sd", raw["sd"], "must be > 0 for a truncated normal")
         if any(not lo <= m <= hi for lo, m, hi in zip(spec["low"], spec["mean"], spec["high"])):
-            raise reader.fail(f"{path}.mean", raw.get("mean", default_mean),
-                              "must lie within [low, high]")
+            raise reader.fail(
+                f"{path}.mean", raw.get("mean", default_mean), "must lie within [low, high]"
+            )
     return kind, tuple(spec.items())
 
 
-def _grid_values(reader: _Reader, raw: Mapping[str, Any], path: str,
-                 nominal: Value) -> tuple[Value, ...]:
+def _grid_values(
+    reader: _Reader, raw: Mapping[str, Any], path: str, nominal: Value
+) -> tuple[Value, ...]:
     reader.keys(raw, path, ("field", "apply", "values", "range"))
     vector = isinstance(nominal, tuple)
     size = len(nominal) if vector else 1
@@ -295,8 +322,11 @@ def _grid_values(reader: _Reader, raw: Mapping[str, Any], path: str,
     values: list[Value] = []
     for k, value in enumerate(raw_values):
         if vector:
-            values.append(reader.shaped(value, f"{path}.values[{k}]", size, True)
-                          if isinstance(value, Sequence) else None)  # type: ignore[arg-type]
+            values.append(
+                reader.shaped(value, f"{path}.values[{k}]", size, True)
+                if isinstance(value, Sequence)
+                else None
+            )  # type: ignore[arg-type]
             if values[-1] is None:
                 raise reader.fail(f"{path}.values[{k}]", value, f"must be a list of {size}")
         else:
@@ -304,8 +334,9 @@ def _grid_values(reader: _Reader, raw: Mapping[str, Any], path: str,
     return tuple(values)
 
 
-def _parameters(reader: _Reader, raw: Any, path: str, crane: Crane,
-                kind: str) -> tuple[Parameter, ...]:
+def _parameters(
+    reader: _Reader, raw: Any, path: str, crane: Crane, kind: str
+) -> tuple[Parameter, ...]:
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
         raise reader.fail(path, raw, "must be a non-empty list")
     parameters: list[Parameter] = []
@@ -319,15 +350,24 @@ def _parameters(reader: _Reader, raw: Any, path: str, crane: Crane,
             raise reader.fail(f"{p_path}.field", field, exc.args[1]) from None
         if any(p.field == field for p in parameters):
             raise reader.fail(f"{p_path}.field", field, "is varied twice")
-        apply = reader.choice(raw_p.get("apply", "offset" if kind == "monte_carlo" else "value"),
-                              f"{p_path}.apply", APPLY_MODES)
+        apply = reader.choice(
+            raw_p.get("apply", "offset" if kind == "monte_carlo" else "value"),
+            f"{p_path}.apply",
+            APPLY_MODES,
+        )
         if kind == "monte_carlo":
             distribution, spec = _distribution(reader, raw_p, p_path, nominal, apply)
             parameters.append(Parameter(field, apply, nominal, distribution, spec))
         else:
             values = _grid_values(reader, raw_p, p_path, nominal)
-            parameters.append(Parameter(field, "value", nominal, values=tuple(
-                parameter_value(apply, nominal, v) for v in values)))
+            parameters.append(
+                Parameter(
+                    field,
+                    "value",
+                    nominal,
+                    values=tuple(parameter_value(apply, nominal, v) for v in values),
+                )
+            )
     return tuple(parameters)
 
 
@@ -346,8 +386,9 @@ def _read(path: Path) -> tuple[str, Any]:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "file"
-        raise ConfigError(where, str(path), f"is not valid YAML ({getattr(exc, 'problem', exc)})",
-                          str(path)) from None
+        raise ConfigError(
+            where, str(path), f"is not valid YAML ({getattr(exc, 'problem', exc)})", str(path)
+        ) from None
 
 
 def load_study(path: str | Path) -> Study:
@@ -362,8 +403,9 @@ def load_study(path: str | Path) -> Study:
     if "scenario" not in raw:
         raise reader.fail("scenario", None, "missing field")
     scenario_path = (path.parent / str(raw["scenario"])).resolve()
-    crane_override = None if raw.get("crane") is None else (
-        path.parent / str(raw["crane"])).resolve()
+    crane_override = (
+        None if raw.get("crane") is None else (path.parent / str(raw["crane"])).resolve()
+    )
     scenario = load_scenario(scenario_path, crane_override=crane_override)
     crane = load_crane(scenario.crane_path)
 
@@ -382,14 +424,19 @@ def load_study(path: str | Path) -> Study:
     requirement = reader.mapping(raw.get("requirement", {}) or {}, "requirement")
     reader.keys(requirement, "requirement", ("metric", "limit"))
     scalar_metrics = tuple(name for name in metrics if METRICS[name].scalar)
-    requirement_metric = reader.choice(requirement.get("metric", "static_deviation_per_10m"),
-                                       "requirement.metric", scalar_metrics)
-    requirement_limit = reader.number(requirement.get("limit", LATERAL_LIMIT),
-                                      "requirement.limit", positive=True)
+    requirement_metric = reader.choice(
+        requirement.get("metric", "static_deviation_per_10m"), "requirement.metric", scalar_metrics
+    )
+    requirement_limit = reader.number(
+        requirement.get("limit", LATERAL_LIMIT), "requirement.limit", positive=True
+    )
 
     if ("monte_carlo" in raw) == ("grid" in raw):
-        raise reader.fail("<root>", sorted(k for k in raw if k in ("monte_carlo", "grid")),
-                          "needs exactly one of monte_carlo or grid")
+        raise reader.fail(
+            "<root>",
+            sorted(k for k in raw if k in ("monte_carlo", "grid")),
+            "needs exactly one of monte_carlo or grid",
+        )
     kind = "monte_carlo" if "monte_carlo" in raw else "grid"
     block = reader.mapping(raw[kind], kind)
     samples, seed = 0, 0
@@ -405,9 +452,21 @@ def load_study(path: str | Path) -> Study:
     for part in (text, scenario.source_text, Path(scenario.crane_path).read_text("utf-8")):
         digest.update(part.encode("utf-8"))
         digest.update(b"\0")
-    return Study(name=str(raw.get("name", path.stem)), source=path, kind=kind,
-                 scenario=scenario, crane=crane, evaluate=evaluate, statics_step=statics_step,
-                 batch_size=batch_size, retries=retries, metrics=metrics,
-                 requirement_metric=requirement_metric, requirement_limit=requirement_limit,
-                 parameters=parameters, samples=samples, seed=seed,
-                 fingerprint=digest.hexdigest())
+    return Study(
+        name=str(raw.get("name", path.stem)),
+        source=path,
+        kind=kind,
+        scenario=scenario,
+        crane=crane,
+        evaluate=evaluate,
+        statics_step=statics_step,
+        batch_size=batch_size,
+        retries=retries,
+        metrics=metrics,
+        requirement_metric=requirement_metric,
+        requirement_limit=requirement_limit,
+        parameters=parameters,
+        samples=samples,
+        seed=seed,
+        fingerprint=digest.hexdigest(),
+    )

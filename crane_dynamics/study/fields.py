@@ -47,8 +47,8 @@ class FieldError(ValueError):
 
 @dataclass(frozen=True)
 class _Step:
-    kind: str           # "attr", "index" or "id"
-    key: Any            # attribute name, integer index, or id string
+    kind: str  # "attr", "index" or "id"
+    key: Any  # attribute name, integer index, or id string
 
 
 def parse_path(path: str) -> tuple[_Step, ...]:
@@ -78,7 +78,8 @@ def _child(node: Any, step: _Step, path: str) -> Any:
         if alias is not None:
             return getattr(node, alias[0]) * alias[1]
         if not dataclasses.is_dataclass(node) or step.key not in {
-                f.name for f in dataclasses.fields(node)}:
+            f.name for f in dataclasses.fields(node)
+        }:
             raise FieldError(path, f"{type(node).__name__} has no field {step.key!r}")
         return getattr(node, step.key)
     if not isinstance(node, tuple):
@@ -99,9 +100,14 @@ def get_field(crane: Crane, path: str) -> float | tuple[float, ...]:
     node: Any = crane
     for step in parse_path(path):
         node = _child(node, step, path)
-    if isinstance(node, bool) or not (isinstance(node, (int, float)) or (
-            isinstance(node, tuple) and node and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in node))):
+    if isinstance(node, bool) or not (
+        isinstance(node, (int, float))
+        or (
+            isinstance(node, tuple)
+            and node
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in node)
+        )
+    ):
         raise FieldError(path, "does not name a number or a vector of numbers")
     return float(node) if not isinstance(node, tuple) else tuple(float(v) for v in node)
 
@@ -120,7 +126,7 @@ def _rebuilt(node: Any, steps: tuple[_Step, ...], value: Any, path: str) -> Any:
     child = _child(node, step, path)
     index = node.index(child) if step.kind == "id" else step.key % len(node)
     new = value if not rest else _rebuilt(child, rest, value, path)
-    return node[:index] + (new,) + node[index + 1:]
+    return node[:index] + (new,) + node[index + 1 :]
 
 
 def replace_field(crane: Crane, path: str, value: float | tuple[float, ...]) -> Crane:

@@ -41,23 +41,30 @@ class Metric:
     scalar: bool
     unit: str
     description: str
-    per: str = ""           # "span" or "pulley" for the per-item metrics
+    per: str = ""  # "span" or "pulley" for the per-item metrics
 
 
 METRICS: dict[str, Metric] = {
-    "static_deviation_per_10m": Metric(True, "m", "largest horizontal offset of the static "
-                                       "path from its start, per 10 m of lift"),
-    "dynamic_deviation_per_10m": Metric(True, "m", "the same for the hook's dynamic path (it "
-                                        "includes the swing; scenario only)"),
+    "static_deviation_per_10m": Metric(
+        True, "m", "largest horizontal offset of the static path from its start, per 10 m of lift"
+    ),
+    "dynamic_deviation_per_10m": Metric(
+        True, "m", "the same for the hook's dynamic path (it includes the swing; scenario only)"
+    ),
     "peak_tension": Metric(True, "N", "largest span tension over the lift"),
     "peak_span_tensions": Metric(False, "N", "largest tension of each span", "span"),
     "peak_pulley_speed": Metric(True, "rad/s", "largest |pulley speed| (scenario only)"),
-    "peak_pulley_speeds": Metric(False, "rad/s", "largest |speed| of each pulley (scenario "
-                                 "only)", "pulley"),
-    "swing_period": Metric(True, "s", "period of the hook's swing about the static path, from "
-                           "its zero crossings (scenario only)"),
-    "swing_amplitude": Metric(True, "m", "largest horizontal distance of the hook from the "
-                              "static path (scenario only)"),
+    "peak_pulley_speeds": Metric(
+        False, "rad/s", "largest |speed| of each pulley (scenario only)", "pulley"
+    ),
+    "swing_period": Metric(
+        True,
+        "s",
+        "period of the hook's swing about the static path, from its zero crossings (scenario only)",
+    ),
+    "swing_amplitude": Metric(
+        True, "m", "largest horizontal distance of the hook from the static path (scenario only)"
+    ),
     "lift": Metric(True, "m", "rise of the hook"),
     "rope_length_error": Metric(True, "m", "largest |rope-length error| (scenario only)"),
 }
@@ -102,8 +109,12 @@ def swing_period(times: np.ndarray, lateral: np.ndarray, shortest_period: float 
         # A centred moving average, over the samples there are near the ends.
         kernel = np.ones(min(width, len(times)))
         count = np.convolve(np.ones(len(times)), kernel, mode="same")
-        lateral = np.column_stack([np.convolve(lateral[:, k], kernel, mode="same") / count
-                                   for k in range(lateral.shape[1])])
+        lateral = np.column_stack(
+            [
+                np.convolve(lateral[:, k], kernel, mode="same") / count
+                for k in range(lateral.shape[1])
+            ]
+        )
     centred = lateral - lateral.mean(axis=0)
     direction = np.linalg.svd(centred, full_matrices=False)[2][0]
     signal = centred @ direction
@@ -160,8 +171,9 @@ def empty_row(study: Study, case: Case, columns: tuple[str, ...]) -> dict[str, A
     return row
 
 
-def _put(row: dict[str, Any], crane: Crane, metrics: tuple[str, ...],
-         values: dict[str, Any]) -> None:
+def _put(
+    row: dict[str, Any], crane: Crane, metrics: tuple[str, ...], values: dict[str, Any]
+) -> None:
     for name in metrics:
         if name not in values:
             continue
@@ -169,8 +181,9 @@ def _put(row: dict[str, Any], crane: Crane, metrics: tuple[str, ...],
         if metric.per == "span":
             row.update({f"peak_tension[{s}]": float(v) for s, v in zip(crane.span_names, value)})
         elif metric.per == "pulley":
-            row.update({f"peak_pulley_speed[{p}]": float(v)
-                        for p, v in zip(crane.pulley_ids, value)})
+            row.update(
+                {f"peak_pulley_speed[{p}]": float(v) for p, v in zip(crane.pulley_ids, value)}
+            )
         else:
             row[name] = float(value)
 
@@ -203,23 +216,25 @@ def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], Cra
         "peak_span_tensions": summary.peak_tensions,
         "peak_pulley_speed": float(np.max(summary.peak_pulley_speeds)),
         "peak_pulley_speeds": summary.peak_pulley_speeds,
-        "swing_period": swing_period(np.asarray(times), offsets,
-                                     shortest_pendulum_period(crane, highest)),
+        "swing_period": swing_period(
+            np.asarray(times), offsets, shortest_pendulum_period(crane, highest)
+        ),
         "swing_amplitude": float(np.max(np.linalg.norm(offsets[finite], axis=1)))
-        if finite.any() else math.nan,
+        if finite.any()
+        else math.nan,
         "lift": summary.lift,
         "rope_length_error": summary.max_rope_length_error,
     }
     return values, fault
 
 
-def _run_statics(crane: Crane, scenario: Scenario, step: float
-                 ) -> tuple[dict[str, Any], CraneFault | None]:
+def _run_statics(
+    crane: Crane, scenario: Scenario, step: float
+) -> tuple[dict[str, Any], CraneFault | None]:
     sim = Simulator(crane, track_equilibrium=False)
-    start = sim.reset(hook_position=scenario.hook_position,
-                      at_equilibrium=scenario.at_equilibrium)
+    start = sim.reset(hook_position=scenario.hook_position, at_equilibrium=scenario.at_equilibrium)
     profile = scenario.profile
-    total = profile.distance(profile.duration)      # m of lift, or rad of drum
+    total = profile.distance(profile.duration)  # m of lift, or rad of drum
     count = max(2, int(math.ceil(abs(total) / step - 1e-9)) + 1)
     # Friction of a quasi-static lift in the scenario's direction: any drum speed whose rope
     # speeds exceed the friction smoothing speed gives the full sheave friction.
@@ -230,8 +245,10 @@ def _run_statics(crane: Crane, scenario: Scenario, step: float
     try:
         for fraction in np.linspace(0.0, 1.0, count):
             if scenario.mode == "hoist_speed":
-                eq = sim.equilibrium(hook_height=float(start.hook_position[2] + fraction * total),
-                                     drum_speed=drum_speed)
+                eq = sim.equilibrium(
+                    hook_height=float(start.hook_position[2] + fraction * total),
+                    drum_speed=drum_speed,
+                )
             else:
                 eq = sim.equilibrium(drum_angle=float(fraction * total), drum_speed=drum_speed)
             positions.append(eq.hook_position.copy())
@@ -245,8 +262,7 @@ def _run_statics(crane: Crane, scenario: Scenario, step: float
     offsets = np.linalg.norm(path[:, :2] - path[0, :2], axis=1)
     peak = np.max(np.asarray(tensions), axis=0)
     values = {
-        "static_deviation_per_10m": float(np.max(offsets / np.maximum(np.abs(rise) / 10.0,
-                                                                      1.0))),
+        "static_deviation_per_10m": float(np.max(offsets / np.maximum(np.abs(rise) / 10.0, 1.0))),
         "peak_tension": float(np.max(peak)),
         "peak_span_tensions": peak,
         "lift": float(np.max(rise)),
@@ -275,6 +291,10 @@ def evaluate_case(study: Study, case: Case) -> dict[str, Any]:
     _put(row, study.crane, study.metrics, values)
     if fault is not None:
         last = fault.last_good_state
-        row.update(status="fault", fault=fault.code, message=str(fault),
-                   fault_time=math.nan if last is None else float(last.t))
+        row.update(
+            status="fault",
+            fault=fault.code,
+            message=str(fault),
+            fault_time=math.nan if last is None else float(last.t),
+        )
     return row

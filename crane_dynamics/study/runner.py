@@ -47,8 +47,12 @@ def schema(study: Study) -> pa.Schema:
     fields = [pa.field("case", pa.int64())]
     fields += [pa.field(c, pa.float64()) for c in study.input_columns]
     fields += [pa.field(c, pa.float64()) for c in metric_columns(study.crane, study.metrics)]
-    fields += [pa.field("status", pa.string()), pa.field("fault", pa.string()),
-               pa.field("message", pa.string()), pa.field("fault_time", pa.float64())]
+    fields += [
+        pa.field("status", pa.string()),
+        pa.field("fault", pa.string()),
+        pa.field("message", pa.string()),
+        pa.field("fault_time", pa.float64()),
+    ]
     return pa.schema(fields)
 
 
@@ -69,7 +73,7 @@ def lost_rows(study: Study, cases: list[Case], error: BaseException) -> list[dic
 
 
 def batches(cases: list[Case], size: int) -> list[list[Case]]:
-    return [cases[k:k + size] for k in range(0, len(cases), size)]
+    return [cases[k : k + size] for k in range(0, len(cases), size)]
 
 
 class ResultStore:
@@ -79,9 +83,14 @@ class ResultStore:
         self.root = Path(out)
         self.parts = self.root / PARTS
         self.schema = schema(study)
-        manifest = {"study": study.name, "source": str(study.source),
-                    "fingerprint": study.fingerprint, "kind": study.kind,
-                    "cases": study.case_count, "columns": self.schema.names}
+        manifest = {
+            "study": study.name,
+            "source": str(study.source),
+            "fingerprint": study.fingerprint,
+            "kind": study.kind,
+            "cases": study.case_count,
+            "columns": self.schema.names,
+        }
         path = self.root / MANIFEST
         if path.exists():
             try:
@@ -89,12 +98,19 @@ class ResultStore:
             except (OSError, ValueError):
                 old = {}
             if not resume:
-                raise ConfigError("--out", str(self.root), "already holds a study's results: "
-                                  "--resume to complete them, or choose another directory")
+                raise ConfigError(
+                    "--out",
+                    str(self.root),
+                    "already holds a study's results: "
+                    "--resume to complete them, or choose another directory",
+                )
             if old.get("fingerprint") != study.fingerprint:
-                raise ConfigError("--resume", str(self.root),
-                                  f"holds the results of another study ({old.get('study')!r} "
-                                  "or a different version of its files)")
+                raise ConfigError(
+                    "--resume",
+                    str(self.root),
+                    f"holds the results of another study ({old.get('study')!r} "
+                    "or a different version of its files)",
+                )
         elif self.root.exists() and any(self.root.iterdir()) and not resume:
             raise ConfigError("--out", str(self.root), "is not empty and holds no study")
         self.parts.mkdir(parents=True, exist_ok=True)
@@ -154,23 +170,34 @@ class ResultStore:
         return table
 
 
-def _run_serial(study: Study, todo: list[list[Case]],
-                sink: Callable[[list[dict[str, Any]]], None]) -> None:
+def _run_serial(
+    study: Study, todo: list[list[Case]], sink: Callable[[list[dict[str, Any]]], None]
+) -> None:
     for batch in todo:
         sink(run_batch(study, batch))
 
 
-def _run_dask(study: Study, todo: list[list[Case]], client: Any,
-              sink: Callable[[list[dict[str, Any]]], None], progress: bool) -> None:
+def _run_dask(
+    study: Study,
+    todo: list[list[Case]],
+    client: Any,
+    sink: Callable[[list[dict[str, Any]]], None],
+    progress: bool,
+) -> None:
     from distributed import as_completed
 
     # The study holds the crane and the scenario: every worker gets them once.
     [study_future] = client.scatter([study], broadcast=True, hash=False)
-    run_token = uuid.uuid4().hex[:8]     # keys unique to this run, named by the first case
+    run_token = uuid.uuid4().hex[:8]  # keys unique to this run, named by the first case
     futures = {}
     for batch in todo:
-        future = client.submit(run_batch, study_future, batch, retries=study.retries,
-                               key=f"study-{study.name}-case-{batch[0].index:06d}-{run_token}")
+        future = client.submit(
+            run_batch,
+            study_future,
+            batch,
+            retries=study.retries,
+            key=f"study-{study.name}-case-{batch[0].index:06d}-{run_token}",
+        )
         futures[future] = batch
     bar = None
     if progress and futures:
@@ -178,8 +205,9 @@ def _run_dask(study: Study, todo: list[list[Case]], client: Any,
 
         # Dask's text progress bar blocks its thread until the futures finish: run it beside
         # the loop below, which writes each batch as it completes.
-        bar = threading.Thread(target=dask_progress, args=(list(futures),),
-                               kwargs={"notebook": False}, daemon=True)
+        bar = threading.Thread(
+            target=dask_progress, args=(list(futures),), kwargs={"notebook": False}, daemon=True
+        )
         bar.start()
     for future in as_completed(list(futures)):
         batch = futures.pop(future)
@@ -197,8 +225,13 @@ def _run_dask(study: Study, todo: list[list[Case]], client: Any,
         bar.join(timeout=5.0)
 
 
-def run(study: Study, client: Any = None, out: str | Path | None = None, resume: bool = False,
-        progress: bool = False):
+def run(
+    study: Study,
+    client: Any = None,
+    out: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = False,
+):
     """Run every case of ``study``; returns the rows as a pandas DataFrame sorted by case.
 
     ``client``: a ``distributed.Client`` to run the cases on its cluster, or None to run them
@@ -215,8 +248,10 @@ def run(study: Study, client: Any = None, out: str | Path | None = None, resume:
         def sink(rows: list[dict[str, Any]]) -> None:
             store.write(rows)
     else:
+
         def sink(rows: list[dict[str, Any]]) -> None:
             collected.extend(rows)
+
     todo = batches(cases, study.batch_size)
     if client is None:
         _run_serial(study, todo, sink)
@@ -234,5 +269,9 @@ def print_start(client: Any) -> None:
     """The scheduler, the cluster's size and the dashboard's address, on stderr."""
     info = client.scheduler_info()
     count = len(info.get("workers", {}))
-    print(f"dask: scheduler {client.scheduler.address}, {count} worker(s); dashboard "
-          f"{client.dashboard_link}", file=sys.stderr, flush=True)
+    print(
+        f"dask: scheduler {client.scheduler.address}, {count} worker(s); dashboard "
+        f"{client.dashboard_link}",
+        file=sys.stderr,
+        flush=True,
+    )

@@ -23,9 +23,9 @@ import pandas as pd
 from crane_dynamics.study.config import Study
 from crane_dynamics.study.metrics import METRICS
 
-SALIB_MIN_CASES = 60        # RBD-FAST's first-order indices need tens of cases per harmonic
-SHOWN_PARAMETERS = 10       # parameters listed in the printed ranking (all in summary.json)
-PLOTTED_PARAMETERS = 15     # bars in sensitivity.png
+SALIB_MIN_CASES = 60  # RBD-FAST's first-order indices need tens of cases per harmonic
+SHOWN_PARAMETERS = 10  # parameters listed in the printed ranking (all in summary.json)
+PLOTTED_PARAMETERS = 15  # bars in sensitivity.png
 
 
 def _display_unit(name: str) -> tuple[float, str]:
@@ -72,26 +72,36 @@ class StudySummary:
 
     def lines(self) -> list[str]:
         counts = ", ".join(f"{n} {status}" for status, n in self.counts.items())
-        out = [f"study {self.name}: {self.kind.replace('_', ' ')}, "
-               f"{sum(self.counts.values())} cases ({counts})"]
+        out = [
+            f"study {self.name}: {self.kind.replace('_', ' ')}, "
+            f"{sum(self.counts.values())} cases ({counts})"
+        ]
         for name, stats in self.statistics.items():
             scale, unit = _display_unit(name)
-            out.append(f"{name}: median {stats['median'] * scale:.3f} {unit}, 95th percentile "
-                       f"{stats['p95'] * scale:.3f} {unit}, range [{stats['min'] * scale:.3f}, "
-                       f"{stats['max'] * scale:.3f}] {unit}")
+            out.append(
+                f"{name}: median {stats['median'] * scale:.3f} {unit}, 95th percentile "
+                f"{stats['p95'] * scale:.3f} {unit}, range [{stats['min'] * scale:.3f}, "
+                f"{stats['max'] * scale:.3f}] {unit}"
+            )
         e = self.exceedance
         if e is not None:
             scale, unit = _display_unit(e.metric)
-            out.append(f"P({e.metric} > {e.limit * scale:g} {unit}) = {e.probability:.4f} "
-                       f"({e.k} of {e.n} cases)")
-            out.append(f"  95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] (Wilson), standard error "
-                       f"{e.standard_error:.4f}")
+            out.append(
+                f"P({e.metric} > {e.limit * scale:g} {unit}) = {e.probability:.4f} "
+                f"({e.k} of {e.n} cases)"
+            )
+            out.append(
+                f"  95% CI [{e.ci_low:.4f}, {e.ci_high:.4f}] (Wilson), standard error "
+                f"{e.standard_error:.4f}"
+            )
         if self.sensitivity:
             with_s1 = any(math.isfinite(s.rbd_fast_s1) for s in self.sensitivity)
             s1_note = "; SALib RBD-FAST first-order index S1" if with_s1 else ""
-            out.append(f"sensitivity of {e.metric if e is not None else ''}, the first "
-                       f"{min(len(self.sensitivity), SHOWN_PARAMETERS)} of "
-                       f"{len(self.sensitivity)} varied inputs")
+            out.append(
+                f"sensitivity of {e.metric if e is not None else ''}, the first "
+                f"{min(len(self.sensitivity), SHOWN_PARAMETERS)} of "
+                f"{len(self.sensitivity)} varied inputs"
+            )
             out.append(f"  (Spearman rank correlation rho and its p-value{s1_note}):")
             shown = self.sensitivity[:SHOWN_PARAMETERS]
             width = max(len(s.column) for s in shown)
@@ -127,12 +137,19 @@ def exceedance(values: np.ndarray, limit: float, metric: str = "") -> Exceedance
     k = int(np.count_nonzero(values > limit))
     p = k / n
     interval = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-    return Exceedance(metric, limit, n, k, p, math.sqrt(p * (1.0 - p) / n),
-                      float(interval.low), float(interval.high))
+    return Exceedance(
+        metric,
+        limit,
+        n,
+        k,
+        p,
+        math.sqrt(p * (1.0 - p) / n),
+        float(interval.low),
+        float(interval.high),
+    )
 
 
-def sensitivity(inputs: pd.DataFrame, output: np.ndarray, seed: int = 0
-                ) -> tuple[Sensitivity, ...]:
+def sensitivity(inputs: pd.DataFrame, output: np.ndarray, seed: int = 0) -> tuple[Sensitivity, ...]:
     """Parameters ranked by |Spearman rho| with the output; RBD-FAST S1 with enough cases."""
     from scipy.stats import spearmanr
 
@@ -147,9 +164,11 @@ def sensitivity(inputs: pd.DataFrame, output: np.ndarray, seed: int = 0
     if len(y) >= SALIB_MIN_CASES:
         from SALib.analyze import rbd_fast
 
-        problem = {"num_vars": len(varied), "names": varied,
-                   "bounds": [[float(x[:, j].min()), float(x[:, j].max())]
-                              for j in range(len(varied))]}
+        problem = {
+            "num_vars": len(varied),
+            "names": varied,
+            "bounds": [[float(x[:, j].min()), float(x[:, j].max())] for j in range(len(varied))],
+        }
         s1 = [float(v) for v in rbd_fast.analyze(problem, x, y, seed=seed)["S1"]]
     ranked = []
     for j, column in enumerate(varied):
@@ -165,9 +184,12 @@ def _statistics(frame: pd.DataFrame, metrics: list[str]) -> dict[str, dict[str, 
         values = frame[name].to_numpy(dtype=float)
         values = values[np.isfinite(values)]
         if values.size:
-            stats[name] = {"median": float(np.median(values)),
-                           "p95": float(np.percentile(values, 95)),
-                           "min": float(values.min()), "max": float(values.max())}
+            stats[name] = {
+                "median": float(np.median(values)),
+                "p95": float(np.percentile(values, 95)),
+                "min": float(values.min()),
+                "max": float(values.max()),
+            }
     return stats
 
 
@@ -176,8 +198,9 @@ def _scaled(name: str, values: np.ndarray) -> tuple[np.ndarray, str]:
     return values * scale, f"{name} ({unit})"
 
 
-def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
-                      ranked: tuple[Sensitivity, ...], out: Path) -> list[str]:
+def _plot_monte_carlo(
+    study: Study, ok: pd.DataFrame, metrics: list[str], ranked: tuple[Sensitivity, ...], out: Path
+) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -199,7 +222,7 @@ def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
                 ax.legend()
             ax.set_xlabel(label)
             ax.set_ylabel("cases")
-        for ax in list(axes.flat)[len(shown):]:
+        for ax in list(axes.flat)[len(shown) :]:
             ax.set_visible(False)
         fig.suptitle(f"{study.name}: {len(ok)} cases")
         fig.tight_layout()
@@ -215,8 +238,11 @@ def _plot_monte_carlo(study: Study, ok: pd.DataFrame, metrics: list[str],
         ax.axvline(0.0, color="black", linewidth=0.8)
         ax.set_xlim(-1, 1)
         ax.set_xlabel(f"Spearman rank correlation with {study.requirement_metric}")
-        ax.set_title(f"{study.name}: the {len(top)} most influential of {len(ranked)} inputs, "
-                     f"{len(ok)} cases", fontsize=10)
+        ax.set_title(
+            f"{study.name}: the {len(top)} most influential of {len(ranked)} inputs, "
+            f"{len(ok)} cases",
+            fontsize=10,
+        )
         fig.tight_layout()
         fig.savefig(out / "sensitivity.png", dpi=110)
         plt.close(fig)
@@ -238,16 +264,18 @@ def _plot_grid(study: Study, frame: pd.DataFrame, metrics: list[str], out: Path)
         if not np.isfinite(values).any():
             continue
         if len(varied) == 2:
-            table = pd.DataFrame({"x": frame[varied[0]], "y": frame[varied[1]], "v": values}
-                                 ).pivot_table(index="y", columns="x", values="v")
+            table = pd.DataFrame(
+                {"x": frame[varied[0]], "y": frame[varied[1]], "v": values}
+            ).pivot_table(index="y", columns="x", values="v")
             fig, ax = plt.subplots(figsize=(6.0, 4.5))
             mesh = ax.pcolormesh(table.columns, table.index, table.to_numpy(), shading="nearest")
             fig.colorbar(mesh, ax=ax, label=label)
             ax.set_xlabel(varied[0])
             ax.set_ylabel(varied[1])
         else:
-            fig, axes = plt.subplots(1, len(varied), figsize=(4.5 * len(varied), 3.5),
-                                     squeeze=False)
+            fig, axes = plt.subplots(
+                1, len(varied), figsize=(4.5 * len(varied), 3.5), squeeze=False
+            )
             for ax, column in zip(axes.flat, varied):
                 order = np.argsort(frame[column].to_numpy(), kind="stable")
                 style = "o-" if len(varied) == 1 else "o"
@@ -268,16 +296,25 @@ def summarize(study: Study, frame: pd.DataFrame, out: str | Path | None = None) 
     """The summary of a study's rows; with ``out``, also its plots and summary.json there."""
     counts = {status: int(n) for status, n in frame["status"].value_counts().sort_index().items()}
     ok = frame[frame["status"] == "ok"]
-    metrics = [m for m in study.metrics if METRICS[m].scalar and
-               np.isfinite(frame[m].to_numpy(dtype=float)).any()]
+    metrics = [
+        m
+        for m in study.metrics
+        if METRICS[m].scalar and np.isfinite(frame[m].to_numpy(dtype=float)).any()
+    ]
     stats = _statistics(ok, metrics)
     result_exceedance = None
     ranked: tuple[Sensitivity, ...] = ()
     if study.kind == "monte_carlo":
-        result_exceedance = exceedance(ok[study.requirement_metric].to_numpy(dtype=float),
-                                       study.requirement_limit, study.requirement_metric)
-        ranked = sensitivity(ok[list(study.input_columns)],
-                             ok[study.requirement_metric].to_numpy(dtype=float), study.seed)
+        result_exceedance = exceedance(
+            ok[study.requirement_metric].to_numpy(dtype=float),
+            study.requirement_limit,
+            study.requirement_metric,
+        )
+        ranked = sensitivity(
+            ok[list(study.input_columns)],
+            ok[study.requirement_metric].to_numpy(dtype=float),
+            study.seed,
+        )
     plots: list[str] = []
     if out is not None:
         out = Path(out)
@@ -286,10 +323,10 @@ def summarize(study: Study, frame: pd.DataFrame, out: str | Path | None = None) 
             plots = _plot_monte_carlo(study, ok, metrics, ranked, out)
         else:
             plots = _plot_grid(study, frame, metrics, out)
-    summary = StudySummary(study.name, study.kind, counts, result_exceedance, ranked, stats,
-                           tuple(plots))
+    summary = StudySummary(
+        study.name, study.kind, counts, result_exceedance, ranked, stats, tuple(plots)
+    )
     if out is not None:
         (Path(out) / "summary.json").write_text(summary.to_json(), encoding="utf-8")
-        (Path(out) / "summary.txt").write_text("\n".join(summary.lines()) + "\n",
-                                               encoding="utf-8")
+        (Path(out) / "summary.txt").write_text("\n".join(summary.lines()) + "\n", encoding="utf-8")
     return summary

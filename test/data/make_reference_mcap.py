@@ -30,9 +30,14 @@ COMMAND = 0.5
 def main() -> int:
     crane = cd.load_crane(CONFIG)
     sim = cd.Simulator(crane)
-    with RunRecorder(OUT, crane, CONFIG.read_text(), {"purpose": "reference file",
-                                                      "steps": STEPS, "command": COMMAND},
-                     dt=DT, simulator={"track_equilibrium": True}) as rec:
+    with RunRecorder(
+        OUT,
+        crane,
+        CONFIG.read_text(),
+        {"purpose": "reference file", "steps": STEPS, "command": COMMAND},
+        dt=DT,
+        simulator={"track_equilibrium": True},
+    ) as rec:
         state = sim.reset()
         rec.record_reset(0)
         rec.record_state(state)
@@ -44,9 +49,22 @@ def main() -> int:
             rec.record_state(state)
             if (k + 1) % 10 == 0:
                 now = rec.stamp_ns((k + 1) * DT)
-                rec.record_message("/diagnostics", diagnostic_array(stamp_from_ns(now), [
-                    diagnostic_status(DiagnosticStatus.OK, "crane_node: model", "running",
-                                      crane.name, {"t": state.t})]), now)
+                rec.record_message(
+                    "/diagnostics",
+                    diagnostic_array(
+                        stamp_from_ns(now),
+                        [
+                            diagnostic_status(
+                                DiagnosticStatus.OK,
+                                "crane_node: model",
+                                "running",
+                                crane.name,
+                                {"t": state.t},
+                            )
+                        ],
+                    ),
+                    now,
+                )
     print(f"wrote {OUT} ({OUT.stat().st_size} bytes, {rec.message_count} messages)")
     return 0
 

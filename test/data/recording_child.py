@@ -28,8 +28,12 @@ def main() -> int:
     background = len(sys.argv) > 3 and sys.argv[3] == "background"
     crane = cd.load_crane(CONFIG)
     sim = cd.Simulator(crane)
-    with StopRequest() as stop, RunRecorder(out, crane, CONFIG.read_text(), {"child": True},
-                                            dt=PERIOD, background=background) as rec:
+    with (
+        StopRequest() as stop,
+        RunRecorder(
+            out, crane, CONFIG.read_text(), {"child": True}, dt=PERIOD, background=background
+        ) as rec,
+    ):
         state = sim.reset(at_equilibrium=True)
         rec.record_reset(0, None, True)
         rec.record_state(state)
