@@ -36,6 +36,23 @@ from crane_dynamics.model.body import matrix_into, rotate_into, turn_between
 from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
+from crane_dynamics.model.elastic import (
+    DRIVE_BRAKE,
+    DRIVE_BRIDGE,
+    DRIVE_BRIDGE_SPEED,
+    DRIVE_DRUM_ANGLE,
+    DRIVE_DRUM_SPEED,
+    DRIVE_DT,
+    DRIVE_FRAME_OLD,
+    DRIVE_SIZE,
+    DRIVE_TROLLEY,
+    DRIVE_TROLLEY_SPEED,
+    ELASTIC_OK,
+    ELASTIC_SINGULAR,
+    ELASTIC_TANGENT_FAILED,
+    elastic_stages,
+    elastic_work_size,
+)
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.kinematics import add_rates
 from crane_dynamics.model.layout import (
@@ -108,7 +125,6 @@ from crane_dynamics.model.tension import (
     drum_torque,
     force_ratio_derivatives,
     friction_power,
-    stretch_per_tension,
     tension_ratios,
 )
 
@@ -155,7 +171,9 @@ STEP_WORK_TOO_SMALL = 10  # the caller's work buffer is shorter than step_work_s
 def step_work_size(n, d):
     """The length of :func:`rattle_step`'s work buffer (its scratch, owned by the caller) for
     ``n`` spans and ``d`` drum ends: one rope evaluation's, the step's own vectors and
-    matrices, then the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`)."""
+    matrices, the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`), the
+    drive's and the elastic rope's stages' (:func:`~crane_dynamics.model.elastic.
+    elastic_work_size`)."""
     return (
         rope_work_size(n)
         + 2 * 6
@@ -174,6 +192,8 @@ def step_work_size(n, d):
         + 6 * XI
         + 8 * 8
         + track_work_size(n, d)
+        + DRIVE_SIZE
+        + elastic_work_size(n)
     )
 
 
@@ -184,8 +204,6 @@ def _velocity_residual(
     frame,
     relative,
     mu,
-    multiplier,
-    stretch_rate,
     half,
     mass,
     inertia,
@@ -199,9 +217,7 @@ def _velocity_residual(
     residual,
 ):
     """The velocity stage's residual at ``xi``; ``frame`` (6,) is the trolley's motion as a
-    block velocity, and the rope's rates act on the motion relative to it (``relative``).
-    An elastic rope's (``stretch_rate`` > 0) tension is its stretch's: ``mu`` is the position
-    stage's ``multiplier``, and the rope's length rate is free (its stretch rate)."""
+    block velocity, and the rope's rates act on the motion relative to it (``relative``)."""
     _relative_motion(xi, frame, relative)
     tension_ratios(rope, relative, efficiency, smoothing, ratios)
     block_force(rope, ratios, force)
@@ -217,10 +233,7 @@ def _velocity_residual(
     for c in range(XI):
         jacobian += rope.totals[c] * relative[c]
         last += last_row[c] * xi[c]
-    if stretch_rate > 0.0:
-        residual[6] = stretch_rate * (mu - multiplier)  # scaled to a velocity
-    else:
-        residual[6] = jacobian
+    residual[6] = jacobian
     residual[7] = last - last_target
 
 
@@ -466,15 +479,34 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
             body[MAX_DRUM_SPEED],
             body[MAX_DRUM_ACCELERATION] * h,
         )
-    # An elastic rope: the length it holds is its unstretched length, the spans' stretch
-    # (tension times ``compliance``, with last step's tension ratios) taken off the geometry's.
-    ratios_old = old.spans[RATIOS, 0]
-    compliance = stretch_per_tension(old_rope, ratios_old, body[COMPLIANCE])
-    stiff_slope = slope - compliance
+    drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)  # the hoist: solved below
+    drive, at = take(work, at, (DRIVE_SIZE,))
+    drive[DRIVE_DT] = h
+    drive[DRIVE_DRUM_ANGLE] = drum_angle
+    drive[DRIVE_DRUM_SPEED] = drum_speed
+    drive[DRIVE_BRIDGE] = bridge
+    drive[DRIVE_TROLLEY] = trolley
+    drive[DRIVE_TROLLEY_SPEED] = trolley_speed
+    drive[DRIVE_BRIDGE_SPEED] = bridge_speed
+    drive[DRIVE_BRAKE] = 1.0 if braking else 0.0
+    for c in range(6):
+        drive[DRIVE_FRAME_OLD + c] = frame_old[c]
+    if body[COMPLIANCE] > 0.0:
+        # The elastic rope's stages (elastic.py); the prescribed height is refused for it.
+        elastic_work, at = take(work, at, (elastic_work_size(n),))
+        status, _, value = elastic_stages(
+            model, old, old_rope, new, rope, rope_work, drive, beta_guess, elastic_work
+        )
+        if status == ELASTIC_TANGENT_FAILED:
+            return STEP_TANGENT_FAILED, -1, value
+        if status == ELASTIC_SINGULAR:
+            return STEP_SINGULAR, -1, value
+        if status != ELASTIC_OK:
+            return STEP_CONSTRAINT_NOT_CONVERGED, -1, value
+        return _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work)
     if not hoist:
-        drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)
         linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
-        multiplier = -(linear + of[CURVATURE]) / stiff_slope
+        multiplier = -(linear + of[CURVATURE]) / slope
     else:
         for i in range(3):
             offset[i] = h * spin_old[i]
@@ -482,7 +514,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         _apply(matrix_into(spin_orientation, turned), com_offset, 0, offset)
         free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
         multiplier = (command[CMD_HEIGHT] - free_height) / d_height
-        linear = old_residual + free_drift + stiff_slope * multiplier
+        linear = old_residual + free_drift + slope * multiplier
         drum_angle = old_angle - (linear + of[CURVATURE]) / jac_old[6]
 
     # Position stage.
@@ -528,8 +560,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta_guess[:] = rope.val[BETA]
-        compliance = stretch_per_tension(rope, ratios_old, body[COMPLIANCE])
-        residual = rope.totals[RESIDUAL] - multiplier * compliance
+        residual = rope.totals[RESIDUAL]
         if not hoist:
             if abs(residual) < LENGTH_TOLERANCE:
                 converged = True
@@ -541,7 +572,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
                 # a second-order remainder far below the tolerance (docs/model.md).
                 add_rates(model, rope, com, rope_work)
                 rates_done = True
-                exact_slope = -compliance
+                exact_slope = 0.0
                 for i in range(3):
                     exact_slope += (
                         half
@@ -577,13 +608,13 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
                         rope.totals[i] * (com[i] - previous_com[i]) + rope.totals[3 + i] * turn[i]
                     )
                 rope.totals[RESIDUAL] += change
-                residual = rope.totals[RESIDUAL] - multiplier * compliance
+                residual = rope.totals[RESIDUAL]
                 if abs(residual) < LENGTH_TOLERANCE:
                     converged = True
                     break
                 rates_done = False  # not reached in practice: solve at the new pose
                 continue
-            multiplier -= residual / stiff_slope
+            multiplier -= residual / slope
         else:
             height_error = centroid[2] - command[CMD_HEIGHT]
             if abs(residual) < LENGTH_TOLERANCE and abs(height_error) < LENGTH_TOLERANCE:
@@ -591,7 +622,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
                 break
             d_multiplier = -height_error / d_height
             multiplier += d_multiplier
-            drum_angle -= (residual + stiff_slope * d_multiplier) / jac_old[6]
+            drum_angle -= (residual + slope * d_multiplier) / jac_old[6]
     if not converged:
         return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
     linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
@@ -642,17 +673,13 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     frame_new, work = work[:6], work[6:]
     frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
     relative, work = work[:XI], work[XI:]
-    # The inextensible rope's length rate is zero; the elastic rope's tension at the step's end
-    # is the one its stretch gives, found by the position stage (the length rate is free).
-    stretch_rate = compliance / half
+    # The rope's length rate is zero at the new velocity.
     _velocity_residual(
         rope,
         xi,
         frame_new,
         relative,
         mu,
-        multiplier,
-        stretch_rate,
         half,
         mass,
         inertia,
@@ -680,9 +707,9 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         force_ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_force)
         # The whole system, every iteration: the solve eliminates in place.
         for c in range(XI):
-            system[6, c] = rope.totals[c] if stretch_rate == 0.0 else 0.0
+            system[6, c] = rope.totals[c]
             system[7, c] = last_row[c]
-        system[6, 7] = stretch_rate
+        system[6, 7] = 0.0
         system[7, 7] = 0.0
         for r in range(6):
             for c in range(XI):
@@ -708,8 +735,6 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
                 frame_new,
                 relative,
                 mu + update[7],
-                multiplier,
-                stretch_rate,
                 half,
                 mass,
                 inertia,
@@ -774,11 +799,8 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     for c in range(6):
         travel_power += mu * force[c] * frame_new[c]
         old_travel_rate += of[WRENCH + c] * frame_old[c]
-    nf[T] = of[T] + h
-    nf[DRUM_ANGLE] = drum_angle
-    nf[DRUM_SPEED_NOW] = xi[6]
     nf[TENSION] = mu
-    nf[STRETCH] = multiplier * compliance
+    nf[STRETCH] = 0.0
     nf[DRUM_TORQUE] = torque
     # The drum's work over the step with the multipliers the two half kicks used: the position
     # stage's on the old geometry, the velocity stage's on the new (the trapezoidal rule with
@@ -794,11 +816,24 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # motion there (their work on the rope goes to the block), by the same rule as the drum.
     nf[TRAVEL_WORK] = of[TRAVEL_WORK] + half * (multiplier * old_travel_rate + travel_power)
     nf[TRAVEL_POWER] = travel_power
-    nf[TROLLEY_POSITION] = trolley
-    nf[TROLLEY_SPEED] = trolley_speed
-    nf[BRIDGE_ANGLE] = bridge
-    nf[BRIDGE_SPEED] = bridge_speed
-    nf[BRAKE] = 1.0 if braking else 0.0
+    drive[DRIVE_DRUM_ANGLE] = drum_angle
+    return _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work)
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work):
+    """The step's last stage, for either rope: the clock, the drum, the trolley and the bridge
+    (``drive``, DRIVE_SIZE), the brake, the fault checks, and the tracked equilibrium at the
+    new state (``command``'s CMD_TRACK). Returns (status, span or drum end, value)."""
+    nf = new.fixed
+    nf[T] += drive[DRIVE_DT]  # the new state started as a copy of the old
+    nf[DRUM_ANGLE] = drive[DRIVE_DRUM_ANGLE]
+    nf[DRUM_SPEED_NOW] = nf[XI_NOW + 6]
+    nf[TROLLEY_POSITION] = drive[DRIVE_TROLLEY]
+    nf[TROLLEY_SPEED] = drive[DRIVE_TROLLEY_SPEED]
+    nf[BRIDGE_ANGLE] = drive[DRIVE_BRIDGE]
+    nf[BRIDGE_SPEED] = drive[DRIVE_BRIDGE_SPEED]
+    nf[BRAKE] = drive[DRIVE_BRAKE]
     status, where, value = check_faults(model, new, rope)
     if status == STEP_OK and command[CMD_TRACK] > 0.5:
         # A failure leaves STATIC_VALID at 0; the simulator then solves from scratch.
@@ -807,10 +842,10 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
             n,
             d,
             new_buffer,
-            drum_angle,
-            xi[6],
-            bridge,
-            trolley,
+            nf[DRUM_ANGLE],
+            nf[DRUM_SPEED_NOW],
+            nf[BRIDGE_ANGLE],
+            nf[TROLLEY_POSITION],
             command[CMD_TRACK_TOLERANCE],
             command[CMD_TRACK_RESIDUAL],
             track_work,

@@ -65,7 +65,10 @@ BODY_SIZE = 39
 CARRIER_BRIDGE = 0  # rad, the bridge angle
 CARRIER_TROLLEY = 1  # m, the trolley position
 CARRIER_FIELD = 2  # (3,) m/s^2: gravity minus the trolley's acceleration
-CARRIER_SIZE = 5
+CARRIER_MATERIAL = 5  # m, an elastic rope's unstretched free length (spans and wraps) in the
+# state the equilibrium is sought from (FREE_MATERIAL); 0: hold LENGTH_REF instead
+CARRIER_WOUND = 6  # m, that state's geometric wound length (WOUND_NOW)
+CARRIER_SIZE = 7
 
 # ---- model.end_vec (5, 2, n, 3): vectors of each span end's circle (trolley frame, or block
 # frame); the step's world copies (``frames``, the same rows) follow the block and the trolley
@@ -89,7 +92,9 @@ END_VALUES = 6
 PULLEY_RADIUS = 0
 PULLEY_SENSE = 1
 LEVER = 2  # sense * radius
-PULLEY_VALUES = 3
+SPLIT_BETA = 3  # rad, where the elastic rope's segments meet on the pulley: the wrap's
+# midpoint at the reset, fixed on the pulley's carrier (tension.segment_lengths)
+PULLEY_VALUES = 4
 
 # ---- model.drum (8, d)
 AXIAL_START = 0
@@ -220,7 +225,11 @@ OLDEST_TROLLEY = 172
 OLDEST_VALID = 173
 STATIC_FOURTH = 174  # a 24th of the fourth derivative (per rad^4 or s^4), as
 # STATIC_CURVATURE: the cubic's remainder
-FIXED_SIZE = 175
+FREE_MATERIAL = 175  # m, the elastic rope's unstretched free length: the sum of UNSTRETCHED
+WOUND_NOW = 176  # m, the geometric wound length (both drum ends) at this state's pose
+WOUND_MATERIAL = 177  # m, the unstretched rope wound on since the reset (at the tension it came)
+WOUND_ENERGY = 178  # J, the elastic energy the wound rope took onto the drum
+FIXED_SIZE = 179
 
 CLOCK_DRUM_ANGLE = 0.0  # the inputs but the drum angle held: the curve in the drum angle
 CLOCK_TIME = 1.0  # the inputs on a polynomial in time (a ramp): the curve in time
@@ -230,12 +239,16 @@ BETA_SPEED = 0  # tangent-angle rates at this instant (rad/s)
 STATIC_BETA = 1
 RATIOS = 2  # (at end A) span tensions over span 0
 PREVIOUS_BETA = 3  # STATIC_BETA of the equilibrium tracked before (PREVIOUS_*)
-STATE_SPAN_VALUES = 4
+UNSTRETCHED = 4  # (at end A) the elastic rope's unstretched length of each segment (m): the
+# span and half of the wrap on each of its pulleys (tension.segment_lengths)
+STATE_SPAN_VALUES = 5
 
 # ---- state.pulleys (2, p)
 PULLEY_ANGLE = 0
 PULLEY_SPEED = 1
-STATE_PULLEY_VALUES = 2
+PULLEY_FLOW = 2  # the elastic rope's unstretched rope passing over each pulley along the
+# reeving, over the last step (m/s)
+STATE_PULLEY_VALUES = 3
 
 State = namedtuple("State", ["fixed", "spans", "pulleys"])
 
@@ -429,6 +442,8 @@ class StateArrays:
         self.beta_speed = spans[BETA_SPEED]
         self.static_beta = spans[STATIC_BETA]
         self.ratios = spans[RATIOS, 0]
+        self.unstretched = spans[UNSTRETCHED, 0]
         pulleys = buffer[FIXED_SIZE + STATE_SPAN_VALUES * 2 * n :].reshape((STATE_PULLEY_VALUES, p))
         self.pulley_angles = pulleys[PULLEY_ANGLE]
         self.pulley_speeds = pulleys[PULLEY_SPEED]
+        self.pulley_flows = pulleys[PULLEY_FLOW]

@@ -33,7 +33,8 @@ from scipy.linalg import eigh, null_space
 
 from crane_dynamics.model.body import matrix, rotate
 from crane_dynamics.model.config import Crane
-from crane_dynamics.model.layout import REF_BETA
+from crane_dynamics.model.layout import REF_BETA, rope_views
+from crane_dynamics.model.tension import segment_lengths
 
 if TYPE_CHECKING:
     from crane_dynamics.model.simulator import Simulator
@@ -141,7 +142,20 @@ def simulator_modes(sim: Simulator, hook_height: float | None = None) -> Modes:
         # An elastic rope: the tension changes by grad L . delta / C (C the stretch per newton,
         # the spans in series along the rope), a stiffness grad L grad L^T / C on top of the
         # tension's; all six are oscillations, the bounce among them.
-        stretch = compliance * float(rest.span_lengths @ (rest.span_tensions / tension))
+        # Each segment (tension.segment_lengths: a span and its parts of the wraps, at its own
+        # tension) holds u = l / (1 + T / (E A)) of unstretched rope and stretches by u / (E A)
+        # per newton.
+        here = compiled.evaluate(
+            rotation, centroid, rest.drum_angle, beta, com, model=sim.model_buffer, carrier=carrier
+        )
+        segments = np.empty(rest.span_tensions.shape[0])
+        segment_lengths(
+            compiled.views(sim.model_buffer),
+            rope_views(here.buffer, compiled.spans, compiled.drum_ends),
+            segments,
+        )
+        material = segments / (1.0 + compliance * rest.span_tensions)
+        stretch = compliance * float(material @ (rest.span_tensions / tension))
         stiffness = tension * hessian + np.outer(base, base) / stretch
         squared, vectors = eigh(stiffness, mass)
         frequencies = np.sqrt(np.clip(squared, 0.0, None))

@@ -107,12 +107,18 @@ from crane_dynamics.model.layout import (
     BRIDGE_ANGLE,
     CARRIER_BRIDGE,
     CARRIER_FIELD,
+    CARRIER_MATERIAL,
     CARRIER_SIZE,
+    CARRIER_WOUND,
+    FREE_MATERIAL,
+    WOUND_MATERIAL,
+    WOUND_NOW,
     CARRIER_TROLLEY,
     MAX_BRIDGE_SPEED,
     COMPLIANCE,
     MAX_TROLLEY_SPEED,
     PULLEY_RADIUS,
+    SPLIT_BETA,
     STATIC_BRIDGE,
     STATIC_DRUM_SPEED,
     STRETCH,
@@ -139,7 +145,13 @@ from crane_dynamics.model.statics import (
     STATIC_OK,
     solve_equilibrium,
 )
-from crane_dynamics.model.tension import block_force, drum_torque, tension_ratios
+from crane_dynamics.model.tension import (
+    block_force,
+    drum_torque,
+    segment_lengths,
+    split_angles,
+    tension_ratios,
+)
 
 __all__ = ["Simulator", "LENGTH_TOLERANCE", "MIN_STEP"]
 
@@ -241,6 +253,7 @@ class Simulator:
             old = self._model_views
             new = compiled.views(model)
             new.end_val[REF_BETA] = old.end_val[REF_BETA]
+            new.pulley[SPLIT_BETA] = old.pulley[SPLIT_BETA]
             for slot in (LENGTH_REF, MAX_DRUM_SPEED, MAX_DRUM_ACCELERATION):
                 new.body[slot] = old.body[slot]
         self.crane = crane
@@ -389,6 +402,7 @@ class Simulator:
         model.body[LENGTH_REF] = float(
             rope.lengths.sum() + model.pulley[PULLEY_RADIUS] @ rope.wraps
         )
+        split_angles(model, rope_views(rope.buffer, self._n, self._d), model.pulley[SPLIT_BETA])
         self._start_height = float(centroid[2])
         buffer = np.zeros(state_size(self._n, self._d))
         views = StateArrays(buffer, self._n, self._d)
@@ -403,9 +417,8 @@ class Simulator:
             # An elastic rope is as long, unstretched, as it is here less the stretch of the
             # tension that holds the block at rest here (so a start at rest is one).
             rest = self.compiled.rope_arrays(self._refresh(buffer, guess, elastic=False))
-            model.body[LENGTH_REF] -= float(
-                model.body[COMPLIANCE] * views.fixed[TENSION] * (views.ratios @ rest.lengths)
-            )
+            strain = model.body[COMPLIANCE] * views.fixed[TENSION] * views.ratios
+            model.body[LENGTH_REF] -= float(self._segments(rest) @ (strain / (1.0 + strain)))
         if at_equilibrium:
             eq = self._solve(
                 buffer,
@@ -418,6 +431,16 @@ class Simulator:
             views.orientation[:] = eq.orientation
             guess = self.compiled.rope_arrays(eq.rope).beta.copy()
         rope_buffer = self._refresh(buffer, guess)
+        if model.body[COMPLIANCE] > 0.0:
+            # Each segment holds the unstretched rope its tension stretches to its length.
+            rest = self.compiled.rope_arrays(rope_buffer)
+            strain = model.body[COMPLIANCE] * views.fixed[TENSION] * views.ratios
+            views.unstretched[:] = self._segments(rest) / (1.0 + strain)
+            views.fixed[FREE_MATERIAL] = float(views.unstretched.sum())
+            views.fixed[WOUND_NOW] = float(rest.wound.sum())
+            # The rope on the drum at the start (the reset's reference turn and this pose's
+            # entry angles) is counted as wound unstretched: its stretch starts at 0.
+            views.fixed[WOUND_MATERIAL] = views.fixed[WOUND_NOW]
         # A start the rope cannot hold (above the trolley: the at-rest tension is negative; the
         # block in the fixed pulleys; the drum out of rope) is a fault of the start itself.
         status, where, value = check_faults(
@@ -467,11 +490,45 @@ class Simulator:
         gravity = np.array([0.0, 0.0, -self.crane.gravity])
         views.fixed[TENSION] = float(-(jac[:3] @ gravity) / (jac @ mobility))
         views.fixed[STRETCH] = 0.0
-        per_tension = float(body[COMPLIANCE] * (views.ratios @ rope.lengths))
-        if per_tension > 0.0 and elastic:
-            views.fixed[STRETCH] = rope.residual
-            views.fixed[TENSION] = rope.residual / per_tension
+        if body[COMPLIANCE] > 0.0 and elastic:
+            self._elastic_tension(views, rope)
+            block_force(kernel_rope, views.ratios, views.wrench)
+            views.fixed[DRUM_TORQUE] = drum_torque(kernel_rope, views.ratios)
         return rope_buffer
+
+    def _segments(self, rope: RopeArrays) -> np.ndarray:
+        """(n,) the rope segments' geometric lengths (m), the elastic rope's unit of stretch
+        (tension.segment_lengths)."""
+        lengths = np.empty(self._n)
+        segment_lengths(self._model_views, rope_views(rope.buffer, self._n, self._d), lengths)
+        return lengths
+
+    def _elastic_tension(self, views: StateArrays, rope: RopeArrays) -> None:
+        """The elastic rope's tensions at the buffer's pose: each segment's stretch over its
+        unstretched rope (a state that has it), or, at a reset, the uniform tension whose
+        stretch takes up the rope-length residual (Hooke's law, solved by Newton)."""
+        compliance = float(self._model_views.body[COMPLIANCE])
+        lengths = self._segments(rope)
+        if views.fixed[FREE_MATERIAL] > 0.0:
+            tensions = (lengths / views.unstretched - 1.0) / compliance
+            views.fixed[TENSION] = float(tensions[0])
+            views.ratios[:] = tensions / tensions[0]
+            views.fixed[STRETCH] = float(
+                (lengths - views.unstretched).sum()
+                + views.fixed[WOUND_NOW]
+                - views.fixed[WOUND_MATERIAL]
+            )
+            return
+        weights = lengths * views.ratios
+        tension = rope.residual / (compliance * float(weights.sum()))
+        for _ in range(4):
+            strain = compliance * tension * views.ratios
+            value = float(lengths @ (strain / (1.0 + strain))) - rope.residual
+            slope = float(compliance * (weights @ (1.0 / (1.0 + strain) ** 2)))
+            tension -= value / slope
+        views.fixed[TENSION] = tension
+        strain = compliance * tension * views.ratios
+        views.fixed[STRETCH] = float(lengths @ (strain / (1.0 + strain)))
 
     # ---------------------------------------------------------------- stepping
 
@@ -564,6 +621,8 @@ class Simulator:
         carrier[CARRIER_BRIDGE] = buffer[BRIDGE_ANGLE]
         carrier[CARRIER_TROLLEY] = buffer[TROLLEY_POSITION]
         carrier[CARRIER_FIELD + 2] = -self.crane.gravity
+        carrier[CARRIER_MATERIAL] = buffer[FREE_MATERIAL]
+        carrier[CARRIER_WOUND] = buffer[WOUND_NOW]
         if acceleration is not None:
             carrier[CARRIER_FIELD : CARRIER_FIELD + 3] -= acceleration
         return carrier

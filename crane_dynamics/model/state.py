@@ -38,7 +38,10 @@ from crane_dynamics.model.layout import (
     TROLLEY_POSITION,
     TROLLEY_SPEED,
     VELOCITY,
+    FIXED_SIZE,
+    UNSTRETCHED,
     WOUND,
+    WOUND_ENERGY,
     XI_NOW,
     T,
     rope_drum_offset,
@@ -90,9 +93,13 @@ class CraneState:
         travel_work: work done on the rope by the trolley's and the bridge's drives (J).
         hook_position_trolley: (3,) block centroid in the trolley's frame (m).
         brake_engaged: the hoist brake holds (or is bringing to rest) the drum.
-        rope_stretch: the elastic rope's stretch, the sum of T l / (E A) over the spans (m; 0
-            for the inextensible rope; the tension ratios lag by a step). ``rope_length_error``
-            is the unstretched length's.
+        rope_stretch: the elastic rope's stretch (m; 0 for the inextensible rope): its
+            geometric length less its unstretched length, the free segments' (spans and wraps)
+            and the wound rope's. ``rope_length_error`` is then the error of the rope's
+            unstretched length (free plus wound) against the reset's.
+        elastic_energy: the elastic rope's strain energy (J): the free segments'
+            ``T^2 u / (2 E A)`` and what the wound rope took onto the drum; 0 for the
+            inextensible rope.
 
     Positions, velocities and orientations are in the world (the containment's) frame unless
     the name says otherwise; the crane file's geometry is in the trolley's.
@@ -133,6 +140,7 @@ class CraneState:
     hook_position_trolley: np.ndarray = None  # type: ignore[assignment]  # from hook_position
     brake_engaged: bool = False
     rope_stretch: float = 0.0
+    elastic_energy: float = 0.0
 
     def __post_init__(self) -> None:
         if self.hook_position_trolley is None:
@@ -265,9 +273,19 @@ class _Source:
         return self.rope[start : start + ROPE_DRUM_VALUES * d].reshape((ROPE_DRUM_VALUES, d))
 
     def stretch(self) -> float:
-        """The elastic rope's stretch (m) the step held: its tension times the spans' lengths
-        over E A (the tension ratios of the step before: they lag by a step)."""
+        """The elastic rope's stretch (m) the step held (CraneState.rope_stretch)."""
         return float(self.state[STRETCH])
+
+    def elastic_energy(self) -> float:
+        """The elastic rope's strain energy (J, CraneState.elastic_energy)."""
+        compliance = self.constants.compliance
+        if compliance == 0.0:
+            return 0.0
+        n = self.constants.spans
+        start = FIXED_SIZE + UNSTRETCHED * 2 * n
+        material = self.state[start : start + n]
+        tensions = self.tensions()
+        return float(0.5 * compliance * (tensions**2 @ material) + self.state[WOUND_ENERGY])
 
     def tensions(self) -> np.ndarray:
         return self.readout()[self.constants.readout_layout.slices["span_tensions"]]
@@ -329,6 +347,7 @@ _FIELDS: dict[str, Any] = {
     "hook_position_trolley": lambda s: s.cut("hook_position_trolley"),
     "brake_engaged": lambda s: bool(s.state[BRAKE] > 0.5),
     "rope_stretch": lambda s: s.stretch(),
+    "elastic_energy": lambda s: s.elastic_energy(),
 }
 assert set(_FIELDS) == set(FIELD_NAMES)
 

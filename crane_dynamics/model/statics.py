@@ -37,7 +37,13 @@ from crane_dynamics.model.layout import (
     BETA,
     CARRIER_BRIDGE,
     CARRIER_FIELD,
+    CARRIER_MATERIAL,
     CARRIER_SIZE,
+    CARRIER_WOUND,
+    FREE_MATERIAL,
+    LENGTH_REF,
+    WOUND,
+    WOUND_NOW,
     CARRIER_TROLLEY,
     COM_OFFSET,
     COMPLIANCE,
@@ -104,7 +110,7 @@ from crane_dynamics.model.layout import (
     take,
 )
 from crane_dynamics.model.tangents import TANGENT_OK
-from crane_dynamics.model.tension import block_force, stretch_per_tension, tension_ratios
+from crane_dynamics.model.tension import block_force, elastic_stretch, tension_ratios
 
 FORCE_TOLERANCE = 1e-9  # relative to the weight
 STALLED_FORCE_TOLERANCE = 1e-6  # accepted when Newton can no longer reduce it (neutral modes)
@@ -259,8 +265,18 @@ def static_residual(
         residual[c] = y[6] * force[c] / weight
     for c in range(3):
         residual[c] += carrier[CARRIER_FIELD + c] / body[GRAVITY]
-    # An elastic rope holds its unstretched length: the spans' stretch off the geometry's.
-    residual[6] = rope.totals[RESIDUAL] - y[6] * stretch_per_tension(rope, ratios, body[COMPLIANCE])
+    # An elastic rope holds its unstretched length: the free rope's stretch off the geometry's.
+    stretch = elastic_stretch(model, rope, ratios, y[6], body[COMPLIANCE])
+    residual[6] = rope.totals[RESIDUAL] - stretch
+    if stretch != 0.0 and carrier[CARRIER_MATERIAL] > 0.0:
+        # From a state of the elastic rope: the free rope is the state's unstretched length
+        # less what the drum winds on from its pose at this tension (docs/model.md).
+        wound = 0.0
+        for j in range(rope.drum.shape[1]):
+            wound += rope.drum[WOUND, j]
+        free = rope.totals[RESIDUAL] + body[LENGTH_REF] - wound
+        wound_on = (wound - carrier[CARRIER_WOUND]) / (1.0 + body[COMPLIANCE] * y[6])
+        residual[6] = free - stretch + wound_on - carrier[CARRIER_MATERIAL]
     if height_mode:
         residual[7] = centroid[2] - hook_height
     return TANGENT_OK
@@ -883,6 +899,8 @@ def track_equilibrium(
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
     carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]  # the model buffer starts with its body
+    carrier[CARRIER_MATERIAL] = fixed[FREE_MATERIAL]
+    carrier[CARRIER_WOUND] = fixed[WOUND_NOW]
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm,
         n,

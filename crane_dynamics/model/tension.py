@@ -21,7 +21,17 @@ import numba
 import numpy as np
 
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
-from crane_dynamics.model.layout import GRADIENT, LENGTH, ROPE_SPEED_RATE, XI
+from crane_dynamics.model.layout import (
+    BETA,
+    GRADIENT,
+    LENGTH,
+    PULLEY_RADIUS,
+    PULLEY_SENSE,
+    ROPE_SPEED_RATE,
+    SPLIT_BETA,
+    XI,
+)
+from crane_dynamics.model.tangents import TWO_PI
 
 SATURATED = 20.0  # rope speed over smoothing speed beyond which tanh is +-1.0
 # exactly (it is from 19.06 on)
@@ -134,12 +144,54 @@ def friction_power(rope, ratios, xi):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def stretch_per_tension(rope, ratios, compliance):
-    """The rope's stretch (m) per newton of span-0 tension: each span's tension ratio times its
-    length times ``compliance`` = 1 / (E A); 0 for an inextensible rope (compliance 0)."""
+def segment_lengths(model, rope, out):
+    """Fill ``out`` (n,): each rope segment's geometric length (m), the elastic rope's unit of
+    stretch: span k and the parts of the wraps on its two pulleys up to the point where the
+    segments meet, fixed on each pulley's carrier (``SPLIT_BETA``, the wrap's midpoint at the
+    reset). A carrier-fixed meeting point makes each segment's gradient in the block's pose
+    exactly its span's part of the rope length's gradient (kinematics: the wrap its tangent
+    points sweep), so the rope's force with unequal tensions is the gradient of the segments'
+    strain energy. Their sum is the free rope, spans and wraps; the rope wound on the drum is
+    not in it (it keeps the stretch it was wound at)."""
+    n = out.shape[0]
+    for k in range(n):
+        out[k] = rope.val[LENGTH, 0, k]
+    pulley = model.pulley
+    for i in range(n - 1):
+        sense = pulley[PULLEY_SENSE, i]
+        arriving = rope.val[BETA, 1, i]  # span i's end B leaves the wrap here
+        middle = arriving + sense * 0.5 * rope.wraps[i]
+        # The meeting point's offset from the wrap's midpoint along the wrap, in (-pi, pi].
+        offset = sense * (pulley[SPLIT_BETA, i] - middle)
+        offset = offset - TWO_PI * math.floor((offset + math.pi) / TWO_PI)
+        radius = pulley[PULLEY_RADIUS, i]
+        out[i] += radius * (0.5 * rope.wraps[i] + offset)
+        out[i + 1] += radius * (0.5 * rope.wraps[i] - offset)
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def split_angles(model, rope, out):
+    """Fill ``out`` (p,) with each pulley's wrap midpoint (rad, the pulley's own angle): where
+    the elastic rope's segments meet (``SPLIT_BETA``), set at a reset."""
+    pulley = model.pulley
+    for i in range(out.shape[0]):
+        out[i] = rope.val[BETA, 1, i] + pulley[PULLEY_SENSE, i] * 0.5 * rope.wraps[i]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def elastic_stretch(model, rope, ratios, tension, compliance):
+    """The free rope's stretch (m) at span-0 tension ``tension`` with the tension ``ratios``:
+    each segment (:func:`segment_lengths`) of geometric length l at tension T holds
+    l / (1 + T / (E A)) of unstretched rope (Hooke's law on the unstretched length), so its
+    stretch is l T c / (1 + T c), with c = ``compliance`` = 1 / (E A); 0 for an inextensible
+    rope (compliance 0)."""
     if compliance == 0.0:
         return 0.0
+    n = ratios.shape[0]
+    lengths = np.empty(n)
+    segment_lengths(model, rope, lengths)
     value = 0.0
-    for k in range(ratios.shape[0]):
-        value += ratios[k] * rope.val[LENGTH, 0, k]
-    return compliance * value
+    for k in range(n):
+        strain = compliance * ratios[k] * tension
+        value += lengths[k] * strain / (1.0 + strain)
+    return value

@@ -30,7 +30,7 @@ from crane_dynamics.model.state import CraneState
 
 LABEL = "crane_state"
 # CraneState fields a file may lack (added with the trolley's and the bridge's motion, the
-# brake and the elastic rope).
+# brake and the elastic rope, and its strain energy).
 LATER_FIELDS = (
     "trolley_position",
     "trolley_speed",
@@ -40,6 +40,7 @@ LATER_FIELDS = (
     "hook_position_trolley",
     "brake_engaged",
     "rope_stretch",
+    "elastic_energy",
 )
 # Fields that are bool in CraneState, float in the vector.
 BOOL_FIELDS = ("brake_engaged",)

@@ -1,0 +1,116 @@
+"""The elastic rope with sheave friction (docs/model.md, "The elastic rope"): a rope at rest
+stays at rest at every step size, the whole free rope (spans and wraps) stretches as the
+reeving's spring n^2 E A / L predicts, and with lossless sheaves the energy balance closes.
+
+The references are analytic: Newton's law on the block (its acceleration is the rope's force
+plus its weight, so a block at rest is held by exactly its weight), the spring k = n^2 E A / L
+of n = |dL/dz| falls in parallel sharing an unstretched free rope L, and the energy balance
+(kinetic + potential + strain = drum work - sheave loss).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import crane_dynamics as cd
+from crane_dynamics.model.config import Rope
+from crane_dynamics.model.layout import PULLEY_RADIUS
+
+pytestmark = pytest.mark.slow
+
+
+def elastic_crane(crane, stiffness: float, efficiency: float):
+    return dataclasses.replace(crane, efficiency=efficiency, rope=Rope(axial_stiffness=stiffness))
+
+
+def held_still(sim: cd.Simulator, dt: float, seconds: float) -> tuple[float, float]:
+    """Steps with the drum held; returns the largest pulley speed (rad/s) and the largest
+    unbalanced force on the block over its weight, |dv / dt| / g, over the run."""
+    g = sim.crane.gravity
+    state = sim.state
+    worst_pulley = 0.0
+    worst_force = 0.0
+    for _ in range(int(round(seconds / dt))):
+        new = sim.step(0.0, dt)
+        worst_pulley = max(worst_pulley, float(np.abs(new.pulley_speeds).max()))
+        change = np.asarray(new.hook_velocity) - np.asarray(state.hook_velocity)
+        worst_force = max(worst_force, float(np.abs(change).max()) / (g * dt))
+        state = new
+    return worst_pulley, worst_force
+
+
+@pytest.mark.parametrize("stiffness", [5.9e7, 5.9e9, 1e10])
+@pytest.mark.parametrize("dt", [0.005, 0.02, 0.05])
+def test_an_elastic_rope_with_friction_at_rest_stays_at_rest(example_crane, stiffness, dt):
+    """eta 0.98, nothing commanded, 120 s: every pulley below 1e-9 rad/s and the rope's force
+    on the block equal to its weight within 1e-9 of it (Newton's law on the block), no fault."""
+    crane = elastic_crane(example_crane, stiffness, 0.98)
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    pulley, force = held_still(sim, dt, 120.0)
+    assert pulley < 1e-9
+    assert force < 1e-9
+
+
+@pytest.mark.parametrize("stiffness", [5.9e7, 1e10])
+def test_after_a_hoist_and_an_emergency_stop_the_rope_comes_to_rest(example_crane, stiffness):
+    """A 5 s hoist at 0.9 rad/s, the brake, and once the bounce has decayed (60 s) the same
+    rest as from a reset: pulleys below 1e-9 rad/s, the weight held within 1e-9, at the
+    node's step (dt 0.02 s) with eta 0.98. The tensions then differ from span to span (the
+    sheaves hold the grading the stop left): a stuck rope is a state, not a flip-flop."""
+    crane = elastic_crane(example_crane, stiffness, 0.98)
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    dt = 0.02
+    for _ in range(int(5.0 / dt)):
+        sim.step(0.9, dt)
+    sim.emergency_stop()
+    for _ in range(int(60.0 / dt)):
+        sim.step(0.9, dt)
+    pulley, force = held_still(sim, dt, 20.0)
+    assert pulley < 1e-9
+    assert force < 1e-9
+
+
+def reeving_spring(sim: cd.Simulator, stiffness: float) -> float:
+    """The reeving's vertical spring n^2 E A / L at rest with lossless sheaves: n = |dL/dz|
+    falls in parallel sharing one unstretched free rope L, the geometric spans and wraps at
+    the uniform tension T shortened by 1 + T / (E A) (Hooke's law on the unstretched length)."""
+    rope = sim.rope()
+    falls = abs(float(rope.jacobian[2]))
+    radii = sim.compiled.views(sim.model_buffer).pulley[PULLEY_RADIUS]
+    geometric = float(rope.lengths.sum() + radii @ rope.wraps)
+    tension = float(sim.state.span_tensions.mean())
+    unstretched = geometric / (1.0 + tension / stiffness)
+    return falls**2 * stiffness / unstretched
+
+
+@pytest.mark.parametrize("height", [-30.0, -10.0, -2.5])
+def test_the_static_stretch_and_the_bounce_are_the_whole_free_ropes_spring(example_crane, height):
+    """At z = -30, -10 and -2.5 (E A 5.9e7, eta 1): the hook's drop under a 10 % load
+    increase at a fixed drum angle is dW / k, and modes' bounce period 2 pi sqrt(m / k), with
+    k = n^2 E A / L, n = |dL/dz|, L the unstretched free rope (spans and wraps), to 1e-3."""
+    stiffness = 5.9e7
+    crane = elastic_crane(example_crane, stiffness, 1.0)
+    start = dataclasses.replace(
+        crane,
+        block=dataclasses.replace(
+            crane.block, start_position=(*crane.block.start_position[:2], height)
+        ),
+    )
+    sim = cd.Simulator(start, track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    k = reeving_spring(sim, stiffness)
+    mass = sim.crane.total_mass
+    period = sim.modes().period("z bounce")
+    assert period == pytest.approx(2.0 * math.pi * math.sqrt(mass / k), rel=1e-3)
+    before = sim.equilibrium(drum_speed=0.0).hook_position[2]
+    added = 0.1 * start.load.mass
+    sim.set_load_mass(start.load.mass + added)
+    after = sim.equilibrium(drum_speed=0.0).hook_position[2]
+    drop = before - after
+    assert drop == pytest.approx(added * sim.crane.gravity / k, rel=1e-3)
