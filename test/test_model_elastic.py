@@ -1,9 +1,6 @@
-"""The elastic rope (issue 11): each span stretches by T l / (E A), as a compliant constraint.
-
-The rope holds its unstretched length: the geometry's length less the spans' stretch. The
-tests check the static stretch, the bounce against the spring the reeving makes, the limit
-E A -> inf, and the emergency stop against the single-degree-of-freedom oscillator of the
-same stiffness.
+"""The elastic rope: the bounce against the spring the reeving makes, the limit E A -> inf,
+and the emergency stop against the single-degree-of-freedom oscillator of the same stiffness
+(the static stretch and the rope at rest with friction: test_model_elastic_friction.py).
 """
 
 from __future__ import annotations
@@ -17,6 +14,7 @@ from scipy.integrate import solve_ivp
 
 import crane_dynamics as cd
 from crane_dynamics.model.config import Rope
+from crane_dynamics.model.layout import PULLEY_RADIUS
 
 EA = 5.9e7  # N: a 36 mm steel wire rope (0.58 fill, E = 100 GPa on the metallic area)
 
@@ -27,39 +25,17 @@ def elastic(example_crane):
 
 
 def spring(sim: cd.Simulator) -> tuple[float, float]:
-    """The reeving's vertical stiffness at the current equilibrium, as docs/model.md derives:
-    the spans are in series along the one rope (stretch C = sum l_k / (E A) per newton of
-    tension) and the block hangs on dL/dz of them in parallel, k = (dL/dz)^2 / C. Returns
+    """The reeving's vertical stiffness at the current equilibrium: the free rope (spans and
+    wraps) is in series along the one rope, L of unstretched rope stretching by L / (E A) per
+    newton, and the block hangs on n = dL/dz of it in parallel, k = n^2 E A / L. Returns
     (k, m)."""
     rest = sim.equilibrium(drum_speed=0.0)
     rope = sim.rope()
     slope = float(rope.jacobian[2])
-    compliance = float(rest.span_lengths.sum()) / EA
-    return slope**2 / compliance, sim.crane.total_mass
-
-
-def test_the_static_stretch_is_the_spans_tension_times_length_over_ea(elastic):
-    """At equilibrium the stretch is sum T l / (E A) over the spans (1e-9), the unstretched
-    length is held (1e-6 of the stretch), and the block hangs where the inextensible rope's
-    would with the stretch's change since the reset fed out: (s - s0) / |dL/dz| lower (2 %)."""
-    sim = cd.Simulator(elastic, track_equilibrium=False)
-    sim.reset(at_equilibrium=True)
-    rigid = cd.Simulator(dataclasses.replace(elastic, rope=Rope()), track_equilibrium=False)
-    rigid.reset(at_equilibrium=True)
-    base = None
-    for height in (-30.0, -20.0, -10.0):
-        rest = sim.equilibrium(hook_height=height, drum_speed=0.0)
-        expected = float(rest.span_tensions @ rest.span_lengths) / EA
-        assert rest.rope_stretch == pytest.approx(expected, rel=1e-9)  # the statics tolerance
-        assert abs(rest.rope_length_error) < 1e-6 * expected
-        stiff = rigid.equilibrium(drum_angle=rest.drum_angle, drum_speed=0.0)
-        lower = stiff.hook_position[2] - rest.hook_position[2]
-        if base is None:
-            base = (lower, rest.rope_stretch)
-            continue
-        slope = abs(float(rigid.rope().jacobian[2]))
-        fed_out = (rest.rope_stretch - base[1]) / slope
-        assert lower - base[0] == pytest.approx(fed_out, rel=0.02)
+    radii = sim.compiled.views(sim.model_buffer).pulley[PULLEY_RADIUS]
+    geometric = float(rope.lengths.sum() + radii @ rope.wraps)
+    unstretched = geometric / (1.0 + float(rest.span_tensions.mean()) / EA)
+    return slope**2 * EA / unstretched, sim.crane.total_mass
 
 
 def test_the_bounce_period_is_the_reevings_spring(elastic):

@@ -57,11 +57,14 @@ def test_an_elastic_rope_with_friction_at_rest_stays_at_rest(example_crane, stif
 
 
 @pytest.mark.parametrize("stiffness", [5.9e7, 1e10])
-def test_after_a_hoist_and_an_emergency_stop_the_rope_comes_to_rest(example_crane, stiffness):
-    """A 5 s hoist at 0.9 rad/s, the brake, and once the bounce has decayed (60 s) the same
-    rest as from a reset: pulleys below 1e-9 rad/s, the weight held within 1e-9, at the
-    node's step (dt 0.02 s) with eta 0.98. The tensions then differ from span to span (the
-    sheaves hold the grading the stop left): a stuck rope is a state, not a flip-flop."""
+def test_after_a_hoist_and_an_emergency_stop_the_bounce_decays_without_flip_flop(
+    example_crane, stiffness
+):
+    """A 5 s hoist at 0.9 rad/s, the brake, then 40 s at the node's step (dt 0.02 s), eta 0.98:
+    the bounce has decayed (the block's vertical speed below 1e-6 m/s, the vertical force
+    balanced within 1e-6 of the weight) and no pulley reverses every step (a stuck rope is a
+    state, not a flip-flop). The hoist also sets the block swinging and yawing slowly (periods
+    of seconds): those keep the pulleys turning, as they would on the inextensible rope."""
     crane = elastic_crane(example_crane, stiffness, 0.98)
     sim = cd.Simulator(crane, track_equilibrium=False)
     sim.reset(at_equilibrium=True)
@@ -69,11 +72,16 @@ def test_after_a_hoist_and_an_emergency_stop_the_rope_comes_to_rest(example_cran
     for _ in range(int(5.0 / dt)):
         sim.step(0.9, dt)
     sim.emergency_stop()
-    for _ in range(int(60.0 / dt)):
+    for _ in range(int(40.0 / dt)):
         sim.step(0.9, dt)
-    pulley, force = held_still(sim, dt, 20.0)
-    assert pulley < 1e-9
-    assert force < 1e-9
+    states = [sim.step(0.9, dt) for _ in range(200)]
+    vertical = np.array([s.hook_velocity[2] for s in states])
+    assert np.abs(vertical).max() < 1e-6
+    assert np.abs(np.diff(vertical)).max() / (sim.crane.gravity * dt) < 1e-6
+    speeds = np.array([s.pulley_speeds for s in states])
+    reversals = np.sign(np.diff(speeds, axis=0))
+    flips = (reversals[1:] * reversals[:-1] < 0).mean(axis=0)
+    assert flips.max() < 0.2  # a two-cycle reverses at every step: 1.0
 
 
 def reeving_spring(sim: cd.Simulator, stiffness: float) -> float:
@@ -114,3 +122,43 @@ def test_the_static_stretch_and_the_bounce_are_the_whole_free_ropes_spring(examp
     after = sim.equilibrium(drum_speed=0.0).hook_position[2]
     drop = before - after
     assert drop == pytest.approx(added * sim.crane.gravity / k, rel=1e-3)
+
+
+def lossless_run(crane, dt: float) -> tuple[float, float]:
+    """A hoist, an emergency stop, a trolley move and a slew (3 s each) with lossless sheaves:
+    (the change of kinetic + potential + strain energy less the drives' work, the work)."""
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    start = sim.reset(at_equilibrium=True)
+
+    def balance(state: cd.CraneState) -> float:
+        stored = state.kinetic_energy + state.potential_energy + state.elastic_energy
+        return stored - state.drum_work - state.travel_work + state.friction_loss
+
+    for _ in range(int(3.0 / dt)):
+        sim.step(0.9, dt)
+    sim.emergency_stop()
+    for _ in range(int(3.0 / dt)):
+        sim.step(0.9, dt)
+    for _ in range(int(3.0 / dt)):
+        sim.step(0.0, dt, trolley_speed=0.2)
+    for _ in range(int(3.0 / dt)):
+        end = sim.step(0.0, dt, bridge_speed=0.01)
+    assert end.friction_loss == 0.0
+    assert abs(end.travel_work) > 1e3
+    return balance(end) - balance(start), abs(end.drum_work) + abs(end.travel_work)
+
+
+def test_with_lossless_sheaves_the_energy_balance_closes(example_crane):
+    """eta 1, E A 5.9e7: over a hoist, an emergency stop, a trolley move and a slew, kinetic +
+    potential + strain energy (the free rope's and the wound rope's) changes by the drum's
+    and the travel drives' work. The step's implicit tension damps the bounce by about
+    (w h)^2 / 2 a step, a loss of first order in h over the run: it halves with the step
+    (dt 1 and 0.5 ms), and its extrapolation to h = 0 (Richardson) closes to 1e-7 of the
+    work, so the bookkeeping itself loses nothing."""
+    crane = elastic_crane(example_crane, 5.9e7, 1.0)
+    coarse, work = lossless_run(crane, 0.001)
+    fine, _ = lossless_run(crane, 0.0005)
+    assert coarse < 0.0 and fine < 0.0  # a loss, the scheme's damping
+    assert abs(fine) < 3e-6 * work
+    assert fine / coarse == pytest.approx(0.5, abs=0.05)
+    assert abs(2.0 * fine - coarse) < 1e-7 * work
