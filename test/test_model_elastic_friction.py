@@ -27,6 +27,15 @@ def elastic_crane(crane, stiffness: float, efficiency: float):
     return dataclasses.replace(crane, efficiency=efficiency, rope=Rope(axial_stiffness=stiffness))
 
 
+def two_cycles(speeds: np.ndarray) -> bool:
+    """Whether any pulley's speed (steps, pulleys) goes up and down on consecutive steps by
+    more than a hundredth of the largest speed: the flip-flop of a friction law lagging its
+    rope."""
+    change = np.diff(speeds, axis=0)
+    large = np.abs(change) > 0.01 * np.abs(speeds).max()
+    return bool(((change[1:] * change[:-1] < 0) & large[1:] & large[:-1]).any())
+
+
 def held_still(sim: cd.Simulator, dt: float, seconds: float) -> tuple[float, float]:
     """Steps with the drum held; returns the largest pulley speed (rad/s) and the largest
     unbalanced force on the block over its weight, |dv / dt| / g, over the run."""
@@ -62,8 +71,8 @@ def test_after_a_hoist_and_an_emergency_stop_the_bounce_decays_without_flip_flop
 ):
     """A 5 s hoist at 0.9 rad/s, the brake, then 40 s at the node's step (dt 0.02 s), eta 0.98:
     the bounce has decayed (the block's vertical speed below 1e-6 m/s, the vertical force
-    balanced within 1e-6 of the weight) and no pulley reverses every step (a stuck rope is a
-    state, not a flip-flop). The hoist also sets the block swinging and yawing slowly (periods
+    balanced within 1e-6 of the weight) and no pulley's speed jumps from step to step (a stuck
+    rope is a state, not a flip-flop). The hoist also sets the block swinging and yawing slowly (periods
     of seconds): those keep the pulleys turning, as they would on the inextensible rope."""
     crane = elastic_crane(example_crane, stiffness, 0.98)
     sim = cd.Simulator(crane, track_equilibrium=False)
@@ -78,10 +87,7 @@ def test_after_a_hoist_and_an_emergency_stop_the_bounce_decays_without_flip_flop
     vertical = np.array([s.hook_velocity[2] for s in states])
     assert np.abs(vertical).max() < 1e-6
     assert np.abs(np.diff(vertical)).max() / (sim.crane.gravity * dt) < 1e-6
-    speeds = np.array([s.pulley_speeds for s in states])
-    reversals = np.sign(np.diff(speeds, axis=0))
-    flips = (reversals[1:] * reversals[:-1] < 0).mean(axis=0)
-    assert flips.max() < 0.2  # a two-cycle reverses at every step: 1.0
+    assert not two_cycles(np.array([s.pulley_speeds for s in states]))
 
 
 def reeving_spring(sim: cd.Simulator, stiffness: float) -> float:
@@ -162,3 +168,43 @@ def test_with_lossless_sheaves_the_energy_balance_closes(example_crane):
     assert abs(fine) < 3e-6 * work
     assert fine / coarse == pytest.approx(0.5, abs=0.05)
     assert abs(2.0 * fine - coarse) < 1e-7 * work
+
+
+@pytest.mark.parametrize("efficiency", [0.9, 0.98])
+@pytest.mark.parametrize("stiffness", [1e6, 5.9e9, 1e10])
+@pytest.mark.parametrize("dt", [0.02, 0.05])
+def test_a_hoist_and_a_stop_run_clean_over_the_stated_range(
+    example_crane, efficiency, stiffness, dt
+):
+    """eta 0.9 and 0.98, E A 1e6 to 1e10, dt 0.02 and 0.05 s: a 5 s ramp to 0.9 rad/s, 5 s
+    at speed and an emergency stop run without a fault (no false slack rope on a gentle
+    ramp), the tensions stay between 0.5 and 1.5 of the static span tension, and at speed
+    no pulley flip-flops."""
+    crane = elastic_crane(example_crane, stiffness, efficiency)
+    sim = cd.Simulator(crane, track_equilibrium=False)
+    start = sim.reset(at_equilibrium=True)
+    static = float(start.span_tensions.mean())
+    states = []
+    for i in range(int(round(5.0 / dt))):
+        states.append(sim.step(0.9 * min(1.0, (i + 1) * dt / 5.0), dt))
+    steady = [sim.step(0.9, dt) for _ in range(int(round(5.0 / dt)))]
+    sim.emergency_stop()
+    states += steady + [sim.step(0.9, dt) for _ in range(int(round(10.0 / dt)))]
+    tensions = np.array([s.span_tensions for s in states])
+    assert tensions.min() > 0.5 * static
+    assert tensions.max() < 1.5 * static
+    # At speed no pulley flip-flops. (On the softest rope the pulleys next to the equaliser
+    # stick, and start to turn one by one as the tension grading builds up towards them.)
+    assert not two_cycles(np.array([s.pulley_speeds for s in steady]))
+
+
+def test_the_two_cycle_detector_finds_a_flip_flop_and_passes_a_swing():
+    """The detector the tests above rely on: a speed alternating every step is found, a slow
+    oscillation and a breakaway (a pulley that starts to turn) are not."""
+    t = np.arange(500) * 0.02
+    swing = np.sin(2.0 * np.pi * t / 11.0)[:, None]
+    assert not two_cycles(swing)
+    breakaway = np.where(t < 3.0, 0.0, -(1.0 - np.exp(-(t - 3.0) / 0.2)))[:, None]
+    assert not two_cycles(breakaway)
+    flip = swing + 0.05 * (-1.0) ** np.arange(t.size)[:, None]
+    assert two_cycles(flip)
