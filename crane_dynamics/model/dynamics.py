@@ -29,6 +29,7 @@ the last good state untouched. Status codes (``STEP_*``) say what went wrong.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 
@@ -37,16 +38,6 @@ from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
 from crane_dynamics.model.elastic import (
-    DRIVE_BRAKE,
-    DRIVE_BRIDGE,
-    DRIVE_BRIDGE_SPEED,
-    DRIVE_DRUM_ANGLE,
-    DRIVE_DRUM_SPEED,
-    DRIVE_DT,
-    DRIVE_FRAME_OLD,
-    DRIVE_SIZE,
-    DRIVE_TROLLEY,
-    DRIVE_TROLLEY_SPEED,
     ELASTIC_OK,
     ELASTIC_SINGULAR,
     ELASTIC_TANGENT_FAILED,
@@ -70,6 +61,19 @@ from crane_dynamics.model.layout import (
     COM_OFFSET,
     COMPLIANCE,
     CURVATURE,
+    DRIVE_BRAKE,
+    DRIVE_BRIDGE,
+    DRIVE_BRIDGE_SPEED,
+    DRIVE_DRUM_ANGLE,
+    DRIVE_DRUM_SPEED,
+    DRIVE_DT,
+    DRIVE_FRAME_OLD,
+    DRIVE_HEIGHT,
+    DRIVE_HOIST,
+    DRIVE_HOIST_SPEED,
+    DRIVE_SIZE,
+    DRIVE_TROLLEY,
+    DRIVE_TROLLEY_SPEED,
     DRUM_ANGLE,
     DRUM_POWER,
     DRUM_SPEED_NOW,
@@ -170,30 +174,16 @@ STEP_WORK_TOO_SMALL = 10  # the caller's work buffer is shorter than step_work_s
 @numba.njit(**KERNEL_OPTIONS)
 def step_work_size(n, d):
     """The length of :func:`rattle_step`'s work buffer (its scratch, owned by the caller) for
-    ``n`` spans and ``d`` drum ends: one rope evaluation's, the step's own vectors and
-    matrices, the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`), the
-    drive's and the elastic rope's stages' (:func:`~crane_dynamics.model.elastic.
-    elastic_work_size`)."""
+    ``n`` spans and ``d`` drum ends: one rope evaluation's, the drive's, the tangents'
+    prediction, the tracking's (:func:`~crane_dynamics.model.statics.track_work_size`), then
+    the larger of the rope's stages' (rigid or elastic), each stage cutting its own."""
     return (
         rope_work_size(n)
-        + 2 * 6
-        + 10 * 3
-        + XI
-        + 2 * n
-        + 6 * 9
-        + 3 * 4
-        + 3
-        + 4 * 6
-        + 3 * XI
-        + 2 * 3
-        + 5 * 8
-        + n
-        + XI
-        + 6 * XI
-        + 8 * 8
-        + track_work_size(n, d)
         + DRIVE_SIZE
-        + elastic_work_size(n)
+        + 2 * n
+        + XI
+        + track_work_size(n, d)
+        + max(rigid_work_size(n), elastic_work_size(n))
     )
 
 
@@ -298,96 +288,82 @@ def _apply(matrix3, vector, offset, out):
         )
 
 
+# Named bundles the stages pass (numba builds them from the step's scratch, at no cost).
+# The rigid rope's kick: the old geometry's mobilities and the position stage's linearisation.
+Kick = namedtuple(
+    "Kick",
+    ["force_dir", "base_velocity", "inverse_old", "moment_mobility", "spin_old", "linear"],
+)
+# Kick.linear (KICK_SIZE,): the rope-length residual linearised in the multiplier.
+KICK_SLOPE = 0  # d residual / d multiplier (m/N), old geometry
+KICK_FREE_DRIFT = 1  # the residual's change from the free drift (m)
+KICK_D_HEIGHT = 2  # d centroid height / d multiplier (m/N)
+KICK_MULTIPLIER = 3  # the first half kick's span-0 tension (N)
+KICK_MU = 4  # the second half kick's (N)
+KICK_RATES_DONE = 5  # 1.0 once the new pose's velocity maps are evaluated
+KICK_SIZE = 6
+# A drifted pose: the half-kicked velocity and angular momentum and where they take the block.
+Pose = namedtuple(
+    "Pose",
+    ["velocity", "momentum", "com", "spin", "offset", "centroid", "orientation", "rotation"],
+)
+# The velocity stage's unknowns, residual and Newton scratch.
+Velocity = namedtuple(
+    "Velocity",
+    [
+        "xi",
+        "momentum_free",
+        "last_row",
+        "row_scale",
+        "force",
+        "residual",
+        "frame",
+        "relative",
+        "inertia",
+        "inverse",
+        "d_force",
+        "system",
+        "update",
+        "rhs",
+        "trial_xi",
+        "trial_ratios",
+        "trial_force",
+        "trial_residual",
+    ],
+)
+
+
 @numba.njit(**KERNEL_OPTIONS)
-def _pose(
-    of,
-    multiplier,
-    h,
-    base_velocity,
-    force_dir,
-    inverse_old,
-    com_offset,
-    velocity,
-    momentum,
-    com,
-    spin,
-    offset,
-    centroid,
-    orientation,
-    rotation,
-):
-    """The drift at a trial multiplier: fills the half-kicked velocity and angular momentum,
-    the new centre of mass, spin, centroid offset and centroid, and the new orientation and
-    its rotation matrix."""
+def _pose(of, multiplier, h, kick, com_offset, pose):
+    """The drift at a trial multiplier into ``pose``: the half-kicked velocity and angular
+    momentum, the new centre of mass, spin, centroid offset and centroid, and the new
+    orientation and its rotation matrix."""
     half = 0.5 * h
     for i in range(3):
-        velocity[i] = base_velocity[i] + half * multiplier * force_dir[i]
-        momentum[i] = of[MOMENTUM + i] + half * multiplier * of[WRENCH + 3 + i]
-        com[i] = of[COM + i] + h * velocity[i]
-    _apply(inverse_old, momentum, 0, spin)
+        pose.velocity[i] = kick.base_velocity[i] + half * multiplier * kick.force_dir[i]
+        pose.momentum[i] = of[MOMENTUM + i] + half * multiplier * of[WRENCH + 3 + i]
+        pose.com[i] = of[COM + i] + h * pose.velocity[i]
+    _apply(kick.inverse_old, pose.momentum, 0, pose.spin)
     for i in range(3):
-        spin[i] *= h
-    rotate_into(of[ORIENTATION : ORIENTATION + 4], spin, orientation)
-    matrix_into(orientation, rotation)
-    _apply(rotation, com_offset, 0, offset)
+        pose.spin[i] *= h
+    rotate_into(of[ORIENTATION : ORIENTATION + 4], pose.spin, pose.orientation)
+    matrix_into(pose.orientation, pose.rotation)
+    _apply(pose.rotation, com_offset, 0, pose.offset)
     for i in range(3):
-        centroid[i] = com[i] - offset[i]
+        pose.centroid[i] = pose.com[i] - pose.offset[i]
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def rattle_step(fm, n, d, old_record, new_record, command, work):
-    """One step from ``old_record`` into ``new_record`` (each a state buffer followed by a
-    rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring),
-    with ``work`` (:func:`step_work_size`) as its scratch. Returns (status, span or drum end,
-    value)."""
-    p = n - 1
-    size = state_size(n, d)
-    # The buffers are the caller's, held for the whole call: borrowed views, and every
-    # vector and matrix of the step is cut from ``work`` (no allocation in the step).
-    if work.shape[0] < step_work_size(n, d):
-        return STEP_WORK_TOO_SMALL, -1, float(work.shape[0])
-    old_buffer, _ = take(old_record, 0, (size,))
-    old_rope_buffer, _ = take(old_record, size, (rope_size(n, d),))
-    new_buffer, _ = take(new_record, 0, (size,))
-    new_rope_buffer, _ = take(new_record, size, (rope_size(n, d),))
-    rope_work, at = take(work, 0, (rope_work_size(n),))
-    scratch, at = take(work, at, (2 * 6 + 10 * 3 + XI,))
-    beta_guess, at = take(work, at, (2, n))
-    rotation, at = take(work, at, (3, 3))
-    inverse_old, at = take(work, at, (3, 3))
-    new_rotation, at = take(work, at, (3, 3))
-    inertia, at = take(work, at, (3, 3))
-    inverse_new, at = take(work, at, (3, 3))
-    turned, at = take(work, at, (3, 3))
-    orientation, at = take(work, at, (4,))
-    previous_orientation, at = take(work, at, (4,))
-    spin_orientation, at = take(work, at, (4,))
-    previous_com, at = take(work, at, (3,))
-    stage, at = take(work, at, (4 * 6 + 3 * XI + 2 * 3 + 5 * 8 + n,))
-    last_row, at = take(work, at, (XI,))
-    d_force, at = take(work, at, (6, XI))
-    system, at = take(work, at, (8, 8))
-    track_work, at = take(work, at, (track_work_size(n, d),))
-    model = model_views(fm, n, d, borrow=True)
-    body = model.body
-    old = state_views(old_buffer, n, d, borrow=True)
-    old_rope = rope_views(old_rope_buffer, n, d, borrow=True)
-    new_buffer[:] = old_buffer
-    new = state_views(new_buffer, n, d, borrow=True)
-    rope = rope_views(new_rope_buffer, n, d, borrow=True)
-    of, nf = old.fixed, new.fixed
-    mass = body[MASS]
-    gravity_z = -body[GRAVITY]
-    efficiency = body[EFFICIENCY]
-    smoothing = body[SMOOTHING]
+def drive_stage(body, of, command, drive):
+    """The step's drive (DRIVE_*) from ``command`` and the limits in ``body``: the trolley and
+    the bridge follow their requests within their limits (kinematically, as the drum does;
+    the trolley can still stop before each end of its range), the drum its request or the
+    brake, and the drum angle by the trapezoidal rule (a prescribed height solves it later)."""
     h = command[CMD_DT]
+    half = 0.5 * h
     braking = command[CMD_BRAKE] > 0.5 or (of[BRAKE] > 0.5 and command[CMD_BRAKE] > -0.5)
     # The brake holds the drum whatever the drive asks (the hook height is then an outcome).
     hoist = command[CMD_HOIST_MODE] > 0.5 and not braking
-    half = 0.5 * h
-
-    # The trolley and the bridge follow their requests within their limits (kinematically, as
-    # the drum does); the trolley can still stop before each end of its range.
     trolley_speed_old, bridge_speed_old = of[TROLLEY_SPEED], of[BRIDGE_SPEED]
     deceleration = body[MAX_TROLLEY_ACCELERATION]
     request = min(
@@ -410,65 +386,18 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
         body[MAX_BRIDGE_SPEED],
         body[MAX_BRIDGE_ACCELERATION] * h,
     )
-    bridge = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
-    frame_old, scratch = scratch[:6], scratch[6:]
-    frame_motion(
-        of[COM : COM + 3], trolley_speed_old, of[BRIDGE_ANGLE], bridge_speed_old, frame_old
-    )
-
-    matrix_into(of[ORIENTATION : ORIENTATION + 4], rotation)
-    world_tensor(rotation, body, INERTIA_INVERSE, inverse_old)
-    force_dir, scratch = scratch[:3], scratch[3:]
-    base_velocity, scratch = scratch[:3], scratch[3:]
-    for i in range(3):
-        force_dir[i] = of[WRENCH + i] / mass
-        base_velocity[i] = of[VELOCITY + i]
-    base_velocity[2] += half * gravity_z
-    # Predict the tangent angles forward (second order, from the last two rates) to start
-    # each Newton close to its root.
-    old_xi, scratch = scratch[:XI], scratch[XI:]
-    _relative_motion(of[XI_NOW : XI_NOW + XI], frame_old, old_xi)
-    old_rows = old_rope.span_rows
-    for e in range(2):
-        for k in range(n):
-            speed = 0.0
-            for c in range(XI):
-                speed += old_rows[BETA_RATE_A + e, k, c] * old_xi[c]
-            beta_guess[e, k] = old_rope.val[BETA, e, k] + h * (
-                1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k]
-            )
-            new.spans[BETA_SPEED, e, k] = speed
-    moment_mobility, scratch = scratch[:3], scratch[3:]
-    _apply(inverse_old, of, WRENCH + 3, moment_mobility)
-    spin_old, scratch = scratch[:3], scratch[3:]
-    _apply(inverse_old, of, MOMENTUM, spin_old)
-    jac_old = old_rope.totals
-    # Slope of the residual in the multiplier, from the old geometry (a Newton slope only).
-    slope = 0.0
-    free_drift = 0.0
-    frame_mid, scratch = scratch[:6], scratch[6:]
+    drive[DRIVE_DT] = h
+    drive[DRIVE_TROLLEY] = trolley
+    drive[DRIVE_TROLLEY_SPEED] = trolley_speed
+    drive[DRIVE_BRIDGE] = of[BRIDGE_ANGLE] + half * (bridge_speed_old + bridge_speed)
+    drive[DRIVE_BRIDGE_SPEED] = bridge_speed
     frame_motion(
         of[COM : COM + 3],
-        0.5 * (trolley_speed_old + trolley_speed),
+        trolley_speed_old,
         of[BRIDGE_ANGLE],
-        0.5 * (bridge_speed_old + bridge_speed),
-        frame_mid,
+        bridge_speed_old,
+        drive[DRIVE_FRAME_OLD : DRIVE_FRAME_OLD + 6],
     )
-    for i in range(3):
-        slope += jac_old[i] * force_dir[i] + jac_old[3 + i] * moment_mobility[i]
-        # The trolley's motion shortens the rope as the block's opposite motion would.
-        free_drift += jac_old[i] * (base_velocity[i] - frame_mid[i]) + jac_old[3 + i] * (
-            spin_old[i] - frame_mid[3 + i]
-        )
-    slope *= half * h
-    # The rope length linearised about the old pose, plus last step's remainder (the length's
-    # curvature, which changes slowly): this follows the block's fast swings.
-    free_drift *= h
-    d_height = half * h * force_dir[2]
-    old_residual = jac_old[RESIDUAL]
-    old_angle = of[DRUM_ANGLE]
-    offset, scratch = scratch[:3], scratch[3:]
-    com_offset = body[COM_OFFSET : COM_OFFSET + 3]
     drum_speed = of[DRUM_SPEED_NOW]
     if braking:
         drum_speed = follow(0.0, drum_speed, math.inf, body[BRAKE_DECELERATION] * h)
@@ -479,326 +408,380 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
             body[MAX_DRUM_SPEED],
             body[MAX_DRUM_ACCELERATION] * h,
         )
-    drum_angle = old_angle + half * (of[DRUM_SPEED_NOW] + drum_speed)  # the hoist: solved below
-    drive, at = take(work, at, (DRIVE_SIZE,))
-    drive[DRIVE_DT] = h
-    drive[DRIVE_DRUM_ANGLE] = drum_angle
     drive[DRIVE_DRUM_SPEED] = drum_speed
-    drive[DRIVE_BRIDGE] = bridge
-    drive[DRIVE_TROLLEY] = trolley
-    drive[DRIVE_TROLLEY_SPEED] = trolley_speed
-    drive[DRIVE_BRIDGE_SPEED] = bridge_speed
+    drive[DRIVE_DRUM_ANGLE] = of[DRUM_ANGLE] + half * (of[DRUM_SPEED_NOW] + drum_speed)
     drive[DRIVE_BRAKE] = 1.0 if braking else 0.0
-    for c in range(6):
-        drive[DRIVE_FRAME_OLD + c] = frame_old[c]
-    if body[COMPLIANCE] > 0.0:
-        # The elastic rope's stages (elastic.py); the prescribed height is refused for it.
-        elastic_work, at = take(work, at, (elastic_work_size(n),))
-        status, _, value = elastic_stages(
-            model, old, old_rope, new, rope, rope_work, drive, beta_guess, elastic_work
-        )
-        if status == ELASTIC_TANGENT_FAILED:
-            return STEP_TANGENT_FAILED, -1, value
-        if status == ELASTIC_SINGULAR:
-            return STEP_SINGULAR, -1, value
-        if status != ELASTIC_OK:
-            return STEP_CONSTRAINT_NOT_CONVERGED, -1, value
-        return _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work)
-    if not hoist:
-        linear = old_residual + free_drift + jac_old[6] * (drum_angle - old_angle)
-        multiplier = -(linear + of[CURVATURE]) / slope
-    else:
-        for i in range(3):
-            offset[i] = h * spin_old[i]
-        rotate_into(of[ORIENTATION : ORIENTATION + 4], offset, spin_orientation)
-        _apply(matrix_into(spin_orientation, turned), com_offset, 0, offset)
-        free_height = of[COM + 2] + h * base_velocity[2] - offset[2]
-        multiplier = (command[CMD_HEIGHT] - free_height) / d_height
-        linear = old_residual + free_drift + slope * multiplier
-        drum_angle = old_angle - (linear + of[CURVATURE]) / jac_old[6]
+    drive[DRIVE_HOIST] = 1.0 if hoist else 0.0
+    drive[DRIVE_HEIGHT] = command[CMD_HEIGHT]
+    drive[DRIVE_HOIST_SPEED] = command[CMD_HOIST_SPEED]
 
-    # Position stage.
-    velocity, scratch = scratch[:3], scratch[3:]
-    momentum, scratch = scratch[:3], scratch[3:]
-    com, scratch = scratch[:3], scratch[3:]
-    spin_new, scratch = scratch[:3], scratch[3:]
-    centroid, scratch = scratch[:3], scratch[3:]
-    converged = False
-    rates_done = False
+
+@numba.njit(**KERNEL_OPTIONS)
+def predict_stage(old, old_rope, drive, new, beta, old_xi):
+    """Predicts the tangent angles ``beta`` (2, n) forward (second order, from the last two
+    rates) to start each Newton close to its root, and records the rates at the step's start
+    in ``new``; ``old_xi`` (XI,) is scratch for the motion relative to the trolley."""
+    of = old.fixed
+    h = drive[DRIVE_DT]
+    n = beta.shape[1]
+    _relative_motion(of[XI_NOW : XI_NOW + XI], drive[DRIVE_FRAME_OLD : DRIVE_FRAME_OLD + 6], old_xi)
+    old_rows = old_rope.span_rows
+    for e in range(2):
+        for k in range(n):
+            speed = 0.0
+            for c in range(XI):
+                speed += old_rows[BETA_RATE_A + e, k, c] * old_xi[c]
+            beta[e, k] = old_rope.val[BETA, e, k] + h * (
+                1.5 * speed - 0.5 * old.spans[BETA_SPEED, e, k]
+            )
+            new.spans[BETA_SPEED, e, k] = speed
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def kick_stage(body, of, old_rope, drive, kick, rotation, turned, scratch):
+    """The rigid rope's first half kick, linearised (``kick``): the old geometry's mobilities,
+    the slope of the rope-length residual in the multiplier (a Newton slope only), the free
+    drift's change of it, and the first guess at the multiplier (or, with a prescribed height,
+    at the drum angle). ``rotation``, ``turned`` (3, 3) and ``scratch`` (4 + 6 + 3,) are
+    scratch."""
+    h = drive[DRIVE_DT]
+    half = 0.5 * h
+    mass = body[MASS]
+    matrix_into(of[ORIENTATION : ORIENTATION + 4], rotation)
+    world_tensor(rotation, body, INERTIA_INVERSE, kick.inverse_old)
+    for i in range(3):
+        kick.force_dir[i] = of[WRENCH + i] / mass
+        kick.base_velocity[i] = of[VELOCITY + i]
+    kick.base_velocity[2] += half * -body[GRAVITY]
+    _apply(kick.inverse_old, of, WRENCH + 3, kick.moment_mobility)
+    _apply(kick.inverse_old, of, MOMENTUM, kick.spin_old)
+    jac_old = old_rope.totals
+    slope = 0.0
+    free_drift = 0.0
+    frame_mid = scratch[4:10]
+    frame_motion(
+        of[COM : COM + 3],
+        0.5 * (of[TROLLEY_SPEED] + drive[DRIVE_TROLLEY_SPEED]),
+        of[BRIDGE_ANGLE],
+        0.5 * (of[BRIDGE_SPEED] + drive[DRIVE_BRIDGE_SPEED]),
+        frame_mid,
+    )
+    for i in range(3):
+        slope += jac_old[i] * kick.force_dir[i] + jac_old[3 + i] * kick.moment_mobility[i]
+        # The trolley's motion shortens the rope as the block's opposite motion would.
+        free_drift += jac_old[i] * (kick.base_velocity[i] - frame_mid[i]) + jac_old[3 + i] * (
+            kick.spin_old[i] - frame_mid[3 + i]
+        )
+    slope *= half * h
+    # The rope length linearised about the old pose, plus last step's remainder (the length's
+    # curvature, which changes slowly): this follows the block's fast swings.
+    free_drift *= h
+    kick.linear[KICK_SLOPE] = slope
+    kick.linear[KICK_FREE_DRIFT] = free_drift
+    kick.linear[KICK_D_HEIGHT] = half * h * kick.force_dir[2]
+    kick.linear[KICK_RATES_DONE] = 0.0
+    old_residual = jac_old[RESIDUAL]
+    old_angle = of[DRUM_ANGLE]
+    if drive[DRIVE_HOIST] < 0.5:
+        linear = old_residual + free_drift + jac_old[6] * (drive[DRIVE_DRUM_ANGLE] - old_angle)
+        kick.linear[KICK_MULTIPLIER] = -(linear + of[CURVATURE]) / slope
+        return
+    offset = scratch[10:13]
+    for i in range(3):
+        offset[i] = h * kick.spin_old[i]
+    spin_orientation = scratch[:4]
+    rotate_into(of[ORIENTATION : ORIENTATION + 4], offset, spin_orientation)
+    _apply(matrix_into(spin_orientation, turned), body[COM_OFFSET : COM_OFFSET + 3], 0, offset)
+    free_height = of[COM + 2] + h * kick.base_velocity[2] - offset[2]
+    multiplier = (drive[DRIVE_HEIGHT] - free_height) / kick.linear[KICK_D_HEIGHT]
+    linear = old_residual + free_drift + slope * multiplier
+    kick.linear[KICK_MULTIPLIER] = multiplier
+    drive[DRIVE_DRUM_ANGLE] = old_angle - (linear + of[CURVATURE]) / jac_old[6]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _exact_last_step(model, of, rope, rope_work, h, kick, pose, previous):
+    """The last Newton step on the rope length's exact gradient at ``pose``, without solving
+    the tangents again: the step moves the block by nanometres, and the length after it is
+    this one plus the gradient times the motion, to a second-order remainder far below the
+    tolerance (docs/model.md). Moves ``pose`` and the rope's residual; ``previous`` (7,) is
+    scratch. Returns the new residual."""
+    add_rates(model, rope, pose.com, rope_work)
+    kick.linear[KICK_RATES_DONE] = 1.0
+    half = 0.5 * h
+    exact_slope = 0.0
+    for i in range(3):
+        exact_slope += (
+            half
+            * h
+            * (rope.totals[i] * kick.force_dir[i] + rope.totals[3 + i] * kick.moment_mobility[i])
+        )
+    kick.linear[KICK_MULTIPLIER] -= rope.totals[RESIDUAL] / exact_slope
+    for i in range(3):
+        previous[i] = pose.com[i]
+    for i in range(4):
+        previous[3 + i] = pose.orientation[i]
+    _pose(of, kick.linear[KICK_MULTIPLIER], h, kick, model.body[COM_OFFSET : COM_OFFSET + 3], pose)
+    turn = turn_between(pose.orientation, previous[3:7])
+    change = 0.0
+    for i in range(3):
+        change += rope.totals[i] * (pose.com[i] - previous[i]) + rope.totals[3 + i] * turn[i]
+    rope.totals[RESIDUAL] += change
+    return rope.totals[RESIDUAL]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def position_stage(model, old, old_rope, rope, rope_work, drive, kick, pose, beta, previous):
+    """The rigid rope's position stage: the first half kick's multiplier (and, with a
+    prescribed height, the drum angle) that hold the rope length at the drifted pose, by
+    Newton with the tangents re-solved at each iterate (``beta`` (2, n) their guess), into
+    ``kick``, ``pose``, ``drive`` and the ``rope`` there. Returns (status, span, value)."""
+    of = old.fixed
+    h = drive[DRIVE_DT]
+    hoist = drive[DRIVE_HOIST] > 0.5
+    com_offset = model.body[COM_OFFSET : COM_OFFSET + 3]
+    slope = kick.linear[KICK_SLOPE]
+    jac_old = old_rope.totals
     residual = math.inf
     for _ in range(MAX_CONSTRAINT_ITERATIONS):
-        _pose(
-            of,
-            multiplier,
-            h,
-            base_velocity,
-            force_dir,
-            inverse_old,
-            com_offset,
-            velocity,
-            momentum,
-            com,
-            spin_new,
-            offset,
-            centroid,
-            orientation,
-            new_rotation,
-        )
+        _pose(of, kick.linear[KICK_MULTIPLIER], h, kick, com_offset, pose)
         status, span = evaluate_rope_views(
             model,
-            new_rotation,
-            centroid,
-            drum_angle,
-            bridge,
-            trolley,
-            beta_guess,
-            com,
+            pose.rotation,
+            pose.centroid,
+            drive[DRIVE_DRUM_ANGLE],
+            drive[DRIVE_BRIDGE],
+            drive[DRIVE_TROLLEY],
+            beta,
+            pose.com,
             False,
             rope,
             rope_work,
         )
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
-        beta_guess[:] = rope.val[BETA]
+        beta[:] = rope.val[BETA]
         residual = rope.totals[RESIDUAL]
         if not hoist:
             if abs(residual) < LENGTH_TOLERANCE:
-                converged = True
-                break
+                return STEP_OK, -1, residual
             if abs(residual) < LINEAR_RANGE:
-                # The last Newton step on the length's exact gradient at this pose, without
-                # solving the tangents again: the step moves the block by nanometres, and
-                # the length after it is this one plus the gradient times the motion, to
-                # a second-order remainder far below the tolerance (docs/model.md).
-                add_rates(model, rope, com, rope_work)
-                rates_done = True
-                exact_slope = 0.0
-                for i in range(3):
-                    exact_slope += (
-                        half
-                        * h
-                        * (rope.totals[i] * force_dir[i] + rope.totals[3 + i] * moment_mobility[i])
-                    )
-                multiplier -= residual / exact_slope
-                for i in range(3):
-                    previous_com[i] = com[i]
-                for i in range(4):
-                    previous_orientation[i] = orientation[i]
-                _pose(
-                    of,
-                    multiplier,
-                    h,
-                    base_velocity,
-                    force_dir,
-                    inverse_old,
-                    com_offset,
-                    velocity,
-                    momentum,
-                    com,
-                    spin_new,
-                    offset,
-                    centroid,
-                    orientation,
-                    new_rotation,
-                )
-                turn = turn_between(orientation, previous_orientation)
-                change = 0.0
-                for i in range(3):
-                    change += (
-                        rope.totals[i] * (com[i] - previous_com[i]) + rope.totals[3 + i] * turn[i]
-                    )
-                rope.totals[RESIDUAL] += change
-                residual = rope.totals[RESIDUAL]
+                residual = _exact_last_step(model, of, rope, rope_work, h, kick, pose, previous)
                 if abs(residual) < LENGTH_TOLERANCE:
-                    converged = True
-                    break
-                rates_done = False  # not reached in practice: solve at the new pose
+                    return STEP_OK, -1, residual
+                kick.linear[KICK_RATES_DONE] = 0.0  # not reached in practice: solve again
                 continue
-            multiplier -= residual / slope
+            kick.linear[KICK_MULTIPLIER] -= residual / slope
         else:
-            height_error = centroid[2] - command[CMD_HEIGHT]
+            height_error = pose.centroid[2] - drive[DRIVE_HEIGHT]
             if abs(residual) < LENGTH_TOLERANCE and abs(height_error) < LENGTH_TOLERANCE:
-                converged = True
-                break
-            d_multiplier = -height_error / d_height
-            multiplier += d_multiplier
-            drum_angle -= (residual + slope * d_multiplier) / jac_old[6]
-    if not converged:
-        return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
-    linear = old_residual + free_drift + slope * multiplier + jac_old[6] * (drum_angle - old_angle)
-    nf[CURVATURE] = rope.totals[RESIDUAL] - linear
-    if not rates_done:
-        add_rates(model, rope, com, rope_work)
+                return STEP_OK, -1, residual
+            d_multiplier = -height_error / kick.linear[KICK_D_HEIGHT]
+            kick.linear[KICK_MULTIPLIER] += d_multiplier
+            drive[DRIVE_DRUM_ANGLE] -= (residual + slope * d_multiplier) / jac_old[6]
+    return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
 
-    # Velocity stage, implicit: xi = (v, omega, drum speed) and the tension mu at the new
-    # velocity, with the friction ratios evaluated there (Newton on 8 unknowns).
-    world_tensor(new_rotation, body, INERTIA, inertia)
-    world_tensor(new_rotation, body, INERTIA_INVERSE, inverse_new)
-    work = stage
-    momentum_free, work = work[:6], work[6:]
+
+@numba.njit(**KERNEL_OPTIONS)
+def _velocity_start(model, of, drive, kick, pose, vel):
+    """The velocity stage's unknowns at their first guess (the half kick with the position
+    stage's multiplier), its constant terms and its row scales."""
+    body = model.body
+    h = drive[DRIVE_DT]
+    half = 0.5 * h
+    mass = body[MASS]
+    world_tensor(pose.rotation, body, INERTIA, vel.inertia)
+    world_tensor(pose.rotation, body, INERTIA_INVERSE, vel.inverse)
     for i in range(3):
-        momentum_free[i] = mass * velocity[i]
-        momentum_free[3 + i] = momentum[i]
-    momentum_free[2] += mass * half * gravity_z
+        vel.momentum_free[i] = mass * pose.velocity[i]
+        vel.momentum_free[3 + i] = pose.momentum[i]
+    vel.momentum_free[2] += mass * half * -body[GRAVITY]
     for c in range(XI):
-        last_row[c] = 0.0
-    if not hoist:
-        last_row[6] = 1.0
-        last_target = drum_speed
+        vel.last_row[c] = 0.0
+    if drive[DRIVE_HOIST] < 0.5:
+        vel.last_row[6] = 1.0
     else:
-        last_row[2] = 1.0
-        last_row[3] = -offset[1]
-        last_row[4] = offset[0]
-        last_target = command[CMD_HOIST_SPEED]
-    mu = multiplier
-    xi, work = work[:XI], work[XI:]
-    guess, work = work[:3], work[3:]
+        vel.last_row[2] = 1.0
+        vel.last_row[3] = -pose.offset[1]
+        vel.last_row[4] = pose.offset[0]
+    mu = kick.linear[KICK_MULTIPLIER]
+    kick.linear[KICK_MU] = mu
+    guess = vel.trial_force  # scratch until the Newton uses it
     for i in range(3):
-        xi[i] = (momentum_free[i] + half * mu * of[WRENCH + i]) / mass
-        guess[i] = momentum_free[3 + i] + half * mu * of[WRENCH + 3 + i]
-    spin_guess, work = work[:3], work[3:]
-    _apply(inverse_new, guess, 0, spin_guess)
+        vel.xi[i] = (vel.momentum_free[i] + half * mu * of[WRENCH + i]) / mass
+        guess[i] = vel.momentum_free[3 + i] + half * mu * of[WRENCH + 3 + i]
+    _apply(vel.inverse, guess, 0, vel.xi[3:6])
+    vel.xi[6] = drive[DRIVE_DRUM_SPEED]
     for i in range(3):
-        xi[3 + i] = spin_guess[i]
-    xi[6] = drum_speed
-    row_scale, work = work[:8], work[8:]
-    for i in range(3):
-        row_scale[i] = 1.0 / mass
-        row_scale[3 + i] = 1.0 / inertia[i, i]
-    row_scale[6] = 1.0
-    row_scale[7] = 1.0
-    ratios = new.spans[RATIOS, 0]
-    force, work = work[:6], work[6:]
-    residual_v, work = work[:8], work[8:]
-    frame_new, work = work[:6], work[6:]
-    frame_motion(com, trolley_speed, bridge, bridge_speed, frame_new)
-    relative, work = work[:XI], work[XI:]
-    # The rope's length rate is zero at the new velocity.
+        vel.row_scale[i] = 1.0 / mass
+        vel.row_scale[3 + i] = 1.0 / vel.inertia[i, i]
+    vel.row_scale[6] = 1.0
+    vel.row_scale[7] = 1.0
+    frame_motion(
+        pose.com,
+        drive[DRIVE_TROLLEY_SPEED],
+        drive[DRIVE_BRIDGE],
+        drive[DRIVE_BRIDGE_SPEED],
+        vel.frame,
+    )
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _residual_at(model, rope, drive, vel, xi, mu, ratios, force, residual):
+    """:func:`_velocity_residual` at ``xi`` and ``mu`` with the stage's constants."""
+    body = model.body
+    last_target = drive[DRIVE_DRUM_SPEED] if drive[DRIVE_HOIST] < 0.5 else drive[DRIVE_HOIST_SPEED]
     _velocity_residual(
         rope,
         xi,
-        frame_new,
-        relative,
+        vel.frame,
+        vel.relative,
         mu,
-        half,
-        mass,
-        inertia,
-        momentum_free,
-        last_row,
+        0.5 * drive[DRIVE_DT],
+        body[MASS],
+        vel.inertia,
+        vel.momentum_free,
+        vel.last_row,
         last_target,
-        efficiency,
-        smoothing,
+        body[EFFICIENCY],
+        body[SMOOTHING],
         ratios,
         force,
-        residual_v,
+        residual,
     )
-    norm = _scaled_norm(residual_v, row_scale)
-    update, work = work[:8], work[8:]
-    rhs, work = work[:8], work[8:]
-    trial_xi, work = work[:XI], work[XI:]
-    trial_ratios, work = work[:n], work[n:]
-    trial_force, work = work[:6], work[6:]
-    trial_residual, work = work[:8], work[8:]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def _newton_system(model, rope, drive, vel, ratios, mu):
+    """The velocity stage's Newton matrix at the current iterate, into ``vel.system``, and its
+    right-hand side, into ``vel.rhs`` (the solve eliminates in place, so both are built
+    afresh every iteration)."""
+    body = model.body
+    half = 0.5 * drive[DRIVE_DT]
+    _relative_motion(vel.xi, vel.frame, vel.relative)
+    force_ratio_derivatives(
+        rope, vel.relative, ratios, body[EFFICIENCY], body[SMOOTHING], vel.d_force
+    )
+    system = vel.system
+    for c in range(XI):
+        system[6, c] = rope.totals[c]
+        system[7, c] = vel.last_row[c]
+    system[6, 7] = 0.0
+    system[7, 7] = 0.0
+    for r in range(6):
+        for c in range(XI):
+            system[r, c] = half * mu * vel.d_force[r, c]
+        system[r, 7] = -half * vel.force[r]
+    for r in range(3):
+        system[r, r] += body[MASS]
+        for c in range(3):
+            system[3 + r, 3 + c] += vel.inertia[r, c]
+    for r in range(8):
+        vel.rhs[r] = -vel.residual[r]
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def velocity_stage(model, old, new, rope, drive, kick, pose, vel):
+    """The rigid rope's velocity stage, implicit: xi = (v, omega, drum speed) and the tension
+    mu (``kick.linear[KICK_MU]``) at the new velocity, with the friction ratios evaluated
+    there (Newton on 8 unknowns with a line search), into ``vel`` and ``new``'s ratios.
+    Returns (status, value)."""
+    n = rope.val.shape[2]
+    _velocity_start(model, old.fixed, drive, kick, pose, vel)
+    ratios = new.spans[RATIOS, 0]
+    mu = kick.linear[KICK_MU]
+    _residual_at(model, rope, drive, vel, vel.xi, mu, ratios, vel.force, vel.residual)
+    norm = _scaled_norm(vel.residual, vel.row_scale)
     converged = norm < VELOCITY_TOLERANCE
     for _ in range(MAX_VELOCITY_ITERATIONS):
         if converged:
             break
-        _relative_motion(xi, frame_new, relative)
-        force_ratio_derivatives(rope, relative, ratios, efficiency, smoothing, d_force)
-        # The whole system, every iteration: the solve eliminates in place.
-        for c in range(XI):
-            system[6, c] = rope.totals[c]
-            system[7, c] = last_row[c]
-        system[6, 7] = 0.0
-        system[7, 7] = 0.0
-        for r in range(6):
-            for c in range(XI):
-                system[r, c] = half * mu * d_force[r, c]
-            system[r, 7] = -half * force[r]
-        for r in range(3):
-            system[r, r] += mass
-            for c in range(3):
-                system[3 + r, 3 + c] += inertia[r, c]
-        for r in range(8):
-            rhs[r] = -residual_v[r]
-        if not solve_dense(system, rhs, update):
-            return STEP_SINGULAR, -1, 0.0
+        _newton_system(model, rope, drive, vel, ratios, mu)
+        if not solve_dense(vel.system, vel.rhs, vel.update):
+            return STEP_SINGULAR, 0.0
         # Backtrack: the friction law is a steep tanh, on which a full Newton step can
         # overshoot into a two-cycle.
         trial_norm = math.inf
         for _ in range(30):
             for c in range(XI):
-                trial_xi[c] = xi[c] + update[c]
-            _velocity_residual(
+                vel.trial_xi[c] = vel.xi[c] + vel.update[c]
+            _residual_at(
+                model,
                 rope,
-                trial_xi,
-                frame_new,
-                relative,
-                mu + update[7],
-                half,
-                mass,
-                inertia,
-                momentum_free,
-                last_row,
-                last_target,
-                efficiency,
-                smoothing,
-                trial_ratios,
-                trial_force,
-                trial_residual,
+                drive,
+                vel,
+                vel.trial_xi,
+                mu + vel.update[7],
+                vel.trial_ratios,
+                vel.trial_force,
+                vel.trial_residual,
             )
-            trial_norm = _scaled_norm(trial_residual, row_scale)
+            trial_norm = _scaled_norm(vel.trial_residual, vel.row_scale)
             # Near the root rounding, not overshoot, decides which norm is smaller.
             if trial_norm <= norm or trial_norm < 1e3 * VELOCITY_TOLERANCE:
                 break
             for c in range(8):
-                update[c] *= 0.5
+                vel.update[c] *= 0.5
         for c in range(XI):
-            xi[c] = trial_xi[c]
-        mu += update[7]
+            vel.xi[c] = vel.trial_xi[c]
+        mu += vel.update[7]
         for k in range(n):
-            ratios[k] = trial_ratios[k]
+            ratios[k] = vel.trial_ratios[k]
         for c in range(6):
-            force[c] = trial_force[c]
+            vel.force[c] = vel.trial_force[c]
         for c in range(8):
-            residual_v[c] = trial_residual[c]
+            vel.residual[c] = vel.trial_residual[c]
         norm = trial_norm
         converged = norm < VELOCITY_TOLERANCE
+    kick.linear[KICK_MU] = mu
     if not converged:
-        return STEP_VELOCITY_NOT_CONVERGED, -1, norm
-    if not hoist:
+        return STEP_VELOCITY_NOT_CONVERGED, norm
+    if drive[DRIVE_HOIST] < 0.5:
         # Driven by the drum, its speed is the command exactly, not Newton's rounding of it.
-        xi[6] = drum_speed
+        vel.xi[6] = drive[DRIVE_DRUM_SPEED]
+    return STEP_OK, 0.0
 
-    # Commit.
+
+@numba.njit(**KERNEL_OPTIONS)
+def commit_stage(model, old, new, rope, drive, kick, pose, vel):
+    """The rigid rope's step into ``new``: the block's pose and velocities, the pulleys, and
+    the work and power of the drum, the sheaves and the travel drives."""
+    of, nf = old.fixed, new.fixed
+    n = rope.val.shape[2]
+    h = drive[DRIVE_DT]
+    half = 0.5 * h
+    mu = kick.linear[KICK_MU]
+    multiplier = kick.linear[KICK_MULTIPLIER]
+    xi, force = vel.xi, vel.force
+    ratios = new.spans[RATIOS, 0]
     for i in range(3):
-        nf[COM + i] = com[i]
+        nf[COM + i] = pose.com[i]
         nf[VELOCITY + i] = xi[i]
-        nf[MOMENTUM + i] = momentum[i] + half * mu * force[3 + i]
+        nf[MOMENTUM + i] = pose.momentum[i] + half * mu * force[3 + i]
     for i in range(4):
-        nf[ORIENTATION + i] = orientation[i]
+        nf[ORIENTATION + i] = pose.orientation[i]
     for c in range(XI):
         nf[XI_NOW + c] = xi[c]
     for c in range(6):
         nf[WRENCH + c] = force[c]
-    _relative_motion(xi, frame_new, relative)
+    _relative_motion(xi, vel.frame, vel.relative)
     pulley_rows = rope.pulley_rows
-    for i in range(p):
+    for i in range(n - 1):
         speed = 0.0
         for c in range(XI):
-            speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * relative[c]
+            speed += pulley_rows[PULLEY_SPEED_RATE, i, c] * vel.relative[c]
         new.pulleys[PULLEY_ANGLE, i] = old.pulleys[PULLEY_ANGLE, i] + half * (
             old.pulleys[PULLEY_SPEED, i] + speed
         )
         new.pulleys[PULLEY_SPEED, i] = speed
     torque = drum_torque(rope, ratios)
     drum_power = mu * torque * xi[6]
-    loss_power = mu * friction_power(rope, ratios, relative)
+    loss_power = mu * friction_power(rope, ratios, vel.relative)
     travel_power = 0.0
     old_travel_rate = 0.0
     for c in range(6):
-        travel_power += mu * force[c] * frame_new[c]
-        old_travel_rate += of[WRENCH + c] * frame_old[c]
+        travel_power += mu * force[c] * vel.frame[c]
+        old_travel_rate += of[WRENCH + c] * drive[DRIVE_FRAME_OLD + c]
     nf[TENSION] = mu
     nf[STRETCH] = 0.0
     nf[DRUM_TORQUE] = torque
@@ -816,7 +799,170 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     # motion there (their work on the rope goes to the block), by the same rule as the drum.
     nf[TRAVEL_WORK] = of[TRAVEL_WORK] + half * (multiplier * old_travel_rate + travel_power)
     nf[TRAVEL_POWER] = travel_power
-    drive[DRIVE_DRUM_ANGLE] = drum_angle
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def kick_views(work, at):
+    force_dir, at = take(work, at, (3,))
+    base_velocity, at = take(work, at, (3,))
+    inverse_old, at = take(work, at, (3, 3))
+    moment_mobility, at = take(work, at, (3,))
+    spin_old, at = take(work, at, (3,))
+    linear, at = take(work, at, (KICK_SIZE,))
+    return Kick(force_dir, base_velocity, inverse_old, moment_mobility, spin_old, linear), at
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def pose_views(work, at):
+    velocity, at = take(work, at, (3,))
+    momentum, at = take(work, at, (3,))
+    com, at = take(work, at, (3,))
+    spin, at = take(work, at, (3,))
+    offset, at = take(work, at, (3,))
+    centroid, at = take(work, at, (3,))
+    orientation, at = take(work, at, (4,))
+    rotation, at = take(work, at, (3, 3))
+    return Pose(velocity, momentum, com, spin, offset, centroid, orientation, rotation), at
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def velocity_views(work, at, n):
+    xi, at = take(work, at, (XI,))
+    momentum_free, at = take(work, at, (6,))
+    last_row, at = take(work, at, (XI,))
+    row_scale, at = take(work, at, (8,))
+    force, at = take(work, at, (6,))
+    residual, at = take(work, at, (8,))
+    frame, at = take(work, at, (6,))
+    relative, at = take(work, at, (XI,))
+    inertia, at = take(work, at, (3, 3))
+    inverse, at = take(work, at, (3, 3))
+    d_force, at = take(work, at, (6, XI))
+    system, at = take(work, at, (8, 8))
+    update, at = take(work, at, (8,))
+    rhs, at = take(work, at, (8,))
+    trial_xi, at = take(work, at, (XI,))
+    trial_ratios, at = take(work, at, (n,))
+    trial_force, at = take(work, at, (6,))
+    trial_residual, at = take(work, at, (8,))
+    views = Velocity(
+        xi,
+        momentum_free,
+        last_row,
+        row_scale,
+        force,
+        residual,
+        frame,
+        relative,
+        inertia,
+        inverse,
+        d_force,
+        system,
+        update,
+        rhs,
+        trial_xi,
+        trial_ratios,
+        trial_force,
+        trial_residual,
+    )
+    return views, at
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def rigid_work_size(n):
+    """The scratch of the rigid rope's stages: the kick, the pose, the velocity stage's, and
+    the small pieces (the previous pose, two rotations, the kick's scratch)."""
+    kick = 3 + 3 + 9 + 3 + 3 + KICK_SIZE
+    pose = 6 * 3 + 4 + 9
+    velocity = 4 * XI + 6 + 8 + 6 + 8 + 6 + 9 + 9 + 6 * XI + 64 + 8 + 8 + n + 6 + 8
+    return kick + pose + velocity + 7 + 9 + 9 + 13
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def rigid_stages(model, old, old_rope, new, rope, rope_work, drive, beta, work):
+    """The inextensible rope's stages (the module docstring's 1-4): kick, position, velocity,
+    commit, with ``work`` (:func:`rigid_work_size`) as their scratch. Returns (status, span,
+    value)."""
+    n = beta.shape[1]
+    kick, at = kick_views(work, 0)
+    pose, at = pose_views(work, at)
+    vel, at = velocity_views(work, at, n)
+    previous, at = take(work, at, (7,))
+    rotation, at = take(work, at, (3, 3))
+    turned, at = take(work, at, (3, 3))
+    scratch, at = take(work, at, (13,))
+    of, nf = old.fixed, new.fixed
+    kick_stage(model.body, of, old_rope, drive, kick, rotation, turned, scratch)
+    status, span, value = position_stage(
+        model, old, old_rope, rope, rope_work, drive, kick, pose, beta, previous
+    )
+    if status != STEP_OK:
+        return status, span, value
+    jac_old = old_rope.totals
+    linear = (
+        jac_old[RESIDUAL]
+        + kick.linear[KICK_FREE_DRIFT]
+        + kick.linear[KICK_SLOPE] * kick.linear[KICK_MULTIPLIER]
+        + jac_old[6] * (drive[DRIVE_DRUM_ANGLE] - of[DRUM_ANGLE])
+    )
+    nf[CURVATURE] = rope.totals[RESIDUAL] - linear
+    if kick.linear[KICK_RATES_DONE] < 0.5:
+        add_rates(model, rope, pose.com, rope_work)
+    status, value = velocity_stage(model, old, new, rope, drive, kick, pose, vel)
+    if status != STEP_OK:
+        return status, -1, value
+    commit_stage(model, old, new, rope, drive, kick, pose, vel)
+    return STEP_OK, -1, 0.0
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def rattle_step(fm, n, d, old_record, new_record, command, work):
+    """One step from ``old_record`` into ``new_record`` (each a state buffer followed by a
+    rope buffer, :func:`~crane_dynamics.model.layout.record_size`; see the module docstring),
+    with ``work`` (:func:`step_work_size`) as its scratch: the drive, the tangents' prediction,
+    the rope's stages (rigid or elastic), then the clock, the faults and the tracking. Returns
+    (status, span or drum end, value)."""
+    size = state_size(n, d)
+    # The buffers are the caller's, held for the whole call: borrowed views, and every
+    # vector and matrix of the step is cut from ``work`` (no allocation in the step).
+    if work.shape[0] < step_work_size(n, d):
+        return STEP_WORK_TOO_SMALL, -1, float(work.shape[0])
+    old_buffer, _ = take(old_record, 0, (size,))
+    old_rope_buffer, _ = take(old_record, size, (rope_size(n, d),))
+    new_buffer, _ = take(new_record, 0, (size,))
+    new_rope_buffer, _ = take(new_record, size, (rope_size(n, d),))
+    rope_work, at = take(work, 0, (rope_work_size(n),))
+    drive, at = take(work, at, (DRIVE_SIZE,))
+    beta, at = take(work, at, (2, n))
+    old_xi, at = take(work, at, (XI,))
+    track_work, at = take(work, at, (track_work_size(n, d),))
+    model = model_views(fm, n, d, borrow=True)
+    old = state_views(old_buffer, n, d, borrow=True)
+    old_rope = rope_views(old_rope_buffer, n, d, borrow=True)
+    new_buffer[:] = old_buffer
+    new = state_views(new_buffer, n, d, borrow=True)
+    rope = rope_views(new_rope_buffer, n, d, borrow=True)
+    drive_stage(model.body, old.fixed, command, drive)
+    predict_stage(old, old_rope, drive, new, beta, old_xi)
+    if model.body[COMPLIANCE] > 0.0:
+        # The elastic rope's stages (elastic.py); the prescribed height is refused for it.
+        elastic_work, at = take(work, at, (elastic_work_size(n),))
+        status, _, value = elastic_stages(
+            model, old, old_rope, new, rope, rope_work, drive, beta, elastic_work
+        )
+        if status == ELASTIC_TANGENT_FAILED:
+            return STEP_TANGENT_FAILED, -1, value
+        if status == ELASTIC_SINGULAR:
+            return STEP_SINGULAR, -1, value
+        if status != ELASTIC_OK:
+            return STEP_CONSTRAINT_NOT_CONVERGED, -1, value
+    else:
+        rigid_work, at = take(work, at, (rigid_work_size(n),))
+        status, span, value = rigid_stages(
+            model, old, old_rope, new, rope, rope_work, drive, beta, rigid_work
+        )
+        if status != STEP_OK:
+            return status, span, value
     return _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work)
 
 

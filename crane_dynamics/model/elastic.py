@@ -43,6 +43,14 @@ from crane_dynamics.model.layout import (
     COM,
     COM_OFFSET,
     COMPLIANCE,
+    DRIVE_BRIDGE,
+    DRIVE_BRIDGE_SPEED,
+    DRIVE_DRUM_ANGLE,
+    DRIVE_DRUM_SPEED,
+    DRIVE_DT,
+    DRIVE_FRAME_OLD,
+    DRIVE_TROLLEY,
+    DRIVE_TROLLEY_SPEED,
     DRUM_POWER,
     DRUM_SPAN,
     DRUM_TORQUE,
@@ -92,17 +100,6 @@ ELASTIC_TANGENT_FAILED = 1
 ELASTIC_NOT_CONVERGED = 2
 ELASTIC_SINGULAR = 3
 
-# The drive of one step (``drive`` (DRIVE_SIZE,)), worked out by the step before its stages.
-DRIVE_DT = 0  # s
-DRIVE_DRUM_ANGLE = 1  # rad, at the step's end
-DRIVE_DRUM_SPEED = 2  # rad/s, at the step's end
-DRIVE_BRIDGE = 3  # rad, at the step's end
-DRIVE_TROLLEY = 4  # m, at the step's end
-DRIVE_TROLLEY_SPEED = 5  # m/s, at the step's end
-DRIVE_BRIDGE_SPEED = 6  # rad/s, at the step's end
-DRIVE_FRAME_OLD = 7  # (6,) the trolley's motion as a block velocity at the step's start
-DRIVE_BRAKE = 13  # 1.0 while the hoist brake holds the drum
-DRIVE_SIZE = 14
 
 # The position stage's pose at a trial (the drift), cut from the stage's scratch.
 Drift = namedtuple(

@@ -70,6 +70,22 @@ CARRIER_MATERIAL = 5  # m, an elastic rope's unstretched free length (spans and 
 CARRIER_WOUND = 6  # m, that state's geometric wound length (WOUND_NOW)
 CARRIER_SIZE = 7
 
+# ---- the drive of one step (DRIVE_SIZE,): what the step's first stage works out from the
+# command and the limits, for the stages after it
+DRIVE_DT = 0  # s
+DRIVE_DRUM_ANGLE = 1  # rad, at the step's end
+DRIVE_DRUM_SPEED = 2  # rad/s, at the step's end
+DRIVE_BRIDGE = 3  # rad, at the step's end
+DRIVE_TROLLEY = 4  # m, at the step's end
+DRIVE_TROLLEY_SPEED = 5  # m/s, at the step's end
+DRIVE_BRIDGE_SPEED = 6  # rad/s, at the step's end
+DRIVE_FRAME_OLD = 7  # (6,) the trolley's motion as a block velocity at the step's start
+DRIVE_BRAKE = 13  # 1.0 while the hoist brake holds the drum
+DRIVE_HOIST = 14  # 1.0: the hook height is prescribed (the drum angle is then solved)
+DRIVE_HEIGHT = 15  # m, the prescribed centroid height at the step's end
+DRIVE_HOIST_SPEED = 16  # m/s, its rate there
+DRIVE_SIZE = 17
+
 # ---- model.end_vec (5, 2, n, 3): vectors of each span end's circle (trolley frame, or block
 # frame); the step's world copies (``frames``, the same rows) follow the block and the trolley
 CENTRE = 0

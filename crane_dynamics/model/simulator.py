@@ -1231,6 +1231,12 @@ class Simulator:
         return self.compiled.rope_arrays(self._rope.copy())
 
     @property
+    def record(self) -> np.ndarray:
+        """A copy of the current step record (the state buffer, then the rope buffer:
+        layout.record_size), the input of the compiled step and of its stages."""
+        return self._record.copy()
+
+    @property
     def model_buffer(self) -> np.ndarray:
         """The run's compiled model (with its rope reference); do not modify."""
         return self._model
