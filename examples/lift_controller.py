@@ -37,19 +37,13 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64
 
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the message packages
 
 CONTROL_RATE = 50.0  # Hz (of the node's clock: simulated time with use_sim_time)
 PRINT_PERIOD = 2.0  # s between progress lines
 WAIT_FOR_CRANE = 15.0  # s (wall clock) for the first hook pose
-
-
-def span_names(msg: Float64MultiArray) -> list[str]:
-    """Span names from the rope_tensions layout label ``spans:a-b,b-c,...`` (docs/node.md)."""
-    label = msg.layout.dim[0].label if msg.layout.dim else ""
-    return label.split(":", 1)[1].split(",") if label.startswith("spans:") else []
 
 
 class LiftController(Node):
@@ -63,7 +57,7 @@ class LiftController(Node):
         self.command_pub = self.create_publisher(Float64, "drum_speed_cmd", 10)
         self.create_subscription(PoseStamped, "hook_pose", self.on_pose, 10)
         self.create_subscription(JointState, "joint_states", self.on_joints, 10)
-        self.create_subscription(Float64MultiArray, "rope_tensions", self.on_tensions, 10)
+        self.create_subscription(JointState, "span_tensions", self.on_tensions, 10)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
         self.start_z: float | None = None
         self.start_drum: float | None = None
@@ -91,12 +85,12 @@ class LiftController(Node):
             i = msg.name.index("drum")
             self.drum_angle, self.drum_speed = msg.position[i], msg.velocity[i]
 
-    def on_tensions(self, msg: Float64MultiArray) -> None:
-        if msg.data:
-            names = span_names(msg)
-            i = max(range(len(msg.data)), key=msg.data.__getitem__)
-            self.now_tension = (msg.data[i], names[i] if i < len(names) else str(i))
-            if self.phase not in ("wait", "done") and msg.data[i] > self.largest[0]:
+    def on_tensions(self, msg: JointState) -> None:
+        # span_tensions: one joint per span, named by span, the tension (N) as effort.
+        if msg.effort:
+            i = max(range(len(msg.effort)), key=msg.effort.__getitem__)
+            self.now_tension = (msg.effort[i], msg.name[i])
+            if self.phase not in ("wait", "done") and msg.effort[i] > self.largest[0]:
                 self.largest = self.now_tension
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:

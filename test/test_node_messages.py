@@ -108,6 +108,22 @@ def test_tension_layout_names_every_span(builder, example_crane):
     assert list(msg.data) == list(state.span_tensions)
 
 
+def test_span_tensions_are_stamped_and_named_by_span(builder, example_crane):
+    state = make_state(example_crane)
+    stamp = messages.stamp_from_ns(1_250_000_000)
+    msg = builder.span_tensions(state, stamp)
+    assert msg.header.stamp == stamp
+    assert msg.name == ["left-1", *(f"{i}-{i + 1}" for i in range(1, 11)), "11-right"]
+    assert dict(zip(msg.name, msg.effort)) == dict(
+        zip(example_crane.span_names, state.span_tensions.tolist())
+    )
+    assert list(msg.position) == list(msg.velocity) == []
+    # The deprecated topic carries the same values, in the same order.
+    assert list(builder.rope_tensions(state).data) == list(msg.effort)
+    assert topics.topic(topics.SPAN_TENSIONS).type_name == "sensor_msgs/msg/JointState"
+    assert "deprecated" in topics.topic(topics.ROPE_TENSIONS).description
+
+
 def test_rope_markers_join_span_ends_and_pulley_markers_ride_the_block(builder, example_crane):
     # A quarter turn of the block about z: a block-frame point (x, y, z) is at (-y, x, z).
     quarter = (0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4))

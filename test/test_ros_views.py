@@ -63,16 +63,17 @@ def test_foxglove_layout_plots_every_span_and_joint_by_name(example_crane) -> No
             out.append((match.group(2), int(match.group(3)), entry["label"]))
         return out
 
-    # rope_tensions (Float64MultiArray) has no header: its plot must use the receive (log) time.
-    assert {e["timestampMethod"] for e in panels["Plot!tensions"]["paths"]} == {"receiveTime"}
+    # span_tensions is stamped: its plot uses the header's stamp (simulation time).
+    assert {e["timestampMethod"] for e in panels["Plot!tensions"]["paths"]} == {"headerStamp"}
     tensions = series("Plot!tensions")
     assert [(field, index) for field, index, _ in tensions] == [
-        ("data", i) for i in range(len(example_crane.span_names))
+        ("effort", i) for i in range(len(example_crane.span_names))
     ]
+    stamp = messages.stamp_from_ns(0)
     assert (
         [label for _, _, label in tensions]
         == list(example_crane.span_names)
-        == list(messages.span_names_from_layout(builder.rope_tensions(_any_state(example_crane))))
+        == list(builder.span_tensions(_any_state(example_crane), stamp).name)
     )
     speeds = series("Plot!pulleys")
     assert [label for _, _, label in speeds] == builder.joint_names

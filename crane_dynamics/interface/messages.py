@@ -1,7 +1,7 @@
 """Every conversion from a :class:`~crane_dynamics.model.state.CraneState` to ROS 2 messages.
 
-This module owns the content of the node's messages: frame ids, joint names and the layout of
-``rope_tensions`` (the topics themselves are in :mod:`crane_dynamics.interface.topics`). The
+This module owns the content of the node's messages: frame ids, joint names, the span names
+of ``span_tensions`` and the layout of ``rope_tensions`` (the topics themselves are in :mod:`crane_dynamics.interface.topics`). The
 node publishes what :class:`StateMessages` builds, and the recording tools use the same
 builder, so a recorded file and a live run hold identical messages. No rclpy: the message
 packages alone.
@@ -21,9 +21,13 @@ Conventions (documented in docs/node.md):
   bridge's x; see :func:`trolley_pose`).
 - ``joint_states`` names are ``drum`` then ``pulley_<id>`` in reeving order; position is the
   angle (rad), velocity the angular speed (rad/s). Pulley angles are relative to their carrier.
-- ``rope_tensions`` holds one value per span in reeving order (N). Its layout has one
-  dimension whose label is ``spans:`` followed by the comma-separated span names
-  (e.g. ``spans:left-1,1-2,...,11-right``); :func:`span_names_from_layout` parses it.
+- ``span_tensions`` is a ``sensor_msgs/JointState`` stamped with the state's time: ``name``
+  the span names in reeving order (``left-1``, ``1-2``, ..., ``11-right``), ``effort`` their
+  tensions (N), ``position`` and ``velocity`` empty (docs/ros.md says why this type).
+- ``rope_tensions`` (deprecated: unstamped, ``std_msgs/Float64MultiArray``) holds the same
+  values. Its layout has one dimension whose label is ``spans:`` followed by the
+  comma-separated span names (e.g. ``spans:left-1,1-2,...,11-right``);
+  :func:`span_names_from_layout` parses it.
 - ``~/applied_drum_speed`` is a ``sensor_msgs/JointState`` with the single joint ``drum`` whose
   velocity is the command the model was actually stepped with over the step that starts at
   the header stamp (after timeout, clamping and NaN rejection). It exists for exact
@@ -240,7 +244,18 @@ class StateMessages:
             effort=[],
         )
 
+    def span_tensions(self, state: CraneState, stamp: Time) -> JointState:
+        """The span tensions (N) as ``effort``, named by span, stamped with the state's time."""
+        return JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=list(self.span_names),
+            position=[],
+            velocity=[],
+            effort=[float(t) for t in state.span_tensions],
+        )
+
     def rope_tensions(self, state: CraneState) -> Float64MultiArray:
+        """The deprecated unstamped form of :meth:`span_tensions`."""
         return Float64MultiArray(
             layout=self.tension_layout, data=[float(t) for t in state.span_tensions]
         )
@@ -349,6 +364,7 @@ class StateMessages:
             "hook_pose_trolley": self.hook_pose_trolley(state, stamp),
             "hook_twist": self.hook_twist(state, stamp),
             "joint_states": self.joint_states(state, stamp),
+            "span_tensions": self.span_tensions(state, stamp),
             "rope_tensions": self.rope_tensions(state),
         }
         static = self.static_pose(state, stamp)
@@ -405,6 +421,14 @@ class PublishedStateMessages:
             layout=builder.tension_layout, data=array.array("d", bytes(8 * len(builder.span_names)))
         )
         self._tensions: array.array[float] = self._rope_tensions.data
+        self._span_tensions = JointState(
+            header=Header(stamp=stamp, frame_id=""),
+            name=list(builder.span_names),
+            position=[],
+            velocity=[],
+            effort=array.array("d", bytes(8 * len(builder.span_names))),
+        )
+        self._efforts: array.array[float] = self._span_tensions.effort
         self._slices = ReadoutLayout(len(builder.span_names)).slices
         # The messages with a static pose and without one (not computed: NaN), so that the
         # dictionary handed out never holds a message of an earlier period.
@@ -413,6 +437,7 @@ class PublishedStateMessages:
             "hook_pose_trolley": self._hook_pose_trolley,
             "hook_twist": self._hook_twist,
             "joint_states": self._joint_states,
+            "span_tensions": self._span_tensions,
             "rope_tensions": self._rope_tensions,
             "static_pose": self._static_pose,
         }
@@ -459,7 +484,9 @@ class PublishedStateMessages:
         velocities[0] = values[at["drum_speed"].start]
         positions[1:] = array.array("d", values[at["pulley_angles"]])
         velocities[1:] = array.array("d", values[at["pulley_speeds"]])
-        self._tensions[:] = array.array("d", values[at["span_tensions"]])
+        tensions = array.array("d", values[at["span_tensions"]])
+        self._efforts[:] = tensions
+        self._tensions[:] = tensions
         static_position = values[at["static_position"]]
         static_orientation = values[at["static_orientation"]]
         if not math.isfinite(sum(static_position) + sum(static_orientation)):

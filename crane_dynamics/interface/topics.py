@@ -76,6 +76,8 @@ COMMAND_TOPICS: tuple[Topic, ...] = (COMMAND_TOPIC, TROLLEY_COMMAND_TOPIC, BRIDG
 APPLIED_DRUM_SPEED = "~/applied_drum_speed"
 APPLIED_TRAVEL_SPEED = APPLIED_TRAVEL_TOPIC
 HOOK_POSE_TROLLEY = "hook_pose_trolley"
+SPAN_TENSIONS = "span_tensions"
+ROPE_TENSIONS = "rope_tensions"  # deprecated: the unstamped form of SPAN_TENSIONS
 RESET_SERVICE = "~/reset"
 EMERGENCY_STOP_SERVICE = "~/emergency_stop"
 RELEASE_BRAKE_SERVICE = "~/release_brake"
@@ -114,10 +116,16 @@ OUTPUT_TOPICS: tuple[Topic, ...] = (
         "drum and pulley angles and speeds",
     ),
     Topic(
-        "rope_tensions",
+        SPAN_TENSIONS,
+        "sensor_msgs/msg/JointState",
+        _qos.STATE,
+        "span tensions (N) as effort, named by span, stamped",
+    ),
+    Topic(
+        ROPE_TENSIONS,
         "std_msgs/msg/Float64MultiArray",
         _qos.STATE,
-        "span tensions in reeving order (N)",
+        "deprecated, unstamped: span tensions in reeving order (N); use span_tensions",
     ),
     Topic(
         "markers",
