@@ -32,13 +32,14 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-lz4</exec_depend>
-  <!-- mcap and mcap-ros2-support have no rosdep key: `pip install mcap mcap-ros2-support`
-       (README, "Running it on a ROS 2 Jazzy install"); setup.py declares them for pip. -->
-  <!-- Design studies (crane_dynamics.study). rosdep has keys for pandas and bokeh only; dask,
-       distributed, pyarrow and SALib have none: `pip install -r requirements.txt` (or the
-       package's `study` extra) installs them, see docs/study.md. -->
+  <!-- recording and analysis: mcap-ros2-support (a pip key) brings the mcap library too -->
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- No rosdep key, hence optional (setup.py's extras; requirements.txt installs them):
+       zstandard and lz4 (the `compression` extra): without zstandard a recording is written
+       uncompressed, with one line saying `pip install zstandard`, and reading another's
+       zstd-compressed recording says the same; lz4 reads lz4-compressed files.
+       dask, distributed, pyarrow and SALib (the `study` extra): `crane-dynamics study` says
+       in one line what to install (docs/study.md). -->
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-bokeh-pip</exec_depend>
 

@@ -2,7 +2,10 @@
 
 The Python dependencies are declared here for pip (``install_requires``; the ``test`` extra is
 what makes ``colcon test`` run pytest) and in package.xml for rosdep; requirements.txt pins the
-versions the project is tested with. ROS 2 itself (rclpy, the message packages,
+versions the project is tested with. ``install_requires`` holds exactly the dependencies with
+a rosdep key (test/test_dependencies.py keeps the two lists in step); those without one are
+extras (``compression``, ``study``), and the feature that needs one says in one line what to
+``pip install``. ROS 2 itself (rclpy, the message packages,
 ament_index_python) comes from the ROS install (package.xml) or, in the project's venv, from
 the pinned ``ros-jazzy-*`` wheels of requirements.txt: pip must not replace a ROS install's.
 """
@@ -38,27 +41,21 @@ setup(
         "mcap>=1.2",
         "mcap-ros2-support>=0.5",
         "rosbags>=0.10",
-        "zstandard>=0.22",
-        "lz4>=4.3",
-        # crane-dynamics study (crane_dynamics.study)
-        "dask>=2026.1",
-        "distributed>=2026.1",
-        "pyarrow>=20",
+        # crane-dynamics study's tables and Dask's dashboard (the rest is the study extra)
         "pandas>=2.2",
-        "SALib>=1.5",
         "bokeh>=3.4",
     ],
     extras_require={
+        # zstd and lz4 chunks in recordings (no rosdep key): pip install crane_dynamics[compression]
+        "compression": ["zstandard>=0.22", "lz4>=4.3"],
         # `crane-dynamics study` (crane_dynamics.study): pip install crane_dynamics[study]
         "study": [
             "dask==2026.8.0",
             "distributed==2026.8.0",
             "pyarrow==26.0.1",
-            "pandas==3.1.1",
-            "bokeh==3.9.2",
             "SALib==1.6.0",
         ],
-        "test": ["pytest>=8", "hypothesis>=6.100"],
+        "test": ["pytest>=8", "hypothesis>=6.100", "urdfdom-py>=1.2"],
         "dev": [
             "pytest>=8",
             "hypothesis>=6.100",

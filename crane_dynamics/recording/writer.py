@@ -41,9 +41,11 @@ from __future__ import annotations
 
 import contextlib
 import heapq
+import importlib.util
 import os
 import threading
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,6 +71,22 @@ _COMPRESSION = {
     "lz4": CompressionType.LZ4,
     "none": CompressionType.NONE,
 }
+
+
+def available_compression(compression: str) -> str:
+    """``compression`` if its library is installed, else ``"none"`` with one warning.
+
+    zstandard and lz4 have no rosdep key, so a ROS install may lack them (setup.py's
+    ``compression`` extra); a recording is then written uncompressed rather than not at all.
+    """
+    module = {"zstd": "zstandard", "lz4": "lz4.frame"}.get(compression)
+    if module is None or importlib.util.find_spec(module.split(".")[0]) is not None:
+        return compression
+    warnings.warn(
+        f"recording uncompressed: {compression} needs `pip install {module.split('.')[0]}`",
+        stacklevel=3,
+    )
+    return "none"
 
 
 def _package_version() -> str:
@@ -150,6 +168,7 @@ class McapRos2Writer:
             )
         if not max_chunk_interval > 0.0:
             raise ValueError(f"max_chunk_interval = {max_chunk_interval!r}: must be > 0")
+        compression = available_compression(compression)
         self._compression = compression
         self._max_interval = float(max_chunk_interval)
         self._max_log_span = max_chunk_log_span_ns
