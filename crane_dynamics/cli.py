@@ -181,7 +181,15 @@ class _Recording:
 
         self.path = path
         self.error: str | None = None
-        self._temp = temporary_sibling(path)
+        try:
+            # As --csv: the folder is made if it does not exist.
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._temp = temporary_sibling(path)
+        except OSError as exc:
+            folder = path.parent
+            raise ConfigError(
+                "--out", str(path), f"cannot be written in {folder} ({exc.strerror or exc})"
+            ) from None
         try:
             self._recorder: Any = open_scenario_recorder(
                 self._temp, scenario, crane, file_name=path.name

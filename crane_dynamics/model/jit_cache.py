@@ -9,11 +9,17 @@ numba's ``CACHE_LOCATOR_CLASSES`` setting, keys every kernel of this package on 
 its kernel files instead: a changed kernel recompiles them all, and identical sources share
 one cache wherever they are installed. A user's ``NUMBA_CACHE_DIR`` or
 ``NUMBA_CACHE_LOCATOR_CLASSES`` is respected (then the user owns invalidation).
+
+A cache that cannot be written (a read-only home, a full disk, ``NUMBA_CACHE_DIR`` somewhere
+unwritable) is no reason not to run: :func:`configure` falls back to a per-user folder in the
+temporary directory, and where that cannot be written either, to compiling in memory
+(``cache`` off: every process compiles), saying which in one warning.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -96,10 +102,52 @@ class PackageCacheLocator(_CacheLocator):
         return locator
 
 
+def writable(folder: Path) -> bool:
+    """Whether files can be created in ``folder`` (made if missing)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+def fallback_root() -> Path:
+    """The cache root when the user's cannot be written: a per-user folder in the temporary
+    directory (lost at a reboot, so a cold start compiles again)."""
+    return Path(tempfile.gettempdir()) / f"crane_dynamics-{os.getuid()}" / "numba"
+
+
 def configure() -> None:
-    """Register the locator, before any kernel of the package is defined."""
-    if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
+    """Register the locator, before any kernel of the package is defined; with no writable
+    cache, fall back (one warning; see the module docstring)."""
+    log = logging.getLogger("crane_dynamics")
+    user_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if user_dir or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
+        if user_dir and not writable(Path(user_dir)):
+            KERNEL_OPTIONS["cache"] = False
+            log.warning(
+                f"NUMBA_CACHE_DIR={user_dir} cannot be written: the model's kernels are "
+                "compiled in memory, every run (1-3 min)"
+            )
         return
+    wanted = PackageCacheLocator.root
+    if not writable(wanted):
+        fallback = fallback_root() / SOURCE_HASH
+        if writable(fallback):
+            PackageCacheLocator.root = fallback
+            log.warning(
+                f"the kernel cache {wanted} cannot be written: caching the model's kernels "
+                f"in {fallback} instead"
+            )
+        else:
+            # numba's own locators would fail the same way ("no locator available").
+            KERNEL_OPTIONS["cache"] = False
+            log.warning(
+                f"the kernel cache {wanted} cannot be written (nor {fallback}): the model's "
+                "kernels are compiled in memory, every run (1-3 min)"
+            )
+            return
     # numba reads the list from its config module (NUMBA_CACHE_LOCATOR_CLASSES); not in stubs.
     setattr(  # noqa: B010
         numba.config,

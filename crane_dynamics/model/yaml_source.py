@@ -16,6 +16,8 @@ Parsing is PyYAML's ``SafeLoader``; this module only adds the checks. Errors are
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -138,8 +140,22 @@ def decode_utf8(data: bytes) -> str:
         ) from None
 
 
+def refuse_special_file(path: str | Path) -> None:
+    """YamlSourceError if ``path`` exists but is no regular file (a FIFO, a device, a socket):
+    reading one blocks or never ends, so it is refused before it is opened. A missing file is
+    left to ``open`` (OSError)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return
+    if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device or socket"
+        raise YamlSourceError(f"is {kind}, not a regular file")
+
+
 def read_text(path: str | Path) -> str:
     """The UTF-8 text of a file of at most MAX_BYTES. Raises OSError, YamlSourceError."""
+    refuse_special_file(path)
     with open(path, "rb") as handle:
         data = handle.read(MAX_BYTES + 1)
     if len(data) > MAX_BYTES:

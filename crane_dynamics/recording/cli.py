@@ -3,7 +3,8 @@
 
 ``crane_dynamics.cli`` calls :func:`add_commands` with its subparsers; each subcommand sets
 ``func(args) -> exit code``. Errors raise :class:`RecordingError` (a CraneError), which the main
-command prints as one line with exit code 2.
+command prints as one line with exit code 2. Every subcommand refuses an input that is no
+regular file (a FIFO would block the read) before opening it.
 """
 
 from __future__ import annotations
@@ -15,6 +16,58 @@ from pathlib import Path
 from typing import Any
 
 from crane_dynamics.model.kernel_cache import announce_compiling
+
+# replay --rate: the slowest replay, 1000 times slower than recorded (a second of the file in
+# about 17 minutes); below it a replay is a typo, not a use (1e-9 would never end).
+MIN_REPLAY_RATE = 1e-3
+
+
+def _replay_rate(positive: Callable[[str], float]) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        value = positive(text)
+        if value < MIN_REPLAY_RATE:
+            raise argparse.ArgumentTypeError(f"{text!r}: must be at least {MIN_REPLAY_RATE:g}")
+        return value
+
+    return parse
+
+
+def _node_name(text: str) -> str:
+    """argparse type: a valid ROS node name (letters, digits, underscores; not a digit first)."""
+    if (
+        not text
+        or not (text[0].isalpha() or text[0] == "_")
+        or not all(c.isascii() and (c.isalnum() or c == "_") for c in text)
+    ):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a node name has only letters, digits and underscores, "
+            "and does not start with a digit"
+        )
+    return text
+
+
+def _input_file(path: str) -> str:
+    """``path`` if it is a regular file or does not exist (the reader names that); a FIFO, a
+    device or a directory is refused before it is opened."""
+    import os
+    import stat
+
+    from crane_dynamics.errors import RecordingError
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return path
+    if not stat.S_ISREG(mode):
+        kind = (
+            "a directory"
+            if stat.S_ISDIR(mode)
+            else "a FIFO"
+            if stat.S_ISFIFO(mode)
+            else "a device or socket"
+        )
+        raise RecordingError(path, f"is {kind}, not a run file")
+    return path
 
 
 def add_commands(
@@ -31,7 +84,12 @@ def add_commands(
         "`ros2 bag play` would (no rosbag2 needed). Ctrl-C stops.",
     )
     replay.add_argument("file", help="run file (.mcap)")
-    replay.add_argument("--rate", type=positive, default=1.0, help="time factor (default 1.0)")
+    replay.add_argument(
+        "--rate",
+        type=_replay_rate(positive),
+        default=1.0,
+        help=f"time factor, at least {MIN_REPLAY_RATE:g} (default 1.0)",
+    )
     replay.add_argument("--loop", action="store_true", help="start again at the end")
     replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
     replay.add_argument(
@@ -56,7 +114,9 @@ def add_commands(
         help="also publish /clock (the recorded time) at up to HZ, for nodes "
         "with use_sim_time (like ros2 bag play --clock)",
     )
-    replay.add_argument("--node-name", default="crane_replay", help="the replay node's name")
+    replay.add_argument(
+        "--node-name", type=_node_name, default="crane_replay", help="the replay node's name"
+    )
     replay.set_defaults(func=_replay)
 
     resim = subparsers.add_parser(
@@ -113,7 +173,7 @@ def add_commands(
 def _replay(args: argparse.Namespace) -> int:
     from crane_dynamics.recording.reader import scan_file
 
-    scan_file(args.file)  # a damaged or foreign file is refused before rclpy starts
+    scan_file(_input_file(args.file))  # a damaged or foreign file is refused before rclpy starts
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
@@ -161,7 +221,7 @@ def _resimulate(args: argparse.Namespace) -> int:
     from crane_dynamics.recording.resimulate import resimulate
 
     announce_compiling()
-    result = resimulate(args.file, progress=not args.quiet)
+    result = resimulate(_input_file(args.file), progress=not args.quiet)
     print(result.report())
     return 0 if result.max_difference <= args.tolerance and result.states_compared else 1
 
@@ -169,7 +229,7 @@ def _resimulate(args: argparse.Namespace) -> int:
 def _repair(args: argparse.Namespace) -> int:
     from crane_dynamics.recording.repair import repair
 
-    report = repair(args.file, args.output)
+    report = repair(_input_file(args.file), args.output)
     for line in report.lines():
         print(line)
     return 0
@@ -181,6 +241,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from crane_dynamics.outputs import check_output
     from crane_dynamics.recording.analysis import analyze
 
+    _input_file(args.file)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise_bad_output(out)

@@ -440,6 +440,16 @@ def embedded_crane(scan: ScanResult) -> Any:
             crane = with_load_mass(crane, load_mass)
     except ConfigError as exc:
         raise RecordingError(scan.path, f"embedded crane config: {exc}") from None
+    # The messages were recorded for the metadata's spans and pulleys: a crane edited into
+    # another reeving cannot read them (its states have other shapes).
+    for key, names in (("span_names", crane.span_names), ("pulley_ids", crane.pulley_ids)):
+        recorded = meta.get(key)
+        if recorded is not None and recorded != ",".join(names):
+            raise RecordingError(
+                scan.path,
+                f"embedded crane config does not match its messages: {key} = {recorded!r} "
+                f"recorded, the crane has {','.join(names)!r}",
+            )
     return crane
 
 
