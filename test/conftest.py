@@ -21,6 +21,37 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 REPO = Path(__file__).resolve().parents[1]
+
+# The optional dependencies (no rosdep key, or test-only) and what installs them: a test that
+# needs one skips with this reason where it is missing, so `colcon test` runs the rest.
+OPTIONAL = {
+    "zstandard": "pip install zstandard (zstd-compressed recordings)",
+    "pandas": "pip install pandas (crane-dynamics study)",
+    "pyarrow": "pip install pyarrow (crane-dynamics study)",
+    "dask": "pip install dask distributed (crane-dynamics study)",
+    "distributed": "pip install dask distributed (crane-dynamics study)",
+    "SALib": "pip install SALib (crane-dynamics study's sensitivity indices)",
+    "hypothesis": "pip install hypothesis (property-based tests)",
+    "urdf_parser_py": "pip install urdfdom-py, or apt install ros-jazzy-urdfdom-py",
+}
+
+
+def missing(module: str) -> str:
+    """The skip reason of a test that needs ``module``, for ``pytest.importorskip`` at a test
+    module's top."""
+    return f"{module} is not installed: {OPTIONAL[module]}"
+
+
+def needs(module: str) -> pytest.MarkDecorator:
+    """A test's mark: skip it, saying what to install, unless ``module`` imports."""
+    import importlib.util
+
+    return pytest.mark.skipif(
+        importlib.util.find_spec(module) is None,
+        reason=missing(module),
+    )
+
+
 # Every wait in the tests is bounded by a deadline that only stops a hang; none measures speed.
 # Deadlines are written for an idle machine and stretched by this factor, so that the suite
 # passes on a loaded one (CI beside other jobs, two CPU hogs): a wait that is met returns at

@@ -14,7 +14,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, missing
+
+pytest.importorskip("hypothesis", reason=missing("hypothesis"))
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

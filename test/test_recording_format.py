@@ -5,6 +5,7 @@ Messages here are built by hand (no model), so these tests pin the file format a
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -84,7 +85,9 @@ def test_header_profile_and_summary(sample: Path) -> None:
         assert summary is not None and summary.statistics is not None
         assert summary.statistics.message_count == 4 * N
         assert summary.statistics.chunk_count >= 1
-        assert all(c.compression == "zstd" for c in summary.chunk_indexes)
+        # zstd where zstandard is installed; uncompressed ("") without it.
+        expected = "zstd" if importlib.util.find_spec("zstandard") else ""
+        assert all(c.compression == expected for c in summary.chunk_indexes)
         assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
 
 

@@ -11,10 +11,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
+from conftest import missing
 from mcap.reader import make_reader
 
 from crane_dynamics.recording.reader import load_run, scan_file
+
+# The reference file's chunks are zstd-compressed.
+pytest.importorskip("zstandard", reason=missing("zstandard"))
 
 REFERENCE = Path(__file__).resolve().parent / "data" / "reference_run.mcap"
 COUNTS = {

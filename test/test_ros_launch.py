@@ -18,7 +18,10 @@ from typing import Any
 
 import pytest
 import yaml
-from conftest import REPO
+from conftest import REPO, missing
+
+pytest.importorskip("urdf_parser_py", reason=missing("urdf_parser_py"))
+
 from urdf_parser_py.urdf import URDF
 
 from crane_dynamics import load_crane

@@ -7,12 +7,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rclpy
-from conftest import REPO, spin_until
+from conftest import REPO, missing, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+
+pytest.importorskip("urdf_parser_py", reason=missing("urdf_parser_py"))
+
 from urdf_parser_py.urdf import URDF
 
 from crane_dynamics.cli import main

@@ -9,6 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import missing
+
+pytest.importorskip("pandas", reason=missing("pandas"))
+pytest.importorskip("pyarrow", reason=missing("pyarrow"))
 
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.study import get_field, load_study, replace_field

@@ -14,9 +14,16 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+from conftest import missing
+
+pytest.importorskip("pandas", reason=missing("pandas"))
+pytest.importorskip("pyarrow", reason=missing("pyarrow"))
+pytest.importorskip("dask", reason=missing("dask"))
+pytest.importorskip("distributed", reason=missing("distributed"))
+
 import pandas as pd
 import pyarrow.parquet as pq
-import pytest
 
 from crane_dynamics.study import load_study, run
 from crane_dynamics.study.runner import CASES_FILE, PARTS, run_batch

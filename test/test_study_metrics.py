@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import missing
 
 from crane_dynamics.scenario import SummaryBuilder, load_scenario, run_scenario
+
+pytest.importorskip("pandas", reason=missing("pandas"))
+pytest.importorskip("pyarrow", reason=missing("pyarrow"))
+pytest.importorskip("dask", reason=missing("dask"))
+pytest.importorskip("distributed", reason=missing("distributed"))
+
 from crane_dynamics.study import evaluate_case, load_study, run
 from crane_dynamics.study.config import Case
 from crane_dynamics.study.metrics import swing_period

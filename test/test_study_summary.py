@@ -7,8 +7,16 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
+from conftest import missing
+
+pytest.importorskip("pandas", reason=missing("pandas"))
+pytest.importorskip("pyarrow", reason=missing("pyarrow"))
+pytest.importorskip("dask", reason=missing("dask"))
+pytest.importorskip("distributed", reason=missing("distributed"))
+pytest.importorskip("SALib", reason=missing("SALib"))
+
+import pandas as pd
 
 from crane_dynamics.study import exceedance, load_study, run, sensitivity, summarize
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import REPO
+from conftest import REPO, needs
 
 from crane_dynamics.cli import main
 from crane_dynamics.model import jit_cache
@@ -116,6 +116,7 @@ def test_simulate_out_under_a_file_names_the_option(tmp_path: Path, capsys) -> N
     )
 
 
+@needs("zstandard")  # the reference file is zstd-compressed
 @pytest.mark.parametrize("command", ["analyze", "resimulate"])
 def test_a_recording_whose_crane_does_not_match_its_messages(
     tmp_path: Path, capsys, command: str

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import needs
 
 from crane_dynamics.drive import DRUM_SPEED, DriveInput, step
 from crane_dynamics.errors import ConfigError
@@ -183,6 +184,7 @@ def test_travel_and_the_stop_are_recorded_and_resimulate_exactly(tmp_path: Path)
     assert result.max_difference == 0.0, result.report()
 
 
+@needs("zstandard")  # the reference file is zstd-compressed
 def test_old_recordings_load_with_the_trolley_and_bridge_at_rest() -> None:
     run = load_run(REFERENCE)  # written before the trolley moved (format 2)
     assert len(run) == 21
