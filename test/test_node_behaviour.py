@@ -310,6 +310,28 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     assert probe.last_diagnostic()["level"] == DiagnosticStatus.WARN
 
 
+def test_commands_slower_than_the_timeout_warn_and_show_their_rate(world):
+    # ros2 topic pub without -r: commands further apart than command_timeout.
+    node = world.crane(command_timeout=0.2, diagnostics_rate=10.0)
+    probe = world.probe()
+    world.connect(node)
+    probe.send(0.5)
+    assert world.spin(
+        lambda: probe.diagnostics and "timed out" in probe.last_diagnostic()["message"], 5.0
+    )
+    assert float(probe.last_diagnostic()["command_rate"]) > 0.0
+    probe.send(0.5)
+    assert world.spin(
+        lambda: "came after command_timeout" in probe.last_diagnostic()["message"], 5.0
+    )
+    status = probe.last_diagnostic()
+    assert status["level"] == DiagnosticStatus.WARN
+    assert status["late_commands"] == "1"
+    assert "1 command(s) came after command_timeout (0.2 s)" in status["message"]
+    # Two commands in the last 5 s of simulated time.
+    assert 0.0 < float(status["command_rate"]) <= 2.0 / 0.2
+
+
 def test_non_finite_commands_are_rejected_and_counted(world):
     node = world.crane(diagnostics_rate=10.0)
     probe = world.probe()

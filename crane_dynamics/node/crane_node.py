@@ -23,7 +23,6 @@ from __future__ import annotations
 import collections
 import functools
 import gc
-import math
 import os
 import signal
 import sys
@@ -72,6 +71,7 @@ from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_text
+from crane_dynamics.node.commands import SpeedInput, late_warning
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
 # A tick never steps more than this much simulated time: beyond it the node is overloaded
@@ -82,35 +82,6 @@ WARN_THROTTLE_S = 5.0
 # Tick durations kept for the figures in diagnostics and the benchmark.
 TIMING_WINDOW = 3000
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint's undiscovered node
-
-
-@dataclass
-class _Command:
-    value: float
-    received_ns: int  # node simulation time at receipt
-
-
-@dataclass
-class _SpeedInput:
-    """One speed command channel (drum, trolley or bridge): its topic, limit and counters."""
-
-    name: str
-    topic: topics.Topic
-    unit: str
-    limit: float
-    command: _Command | None = None
-    applied: float = 0.0
-    clamped: int = 0
-    rejected: int = 0
-
-    def for_step(self, step_start_ns: int, timeout_s: float) -> float:
-        """The value a step starting at ``step_start_ns`` uses: the last command clamped to the
-        limit, or zero without one or once it is older than ``timeout_s`` (the model then
-        ramps the drive to a stop within its acceleration limit)."""
-        command = self.command
-        if command is None or step_start_ns - command.received_ns > timeout_s * 1e9:
-            return 0.0
-        return max(-self.limit, min(self.limit, command.value))
 
 
 @dataclass
@@ -225,16 +196,16 @@ class CraneNode(Node):
             else max(1, round(settings.publish_rate / settings.marker_rate))
         )
         self._command_timeout = settings.command_timeout
-        self._drum = _SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
-        self._trolley = _SpeedInput(
+        self._drum = SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
+        self._trolley = SpeedInput(
             "trolley", topics.TROLLEY_COMMAND_TOPIC, "m/s", float(self._sim.max_trolley_speed)
         )
-        self._bridge = _SpeedInput(
+        self._bridge = SpeedInput(
             "bridge", topics.BRIDGE_COMMAND_TOPIC, "rad/s", float(self._sim.max_bridge_speed)
         )
         self._inputs = (self._drum, self._trolley, self._bridge)
         self._fault: _Fault | None = None
-        self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
+        self._reported = {"rejected": 0, "clamped": 0, "late": 0, "missed": 0, "dropped": 0.0}
         self.stats = TickStats()
 
         use_sim_time = self.get_parameter("use_sim_time").value
@@ -424,7 +395,7 @@ class CraneNode(Node):
 
     # -------------------------------------------------------------------------- callbacks
 
-    def _on_command(self, channel: _SpeedInput, msg: Float64) -> None:
+    def _on_command(self, channel: SpeedInput, msg: Float64) -> None:
         value = msg.data
         received = self._sim_now_ns()
         self.stats.commands += 1
@@ -435,21 +406,24 @@ class CraneNode(Node):
             self._record(lambda recorder: recorder.record_command(stamp_ns, value))
         else:
             self._record(lambda recorder: recorder.record_message(name, msg, stamp_ns))
-        if not math.isfinite(value):
-            channel.rejected += 1
+        receipt = channel.receive(value, received or 0, self._command_timeout)
+        if receipt.rejected:
             self.get_logger().warn(
                 f"rejected non-finite {name} {value!r} ({channel.rejected} so far)",
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
             return
-        if abs(value) > channel.limit:
-            channel.clamped += 1
+        if receipt.clamped:
             self.get_logger().warn(
                 f"{name} {value:g} {channel.unit} beyond the limit "
                 f"{channel.limit:g} {channel.unit}: clamped",
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-        channel.command = _Command(value, received if received is not None else 0)
+        if receipt.late_by_s is not None:
+            self.get_logger().warn(
+                late_warning(channel, receipt.late_by_s, self._command_timeout),
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
 
     def _on_tick(self) -> None:
         start = time.perf_counter()
@@ -674,8 +648,7 @@ class CraneNode(Node):
         self._record_reset()
         # A command from before the reset must not restart the drum, trolley or bridge.
         for channel in self._inputs:
-            channel.command = None
-            channel.applied = 0.0
+            channel.clear()
         position = ", ".join(f"{v:.3f}" for v in self._state.hook_position)
         response.success = True
         response.message = f"reset to hook at ({position})" + (
@@ -765,6 +738,9 @@ class CraneNode(Node):
             # The drum's keys keep their names of before the trolley and bridge had commands.
             key = "command" if channel is self._drum else f"{channel.name}_command"
             command = channel.command
+            if command is not None or channel is self._drum:
+                # Commands a second (simulated time) over the last few seconds.
+                values[f"{key}_rate"] = channel.rate_hz(now_ns)
             if command is None:
                 if channel is self._drum:
                     values["command_age"] = "none received"
@@ -815,11 +791,13 @@ class CraneNode(Node):
         counters = {
             "rejected": sum(channel.rejected for channel in self._inputs),
             "clamped": sum(channel.clamped for channel in self._inputs),
+            "late": sum(channel.late for channel in self._inputs),
             "missed": self.stats.missed_periods,
             "dropped": self.stats.dropped_s,
         }
         values["rejected_nonfinite"] = counters["rejected"]
         values["clamped_commands"] = counters["clamped"]
+        values["late_commands"] = counters["late"]
         values["missed_periods"] = counters["missed"]
         values["dropped_time"] = counters["dropped"]
         news = {k: counters[k] - self._reported[k] for k in counters}
@@ -830,6 +808,11 @@ class CraneNode(Node):
                 f"±{channel.limit:g} {channel.unit}" for channel in self._inputs if channel.clamped
             )
             warnings.append(f"{news['clamped']} command(s) clamped to {limits}")
+        if news["late"]:
+            warnings.append(
+                f"{news['late']} command(s) came after command_timeout "
+                f"({self._command_timeout:g} s): the drive stopped between commands"
+            )
         if news["missed"]:
             warnings.append(f"{news['missed']} publish period(s) missed")
         if news["dropped"] > 0.0:
