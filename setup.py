@@ -29,6 +29,8 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/config", glob("config/*.rviz") + glob("config/*.json")),
         (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
+        # The documentation `crane_node --help` points to.
+        (f"share/{PACKAGE}/doc", glob("docs/*.md")),
     ],
     install_requires=[
         "setuptools",

@@ -59,6 +59,7 @@ def replace_atomically(
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    _as_created(fd)
     try:
         with os.fdopen(fd, mode, encoding="utf-8", newline=newline) as handle:
             yield handle
@@ -73,5 +74,27 @@ def temporary_sibling(path: str | Path) -> Path:
     """A fresh temporary name beside ``path`` (for writers that open the file themselves)."""
     target = Path(path)
     fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    _as_created(fd)
     os.close(fd)
     return Path(temp)
+
+
+def _as_created(fd: int) -> None:
+    """Give a temporary file the mode ``open`` would have given the output (0666 less the
+    umask): mkstemp makes it 0600, which the rename would carry to the output."""
+    os.fchmod(fd, 0o666 & ~_umask())
+
+
+def _umask() -> int:
+    """The process's umask, read without setting it where Linux shows it (setting it, even
+    back at once, is seen by every thread)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return umask

@@ -28,6 +28,7 @@ PACKAGE_FILES = (
     "launch",
     "crane_dynamics",
     "test",
+    "docs",
 )
 
 
@@ -85,6 +86,8 @@ def test_install_layout_is_what_ros2_run_needs(install):
     assert (share / "launch" / "crane.launch.py").is_file()
     assert (share / "config" / "crane.rviz").is_file()
     assert (share / "config" / "foxglove_layout.json").is_file()
+    # What `crane_node --help` points to.
+    assert (share / "doc" / "node.md").is_file()
 
 
 def sourced(install: Path) -> tuple[Path, dict[str, str]]:
@@ -122,6 +125,20 @@ def test_installed_executable_runs_like_ros2_run(install):
     assert probe.stdout.strip().startswith(str(site)), probe.stdout + probe.stderr
     # The node runs in a test namespace of its own, which prefixes its frames (frame_prefix).
     assert pose.header.frame_id.endswith("/world")
+
+
+def test_installed_help_points_to_the_installed_docs(install):
+    prefix = install / "crane_dynamics"
+    _, env = sourced(install)
+    result = subprocess.run(
+        [str(prefix / "lib" / "crane_dynamics" / "crane_node"), "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    assert result.returncode == 0
+    assert f"see {prefix / 'share' / 'crane_dynamics' / 'doc' / 'node.md'}." in result.stderr
 
 
 def test_installed_commands_find_the_installed_crane(install):

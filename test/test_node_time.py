@@ -125,6 +125,12 @@ def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
     assert stamps[0] >= 5_000_000_000
     assert set(np.diff(stamps)) == {20_000_000}
     assert stamps[-1] <= now["ns"]
+    # The clock stops (a paused bag): diagnostics say so once it stood still for 2 s (with
+    # diagnostics at 10 Hz, within 2.1 s of wall time on an idle machine).
+    assert world.spin(lambda: "/clock stopped" in probe.last_diagnostic()["message"], 3.0)
+    status = probe.last_diagnostic()
+    assert status["level"] == DiagnosticStatus.WARN
+    assert f"/clock stopped at {now['ns'] * 1e-9:.3f} s: no new time for " in status["message"]
 
 
 def test_several_internal_steps_per_publish_period(ros_context, monkeypatch):

@@ -257,3 +257,24 @@ def test_numba_decorates_a_kernel_without_a_cache(fresh_cache_config) -> None:
     exec("def twice(x):\n    return 2.0 * x\n", namespace)
     kernel = numba.njit(**jit_cache.KERNEL_OPTIONS)(namespace["twice"])
     assert kernel(1.5) == 3.0
+
+
+# ------------------------------------------------------------------------ item 8's outputs
+
+
+def test_outputs_get_the_mode_open_gives_not_mkstemps(tmp_path: Path) -> None:
+    from crane_dynamics.outputs import replace_atomically, temporary_sibling
+
+    old = os.umask(0o022)
+    try:
+        with replace_atomically(tmp_path / "summary.txt") as handle:
+            handle.write("x")
+        temp = temporary_sibling(tmp_path / "run.mcap")
+        plain = tmp_path / "plain.txt"
+        plain.write_text("x")
+    finally:
+        os.umask(old)
+    expected = plain.stat().st_mode & 0o777
+    assert expected == 0o644
+    assert (tmp_path / "summary.txt").stat().st_mode & 0o777 == expected
+    assert temp.stat().st_mode & 0o777 == expected

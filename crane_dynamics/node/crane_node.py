@@ -71,12 +71,10 @@ from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_text
+from crane_dynamics.node.clock import ClockWatch, StepClock
 from crane_dynamics.node.commands import SpeedInput, late_warning
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
-# A tick never steps more than this much simulated time: beyond it the node is overloaded
-# (or was suspended) and drops the time instead of freezing the executor while catching up.
-MAX_CATCH_UP_S = 1.0
 # Throttle for repeated warnings (clamped or rejected commands), seconds.
 WARN_THROTTLE_S = 5.0
 # Tick durations kept for the figures in diagnostics and the benchmark.
@@ -188,6 +186,8 @@ class CraneNode(Node):
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
+        self._step_clock = StepClock(self._step_ns)
+        self._clock_watch = ClockWatch()
         self._steps = 0  # internal steps since start: node simulation time
         self._publishes = 0
         self._marker_every = (
@@ -431,20 +431,19 @@ class CraneNode(Node):
         now_ns = self._sim_now_ns()
         if now_ns is None:
             return
-        due = now_ns // self._step_ns - self._steps
-        if due <= 0:
-            if due < -1 and self._follow_ros_clock:
+        wanted = self._step_clock.due(now_ns, self._steps)
+        if wanted.steps == 0:
+            if self._follow_ros_clock and self._step_clock.jumped_back(now_ns, self._steps):
                 # The external clock jumped back (a looping bag): continue from here.
                 self._epoch_ns = self.get_clock().now().nanoseconds - self._steps * self._step_ns
             return
-        limit = max(1, int(MAX_CATCH_UP_S / self._dt))
-        if due > limit:
-            self.stats.dropped_s += (due - limit) * self._dt
+        due = wanted.steps
+        if wanted.dropped:
+            self.stats.dropped_s += wanted.dropped * self._dt
             if self._follow_ros_clock:
-                self._epoch_ns = (self._epoch_ns or 0) + (due - limit) * self._step_ns
+                self._epoch_ns = (self._epoch_ns or 0) + wanted.dropped * self._step_ns
             else:
-                self._start_mono_ns += int((due - limit) * self._step_ns / self._rtf)
-            due = limit
+                self._start_mono_ns += int(wanted.dropped * self._step_ns / self._rtf)
         per_publish = self.settings.steps_per_publish
         boundaries = (self._steps + due) // per_publish - self._steps // per_publish
         self.stats.missed_periods += max(0, boundaries - 1)
@@ -715,11 +714,14 @@ class CraneNode(Node):
                 self._drum.limit = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
                 self._record_event("drum_limits", max_speed=param.value)
+                self.get_logger().info(f"drum_max_speed now {param.value:g} rad/s")
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
                 self._record_event("drum_limits", max_acceleration=param.value)
+                self.get_logger().info(f"drum_max_acceleration now {param.value:g} rad/s^2")
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
+                self.get_logger().info(f"command_timeout now {param.value:g} s")
 
     # ------------------------------------------------------------------------ diagnostics
 
@@ -821,6 +823,14 @@ class CraneNode(Node):
         values["version"] = crane_dynamics.__version__
         if self._follow_ros_clock and self._epoch_ns is None:
             warnings.append("waiting for /clock")
+        elif self._follow_ros_clock:
+            reading = self.get_clock().now().nanoseconds
+            stalled = self._clock_watch.stalled_for_s(reading, time.monotonic_ns())
+            if stalled is not None:
+                warnings.append(
+                    f"/clock stopped at {reading * 1e-9:.3f} s: no new time for "
+                    f"{stalled:.1f} s (the simulation waits for it)"
+                )
         values["record_path"] = self.settings.record_path or "off"
         recorder = self._recorder
         if recorder is not None and recorder.error is not None and not self._recording_problem:
@@ -983,8 +993,22 @@ class CraneNode(Node):
 def _usage() -> str:
     return (
         "usage: crane_node [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]\n"
-        "Simulates a polar crane's hook block; see docs/node.md."
+        f"Simulates a polar crane's hook block; see {_node_doc()}."
     )
+
+
+def _node_doc() -> str:
+    """Where this install keeps docs/node.md: ``share/crane_dynamics/doc`` (colcon), else the
+    source checkout's ``docs/``."""
+    from crane_dynamics.package_data import config_dir
+
+    config = config_dir()
+    if config is not None:
+        for folder in ("doc", "docs"):
+            path = config.parent / folder / "node.md"
+            if path.is_file():
+                return str(path)
+    return "docs/node.md in the crane_dynamics sources"
 
 
 def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None = None) -> int:
