@@ -17,6 +17,12 @@ This module owns the URDF that the node publishes on ``robot_description`` and t
 
 Link names carry no prefix: ``robot_state_publisher``'s ``frame_prefix`` (and RViz's RobotModel
 "TF Prefix") add the node's ``frame_prefix``. The XML is built with :mod:`xml.etree`.
+
+:func:`robot_description_trees` splits the same description into the trolley's tree (root the
+trolley: the drum and the fixed pulleys) and the block's (root the block: its pulleys), with
+no floating joint: one ``robot_state_publisher`` each turns the sheaves, and kdl_parser has
+no floating joint to warn about (it would convert it to a fixed one); the block's pose comes
+from the node's ``/tf``.
 """
 
 from __future__ import annotations
@@ -116,12 +122,24 @@ def robot_description(
 ) -> str:
     """The URDF of ``crane`` as an XML string (see the module docstring); ``frame_id`` is the
     root link, the trolley."""
-    robot = ET.Element("robot", name=crane.name)
-    for name, rgba in MATERIALS.items():
-        material = ET.SubElement(robot, "material", name=name)
-        ET.SubElement(material, "color", rgba=_numbers(rgba))
+    return _description(crane, frame_id, block_frame_id, ("trolley", "block"))
 
-    ET.SubElement(robot, "link", name=frame_id)
+
+def robot_description_trees(
+    crane: Crane,
+    frame_id: str = DEFAULT_TROLLEY_FRAME_ID,
+    block_frame_id: str = DEFAULT_BLOCK_FRAME_ID,
+) -> dict[str, str]:
+    """The description as two URDFs without the floating joint: ``"trolley"`` (root
+    ``frame_id``, the drum and the fixed pulleys) and ``"block"`` (root ``block_frame_id``,
+    the block's pulleys)."""
+    return {
+        carrier: _description(crane, frame_id, block_frame_id, (carrier,))
+        for carrier in ("trolley", "block")
+    }
+
+
+def _block_link(robot: ET.Element, crane: Crane, block_frame_id: str) -> None:
     block = ET.SubElement(robot, "link", name=block_frame_id)
     inertial = ET.SubElement(block, "inertial")
     _origin(inertial)
@@ -141,13 +159,30 @@ def robot_description(
     _origin(visual)
     ET.SubElement(ET.SubElement(visual, "geometry"), "sphere", radius=_number(BLOCK_MARK_RADIUS))
     ET.SubElement(visual, "material", name="block")
-    floating = ET.SubElement(
-        robot, "joint", name=floating_joint_name(block_frame_id), type="floating"
-    )
-    ET.SubElement(floating, "parent", link=frame_id)
-    ET.SubElement(floating, "child", link=block_frame_id)
 
+
+def _description(
+    crane: Crane, frame_id: str, block_frame_id: str, carriers: tuple[str, ...]
+) -> str:
+    """The URDF of the parts on ``carriers`` ("trolley", "block"); both: the whole crane, the
+    block on its floating joint."""
+    robot = ET.Element("robot", name=crane.name)
+    for name, rgba in MATERIALS.items():
+        material = ET.SubElement(robot, "material", name=name)
+        ET.SubElement(material, "color", rgba=_numbers(rgba))
+    if "trolley" in carriers:
+        ET.SubElement(robot, "link", name=frame_id)
+    if "block" in carriers:
+        _block_link(robot, crane, block_frame_id)
+    if len(carriers) == 2:
+        floating = ET.SubElement(
+            robot, "joint", name=floating_joint_name(block_frame_id), type="floating"
+        )
+        ET.SubElement(floating, "parent", link=frame_id)
+        ET.SubElement(floating, "child", link=block_frame_id)
     for mount in mounts(crane, SHEAVE_WIDTH):
-        _add_mount(robot, mount, block_frame_id if mount.carrier == "block" else frame_id)
+        carrier = "block" if mount.carrier == "block" else "trolley"
+        if carrier in carriers:
+            _add_mount(robot, mount, block_frame_id if carrier == "block" else frame_id)
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
