@@ -368,3 +368,28 @@ def test_refilled_odometry_equals_a_fresh_one_for_each_state(example_crane, movi
         )
         assert frames.fill_odometry(reused, state) is reused
         assert reused == frames.odometry(state, stamp)
+
+
+def test_odometry_alone_is_stamped_like_the_states(ros_context):
+    # A subscriber of hook_odom alone (ros2 topic echo /hook_odom): no other state message is
+    # filled, and the odometry's stamp, shared with them, must still be the state's.
+    node = CraneNode(
+        context=ros_context, parameter_overrides=[Parameter("publish_clock", value=True)]
+    )
+    listener = rclpy.create_node("odom_only", context=ros_context)
+    odoms: list = []
+    listener.create_subscription(Odometry, "hook_odom", odoms.append, DEEP)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(listener)
+    try:
+        assert spin_until(executor, lambda: len(odoms) >= 5, 30.0)
+    finally:
+        executor.shutdown()
+        listener.destroy_node()
+        node.destroy_node()
+    stamps = [messages.stamp_to_ns(o.header.stamp) for o in odoms]
+    # With publish_clock the simulation starts at 0: every state is stamped a whole number of
+    # 20 ms periods after it, one period apart, and none at 0 (the first publish is at 20 ms).
+    assert all(s > 0 and s % 20_000_000 == 0 for s in stamps), stamps
+    assert len(set(stamps)) == len(stamps)

@@ -459,6 +459,11 @@ class PublishedStateMessages:
             effort=[],
         )
 
+    def set_stamp(self, stamp_ns: int) -> None:
+        """Set :attr:`stamp`, every reused state message's stamp (and that of any message
+        built on it, as the node's odometry is), to ``stamp_ns``."""
+        self.stamp.sec, self.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+
     def state_messages(self, state: CraneState, stamp_ns: int) -> dict[str, Any]:
         """:meth:`StateMessages.state_messages` without markers, in the reused messages.
 
@@ -466,7 +471,7 @@ class PublishedStateMessages:
         overwritten by the next call. The values come from the state's readout, one array
         (the fields the messages carry, each cut from it, are the same values).
         """
-        self.stamp.sec, self.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self.set_stamp(stamp_ns)
         at = self._slices
         values = readout(state).tolist()
         orientation = values[at["hook_orientation"]]

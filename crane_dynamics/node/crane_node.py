@@ -566,6 +566,8 @@ class CraneNode(Node):
                 else {}
             )
             if self._wanted(tf.ODOM_TOPIC):
+                # Its stamp is the reused messages' one: set even when none of them is filled.
+                self._reused.set_stamp(stamp_ns)
                 published[tf.ODOM_TOPIC] = self._frames.fill_odometry(
                     self._reused_odometry, self._state
                 )
