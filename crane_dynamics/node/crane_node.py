@@ -1,10 +1,11 @@
 """``crane_node``: the ROS 2 adapter between speed commands and the crane model.
 
-This module owns the node's behaviour over time: when the model steps, which commands each
-step uses (drum, trolley and bridge speeds, each with the same timeout, clamping and rejection
-of non-finite values), what happens on a model fault, the reset and emergency-stop services,
-run-time parameter changes, diagnostics, and the process entry point
-:func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
+This module wires the node to rclpy: the subscriptions, timers, publishers and services, what
+happens on a model fault, the reset and emergency-stop services, run-time parameter changes,
+and the process entry point :func:`main`. The logic is in helpers without rclpy: the command
+channels (:mod:`crane_dynamics.node.commands`: timeout, clamping, rejection of non-finite
+values), the steps due (:mod:`crane_dynamics.node.clock`) and the status
+(:mod:`crane_dynamics.node.diagnostics`, from :meth:`CraneNode.snapshot`). It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
 message itself (that is :mod:`crane_dynamics.interface.messages`), and writes no file: with
 ``record_path`` set it hands its states to a recorder built by the ``recorder_factory`` it was
 given (:mod:`crane_dynamics.interface.recorder`; the ``crane_node`` executable passes the
@@ -71,6 +72,7 @@ from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_text
+from crane_dynamics.node import diagnostics
 from crane_dynamics.node.clock import ClockWatch, StepClock
 from crane_dynamics.node.commands import SpeedInput, late_warning
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
@@ -205,7 +207,7 @@ class CraneNode(Node):
         )
         self._inputs = (self._drum, self._trolley, self._bridge)
         self._fault: _Fault | None = None
-        self._reported = {"rejected": 0, "clamped": 0, "late": 0, "missed": 0, "dropped": 0.0}
+        self._reported: diagnostics.Counters = dict(diagnostics.NO_COUNTS)
         self.stats = TickStats()
 
         use_sim_time = self.get_parameter("use_sim_time").value
@@ -728,130 +730,85 @@ class CraneNode(Node):
     # ------------------------------------------------------------------------ diagnostics
 
     def diagnostic_status(self) -> DiagnosticStatus:
-        """The node's status now: level, a one-line message, and its figures."""
-        errors: list[str] = []
-        warnings: list[str] = []
+        """The node's status now: level, a one-line message, and its figures
+        (:func:`crane_dynamics.node.diagnostics.status` of a snapshot of the node)."""
+        message, self._reported = diagnostics.status(self.snapshot(), self._reported)
+        return message
+
+    def snapshot(self) -> diagnostics.Snapshot:
+        """What the diagnostics are made of, now. Reading it logs what is new to log: a
+        command publisher the node cannot hear, a recording that failed in its thread."""
         now_ns = self._steps * self._step_ns
-        values: dict[str, Any] = {"sim_time": now_ns * 1e-9, "model_time": self._state.t}
-        if self._fault is not None:
-            errors.append(f"fault {self._fault.code}: {self._fault.message}")
-        values["fault"] = self._fault.code if self._fault else "none"
-        if self._fault is not None:
-            values["fault_sim_time"] = self._fault.sim_ns * 1e-9
+        channels = []
         for channel in self._inputs:
-            # The drum's keys keep their names of before the trolley and bridge had commands.
-            key = "command" if channel is self._drum else f"{channel.name}_command"
             command = channel.command
-            if command is not None or channel is self._drum:
-                # Commands a second (simulated time) over the last few seconds.
-                values[f"{key}_rate"] = channel.rate_hz(now_ns)
-            if command is None:
-                if channel is self._drum:
-                    values["command_age"] = "none received"
-                continue
-            age = max(0.0, (now_ns - command.received_ns) * 1e-9)
-            values[f"{key}_age"] = age
-            values[key] = command.value
-            if age > self._command_timeout:
-                what = "command" if channel is self._drum else channel.topic.name
-                warnings.append(
-                    f"{what} timed out ({age:.2f} s > {self._command_timeout:g} s)"
-                    f": {channel.name} stopping"
+            channels.append(
+                diagnostics.Channel(
+                    name=channel.name,
+                    topic=channel.topic.name,
+                    unit=channel.unit,
+                    limit=channel.limit,
+                    command=None if command is None else command.value,
+                    command_age_s=0.0
+                    if command is None
+                    else max(0.0, (now_ns - command.received_ns) * 1e-9),
+                    rate_hz=channel.rate_hz(now_ns),
+                    applied=channel.applied,
+                    clamped=channel.clamped,
+                    rejected=channel.rejected,
+                    late=channel.late,
                 )
-        for channel in self._inputs:
-            values[f"applied_{channel.name}_speed"] = channel.applied
-        values["drum_speed"] = float(self._state.drum_speed)
-        values["trolley_position"] = float(self._state.trolley_position)
-        values["trolley_speed"] = float(self._state.trolley_speed)
-        values["bridge_angle"] = float(self._state.bridge_angle)
-        values["bridge_speed"] = float(self._state.bridge_speed)
-        values["brake_engaged"] = bool(self._state.brake_engaged)
-        if self._state.brake_engaged:
-            warnings.append(
-                "hoist brake engaged (emergency stop): the drum is held; "
-                "~/release_brake or ~/reset to go on"
             )
-        tensions = self._state.span_tensions
-        index = int(tensions.argmax()) if len(tensions) else 0
-        limit = self.crane.limits.max_tension
-        values["max_tension"] = float(tensions[index]) if len(tensions) else 0.0
-        values["max_tension_span"] = self.crane.span_names[index] if len(tensions) else ""
-        values["max_tension_limit"] = limit
-        if len(tensions) and tensions[index] > limit:
-            warnings.append(
-                f"span {self.crane.span_names[index]} tension "
-                f"{tensions[index]:.0f} N above the limit {limit:.0f} N"
-            )
-        values["load_mass"] = self.crane.load.mass
-        values["step_time_last_ms"] = 1e3 * self.stats.step_s[-1] if self.stats.step_s else 0.0
-        values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
-        values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
-        values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
-        values["publish_time_p99_ms"] = self.stats.percentile_ms("publish_s", 99)
-        values["commands_received"] = self.stats.commands
-        unheard = self._unheard_command_publishers()
-        values["unheard_command_publishers"] = len(unheard)
-        warnings.extend(f"{problem}: not received" for problem in unheard)
-        counters = {
-            "rejected": sum(channel.rejected for channel in self._inputs),
-            "clamped": sum(channel.clamped for channel in self._inputs),
-            "late": sum(channel.late for channel in self._inputs),
-            "missed": self.stats.missed_periods,
-            "dropped": self.stats.dropped_s,
-        }
-        values["rejected_nonfinite"] = counters["rejected"]
-        values["clamped_commands"] = counters["clamped"]
-        values["late_commands"] = counters["late"]
-        values["missed_periods"] = counters["missed"]
-        values["dropped_time"] = counters["dropped"]
-        news = {k: counters[k] - self._reported[k] for k in counters}
-        if news["rejected"]:
-            warnings.append(f"{news['rejected']} non-finite command(s) rejected")
-        if news["clamped"]:
-            limits = ", ".join(
-                f"±{channel.limit:g} {channel.unit}" for channel in self._inputs if channel.clamped
-            )
-            warnings.append(f"{news['clamped']} command(s) clamped to {limits}")
-        if news["late"]:
-            warnings.append(
-                f"{news['late']} command(s) came after command_timeout "
-                f"({self._command_timeout:g} s): the drive stopped between commands"
-            )
-        if news["missed"]:
-            warnings.append(f"{news['missed']} publish period(s) missed")
-        if news["dropped"] > 0.0:
-            warnings.append(f"overloaded: {news['dropped']:.2f} s of simulation time dropped")
-        values["real_time_factor"] = self._rtf
-        values["version"] = crane_dynamics.__version__
+        clock_problem = None
         if self._follow_ros_clock and self._epoch_ns is None:
-            warnings.append("waiting for /clock")
+            clock_problem = "waiting for /clock"
         elif self._follow_ros_clock:
             reading = self.get_clock().now().nanoseconds
             stalled = self._clock_watch.stalled_for_s(reading, time.monotonic_ns())
             if stalled is not None:
-                warnings.append(
+                clock_problem = (
                     f"/clock stopped at {reading * 1e-9:.3f} s: no new time for "
                     f"{stalled:.1f} s (the simulation waits for it)"
                 )
-        values["record_path"] = self.settings.record_path or "off"
         recorder = self._recorder
         if recorder is not None and recorder.error is not None and not self._recording_problem:
             # The writer thread failed (full disk): report it now; the next call raises it.
             self._recording_problem = f"recording stopped: {recorder.error}"
             self.get_logger().error(self._recording_problem)
-        if self._recording_problem:
-            errors.append(self._recording_problem)
-        if recorder is not None and recorder.dropped:
-            warnings.append(f"recording dropped {recorder.dropped} message(s): the disk is slow")
-        self._reported = counters
-        if errors:
-            level, text = DiagnosticStatus.ERROR, "; ".join(errors + warnings)
-        elif warnings:
-            level, text = DiagnosticStatus.WARN, "; ".join(warnings)
-        else:
-            level, text = DiagnosticStatus.OK, "running"
-        return messages.diagnostic_status(
-            level, f"{self.get_fully_qualified_name()}: simulation", text, self.crane.name, values
+        state, stats, fault = self._state, self.stats, self._fault
+        return diagnostics.Snapshot(
+            name=f"{self.get_fully_qualified_name()}: simulation",
+            hardware_id=self.crane.name,
+            sim_time_s=now_ns * 1e-9,
+            model_time_s=float(state.t),
+            fault=None if fault is None else (fault.code, fault.message, fault.sim_ns * 1e-9),
+            channels=tuple(channels),
+            command_timeout_s=self._command_timeout,
+            drum_speed=float(state.drum_speed),
+            trolley_position=float(state.trolley_position),
+            trolley_speed=float(state.trolley_speed),
+            bridge_angle=float(state.bridge_angle),
+            bridge_speed=float(state.bridge_speed),
+            brake_engaged=bool(state.brake_engaged),
+            span_names=tuple(self.crane.span_names),
+            span_tensions=tuple(float(t) for t in state.span_tensions),
+            max_tension_limit=float(self.crane.limits.max_tension),
+            load_mass=float(self.crane.load.mass),
+            step_time_last_ms=1e3 * stats.step_s[-1] if stats.step_s else 0.0,
+            step_time_p99_ms=stats.percentile_ms("step_s", 99),
+            tick_time_p99_ms=stats.percentile_ms("tick_s", 99),
+            latency_p99_ms=stats.percentile_ms("latency_s", 99),
+            publish_time_p99_ms=stats.percentile_ms("publish_s", 99),
+            commands_received=stats.commands,
+            unheard=tuple(self._unheard_command_publishers()),
+            missed_periods=stats.missed_periods,
+            dropped_s=stats.dropped_s,
+            real_time_factor=self._rtf,
+            version=crane_dynamics.__version__,
+            clock_problem=clock_problem,
+            record_path=self.settings.record_path,
+            recording_problem=self._recording_problem,
+            recording_dropped=recorder.dropped if recorder is not None else 0,
         )
 
     def _unheard_command_publishers(self) -> list[str]:
