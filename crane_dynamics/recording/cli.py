@@ -47,8 +47,9 @@ def _node_name(text: str) -> str:
 
 
 def _input_file(path: str) -> str:
-    """``path`` if it is a regular file or does not exist (the reader names that); a FIFO, a
-    device or a directory is refused before it is opened."""
+    """``path`` unless it is a special file (a FIFO, a device, a socket), which is refused
+    before it is opened: reading one blocks or never ends. A missing file or a directory is
+    left to the reader, which names it."""
     import os
     import stat
 
@@ -58,16 +59,10 @@ def _input_file(path: str) -> str:
         mode = os.stat(path).st_mode
     except OSError:
         return path
-    if not stat.S_ISREG(mode):
-        kind = (
-            "a directory"
-            if stat.S_ISDIR(mode)
-            else "a FIFO"
-            if stat.S_ISFIFO(mode)
-            else "a device or socket"
-        )
-        raise RecordingError(path, f"is {kind}, not a run file")
-    return path
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return path
+    kind = "a FIFO" if stat.S_ISFIFO(mode) else "a device or socket"
+    raise RecordingError(path, f"is {kind}, not a run file")
 
 
 def add_commands(
