@@ -203,7 +203,7 @@ def _lift_run():
             "probe": probe,
             "node": node,
             "sim": sim,
-            "epoch_ns": node._epoch_ns,
+            "epoch_ns": node.time.epoch_ns,
             "step_ns": node._step_ns,
         }
         executor.remove_node(node)
@@ -297,7 +297,7 @@ def test_stale_command_ramps_the_drum_to_a_stop_with_warn(world):
     received_ns = node._drum.command.received_ns
     timeout_ns = 0.3e9
     for msg in probe.applied:
-        step_start = messages.stamp_to_ns(msg.header.stamp) - node._epoch_ns
+        step_start = messages.stamp_to_ns(msg.header.stamp) - node.time.epoch_ns
         if step_start - received_ns > timeout_ns:
             assert msg.velocity[0] == 0.0
         elif step_start >= received_ns:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from crane_dynamics.node.clock import CLOCK_STALL_S, ClockWatch, Due, StepClock
+from crane_dynamics.node.clock import CLOCK_STALL_S, ClockWatch, Due, SimTime, StepClock
 
 pytestmark = []
 
@@ -69,3 +69,55 @@ def test_no_clock_yet_is_not_a_stopped_clock():
     watch = ClockWatch()
     assert watch.stalled_for_s(0, 0) is None
     assert watch.stalled_for_s(0, 60 * S) is None
+
+
+# ----------------------------------------------------------------------- simulation time
+
+
+def wall(publish_clock=False, rtf=1.0) -> SimTime:
+    return SimTime(
+        follow_ros_clock=False,
+        publish_clock=publish_clock,
+        real_time_factor=rtf,
+        system_now_ns=1_700 * S,
+    )
+
+
+def test_on_the_wall_clock_stamps_are_the_system_time_at_start_plus_the_simulation():
+    time = wall()
+    time.start(50 * S)
+    assert time.now_ns(50 * S) == 0
+    assert time.now_ns(53 * S + 5) == 3 * S + 5
+    assert time.stamp_ns(3 * S) == 1_703 * S
+    assert not time.waiting
+
+
+def test_publishing_clock_the_simulation_starts_at_zero_at_the_real_time_factor():
+    time = wall(publish_clock=True, rtf=4.0)
+    time.start(50 * S)
+    assert time.now_ns(52 * S) == 8 * S
+    assert time.stamp_ns(8 * S) == 8 * S
+
+
+def test_dropped_time_is_skipped_not_stepped():
+    time = wall(rtf=2.0)
+    time.start(0)
+    assert time.now_ns(10 * S) == 20 * S
+    time.drop(4 * S)  # 4 s of simulation = 2 s of wall time at 2x
+    assert time.now_ns(10 * S) == 16 * S
+
+
+def test_an_external_clock_is_followed_from_its_first_reading():
+    time = SimTime(
+        follow_ros_clock=True, publish_clock=False, real_time_factor=1.0, system_now_ns=7 * S
+    )
+    time.start(0)
+    assert time.waiting and time.now_ns(0, 0) is None  # no /clock yet
+    assert time.now_ns(99 * S, 500 * S) == 0
+    assert not time.waiting
+    assert time.now_ns(0, 502 * S) == 2 * S  # the monotonic clock plays no part
+    assert time.stamp_ns(2 * S) == 502 * S
+    time.restart_at(100 * S, 2 * S)  # a looping bag jumped back to 100 s
+    assert time.now_ns(0, 101 * S) == 3 * S
+    time.drop(S)
+    assert time.now_ns(0, 101 * S) == 2 * S

@@ -98,7 +98,7 @@ def test_node_recording_is_in_log_time_order(ros_context, tmp_path: Path) -> Non
         for late_steps in (5, 12):
             # Make the node late by whole steps, as after a stall: the next tick catches up,
             # publishing several states (and their markers after it) in one go.
-            node._start_mono_ns -= late_steps * node._step_ns
+            node.time.start_mono_ns -= late_steps * node._step_ns
             target = node._steps + late_steps + 20
             assert spin_until(executor, _steps_reached(node, target), 30.0, every=send)
         assert node.stats.missed_periods >= 5 + 12 - 2

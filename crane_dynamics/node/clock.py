@@ -1,6 +1,9 @@
-"""The node's time, apart from rclpy: how many steps are due, and whether an external clock
-still runs.
+"""The node's time, apart from rclpy: the simulation time, how many steps are due, and whether
+an external clock still runs.
 
+:class:`SimTime` is the node's simulation time and the stamps made from it (a helper object, as
+rclpy's ``TimeSource`` is for a node's time): a monotonic clock scaled by the real-time
+factor, or an external ROS clock (``/clock``) followed from its first reading.
 :class:`StepClock` is the catch-up arithmetic of the tick (a helper object, as rclpy's
 ``TimeSource`` is for a node's time): given the node's simulation time now, the steps it has
 taken and the step, how many steps are due, with at most :data:`MAX_CATCH_UP_S` of simulated
@@ -26,6 +29,72 @@ class Due:
 
     steps: int
     dropped: int = 0
+
+
+class SimTime:
+    """Node simulation time (ns since the epoch) and stamps (epoch + simulation time).
+
+    Three sources, chosen at start: the wall clock (the epoch is the system time at start, so
+    stamps match it), the node's own ``/clock`` (``publish_clock``: the epoch is 0, the
+    simulation starts at 0), or an external ROS clock (``use_sim_time`` without
+    ``publish_clock``: the epoch is its first non-zero reading; until then there is no time).
+    Readings are passed in, so the arithmetic is tested without a clock.
+    """
+
+    def __init__(
+        self,
+        *,
+        follow_ros_clock: bool,
+        publish_clock: bool,
+        real_time_factor: float,
+        system_now_ns: int,
+    ):
+        self.follows_ros_clock = follow_ros_clock
+        self.real_time_factor = real_time_factor
+        self.epoch_ns: int | None
+        if publish_clock:
+            self.epoch_ns = 0
+        elif follow_ros_clock:
+            self.epoch_ns = None
+        else:
+            self.epoch_ns = system_now_ns
+        self.start_mono_ns = 0
+
+    def start(self, mono_ns: int) -> None:
+        """Simulation time 0 is now (monotonic ``mono_ns``): the node starts stepping."""
+        self.start_mono_ns = mono_ns
+
+    @property
+    def waiting(self) -> bool:
+        """Following an external clock that has not given a time yet."""
+        return self.follows_ros_clock and self.epoch_ns is None
+
+    def now_ns(self, mono_ns: int, ros_clock_ns: int = 0) -> int | None:
+        """Simulation time at monotonic ``mono_ns`` (or, following one, the ROS clock's
+        ``ros_clock_ns``); None while waiting for the external clock's first reading."""
+        if self.follows_ros_clock:
+            if self.epoch_ns is None:
+                if ros_clock_ns == 0:
+                    return None
+                self.epoch_ns = ros_clock_ns
+            return ros_clock_ns - self.epoch_ns
+        return int((mono_ns - self.start_mono_ns) * self.real_time_factor)
+
+    def stamp_ns(self, sim_ns: int) -> int:
+        """The stamp of simulation time ``sim_ns``."""
+        return (self.epoch_ns or 0) + sim_ns
+
+    def drop(self, dropped_ns: int) -> None:
+        """Skip ``dropped_ns`` of simulation time (an overloaded tick): the time goes on from
+        the clock's now without stepping through it."""
+        if self.follows_ros_clock:
+            self.epoch_ns = (self.epoch_ns or 0) + dropped_ns
+        else:
+            self.start_mono_ns += int(dropped_ns / self.real_time_factor)
+
+    def restart_at(self, ros_clock_ns: int, sim_ns: int) -> None:
+        """The external clock jumped back (a looping bag): ``ros_clock_ns`` is now ``sim_ns``."""
+        self.epoch_ns = ros_clock_ns - sim_ns
 
 
 class StepClock:

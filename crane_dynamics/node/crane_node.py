@@ -73,7 +73,7 @@ from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
 from crane_dynamics.model.yaml_source import YamlSourceError, read_text
 from crane_dynamics.node import diagnostics
-from crane_dynamics.node.clock import ClockWatch, StepClock
+from crane_dynamics.node.clock import ClockWatch, SimTime, StepClock
 from crane_dynamics.node.commands import SpeedInput, late_warning
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
@@ -211,17 +211,15 @@ class CraneNode(Node):
         self.stats = TickStats()
 
         use_sim_time = self.get_parameter("use_sim_time").value
-        self._follow_ros_clock = bool(use_sim_time) and not settings.publish_clock
         self._rtf = settings.real_time_factor
-        # Stamps are epoch + steps * step. Following the wall clock, the epoch is the system
-        # time at start, so stamps match it; publishing /clock, the simulation starts at 0;
-        # following an external clock, the epoch is its first reading.
-        if settings.publish_clock:
-            self._epoch_ns: int | None = 0
-        elif self._follow_ros_clock:
-            self._epoch_ns = None
-        else:
-            self._epoch_ns = self.get_clock().now().nanoseconds
+        # Stamps are epoch + steps * step (node/clock.py says which epoch).
+        self.time = SimTime(
+            follow_ros_clock=bool(use_sim_time) and not settings.publish_clock,
+            publish_clock=settings.publish_clock,
+            real_time_factor=self._rtf,
+            system_now_ns=self.get_clock().now().nanoseconds,
+        )
+        self._follow_ros_clock = self.time.follows_ros_clock
 
         self._pubs = {
             t.name: self._create_output(t.msg_type, t.name, t.qos)
@@ -273,7 +271,7 @@ class CraneNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         tick_period = max(1.0 / (settings.publish_rate * self._rtf), 1e-3)
-        self._start_mono_ns = time.monotonic_ns()
+        self.time.start(time.monotonic_ns())
         self._tick_timer = self.create_timer(tick_period, self._on_tick, clock=steady)
         self._diag_timer = self.create_timer(
             1.0 / settings.diagnostics_rate, self._publish_diagnostics, clock=steady
@@ -382,18 +380,12 @@ class CraneNode(Node):
 
     def _sim_now_ns(self) -> int | None:
         """Node simulation time now (ns since the epoch), None while waiting for a clock."""
-        if self._follow_ros_clock:
-            now = self.get_clock().now().nanoseconds
-            if self._epoch_ns is None:
-                if now == 0:
-                    return None
-                self._epoch_ns = now
-            return now - self._epoch_ns
-        return int((time.monotonic_ns() - self._start_mono_ns) * self._rtf)
+        ros_clock_ns = self.get_clock().now().nanoseconds if self._follow_ros_clock else 0
+        return self.time.now_ns(time.monotonic_ns(), ros_clock_ns)
 
     def stamp_ns(self, sim_ns: int | None = None) -> int:
         """The stamp (ns) of node simulation time ``sim_ns``; default: the current step's."""
-        return (self._epoch_ns or 0) + (self._steps * self._step_ns if sim_ns is None else sim_ns)
+        return self.time.stamp_ns(self._steps * self._step_ns if sim_ns is None else sim_ns)
 
     # -------------------------------------------------------------------------- callbacks
 
@@ -437,15 +429,14 @@ class CraneNode(Node):
         if wanted.steps == 0:
             if self._follow_ros_clock and self._step_clock.jumped_back(now_ns, self._steps):
                 # The external clock jumped back (a looping bag): continue from here.
-                self._epoch_ns = self.get_clock().now().nanoseconds - self._steps * self._step_ns
+                self.time.restart_at(
+                    self.get_clock().now().nanoseconds, self._steps * self._step_ns
+                )
             return
         due = wanted.steps
         if wanted.dropped:
             self.stats.dropped_s += wanted.dropped * self._dt
-            if self._follow_ros_clock:
-                self._epoch_ns = (self._epoch_ns or 0) + wanted.dropped * self._step_ns
-            else:
-                self._start_mono_ns += int(wanted.dropped * self._step_ns / self._rtf)
+            self.time.drop(wanted.dropped * self._step_ns)
         per_publish = self.settings.steps_per_publish
         boundaries = (self._steps + due) // per_publish - self._steps // per_publish
         self.stats.missed_periods += max(0, boundaries - 1)
@@ -760,7 +751,7 @@ class CraneNode(Node):
                 )
             )
         clock_problem = None
-        if self._follow_ros_clock and self._epoch_ns is None:
+        if self.time.waiting:
             clock_problem = "waiting for /clock"
         elif self._follow_ros_clock:
             reading = self.get_clock().now().nanoseconds
@@ -904,7 +895,7 @@ class CraneNode(Node):
                 trolley_frame=self._builder.trolley_frame_id,
                 namespace=self.get_namespace(),
                 node_name=self.get_name(),
-                time_offset_ns=self._epoch_ns or 0,
+                time_offset_ns=self.time.epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
                 background=True,
                 ordered=True,
