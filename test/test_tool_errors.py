@@ -278,3 +278,23 @@ def test_outputs_get_the_mode_open_gives_not_mkstemps(tmp_path: Path) -> None:
     assert expected == 0o644
     assert (tmp_path / "summary.txt").stat().st_mode & 0o777 == expected
     assert temp.stat().st_mode & 0o777 == expected
+
+
+def test_crane_node_refuses_a_fifo_params_file_before_rclpy(fifo: Path, capsys) -> None:
+    from crane_dynamics.node import crane_node
+
+    code = crane_node.main(["crane_node", "--ros-args", "--params-file", str(fifo)])
+    assert code == 2
+    assert (
+        capsys.readouterr().err
+        == f"crane_node: --params-file {fifo}: is a FIFO, not a regular file\n"
+    )
+
+
+def test_a_fifo_crane_file_is_a_config_error(fifo: Path) -> None:
+    # What the node's crane_config and every tool's crane path go through.
+    import crane_dynamics as cd
+    from crane_dynamics.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="is a FIFO, not a regular file"):
+        cd.load_crane(fifo)

@@ -71,7 +71,7 @@ from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.model.yaml_source import YamlSourceError, read_text
+from crane_dynamics.model.yaml_source import YamlSourceError, read_text, refuse_special_file
 from crane_dynamics.node import diagnostics
 from crane_dynamics.node.clock import ClockWatch, SimTime, StepClock
 from crane_dynamics.node.commands import SpeedInput, late_warning
@@ -967,6 +967,10 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
     ``recorder_factory`` records ``record_path`` (the ``crane_node`` executable,
     :func:`crane_dynamics.cli.node_main`, passes the recording tools' one)."""
     argv = list(sys.argv if args is None else args)
+    special = _special_params_file(argv)
+    if special is not None:
+        print(f"crane_node: {special}", file=sys.stderr)
+        return 2
     try:
         own = rclpy.utilities.remove_ros_args(argv)[1:]
         if not own:
@@ -1021,6 +1025,19 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
             node.destroy_node()
         rclpy.utilities.try_shutdown()
     return 0
+
+
+def _special_params_file(argv: list[str]) -> str | None:
+    """The line refusing a ``--params-file`` that is a FIFO, a device or a socket (rcl would
+    block reading it), before rclpy opens it; None if there is none."""
+    for option, path in zip(argv, argv[1:]):
+        if option != "--params-file":
+            continue
+        try:
+            refuse_special_file(path)
+        except YamlSourceError as exc:
+            return f"--params-file {path}: {exc.reason}"
+    return None
 
 
 def _ignore_stop_signals() -> None:
