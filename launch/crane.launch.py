@@ -57,7 +57,11 @@ NODE_NAME = "crane_node"
 RVIZ_NAME = "rviz2"
 
 ARGUMENTS: dict[str, tuple[str, str]] = {
-    "namespace": ("", "namespace of the crane; frames get the prefix <namespace>/"),
+    "namespace": (
+        "",
+        "namespace of the crane, under the one in force; frames get the prefix of the whole "
+        "namespace (<pushed>/<namespace>/)",
+    ),
     "params_file": ("", "crane_node parameters YAML (empty: the node's defaults)"),
     "crane_config": ("", "crane file; overrides the params file's crane_config"),
     "record_path": ("", "record the run to this MCAP file (empty: no recording)"),

@@ -49,16 +49,31 @@ def _setup_requires() -> set[str]:
     }
 
 
+def _setup_extras(*groups: str) -> set[str]:
+    """The requirements of setup.py's extras ``groups`` (what has no rosdep key is there)."""
+    text = (REPO / "setup.py").read_text(encoding="utf-8")
+    names: set[str] = set()
+    for group in groups:
+        start = text.index(f'"{group}": [')
+        block = text[start + len(group) + 4 : text.index("]", start)]
+        names |= {
+            re.split(r"[<>=!\[ ]", name)[0].lower().replace("_", "-")
+            for name in re.findall(r'"([^"]+)"', block)
+        }
+    return names
+
+
 def _package_xml(tag: str) -> set[str]:
     root = ET.parse(REPO / "package.xml").getroot()
     return {element.text.strip() for element in root.iter(tag) if element.text}
 
 
 def test_every_third_party_import_is_declared() -> None:
-    """Python libraries in setup.py's install_requires (and so pip), ROS packages in
-    package.xml's exec_depend (and so rosdep); every import is one or the other."""
+    """Python libraries in setup.py's install_requires or, without a rosdep key, its
+    optional extras (and so pip), ROS packages in package.xml's exec_depend (and so rosdep);
+    every import is one or the other."""
     distributions = importlib.metadata.packages_distributions()
-    pip_names = _setup_requires()
+    pip_names = _setup_requires() | _setup_extras("compression", "study")
     ros_names = _package_xml("exec_depend")
     missing = []
     for module in sorted(_imports()):
@@ -81,6 +96,9 @@ def test_python_dependencies_have_rosdep_keys_or_a_documented_pip_step() -> None
             "pyyaml": "python3-yaml",
             "rosbags": "python3-rosbags-pip",
             "bokeh": "python3-bokeh-pip",
+            # rosdep's pip key; it brings mcap along (test_dependencies checks that)
+            "mcap-ros2-support": "mcap-ros2-support",
+            "mcap": "mcap-ros2-support",
         }.get(name, f"python3-{name}")
         assert key in keys or any(f" {name}" in f" {line.lower()} " for line in pip_lines), name
 
