@@ -1,10 +1,11 @@
 """``crane_node``: the ROS 2 adapter between speed commands and the crane model.
 
-This module owns the node's behaviour over time: when the model steps, which commands each
-step uses (drum, trolley and bridge speeds, each with the same timeout, clamping and rejection
-of non-finite values), what happens on a model fault, the reset and emergency-stop services,
-run-time parameter changes, diagnostics, and the process entry point
-:func:`main`. It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
+This module wires the node to rclpy: the subscriptions, timers, publishers and services, what
+happens on a model fault, the reset and emergency-stop services, run-time parameter changes,
+and the process entry point :func:`main`. The logic is in helpers without rclpy: the command
+channels (:mod:`crane_dynamics.node.commands`: timeout, clamping, rejection of non-finite
+values), the steps due (:mod:`crane_dynamics.node.clock`) and the status
+(:mod:`crane_dynamics.node.diagnostics`, from :meth:`CraneNode.snapshot`). It does no physics (that is :class:`crane_dynamics.Simulator`) and builds no
 message itself (that is :mod:`crane_dynamics.interface.messages`), and writes no file: with
 ``record_path`` set it hands its states to a recorder built by the ``recorder_factory`` it was
 given (:mod:`crane_dynamics.interface.recorder`; the ``crane_node`` executable passes the
@@ -23,7 +24,6 @@ from __future__ import annotations
 import collections
 import functools
 import gc
-import math
 import os
 import signal
 import sys
@@ -71,46 +71,17 @@ from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.model.kernel_cache import cold_start_notice
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.model.yaml_source import YamlSourceError, read_text
+from crane_dynamics.model.yaml_source import YamlSourceError, read_text, refuse_special_file
+from crane_dynamics.node import diagnostics
+from crane_dynamics.node.clock import ClockWatch, SimTime, StepClock
+from crane_dynamics.node.commands import SpeedInput, late_warning
 from crane_dynamics.node.parameters import NodeSettings, check_runtime_update, declare_and_read
 
-# A tick never steps more than this much simulated time: beyond it the node is overloaded
-# (or was suspended) and drops the time instead of freezing the executor while catching up.
-MAX_CATCH_UP_S = 1.0
 # Throttle for repeated warnings (clamped or rejected commands), seconds.
 WARN_THROTTLE_S = 5.0
 # Tick durations kept for the figures in diagnostics and the benchmark.
 TIMING_WINDOW = 3000
 UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint's undiscovered node
-
-
-@dataclass
-class _Command:
-    value: float
-    received_ns: int  # node simulation time at receipt
-
-
-@dataclass
-class _SpeedInput:
-    """One speed command channel (drum, trolley or bridge): its topic, limit and counters."""
-
-    name: str
-    topic: topics.Topic
-    unit: str
-    limit: float
-    command: _Command | None = None
-    applied: float = 0.0
-    clamped: int = 0
-    rejected: int = 0
-
-    def for_step(self, step_start_ns: int, timeout_s: float) -> float:
-        """The value a step starting at ``step_start_ns`` uses: the last command clamped to the
-        limit, or zero without one or once it is older than ``timeout_s`` (the model then
-        ramps the drive to a stop within its acceleration limit)."""
-        command = self.command
-        if command is None or step_start_ns - command.received_ns > timeout_s * 1e9:
-            return 0.0
-        return max(-self.limit, min(self.limit, command.value))
 
 
 @dataclass
@@ -217,6 +188,8 @@ class CraneNode(Node):
 
         self._step_ns = settings.step_ns
         self._dt = self._step_ns * 1e-9
+        self._step_clock = StepClock(self._step_ns)
+        self._clock_watch = ClockWatch()
         self._steps = 0  # internal steps since start: node simulation time
         self._publishes = 0
         self._marker_every = (
@@ -225,30 +198,28 @@ class CraneNode(Node):
             else max(1, round(settings.publish_rate / settings.marker_rate))
         )
         self._command_timeout = settings.command_timeout
-        self._drum = _SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
-        self._trolley = _SpeedInput(
+        self._drum = SpeedInput("drum", topics.COMMAND_TOPIC, "rad/s", settings.drum_max_speed)
+        self._trolley = SpeedInput(
             "trolley", topics.TROLLEY_COMMAND_TOPIC, "m/s", float(self._sim.max_trolley_speed)
         )
-        self._bridge = _SpeedInput(
+        self._bridge = SpeedInput(
             "bridge", topics.BRIDGE_COMMAND_TOPIC, "rad/s", float(self._sim.max_bridge_speed)
         )
         self._inputs = (self._drum, self._trolley, self._bridge)
         self._fault: _Fault | None = None
-        self._reported = {"rejected": 0, "clamped": 0, "missed": 0, "dropped": 0.0}
+        self._reported: diagnostics.Counters = dict(diagnostics.NO_COUNTS)
         self.stats = TickStats()
 
         use_sim_time = self.get_parameter("use_sim_time").value
-        self._follow_ros_clock = bool(use_sim_time) and not settings.publish_clock
         self._rtf = settings.real_time_factor
-        # Stamps are epoch + steps * step. Following the wall clock, the epoch is the system
-        # time at start, so stamps match it; publishing /clock, the simulation starts at 0;
-        # following an external clock, the epoch is its first reading.
-        if settings.publish_clock:
-            self._epoch_ns: int | None = 0
-        elif self._follow_ros_clock:
-            self._epoch_ns = None
-        else:
-            self._epoch_ns = self.get_clock().now().nanoseconds
+        # Stamps are epoch + steps * step (node/clock.py says which epoch).
+        self.time = SimTime(
+            follow_ros_clock=bool(use_sim_time) and not settings.publish_clock,
+            publish_clock=settings.publish_clock,
+            real_time_factor=self._rtf,
+            system_now_ns=self.get_clock().now().nanoseconds,
+        )
+        self._follow_ros_clock = self.time.follows_ros_clock
 
         self._pubs = {
             t.name: self._create_output(t.msg_type, t.name, t.qos)
@@ -300,7 +271,7 @@ class CraneNode(Node):
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         tick_period = max(1.0 / (settings.publish_rate * self._rtf), 1e-3)
-        self._start_mono_ns = time.monotonic_ns()
+        self.time.start(time.monotonic_ns())
         self._tick_timer = self.create_timer(tick_period, self._on_tick, clock=steady)
         self._diag_timer = self.create_timer(
             1.0 / settings.diagnostics_rate, self._publish_diagnostics, clock=steady
@@ -409,22 +380,16 @@ class CraneNode(Node):
 
     def _sim_now_ns(self) -> int | None:
         """Node simulation time now (ns since the epoch), None while waiting for a clock."""
-        if self._follow_ros_clock:
-            now = self.get_clock().now().nanoseconds
-            if self._epoch_ns is None:
-                if now == 0:
-                    return None
-                self._epoch_ns = now
-            return now - self._epoch_ns
-        return int((time.monotonic_ns() - self._start_mono_ns) * self._rtf)
+        ros_clock_ns = self.get_clock().now().nanoseconds if self._follow_ros_clock else 0
+        return self.time.now_ns(time.monotonic_ns(), ros_clock_ns)
 
     def stamp_ns(self, sim_ns: int | None = None) -> int:
         """The stamp (ns) of node simulation time ``sim_ns``; default: the current step's."""
-        return (self._epoch_ns or 0) + (self._steps * self._step_ns if sim_ns is None else sim_ns)
+        return self.time.stamp_ns(self._steps * self._step_ns if sim_ns is None else sim_ns)
 
     # -------------------------------------------------------------------------- callbacks
 
-    def _on_command(self, channel: _SpeedInput, msg: Float64) -> None:
+    def _on_command(self, channel: SpeedInput, msg: Float64) -> None:
         value = msg.data
         received = self._sim_now_ns()
         self.stats.commands += 1
@@ -435,21 +400,24 @@ class CraneNode(Node):
             self._record(lambda recorder: recorder.record_command(stamp_ns, value))
         else:
             self._record(lambda recorder: recorder.record_message(name, msg, stamp_ns))
-        if not math.isfinite(value):
-            channel.rejected += 1
+        receipt = channel.receive(value, received or 0, self._command_timeout)
+        if receipt.rejected:
             self.get_logger().warn(
                 f"rejected non-finite {name} {value!r} ({channel.rejected} so far)",
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
             return
-        if abs(value) > channel.limit:
-            channel.clamped += 1
+        if receipt.clamped:
             self.get_logger().warn(
                 f"{name} {value:g} {channel.unit} beyond the limit "
                 f"{channel.limit:g} {channel.unit}: clamped",
                 throttle_duration_sec=WARN_THROTTLE_S,
             )
-        channel.command = _Command(value, received if received is not None else 0)
+        if receipt.late_by_s is not None:
+            self.get_logger().warn(
+                late_warning(channel, receipt.late_by_s, self._command_timeout),
+                throttle_duration_sec=WARN_THROTTLE_S,
+            )
 
     def _on_tick(self) -> None:
         start = time.perf_counter()
@@ -457,20 +425,18 @@ class CraneNode(Node):
         now_ns = self._sim_now_ns()
         if now_ns is None:
             return
-        due = now_ns // self._step_ns - self._steps
-        if due <= 0:
-            if due < -1 and self._follow_ros_clock:
+        wanted = self._step_clock.due(now_ns, self._steps)
+        if wanted.steps == 0:
+            if self._follow_ros_clock and self._step_clock.jumped_back(now_ns, self._steps):
                 # The external clock jumped back (a looping bag): continue from here.
-                self._epoch_ns = self.get_clock().now().nanoseconds - self._steps * self._step_ns
+                self.time.restart_at(
+                    self.get_clock().now().nanoseconds, self._steps * self._step_ns
+                )
             return
-        limit = max(1, int(MAX_CATCH_UP_S / self._dt))
-        if due > limit:
-            self.stats.dropped_s += (due - limit) * self._dt
-            if self._follow_ros_clock:
-                self._epoch_ns = (self._epoch_ns or 0) + (due - limit) * self._step_ns
-            else:
-                self._start_mono_ns += int((due - limit) * self._step_ns / self._rtf)
-            due = limit
+        due = wanted.steps
+        if wanted.dropped:
+            self.stats.dropped_s += wanted.dropped * self._dt
+            self.time.drop(wanted.dropped * self._step_ns)
         per_publish = self.settings.steps_per_publish
         boundaries = (self._steps + due) // per_publish - self._steps // per_publish
         self.stats.missed_periods += max(0, boundaries - 1)
@@ -593,6 +559,8 @@ class CraneNode(Node):
                 else {}
             )
             if self._wanted(tf.ODOM_TOPIC):
+                # Its stamp is the reused messages' one: set even when none of them is filled.
+                self._reused.set_stamp(stamp_ns)
                 published[tf.ODOM_TOPIC] = self._frames.fill_odometry(
                     self._reused_odometry, self._state
                 )
@@ -674,8 +642,7 @@ class CraneNode(Node):
         self._record_reset()
         # A command from before the reset must not restart the drum, trolley or bridge.
         for channel in self._inputs:
-            channel.command = None
-            channel.applied = 0.0
+            channel.clear()
         position = ", ".join(f"{v:.3f}" for v in self._state.hook_position)
         response.success = True
         response.message = f"reset to hook at ({position})" + (
@@ -742,121 +709,97 @@ class CraneNode(Node):
                 self._drum.limit = param.value
                 self._sim.set_drum_limits(max_speed=param.value)
                 self._record_event("drum_limits", max_speed=param.value)
+                self.get_logger().info(f"drum_max_speed now {param.value:g} rad/s")
             elif param.name == "drum_max_acceleration":
                 self._sim.set_drum_limits(max_acceleration=param.value)
                 self._record_event("drum_limits", max_acceleration=param.value)
+                self.get_logger().info(f"drum_max_acceleration now {param.value:g} rad/s^2")
             elif param.name == "command_timeout":
                 self._command_timeout = param.value
+                self.get_logger().info(f"command_timeout now {param.value:g} s")
 
     # ------------------------------------------------------------------------ diagnostics
 
     def diagnostic_status(self) -> DiagnosticStatus:
-        """The node's status now: level, a one-line message, and its figures."""
-        errors: list[str] = []
-        warnings: list[str] = []
+        """The node's status now: level, a one-line message, and its figures
+        (:func:`crane_dynamics.node.diagnostics.status` of a snapshot of the node)."""
+        message, self._reported = diagnostics.status(self.snapshot(), self._reported)
+        return message
+
+    def snapshot(self) -> diagnostics.Snapshot:
+        """What the diagnostics are made of, now. Reading it logs what is new to log: a
+        command publisher the node cannot hear, a recording that failed in its thread."""
         now_ns = self._steps * self._step_ns
-        values: dict[str, Any] = {"sim_time": now_ns * 1e-9, "model_time": self._state.t}
-        if self._fault is not None:
-            errors.append(f"fault {self._fault.code}: {self._fault.message}")
-        values["fault"] = self._fault.code if self._fault else "none"
-        if self._fault is not None:
-            values["fault_sim_time"] = self._fault.sim_ns * 1e-9
+        channels = []
         for channel in self._inputs:
-            # The drum's keys keep their names of before the trolley and bridge had commands.
-            key = "command" if channel is self._drum else f"{channel.name}_command"
             command = channel.command
-            if command is None:
-                if channel is self._drum:
-                    values["command_age"] = "none received"
-                continue
-            age = max(0.0, (now_ns - command.received_ns) * 1e-9)
-            values[f"{key}_age"] = age
-            values[key] = command.value
-            if age > self._command_timeout:
-                what = "command" if channel is self._drum else channel.topic.name
-                warnings.append(
-                    f"{what} timed out ({age:.2f} s > {self._command_timeout:g} s)"
-                    f": {channel.name} stopping"
+            channels.append(
+                diagnostics.Channel(
+                    name=channel.name,
+                    topic=channel.topic.name,
+                    unit=channel.unit,
+                    limit=channel.limit,
+                    command=None if command is None else command.value,
+                    command_age_s=0.0
+                    if command is None
+                    else max(0.0, (now_ns - command.received_ns) * 1e-9),
+                    rate_hz=channel.rate_hz(now_ns),
+                    applied=channel.applied,
+                    clamped=channel.clamped,
+                    rejected=channel.rejected,
+                    late=channel.late,
                 )
-        for channel in self._inputs:
-            values[f"applied_{channel.name}_speed"] = channel.applied
-        values["drum_speed"] = float(self._state.drum_speed)
-        values["trolley_position"] = float(self._state.trolley_position)
-        values["trolley_speed"] = float(self._state.trolley_speed)
-        values["bridge_angle"] = float(self._state.bridge_angle)
-        values["bridge_speed"] = float(self._state.bridge_speed)
-        values["brake_engaged"] = bool(self._state.brake_engaged)
-        if self._state.brake_engaged:
-            warnings.append(
-                "hoist brake engaged (emergency stop): the drum is held; "
-                "~/release_brake or ~/reset to go on"
             )
-        tensions = self._state.span_tensions
-        index = int(tensions.argmax()) if len(tensions) else 0
-        limit = self.crane.limits.max_tension
-        values["max_tension"] = float(tensions[index]) if len(tensions) else 0.0
-        values["max_tension_span"] = self.crane.span_names[index] if len(tensions) else ""
-        values["max_tension_limit"] = limit
-        if len(tensions) and tensions[index] > limit:
-            warnings.append(
-                f"span {self.crane.span_names[index]} tension "
-                f"{tensions[index]:.0f} N above the limit {limit:.0f} N"
-            )
-        values["load_mass"] = self.crane.load.mass
-        values["step_time_last_ms"] = 1e3 * self.stats.step_s[-1] if self.stats.step_s else 0.0
-        values["step_time_p99_ms"] = self.stats.percentile_ms("step_s", 99)
-        values["tick_time_p99_ms"] = self.stats.percentile_ms("tick_s", 99)
-        values["latency_p99_ms"] = self.stats.percentile_ms("latency_s", 99)
-        values["publish_time_p99_ms"] = self.stats.percentile_ms("publish_s", 99)
-        values["commands_received"] = self.stats.commands
-        unheard = self._unheard_command_publishers()
-        values["unheard_command_publishers"] = len(unheard)
-        warnings.extend(f"{problem}: not received" for problem in unheard)
-        counters = {
-            "rejected": sum(channel.rejected for channel in self._inputs),
-            "clamped": sum(channel.clamped for channel in self._inputs),
-            "missed": self.stats.missed_periods,
-            "dropped": self.stats.dropped_s,
-        }
-        values["rejected_nonfinite"] = counters["rejected"]
-        values["clamped_commands"] = counters["clamped"]
-        values["missed_periods"] = counters["missed"]
-        values["dropped_time"] = counters["dropped"]
-        news = {k: counters[k] - self._reported[k] for k in counters}
-        if news["rejected"]:
-            warnings.append(f"{news['rejected']} non-finite command(s) rejected")
-        if news["clamped"]:
-            limits = ", ".join(
-                f"±{channel.limit:g} {channel.unit}" for channel in self._inputs if channel.clamped
-            )
-            warnings.append(f"{news['clamped']} command(s) clamped to {limits}")
-        if news["missed"]:
-            warnings.append(f"{news['missed']} publish period(s) missed")
-        if news["dropped"] > 0.0:
-            warnings.append(f"overloaded: {news['dropped']:.2f} s of simulation time dropped")
-        values["real_time_factor"] = self._rtf
-        values["version"] = crane_dynamics.__version__
-        if self._follow_ros_clock and self._epoch_ns is None:
-            warnings.append("waiting for /clock")
-        values["record_path"] = self.settings.record_path or "off"
+        clock_problem = None
+        if self.time.waiting:
+            clock_problem = "waiting for /clock"
+        elif self._follow_ros_clock:
+            reading = self.get_clock().now().nanoseconds
+            stalled = self._clock_watch.stalled_for_s(reading, time.monotonic_ns())
+            if stalled is not None:
+                clock_problem = (
+                    f"/clock stopped at {reading * 1e-9:.3f} s: no new time for "
+                    f"{stalled:.1f} s (the simulation waits for it)"
+                )
         recorder = self._recorder
         if recorder is not None and recorder.error is not None and not self._recording_problem:
             # The writer thread failed (full disk): report it now; the next call raises it.
             self._recording_problem = f"recording stopped: {recorder.error}"
             self.get_logger().error(self._recording_problem)
-        if self._recording_problem:
-            errors.append(self._recording_problem)
-        if recorder is not None and recorder.dropped:
-            warnings.append(f"recording dropped {recorder.dropped} message(s): the disk is slow")
-        self._reported = counters
-        if errors:
-            level, text = DiagnosticStatus.ERROR, "; ".join(errors + warnings)
-        elif warnings:
-            level, text = DiagnosticStatus.WARN, "; ".join(warnings)
-        else:
-            level, text = DiagnosticStatus.OK, "running"
-        return messages.diagnostic_status(
-            level, f"{self.get_fully_qualified_name()}: simulation", text, self.crane.name, values
+        state, stats, fault = self._state, self.stats, self._fault
+        return diagnostics.Snapshot(
+            name=f"{self.get_fully_qualified_name()}: simulation",
+            hardware_id=self.crane.name,
+            sim_time_s=now_ns * 1e-9,
+            model_time_s=float(state.t),
+            fault=None if fault is None else (fault.code, fault.message, fault.sim_ns * 1e-9),
+            channels=tuple(channels),
+            command_timeout_s=self._command_timeout,
+            drum_speed=float(state.drum_speed),
+            trolley_position=float(state.trolley_position),
+            trolley_speed=float(state.trolley_speed),
+            bridge_angle=float(state.bridge_angle),
+            bridge_speed=float(state.bridge_speed),
+            brake_engaged=bool(state.brake_engaged),
+            span_names=tuple(self.crane.span_names),
+            span_tensions=tuple(float(t) for t in state.span_tensions),
+            max_tension_limit=float(self.crane.limits.max_tension),
+            load_mass=float(self.crane.load.mass),
+            step_time_last_ms=1e3 * stats.step_s[-1] if stats.step_s else 0.0,
+            step_time_p99_ms=stats.percentile_ms("step_s", 99),
+            tick_time_p99_ms=stats.percentile_ms("tick_s", 99),
+            latency_p99_ms=stats.percentile_ms("latency_s", 99),
+            publish_time_p99_ms=stats.percentile_ms("publish_s", 99),
+            commands_received=stats.commands,
+            unheard=tuple(self._unheard_command_publishers()),
+            missed_periods=stats.missed_periods,
+            dropped_s=stats.dropped_s,
+            real_time_factor=self._rtf,
+            version=crane_dynamics.__version__,
+            clock_problem=clock_problem,
+            record_path=self.settings.record_path,
+            recording_problem=self._recording_problem,
+            recording_dropped=recorder.dropped if recorder is not None else 0,
         )
 
     def _unheard_command_publishers(self) -> list[str]:
@@ -952,7 +895,7 @@ class CraneNode(Node):
                 trolley_frame=self._builder.trolley_frame_id,
                 namespace=self.get_namespace(),
                 node_name=self.get_name(),
-                time_offset_ns=self._epoch_ns or 0,
+                time_offset_ns=self.time.epoch_ns or 0,
                 # The writer thread serialises and writes; the tick only queues the messages.
                 background=True,
                 ordered=True,
@@ -1000,8 +943,22 @@ class CraneNode(Node):
 def _usage() -> str:
     return (
         "usage: crane_node [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NS ...]\n"
-        "Simulates a polar crane's hook block; see docs/node.md."
+        f"Simulates a polar crane's hook block; see {_node_doc()}."
     )
+
+
+def _node_doc() -> str:
+    """Where this install keeps docs/node.md: ``share/crane_dynamics/doc`` (colcon), else the
+    source checkout's ``docs/``."""
+    from crane_dynamics.package_data import config_dir
+
+    config = config_dir()
+    if config is not None:
+        for folder in ("doc", "docs"):
+            path = config.parent / folder / "node.md"
+            if path.is_file():
+                return str(path)
+    return "docs/node.md in the crane_dynamics sources"
 
 
 def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None = None) -> int:
@@ -1010,6 +967,10 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
     ``recorder_factory`` records ``record_path`` (the ``crane_node`` executable,
     :func:`crane_dynamics.cli.node_main`, passes the recording tools' one)."""
     argv = list(sys.argv if args is None else args)
+    special = _special_params_file(argv)
+    if special is not None:
+        print(f"crane_node: {special}", file=sys.stderr)
+        return 2
     try:
         own = rclpy.utilities.remove_ros_args(argv)[1:]
         if not own:
@@ -1064,6 +1025,19 @@ def main(args: list[str] | None = None, recorder_factory: RecorderFactory | None
             node.destroy_node()
         rclpy.utilities.try_shutdown()
     return 0
+
+
+def _special_params_file(argv: list[str]) -> str | None:
+    """The line refusing a ``--params-file`` that is a FIFO, a device or a socket (rcl would
+    block reading it), before rclpy opens it; None if there is none."""
+    for option, path in zip(argv, argv[1:]):
+        if option != "--params-file":
+            continue
+        try:
+            refuse_special_file(path)
+        except YamlSourceError as exc:
+            return f"--params-file {path}: {exc.reason}"
+    return None
 
 
 def _ignore_stop_signals() -> None:
