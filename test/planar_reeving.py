@@ -104,6 +104,7 @@ class PlanarReeving:
         self.load_mass = float(load["mass"])
         self.mass = self.block_mass + self.load_mass
         mount = np.array([float(load["mount_point"][0]), float(load["mount_point"][2])])
+        self.mount = mount
         self.com = self.load_mass * mount / self.mass  # block frame (x, z)
         # Pitch inertia about the centre of mass: the block's Jyy moved there, plus the point
         # load at its mount.
@@ -326,8 +327,11 @@ class PlanarReeving:
         return dict(zip(labels, periods))
 
     def spring(self, hook_height: float, axial_stiffness: float) -> dict[str, float]:
-        """The elastic rope's vertical stiffness k = n^2 E A / U (N/m), its period
-        2 pi sqrt(m / k), and the bounce period of the three coupled planar modes."""
+        """The elastic rope at the equilibrium at ``hook_height``, drum held: ``k`` = n^2 E A / U
+        (N/m), the vertical spring alone; its period 2 pi sqrt(m / k); the bounce period of
+        the three coupled planar modes; and the static stiffness: a weight added at the load's
+        mount over the hook centroid's drop, with x and the pitch free to settle
+        (``K^-1``, K the full stiffness)."""
         rest = self.equilibrium(hook_height)
         unstretched = self.free_rope(rest.q) / (1.0 + rest.tension / axial_stiffness)
         k = rest.falls**2 * axial_stiffness / unstretched
@@ -339,7 +343,16 @@ class PlanarReeving:
         squared, shapes = eigh(stiffness, mass)
         # The bounce: the mode whose kinetic energy is mostly the vertical motion.
         bounce = int(np.argmax(shapes[1] ** 2 * self.mass))
+        # A unit weight at the mount: force -e_Z and its moment about the centre of mass
+        # (right-handed about +y: r_z F_x - r_x F_z = r_x).
+        c, s = math.cos(rest.q[2]), math.sin(rest.q[2])
+        rot = np.array([[c, s], [-s, c]])
+        arm = rot @ (self.mount - self.com)
+        move = np.linalg.solve(stiffness, np.array([0.0, -1.0, arm[0]]))
+        # The centroid is at q - R(theta) c: its height moves by dZ - d(R c)_z / dtheta dtheta.
+        drop = -(move[1] - (-c * self.com[0] - s * self.com[1]) * move[2])
         return {
+            "static k": 1.0 / drop,
             "k": k,
             "spring period": 2.0 * math.pi * math.sqrt(self.mass / k),
             "bounce period": 2.0 * math.pi / math.sqrt(squared[bounce]),
@@ -348,24 +361,28 @@ class PlanarReeving:
 
     # ------------------------------------------------------------ out of plane
     def out_of_plane(self, hook_height: float) -> tuple[float, float]:
-        """The first-order size of what the planar model drops, at the equilibrium at
-        ``hook_height``, from the crane file's y coordinates (the block at y = 0).
+        """What the planar model drops, at the equilibrium at ``hook_height``, from the crane
+        file's y coordinates (the block at y = 0).
 
         A span between circles whose planes are ``dy`` apart touches them at the planar
         tangent points (the tangency conditions involve only in-plane radii) and is
-        ``sqrt(l^2 + dy^2)`` long: ``l dy^2 / (2 l^2)`` longer, and its in-plane pull short by
-        ``(dy / l)^2 / 2``. The drum's entries move along the axis by the groove pitch per
-        turn from their start (the drum turned by the rope wound since the start pose).
+        ``l' = sqrt(l^2 + dy^2)`` long; its pull in the plane is short by ``1 - l / l'``
+        (about ``(dy / l)^2 / 2``). The drum's entries move along the axis by the groove pitch
+        per turn from their start (the drum turned by the rope wound since the start pose).
         Returns ``(falls, free_rope)``: the relative shortfall of the falls' vertical pull
-        ``sum (dy/l)^2 / 2 |d_z| / n`` (the tension rises by it and n falls by it), and the
-        relative excess of the free rope ``sum dy^2 / (2 l) / F_free``."""
+        ``sum (1 - l / l') |dl/dZ| / n``, and the relative excess of the free rope
+        ``sum (l' - l) / F_free``."""
         rest = self.equilibrium(hook_height)
         turned = (self.length(self.start) - self.length(rest.q)) / (2.0 * self.helix_radius)
         shift = self._groove_pitch * turned / (2.0 * math.pi)
         entries = [y - math.copysign(travel * shift, y) for y, travel in self._entries]
         ys = np.concatenate(([entries[0]], self._pulley_ys, [entries[1]]))
         dy = np.diff(ys)
-        lengths, dirs, _ = self.spans(rest.q)
-        falls = float(np.sum(0.5 * (dy / lengths) ** 2 * np.abs(dirs[:, 1]))) / rest.falls
-        free = float(np.sum(dy**2 / (2.0 * lengths))) / self.free_rope(rest.q)
+        lengths, _, _ = self.spans(rest.q)
+        centres = self.centres(rest.q)
+        # The span length's own rate in Z (the wraps take the tangent points' slide).
+        rate = np.abs(np.diff(centres[:, 1])) / lengths
+        spatial = np.hypot(lengths, dy)
+        falls = float(np.sum((1.0 - lengths / spatial) * rate)) / rest.falls
+        free = float(np.sum(spatial - lengths)) / self.free_rope(rest.q)
         return falls, free

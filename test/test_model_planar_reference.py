@@ -6,32 +6,40 @@ tension uniform (lossless). It is written from the paper's geometry and reads th
 with plain PyYAML; it shares no code with ``crane_dynamics``. Compared at the hook heights
 ``HEIGHTS``: the static equilibrium (``Simulator.equilibrium(hook_height=...)``: the hook's x
 and the pitch, the tension), the x swing and pitch periods of ``cd.modes``, and for an elastic
-rope (E A = 5.9e7 N) the bounce period of ``cd.modes``.
+rope (E A = 5.9e7 N) the bounce period of ``cd.modes`` and the static stiffness (a load change
+at the held drum angle).
 
 **The planar variant** (``data/planar_polar_crane.yaml``): the example crane with every
 out-of-plane offset removed (all sheaves at y = 0, the drum's entries 1 mm from its middle,
 a groove pitch of 1e-5 m). The reference is then the package's own problem, and the two agree
-to the solvers' accuracy: the hook's x within 4e-9 m, the tension within 2e-8, the periods
-within 2e-9 and the bounce within 3e-8 (relative). Asserted: 1e-8 m, 1e-8 rad, and 1e-6 of
-each tension and period (the issue asks for 1e-5).
+to the solvers' accuracy: the hook's x within 4e-9 m, the pitch within 1e-16 rad, the tension
+within 2e-8, the periods within 2e-9, the bounce and the static stiffness within 3e-8
+(relative). Asserted: 1e-8 m, 1e-8 rad, and 1e-6 of each tension, period and stiffness (the
+issue asks for 1e-5).
 
 **The real crane** (``config/polar_crane.yaml``) is nearly planar: neighbouring sheaves are
-0.1 m apart along y, the drum's entries start 0.785 m outside pulleys 1 and 11. A span whose
-circles' planes are ``dy`` apart is ``sqrt(l^2 + dy^2)`` long, so each fall pulls the block
-``(dy / l)^2 / 2`` less in the plane than the planar model says: 6e-5 of the weight over all
-falls at z = -30 m, 1.2e-3 at -2.5 m (short falls, 0.1 m apart). The y forces also turn the
-block (1.2 degrees of yaw) and shift it sideways (1.6 mm at -2.5 m). So on the real crane:
-- the tension and the bounce period differ from the planar ones by the first-order fleet
+0.1 m apart along y, the drum's entries start 0.785 m outside pulleys 1 and 11 and move
+towards them by 0.26 m per 10 m of lift. A span whose circles' planes are ``dy`` apart touches
+them at the planar tangent points and is ``l' = sqrt(l^2 + dy^2)`` long, so each fall pulls the
+block ``1 - l / l'`` (about ``(dy / l)^2 / 2``) less in the plane than the planar model says:
+6e-5 of the weight over all falls at z = -30 m, 1.2e-3 at -2.5 m (short falls, 0.1 m apart).
+The y forces also turn the block (1.2 degrees of yaw) and shift it sideways (1.6 mm at -2.5 m),
+which the planar model cannot know. So on the real crane:
+- the tension, the bounce period and the static stiffness differ from the planar ones by the
   correction the reference computes from the file's y coordinates (``out_of_plane``): the
-  tension by the falls' shortfall, the bounce by it plus half the free rope's excess length.
-  The measured differences match the correction within 1.5 % of it (e.g. 1.195e-3 against
-  1.206e-3 for the tension at -2.5 m); asserted within 3 %;
-- the hook's x within twice the falls' shortfall times x (measured at most 1.2 times);
+  tension by ``1 / (1 - shortfall)``, the bounce by ``sqrt(1 + excess) / (1 - shortfall)``, the
+  stiffness by ``(1 - shortfall)^2 / (1 + excess)`` (``excess``: the free rope's extra length).
+  The measured differences match it within 0.1-0.5 % of it at -30 m, and within 2.5 % at
+  -2.5 m (tension 1.195e-3 against 1.223e-3, bounce 1.554e-3 against 1.593e-3, stiffness
+  -1.774e-2 against -1.782e-2 with the rope reset at that height, its drum entries 14 degrees
+  out of plane); the rest is the block's y shift and yaw. Asserted within 5 % of it;
+- the hook's x within twice the falls' shortfall times x (measured at most 1.2 times: 4.7e-6 m
+  at -30 m, 7.9e-5 m at -2.5 m);
 - the pitch within 1e-5 rad (measured 4.4e-6 rad at -2.5 m, the roll times the yaw the y
   forces cause; below 3e-7 rad at and below -10 m);
-- the x swing and pitch periods within 1e-5 (measured at most 8.3e-6, at -2.5 m): the falls'
-  shortfall scales the tension and the rope's curvature together, which the ratio to the
-  mass mostly cancels.
+- the x swing and pitch periods within 1e-5 (measured at most 8.3e-6, at -2.5 m; 1.7e-6 at and
+  below -10 m): the falls' shortfall scales the tension and the rope's curvature together,
+  which their ratio to the mass mostly cancels.
 """
 
 from __future__ import annotations
@@ -80,6 +88,7 @@ def figures(path: Path, tmp: Path) -> dict[float, dict[str, float]]:
         periods = planar.periods(z)
         spring = planar.spring(z, EA)
         falls, free = planar.out_of_plane(z)
+        stiffness, planar_stiffness, spring_k, shortfall, excess = static_stiffness(raw, z, tmp)
         out[z] = {
             "x": float(rest.hook_position[0]),
             "planar x": float(reference.centroid[0]),
@@ -98,8 +107,38 @@ def figures(path: Path, tmp: Path) -> dict[float, dict[str, float]]:
             "spring period": spring["spring period"],
             "falls shortfall": falls,
             "free rope excess": free,
+            "static k": stiffness,
+            "planar static k": planar_stiffness,
+            "spring k": spring_k,
+            "static falls shortfall": shortfall,
+            "static free rope excess": excess,
         }
     return out
+
+
+def static_stiffness(raw: dict, z: float, tmp: Path) -> tuple[float, float, float, float, float]:
+    """The elastic rope's static vertical stiffness at hook height ~z: the crane reset at
+    rest there (``start_position`` z, so that the rope on the drum is the reset's), the load
+    changed by -+100 kg at the held drum angle, 2 dW over the hook's drop. Returns it, the
+    planar model's static stiffness and ``k = n^2 E A / U`` at the reset's height, and the
+    planar model's out-of-plane shortfall and excess there."""
+    raw = {**raw, "rope": {"axial_stiffness": EA}}
+    raw["block"] = {**raw["block"], "start_position": [0.0, 0.0, z]}
+    path = tmp / f"static_{z}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    sim = cd.Simulator(cd.load_crane(path), track_equilibrium=False)
+    sim.reset(at_equilibrium=True)
+    height, angle = float(sim.state.hook_position[2]), sim.state.drum_angle
+    load, dm = float(raw["load"]["mass"]), 100.0
+    drops = []
+    for mass in (load - dm, load + dm):
+        sim.set_load_mass(mass)
+        drops.append(float(sim.equilibrium(drum_angle=angle, drum_speed=0.0).hook_position[2]))
+    planar = PlanarReeving(raw)
+    spring = planar.spring(height, EA)
+    falls, free = planar.out_of_plane(height)
+    weight = 2.0 * dm * float(raw["gravity"])
+    return weight / (drops[0] - drops[1]), spring["static k"], spring["k"], falls, free
 
 
 @pytest.fixture(scope="module")
@@ -189,19 +228,36 @@ def test_variant_bounce_is_the_reevings_spring(variant, z):
     assert abs(f["bounce"] / f["spring period"] - 1.0) < shift + 1e-6
 
 
+@pytest.mark.parametrize("z", HEIGHTS)
+def test_variant_static_stiffness_is_the_reevings_spring(variant, z):
+    """The elastic rope's static stiffness on the planar variant (a load change at the held
+    drum angle over the hook's drop) within 1e-6 of the planar model's (the full stiffness
+    with x and the pitch free to settle), and against k = n^2 E A / U within the planar
+    model's own difference between the two (2.6e-5 at -2.5 m, below 7e-7 at and below
+    -10 m: the tension's stiffness T H couples the drop to x and the pitch) plus 1e-6."""
+    f = variant[z]
+    assert f["static k"] == pytest.approx(f["planar static k"], rel=1e-6)
+    shift = abs(f["planar static k"] / f["spring k"] - 1.0)
+    assert abs(f["static k"] / f["spring k"] - 1.0) < shift + 1e-6
+
+
 # ---------------------------------------------------------------------- the real crane
 
 
 @pytest.mark.parametrize("z", HEIGHTS)
-def test_real_crane_tension_and_bounce_differ_by_the_fleet_correction(real, z):
-    """On the real crane the tension and the bounce period exceed the planar ones by the
-    first-order out-of-plane correction (module docstring), within 3 % of it."""
+def test_real_crane_tension_bounce_and_stiffness_differ_by_the_fleet_correction(real, z):
+    """On the real crane the tension, the bounce period and the static stiffness differ from
+    the planar ones by the out-of-plane correction the planar model computes from the file's
+    y coordinates (module docstring), within 5 % of it."""
     f = real[z]
     falls, free = f["falls shortfall"], f["free rope excess"]
     tension = f["tension"] / f["planar tension"] - 1.0
     bounce = f["bounce"] / f["planar bounce"] - 1.0
-    assert tension == pytest.approx(falls, rel=0.03)
-    assert bounce == pytest.approx(falls + 0.5 * free, rel=0.03)
+    assert tension == pytest.approx(1.0 / (1.0 - falls) - 1.0, rel=0.05)
+    assert bounce == pytest.approx(math.sqrt(1.0 + free) / (1.0 - falls) - 1.0, rel=0.05)
+    falls, free = f["static falls shortfall"], f["static free rope excess"]
+    stiffness = f["static k"] / f["planar static k"] - 1.0
+    assert stiffness == pytest.approx((1.0 - falls) ** 2 / (1.0 + free) - 1.0, rel=0.05)
 
 
 @pytest.mark.parametrize("z", HEIGHTS)
