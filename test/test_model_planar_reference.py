@@ -14,8 +14,9 @@ out-of-plane offset removed (all sheaves at y = 0, the drum's entries 1 mm from 
 a groove pitch of 1e-5 m). The reference is then the package's own problem, and the two agree
 to the solvers' accuracy: the hook's x within 4e-9 m, the pitch within 1e-16 rad, the tension
 within 2e-8, the periods within 2e-9, the bounce and the static stiffness within 3e-8
-(relative). Asserted: 1e-8 m, 1e-8 rad, and 1e-6 of each tension, period and stiffness (the
-issue asks for 1e-5).
+(relative). The same holds with the load mounted 0.1 m forward, the block pitched by 0.098
+rad (the level block's pitch is 0 by symmetry). Asserted: 1e-8 m, 1e-8 rad, and 1e-6 of each
+tension, period and stiffness (the issue asks for 1e-5).
 
 **The real crane** (``config/polar_crane.yaml``) is nearly planar: neighbouring sheaves are
 0.1 m apart along y, the drum's entries start 0.785 m outside pulleys 1 and 11 and move
@@ -141,9 +142,20 @@ def static_stiffness(raw: dict, z: float, tmp: Path) -> tuple[float, float, floa
     return weight / (drops[0] - drops[1]), spring["static k"], spring["k"], falls, free
 
 
-@pytest.fixture(scope="module")
-def variant(tmp_path_factory) -> dict[float, dict[str, float]]:
-    return figures(VARIANT, tmp_path_factory.mktemp("planar"))
+@pytest.fixture(scope="module", params=["level", "tilted"])
+def variant(request, tmp_path_factory) -> dict[float, dict[str, float]]:
+    """The planar variant's figures, as configured (level: the block hangs with its
+    pitch 0 by symmetry, every sheave on one axle above the centre of mass) and with the
+    load mounted 0.1 m forward (tilted: the block pitches 0.098 rad to bring the centre of
+    mass under the axle, and every tangent is taken on a turned block)."""
+    tmp = tmp_path_factory.mktemp(f"planar_{request.param}")
+    if request.param == "level":
+        return figures(VARIANT, tmp)
+    raw = yaml.safe_load(VARIANT.read_text())
+    raw["load"] = {**raw["load"], "mount_point": [0.1, 0.0, -0.439]}
+    path = tmp / "planar_polar_crane_tilted.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return figures(path, tmp)
 
 
 @pytest.fixture(scope="module")
@@ -196,8 +208,8 @@ def test_planar_tangent_points_lie_on_the_reevings_sides():
 @pytest.mark.parametrize("z", HEIGHTS)
 def test_variant_statics_match_the_planar_model(variant, z):
     """The planar variant's equilibrium at hook height z: the hook's x within 1e-8 m (the
-    hook sits 67-72 mm forward of the fixed sheaves), the pitch within 1e-8 rad, the
-    tension within 1e-6."""
+    hook sits 67-72 mm forward of the fixed sheaves level, 13-18 mm tilted), the pitch within
+    1e-8 rad, the tension within 1e-6."""
     f = variant[z]
     assert f["z"] == pytest.approx(z, abs=1e-9)
     assert abs(f["x"] - f["planar x"]) < 1e-8
