@@ -33,7 +33,7 @@ advance (Eq. 32, 37 for a held drum).
 held the rope keeps ``F`` constant, so equilibrium is ``m g e_Z + T grad F = 0``:
 ``dF/dX = dF/dtheta = 0`` and ``T = m g / n``, ``n = -dF/dZ`` (the number of falls the block
 hangs on, ~12). At a given hook height (the block centroid's z) the two conditions are solved
-for X and theta (scipy's ``fsolve``).
+for X and theta (scipy's ``fsolve``, then Newton to a step below 1e-13).
 
 **Small oscillations** about it. With the centre of mass as coordinate the weight's potential
 is linear, so gravity adds no stiffness; the rope's does: ``T H``, ``H`` the Hessian of ``F``.
@@ -42,7 +42,12 @@ The inextensible rope keeps ``grad F . dq = 0``, which at equilibrium (``grad F 
 swing and the pitch. An elastic rope of axial stiffness E A holds ``U = F_free / (1 + T / E A)``
 of unstretched rope (``F_free``: spans and pulley wraps, the rope between the drum's tangent
 points); it adds ``grad F grad F^T E A / U`` on all three coordinates, and its vertical
-stiffness is ``k = n^2 E A / U``.
+spring is ``k = n^2 E A / U``; with x and the pitch free to settle under a weight added at
+the load's mount, the static stiffness is that of the full matrix (``K^-1``).
+
+**Out of the plane** (``out_of_plane``): from the crane file's y coordinates, the spans'
+lengths ``sqrt(l^2 + dy^2)`` at the planar tangent points, the size of what the planar model
+drops on a crane that is nearly planar.
 
 The gradient of ``F`` is analytic (the circles' centres move along the unit vectors of their
 spans: ``dF/db = d_in - d_out``); the Hessian is its central difference.
@@ -133,6 +138,7 @@ class PlanarReeving:
         ends = {str(e["id"]): e for e in drum["ends"]}
         start_end, finish_end = ends[str(raw["reeving"]["from"])], ends[str(raw["reeving"]["to"])]
         self._groove_pitch = pitch
+        self._drum_y = float(drum["centre"][1])
         self._entries = [
             (
                 float(e["entry"][1]),
@@ -375,7 +381,9 @@ class PlanarReeving:
         rest = self.equilibrium(hook_height)
         turned = (self.length(self.start) - self.length(rest.q)) / (2.0 * self.helix_radius)
         shift = self._groove_pitch * turned / (2.0 * math.pi)
-        entries = [y - math.copysign(travel * shift, y) for y, travel in self._entries]
+        entries = [
+            y - math.copysign(travel * shift, y - self._drum_y) for y, travel in self._entries
+        ]
         ys = np.concatenate(([entries[0]], self._pulley_ys, [entries[1]]))
         dy = np.diff(ys)
         lengths, _, _ = self.spans(rest.q)
