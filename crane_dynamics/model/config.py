@@ -470,9 +470,10 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     travel = _travel(reader, reader.mapping(get(raw, "travel", "", {}), "travel"))
     raw_rope = reader.mapping(get(raw, "rope", "", {}), "rope")
     raw_stiffness = get(raw_rope, "axial_stiffness", "rope", None)
+    # ``.inf`` (YAML's infinity) is the inextensible rope, as is no value.
     rope = Rope(
         axial_stiffness=math.inf
-        if raw_stiffness is None
+        if raw_stiffness is None or (isinstance(raw_stiffness, float) and raw_stiffness == math.inf)
         else reader.number(raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12)
     )
     crane = Crane(

@@ -10,12 +10,19 @@ Every YAML text the package reads goes through :func:`parse_yaml` (text) or :fun
 - a key given twice in one mapping (YAML says keys are unique; PyYAML keeps the last silently);
 - an integer beyond 64 bits (a 400-digit number has no physical meaning and overflows floats).
 
-Parsing is PyYAML's ``SafeLoader``; this module only adds the checks. Errors are
-:class:`YamlSourceError` (a ``ValueError``) with ``line`` (1-based, or None) and ``reason``.
+Numbers are read as users write them: floats follow YAML 1.2's core schema (:data:`FLOAT_1_2`),
+so ``5.9e7``, ``1e10``, ``-2e-3``, ``.5`` and ``.inf`` are floats. YAML 1.1, PyYAML's, wants a dot
+and a signed exponent (``5.9e+7``) and reads ``5.9e7`` as a string; a field that needs a number
+would then refuse the value the README writes. A string such as ``"5.9e7 N"`` stays a string.
+
+Parsing is PyYAML's ``SafeLoader`` with that float rule; this module only adds the checks.
+Errors are :class:`YamlSourceError` (a ``ValueError``) with ``line`` (1-based, or None) and
+``reason``.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +34,16 @@ from yaml.nodes import MappingNode, Node
 MAX_BYTES = 256 * 1024  # the example crane is 5 kB; a scenario a few hundred bytes
 MAX_DEPTH = 32  # the deepest real document nests 5 levels
 MAX_INT = 2**63  # int64: beyond it, no field of the package has a meaning
+FLOAT_TAG = "tag:yaml.org,2002:float"
+# YAML 1.2 core schema floats (spec 10.3.2), as PyYAML's constructor then reads them: digits with
+# an optional fraction and an optional exponent of optional sign, or a leading-dot fraction;
+# infinities and NaN in the spellings the spec lists. Whole numbers stay integers.
+FLOAT_1_2 = re.compile(
+    r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
 
 
 class YamlSourceError(ValueError):
@@ -92,6 +109,13 @@ class _StrictLoader(yaml.SafeLoader):
 
 
 _StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_yaml_int)
+# The float rule: YAML 1.1's resolver out, YAML 1.2's in (the class's own copy of the table;
+# SafeLoader's stays as it is). An integer (``10``) matches the int resolver, tried first.
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != FLOAT_TAG]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_StrictLoader.add_implicit_resolver(FLOAT_TAG, FLOAT_1_2, list("-+0123456789."))
 
 
 def parse_yaml(text: str, what: str = "YAML") -> Any:
