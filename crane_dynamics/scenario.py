@@ -7,9 +7,10 @@ A scenario file (``config/scenarios/paper_lift.yaml`` is the paper's run)::
     step: 0.05                      # s, the model's fixed step
     output_period: 0.1              # s, one output row per period
     drive:
-      mode: hook_height             # hook_height: prescribed hook height (the paper's case;
-                                    #   the profile is the hoist speed; "hoist_speed" also works)
-                                    # drum_speed: drum-speed command (the node's case)
+      mode: hook_height             # a DriveKind: hook_height, a prescribed hook height (the
+                                    #   paper's case; the profile is the hoist speed; the
+                                    #   paper's name "hoist_speed" also works), or drum_speed,
+                                    #   the drum-speed command (the node's case)
       profile: trapezoid            # or: points, with [[t, value], ...] piecewise linear
       peak: 0.1                     # m/s (hoist_speed) or rad/s (drum_speed)
       ramp: 5.0                     # s from rest to peak, and back
@@ -50,11 +51,10 @@ from typing import Any
 import numpy as np
 
 from crane_dynamics.drive import (
-    DRUM_SPEED,
     EMERGENCY_STOP,
-    HOOK_HEIGHT,
     Drive,
     DriveInput,
+    DriveKind,
     Profile,
 )
 from crane_dynamics.drive import step as drive_step
@@ -64,8 +64,6 @@ from crane_dynamics.model.simulator import MIN_STEP, Simulator
 from crane_dynamics.model.state import CraneState, to_trolley_frame
 from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
-# Scenario ``drive.mode`` values: the drive kinds, and the paper's name for hook_height.
-DRIVE_MODES = {DRUM_SPEED: DRUM_SPEED, HOOK_HEIGHT: HOOK_HEIGHT, "hoist_speed": HOOK_HEIGHT}
 LATERAL_LIMIT = 0.005  # m of sideways motion allowed per 10 m of lift (the paper's crane)
 MAX_DURATION = 86_400.0  # s: a day of simulated time; longer is a typo, not a lift
 MAX_STEP = 1.0  # s: above, the step is unstable (the block pitches in 0.3 s)
@@ -76,7 +74,7 @@ TRAVEL_SECTIONS = ("trolley", "bridge")  # optional profiles: m/s along the brid
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,127}$")
 
 __all__ = [
-    "DRIVE_MODES",
+    "DriveKind",
     "Profile",
     "Scenario",
     "StepRecord",
@@ -103,8 +101,8 @@ class Scenario:
     emergency_stop: float | None = None  # s: when the hoist brake engages (None: never)
 
     @property
-    def mode(self) -> str:
-        """The drive kind (``drum_speed`` or ``hook_height``)."""
+    def mode(self) -> DriveKind:
+        """The drive kind (the file's ``drive.mode``)."""
         return self.drive.kind
 
     @property
@@ -268,9 +266,7 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
     drive = raw.get("drive")
     if not isinstance(drive, Mapping):
         raise ConfigError("drive", drive, "must be a mapping", source)
-    mode = drive.get("mode")
-    if not isinstance(mode, str) or mode not in DRIVE_MODES:
-        raise ConfigError("drive.mode", mode, f"must be one of {', '.join(DRIVE_MODES)}", source)
+    kind = DriveKind.parse(drive.get("mode"), "drive.mode", source)
     profile = _profile(drive, source)
     travel: dict[str, Profile | None] = {}
     for section in TRAVEL_SECTIONS:
@@ -278,7 +274,7 @@ def load_scenario(path: str | Path, crane_override: str | Path | None = None) ->
         if section_raw is not None and not isinstance(section_raw, Mapping):
             raise ConfigError(section, section_raw, "must be a mapping (a speed profile)", source)
         travel[section] = None if section_raw is None else _profile(section_raw, source, section)
-    run_drive = Drive(DRIVE_MODES[mode], profile, **travel)
+    run_drive = Drive(kind, profile, **travel)
     duration = run_drive.duration
     step = _number(raw.get("step", 0.05), "step", source, low=MIN_STEP, high=MAX_STEP)
     if step > duration:
@@ -324,8 +320,9 @@ class StepRecord:
     events: tuple[str, ...] = ()  # what happened before this step (EMERGENCY_STOP)
 
     @property
-    def mode(self) -> str:
-        return self.input.kind if self.input is not None else ""
+    def mode(self) -> DriveKind | None:
+        """The step's drive kind (None for the start state)."""
+        return self.input.kind if self.input is not None else None
 
     @property
     def command(self) -> float:

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from crane_dynamics.drive import EMERGENCY_STOP, RELEASE_BRAKE
+from crane_dynamics.drive import EMERGENCY_STOP, RELEASE_BRAKE, DriveKind
+from crane_dynamics.errors import ConfigError
 
 # Format version of the ``crane_dynamics`` metadata record. 2: drive ``hook_height`` (was
 # ``hoist_height``), simulator option ``equilibrium`` (was ``track_equilibrium``). 3: the
@@ -39,8 +40,7 @@ BRIDGE_JOINT = "bridge"
 # drum_limits: the hoist brake engaged (the emergency stop) and released; named as the drive's.
 EMERGENCY_STOP_EVENT = EMERGENCY_STOP
 RELEASE_BRAKE_EVENT = RELEASE_BRAKE
-# Format 1 names, still read.
-LEGACY_DRIVE_NAMES = {"hoist_height": "hook_height"}
+# Format 1 names, still read (its drive ``hoist_height``: crane_dynamics.drive.DRIVE_ALIASES).
 LEGACY_APPLIED_TOPICS = {"hook_height": "~/applied_hoist_height"}
 
 # When the recorded run computed the static equilibrium (simulator option ``equilibrium``).
@@ -68,8 +68,12 @@ def resolve_topic(name: str, namespace: str = "", node_name: str = "crane_node")
 
 
 def drive_name(raw: str) -> str:
-    """The drive of a file's metadata in today's vocabulary (``drum_speed``/``hook_height``)."""
-    return LEGACY_DRIVE_NAMES.get(raw, raw)
+    """The drive of a file's metadata as a :class:`~crane_dynamics.drive.DriveKind` (older
+    formats' names read), or ``raw`` itself if it names none (for the caller to refuse)."""
+    try:
+        return DriveKind.parse(raw)
+    except ConfigError:
+        return raw
 
 
 def model_source_hash() -> str:

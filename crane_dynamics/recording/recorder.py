@@ -54,7 +54,7 @@ from typing import Any, TypeVar
 import numpy as np
 import yaml
 
-from crane_dynamics.drive import DRIVE_KINDS, HOOK_HEIGHT, DriveInput
+from crane_dynamics.drive import DRIVE_KINDS, HOOK_HEIGHT, DriveInput, DriveKind
 from crane_dynamics.errors import RecordingError
 from crane_dynamics.interface import messages, topics
 from crane_dynamics.interface.cdr import serialize
@@ -156,7 +156,7 @@ class RunRecorder:
         if drive not in DRIVE_KINDS:
             raise ValueError(f"drive = {drive!r}: must be one of {', '.join(DRIVE_KINDS)}")
         self.crane = crane
-        self.drive = drive
+        self.drive = DriveKind(drive)
         self.dt = dt
         setup = _setup_of(simulator)
         self.simulator = {
@@ -535,7 +535,7 @@ class RunRecorder:
             "crane_name": crane.name,
             "crane_config": self._config_text,
             "run_info": self._dump(self._run_info),
-            "drive": self.drive,
+            "drive": self.drive.value,
             "dt": "" if self.dt is None else repr(float(self.dt)),
             "load_mass": repr(float(crane.load.mass)),
             "simulator": self._dump(self.simulator),

@@ -159,6 +159,7 @@ def resimulate(
         raise RecordingError(
             path, f"metadata 'drive' = {kind!r} is not one of {', '.join(drive.DRIVE_KINDS)}"
         )
+    kind = drive.DriveKind(kind)
     layout = state_layout(scan)
     dt = _step_of(path, meta)
     result.recorded_version = meta.get("package_version", "")

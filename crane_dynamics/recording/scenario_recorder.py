@@ -48,7 +48,7 @@ class ScenarioRecorder:
         run_info = {
             "source": "crane-dynamics simulate",
             "scenario": scenario.name,
-            "mode": scenario.mode,
+            "mode": scenario.mode.value,
             "emergency_stop": scenario.emergency_stop,
             "step": self.step,
             "output_period": float(scenario.output_period),

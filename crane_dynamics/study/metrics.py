@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from crane_dynamics.drive import DriveKind
 from crane_dynamics.errors import ConfigError, CraneFault
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.simulator import Simulator
@@ -244,7 +245,7 @@ def _run_statics(
     fault = None
     try:
         for fraction in np.linspace(0.0, 1.0, count):
-            if scenario.mode == "hoist_speed":
+            if scenario.mode is DriveKind.HOOK_HEIGHT:
                 eq = sim.equilibrium(
                     hook_height=float(start.hook_position[2] + fraction * total),
                     drum_speed=drum_speed,
