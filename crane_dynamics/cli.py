@@ -130,7 +130,7 @@ def _simulate(args: argparse.Namespace) -> int:
         for line in builder.build().lines(crane):
             print(line)
         if scenario.emergency_stop is not None:
-            _print_stop_summary(crane, scenario.emergency_stop, stop_states)
+            _print_stop_summary(crane, scenario.emergency_stop, stop_states, scenario.step)
     if table_out is not None and not table_out.error:
         print(f"state table: {csv_path}")
     if recording is not None and not recording.error:
@@ -150,19 +150,20 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OUTPUT_FAILED if output_errors else 0
 
 
-def _print_stop_summary(crane: Any, stop_time: float, states: list[Any]) -> None:
+def _print_stop_summary(crane: Any, stop_time: float, states: list[Any], step: float) -> None:
     """The emergency stop's lines (dynamic factor, lowest tension), as ``analyze`` gives them."""
     import numpy as np
 
-    from crane_dynamics.recording.analysis import braking_summary
+    from crane_dynamics.scenario import stop_summary
 
+    names = ("hook_position", "span_tensions", "span_starts", "span_ends")
     try:
-        summary = braking_summary(
+        summary = stop_summary(
             crane,
             stop_time,
             np.array([s.t for s in states]),
-            np.array([s.hook_position[2] for s in states]),
-            np.array([s.span_tensions for s in states]),
+            {name: np.array([getattr(s, name) for s in states]) for name in names},
+            step=step,
         )
     except ValueError as exc:
         print(f"crane-dynamics: no emergency-stop summary: {exc}", file=sys.stderr)

@@ -374,7 +374,8 @@ class Summary:
     peak_tensions: np.ndarray  # (n_spans,) N
     peak_pulley_speeds: np.ndarray  # (n_pulleys,) rad/s, largest |speed|
     max_rope_length_error: float  # m
-    final_time: float
+    final_time: float  # s, model time of the last state
+    start_time: float = 0.0  # s, model time of the first state
 
     def lines(self, crane: Crane) -> list[str]:
         limit_mm = LATERAL_LIMIT * 1e3
@@ -385,7 +386,7 @@ class Summary:
         top = int(np.argmax(self.peak_tensions))
         fastest = int(np.argmax(self.peak_pulley_speeds))
         return [
-            f"lift: {self.lift:.3f} m in {self.final_time:.1f} s",
+            f"lift: {self.lift:.3f} m in {self.final_time - self.start_time:.1f} s",
             f"lateral deviation per 10 m of lift, dynamic path: "
             f"{self.dynamic_deviation_per_10m * 1e3:.2f} mm ({verdict(self.dynamic_deviation_per_10m)}"
             f" the {limit_mm:g} mm requirement; includes the swing about the static path)",
@@ -427,6 +428,7 @@ class SummaryBuilder:
         self._length_error = 0.0
         self._lift = 0.0
         self._t = 0.0
+        self._t0 = 0.0
 
     def add(self, state: CraneState) -> None:
         hook = np.asarray(state.hook_position_trolley, dtype=float)
@@ -436,6 +438,7 @@ class SummaryBuilder:
             self._static_start = static
             self._tensions = state.span_tensions.copy()
             self._speeds = np.abs(state.pulley_speeds)
+            self._t0 = state.t
         start, static_start = self._start, self._static_start
         assert (
             static_start is not None and self._tensions is not None and self._speeds is not None
@@ -469,4 +472,299 @@ class SummaryBuilder:
             self._speeds,
             self._length_error,
             self._t,
+            self._t0,
         )
+
+
+def trolley_frame_points(
+    points: np.ndarray, bridge_angles: np.ndarray, trolley_positions: np.ndarray
+) -> np.ndarray:
+    """(n, 3) world points of n states in each state's trolley frame: the arithmetic of
+    :func:`crane_dynamics.model.state.to_trolley_frame`, for arrays."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    c, s = np.cos(bridge_angles), np.sin(bridge_angles)
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack([c * x + s * y - trolley_positions, -s * x + c * y, points[:, 2]])
+
+
+def summarize(fields: Mapping[str, np.ndarray]) -> Summary:
+    """The :class:`Summary` of n states given as per-field arrays of shape (n, *field shape)
+    (:attr:`crane_dynamics.recording.reader.Run.fields`): what :class:`SummaryBuilder` gives
+    for the same states added in order, without building a state per row. ValueError if
+    there are none."""
+    hook = np.asarray(fields["hook_position_trolley"], dtype=np.float64).reshape(-1, 3)
+    if hook.shape[0] == 0:
+        raise ValueError("no states were given")
+    static = trolley_frame_points(
+        fields["static_position"], fields["bridge_angle"], fields["trolley_position"]
+    )
+    lift = hook[:, 2] - hook[0, 2]
+    scale = np.maximum(np.abs(lift) / 10.0, 1.0)
+    dynamic = np.linalg.norm(hook[:, :2] - hook[0, :2], axis=1) / scale
+    static_deviation = 0.0
+    if np.all(np.isfinite(static[0])):
+        finite = np.all(np.isfinite(static), axis=1)
+        offsets = np.linalg.norm(static[finite, :2] - static[0, :2], axis=1) / scale[finite]
+        static_deviation = float(np.max(offsets, initial=0.0))
+    times = np.asarray(fields["t"], dtype=np.float64).reshape(-1)
+    return Summary(
+        lift=float(max(np.max(lift), 0.0)),
+        dynamic_deviation_per_10m=float(np.max(dynamic)),
+        static_deviation_per_10m=static_deviation,
+        peak_tensions=np.max(np.asarray(fields["span_tensions"], dtype=np.float64), axis=0),
+        peak_pulley_speeds=np.max(
+            np.abs(np.asarray(fields["pulley_speeds"], dtype=np.float64)), axis=0
+        ),
+        max_rope_length_error=float(np.max(np.abs(fields["rope_length_error"]))),
+        final_time=float(times[-1]),
+        start_time=float(times[0]),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The emergency stop: the dynamic factor as crane standards define it.
+
+# A swing of the rope's force about its static value smaller than this (relative) is no
+# excursion of the stop's: the swing and pitch a stop excites modulate a rigid rope's force by
+# about 2e-4 (the paper's crane, braking a hoist at 2 rad/s^2).
+STATIC_MARGIN = 1e-3
+# Steps (and recorded states) per bounce period that resolve the bounce's peak: 20 put the
+# sampled peak within 1.2 % of the true one (1 - cos(pi / 20)).
+RESOLVING_SAMPLES = 20
+
+
+def block_nodes(crane: Crane) -> np.ndarray:
+    """(n_spans + 1,) bool: whether each rope node in reeving order (the start end, the
+    pulleys, the end) is on the hook block."""
+    anchors = {anchor.id: anchor.on_block for anchor in crane.anchors}
+
+    def on_block(node: str, pulley: bool) -> bool:
+        return crane.pulley(node).on_block if pulley else anchors.get(node, False)
+
+    ends = (crane.reeving.start, crane.reeving.end)
+    return np.array(
+        [on_block(ends[0], False)]
+        + [on_block(pid, True) for pid in crane.pulley_ids]
+        + [on_block(ends[1], False)]
+    )
+
+
+def rope_force_on_block(
+    crane: Crane, span_tensions: np.ndarray, span_starts: np.ndarray, span_ends: np.ndarray
+) -> np.ndarray:
+    """(n, 3) N: the rope's total force on the hook block in n states, the sum over the spans
+    with an end on the block of the tension along the span, away from the block.
+
+    ``span_tensions`` (n, n_spans), ``span_starts``/``span_ends`` (n, n_spans, 3) as the state
+    holds them (a span runs from its reeving node to the next). A span from block to block
+    pulls both ways and adds nothing. At rest this is the weight of block and load."""
+    on = block_nodes(crane).astype(np.float64)
+    starts = np.asarray(span_starts, dtype=np.float64)
+    along = np.asarray(span_ends, dtype=np.float64) - starts
+    unit = along / np.linalg.norm(along, axis=-1, keepdims=True)
+    # A span pulls its start node toward its end, its end node toward its start.
+    pull = np.asarray(span_tensions, dtype=np.float64) * (on[:-1] - on[1:])
+    return np.asarray(np.einsum("ns,nsk->nk", pull, unit))
+
+
+@dataclass(frozen=True)
+class Excursion:
+    """One swing of the rope's force away from its static value: its extreme (ratio to
+    static) and when (s)."""
+
+    time: float
+    ratio: float
+
+
+@dataclass(frozen=True)
+class StopSummary:
+    """The rope's loads through an emergency stop, against the static values of the load in
+    force (docs/model.md, "The dynamic factor"). Times in the caller's seconds.
+
+    The dynamic factor phi is the peak of the rope's total force on the block after the stop
+    begins over its static value (the weight of block and load); where that force never
+    rises above static (a rigid rope braking a hoist only unloads), phi is the brake's first
+    drop, below 1. The first excursion (the brake's drop while hoisting, a rise while
+    lowering) and the rebound after it are given apart, and so is each span's factor (peak
+    tension over its static tension) and, before the stop, the sheave friction's grading of
+    the span tensions (tension over static: the friction, not the stop)."""
+
+    stop_time: float
+    hook_height: float  # m, world z of the centroid at the stop
+    load_mass: float  # kg, the load in force
+    weight: float  # N, (block + load) g: the rope's static force on the block
+    times: np.ndarray  # (k,) s, the states at and after the stop
+    force_ratios: np.ndarray  # (k,) |rope force on the block| / weight at those states
+    static_tensions: np.ndarray  # (n_spans,) N, at rest at the stop's height
+    peak_tensions: np.ndarray  # (n_spans,) N, after the stop
+    lowest_tensions: np.ndarray  # (n_spans,) N, after the stop
+    span_names: tuple[str, ...]
+    grading: np.ndarray | None = None  # (n_spans,) tension / static in the state before the stop
+    bounce_period: float = 0.0  # s, the block's bounce on the rope (0: inextensible, none)
+    step: float | None = None  # s, the model's step
+    sample_period: float | None = None  # s, the spacing of the states after the stop
+
+    @property
+    def peak(self) -> float:
+        return float(np.max(self.force_ratios))
+
+    def excursions(self) -> tuple[Excursion | None, Excursion | None]:
+        """The first excursion of the force from static after the stop, and the rebound (the
+        opposite excursion after it); None where there is none beyond STATIC_MARGIN."""
+        deviation = self.force_ratios - 1.0
+        away = np.flatnonzero(np.abs(deviation) > STATIC_MARGIN)
+        if away.size == 0:
+            return None, None
+        found: list[Excursion | None] = []
+        begin = int(away[0])
+        for _ in range(2):
+            sign = np.sign(deviation[begin])
+            crossed = np.flatnonzero(sign * deviation[begin:] < -STATIC_MARGIN)
+            end = begin + int(crossed[0]) if crossed.size else deviation.size
+            extreme = begin + int(np.argmax(sign * deviation[begin:end]))
+            found.append(Excursion(float(self.times[extreme]), float(self.force_ratios[extreme])))
+            if not crossed.size:
+                break
+            begin = end
+        return found[0], (found[1] if len(found) > 1 else None)
+
+    @property
+    def dynamic_factor(self) -> float:
+        """phi: the peak of the rope's force over static; the first drop where it never
+        rises above static."""
+        if self.peak > 1.0 + STATIC_MARGIN:
+            return self.peak
+        first, _ = self.excursions()
+        return self.peak if first is None else first.ratio
+
+    @property
+    def span_factors(self) -> np.ndarray:
+        return np.asarray(self.peak_tensions / self.static_tensions)
+
+    @property
+    def lowest_ratio(self) -> float:
+        return float(np.min(self.lowest_tensions / self.static_tensions))
+
+    @property
+    def slack(self) -> bool:
+        return bool(np.min(self.lowest_tensions) <= 0.0)
+
+    def resolution_warnings(self) -> list[str]:
+        """What cannot resolve the bounce: a step or a state spacing above period / 20."""
+        if not self.bounce_period > 0.0:
+            return []
+        limit = self.bounce_period / RESOLVING_SAMPLES
+        out = []
+        for what, value in (("model step", self.step), ("state spacing", self.sample_period)):
+            if value is not None and value > limit * (1.0 + 1e-9):
+                out.append(
+                    f"WARNING: the {what} {value:g} s cannot resolve the bounce (period "
+                    f"{self.bounce_period:.3f} s; needs <= {limit:.4g} s): the factors "
+                    "understate the peak"
+                )
+        return out
+
+    def lines(self) -> list[str]:
+        first, rebound = self.excursions()
+        factors = self.span_factors
+        top = int(np.argmax(factors))
+        low = int(np.argmin(self.lowest_tensions))
+
+        def excursion(name: str, value: Excursion | None) -> str:
+            if value is None:
+                return f"{name} none"
+            kind = "drop" if value.ratio < 1.0 else "rise"
+            return f"{name} {kind} to {value.ratio:.4f} at {value.time:.3f} s"
+
+        source = (
+            "peak"
+            if self.peak > 1.0 + STATIC_MARGIN
+            else "the brake's first drop: the force never rises above static"
+        )
+        out = [
+            f"emergency stop at {self.stop_time:.3f} s, hook at z = {self.hook_height:.3f} m, "
+            f"load {self.load_mass:.0f} kg (static rope force {self.weight / 1e3:.2f} kN)",
+            f"dynamic factor phi (rope force on the block / static, EN 13001-2): "
+            f"{self.dynamic_factor:.4f} ({source})",
+            f"  {excursion('first', first)}; {excursion('rebound', rebound)}",
+            f"span factor (peak span tension / its static tension): {factors[top]:.4f} "
+            f"(span {self.span_names[top]}: {self.peak_tensions[top] / 1e3:.2f} kN over "
+            f"{self.static_tensions[top] / 1e3:.2f} kN)",
+            f"lowest tension after the stop: {self.lowest_tensions[low] / 1e3:.2f} kN in span "
+            f"{self.span_names[low]} ({self.lowest_ratio:.4f} of static)"
+            + (": SLACK ROPE (the tension reached zero)" if self.slack else ""),
+        ]
+        if self.grading is not None:
+            worst = int(np.argmax(self.grading))
+            out.append(
+                f"before the stop, sheave friction grades the spans to {self.grading[worst]:.4f}"
+                f" of static (span {self.span_names[worst]}): friction, not the stop"
+            )
+        return out + self.resolution_warnings()
+
+
+def stop_summary(
+    crane: Crane,
+    stop_time: float,
+    times: np.ndarray,
+    fields: Mapping[str, np.ndarray],
+    *,
+    step: float | None = None,
+) -> StopSummary | None:
+    """The :class:`StopSummary` of the states ``fields`` (per-field arrays, n states: at least
+    ``hook_position``, ``span_tensions``, ``span_starts``, ``span_ends``) at ``times`` (n,) s,
+    for a stop at ``stop_time`` on ``crane`` (its load the one in force); None if no state
+    is at or after the stop. ``step``: the model's step (s), checked against the bounce.
+
+    The static values: the weight of block and load for the rope's total force (at rest the
+    rope holds exactly that), and each span's tension in the model's equilibrium at rest at
+    the stop's hook height; ValueError if the model has none there."""
+    from crane_dynamics.errors import CraneFault
+    from crane_dynamics.model.modes import modes
+
+    times = np.asarray(times, dtype=np.float64)
+    after = times >= stop_time - 1e-9
+    if not np.any(after):
+        return None
+    first = int(np.argmax(after))
+    heights = np.asarray(fields["hook_position"], dtype=np.float64)[:, 2]
+    height = float(heights[first])
+    sim = Simulator(crane, track_equilibrium=False)
+    sim.reset()
+    try:
+        static = np.asarray(
+            sim.equilibrium(hook_height=height, drum_speed=0.0).span_tensions, dtype=np.float64
+        ).copy()
+    except CraneFault as fault:
+        raise ValueError(
+            f"no static equilibrium at the stop's hook height {height:.3f} m "
+            f"({fault.code}: {fault})"
+        ) from None
+    bounce = 0.0
+    if math.isfinite(crane.rope.axial_stiffness):
+        try:
+            bounce = float(modes(crane, height).period("z bounce"))
+        except (CraneFault, ValueError, np.linalg.LinAlgError):
+            bounce = 0.0  # no modes there: no resolution check
+    tensions = np.asarray(fields["span_tensions"], dtype=np.float64)
+    force = rope_force_on_block(
+        crane, tensions[after], fields["span_starts"][after], fields["span_ends"][after]
+    )
+    weight = crane.total_mass * crane.gravity
+    spacing = np.diff(times[after])
+    return StopSummary(
+        stop_time=float(stop_time),
+        hook_height=height,
+        load_mass=float(crane.load.mass),
+        weight=weight,
+        times=times[after],
+        force_ratios=np.linalg.norm(force, axis=1) / weight,
+        static_tensions=static,
+        peak_tensions=tensions[after].max(axis=0),
+        lowest_tensions=tensions[after].min(axis=0),
+        span_names=tuple(crane.span_names),
+        grading=tensions[first - 1] / static if first > 0 else None,
+        bounce_period=bounce,
+        step=step,
+        sample_period=float(np.max(spacing)) if spacing.size else None,
+    )

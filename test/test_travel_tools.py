@@ -238,7 +238,10 @@ trolley: {{profile: points, points: [[0, 0], [2.0, 0.2], [3.0, 0.2]]}}
 def test_emergency_stop_summary_reports_the_braking_load(tmp_path: Path) -> None:
     """Braking the drum at alpha decelerates the hoisting block at a = alpha * k (k: hook
     rise per drum radian, measured from the run); with an inextensible rope the falls then
-    carry m (g - a): the sum of the span tensions drops to 1 - a / g of static."""
+    carry m (g - a): the rope's force on the block drops to 1 - a / g of the weight (the
+    rigid-body value), and that drop is the stop's dynamic factor, below 1: the force never
+    rises above static. The sheave friction's grading of the spans before the stop is
+    reported apart."""
     text = (
         MOVING.split("trolley:")[0].replace("output_period: 0.1", "output_period: 0.05")
         + "emergency_stop: 4.0\n"
@@ -255,15 +258,17 @@ def test_emergency_stop_summary_reports_the_braking_load(tmp_path: Path) -> None
         )
     )
     a = crane.drum.brake_deceleration * k
-    lowest, highest = summary.load_ratio_range
+    assert summary.weight == pytest.approx(crane.total_mass * crane.gravity)
+    first, rebound = summary.excursions()
     # 0.001: 3 % of the drop (0.033); the block's pitch and swing modulate the falls' angles.
-    assert lowest == pytest.approx(1.0 - a / crane.gravity, abs=0.001)
-    # At rest afterwards the falls carry the weight again: the sum returns to static.
-    assert run.span_tensions[-1].sum() / summary.static_tensions.sum() == pytest.approx(
-        1.0, abs=1e-3
-    )
-    assert highest == pytest.approx(1.0, abs=0.01)
-    assert summary.dynamic_factor > 1.0 and summary.lowest_ratio < 1.0 - a / crane.gravity
+    assert first is not None and first.ratio == pytest.approx(1.0 - a / crane.gravity, abs=0.001)
+    assert summary.dynamic_factor == first.ratio < 1.0
+    # At rest afterwards the rope holds the weight again, with no overshoot above it.
+    assert summary.force_ratios[-1] == pytest.approx(1.0, abs=1e-4)
+    assert summary.peak <= 1.0 + 1e-3 and rebound is None
+    # The span factors carry the friction of the rope still running at the stop.
+    assert summary.grading is not None and summary.grading.max() > 1.0
+    assert summary.lowest_ratio < 1.0 - a / crane.gravity
     assert not summary.slack
     assert run.drum_speed[-1] == 0.0
 
@@ -304,10 +309,12 @@ def test_simulate_prints_the_stop_summary_that_analyze_gives(tmp_path: Path, cap
     printed = capsys.readouterr().out.splitlines()
     stop_lines = printed[
         [i for i, line in enumerate(printed) if line.startswith("emergency stop at")][0] :
-    ][:4]
-    assert len(stop_lines) == 4 and "dynamic factor" in stop_lines[1]
+    ]
     summary = emergency_stop_summary(load_run(out))
-    assert summary is not None and summary.lines() == stop_lines
+    assert summary is not None
+    expected = summary.lines()
+    assert "dynamic factor" in expected[1]
+    assert stop_lines[: len(expected)] == expected
 
 
 def test_lateral_deviation_is_measured_on_the_trolley(tmp_path: Path) -> None:

@@ -1,28 +1,32 @@
-"""``crane-dynamics analyze``: plots, CSV export and the lift summary of a run file.
+"""``crane-dynamics analyze``: plots, CSV export and the lift summary of a run file, segment by
+segment.
 
-The summary is the scenario runner's (:class:`crane_dynamics.scenario.SummaryBuilder`), fed
-with the recorded states, so a recording and ``crane-dynamics simulate`` report the same
-figures: the largest lateral deviation per 10 m of lift (dynamic and static paths) against the
-5 mm requirement, peak tensions and pulley speeds, and the rope-length error.
-
-With the trolley and the bridge it adds (:func:`travel_lines`) the trolley's travel, the
-bridge's slew and the swing in the trolley frame (:func:`swing_angles`); after an emergency
-stop (:func:`emergency_stop_summary`) the dynamic factor (the peak span tension after the stop
-over that span's static tension at the height where the block stopped) and the lowest tension
-after the stop, with a slack-rope verdict if it reached zero.
+A node's run is cut into **segments** (:func:`segments`) where the model starts again or its
+load changes: at a ``~/reset`` (the model's time restarts; a model fault halts the node until
+one, so a fault ends its segment) and at a run-time ``load_mass`` change. Every figure of the
+summary is computed within a segment against the load in force there: the lift and its time,
+the lateral deviation per 10 m, peak tensions and pulley speeds, the rope-length error
+(:func:`crane_dynamics.scenario.summarize`, the arithmetic of ``crane-dynamics simulate``'s
+:class:`~crane_dynamics.scenario.SummaryBuilder` on arrays), the trolley's and the bridge's
+travel and the swing (:func:`travel_lines`), and after an emergency stop the dynamic factor
+and the lowest tension (:func:`crane_dynamics.scenario.stop_summary`, the lines ``simulate``
+prints). The plots break their lines between segments. A run of one segment (every
+``simulate`` run) reads as ``simulate`` prints it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from crane_dynamics.errors import RecordingError
-from crane_dynamics.interface.format import EMERGENCY_STOP_EVENT
-from crane_dynamics.model.config import Crane
+from crane_dynamics.interface.format import EMERGENCY_STOP_EVENT, RELEASE_BRAKE_EVENT
+from crane_dynamics.model.config import Crane, with_load_mass
 from crane_dynamics.recording.plots import (
     StaticCurves,
     equaliser_pulley,
@@ -30,10 +34,16 @@ from crane_dynamics.recording.plots import (
     write_travel_plots,
 )
 from crane_dynamics.recording.reader import Run, load_run
+from crane_dynamics.scenario import StopSummary, stop_summary, summarize
 
 STATIC_SAMPLES = 100
 # Below this the trolley (m) and the bridge (rad) count as not having moved.
 TRAVEL_EPSILON = 1e-9
+# A gap between a segment's last state and the next segment's first longer than this many
+# state periods means the node stopped stepping: a model fault halts it until ~/reset.
+HALT_PERIODS = 2.5
+RESET_EVENT = "reset"
+LOAD_EVENT = "load_mass"
 
 
 @dataclass
@@ -42,14 +52,75 @@ class AnalysisReport:
     files: list[Path] = field(default_factory=list)
 
 
-def summary_lines(run: Run) -> list[str]:
-    """The lift summary of the recorded states (one line each)."""
-    from crane_dynamics.scenario import SummaryBuilder
+@dataclass(frozen=True)
+class Segment:
+    """States ``start`` to ``stop`` (exclusive) of a run: one stretch of the model under one
+    load, from the run's start, a reset or a load change (``begins``) to the next."""
 
-    builder = SummaryBuilder()
-    for i in range(len(run)):
-        builder.add(run.state(i))
-    return builder.build().lines(run.crane())
+    index: int
+    start: int
+    stop: int
+    begins: str  # "start", "reset" or "load change"
+    crane: Crane  # the run's crane with the load in force
+    halted_for: float = 0.0  # s without states before the next segment (a fault), else 0
+
+    @property
+    def indices(self) -> slice:
+        return slice(self.start, self.stop)
+
+    def __len__(self) -> int:
+        return self.stop - self.start
+
+
+def segments(run: Run) -> list[Segment]:
+    """The run cut at resets (where the model's time ``t`` restarts) and at ``load_mass``
+    events (the states logged after the event carry the new load); each with its crane."""
+    n = len(run)
+    base = run.crane()
+    if n == 0:
+        return []
+    stamps = run.stamp_ns
+    t = np.asarray(run.t, dtype=np.float64)
+    cuts: dict[int, str] = {int(i) + 1: "reset" for i in np.flatnonzero(np.diff(t) < 0.0)}
+    loads: list[tuple[int, float]] = []  # (first state under it, kg)
+    for stamp, event in run.events:
+        if event.get("event") != LOAD_EVENT:
+            continue
+        try:
+            mass = float(event["value"])
+        except (KeyError, TypeError, ValueError):
+            raise RecordingError(
+                run.path, f"a load_mass event at {stamp} ns has no number 'value': {event}"
+            ) from None
+        first = int(np.searchsorted(stamps, stamp, side="right"))
+        loads.append((first, mass))
+        if 0 < first < n:
+            cuts.setdefault(first, "load change")
+    bounds = [0, *sorted(cuts), n]
+    spacing = float(np.median(np.diff(stamps))) if n > 1 else 0.0
+    out = []
+    for k, (start, stop) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+        mass = float(base.load.mass)
+        for first, value in loads:
+            if first <= start:
+                mass = value
+        crane = base if mass == base.load.mass else with_load_mass(base, mass)
+        gap = float(stamps[stop] - stamps[stop - 1]) if stop < n else 0.0
+        halted = gap * 1e-9 if spacing > 0 and gap > HALT_PERIODS * spacing else 0.0
+        out.append(Segment(k, start, stop, cuts.get(start, "start"), crane, halted))
+    return out
+
+
+def _fields(run: Run, part: slice) -> dict[str, np.ndarray]:
+    return {name: values[part] for name, values in run.fields.items()}
+
+
+def summary_lines(run: Run, segment: Segment | None = None) -> list[str]:
+    """The lift summary of the recorded states (of one segment; default: all), as ``simulate``
+    prints it."""
+    part = segment.indices if segment is not None else slice(0, len(run))
+    crane = segment.crane if segment is not None else run.crane()
+    return summarize(_fields(run, part)).lines(crane)
 
 
 def suspension_point(run: Run) -> np.ndarray:
@@ -73,167 +144,157 @@ def swing_angles(run: Run) -> np.ndarray:
     return np.column_stack([np.arctan2(offset[:, 0], drop), np.arctan2(offset[:, 1], drop)])
 
 
-def moved(run: Run) -> bool:
-    """Whether the trolley or the bridge moved during the run."""
+def moved(run: Run, part: slice | None = None) -> bool:
+    """Whether the trolley or the bridge moved during the run (or its states ``part``)."""
+    part = part if part is not None else slice(None)
     return bool(
-        np.ptp(run.trolley_position) > TRAVEL_EPSILON or np.ptp(run.bridge_angle) > TRAVEL_EPSILON
+        np.ptp(run.trolley_position[part]) > TRAVEL_EPSILON
+        or np.ptp(run.bridge_angle[part]) > TRAVEL_EPSILON
     )
 
 
-def travel_lines(run: Run) -> list[str]:
-    """The trolley's and the bridge's motion and the swing they caused (empty if neither
-    moved)."""
-    if not moved(run):
+def travel_lines(run: Run, segment: Segment | None = None) -> list[str]:
+    """The trolley's and the bridge's motion and the swing they caused within a segment
+    (default: the whole run); empty if neither moved."""
+    part = segment.indices if segment is not None else slice(0, len(run))
+    if not moved(run, part):
         return []
-    swing = np.degrees(swing_angles(run))
-    swing_from_start = swing - swing[0]
-    peak = np.max(np.abs(swing_from_start), axis=0)
-    tail = run.time >= run.time[-1] - min(10.0, 0.2 * run.time[-1])
+    time_s = run.time[part]
+    trolley, bridge = run.trolley_position[part], run.bridge_angle[part]
+    swing = np.degrees(swing_angles(run)[part])
+    peak = np.max(np.abs(swing - swing[0]), axis=0)
+    span = time_s[-1] - time_s[0]
+    tail = time_s >= time_s[-1] - min(10.0, 0.2 * span)
     residual = np.ptp(swing[tail], axis=0) / 2.0
+    work = run.travel_work[part]
     return [
-        f"trolley: {run.trolley_position[0]:.3f} m -> {run.trolley_position[-1]:.3f} m, "
-        f"peak speed {np.max(np.abs(run.trolley_speed)):.3f} m/s",
-        f"bridge: {np.degrees(run.bridge_angle[0]):.2f} deg -> "
-        f"{np.degrees(run.bridge_angle[-1]):.2f} deg, peak speed "
-        f"{np.degrees(np.max(np.abs(run.bridge_speed))):.3f} deg/s",
+        f"trolley: {trolley[0]:.3f} m -> {trolley[-1]:.3f} m, "
+        f"peak speed {np.max(np.abs(run.trolley_speed[part])):.3f} m/s",
+        f"bridge: {np.degrees(bridge[0]):.2f} deg -> {np.degrees(bridge[-1]):.2f} deg, peak "
+        f"speed {np.degrees(np.max(np.abs(run.bridge_speed[part]))):.3f} deg/s",
         f"swing in the trolley frame, largest change from the start: along the bridge "
         f"{peak[0]:.3f} deg, across {peak[1]:.3f} deg",
-        f"residual swing amplitude over the last {run.time[-1] - run.time[tail][0]:.1f} s: "
+        f"residual swing amplitude over the last {time_s[-1] - time_s[tail][0]:.1f} s: "
         f"along {residual[0]:.3f} deg, across {residual[1]:.3f} deg",
-        f"work of the trolley and bridge drives: {run.travel_work[-1] / 1e3:.3f} kJ",
+        f"work of the trolley and bridge drives: {(work[-1] - work[0]) / 1e3:.3f} kJ",
     ]
 
 
-@dataclass(frozen=True)
-class EmergencyStopSummary:
-    """The tensions after an emergency stop (times in :attr:`Run.time` seconds)."""
-
-    stop_time: float
-    hook_height: float  # m, world z of the centroid where the block stopped
-    static_tensions: np.ndarray  # (n_spans,) N, at rest at that height
-    peak_tensions: np.ndarray  # (n_spans,) N, after the stop
-    lowest_tensions: np.ndarray  # (n_spans,) N, after the stop
-    span_names: tuple[str, ...]
-    # The load's share: the sum of the span tensions over its static value, lowest and highest
-    # after the stop (friction redistributes tension between spans, not their sum).
-    load_ratio_range: tuple[float, float] = (1.0, 1.0)
-
-    @property
-    def dynamic_factor(self) -> float:
-        """The largest peak over static tension of any span."""
-        return float(np.max(self.peak_tensions / self.static_tensions))
-
-    @property
-    def lowest_ratio(self) -> float:
-        return float(np.min(self.lowest_tensions / self.static_tensions))
-
-    @property
-    def slack(self) -> bool:
-        return bool(np.min(self.lowest_tensions) <= 0.0)
-
-    def lines(self) -> list[str]:
-        top = int(np.argmax(self.peak_tensions / self.static_tensions))
-        low = int(np.argmin(self.lowest_tensions))
-        return [
-            f"emergency stop at {self.stop_time:.3f} s, hook at z = {self.hook_height:.3f} m",
-            f"dynamic factor (peak span tension / static tension): {self.dynamic_factor:.3f} "
-            f"(span {self.span_names[top]}: {self.peak_tensions[top] / 1e3:.2f} kN over "
-            f"{self.static_tensions[top] / 1e3:.2f} kN)",
-            f"lowest tension after the stop: {self.lowest_tensions[low] / 1e3:.2f} kN in span "
-            f"{self.span_names[low]} ({self.lowest_ratio:.3f} of static)"
-            + (": SLACK ROPE (the tension reached zero)" if self.slack else ""),
-            f"sum of the span tensions after the stop: {self.load_ratio_range[0]:.4f} to "
-            f"{self.load_ratio_range[1]:.4f} of static (the span factors include the sheave "
-            "friction of a still-turning rope)",
-        ]
+def stop_summaries(run: Run, segment: Segment) -> list[StopSummary]:
+    """One :class:`StopSummary` per emergency stop in the segment, each over the states from
+    the stop to the brake's release, the next stop or the segment's end, against the
+    segment's load."""
+    stamps = run.stamp_ns
+    seg_from = int(stamps[segment.start])
+    seg_to = int(stamps[segment.stop]) if segment.stop < len(run) else None
+    brake = [
+        (stamp, event.get("event"))
+        for stamp, event in run.events
+        if event.get("event") in (EMERGENCY_STOP_EVENT, RELEASE_BRAKE_EVENT)
+    ]
+    out = []
+    for k, (stamp, kind) in enumerate(brake):
+        if kind != EMERGENCY_STOP_EVENT or stamp < seg_from or (seg_to and stamp >= seg_to):
+            continue
+        later = [s for s, _ in brake[k + 1 :] if s > stamp]
+        end = segment.stop
+        if later:
+            end = min(end, int(np.searchsorted(stamps, later[0], side="left")))
+        part = slice(segment.start, max(end, segment.start))
+        try:
+            summary = stop_summary(
+                segment.crane,
+                (stamp - int(stamps[0])) * 1e-9,
+                run.time[part],
+                _fields(run, part),
+                step=run.dt,
+            )
+        except ValueError as exc:
+            raise RecordingError(run.path, str(exc)) from None
+        if summary is not None:
+            out.append(summary)
+    return out
 
 
-def emergency_stop_summary(run: Run) -> EmergencyStopSummary | None:
-    """The tensions after the run's first emergency stop, or None if it had none (see
-    :func:`braking_summary`)."""
-    stops = [stamp for stamp, event in run.events if event.get("event") == EMERGENCY_STOP_EVENT]
-    if not stops or len(run) == 0:
-        return None
-    try:
-        return braking_summary(
-            run.crane(),
-            (stops[0] - run.stamp_ns[0]) * 1e-9,
-            run.time,
-            run.hook_position[:, 2],
-            run.span_tensions,
-        )
-    except ValueError as exc:
-        raise RecordingError(run.path, str(exc)) from None
+def emergency_stop_summary(run: Run) -> StopSummary | None:
+    """The run's first emergency stop, within its segment (None if it had none)."""
+    for segment in segments(run):
+        found = stop_summaries(run, segment)
+        if found:
+            return found[0]
+    return None
 
 
-def braking_summary(
-    crane: Crane,
-    stop_time: float,
-    times: np.ndarray,
-    hook_heights: np.ndarray,
-    span_tensions: np.ndarray,
-) -> EmergencyStopSummary | None:
-    """The tensions of the states at or after ``stop_time`` (s, on the ``times`` axis), or
-    None if there are none; ``hook_heights`` (n,) and ``span_tensions`` (n, n_spans) are the
-    states' (``crane-dynamics simulate`` passes its output states, ``analyze`` a recording's).
-
-    The static tension of each span is the model's equilibrium at rest (no sheave friction
-    acting) at the hook height of the first state after the stop; ValueError if the model has
-    none there."""
-    from crane_dynamics.errors import CraneFault
-    from crane_dynamics.model.simulator import Simulator
-
-    after = np.asarray(times) >= stop_time - 1e-9
-    if not np.any(after):
-        return None
-    height = float(np.asarray(hook_heights)[int(np.argmax(after))])
-    sim = Simulator(crane, track_equilibrium=False)
-    sim.reset()
-    try:
-        static = sim.equilibrium(hook_height=height, drum_speed=0.0).span_tensions
-    except CraneFault as fault:
-        raise ValueError(
-            f"no static equilibrium at the stop's hook height {height:.3f} m "
-            f"({fault.code}: {fault})"
-        ) from None
-    tensions = np.asarray(span_tensions)[after]
-    load = tensions.sum(axis=1) / float(np.sum(static))
-    return EmergencyStopSummary(
-        stop_time=float(stop_time),
-        hook_height=height,
-        static_tensions=np.asarray(static, dtype=float).copy(),
-        peak_tensions=tensions.max(axis=0),
-        lowest_tensions=tensions.min(axis=0),
-        span_names=tuple(crane.span_names),
-        load_ratio_range=(float(load.min()), float(load.max())),
-    )
-
-
-def static_tangent_angles(run: Run, pulley: str, samples: int = STATIC_SAMPLES) -> StaticCurves:
+def static_tangent_angles(
+    run: Run,
+    pulley: str,
+    samples: int = STATIC_SAMPLES,
+    parts: list[Segment] | None = None,
+) -> StaticCurves:
     """Hoisting height, slack- and tight-side angles of ``pulley`` at static equilibrium, at
-    ``samples`` recorded states spread over the run (states where it fails are left out).
+    ``samples`` recorded states spread over the run (states where it fails are left out),
+    each solved with its segment's load.
 
     The state records the static pose but not its tangent points, so the equilibrium
     (``Simulator.equilibrium`` at the recorded drum angle and speed, about 2 ms each) is
-    solved on the crane the run had (:meth:`Run.crane`)."""
+    solved on the crane the run had (:meth:`Run.crane`), at most ``samples`` times whatever
+    the run's length."""
     from crane_dynamics.errors import CraneFault
     from crane_dynamics.model.simulator import Simulator
 
-    sim = Simulator(run.crane())
-    sim.reset()
+    parts = parts if parts is not None else segments(run)
     column = run.pulley_ids.index(pulley)
+    picked = np.unique(np.linspace(0, len(run) - 1, samples).astype(int))
     heights, slack, tight = [], [], []
-    for i in np.unique(np.linspace(0, len(run) - 1, samples).astype(int)):
-        try:
-            state = sim.equilibrium(
-                drum_angle=float(run.drum_angle[i]), drum_speed=float(run.drum_speed[i])
-            )
-        except CraneFault:
+    for segment in parts:
+        inside = picked[(picked >= segment.start) & (picked < segment.stop)]
+        if inside.size == 0:
             continue
-        heights.append(run.hoist_height[i])
-        slack.append(state.pulley_slack_angles[column])
-        tight.append(state.pulley_tight_angles[column])
+        sim = Simulator(segment.crane)
+        sim.reset()
+        for i in inside:
+            try:
+                state = sim.equilibrium(
+                    drum_angle=float(run.drum_angle[i]), drum_speed=float(run.drum_speed[i])
+                )
+            except CraneFault:
+                continue
+            heights.append(run.hoist_height[i])
+            slack.append(state.pulley_slack_angles[column])
+            tight.append(state.pulley_tight_angles[column])
     return StaticCurves(np.asarray(heights), np.asarray(slack), np.asarray(tight))
+
+
+def report_lines(run: Run, parts: list[Segment]) -> list[str]:
+    """The summary of every segment (one segment: as ``simulate`` prints it)."""
+
+    def of(segment: Segment) -> list[str]:
+        lines = summary_lines(run, segment) + travel_lines(run, segment)
+        for stop in stop_summaries(run, segment):
+            lines += stop.lines()
+        return lines
+
+    if len(parts) == 1:
+        return of(parts[0])
+    out = [
+        f"{len(parts)} segments (cut at resets and load changes; each summarised against "
+        "its own load):"
+    ]
+    for segment in parts:
+        time_s = run.time[segment.indices]
+        out.append(
+            f"segment {segment.index + 1} of {len(parts)}, from {segment.begins}: "
+            f"{time_s[0]:.1f} s to {time_s[-1]:.1f} s, {len(segment)} states, load "
+            f"{segment.crane.load.mass:.0f} kg"
+            + (
+                f"; no states for {segment.halted_for:.1f} s before the next (the node halts "
+                "on a model fault until ~/reset)"
+                if segment.halted_for
+                else ""
+            )
+        )
+        out += [f"  {line}" for line in of(segment)]
+    return out
 
 
 def analyze(
@@ -245,9 +306,14 @@ def analyze(
     csv: bool = True,
     progress: bool = False,
     on_file: Callable[[Path], None] | None = None,
+    timings: dict[str, float] | None = None,
 ) -> AnalysisReport:
-    """Load ``path``, write the plots (and CSV, and ``summary.txt``) into ``out_dir``."""
+    """Load ``path``, write the plots (and CSV, and ``summary.txt``) into ``out_dir``.
+
+    ``timings``, if given, receives the seconds each stage took (for bench/bench_analysis.py)."""
+    clock = _Stages(timings)
     run = load_run(path, progress=progress, inputs=False)
+    clock.done("load")
     if len(run) == 0:
         raise RecordingError(
             path,
@@ -267,32 +333,45 @@ def analyze(
             raise RecordingError(
                 run.path, f"has no pulley {pid!r} (pulleys: {', '.join(run.pulley_ids)})"
             )
-    static = static_tangent_angles(run, chosen)
-    report.files.extend(
-        write_plots(run, out, pulley=pulley, equaliser=eq, on_figure=on_file, static=static)
-    )
-    stop = emergency_stop_summary(run)
-    report.files.extend(
-        write_travel_plots(
-            run,
-            out,
-            np.degrees(swing_angles(run)),
-            stop_time=None if stop is None else stop.stop_time,
-            on_figure=on_file,
-        )
-    )
-    if csv:
-        report.files.append(run.to_csv(out / "states.csv"))
-        if on_file is not None:
-            on_file(report.files[-1])
+    parts = segments(run)
+    bounds = [(segment.start, segment.stop) for segment in parts]
     head = [
         f"{run.path}: {len(run)} states over {run.time[-1]:.1f} s"
         + ("" if run.complete else " (file not finished: read up to its last chunk)"),
         f"equaliser pulley: {eq}",
     ]
-    report.lines = (
-        head + summary_lines(run) + travel_lines(run) + ([] if stop is None else stop.lines())
+    report.lines = head + report_lines(run, parts)
+    clock.done("summary")
+    static = static_tangent_angles(run, chosen, parts=parts)
+    clock.done("static path (Figs. 18-19)")
+    report.files.extend(
+        write_plots(
+            run,
+            out,
+            pulley=pulley,
+            equaliser=eq,
+            on_figure=on_file,
+            static=static,
+            segments=bounds,
+        )
     )
+    stops = [stop.stop_time for segment in parts for stop in stop_summaries(run, segment)]
+    report.files.extend(
+        write_travel_plots(
+            run,
+            out,
+            np.degrees(swing_angles(run)),
+            stop_times=stops,
+            on_figure=on_file,
+            segments=bounds,
+        )
+    )
+    clock.done("figures")
+    if csv:
+        report.files.append(run.to_csv(out / "states.csv"))
+        if on_file is not None:
+            on_file(report.files[-1])
+        clock.done("CSV")
     summary_path = out / "summary.txt"
     from crane_dynamics.outputs import replace_atomically
 
@@ -305,3 +384,23 @@ def analyze(
     if on_file is not None:
         on_file(summary_path)
     return report
+
+
+def written_files(csv: bool) -> int:
+    """How many files :func:`analyze` writes (the progress bar's total): the 8 figures of the
+    paper, the 3 travel figures, the CSV and the summary."""
+    return 8 + 3 + (1 if csv else 0) + 1
+
+
+class _Stages:
+    """Wall time per stage into a dict, if one is given."""
+
+    def __init__(self, into: Mapping[str, float] | None):
+        self._into: Any = into
+        self._last = time.perf_counter()
+
+    def done(self, stage: str) -> None:
+        now = time.perf_counter()
+        if self._into is not None:
+            self._into[stage] = now - self._last
+        self._last = now

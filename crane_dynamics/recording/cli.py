@@ -179,7 +179,7 @@ def _analyze(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from crane_dynamics.outputs import check_output
-    from crane_dynamics.recording.analysis import analyze
+    from crane_dynamics.recording.analysis import analyze, written_files
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -187,7 +187,7 @@ def _analyze(args: argparse.Namespace) -> int:
     check_output(out / "states.csv", "--out", [args.file])
     announce_compiling()  # the analysis solves the static path
     with tqdm(
-        total=9 + (0 if args.no_csv else 1),
+        total=written_files(not args.no_csv),
         unit="file",
         desc="writing",
         disable=args.quiet,

@@ -21,15 +21,16 @@ file                               content
 =================================  ==========================================================
 
 The static curves of Figs. 18-19 are passed in (:class:`StaticCurves`, computed by
-:func:`crane_dynamics.recording.analysis.static_tangent_angles`), and so are the swing angles
-and the stop's time of the last three figures (:mod:`crane_dynamics.recording.analysis`): this
-module only draws.
+:func:`crane_dynamics.recording.analysis.static_tangent_angles`), and so are the swing angles,
+the stops' times of the last three figures and the run's segments
+(:mod:`crane_dynamics.recording.analysis`): this module only draws. Lines break between
+segments (a reset, a load change): each is drawn on its own, never joined to the next.
 Angles are shown in degrees in [-90, 270).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,10 +83,15 @@ MAX_POINTS = 8000  # per curve: far more than the figure's pixel columns
 def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Min-max decimation for drawing: per bucket of samples keep its lowest and highest
     point (in time order), so peaks and oscillation envelopes stay exactly as drawn in full."""
+    return _thin_to(x, y, MAX_POINTS)
+
+
+def _thin_to(x: np.ndarray, y: np.ndarray, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_thin` to at most ``points`` points."""
     n = int(x.size)
-    if n <= MAX_POINTS:
+    if n <= points:
         return x, y
-    buckets = MAX_POINTS // 2
+    buckets = points // 2
     size = -(-n // buckets)
     pad = buckets * size - n
     filled = np.concatenate([y, np.full(pad, np.nan)]) if pad else y
@@ -98,6 +104,27 @@ def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     idx = np.sort(np.concatenate([(base + lo)[valid], (base + hi)[valid]]))
     idx = idx[idx < n]
     return x[idx], y[idx]
+
+
+def _curve(
+    x: np.ndarray, y: np.ndarray, segments: Sequence[tuple[int, int]] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The points to draw: each segment ``(start, stop)`` thinned on its own (its share of
+    MAX_POINTS), a NaN between segments so that matplotlib breaks the line there."""
+    if not segments or len(segments) < 2:
+        return _thin(x, y)
+    n = max(1, int(x.size))
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    for start, stop in segments:
+        budget = max(4, MAX_POINTS * (stop - start) // n)
+        px, py = _thin_to(x[start:stop], y[start:stop], budget)
+        if xs:
+            xs.append(np.array([np.nan]))
+            ys.append(np.array([np.nan]))
+        xs.append(np.asarray(px, dtype=np.float64))
+        ys.append(np.asarray(py, dtype=np.float64))
+    return np.concatenate(xs), np.concatenate(ys)
 
 
 def _degrees(angles: np.ndarray) -> np.ndarray:
@@ -123,10 +150,12 @@ def write_plots(
     equaliser: str | None = None,
     on_figure: Callable[[Path], None] | None = None,
     static: StaticCurves | None = None,
+    segments: Sequence[tuple[int, int]] | None = None,
 ) -> list[Path]:
     """Write the figures of the module docstring into ``out_dir``; returns their paths.
 
-    ``static``: the static curves of Figs. 18-19 for the chosen pulley (none drawn if None)."""
+    ``static``: the static curves of Figs. 18-19 for the chosen pulley (none drawn if None);
+    ``segments``: the states ``(start, stop)`` of each segment (None: one)."""
     plt = _pyplot()
     out = Path(out_dir)
     try:
@@ -146,6 +175,9 @@ def write_plots(
     lift = run.hoist_height
     written: list[Path] = []
 
+    def curve(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _curve(x, y, segments)
+
     def done(path: Path) -> None:
         written.append(path)
         if on_figure is not None:
@@ -156,9 +188,9 @@ def write_plots(
         (1, "fig13_lateral.png", "right-and-left (y)"),
     ):
         fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot(*_thin(lift, run.hook_position[:, axis] * 1e3), label="dynamic", lw=1.0)
+        ax.plot(*curve(lift, run.hook_position[:, axis] * 1e3), label="dynamic", lw=1.0)
         ax.plot(
-            *_thin(lift, run.static_position[:, axis] * 1e3),
+            *curve(lift, run.static_position[:, axis] * 1e3),
             label="static (equilibrium)",
             lw=1.0,
             ls="--",
@@ -172,7 +204,7 @@ def write_plots(
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, pid in enumerate(run.pulley_ids):
-        ax.plot(*_thin(t, run.pulley_speeds[:, i]), lw=0.9, label=f"pulley {pid}")
+        ax.plot(*curve(t, run.pulley_speeds[:, i]), lw=0.9, label=f"pulley {pid}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("angular speed (rad/s)")
     ax.set_title("Pulley angular speeds")
@@ -181,7 +213,7 @@ def write_plots(
     done(_save(plt, fig, out / "fig14_pulley_speeds.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(*_thin(t, run.pulley(eq)), lw=1.0)
+    ax.plot(*curve(t, run.pulley(eq)), lw=1.0)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("angular speed (rad/s)")
     ax.set_title(f"Angular speed of the equaliser pulley {eq}")
@@ -190,7 +222,7 @@ def write_plots(
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for span in drum_spans(run):
-        ax.plot(*_thin(t, run.tension(span) / 1e3), lw=1.0, label=f"span {span}")
+        ax.plot(*curve(t, run.tension(span) / 1e3), lw=1.0, label=f"span {span}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tension (kN)")
     ax.set_title("Rope tensions at the drum")
@@ -200,7 +232,7 @@ def write_plots(
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, end in enumerate(run.drum_ends):
-        ax.plot(*_thin(t, _degrees(run.drum_entry_angles[:, i])), lw=1.0, label=f"drum end {end}")
+        ax.plot(*curve(t, _degrees(run.drum_entry_angles[:, i])), lw=1.0, label=f"drum end {end}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("orientation angle (deg)")
     ax.set_title("Orientation angles of the rope entries on the drum")
@@ -220,7 +252,7 @@ def write_plots(
         # Dots, not lines: where the pulley's direction of rotation reverses, the tight and
         # slack sides swap and the angle jumps between the two tangent points.
         ax.plot(
-            *_thin(lift, _degrees(run.pulley(chosen, field))),
+            *curve(lift, _degrees(run.pulley(chosen, field))),
             ls="none",
             marker=".",
             ms=1.5,
@@ -250,12 +282,14 @@ def write_travel_plots(
     out_dir: str | Path,
     swing_deg: np.ndarray,
     *,
-    stop_time: float | None = None,
+    stop_times: Sequence[float] = (),
     on_figure: Callable[[Path], None] | None = None,
+    segments: Sequence[tuple[int, int]] | None = None,
 ) -> list[Path]:
     """Write ``travel_motion.png``, ``swing_trolley_frame.png`` and ``tension_peaks.png`` into
     ``out_dir`` (which :func:`write_plots` created); ``swing_deg`` is (n, 2), along and across
-    the bridge; ``stop_time`` (s of :attr:`Run.time`) marks the emergency stop."""
+    the bridge; ``stop_times`` (s of :attr:`Run.time`) mark the emergency stops; ``segments``
+    as for :func:`write_plots`."""
     plt = _pyplot()
     out = Path(out_dir)
     t = run.time
@@ -267,8 +301,8 @@ def write_travel_plots(
             on_figure(path)
 
     def mark_stop(ax: Any) -> None:
-        if stop_time is not None:
-            ax.axvline(stop_time, color="k", ls=":", lw=1.0, label="emergency stop")
+        for k, stop in enumerate(stop_times):
+            ax.axvline(stop, color="k", ls=":", lw=1.0, label=None if k else "emergency stop")
 
     fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
     for ax, values, label in (
@@ -277,7 +311,7 @@ def write_travel_plots(
         (axes[0, 1], np.degrees(run.bridge_angle), "bridge angle (deg)"),
         (axes[1, 1], np.degrees(run.bridge_speed), "bridge speed (deg/s)"),
     ):
-        ax.plot(*_thin(t, values), lw=1.0)
+        ax.plot(*_curve(t, values, segments), lw=1.0)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
@@ -286,8 +320,8 @@ def write_travel_plots(
     done(_save(plt, fig, out / "travel_motion.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(*_thin(t, swing_deg[:, 0]), lw=1.0, label="along the bridge (trolley x-z)")
-    ax.plot(*_thin(t, swing_deg[:, 1]), lw=1.0, label="across the bridge (trolley y-z)")
+    ax.plot(*_curve(t, swing_deg[:, 0], segments), lw=1.0, label="along the bridge (trolley x-z)")
+    ax.plot(*_curve(t, swing_deg[:, 1], segments), lw=1.0, label="across the bridge (trolley y-z)")
     mark_stop(ax)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("swing angle (deg)")
@@ -299,7 +333,7 @@ def write_travel_plots(
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, span in enumerate(run.span_names):
         tension = run.span_tensions[:, i] / 1e3
-        (line,) = ax.plot(*_thin(t, tension), lw=0.8, label=f"span {span}")
+        (line,) = ax.plot(*_curve(t, tension, segments), lw=0.8, label=f"span {span}")
         peak = int(np.argmax(tension))
         ax.plot(t[peak], tension[peak], marker="v", color=line.get_color(), ms=5)
     mark_stop(ax)
