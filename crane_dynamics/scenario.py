@@ -752,6 +752,9 @@ def stop_summary(
     )
     weight = crane.total_mass * crane.gravity
     spacing = np.diff(times[after])
+    # The friction's grading in the last state before the brake acts (the one at the stop's
+    # time, when there is one: the brake engages before the step after it).
+    last_before = int(np.searchsorted(times, stop_time + 1e-9, side="right")) - 1
     return StopSummary(
         stop_time=float(stop_time),
         hook_height=height,
@@ -763,7 +766,7 @@ def stop_summary(
         peak_tensions=tensions[after].max(axis=0),
         lowest_tensions=tensions[after].min(axis=0),
         span_names=tuple(crane.span_names),
-        grading=tensions[first - 1] / static if first > 0 else None,
+        grading=tensions[last_before] / static if last_before >= 0 else None,
         bounce_period=bounce,
         step=step,
         sample_period=float(np.max(spacing)) if spacing.size else None,
