@@ -127,3 +127,23 @@ def test_analyze_writes_the_files_it_counts(run, tmp_path):
         assert len(seen) == written_files(csv) == len(report.files)
         text = (tmp_path / str(csv) / "summary.txt").read_text()
         assert "3 segments" in text and text.count("\n  lift:") == 3
+
+
+def test_the_array_summary_is_the_builders(run):
+    """summarize (arrays, what analyze uses) against SummaryBuilder (state by state, what
+    simulate uses) on every segment's states."""
+    from crane_dynamics.scenario import SummaryBuilder, summarize
+
+    for part in segments(run):
+        builder = SummaryBuilder()
+        for i in range(part.start, part.stop):
+            builder.add(run.state(i))
+        expected = builder.build()
+        got = summarize({name: values[part.indices] for name, values in run.fields.items()})
+        for name in ("lift", "dynamic_deviation_per_10m", "static_deviation_per_10m"):
+            assert getattr(got, name) == pytest.approx(getattr(expected, name), rel=1e-12)
+        np.testing.assert_array_equal(got.peak_tensions, expected.peak_tensions)
+        np.testing.assert_array_equal(got.peak_pulley_speeds, expected.peak_pulley_speeds)
+        assert got.max_rope_length_error == expected.max_rope_length_error
+        assert (got.start_time, got.final_time) == (expected.start_time, expected.final_time)
+        assert got.lines(part.crane) == expected.lines(part.crane)
