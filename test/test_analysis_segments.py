@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from crane_dynamics.errors import RecordingError
 from crane_dynamics.recording import plots
 from crane_dynamics.recording.analysis import (
     analyze,
@@ -127,6 +128,15 @@ def test_analyze_writes_the_files_it_counts(run, tmp_path):
         assert len(seen) == written_files(csv) == len(report.files)
         text = (tmp_path / str(csv) / "summary.txt").read_text()
         assert "3 segments" in text and text.count("\n  lift:") == 3
+    # The CSV, written by a child process while the figures are drawn, is Run.to_csv's.
+    written = (tmp_path / "True" / "states.csv").read_bytes()
+    assert written == run.to_csv(tmp_path / "expected.csv").read_bytes()
+    # A CSV that cannot be written is one error naming it, and leaves no temporary file.
+    blocked = tmp_path / "blocked"
+    (blocked / "states.csv").mkdir(parents=True)
+    with pytest.raises(RecordingError, match="states.csv.*cannot write CSV"):
+        analyze(RUN, blocked)
+    assert not list(blocked.glob(".states.csv.*"))
 
 
 def test_the_array_summary_is_the_builders(run):
@@ -147,3 +157,14 @@ def test_the_array_summary_is_the_builders(run):
         assert got.max_rope_length_error == expected.max_rope_length_error
         assert (got.start_time, got.final_time) == (expected.start_time, expected.final_time)
         assert got.lines(part.crane) == expected.lines(part.crane)
+
+
+def test_the_csv_is_the_simulate_format_byte_for_byte(run, tmp_path):
+    """analysis.write_csv (blocks of rows) against numpy's savetxt of the same table
+    (Run.to_csv: "%.9g", the format of simulate --csv)."""
+    from crane_dynamics.recording.analysis import write_csv
+
+    names, matrix = run.table()
+    ours = write_csv(tmp_path / "ours.csv", names, matrix).read_bytes()
+    assert ours == run.to_csv(tmp_path / "savetxt.csv").read_bytes()
+    assert ours.count(b"\n") == len(run) + 1

@@ -342,36 +342,23 @@ def analyze(
     ]
     report.lines = head + report_lines(run, parts)
     clock.done("summary")
-    static = static_tangent_angles(run, chosen, parts=parts)
-    clock.done("static path (Figs. 18-19)")
-    report.files.extend(
-        write_plots(
-            run,
-            out,
-            pulley=pulley,
-            equaliser=eq,
-            on_figure=on_file,
-            static=static,
-            segments=bounds,
-        )
-    )
-    stops = [stop.stop_time for segment in parts for stop in stop_summaries(run, segment)]
-    report.files.extend(
-        write_travel_plots(
-            run,
-            out,
-            np.degrees(swing_angles(run)),
-            stop_times=stops,
-            on_figure=on_file,
-            segments=bounds,
-        )
-    )
+    # The CSV is formatted in a child process while the figures are drawn (both are CPU-bound
+    # and neither needs the other).
+    table = _CsvJob(run, out / "states.csv") if csv else None
+    try:
+        static = static_tangent_angles(run, chosen, parts=parts)
+        clock.done("static path (Figs. 18-19)")
+        report.files.extend(_figures(run, out, parts, bounds, pulley, eq, static, on_file))
+    except BaseException:
+        if table is not None:
+            table.abandon()
+        raise
     clock.done("figures")
-    if csv:
-        report.files.append(run.to_csv(out / "states.csv"))
+    if table is not None:
+        report.files.append(table.result())
         if on_file is not None:
             on_file(report.files[-1])
-        clock.done("CSV")
+        clock.done("CSV (after the figures)")
     summary_path = out / "summary.txt"
     from crane_dynamics.outputs import replace_atomically
 
@@ -386,6 +373,110 @@ def analyze(
     return report
 
 
+CSV_ROWS_PER_WRITE = 256
+
+
+def _figures(
+    run: Run,
+    out: Path,
+    parts: list[Segment],
+    bounds: list[tuple[int, int]],
+    pulley: str | None,
+    eq: str,
+    static: StaticCurves,
+    on_file: Callable[[Path], None] | None,
+) -> list[Path]:
+    """Every figure; their paths."""
+    files = write_plots(
+        run, out, pulley=pulley, equaliser=eq, on_figure=on_file, static=static, segments=bounds
+    )
+    stops = [stop.stop_time for segment in parts for stop in stop_summaries(run, segment)]
+    return files + write_travel_plots(
+        run,
+        out,
+        np.degrees(swing_angles(run)),
+        stop_times=stops,
+        on_figure=on_file,
+        segments=bounds,
+    )
+
+
+def write_csv(path: Path, names: list[str], matrix: np.ndarray) -> Path:
+    """The state table as CSV, byte for byte as ``np.savetxt(fmt="%.9g", delimiter=",")``
+    with a header writes it (the format of ``simulate --csv``): a block of rows formatted at a
+    time, to a temporary name renamed when complete. Raises RecordingError."""
+    from crane_dynamics.outputs import replace_atomically
+
+    row = ",".join(["%.9g"] * matrix.shape[1]) + "\n"
+    try:
+        with replace_atomically(path) as handle:
+            handle.write(",".join(names) + "\n")
+            for start in range(0, matrix.shape[0], CSV_ROWS_PER_WRITE):
+                block = matrix[start : start + CSV_ROWS_PER_WRITE]
+                handle.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
+    except OSError as exc:
+        raise RecordingError(path, f"cannot write CSV ({exc.strerror or exc})") from None
+    return path
+
+
+def _csv_child(path: Path, names: list[str], matrix: np.ndarray, pipe: Any) -> None:
+    try:
+        write_csv(path, names, matrix)
+        pipe.send(None)
+    except RecordingError as exc:
+        pipe.send(str(exc.args[-1]) if exc.args else str(exc))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, never lost
+        pipe.send(f"{type(exc).__name__}: {exc}")
+    finally:
+        pipe.close()
+
+
+class _CsvJob:
+    """:func:`write_csv` in a forked child process (where the platform forks), else at
+    :meth:`result`. The table is built first, so a mismatched file fails here."""
+
+    def __init__(self, run: Run, path: Path):
+        import multiprocessing
+
+        self.path = path
+        self.names, self.matrix = run.table()
+        self._process: Any = None
+        if "fork" in multiprocessing.get_all_start_methods():
+            context = multiprocessing.get_context("fork")
+            self._pipe, child = context.Pipe(duplex=False)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._process = context.Process(
+                target=_csv_child, args=(path, self.names, self.matrix, child), daemon=True
+            )
+            self._process.start()
+            child.close()
+
+    def abandon(self) -> None:
+        """Stop the child (the analysis failed): no CSV, and no temporary file left."""
+        if self._process is None:
+            return
+        self._process.terminate()
+        self._process.join()
+        self._pipe.close()
+        for temp in self.path.parent.glob(f".{self.path.name}.*.part"):
+            temp.unlink(missing_ok=True)
+
+    def result(self) -> Path:
+        """The written path; RecordingError if it could not be written."""
+        if self._process is None:
+            return write_csv(self.path, self.names, self.matrix)
+        try:
+            message = self._pipe.recv()
+        except EOFError:
+            message = f"the CSV writer ended with exit code {self._process.exitcode}"
+        finally:
+            self._process.join()
+            self._pipe.close()
+        if message is not None:
+            raise RecordingError(self.path, message)
+        return self.path
+
+
 def written_files(csv: bool) -> int:
     """How many files :func:`analyze` writes (the progress bar's total): the 8 figures of the
     paper, the 3 travel figures, the CSV and the summary."""
@@ -393,14 +484,16 @@ def written_files(csv: bool) -> int:
 
 
 class _Stages:
-    """Wall time per stage into a dict, if one is given."""
+    """Wall and CPU time per stage into a dict, if one is given (``stage`` and
+    ``stage (CPU)``)."""
 
     def __init__(self, into: Mapping[str, float] | None):
         self._into: Any = into
-        self._last = time.perf_counter()
+        self._last = (time.perf_counter(), time.process_time())
 
     def done(self, stage: str) -> None:
-        now = time.perf_counter()
+        now = (time.perf_counter(), time.process_time())
         if self._into is not None:
-            self._into[stage] = now - self._last
+            self._into[stage] = now[0] - self._last[0]
+            self._into[f"{stage} (CPU)"] = now[1] - self._last[1]
         self._last = now

@@ -77,7 +77,9 @@ def drum_spans(run: Run) -> list[str]:
     return out
 
 
-MAX_POINTS = 8000  # per curve: far more than the figure's pixel columns
+# Per curve: 1000 min-max pairs, more than the figures' pixel columns (7 in at 110 dpi: 770),
+# so every column is drawn with its extremes; a tenth of the drawing time of 8000 points.
+MAX_POINTS = 2000
 
 
 def _thin(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -132,8 +134,16 @@ def _degrees(angles: np.ndarray) -> np.ndarray:
     return np.asarray((np.degrees(angles) + 90.0) % 360.0 - 90.0, dtype=np.float64)
 
 
-def _save(plt: Any, fig: Any, path: Path) -> Path:
-    fig.tight_layout()
+# Fixed margins (figure fractions) for the 7 x 4 in figures and the 2 x 2 travel figure:
+# matplotlib's tight_layout measures every tick label again, a third of a figure's time.
+MARGINS = {"left": 0.11, "right": 0.97, "bottom": 0.13, "top": 0.92}
+GRID_MARGINS = {"left": 0.09, "right": 0.98, "bottom": 0.09, "top": 0.92, "wspace": 0.3}
+# A fixed legend corner: "best" tests every point of every curve against every place.
+LEGEND = "upper right"
+
+
+def _save(plt: Any, fig: Any, path: Path, margins: dict[str, float] = MARGINS) -> Path:
+    fig.subplots_adjust(**margins)
     try:
         fig.savefig(path, dpi=110)
     except OSError as exc:
@@ -199,7 +209,7 @@ def write_plots(
         ax.set_ylabel(f"hook {title} (mm)")
         ax.set_title(f"Trajectory of the hook block, {title}")
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(loc=LEGEND)
         done(_save(plt, fig, out / name))
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -209,7 +219,7 @@ def write_plots(
     ax.set_ylabel("angular speed (rad/s)")
     ax.set_title("Pulley angular speeds")
     ax.grid(True, alpha=0.3)
-    ax.legend(ncol=4, fontsize=7)
+    ax.legend(loc=LEGEND, ncol=4, fontsize=7)
     done(_save(plt, fig, out / "fig14_pulley_speeds.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -227,7 +237,7 @@ def write_plots(
     ax.set_ylabel("tension (kN)")
     ax.set_title("Rope tensions at the drum")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc=LEGEND)
     done(_save(plt, fig, out / "fig16_drum_tensions.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -237,7 +247,7 @@ def write_plots(
     ax.set_ylabel("orientation angle (deg)")
     ax.set_title("Orientation angles of the rope entries on the drum")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc=LEGEND)
     done(_save(plt, fig, out / "fig17_drum_entry_angles.png"))
 
     empty = np.zeros(0)
@@ -272,7 +282,7 @@ def write_plots(
         ax.set_ylabel("orientation angle (deg)")
         ax.set_title(f"Orientation angle at the {side} side of pulley {chosen}")
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(loc=LEGEND)
         done(_save(plt, fig, out / name))
     return written
 
@@ -317,7 +327,7 @@ def write_travel_plots(
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
     fig.suptitle("Trolley travel and bridge slewing")
-    done(_save(plt, fig, out / "travel_motion.png"))
+    done(_save(plt, fig, out / "travel_motion.png", GRID_MARGINS))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(*_curve(t, swing_deg[:, 0], segments), lw=1.0, label="along the bridge (trolley x-z)")
@@ -327,7 +337,7 @@ def write_travel_plots(
     ax.set_ylabel("swing angle (deg)")
     ax.set_title("Swing of the hook block in the trolley frame")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc=LEGEND)
     done(_save(plt, fig, out / "swing_trolley_frame.png"))
 
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -341,6 +351,6 @@ def write_travel_plots(
     ax.set_ylabel("tension (kN)")
     ax.set_title("Span tensions and their peaks (triangles)")
     ax.grid(True, alpha=0.3)
-    ax.legend(ncol=4, fontsize=7)
+    ax.legend(loc=LEGEND, ncol=4, fontsize=7)
     done(_save(plt, fig, out / "tension_peaks.png"))
     return written
