@@ -660,7 +660,7 @@ class StopSummary:
                 out.append(
                     f"WARNING: the {what} {value:g} s cannot resolve the bounce (period "
                     f"{self.bounce_period:.3f} s; needs <= {limit:.4g} s): the factors "
-                    "understate the peak"
+                    "misstate the peak"
                 )
         return out
 
