@@ -168,3 +168,37 @@ def test_the_csv_is_the_simulate_format_byte_for_byte(run, tmp_path):
     ours = write_csv(tmp_path / "ours.csv", names, matrix).read_bytes()
     assert ours == run.to_csv(tmp_path / "savetxt.csv").read_bytes()
     assert ours.count(b"\n") == len(run) + 1
+
+
+class _Timeline:
+    """What segments() reads of a run: stamps, model times, events and the crane."""
+
+    def __init__(self, crane, stamps_s, t, events=()):
+        self.path = RUN
+        self.stamp_ns = (np.asarray(stamps_s) * 1e9).astype(np.int64)
+        self.t = np.asarray(t, dtype=float)
+        self.events = list(events)
+        self._crane = crane
+
+    def __len__(self) -> int:
+        return int(self.stamp_ns.size)
+
+    def crane(self):
+        return self._crane
+
+
+def test_a_halt_before_a_reset_is_measured(example_crane):
+    """A model fault halts the node: no states until ~/reset, where the model's time starts
+    again. The segment before says for how long its states stopped."""
+    stamps = [0.0, 0.1, 0.2, 0.3, 3.3, 3.4, 3.5]
+    t = [0.0, 0.1, 0.2, 0.3, 0.0, 0.1, 0.2]  # the reset at 3.3 s
+    load = (int(0.15e9), {"event": "load_mass", "value": 20000.0})
+    parts = segments(_Timeline(example_crane, stamps, t, [load]))  # type: ignore[arg-type]
+    assert [(p.start, p.stop, p.begins) for p in parts] == [
+        (0, 2, "start"),
+        (2, 4, "load change"),
+        (4, 7, "reset"),
+    ]
+    assert [p.crane.load.mass for p in parts] == [example_crane.load.mass, 20000.0, 20000.0]
+    assert parts[0].halted_for == 0.0 and parts[2].halted_for == 0.0
+    assert parts[1].halted_for == pytest.approx(3.0)
