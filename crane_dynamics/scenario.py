@@ -35,8 +35,12 @@ profile at most :data:`MAX_DURATION`; a ``name`` that is a plain file name (it n
 default CSV under ``out/``); ``emergency_stop`` within the run. A start the model cannot reach raises the model's fault from
 :func:`run_scenario` before the first record, like any later fault.
 
-This module owns the scenario file, the run loop and the summary; the drive and its profiles
-are :mod:`crane_dynamics.drive`; it does no physics.
+This module owns the scenario file, the run loop and the summaries that ``simulate`` prints
+and ``analyze`` gives per segment: the lift's (:class:`SummaryBuilder` state by state,
+:func:`summarize` on arrays) and the emergency stop's (:func:`stop_summary`: the dynamic
+factor, docs/model.md). The drive and its profiles are :mod:`crane_dynamics.drive`; the
+physics is the model's (the stop's static references are its equilibrium and ``modes()``; the
+rope's force on the block is the sum of the state's span tensions along its spans).
 """
 
 from __future__ import annotations
