@@ -16,8 +16,8 @@ file                               content
                                    speed, against time
 ``swing_trolley_frame.png``        the swing angles in the trolley frame (along and across
                                    the bridge) against time
-``tension_peaks.png``              every span's tension against time, its peak marked, and
-                                   the emergency stop's time if there was one
+``tension_peaks.png``              every span's tension against time, its peak in each
+                                   segment marked, and the emergency stops' times
 =================================  ==========================================================
 
 The static curves of Figs. 18-19 are passed in (:class:`StaticCurves`, computed by
@@ -344,8 +344,10 @@ def write_travel_plots(
     for i, span in enumerate(run.span_names):
         tension = run.span_tensions[:, i] / 1e3
         (line,) = ax.plot(*_curve(t, tension, segments), lw=0.8, label=f"span {span}")
-        peak = int(np.argmax(tension))
-        ax.plot(t[peak], tension[peak], marker="v", color=line.get_color(), ms=5)
+        # Each segment's peak: a load change or a reset starts another lift.
+        for start, stop in segments if segments else [(0, t.size)]:
+            peak = start + int(np.argmax(tension[start:stop]))
+            ax.plot(t[peak], tension[peak], marker="v", color=line.get_color(), ms=5)
     mark_stop(ax)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tension (kN)")
