@@ -64,6 +64,20 @@ def test_the_documented_rope_stiffness_loads_as_written(tmp_path, text, value):
     assert crane.rope.axial_stiffness == value
 
 
+def test_an_infinite_tension_limit_is_no_limit(tmp_path):
+    path = tmp_path / "crane.yaml"
+    text = CRANE.read_text(encoding="utf-8")
+    assert "  max_tension: 120000.0" in text
+    path.write_text(text.replace("  max_tension: 120000.0", "  max_tension: .inf"), "utf-8")
+    assert cd.load_crane(path).limits.max_tension == math.inf
+
+
+@pytest.mark.parametrize("text", ["-.inf", ".nan"])
+def test_a_negative_infinity_or_nan_is_refused_where_inf_means_no_limit(tmp_path, text):
+    with pytest.raises(cd.ConfigError, match=r"rope\.axial_stiffness.*must be finite or \.inf"):
+        cd.load_crane(crane_file(tmp_path, f"rope: {{axial_stiffness: {text}}}"))
+
+
 def test_a_number_with_a_unit_is_refused_with_the_field_named(tmp_path):
     with pytest.raises(cd.ConfigError, match=r"rope\.axial_stiffness.*5\.9e7 N"):
         cd.load_crane(crane_file(tmp_path, 'rope: {axial_stiffness: "5.9e7 N"}'))

@@ -246,12 +246,17 @@ class _Reader:
         high: float | None = None,
         low_open: bool = False,
         high_open: bool = False,
+        unbounded: bool = False,
     ) -> float:
+        """``value`` as a float within the bounds; ``unbounded``: +inf (YAML's ``.inf``) is
+        also taken, for a field whose infinity means "no limit"."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(path, value, "must be a number")
         number = float(value)
+        if unbounded and number == math.inf:
+            return number
         if not math.isfinite(number):
-            raise self.fail(path, value, "must be finite")
+            raise self.fail(path, value, "must be finite" + (" or .inf" if unbounded else ""))
         if low is not None and (number < low or (low_open and number == low)):
             raise self.fail(path, value, f"must be {'>' if low_open else '>='} {low:g}")
         if high is not None and (number > high or (high_open and number == high)):
@@ -464,7 +469,9 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
         ),
         max_tension=math.inf
         if raw_max_tension is None
-        else reader.number(raw_max_tension, "limits.max_tension", low=0.0, low_open=True),
+        else reader.number(
+            raw_max_tension, "limits.max_tension", low=0.0, low_open=True, unbounded=True
+        ),
     )
 
     travel = _travel(reader, reader.mapping(get(raw, "travel", "", {}), "travel"))
@@ -473,8 +480,10 @@ def crane_from_dict(raw: Any, source: str = "") -> Crane:
     # ``.inf`` (YAML's infinity) is the inextensible rope, as is no value.
     rope = Rope(
         axial_stiffness=math.inf
-        if raw_stiffness is None or (isinstance(raw_stiffness, float) and raw_stiffness == math.inf)
-        else reader.number(raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12)
+        if raw_stiffness is None
+        else reader.number(
+            raw_stiffness, "rope.axial_stiffness", low=1e3, high=1e12, unbounded=True
+        )
     )
     crane = Crane(
         name=name,
