@@ -12,9 +12,9 @@ A scenario file (``config/scenarios/paper_lift.yaml`` is the paper's run)::
                                     #   paper's name "hoist_speed" also works), or drum_speed,
                                     #   the drum-speed command (the node's case)
       profile: trapezoid            # or: points, with [[t, value], ...] piecewise linear
-      peak: 0.1                     # m/s (hoist_speed) or rad/s (drum_speed)
+      peak: 0.1                     # m/s (hook_height) or rad/s (drum_speed)
       ramp: 5.0                     # s from rest to peak, and back
-      distance: 25.0                # m (hoist_speed) or rad (drum_speed) covered
+      distance: 25.0                # m (hook_height) or rad (drum_speed) covered
       settle: 10.0                  # s at rest after the move
     trolley:                        # optional: the trolley's speed along the bridge (m/s);
       profile: trapezoid            #   the same profile fields, distance in m

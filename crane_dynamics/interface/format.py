@@ -28,7 +28,10 @@ MESSAGE_ENCODING = "cdr"
 # Topics the recorder adds to the node's own (``~`` is the node's private namespace).
 STATE_TOPIC = "~/crane_state"
 EVENTS_TOPIC = "~/events"
-APPLIED_TOPICS = {"drum_speed": "~/applied_drum_speed", "hook_height": "~/applied_hook_height"}
+APPLIED_TOPICS = {
+    DriveKind.DRUM_SPEED: "~/applied_drum_speed",
+    DriveKind.HOOK_HEIGHT: "~/applied_hook_height",
+}
 HOOK_JOINT = "hoist"
 # The trolley's (m/s) and the bridge's (rad/s) speed requests each model step used, whatever the
 # drive: a JointState with the joints TROLLEY_JOINT and BRIDGE_JOINT (velocity only), written
@@ -41,7 +44,7 @@ BRIDGE_JOINT = "bridge"
 EMERGENCY_STOP_EVENT = EMERGENCY_STOP
 RELEASE_BRAKE_EVENT = RELEASE_BRAKE
 # Format 1 names, still read (its drive ``hoist_height``: crane_dynamics.drive.DRIVE_ALIASES).
-LEGACY_APPLIED_TOPICS = {"hook_height": "~/applied_hoist_height"}
+LEGACY_APPLIED_TOPICS = {DriveKind.HOOK_HEIGHT: "~/applied_hoist_height"}
 
 # When the recorded run computed the static equilibrium (simulator option ``equilibrium``).
 EQUILIBRIUM_EVERY_STEP = "every_step"
