@@ -159,13 +159,13 @@ def test_with_lossless_sheaves_the_energy_balance_closes(example_crane):
     potential + strain energy (the free rope's and the wound rope's) changes by the drum's
     and the travel drives' work. The step's implicit tension damps the bounce by about
     (w h)^2 / 2 a step, a loss of first order in h over the run: it halves with the step
-    (dt 1 and 0.5 ms), and its extrapolation to h = 0 (Richardson) closes to 1e-7 of the
-    work, so the bookkeeping itself loses nothing."""
+    (dt 0.5 and 0.25 ms, where it is within 1e-6 of the work), and its extrapolation to
+    h = 0 (Richardson) closes to 1e-7 of the work, so the bookkeeping itself loses nothing."""
     crane = elastic_crane(example_crane, 5.9e7, 1.0)
-    coarse, work = lossless_run(crane, 0.001)
-    fine, _ = lossless_run(crane, 0.0005)
+    coarse, work = lossless_run(crane, 0.0005)
+    fine, _ = lossless_run(crane, 0.00025)
     assert coarse < 0.0 and fine < 0.0  # a loss, the scheme's damping
-    assert abs(fine) < 3e-6 * work
+    assert abs(fine) < 1e-6 * work
     assert fine / coarse == pytest.approx(0.5, abs=0.05)
     assert abs(2.0 * fine - coarse) < 1e-7 * work
 
