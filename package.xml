@@ -34,6 +34,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
+  <!-- python-control (crane_dynamics.control, docs/control.md): rosdep installs it with pip -->
+  <exec_depend>python-control-pip</exec_depend>
   <!-- mcap and mcap-ros2-support have no rosdep key: `pip install mcap mcap-ros2-support`
        (README, "Running it on a ROS 2 Jazzy install"); setup.py declares them for pip. -->
   <!-- Design studies (crane_dynamics.study). rosdep has keys for pandas and bokeh only; dask,

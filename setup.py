@@ -40,6 +40,8 @@ setup(
         "rosbags>=0.10",
         "zstandard>=0.22",
         "lz4>=4.3",
+        # crane_dynamics.control (linearize, control_system, LQR in docs/control.md)
+        "control>=0.10.2",
         # crane-dynamics study (crane_dynamics.study)
         "dask>=2026.1",
         "distributed>=2026.1",

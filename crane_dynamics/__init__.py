@@ -1,10 +1,12 @@
 """crane_dynamics: the hook block of a polar crane, rope by rope and pulley by pulley.
 
 The public API: :func:`load_crane` reads a crane YAML into a frozen :class:`Crane`;
-:class:`Simulator` steps it and returns :class:`CraneState` records. Errors derive from
+:class:`Simulator` steps it and returns :class:`CraneState` records; :func:`linearize` gives
+its linear model and :func:`control_system` the python-control system of one step. Errors derive from
 :class:`CraneError`; model faults from :class:`CraneFault`.
 """
 
+from crane_dynamics.control.systems import control_system, linearize
 from crane_dynamics.errors import (
     ConfigError,
     CraneError,
@@ -34,6 +36,8 @@ __all__ = [
     "SlackRopeFault",
     "SolverFault",
     "TwoBlockFault",
+    "control_system",
+    "linearize",
     "load_crane",
     "modes",
     "__version__",

@@ -81,6 +81,7 @@ def test_python_dependencies_have_rosdep_keys_or_a_documented_pip_step() -> None
             "pyyaml": "python3-yaml",
             "rosbags": "python3-rosbags-pip",
             "bokeh": "python3-bokeh-pip",
+            "control": "python-control-pip",
         }.get(name, f"python3-{name}")
         assert key in keys or any(f" {name}" in f" {line.lower()} " for line in pip_lines), name
 
