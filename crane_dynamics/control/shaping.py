@@ -54,9 +54,10 @@ class Impulses:
     def residual(self, period_ratio: float, damping: float = 0.0) -> float:
         """The residual swing, as a fraction of the unshaped one, when the real period is
         ``period_ratio`` times the design period (Singer and Seering's vibration ratio)."""
-        omega = 2.0 * math.pi / period_ratio
-        decay = damping * omega
-        wd = omega * math.sqrt(1.0 - damping**2)
+        # Fractions are of the (damped) design period: the real swing turns 2 pi / ratio per
+        # design period, and decays at damping x its natural frequency.
+        wd = 2.0 * math.pi / period_ratio
+        decay = damping * wd / math.sqrt(1.0 - damping**2)
         c = float(
             np.sum(self.amplitudes * np.exp(decay * self.fractions) * np.cos(wd * self.fractions))
         )
@@ -148,10 +149,12 @@ class SwingPeriods:
 class Shaper:
     """An online shaper of one command: ``shaped = shaper(t, command, period)``.
 
-    Each call records the command at time ``t`` (s, increasing) and returns the convolution
-    of the command history (piecewise linear between the calls) with the impulses, each delay
-    the current ``period`` (s) times its fraction: a period that changes as the hook hoists
-    is followed. Before the first call the command is taken as ``initial``.
+    Each call records the command and the swing ``period`` (s) at time ``t`` (s, increasing)
+    and returns the convolution of the command history (piecewise linear between the calls)
+    with the impulses. An impulse's delay is where the swing's phase, the integral of
+    dt / period, is its fraction of a turn behind now: with a constant period, that fraction of
+    the period; as the hook hoists, the time the pendulum really took for it. Before the
+    first call the command is taken as ``initial`` and the period as the first one.
     """
 
     def __init__(self, impulses: Impulses | str = "zvd", initial: float = 0.0):
@@ -159,6 +162,9 @@ class Shaper:
         self.initial = float(initial)
         self._times: deque[float] = deque()
         self._values: deque[float] = deque()
+        self._phase: deque[float] = deque()  # turns of the swing at each record
+        self._first_period = 1.0
+        self._last_inverse = 1.0
 
     def value_at(self, t: float) -> float:
         """The recorded command at time ``t`` (linear between records)."""
@@ -178,18 +184,39 @@ class Shaper:
             # The command before the first call: ``initial`` up to now.
             self._times.append(t)
             self._values.append(self.initial)
+            self._phase.append(0.0)
+            self._first_period = period
+        else:
+            # The phase over the last interval at the mean of its two periods.
+            last = self._times[-1]
+            self._phase.append(
+                self._phase[-1] + (t - last) * 0.5 * (1 / period + self._last_inverse)
+            )
+        self._last_inverse = 1.0 / period
         self._times.append(t)
         self._values.append(command)
-        delays = self.impulses.times(period)
-        shaped = float(
-            sum(a * self.value_at(t - d) for a, d in zip(self.impulses.amplitudes, delays))
-        )
+        if len(self._phase) < len(self._times):
+            self._phase.append(self._phase[-1])
+        now = self._phase[-1]
+        shaped = 0.0
+        for amplitude, fraction in zip(self.impulses.amplitudes, self.impulses.fractions):
+            shaped += amplitude * self.value_at(self._time_at_phase(now - fraction))
         # Keep what the longest delay (at twice this period) can still reach.
-        horizon = t - 2.0 * delays[-1]
+        horizon = t - 2.0 * self.impulses.duration(period)
         while len(self._times) > 2 and self._times[1] < horizon:
             self._times.popleft()
             self._values.popleft()
-        return shaped
+            self._phase.popleft()
+        return float(shaped)
+
+    def _time_at_phase(self, phase: float) -> float:
+        """When the swing's phase was ``phase`` turns (before the records: at the first
+        period)."""
+        if phase >= self._phase[-1]:
+            return self._times[-1]
+        if phase <= self._phase[0]:
+            return self._times[0] - (self._phase[0] - phase) * self._first_period
+        return float(np.interp(phase, self._phase, self._times))
 
     def settled(self, t: float, period: float) -> bool:
         """Whether the shaped command has reached the last recorded command (the last
