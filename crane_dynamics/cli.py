@@ -314,6 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
     from crane_dynamics.modes_cli import add_command as add_modes_command
 
     add_modes_command(commands)
+    from crane_dynamics.linearize_cli import add_command as add_linearize_command
+
+    add_linearize_command(commands)
     from crane_dynamics.compile_cli import add_command as add_compile_command
 
     add_compile_command(commands)
