@@ -8,14 +8,15 @@ file's ``travel`` limits). It is shaped (``shaper``: ``zv``, ``zvd``, ``ei`` or 
 :class:`crane_dynamics.control.Shaper`, each impulse delayed by the swing's phase at the
 period :class:`crane_dynamics.control.SwingPeriods` gives at the hook's measured height, so
 the shaper follows the pendulum as the hook hoists (``drum_speed``, rad/s, during the move).
-The shaped position is shaped too, and the speed command closes on it (gain
-``position_gain``, 1/s): the trolley stops at the distance even when the period changes.
+The commands are feedforward: what their timing (a command applies from the node's next
+step) and a changing period leave of the distance is corrected by short shaped moves at the
+end, so the trolley stops within 5 mm of it.
 
-With ``lqr:=true`` an LQR designed from :func:`crane_dynamics.linearize` (the swing along the
-trolley's travel: the block's offset, pitch and their rates, and the trolley) adds feedback on
-the difference between the measured swing and the swing the linear model predicts for the
-shaped command: zero while the model holds, a correction when the period is off or the load
-is disturbed.
+With ``lqr:=true``, once the shaped move is done, an LQR designed from
+:func:`crane_dynamics.linearize` at the hook's height (the swing along the trolley's travel:
+the block's offset, pitch and their rates, and the trolley) holds the trolley at the target
+and damps what swing is left for two swing periods (the shaper's residual, a period that was
+off, a disturbed load), instead of the correcting moves.
 
 After the move (and the shaper's tail) it watches the hook for one swing period and prints
 ``residual swing X mm`` (half the peak-to-peak of the hook's offset relative to the trolley).
@@ -54,9 +55,16 @@ from crane_dynamics.control.moves import TrapezoidMove, residual_swing
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the message packages
 
 CONTROL_RATE = 50.0  # Hz of the node's clock
-WAIT_FOR_CRANE = 15.0  # s (wall clock) for the first hook pose
+WAIT_FOR_CRANE = 15.0  # s (wall clock) for the first hook pose (parameter wait_for_crane)
 # The LQR's design model: the swing along the trolley's travel (linear model's states).
 LQR_STATES = ("x", "ry", "vx", "wy", "trolley_position")
+# What the commands' timing leaves of the distance (a command applies from the node's next
+# step, a tick late or two under load) is corrected by short shaped moves at this speed.
+POSITION_TOLERANCE = 0.005  # m
+CORRECTION_SPEED = 0.05  # m/s
+MAX_CORRECTIONS = 3
+LQR_PERIODS = 2.0  # swing periods the LQR holds the target before the swing is watched
+MATCH_SETTLE = 1.0  # s of zero commands once the node's subscriptions have matched
 
 
 def quaternion_matrix(q) -> np.ndarray:
@@ -71,13 +79,13 @@ def quaternion_matrix(q) -> np.ndarray:
 
 
 class SwingLqr:
-    """An LQR on the trolley-direction swing from ``cd.linearize`` at the start height.
+    """An LQR on the trolley-direction swing, designed from ``cd.linearize`` at the hook's
+    height: it holds the trolley at its target and damps what swing is left.
 
     Design model: the linear model's block offset, pitch, their rates and the trolley
-    position (:data:`LQR_STATES`), driven by a trolley speed ``c`` that the LQR adds to the
-    feedforward command, whose rate (the trolley's acceleration) is the LQR's input, weighed
-    to stay within the drive's limit. It acts on the difference between the measured state
-    and the linear model's prediction for the feedforward command alone.
+    position (:data:`LQR_STATES`), driven by the trolley speed the LQR commands, whose rate
+    (the trolley's acceleration) is the LQR's input, weighed and clipped to stay within the
+    drive's limit. Its state is measured relative to the equilibrium at the target.
     """
 
     def __init__(self, crane: cd.Crane, height: float, period: float, acceleration: float):
@@ -87,36 +95,30 @@ class SwingLqr:
         system = lin.continuous
         index = [system.state_index(name) for name in LQR_STATES]
         n = len(index)
-        a = system.A[np.ix_(index, index)]
-        b = system.B[index, system.inputs.index("trolley_speed")]
-        dt = 1.0 / CONTROL_RATE
-        plant = control.c2d(control.ss(a, b[:, None], np.eye(n), 0), dt)
-        self.a, self.b = np.asarray(plant.A), np.asarray(plant.B)[:, 0]
-        # With the added speed as a state and its rate as the input.
         augmented_a = np.zeros((n + 1, n + 1))
-        augmented_a[:n, :n], augmented_a[:n, n] = a, b
+        augmented_a[:n, :n] = system.A[np.ix_(index, index)]
+        augmented_a[:n, n] = system.B[index, system.inputs.index("trolley_speed")]
         augmented_b = np.zeros((n + 1, 1))
         augmented_b[n, 0] = 1.0
-        design = control.c2d(control.ss(augmented_a, augmented_b, np.eye(n + 1), 0), dt)
+        self.dt = 1.0 / CONTROL_RATE
+        design = control.c2d(control.ss(augmented_a, augmented_b, np.eye(n + 1), 0), self.dt)
         # Weights: a 1 cm swing (offset, or rate over the swing's frequency) costs as much as
-        # a 10 cm trolley error, 0.1 m/s of added speed, or 0.03 m/s^2 of acceleration.
+        # a 10 cm trolley error, 0.1 m/s of speed, or 0.03 m/s^2 of acceleration.
         swing = 1 / 0.01**2
         q = np.diag(
             [swing, 0.0, swing * (period / (2 * math.pi)) ** 2, 0.0, 1 / 0.1**2, 1 / 0.1**2]
         )
-        r = np.array([[1 / 0.03**2]])
-        gain, _, _ = control.dlqr(design.A, design.B, q, r)
+        gain, _, _ = control.dlqr(design.A, design.B, q, np.array([[1 / 0.03**2]]))
         self.gain = np.asarray(gain)[0]
         self.limit = acceleration
-        self.dt = dt
-        self.added = 0.0
-        self.model = np.zeros(n)
+        self.speed = 0.0
+        self.last: tuple[float, float] | None = None  # time, rate
         self.offset = lin.extra["centre_of_mass_offset"]
         self.zero = np.zeros(n)
 
     def measured(self, pose, pose_trolley, twist, trolley: float) -> np.ndarray:
-        """The design model's state from the node's messages (the bridge standing), less its
-        value at the start (the equilibrium)."""
+        """The design model's state from the node's messages (the bridge standing), less
+        :attr:`zero` (the equilibrium at the target)."""
         rotation = quaternion_matrix(pose_trolley.pose.orientation)
         p = pose_trolley.pose.position
         com = np.array([p.x, p.y, p.z]) + rotation @ self.offset
@@ -128,14 +130,14 @@ class SwingLqr:
         state = np.array([com[0], pitch, velocity[0], omega[1], trolley])
         return state - self.zero
 
-    def command(self, measured: np.ndarray, feedforward: float) -> float:
-        """The speed (m/s) the LQR adds to ``feedforward`` (the command without it), which
-        the linear model's prediction follows."""
-        deviation = np.append(measured - self.model, self.added)
-        rate = float(np.clip(-self.gain @ deviation, -self.limit, self.limit))
-        self.added += rate * self.dt
-        self.model = self.a @ self.model + self.b * feedforward
-        return self.added
+    def command(self, measured: np.ndarray, now: float) -> float:
+        """The trolley speed (m/s) at time ``now`` (s): the last one carried on at the last
+        rate over the time that really passed (a tick late under load), then a new rate."""
+        if self.last is not None:
+            self.speed += self.last[1] * (now - self.last[0])
+        rate = float(np.clip(-self.gain @ np.append(measured, self.speed), -self.limit, self.limit))
+        self.last = (now, rate)
+        return self.speed
 
 
 class AntiSwayController(Node):
@@ -152,11 +154,13 @@ class AntiSwayController(Node):
         self.move = TrapezoidMove(self.distance, float(speed), float(accel))
         self.drum_speed = float(self.declare_parameter("drum_speed", 0.0).value)
         kind = str(self.declare_parameter("shaper", "zvd").value)
-        self.position_gain = float(self.declare_parameter("position_gain", 0.5).value)
         self.use_lqr = bool(self.declare_parameter("lqr", False).value)
-        self.shaped_speed = None if kind == "none" else Shaper(kind)
-        self.shaped_position = None if kind == "none" else Shaper(kind)
+        # The shaper's period over the model's (1.0): to see what a period that is off does.
+        self.period_scale = float(self.declare_parameter("period_scale", 1.0).value)
+        self.wait_for_crane = float(self.declare_parameter("wait_for_crane", WAIT_FOR_CRANE).value)
         self.kind = kind
+        self.segment: tuple[TrapezoidMove, float, Shaper | None] = (self.move, 0.0, None)
+        self.corrections = 0
         self.trolley_pub = self.create_publisher(Float64, "trolley_speed_cmd", 10)
         self.drum_pub = self.create_publisher(Float64, "drum_speed_cmd", 10)
         self.create_subscription(PoseStamped, "hook_pose", self.on_pose, 10)
@@ -168,7 +172,13 @@ class AntiSwayController(Node):
         self.twist: TwistStamped | None = None
         self.periods: SwingPeriods | None = None
         self.lqr: SwingLqr | None = None
+        self.lqr_until = -math.inf
+        self.equilibrium_x = 0.0
+        self.equilibrium_pitch = 0.0
+        # The centre of mass in the block frame (the LQR's state is the centre of mass's).
+        self.crane_offset = cd.Simulator(self.crane, track_equilibrium=False).body.centre_of_mass
         self.started_at: float | None = None
+        self.matched_at: float | None = None
         self.start_trolley = 0.0
         self.start_x = 0.0
         self.watch_from = math.inf
@@ -222,37 +232,69 @@ class AntiSwayController(Node):
         if self.pose is None or self.pose_trolley is None or self.twist is None:
             return
         now = self.seconds()
+        if self.started_at is None:
+            # A command sent before the node's subscription has matched this publisher would
+            # be lost: send zeros until both have matched, and for a settling second more.
+            matched = (
+                self.trolley_pub.get_subscription_count() and self.drum_pub.get_subscription_count()
+            )
+            if not matched or self.matched_at is None:
+                self.matched_at = now if matched else None
+            if self.matched_at is None or now - self.matched_at < MATCH_SETTLE:
+                self.trolley_pub.publish(Float64(data=0.0))
+                self.drum_pub.publish(Float64(data=0.0))
+                return
         z = self.pose.pose.position.z
         if self.started_at is None:
             self.start(now, z)
             return
         assert self.periods is not None
-        t = now - self.started_at
         period = self.periods(z)
-        target = self.move.velocity(t)
-        covered = _distance(self.move, t)
         trolley = self.trolley_position() - self.start_trolley
-        if self.shaped_speed is not None and self.shaped_position is not None:
-            speed = self.shaped_speed(t, target, period)
-            position = self.shaped_position(t, covered, period)
-            tail = self.shaped_speed.impulses.duration(period) * 1.1
-        else:
-            speed, position, tail = target, covered, 0.0
-        command = speed + self.position_gain * (position - trolley)
+        move, began, shaped = self.segment
+        t = now - began
+        command = move.velocity(t)
+        tail = 0.0
+        if shaped is not None:
+            command = shaped(t, command, period * self.period_scale)
+            tail = shaped.impulses.duration(period * self.period_scale) * 1.1
+        if t >= move.duration + tail and math.isinf(self.watch_from):
+            # The segment is done: correct what the commands' timing left of the distance
+            # (a short shaped move), or watch the swing.
+            remaining = self.distance - trolley
+            if self.use_lqr and self.lqr is None:
+                # The LQR takes over: it holds the target and damps the swing for two periods.
+                print(f"moved {trolley:.4f} m: the LQR holds {self.distance:g} m", flush=True)
+                self.lqr = SwingLqr(self.crane, z, period, self.move.acceleration)
+                self.lqr.zero = np.array([self.equilibrium_x, 0.0, 0.0, 0.0, self.distance])
+                self.lqr.zero[1] = self.equilibrium_pitch
+                self.segment = (TrapezoidMove(0.0, 1.0, 1.0), now, None)
+                self.lqr_until = now + LQR_PERIODS * period
+            elif self.lqr is not None and now < self.lqr_until:
+                pass
+            elif (
+                self.lqr is None
+                and abs(remaining) > POSITION_TOLERANCE
+                and self.corrections < MAX_CORRECTIONS
+            ):
+                print(f"moved {trolley:.4f} m: correcting {remaining:+.4f} m", flush=True)
+                self.corrections += 1
+                correction = TrapezoidMove(remaining, CORRECTION_SPEED, self.move.acceleration)
+                self.segment = (correction, now, None if shaped is None else Shaper(self.kind))
+            else:
+                self.watch_from = now
+                self.watch_period = period
+                print(
+                    f"moved {trolley:.3f} m in {now - self.started_at:.1f} s "
+                    f"({self.corrections} correction(s)); watching the swing for {period:.2f} s",
+                    flush=True,
+                )
         if self.lqr is not None:
             measured = self.lqr.measured(self.pose, self.pose_trolley, self.twist, trolley)
-            command += self.lqr.command(measured, command)
-        hoisting = t < self.move.duration
+            command = self.lqr.command(measured, now)
+        hoisting = now - self.started_at < self.move.duration
         self.trolley_pub.publish(Float64(data=float(command)))
         self.drum_pub.publish(Float64(data=self.drum_speed if hoisting else 0.0))
-        done_moving = t >= self.move.duration + tail
-        if done_moving and math.isinf(self.watch_from):
-            self.watch_from = now
-            self.watch_period = period
-            print(
-                f"moved {trolley:.3f} m in {t:.1f} s; watching the swing for {period:.2f} s",
-                flush=True,
-            )
         if self.samples and self.samples[-1][0] >= self.watch_from + self.watch_period:
             times, offsets = (np.array(v) for v in zip(*self.samples))
             residual = residual_swing(times, offsets, self.watch_period, self.watch_from)
@@ -273,13 +315,16 @@ class AntiSwayController(Node):
         self.periods = SwingPeriods(self.crane, heights=np.linspace(low, high, 6))
         period = self.periods(z)
         self.start_trolley = self.trolley_position()
-        if self.use_lqr:
-            self.lqr = SwingLqr(self.crane, z, period, 0.5 * self.move.acceleration)
-            assert self.twist is not None and self.pose_trolley is not None
-            self.lqr.zero = self.lqr.measured(self.pose, self.pose_trolley, self.twist, 0.0)
         assert self.pose_trolley is not None
+        # The equilibrium relative to the trolley (the same at the target), for the LQR.
+        rotation = quaternion_matrix(self.pose_trolley.pose.orientation)
+        offset = rotation @ self.crane_offset
+        self.equilibrium_x = self.pose_trolley.pose.position.x + offset[0]
+        self.equilibrium_pitch = math.atan2(rotation[0, 2], rotation[2, 2])
         self.start_x = self.pose_trolley.pose.position.x
         self.started_at = self.seconds()
+        shaped = None if self.kind == "none" else Shaper(self.kind)
+        self.segment = (self.move, self.started_at, shaped)
         print(
             f"moving the trolley {self.distance:g} m from {self.start_trolley:.3f} m, hook z "
             f"{z:.2f} m, swing period {period:.3f} s, shaper {self.kind}"
@@ -294,21 +339,6 @@ class AntiSwayController(Node):
         self.result = code
 
 
-def _distance(move: TrapezoidMove, t: float) -> float:
-    """The unshaped move's position at ``t`` (the trapezoid's integral)."""
-    total, ramp, peak = move.duration, move.ramp, move.peak
-    t = min(max(t, 0.0), total)
-    a = move.acceleration
-    if t <= ramp:
-        covered = 0.5 * a * t * t
-    elif t <= total - ramp:
-        covered = 0.5 * a * ramp * ramp + peak * (t - ramp)
-    else:
-        left = total - t
-        covered = abs(move.distance) - 0.5 * a * left * left
-    return math.copysign(covered, move.distance)
-
-
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     try:
@@ -318,13 +348,13 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     try:
-        wall_deadline = time.monotonic() + WAIT_FOR_CRANE
+        wall_deadline = time.monotonic() + node.wait_for_crane
         while rclpy.ok() and node.result is None:
             rclpy.spin_once(node, timeout_sec=0.1)
             if node.started_at is None and time.monotonic() > wall_deadline:
                 print(
                     f"no crane: nothing on {node.resolve_topic_name('hook_pose')} within "
-                    f"{WAIT_FOR_CRANE:g} s",
+                    f"{node.wait_for_crane:g} s",
                     file=sys.stderr,
                 )
                 return 1
