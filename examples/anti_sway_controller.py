@@ -132,9 +132,11 @@ class SwingLqr:
 
     def command(self, measured: np.ndarray, now: float) -> float:
         """The trolley speed (m/s) at time ``now`` (s): the last one carried on at the last
-        rate over the time that really passed (a tick late under load), then a new rate."""
+        rate over the time that passed, then a new rate."""
         if self.last is not None:
-            self.speed += self.last[1] * (now - self.last[0])
+            # A stalled controller (a starved CPU) does not integrate its last rate over the
+            # stall: at most two ticks of it.
+            self.speed += self.last[1] * min(now - self.last[0], 2.0 * self.dt)
         rate = float(np.clip(-self.gain @ np.append(measured, self.speed), -self.limit, self.limit))
         self.last = (now, rate)
         return self.speed

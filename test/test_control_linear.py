@@ -154,3 +154,52 @@ def test_bad_arguments_name_the_argument(lossless):
     )
     with pytest.raises(ConfigError, match="axial_stiffness"):
         cd.linearize(elastic, -20.0)
+
+
+def test_the_stiffness_is_the_second_derivative_of_the_rope_length(lossless):
+    """The linear model's rope stiffness (central differences of the kernel's analytic
+    gradient) against second differences of the rope length itself."""
+    from crane_dynamics.model.body import matrix, rotate
+    from crane_dynamics.model.layout import REF_BETA
+
+    sim = cd.Simulator(lossless, track_equilibrium=False)
+    lin = cd.linearize(sim, -20.0)
+    rest = lin.operating_point.state
+    compiled = sim.compiled
+    offset = compiled.body.centre_of_mass
+    com = lin.operating_point.centre_of_mass
+    carrier = (rest.bridge_angle, rest.trolley_position)
+    beta = compiled.closed_form(
+        matrix(rest.hook_orientation),
+        rest.hook_position,
+        carrier,
+        compiled.views(sim.model_buffer).end_val[REF_BETA],
+    )
+
+    def length(delta: np.ndarray) -> float:
+        turned = matrix(rotate(rest.hook_orientation, delta[3:]))
+        centre = com + delta[:3]
+        rope = compiled.evaluate(
+            turned,
+            centre - turned @ offset,
+            rest.drum_angle,
+            beta,
+            centre,
+            model=sim.model_buffer,
+            carrier=carrier,
+        )
+        return rope.residual
+
+    h = 2e-4
+    second = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            e_i, e_j = np.eye(6)[i] * h, np.eye(6)[j] * h
+            second[i, j] = (
+                length(e_i + e_j) - length(e_i - e_j) - length(-e_i + e_j) + length(-e_i - e_j)
+            ) / (4 * h * h)
+    hessian = lin.extra["hessian"]
+    scale = np.abs(hessian).max()
+    # The exponential-map coordinates make the second differences the symmetric part.
+    np.testing.assert_allclose(0.5 * (hessian + hessian.T), second, atol=1e-4 * scale)
+    np.testing.assert_allclose(hessian, hessian.T, atol=1e-6 * scale)
