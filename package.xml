@@ -40,6 +40,8 @@
        zstd-compressed recording says the same; lz4 reads lz4-compressed files.
        dask, distributed, pyarrow and SALib (the `study` extra): `crane-dynamics study` says
        in one line what to install (docs/study.md). -->
+  <!-- python-control (crane_dynamics.control, docs/control.md): rosdep installs it with pip -->
+  <exec_depend>python-control-pip</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-bokeh-pip</exec_depend>
 

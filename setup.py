@@ -43,6 +43,8 @@ setup(
         "mcap>=1.2",
         "mcap-ros2-support>=0.5",
         "rosbags>=0.10",
+        # crane_dynamics.control (linearize, control_system, LQR in docs/control.md)
+        "control>=0.10.2",
         # crane-dynamics study's tables and Dask's dashboard (the rest is the study extra)
         "pandas>=2.2",
         "bokeh>=3.4",

@@ -37,6 +37,7 @@ KEY_TO_PIP = {
     "python3-rosbags-pip": "rosbags",
     "mcap-ros2-support": "mcap-ros2-support",
     "python3-pandas": "pandas",
+    "python-control-pip": "control",
     "python3-bokeh-pip": "bokeh",
     "python3-pytest": "pytest",
     "python3-hypothesis": "hypothesis",

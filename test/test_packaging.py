@@ -99,6 +99,7 @@ def test_python_dependencies_have_rosdep_keys_or_a_documented_pip_step() -> None
             # rosdep's pip key; it brings mcap along (test_dependencies checks that)
             "mcap-ros2-support": "mcap-ros2-support",
             "mcap": "mcap-ros2-support",
+            "control": "python-control-pip",
         }.get(name, f"python3-{name}")
         assert key in keys or any(f" {name}" in f" {line.lower()} " for line in pip_lines), name
 
