@@ -145,15 +145,13 @@ class SimulatorStepper:
 
 
 def _record_of(sim: Simulator) -> np.ndarray:
-    # The simulator's step record (what its next step starts from). It has no public
-    # accessor; this adapter reads it where the simulator keeps it.
-    record: np.ndarray = sim._record
-    return record
+    # The simulator's step record (what its next step starts from).
+    return sim.record
 
 
 def _restore(sim: Simulator, record: np.ndarray) -> None:
     # Makes a record the simulator's current state, as its own commit does after a step.
-    sim._commit_record(record, sim.track_equilibrium)
+    sim.restore(record)
 
 
 def control_system(

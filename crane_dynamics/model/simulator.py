@@ -680,7 +680,8 @@ class Simulator:
         bridge_speed: float,
     ) -> CraneState:
         old = self._record
-        record = np.empty(self._record_size)
+        # Zeroed, so that a record is reproducible to the bit in every slot, unused included.
+        record = np.zeros(self._record_size)
         command = self._command
         kernel = self._step_kernel
         status, where, value = kernel(
@@ -1235,6 +1236,16 @@ class Simulator:
         """A copy of the current step record (the state buffer, then the rope buffer:
         layout.record_size), the input of the compiled step and of its stages."""
         return self._record.copy()
+
+    def restore(self, record: np.ndarray) -> CraneState:
+        """Make a record (from :attr:`record`, of this simulator's crane and reset) the
+        current state, as a step's commit does; returns that state. Raises ConfigError for a
+        record of another size."""
+        record = np.array(record, dtype=float)
+        if record.shape != (self._record_size,):
+            raise ConfigError("record", list(record.shape), f"must be ({self._record_size},)")
+        self._commit_record(record, self.track_equilibrium)
+        return self._state
 
     @property
     def model_buffer(self) -> np.ndarray:
