@@ -63,7 +63,8 @@ from crane_dynamics.drive import (
 )
 from crane_dynamics.drive import step as drive_step
 from crane_dynamics.errors import ConfigError
-from crane_dynamics.model.config import Crane, load_crane
+from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.config import Crane
 from crane_dynamics.model.simulator import MIN_STEP, Simulator
 from crane_dynamics.model.state import CraneState, to_trolley_frame
 from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml

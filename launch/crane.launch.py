@@ -160,7 +160,7 @@ def launch_setup(context: Any) -> list[Any]:
     """The nodes, from the launch arguments' values (an OpaqueFunction: plain Python)."""
     from crane_dynamics.interface.tf import frame_prefix_for_namespace
     from crane_dynamics.interface.urdf import robot_description_trees
-    from crane_dynamics.model.config import load_crane
+    from crane_dynamics.model.config import read_crane
     from crane_dynamics.node.parameters import resolve_crane_config
 
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
@@ -186,7 +186,7 @@ def launch_setup(context: Any) -> list[Any]:
     for name in ("crane_config", "record_path"):
         if arg[name]:  # empty: leave the params file's value (or the node's default)
             overrides[name] = arg[name]
-    trees = robot_description_trees(load_crane(crane_file), trolley_frame_id, block_frame_id)
+    trees = robot_description_trees(read_crane(crane_file), trolley_frame_id, block_frame_id)
 
     def full_name(name: str) -> str:
         return node_namespace.rstrip("/") + "/" + name

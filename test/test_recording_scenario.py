@@ -27,7 +27,7 @@ drive:
 
 
 def record_scenario(tmp_path: Path, mode: str) -> tuple[Path, list]:
-    from crane_dynamics.model.config import load_crane
+    from crane_dynamics import load_crane
     from crane_dynamics.scenario import load_scenario, run_scenario
 
     source = tmp_path / f"{mode}.yaml"

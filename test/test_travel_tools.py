@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from conftest import needs
 
+from crane_dynamics import load_crane
 from crane_dynamics.drive import DRUM_SPEED, DriveInput, step
 from crane_dynamics.errors import ConfigError
-from crane_dynamics.model.config import load_crane
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.recording import open_scenario_recorder
 from crane_dynamics.recording.analysis import analyze, emergency_stop_summary, swing_angles

@@ -531,7 +531,7 @@ def _check_start_geometry(compiled: CompiledCrane) -> None:
 
 def load_crane(path) -> Crane:
     """Read a crane YAML file, validate its fields and its geometry (ConfigError, one line)."""
-    from crane_dynamics.model.config import load_crane as read_crane
+    from crane_dynamics.model.config import read_crane
 
     crane = read_crane(path)
     compile_crane(crane)

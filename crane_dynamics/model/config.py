@@ -635,8 +635,9 @@ def _travel(reader: _Reader, raw: Mapping[str, Any]) -> Travel:
     )
 
 
-def load_crane(path: str | Path) -> Crane:
-    """Read and validate a crane YAML file. Raises :class:`ConfigError` with one clear line."""
+def read_crane(path: str | Path) -> Crane:
+    """Read a crane YAML file and validate its fields (ConfigError, one line); its geometry is
+    checked when it is compiled: :func:`crane_dynamics.load_crane` does both."""
     from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
 
     path = Path(path)

@@ -24,7 +24,8 @@ from rclpy.node import Node
 from crane_dynamics import package_data
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.interface.tf import frame_prefix_for_namespace
-from crane_dynamics.model.config import Crane, load_crane, with_load_mass
+from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.config import Crane, with_load_mass
 
 SOURCE = None  # a parameter error names the parameter alone: "publish_rate = 50: ..."
 
