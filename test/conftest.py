@@ -1,4 +1,5 @@
-"""Shared test fixtures: the repository paths, the example crane, and a private rclpy context.
+"""Shared test fixtures: the repository paths, the example crane, a private rclpy context, the
+tick clock and the in-process world of nodes (node_helpers.World).
 
 ament_index_python needs AMENT_PREFIX_PATH; in the project venv the message packages are
 installed under the venv prefix, so default it to that (a ROS install's setup script sets it).
@@ -158,3 +159,14 @@ def tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
 def spin():
     """:func:`spin_until` as a fixture."""
     return spin_until
+
+
+@pytest.fixture
+def world(ros_context, tick_clock):
+    """Nodes and probes in one executor (node_helpers.World), the nodes on the tick clock;
+    destroyed after the test."""
+    from node_helpers import World
+
+    world = World(ros_context)
+    yield world
+    world.close()

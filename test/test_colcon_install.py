@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_node_process import run_until_publishing, stop
+from node_helpers import run_until_publishing, stop
 
 PACKAGE_FILES = (
     "setup.py",

@@ -8,14 +8,13 @@ import math
 import numpy as np
 import pytest
 
+from crane_helpers import G, parallel_fall_crane
+
 import crane_dynamics as cd
-from crane_dynamics.model.config import crane_from_dict
 from crane_dynamics.model.layout import REF_BETA
 from crane_dynamics.model.simulator import LENGTH_TOLERANCE
 
 load_crane = cd.load_crane
-
-G = 9.80665
 
 
 @pytest.fixture(scope="module")
@@ -157,45 +156,6 @@ def test_drum_pull_follows_the_multi_fall_formula(crane, four_fall, direction):
     eq4 = sim4.equilibrium(drum_speed=0.8 * direction)
     weight = four_fall.total_mass * four_fall.gravity
     assert weight / eq4.span_tensions[0] == pytest.approx(sum(eta**k for k in range(4)), rel=5e-4)
-
-
-def parallel_fall_crane(length: float):
-    """Two vertical falls of length ``length`` (between circle centres) from a drum and a dead
-    end, through one movable pulley whose centre is the block's centre of mass."""
-    return crane_from_dict(
-        {
-            "name": "parallel_falls",
-            "efficiency": 1.0,
-            "block": {
-                "mass": 1000.0,
-                "inertia": [100.0, 100.0, 100.0],
-                "start_position": [0.0, 0.0, -length],
-            },
-            "load": {"mass": 9000.0, "mount_point": [0.0, 0.0, 0.0]},
-            "pulleys": [
-                {"id": 1, "diameter": 0.5, "centre": [0, 0, 0], "shaft": [0, 1, 0], "body": "block"}
-            ],
-            "drum": {
-                "type": "single",
-                "pitch_radius": 0.3,
-                "groove_pitch": 0.015,
-                "centre": [-0.55, 0.0, 0.0],
-                "axis": [0, -1, 0],
-                "max_speed": 1.0,
-                "max_acceleration": 1.0,
-                "ends": [
-                    {
-                        "id": "drum",
-                        "entry": [-0.25, 0.1, 0.0],
-                        "travel": "toward_centre",
-                        "groove_limits": [-0.5, -0.05],
-                    }
-                ],
-            },
-            "anchors": [{"id": "dead_end", "point": [0.25, 0.0, 0.0], "body": "trolley"}],
-            "reeving": {"from": "drum", "via": [{"pulley": 1, "wrap": "cw"}], "to": "dead_end"},
-        }
-    )
 
 
 def zero_crossing_period(t: np.ndarray, x: np.ndarray) -> float:

@@ -517,7 +517,7 @@ def test_modes_of_parallel_falls_are_the_pendulum(repo_root):
     """Two parallel vertical falls of length L to a pulley at the centre of mass: the swing in
     the pulley's plane is the simple pendulum 2 pi sqrt(L / g), to the circles' rolling (the
     tangent points move by r theta): 1e-3."""
-    from test_model_dynamics import G, parallel_fall_crane
+    from crane_helpers import G, parallel_fall_crane
 
     crane = parallel_fall_crane(10.0)
     modes = cd.modes(crane, -10.0)

@@ -15,129 +15,25 @@ import numpy as np
 import pytest
 import rclpy
 from conftest import DEADLINE_SCALE, install_tick_clock, spin_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from node_helpers import DEEP, Probe
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, Int32
+from std_msgs.msg import Float64, Int32
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import MarkerArray
 
 import crane_dynamics as cd
 from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
-from crane_dynamics.recording.recorder import open_recorder
-
-DEEP = QoSProfile(depth=200)  # the probe must not lose any message of a burst
-
-
-class Probe:
-    """A node that commands one crane and keeps everything it publishes, in arrival order."""
-
-    def __init__(self, context, namespace="/", name="probe"):
-        self.node = rclpy.create_node(name, namespace=namespace, context=context)
-        self.poses: list[PoseStamped] = []
-        self.joints: list[JointState] = []
-        self.tensions: list[Float64MultiArray] = []
-        self.applied: list[JointState] = []
-        self.diagnostics: list[DiagnosticStatus] = []
-        self.clock: list[Clock] = []
-        self.markers: list[MarkerArray] = []
-        sub = self.node.create_subscription
-        sub(PoseStamped, "hook_pose", self.poses.append, DEEP)
-        sub(JointState, "joint_states", self.joints.append, DEEP)
-        sub(Float64MultiArray, "rope_tensions", self.tensions.append, DEEP)
-        sub(JointState, "crane_node/applied_drum_speed", self.applied.append, DEEP)
-        sub(Clock, "/clock", self.clock.append, DEEP)
-        sub(MarkerArray, "markers", self.markers.append, DEEP)
-        sub(DiagnosticArray, "/diagnostics", self._on_diagnostics, DEEP)
-        self.command = self.node.create_publisher(Float64, "drum_speed_cmd", 10)
-        self.reset = self.node.create_client(Trigger, "crane_node/reset")
-        self.namespace = self.node.get_namespace().rstrip("/")
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name.startswith(f"{self.namespace}/crane_node"):
-                self.diagnostics.append(status)
-
-    def send(self, value: float) -> None:
-        self.command.publish(Float64(data=value))
-
-    def last_diagnostic(self) -> dict:
-        status = self.diagnostics[-1]
-        return {
-            "level": status.level,
-            "message": status.message,
-            **{kv.key: kv.value for kv in status.values},
-        }
 
 
 def stamp_s(msg) -> float:
     return messages.stamp_to_ns(msg.header.stamp) * 1e-9
-
-
-@pytest.fixture
-def world(ros_context, tick_clock):
-    """Builds nodes and probes in one executor, the nodes on the tick clock (conftest);
-    cleans them up after the test."""
-    executor = SingleThreadedExecutor(context=ros_context)
-    made = []
-
-    class World:
-        context = ros_context
-
-        def crane(self, namespace="/", simulator_factory=None, **params) -> CraneNode:
-            node = CraneNode(
-                recorder_factory=open_recorder,
-                simulator_factory=simulator_factory,
-                context=ros_context,
-                namespace=namespace,
-                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
-            )
-            made.append(node)
-            executor.add_node(node)
-            return node
-
-        def probe(self, namespace="/") -> Probe:
-            probe = Probe(ros_context, namespace)
-            made.append(probe.node)
-            executor.add_node(probe.node)
-            return probe
-
-        def add(self, node) -> None:
-            """Spin ``node`` (a bare listener) with the others; destroyed after the test."""
-            made.append(node)
-            executor.add_node(node)
-
-        def spin(self, done, timeout, every=None) -> bool:
-            return spin_until(executor, done, timeout, every)
-
-        def connect(self, node: CraneNode) -> None:
-            """Wait (bounded) until each state topic of ``node`` has a subscriber."""
-            deadline = time.monotonic() + 5.0 * DEADLINE_SCALE
-            names = ("hook_pose", "joint_states", "rope_tensions", "~/applied_drum_speed")
-            while time.monotonic() < deadline:
-                if all(node._pubs[n].get_subscription_count() > 0 for n in names):
-                    return
-                time.sleep(0.005)
-            raise AssertionError("probe did not discover the node within 5 s")
-
-        def call(self, client, request, timeout=5.0):
-            assert client.wait_for_service(timeout_sec=timeout)
-            future = client.call_async(request)
-            assert self.spin(future.done, timeout), "service call timed out"
-            return future.result()
-
-    yield World()
-    for node in made:
-        executor.remove_node(node)
-        node.destroy_node()
 
 
 def rise_rate_per_drum_speed(crane) -> float:

@@ -12,7 +12,7 @@ import signal
 import subprocess
 import sys
 
-from test_node_process import node_command, run_until_publishing, stop, unique_namespace
+from node_helpers import node_command, run_until_publishing, stop, unique_namespace
 
 
 def test_lift_controller_lifts_the_hook_to_the_target(repo_root):

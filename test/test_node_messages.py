@@ -10,51 +10,9 @@ import math
 
 import numpy as np
 import pytest
+from crane_helpers import make_state
 
 from crane_dynamics.interface import messages, topics
-from crane_dynamics.model.state import CraneState
-
-
-def make_state(crane, *, orientation=(0.0, 0.0, 0.0, 1.0), static=True) -> CraneState:
-    n_spans, n_pulleys = len(crane.span_names), len(crane.pulley_ids)
-    rng = np.random.default_rng(3)
-    starts = rng.normal(size=(n_spans, 3))
-    return CraneState(
-        t=1.25,
-        hook_position=np.array([0.1, -0.2, -29.5]),
-        hook_orientation=np.array(orientation, dtype=float),
-        hook_velocity=np.array([0.01, 0.02, 0.108]),
-        hook_angular_velocity=np.array([0.001, -0.002, 0.003]),
-        static_position=np.array([0.0, 0.0, -29.4]) if static else np.full(3, np.nan),
-        static_orientation=np.array([0.0, 0.0, 0.0, 1.0]) if static else np.full(4, np.nan),
-        drum_angle=2.5,
-        drum_speed=1.0,
-        drum_entry_points=np.zeros((2, 3)),
-        drum_entry_angles=np.zeros(2),
-        wound_length=np.zeros(2),
-        span_tensions=np.linspace(80e3, 91e3, n_spans),
-        span_starts=starts,
-        span_ends=starts + 1.0,
-        span_lengths=np.full(n_spans, math.sqrt(3)),
-        pulley_angles=np.arange(n_pulleys, dtype=float),
-        pulley_speeds=-np.arange(n_pulleys, dtype=float) / 10.0,
-        pulley_tight_angles=np.zeros(n_pulleys),
-        pulley_slack_angles=np.zeros(n_pulleys),
-        kinetic_energy=0.0,
-        potential_energy=0.0,
-        drum_work=0.0,
-        friction_loss=0.0,
-        rope_length_error=0.0,
-        hoist_height=0.5,
-        # The trolley and the bridge at 0: the trolley frame is the world's.
-        trolley_position=0.0,
-        trolley_speed=0.0,
-        bridge_angle=0.0,
-        bridge_speed=0.0,
-        travel_work=0.0,
-        hook_position_trolley=np.array([0.1, -0.2, -29.5]),
-        brake_engaged=False,
-    )
 
 
 @pytest.fixture

@@ -8,74 +8,11 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import threading
 import time
-import uuid
-from pathlib import Path
 
 import pytest
-import rclpy
-from conftest import spin_until
-from geometry_msgs.msg import PoseStamped
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-
-VENV_EXECUTABLE = Path(sys.prefix) / "bin" / "crane_node"
-
-
-def node_command() -> list[str]:
-    assert VENV_EXECUTABLE.is_file(), f"{VENV_EXECUTABLE} missing: run scripts/setup.sh"
-    return [str(VENV_EXECUTABLE)]
-
-
-def unique_namespace() -> str:
-    # Concurrent runs on the machine share DDS domain 0: keep each test's topics apart.
-    return f"/t{uuid.uuid4().hex[:10]}"
-
-
-def run_until_publishing(
-    command: list[str], env: dict | None = None, namespace: str | None = None, timeout: float = 30.0
-):
-    """Start ``command`` in ``namespace``; return (process, first hook_pose) once it publishes."""
-    namespace = namespace or unique_namespace()
-    process = subprocess.Popen(
-        [*command, "--ros-args", "-r", f"__ns:={namespace}"],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        node = rclpy.create_node("listener", namespace=namespace, context=context)
-        poses: list[PoseStamped] = []
-        node.create_subscription(PoseStamped, "hook_pose", poses.append, 10)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        spin_until(executor, lambda: bool(poses) or process.poll() is not None, timeout)
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=context)
-    if not poses:
-        process.kill()
-        out, err = process.communicate()
-        raise AssertionError(
-            f"the node published no hook_pose in {timeout} s (exit {process.returncode}):\n{err}"
-        )
-    return process, poses[0]
-
-
-def stop(process: subprocess.Popen, sig: int, timeout: float = 15.0) -> tuple[int, str]:
-    process.send_signal(sig)
-    try:
-        _, err = process.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        _, err = process.communicate()
-        raise AssertionError(f"no exit within {timeout} s of signal {sig}:\n{err}") from None
-    return process.returncode, err
+from node_helpers import node_command, run_until_publishing, stop, unique_namespace
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -8,13 +8,12 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
-from test_node_behaviour import world  # noqa: F401  (the fixture)
 
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.resimulate import resimulate
 
 
-def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
+def test_recorded_run_resimulates_exactly(world, tmp_path):
     path = tmp_path / "run.mcap"
     node = world.crane(
         record_path=str(path),
@@ -44,7 +43,7 @@ def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
     assert np.all(np.isfinite(run.hook_position))
 
 
-def test_unwritable_record_path_keeps_the_node_running_with_error(world, tmp_path):  # noqa: F811
+def test_unwritable_record_path_keeps_the_node_running_with_error(world, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
     bad = blocker / "run.mcap"  # a path under a regular file cannot be created

@@ -7,11 +7,10 @@ from __future__ import annotations
 import random
 
 import numpy as np
+from crane_helpers import make_state
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from test_node_behaviour import world  # noqa: F401  (the fixture)
-from test_node_messages import make_state
 
 from crane_dynamics.interface import messages
 from crane_dynamics.node import crane_node
@@ -103,7 +102,7 @@ def test_publish_clock_runs_at_the_real_time_factor(ros_context, monkeypatch):
         node.destroy_node()
 
 
-def test_use_sim_time_follows_an_external_clock(world):  # noqa: F811
+def test_use_sim_time_follows_an_external_clock(world):
     node = world.crane(use_sim_time=True, diagnostics_rate=10.0, track_equilibrium=False)
     probe = world.probe()
     world.connect(node)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_recording_scenario import record_scenario
+from recording_helpers import record_scenario
 
 from crane_dynamics.recording.analysis import analyze
 from crane_dynamics.recording.plots import drum_spans, equaliser_pulley

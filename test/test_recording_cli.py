@@ -11,7 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
-from test_recording_scenario import REPO, SCENARIO
+from conftest import REPO
+from recording_helpers import SCENARIO
 
 from crane_dynamics.cli import main
 

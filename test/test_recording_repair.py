@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 from mcap.records import Footer
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
-from test_node_process import node_command, unique_namespace
+from node_helpers import node_command, unique_namespace
 
 from crane_dynamics.cli import main
 from crane_dynamics.errors import RecordingError

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_recording_run import CONFIG, record_drum_run
+from recording_helpers import CONFIG, record_drum_run
 
 import crane_dynamics as cd
 from crane_dynamics.recording.reader import load_run, scan_file

@@ -8,46 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from recording_helpers import CONFIG, DT, EVERY, STEPS, record_drum_run
 
 import crane_dynamics as cd
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.recorder import RunRecorder
 from crane_dynamics.recording.resimulate import resimulate
-
-REPO = Path(__file__).resolve().parents[1]
-CONFIG = REPO / "config" / "polar_crane.yaml"
-DT = 0.01
-STEPS = 120  # 1.2 s, states published every 2 steps (50 Hz)
-EVERY = 2
-
-
-def record_drum_run(path: Path, crane: cd.Crane, steps: int = STEPS) -> list[cd.CraneState]:
-    """Drive the model like the node does and record it; return the recorded states."""
-    sim = cd.Simulator(crane)
-    states = []
-    with RunRecorder(
-        path,
-        crane,
-        CONFIG.read_text(),
-        {"source": "test", "steps": steps},
-        dt=DT,
-        simulator={"track_equilibrium": True},
-    ) as rec:
-        state = sim.reset(at_equilibrium=True)
-        rec.record_reset(0, None, True)
-        rec.record_state(state)
-        states.append(state)
-        for k in range(steps):
-            stamp = rec.stamp_ns(k * DT)
-            command = 0.6 if k < steps // 2 else -0.3
-            if k % 10 == 0:
-                rec.record_command(stamp, command)
-            rec.record_applied(stamp, command)
-            state = sim.step(command, DT)
-            if (k + 1) % EVERY == 0:
-                rec.record_state(state, rec.stamp_ns((k + 1) * DT))
-                states.append(state)
-    return states
 
 
 @pytest.fixture(scope="module")

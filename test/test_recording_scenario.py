@@ -6,48 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from recording_helpers import record_scenario
 
-from crane_dynamics.recording import open_scenario_recorder
 from crane_dynamics.recording.reader import load_run
 from crane_dynamics.recording.resimulate import resimulate
-
-REPO = Path(__file__).resolve().parents[1]
-
-SCENARIO = """\
-name: short_{mode}
-crane: {crane}
-start: {{hook_position: [0.0, 0.0, -30.0], at_equilibrium: false}}
-step: 0.05
-output_period: 0.1
-drive:
-  mode: {mode}
-  profile: points
-  points: [[0, 0], [1.0, {peak}], [2.0, {peak}], [3.0, 0]]
-"""
-
-
-def record_scenario(tmp_path: Path, mode: str) -> tuple[Path, list]:
-    from crane_dynamics.model.config import load_crane
-    from crane_dynamics.scenario import load_scenario, run_scenario
-
-    source = tmp_path / f"{mode}.yaml"
-    source.write_text(
-        SCENARIO.format(
-            mode=mode,
-            crane=REPO / "config" / "polar_crane.yaml",
-            peak=0.1 if mode == "hoist_speed" else 0.8,
-        )
-    )
-    scenario = load_scenario(source)
-    crane = load_crane(scenario.crane_path)
-    out = tmp_path / f"{mode}.mcap"
-    outputs = []
-    with open_scenario_recorder(out, scenario, crane) as recorder:
-        for record in run_scenario(scenario, crane):
-            recorder.record_step(record)
-            if record.is_output:
-                outputs.append(record.state)
-    return out, outputs
 
 
 @pytest.mark.parametrize("mode", ["hoist_speed", "drum_speed"])

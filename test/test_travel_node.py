@@ -17,7 +17,6 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
-from test_node_behaviour import world  # noqa: F401  (the fixture)
 
 from crane_dynamics.interface import messages
 from crane_dynamics.recording.reader import load_run
@@ -29,7 +28,7 @@ DEEP = QoSProfile(depth=500)
 class TravelProbe:
     """Commands the trolley and the bridge; keeps both hook poses and the applied speeds."""
 
-    def __init__(self, world):  # noqa: F811
+    def __init__(self, world):
         self.base = world.probe()
         node = self.base.node
         self.relative: list[PoseStamped] = []
@@ -66,7 +65,7 @@ class TravelProbe:
 
 
 def test_trolley_command_moves_the_trolley_at_its_speed_within_its_limits(
-    world,  # noqa: F811
+    world,
     example_crane,
 ):
     node = world.crane(start_at_equilibrium=True, track_equilibrium=False, diagnostics_rate=10.0)
@@ -112,7 +111,7 @@ def test_trolley_command_moves_the_trolley_at_its_speed_within_its_limits(
     assert all(math.isfinite(m.velocity[0]) for m in probe.travel)
 
 
-def test_stale_travel_commands_stop_the_trolley_and_bridge(world):  # noqa: F811
+def test_stale_travel_commands_stop_the_trolley_and_bridge(world):
     node = world.crane(
         start_at_equilibrium=True,
         track_equilibrium=False,
@@ -147,7 +146,7 @@ def test_stale_travel_commands_stop_the_trolley_and_bridge(world):  # noqa: F811
     assert probe.base.last_diagnostic()["level"] == DiagnosticStatus.WARN
 
 
-def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):  # noqa: F811
+def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):
     node = world.crane(start_at_equilibrium=True, track_equilibrium=False)
     probe = TravelProbe(world)
     world.connect(node)
@@ -179,7 +178,7 @@ def test_slewing_turns_the_world_pose_about_the_vertical_axis(world):  # noqa: F
     )
 
 
-def test_emergency_stop_brakes_the_drum_and_holds_it(world, example_crane):  # noqa: F811
+def test_emergency_stop_brakes_the_drum_and_holds_it(world, example_crane):
     node = world.crane(
         start_at_equilibrium=True,
         track_equilibrium=False,
@@ -218,7 +217,7 @@ def test_emergency_stop_brakes_the_drum_and_holds_it(world, example_crane):  # n
     assert not world.call(probe.release_brake, Trigger.Request()).success
 
 
-def test_recorded_travel_and_stop_resimulate_exactly(world, tmp_path):  # noqa: F811
+def test_recorded_travel_and_stop_resimulate_exactly(world, tmp_path):
     path = tmp_path / "run.mcap"
     node = world.crane(record_path=str(path), start_at_equilibrium=True, drum_max_acceleration=2.0)
     probe = TravelProbe(world)
