@@ -29,44 +29,19 @@ REPO = Path(__file__).resolve().parents[1]
 DEADLINE_SCALE = float(os.environ.get("CRANE_TEST_DEADLINE_SCALE", "6"))
 
 
-# Markers by module (pyproject.toml declares them): ``-m "not ros and not slow"`` is the fast
-# set a developer runs alone.
-ROS_MODULES = {
-    "test_node_behaviour",
-    "test_node_example",
-    "test_node_parameters",
-    "test_node_process",
-    "test_node_recording",
-    "test_node_time",
-    "test_recording_node",
-    "test_recording_replay",
-    "test_recording_crash",
-    "test_colcon_install",
-}
-SLOW_MODULES = {
-    "test_model_dynamics",
-    "test_colcon_install",
-    "test_fuzz",
-    "test_packaging",
-    "test_recording_crash",
-    "test_hardening",
-    "test_recording_analysis",
-    "test_recording_scenario",
-    "test_recording_run",
-    "test_recording_cli",
-    "test_recording_reference",
-    "test_cli_simulate",
-    "test_model_config",
-}
+@pytest.fixture(autouse=True)
+def rclpy_only_when_marked_ros(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch):
+    """A test without the ``ros`` marker fails if it starts an rclpy context, so that
+    ``-m "not ros"`` runs no node (test_suite_markers.py checks the markers from the source;
+    this catches what the source does not show, such as a helper that starts rclpy)."""
+    context = sys.modules.get("rclpy.context")
+    if context is None or request.node.get_closest_marker("ros") is not None:
+        return
 
+    def refuse(*args, **kwargs):
+        pytest.fail(f"{request.node.nodeid} starts rclpy without pytest.mark.ros", pytrace=False)
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    for item in items:
-        module = item.module.__name__.rsplit(".", 1)[-1] if item.module else ""
-        if module in ROS_MODULES:
-            item.add_marker(pytest.mark.ros)
-        if module in SLOW_MODULES:
-            item.add_marker(pytest.mark.slow)
+    monkeypatch.setattr(context.Context, "init", refuse)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -13,6 +13,8 @@ import yaml
 import crane_dynamics as cd
 from crane_dynamics import table
 
+pytestmark = pytest.mark.slow
+
 
 def test_simulate_writes_the_table_and_the_summary(tmp_path, repo_root):
     scenario = tmp_path / "short.yaml"

@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from node_helpers import run_until_publishing, stop
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 PACKAGE_FILES = (
     "setup.py",
     "setup.cfg",

@@ -7,6 +7,8 @@ import pytest
 import crane_dynamics as cd
 from crane_dynamics.drive import DRUM_SPEED, HOOK_HEIGHT, Drive, DriveInput, Profile, step
 
+pytestmark = []
+
 
 @pytest.fixture(scope="module")
 def crane():

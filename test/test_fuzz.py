@@ -20,6 +20,8 @@ from crane_dynamics.errors import ConfigError, CraneError, RecordingError
 from crane_dynamics.model.yaml_source import YamlSourceError, parse_yaml
 from crane_dynamics.scenario import load_scenario
 
+pytestmark = pytest.mark.slow
+
 CRANE_TEXT = (REPO / "config" / "polar_crane.yaml").read_text(encoding="utf-8")
 CRANE_RAW = yaml.safe_load(CRANE_TEXT)
 FUZZ = settings(

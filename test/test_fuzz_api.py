@@ -21,6 +21,8 @@ from hypothesis import strategies as st
 import crane_dynamics as cd
 from crane_dynamics.errors import ConfigError, CraneFault
 
+pytestmark = []
+
 FUZZ = settings(
     max_examples=40,
     deadline=None,

@@ -21,6 +21,8 @@ from crane_dynamics.cli import main
 from crane_dynamics.errors import ConfigError, RecordingError
 from crane_dynamics.recording.reader import load_run, scan_file
 
+pytestmark = pytest.mark.slow
+
 CRANE = REPO / "config" / "polar_crane.yaml"
 SHORT = {
     "name": "short",

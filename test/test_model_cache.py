@@ -4,6 +4,8 @@ cache ahead, and `--prune` removes what other versions left and nothing else."""
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import os
 import subprocess
@@ -13,6 +15,8 @@ from pathlib import Path
 import crane_dynamics as cd
 from crane_dynamics.model import kernel_cache
 from crane_dynamics.model.jit_cache import SOURCE_HASH
+
+pytestmark = pytest.mark.slow
 
 PROBE = (
     "import json; from crane_dynamics.model import kernel_cache as k, jit_cache as j; "

@@ -13,6 +13,8 @@ import crane_dynamics as cd
 from crane_dynamics.model.compiled import compile_crane
 from crane_dynamics.model.config import crane_from_dict, efficiency_from_resistances
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def raw(repo_root):

@@ -14,6 +14,8 @@ import crane_dynamics as cd
 from crane_dynamics.model.layout import REF_BETA
 from crane_dynamics.model.simulator import LENGTH_TOLERANCE
 
+pytestmark = pytest.mark.slow
+
 load_crane = cd.load_crane
 
 

@@ -16,6 +16,8 @@ import crane_dynamics as cd
 from crane_dynamics.model.config import Rope
 from crane_dynamics.model.layout import PULLEY_RADIUS
 
+pytestmark = []
+
 EA = 5.9e7  # N: a 36 mm steel wire rope (0.58 fill, E = 100 GPa on the metallic area)
 
 

@@ -23,6 +23,8 @@ from crane_dynamics.model.tension import (
     tension_ratios,
 )
 
+pytestmark = []
+
 
 def run_reference(sim) -> np.ndarray:
     """The run's tangent-angle reference (a drum entry's angle counts the rope wound on: the

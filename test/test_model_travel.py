@@ -21,6 +21,8 @@ from crane_dynamics.model.config import Travel
 from crane_dynamics.model.readout import ReadoutLayout
 from crane_dynamics.model.state import from_trolley_frame, readout
 
+pytestmark = []
+
 LIMITS = dict(
     trolley_range=(-20.0, 20.0),
     trolley_start=-15.0,

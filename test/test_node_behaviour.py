@@ -31,6 +31,8 @@ import crane_dynamics as cd
 from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
 
+pytestmark = pytest.mark.ros
+
 
 def stamp_s(msg) -> float:
     return messages.stamp_to_ns(msg.header.stamp) * 1e-9

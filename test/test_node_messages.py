@@ -14,6 +14,8 @@ from crane_helpers import make_state
 
 from crane_dynamics.interface import messages, topics
 
+pytestmark = []
+
 
 @pytest.fixture
 def builder(example_crane):

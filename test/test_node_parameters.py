@@ -17,6 +17,8 @@ from crane_dynamics.errors import ConfigError
 from crane_dynamics.node import parameters
 from crane_dynamics.node.crane_node import CraneNode
 
+pytestmark = pytest.mark.ros
+
 
 def make_node(context, overrides=(), cli_args=None, namespace=None):
     return CraneNode(

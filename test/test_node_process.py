@@ -14,6 +14,8 @@ import time
 import pytest
 from node_helpers import node_command, run_until_publishing, stop, unique_namespace
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_executable_publishes_and_exits_0_on_signal(sig, tmp_path):

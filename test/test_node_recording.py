@@ -5,12 +5,15 @@ an ERROR in diagnostics, not a crash. (The file format itself is tested with the
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.resimulate import resimulate
+
+pytestmark = pytest.mark.ros
 
 
 def test_recorded_run_resimulates_exactly(world, tmp_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import random
 
 import numpy as np
+import pytest
 from crane_helpers import make_state
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.parameter import Parameter
@@ -15,6 +16,8 @@ from rosgraph_msgs.msg import Clock
 from crane_dynamics.interface import messages
 from crane_dynamics.node import crane_node
 from crane_dynamics.node.crane_node import CraneNode
+
+pytestmark = pytest.mark.ros
 
 
 class FakeSimulator:

@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from conftest import REPO
 
+pytestmark = pytest.mark.slow
+
 PACKAGE = REPO / "crane_dynamics"
 SHORT_SCENARIO = """\
 name: short

@@ -13,6 +13,8 @@ from crane_dynamics.recording.analysis import analyze
 from crane_dynamics.recording.plots import drum_spans, equaliser_pulley
 from crane_dynamics.recording.reader import load_run
 
+pytestmark = pytest.mark.slow
+
 FIGURES = [
     "fig12_fore_aft.png",
     "fig13_lateral.png",

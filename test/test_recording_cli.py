@@ -16,6 +16,8 @@ from recording_helpers import SCENARIO
 
 from crane_dynamics.cli import main
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 DEADLINE_S = 30.0
 
 

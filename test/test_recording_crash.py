@@ -16,6 +16,8 @@ from mcap.reader import make_reader
 
 from crane_dynamics.recording.reader import load_run, scan_file
 
+pytestmark = pytest.mark.slow
+
 CHILD = Path(__file__).resolve().parent / "data" / "recording_child.py"
 DEADLINE_S = 60.0
 

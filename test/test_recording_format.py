@@ -27,6 +27,8 @@ from crane_dynamics.recording.errors import RecordingError
 from crane_dynamics.recording.reader import iter_messages, scan_file
 from crane_dynamics.recording.writer import McapRos2Writer
 
+pytestmark = []
+
 SHARE = Path(sys.prefix) / "share"  # where the venv installs the message packages
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rclpy
 from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
@@ -17,6 +18,8 @@ from crane_dynamics.node.crane_node import CraneNode
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.resimulate import resimulate
+
+pytestmark = pytest.mark.ros
 
 
 def _run_node(context, out: Path, steps_before: int, steps_after: int) -> CraneNode:

@@ -25,6 +25,8 @@ from crane_dynamics.errors import RecordingError
 from crane_dynamics.recording.reader import load_run, scan_file, scan_messages
 from crane_dynamics.recording.repair import default_output, repair
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 DEADLINE_S = 60.0
 STATES_BEFORE_KILL = 150  # 3 s of simulated time at 50 Hz: at least two closed chunks
 

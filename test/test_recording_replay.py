@@ -13,6 +13,8 @@ import crane_dynamics as cd
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.replay import replay
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.fixture(scope="module")
 def run_file(tmp_path_factory: pytest.TempPathFactory) -> Path:

@@ -15,6 +15,8 @@ from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.recorder import RunRecorder
 from crane_dynamics.recording.resimulate import resimulate
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[cd.CraneState]]:

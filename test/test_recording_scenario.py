@@ -11,6 +11,8 @@ from recording_helpers import record_scenario
 from crane_dynamics.recording.reader import load_run
 from crane_dynamics.recording.resimulate import resimulate
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.mark.parametrize("mode", ["hoist_speed", "drum_speed"])
 def test_scenario_recording_resimulates_exactly(tmp_path: Path, mode: str) -> None:

@@ -25,6 +25,8 @@ from crane_dynamics import load_crane
 from crane_dynamics.interface.urdf import robot_description
 from crane_dynamics.node import parameters
 
+pytestmark = []
+
 LAUNCH_FILE = REPO / "launch" / "crane.launch.py"
 
 

@@ -4,6 +4,7 @@ controller drives the drum."""
 
 from __future__ import annotations
 
+import pytest
 import rclpy
 from conftest import spin_until
 from rclpy.executors import SingleThreadedExecutor
@@ -12,6 +13,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from crane_dynamics.node.crane_node import CraneNode
+
+pytestmark = pytest.mark.ros
 
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 COMMAND = 0.8  # rad/s

@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
 import rclpy
 from conftest import spin_until
 from mcap.reader import make_reader
@@ -17,6 +18,8 @@ from std_msgs.msg import Float64
 from crane_dynamics.node.crane_node import CraneNode
 from crane_dynamics.recording.recorder import open_recorder
 from crane_dynamics.recording.writer import McapRos2Writer
+
+pytestmark = pytest.mark.ros
 
 STRING_DEF = "string data\n"
 

@@ -28,6 +28,8 @@ from crane_dynamics.interface import messages, tf
 from crane_dynamics.model.simulator import Simulator
 from crane_dynamics.node.crane_node import CraneNode
 
+pytestmark = pytest.mark.ros
+
 EXACT = 1e-12
 DEEP = QoSProfile(depth=200)
 

@@ -19,6 +19,8 @@ from crane_dynamics.cli import main
 from crane_dynamics.interface import messages, tf, urdf
 from crane_dynamics.node.crane_node import CraneNode
 
+pytestmark = pytest.mark.ros
+
 EXACT = 1e-12
 
 

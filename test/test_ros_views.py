@@ -12,6 +12,8 @@ from conftest import REPO
 
 from crane_dynamics.interface import messages, tf, topics, urdf
 
+pytestmark = []
+
 NODE_TOPICS = {"/" + t.name for t in topics.OUTPUT_TOPICS if not t.name.startswith(("/", "~"))} | {
     "/" + tf.ODOM_TOPIC,
     "/" + urdf.DESCRIPTION_TOPIC,

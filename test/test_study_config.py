@@ -14,6 +14,8 @@ from crane_dynamics.errors import ConfigError
 from crane_dynamics.study import get_field, load_study, replace_field
 from crane_dynamics.study.fields import FieldError
 
+pytestmark = []
+
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "test" / "data" / "studies"
 SCENARIO = DATA / "short_lift.yaml"

@@ -21,6 +21,8 @@ import pytest
 from crane_dynamics.study import load_study, run
 from crane_dynamics.study.runner import CASES_FILE, PARTS, run_batch
 
+pytestmark = pytest.mark.slow
+
 DATA = Path(__file__).resolve().parent / "data" / "studies"
 CASES = 40
 

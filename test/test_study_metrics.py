@@ -13,6 +13,8 @@ from crane_dynamics.study import evaluate_case, load_study, run
 from crane_dynamics.study.config import Case
 from crane_dynamics.study.metrics import swing_period
 
+pytestmark = []
+
 DATA = Path(__file__).resolve().parent / "data" / "studies"
 
 

@@ -12,6 +12,8 @@ import pytest
 
 from crane_dynamics.study import exceedance, load_study, run, sensitivity, summarize
 
+pytestmark = []
+
 DATA = Path(__file__).resolve().parent / "data" / "studies"
 
 

@@ -14,6 +14,8 @@ from scipy.spatial.transform import Rotation
 from crane_dynamics.interface import messages, tf
 from crane_dynamics.model.simulator import Simulator
 
+pytestmark = []
+
 DT = 0.05
 
 

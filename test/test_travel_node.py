@@ -22,6 +22,8 @@ from crane_dynamics.interface import messages
 from crane_dynamics.recording.reader import load_run
 from crane_dynamics.recording.resimulate import resimulate
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 DEEP = QoSProfile(depth=500)
 
 

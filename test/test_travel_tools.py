@@ -21,6 +21,8 @@ from crane_dynamics.recording.reader import load_run
 from crane_dynamics.recording.resimulate import resimulate
 from crane_dynamics.scenario import EMERGENCY_STOP, load_scenario, run_scenario
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 CRANE = REPO / "config" / "polar_crane.yaml"
 SCENARIOS = REPO / "config" / "scenarios"
