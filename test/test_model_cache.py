@@ -4,13 +4,13 @@ cache ahead, and `--prune` removes what other versions left and nothing else."""
 
 from __future__ import annotations
 
-import pytest
-
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import crane_dynamics as cd
 from crane_dynamics.model import kernel_cache

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-
 from crane_helpers import G, parallel_fall_crane
 
 import crane_dynamics as cd
