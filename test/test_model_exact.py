@@ -402,9 +402,9 @@ def test_the_committed_rope_length_is_the_evaluated_one(crane):
         state = sim.step(1.0 if k < 150 else -0.6, 0.02)
         if k % 30 == 0:
             rotation = Rotation.from_quat(state.hook_orientation).as_matrix()
-            beta = sim.compiled.rope_arrays(sim._rope).beta
+            beta = sim.rope().beta
             rope = sim.compiled.evaluate(
-                rotation, state.hook_position, state.drum_angle, beta, model=sim._model
+                rotation, state.hook_position, state.drum_angle, beta, model=sim.model_buffer
             )
             assert abs(rope.residual - state.rope_length_error) < 1e-12
             assert abs(rope.residual) < 1e-10
