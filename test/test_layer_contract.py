@@ -6,10 +6,9 @@ from __future__ import annotations
 import re
 import tomllib
 
-import pytest
 from conftest import REPO
 
-pytestmark: list[pytest.MarkDecorator] = []
+pytestmark = []
 
 
 def _layered_modules() -> set[str]:

@@ -14,14 +14,15 @@ from pathlib import Path
 
 import pytest
 
-pytestmark: list[pytest.MarkDecorator] = []
+pytestmark = []
 
 TEST_DIR = Path(__file__).resolve().parent
 MODULES = sorted(TEST_DIR.glob("test_*.py"))
 # This module names what it looks for ("colcon", the fixtures) in its own examples.
 OTHERS = [p for p in MODULES if p.name != Path(__file__).name]
 
-# conftest's fixtures that start an rclpy context (tick_clock patches the node's timer).
+# conftest's fixtures that start or need rclpy: a context, the world of nodes, the node's tick
+# clock, an executor's spin.
 ROS_FIXTURES = {"ros_context", "tick_clock", "world", "spin"}
 # rclpy's serialization converts messages to CDR bytes without a context or a DDS.
 RCLPY_WITHOUT_CONTEXT = "rclpy.serialization"
