@@ -31,7 +31,7 @@ import crane_dynamics as cd
 from crane_dynamics.interface import messages
 from crane_dynamics.node.crane_node import CraneNode
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def stamp_s(msg) -> float:

@@ -15,7 +15,7 @@ import sys
 import pytest
 from node_helpers import node_command, run_until_publishing, stop, unique_namespace
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def test_lift_controller_lifts_the_hook_to_the_target(repo_root):

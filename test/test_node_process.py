@@ -14,7 +14,7 @@ import time
 import pytest
 from node_helpers import node_command, run_until_publishing, stop, unique_namespace
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
