@@ -3,8 +3,9 @@ pytest with ``--strict-markers``), and every module that starts rclpy or a node 
 so that ``-m "not ros"`` never starts a node.
 
 Read from each module's source (nothing is imported): a module starts rclpy or a node when it
-imports rclpy (its serialization alone needs no context), the node, or node_helpers; takes a
-fixture that starts rclpy; or runs colcon.
+imports rclpy (its serialization alone needs no context) or node_helpers, names CraneNode, takes
+a fixture that starts rclpy, or runs colcon. What the source does not show (a tool's ``main``
+that would start rclpy) conftest's rclpy_only_when_marked_ros catches when the test runs.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ OTHERS = [p for p in MODULES if p.name != Path(__file__).name]
 ROS_FIXTURES = {"ros_context", "tick_clock", "world", "spin"}
 # rclpy's serialization converts messages to CDR bytes without a context or a DDS.
 RCLPY_WITHOUT_CONTEXT = "rclpy.serialization"
-NODE_IMPORTS = ("crane_dynamics.node.crane_node", "node_helpers")
+HELPERS = "node_helpers"  # node processes, probes and the world of nodes
+NODE_CLASS = "CraneNode"
 PROCESS_TOOLS = {"colcon"}
 
 
@@ -59,6 +61,12 @@ def _imported(node: ast.Import | ast.ImportFrom) -> list[str]:
     return [f"{node.module}.{alias.name}" for alias in node.names]
 
 
+def _names_the_node(node: ast.AST) -> bool:
+    return (isinstance(node, ast.Name) and node.id == NODE_CLASS) or (
+        isinstance(node, ast.Attribute) and node.attr == NODE_CLASS
+    )
+
+
 def starts_ros(tree: ast.Module) -> list[str]:
     """Why the module starts rclpy or a node (line: reason); empty if it does not."""
     reasons = []
@@ -66,16 +74,16 @@ def starts_ros(tree: ast.Module) -> list[str]:
         if isinstance(node, ast.Import | ast.ImportFrom):
             for name in _imported(node):
                 rclpy = name == "rclpy" or name.startswith("rclpy.")
-                if (
-                    rclpy
-                    and not name.startswith(RCLPY_WITHOUT_CONTEXT)
-                    or name.startswith(NODE_IMPORTS)
-                ):
+                if rclpy and not name.startswith(RCLPY_WITHOUT_CONTEXT):
+                    reasons.append(f"line {node.lineno}: imports {name}")
+                if name.split(".")[0] == HELPERS or name.endswith(f".{NODE_CLASS}"):
                     reasons.append(f"line {node.lineno}: imports {name}")
         elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
             for arg in node.args.args + node.args.kwonlyargs:
                 if arg.arg in ROS_FIXTURES:
                     reasons.append(f"line {node.lineno}: {node.name} takes the {arg.arg} fixture")
+        elif _names_the_node(node):
+            reasons.append(f"line {node.lineno}: names {NODE_CLASS}")
         elif isinstance(node, ast.Constant) and node.value in PROCESS_TOOLS:
             reasons.append(f"line {node.lineno}: runs {node.value}")
     return reasons
@@ -106,7 +114,7 @@ def test_a_module_that_starts_rclpy_or_a_node_is_marked_ros(path: Path) -> None:
         "import rclpy",
         "from rclpy.executors import SingleThreadedExecutor",
         "from crane_dynamics.node.crane_node import CraneNode",
-        "from crane_dynamics.node import crane_node",
+        "from crane_dynamics.node import crane_node\nnode = crane_node.CraneNode()",
         "from node_helpers import node_command",
         "def test_x(ros_context):\n    pass",
         "def test_x(tmp_path, *, world):\n    pass",
@@ -124,6 +132,7 @@ def test_the_check_sees_what_starts_rclpy_or_a_node(source: str) -> None:
         "from rclpy import serialization",
         "from geometry_msgs.msg import PoseStamped",
         "from crane_dynamics.interface import messages",
+        "from crane_dynamics.node import crane_node\ncrane_node.main(['crane_node', '--bad'])",
         "def test_x(tmp_path, example_crane):\n    world = 1",
         "TOPIC = '/crane_node/crane_state'",
     ],
