@@ -16,7 +16,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_node_process import run_until_publishing, stop
+from node_helpers import run_until_publishing, stop
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 PACKAGE_FILES = (
     "setup.py",

@@ -10,9 +10,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import crane_dynamics as cd
 from crane_dynamics.model import kernel_cache
 from crane_dynamics.model.jit_cache import SOURCE_HASH
+
+pytestmark = pytest.mark.slow
 
 PROBE = (
     "import json; from crane_dynamics.model import kernel_cache as k, jit_cache as j; "

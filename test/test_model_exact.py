@@ -23,6 +23,8 @@ from crane_dynamics.model.tension import (
     tension_ratios,
 )
 
+pytestmark = []
+
 
 def run_reference(sim) -> np.ndarray:
     """The run's tangent-angle reference (a drum entry's angle counts the rope wound on: the
@@ -400,9 +402,9 @@ def test_the_committed_rope_length_is_the_evaluated_one(crane):
         state = sim.step(1.0 if k < 150 else -0.6, 0.02)
         if k % 30 == 0:
             rotation = Rotation.from_quat(state.hook_orientation).as_matrix()
-            beta = sim.compiled.rope_arrays(sim._rope).beta
+            beta = sim.rope().beta
             rope = sim.compiled.evaluate(
-                rotation, state.hook_position, state.drum_angle, beta, model=sim._model
+                rotation, state.hook_position, state.drum_angle, beta, model=sim.model_buffer
             )
             assert abs(rope.residual - state.rope_length_error) < 1e-12
             assert abs(rope.residual) < 1e-10
@@ -517,7 +519,7 @@ def test_modes_of_parallel_falls_are_the_pendulum(repo_root):
     """Two parallel vertical falls of length L to a pulley at the centre of mass: the swing in
     the pulley's plane is the simple pendulum 2 pi sqrt(L / g), to the circles' rolling (the
     tangent points move by r theta): 1e-3."""
-    from test_model_dynamics import G, parallel_fall_crane
+    from crane_helpers import G, parallel_fall_crane
 
     crane = parallel_fall_crane(10.0)
     modes = cd.modes(crane, -10.0)

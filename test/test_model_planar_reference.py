@@ -56,6 +56,8 @@ from planar_reeving import PlanarReeving
 
 import crane_dynamics as cd
 
+pytestmark = pytest.mark.slow  # 47 tests, about 8 s on a loaded machine
+
 HEIGHTS = (-30.0, -20.0, -10.0, -2.5)
 EA = 5.9e7  # N: the crane file's 36 mm wire rope
 VARIANT = REPO / "test" / "data" / "planar_polar_crane.yaml"

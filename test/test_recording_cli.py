@@ -11,9 +11,12 @@ import time
 from pathlib import Path
 
 import pytest
-from test_recording_scenario import REPO, SCENARIO
+from conftest import REPO
+from recording_helpers import SCENARIO
 
 from crane_dynamics.cli import main
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DEADLINE_S = 30.0
 

@@ -18,6 +18,7 @@ from mcap.reader import make_reader
 
 from crane_dynamics.recording.reader import load_run, scan_file
 
+pytestmark = pytest.mark.slow
 # The reference file's chunks are zstd-compressed.
 pytest.importorskip("zstandard", reason=missing("zstandard"))
 

@@ -7,11 +7,13 @@ import time
 from pathlib import Path
 
 import pytest
-from test_recording_run import CONFIG, record_drum_run
+from recording_helpers import CONFIG, record_drum_run
 
 import crane_dynamics as cd
 from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.replay import replay
+
+pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope="module")

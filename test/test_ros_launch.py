@@ -28,6 +28,8 @@ from crane_dynamics import load_crane
 from crane_dynamics.interface.urdf import robot_description, robot_description_trees
 from crane_dynamics.node import parameters
 
+pytestmark = []
+
 LAUNCH_FILE = REPO / "launch" / "crane.launch.py"
 
 

@@ -20,6 +20,8 @@ import pandas as pd
 
 from crane_dynamics.study import exceedance, load_study, run, sensitivity, summarize
 
+pytestmark = []
+
 DATA = Path(__file__).resolve().parent / "data" / "studies"
 
 
