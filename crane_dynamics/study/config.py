@@ -55,7 +55,8 @@ import numpy as np
 import yaml
 
 from crane_dynamics.errors import ConfigError
-from crane_dynamics.model.config import Crane, load_crane
+from crane_dynamics.model.compiled import load_crane
+from crane_dynamics.model.config import Crane
 from crane_dynamics.scenario import LATERAL_LIMIT, Scenario, load_scenario
 from crane_dynamics.study.fields import FieldError, get_field
 from crane_dynamics.study.metrics import METRICS
