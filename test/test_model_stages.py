@@ -17,6 +17,7 @@ import crane_dynamics as cd
 from crane_dynamics.model import dynamics, elastic, layout, tension
 from crane_dynamics.model.body import matrix
 from crane_dynamics.model.config import Rope
+from crane_dynamics.model.pose import pose_views
 
 pytestmark = pytest.mark.slow
 
@@ -113,7 +114,7 @@ def rigid_stages(stage: Stage, dt: float):
     # The views borrow the scratch (no reference counts, as in the step): the stage keeps it.
     stage.work = work = np.zeros(int(dynamics.rigid_work_size(stage.n)))
     kick, at = dynamics.kick_views(work, 0)
-    pose, at = dynamics.pose_views(work, at)
+    pose, at = pose_views(work, at)
     vel, at = dynamics.velocity_views(work, at, stage.n)
     stage.scratch = scratch = np.zeros(7 + 9 + 9 + 13)
     dynamics.kick_stage(

@@ -34,7 +34,6 @@ from collections import namedtuple
 import numba
 
 from crane_dynamics.model.body import matrix_into, rotate_into, turn_between
-from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.drum import DRUM_OK, DRUM_OUT_OF_ROPE, check_drum
 from crane_dynamics.model.elastic import (
@@ -122,6 +121,7 @@ from crane_dynamics.model.layout import (
     state_views,
     take,
 )
+from crane_dynamics.model.pose import POSE_SIZE, pose_views, rope_at
 from crane_dynamics.model.statics import track_equilibrium, track_work_size
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import (
@@ -302,11 +302,6 @@ KICK_MULTIPLIER = 3  # the first half kick's span-0 tension (N)
 KICK_MU = 4  # the second half kick's (N)
 KICK_RATES_DONE = 5  # 1.0 once the new pose's velocity maps are evaluated
 KICK_SIZE = 6
-# A drifted pose: the half-kicked velocity and angular momentum and where they take the block.
-Pose = namedtuple(
-    "Pose",
-    ["velocity", "momentum", "com", "spin", "offset", "centroid", "orientation", "rotation"],
-)
 # The velocity stage's unknowns, residual and Newton scratch.
 Velocity = namedtuple(
     "Velocity",
@@ -545,19 +540,7 @@ def position_stage(model, old, old_rope, rope, rope_work, drive, kick, pose, bet
     residual = math.inf
     for _ in range(MAX_CONSTRAINT_ITERATIONS):
         _pose(of, kick.linear[KICK_MULTIPLIER], h, kick, com_offset, pose)
-        status, span = evaluate_rope_views(
-            model,
-            pose.rotation,
-            pose.centroid,
-            drive[DRIVE_DRUM_ANGLE],
-            drive[DRIVE_BRIDGE],
-            drive[DRIVE_TROLLEY],
-            beta,
-            pose.com,
-            False,
-            rope,
-            rope_work,
-        )
+        status, span = rope_at(model, pose, drive, beta, rope, rope_work)
         if status != TANGENT_OK:
             return STEP_TANGENT_FAILED, span, float(status)
         beta[:] = rope.val[BETA]
@@ -813,19 +796,6 @@ def kick_views(work, at):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def pose_views(work, at):
-    velocity, at = take(work, at, (3,))
-    momentum, at = take(work, at, (3,))
-    com, at = take(work, at, (3,))
-    spin, at = take(work, at, (3,))
-    offset, at = take(work, at, (3,))
-    centroid, at = take(work, at, (3,))
-    orientation, at = take(work, at, (4,))
-    rotation, at = take(work, at, (3, 3))
-    return Pose(velocity, momentum, com, spin, offset, centroid, orientation, rotation), at
-
-
-@numba.njit(**KERNEL_OPTIONS)
 def velocity_views(work, at, n):
     xi, at = take(work, at, (XI,))
     momentum_free, at = take(work, at, (6,))
@@ -873,7 +843,7 @@ def rigid_work_size(n):
     """The scratch of the rigid rope's stages: the kick, the pose, the velocity stage's, and
     the small pieces (the previous pose, two rotations, the kick's scratch)."""
     kick = 3 + 3 + 9 + 3 + 3 + KICK_SIZE
-    pose = 6 * 3 + 4 + 9
+    pose = POSE_SIZE
     velocity = 4 * XI + 6 + 8 + 6 + 8 + 6 + 9 + 9 + 6 * XI + 64 + 8 + 8 + n + 6 + 8
     return kick + pose + velocity + 7 + 9 + 9 + 13
 

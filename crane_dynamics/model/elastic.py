@@ -34,7 +34,6 @@ from collections import namedtuple
 import numba
 
 from crane_dynamics.model.body import matrix_into, rotate_into
-from crane_dynamics.model.compiled import evaluate_rope_views
 from crane_dynamics.model.dense import solve_dense, world_tensor
 from crane_dynamics.model.jit_cache import KERNEL_OPTIONS
 from crane_dynamics.model.kinematics import add_rates
@@ -45,11 +44,9 @@ from crane_dynamics.model.layout import (
     COMPLIANCE,
     DRIVE_BRIDGE,
     DRIVE_BRIDGE_SPEED,
-    DRIVE_DRUM_ANGLE,
     DRIVE_DRUM_SPEED,
     DRIVE_DT,
     DRIVE_FRAME_OLD,
-    DRIVE_TROLLEY,
     DRIVE_TROLLEY_SPEED,
     DRUM_POWER,
     DRUM_SPAN,
@@ -87,6 +84,7 @@ from crane_dynamics.model.layout import (
     XI_NOW,
     take,
 )
+from crane_dynamics.model.pose import POSE_SIZE, pose_views, rope_at
 from crane_dynamics.model.tangents import TANGENT_OK
 from crane_dynamics.model.tension import SATURATED, block_force, drum_torque, segment_lengths
 
@@ -101,10 +99,6 @@ ELASTIC_NOT_CONVERGED = 2
 ELASTIC_SINGULAR = 3
 
 
-# The position stage's pose at a trial (the drift), cut from the stage's scratch.
-Drift = namedtuple(
-    "Drift", ["velocity", "momentum", "com", "spin", "centroid", "orientation", "rotation"]
-)
 # The position stage's unknowns and what they give, at a trial.
 Trial = namedtuple("Trial", ["x", "ratios", "slopes", "lengths", "material", "residual", "kick"])
 
@@ -112,7 +106,7 @@ Trial = namedtuple("Trial", ["x", "ratios", "slopes", "lengths", "material", "re
 @numba.njit(**KERNEL_OPTIONS)
 def elastic_work_size(n):
     """The length of :func:`elastic_stages`' scratch for ``n`` spans."""
-    return 2 * n * n + 6 * n + 2 * (6 * n + 6) + 3 * n + 5 * 3 + 4 + 9 + 3 * 9 + 6 + XI
+    return 2 * n * n + 6 * n + 2 * (6 * n + 6) + 3 * n + POSE_SIZE + 3 * 9 + 6 + XI
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -125,18 +119,6 @@ def _trial(work, at, n):
     residual, at = take(work, at, (n,))
     kick, at = take(work, at, (6,))
     return Trial(x, ratios, slopes, lengths, material, residual, kick), at
-
-
-@numba.njit(**KERNEL_OPTIONS)
-def _drift_views(work, at):
-    velocity, at = take(work, at, (3,))
-    momentum, at = take(work, at, (3,))
-    com, at = take(work, at, (3,))
-    spin, at = take(work, at, (3,))
-    centroid, at = take(work, at, (3,))
-    orientation, at = take(work, at, (4,))
-    rotation, at = take(work, at, (3, 3))
-    return Drift(velocity, momentum, com, spin, centroid, orientation, rotation), at
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -170,7 +152,7 @@ def sheave_ratios(flows, h, efficiency, smoothing, ratios, slopes):
 def _drift(of, kick, h, body, inverse_old, pose):
     """The half-kicked velocity and angular momentum under gravity and ``kick`` (6,: the rope's
     force, N, and moment, N m, on the old geometry), and the drifted pose, into ``pose``
-    (:data:`Drift`)."""
+    (:data:`~crane_dynamics.model.pose.Pose`)."""
     half = 0.5 * h
     mass = body[MASS]
     for i in range(3):
@@ -188,11 +170,12 @@ def _drift(of, kick, h, body, inverse_old, pose):
     rotate_into(of[ORIENTATION : ORIENTATION + 4], pose.spin, pose.orientation)
     matrix_into(pose.orientation, pose.rotation)
     for i in range(3):
-        pose.centroid[i] = pose.com[i] - (
+        pose.offset[i] = (
             pose.rotation[i, 0] * body[COM_OFFSET]
             + pose.rotation[i, 1] * body[COM_OFFSET + 1]
             + pose.rotation[i, 2] * body[COM_OFFSET + 2]
         )
+        pose.centroid[i] = pose.com[i] - pose.offset[i]
 
 
 @numba.njit(**KERNEL_OPTIONS)
@@ -213,19 +196,7 @@ def _segment_residual(model, old, old_rope, rope, rope_work, drive, beta, invers
             value -= trial.ratios[k] * old_rope.span_rows[GRADIENT, k, c]
         trial.kick[c] = tension * value
     _drift(of, trial.kick, h, body, inverse_old, pose)
-    status, _ = evaluate_rope_views(
-        model,
-        pose.rotation,
-        pose.centroid,
-        drive[DRIVE_DRUM_ANGLE],
-        drive[DRIVE_BRIDGE],
-        drive[DRIVE_TROLLEY],
-        beta,
-        pose.com,
-        False,
-        rope,
-        rope_work,
-    )
+    status, _ = rope_at(model, pose, drive, beta, rope, rope_work)
     if status != TANGENT_OK:
         return status
     beta[:] = rope.val[BETA]
@@ -343,7 +314,7 @@ def elastic_stages(model, old, old_rope, new, rope, rope_work, drive, beta, work
     step, at = take(work, at, (n,))
     rhs, at = take(work, at, (n,))
     diag, at = take(work, at, (n,))
-    pose, at = _drift_views(work, at)
+    pose, at = pose_views(work, at)
     rotation_old, at = take(work, at, (3, 3))
     inverse_old, at = take(work, at, (3, 3))
     inverse_new, at = take(work, at, (3, 3))
