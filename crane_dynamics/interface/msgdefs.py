@@ -45,6 +45,13 @@ _NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_NAME = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 
 
+# Message files of packages a Python environment may lack, verbatim from their Jazzy sources,
+# so that a recording carries the standard schema wherever it is made: tf2_msgs is not among
+# the ROS 2 packages on PyPI, yet a recording holds /tf and /tf_static (ros2/geometry2,
+# tf2_msgs/msg/TFMessage.msg). An installed file is preferred.
+BUNDLED_MSG_TEXTS = {"tf2_msgs/msg/TFMessage": "geometry_msgs/TransformStamped[] transforms\n"}
+
+
 class DefinitionNotFound(LookupError):
     """No ``.msg`` file for a type in any searched share directory."""
 
@@ -85,6 +92,9 @@ def msg_file_text(type_name: str) -> str:
         path = share / namespace / f"{name}.msg"
         if path.is_file():
             return path.read_text(encoding="utf-8")
+    bundled = BUNDLED_MSG_TEXTS.get(f"{package}/{namespace}/{name}")
+    if bundled is not None:
+        return bundled
     raise DefinitionNotFound(
         f"no {namespace}/{name}.msg for {type_name} under "
         f"{', '.join(str(s) for s in share_directories(package))}"

@@ -47,6 +47,8 @@ class RecordingRequest:
     frame_id: str | None = None
     block_frame: str | None = None
     trolley_frame: str | None = None
+    bridge_frame: str | None = None  # the frame ids above and this one with their prefix
+    frame_prefix: str = ""  # of the axle frames on /tf_static
     namespace: str = ""
     node_name: str = "crane_node"
     time_offset_ns: int = 0  # log time of t = 0

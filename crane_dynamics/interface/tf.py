@@ -160,6 +160,29 @@ def into_body_axes(
     )
 
 
+def static_frames(
+    crane_or_mounts: Crane | Sequence[Mount],
+    trolley_frame_id: str,
+    block_frame_id: str,
+    frame_prefix: str = "",
+) -> list[tuple[str, str, tuple[float, float, float], tuple[float, float, float, float]]]:
+    """The ``/tf_static`` transforms as (parent, child, translation, rotation x y z w): each
+    axle frame (prefixed) in its carrier's frame (the trolley's or the block's, given with
+    their prefix). The same values whether or not ``tf2_msgs`` is installed (a recorder
+    encodes them itself where it is not)."""
+    mount_list = (
+        mounts(crane_or_mounts, 0.0) if isinstance(crane_or_mounts, Crane) else crane_or_mounts
+    )
+    out = []
+    for mount in mount_list:
+        parent = trolley_frame_id if mount.carrier == "trolley" else block_frame_id
+        x, y, z, w = (float(v) for v in mount.rotation.as_quat())
+        out.append(
+            (parent, frame_prefix + axle_frame(mount.joint), _triple(mount.centre), (x, y, z, w))
+        )
+    return out
+
+
 def _triple(values: Sequence[float]) -> tuple[float, float, float]:
     return (float(values[0]), float(values[1]), float(values[2]))
 
@@ -244,21 +267,17 @@ class CraneFrames:
 
     def static_transforms(self, stamp: Time) -> list[TransformStamped]:
         """Every ``_axle`` frame: the drum's and the fixed pulleys' in the trolley frame, the
-        movable pulleys' in the block frame."""
-        out = []
-        for mount in self.mounts:
-            parent = self.trolley_frame_id if mount.carrier == "trolley" else self.block_frame_id
-            out.append(
-                TransformStamped(
-                    header=Header(stamp=stamp, frame_id=parent),
-                    child_frame_id=self.frame(axle_frame(mount.joint)),
-                    transform=Transform(
-                        translation=_vector(mount.centre),
-                        rotation=_quaternion(mount.rotation.as_quat()),
-                    ),
-                )
+        movable pulleys' in the block frame (:func:`static_frames`)."""
+        return [
+            TransformStamped(
+                header=Header(stamp=stamp, frame_id=parent),
+                child_frame_id=child,
+                transform=Transform(translation=_vector(translation), rotation=_quaternion(xyzw)),
             )
-        return out
+            for parent, child, translation, xyzw in static_frames(
+                self.mounts, self.trolley_frame_id, self.block_frame_id, self.prefix
+            )
+        ]
 
     def odometry(self, state: CraneState, stamp: Time) -> Odometry:
         """``hook_odom``: pose in ``frame_id``, twist in the block frame (REP 105)."""

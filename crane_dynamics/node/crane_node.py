@@ -950,6 +950,8 @@ class CraneNode(Node):
                 frame_id=self._builder.frame_id,
                 block_frame=self._builder.block_frame_id,
                 trolley_frame=self._builder.trolley_frame_id,
+                bridge_frame=self._frames.bridge_frame_id,
+                frame_prefix=self._frames.prefix,
                 namespace=self.get_namespace(),
                 node_name=self.get_name(),
                 time_offset_ns=self._epoch_ns or 0,

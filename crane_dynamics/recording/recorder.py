@@ -64,7 +64,6 @@ from crane_dynamics.interface.format import (
     CRANE_ATTACHMENT,
     EVENTS_TOPIC,
     FORMAT_VERSION,
-    HOOK_JOINT,
     METADATA_NAME,
     RUN_INFO_ATTACHMENT,
     STATE_TOPIC,
@@ -73,14 +72,28 @@ from crane_dynamics.interface.format import (
 )
 from crane_dynamics.interface.qos import Qos
 from crane_dynamics.interface.recorder import RecordingRequest, SimulatorSetup
+from crane_dynamics.interface.tf import TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC
 from crane_dynamics.interface.topics import type_name_of
 from crane_dynamics.model.config import Crane
 from crane_dynamics.model.state import CraneState
-from crane_dynamics.recording.state_codec import StateLayout, to_message
+from crane_dynamics.recording.bulk import (
+    BULK_TOPICS,
+    STATE_TOPICS,
+    STATIC_POSE,
+    AppliedEncoder,
+    Frames,
+    StateEncoder,
+)
+from crane_dynamics.recording.state_codec import StateLayout
 from crane_dynamics.recording.writer import McapRos2Writer
 
 _T = TypeVar("_T")
 _STOP = object()
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+# Kinds of pending work (see RunRecorder._flush_pending).
+_STATE, _APPLIED, _COMMAND, _MESSAGE = range(4)
+# Pending entries written in one bulk-encoded batch at most (and at least every poll).
+BATCH_ENTRIES = 512
 
 
 def plain(value: Any) -> Any:
@@ -109,7 +122,8 @@ class RunRecorder:
         config_text: the crane config YAML text, embedded verbatim.
         run_info: the scenario or node parameters (any YAML-able mapping), embedded.
         frame_id, block_frame: the world and hook-block frame ids; ``trolley_frame`` the
-            trolley's (of ``hook_pose_trolley``).
+            trolley's (of ``hook_pose_trolley``), ``bridge_frame`` the bridge's (TF), all
+            with their prefix; ``frame_prefix`` prefixes the axle frames of ``/tf_static``.
         namespace, node_name: to resolve relative and ``~/`` topic names like the node's.
         drive: ``"drum_speed"`` (node runs) or ``"hook_height"`` (prescribed-height scenarios).
         dt: the fixed model step (s) each :meth:`record_applied` call stands for.
@@ -137,6 +151,8 @@ class RunRecorder:
         frame_id: str | None = None,
         block_frame: str | None = None,
         trolley_frame: str | None = None,
+        bridge_frame: str | None = None,
+        frame_prefix: str = "",
         namespace: str = "",
         node_name: str = "crane_node",
         drive: str = "drum_speed",
@@ -171,10 +187,19 @@ class RunRecorder:
         self.frame_id = frame_id or messages.DEFAULT_FRAME_ID
         self.block_frame = block_frame or messages.DEFAULT_BLOCK_FRAME_ID
         self.trolley_frame = trolley_frame or messages.DEFAULT_TROLLEY_FRAME_ID
+        self.bridge_frame = bridge_frame or frame_prefix + messages.DEFAULT_BRIDGE_FRAME_ID
+        self.frames = Frames(
+            self.frame_id, self.bridge_frame, self.trolley_frame, self.block_frame, frame_prefix
+        )
         self.builder = messages.StateMessages(
             crane, self.frame_id, self.block_frame, self.trolley_frame
         )
         self._layout: StateLayout | None = None
+        self._states: StateEncoder | None = None
+        self._applied = AppliedEncoder(drive)
+        # Work in call order, bulk-encoded and written by _flush_pending.
+        self._pending: list[tuple[Any, ...]] = []
+        self._static_written = False
         self._last_marker_ns: int | None = None
         self._error: RecordingError | None = None
         self._reported = False
@@ -254,10 +279,8 @@ class RunRecorder:
 
     def record_command(self, stamp_ns: int, drum_speed: float) -> None:
         """A drum-speed command as received (NaN and out-of-range values included)."""
-        from std_msgs.msg import Float64
-
-        msg = Float64(data=float(drum_speed))
-        self._submit(lambda: self._write(self.topic(topics.COMMAND_TOPIC.name), msg, int(stamp_ns)))
+        entry = (_COMMAND, int(stamp_ns), float(drum_speed))
+        self._submit(lambda: self._pend(entry))
 
     def record_applied(self, stamp_ns: int, drive_input: DriveInput | float) -> None:
         """The input one model step used, stamped with the time the step starts.
@@ -271,29 +294,18 @@ class RunRecorder:
             drive_input = DriveInput(self.drive, float(drive_input))
         if drive_input.kind != self.drive:
             raise ValueError(f"a {drive_input.kind} input recorded in a {self.drive} run")
-        stamp = messages.stamp_from_ns(int(stamp_ns))
-        if self.drive == HOOK_HEIGHT:
-            from sensor_msgs.msg import JointState
-            from std_msgs.msg import Header
-
-            msg = JointState(
-                header=Header(stamp=stamp, frame_id=""),
-                name=[HOOK_JOINT],
-                position=[float(drive_input.value)],
-                velocity=[] if drive_input.rate is None else [float(drive_input.rate)],
-                effort=[],
-            )
-        else:
-            msg = self.builder.applied_drum_speed(float(drive_input.value), stamp)
-        travel = self.builder.applied_travel_speed(
-            drive_input.trolley_speed, drive_input.bridge_speed, stamp
+        rate = float("nan") if drive_input.rate is None else float(drive_input.rate)
+        entry = (
+            _APPLIED,
+            int(stamp_ns),
+            (
+                float(drive_input.value),
+                rate,
+                float(drive_input.trolley_speed),
+                float(drive_input.bridge_speed),
+            ),
         )
-
-        def write() -> None:
-            self._write(self.topic(APPLIED_TRAVEL_TOPIC), travel, int(stamp_ns))
-            self._write(self.topic(APPLIED_TOPICS[self.drive]), msg, int(stamp_ns))
-
-        self._submit(write)
+        self._submit(lambda: self._pend(entry))
 
     def record_state(
         self,
@@ -308,26 +320,36 @@ class RunRecorder:
         they are built here with :class:`~crane_dynamics.interface.messages.StateMessages`.
         """
         stamp = self.stamp_ns(state.t) if stamp_ns is None else int(stamp_ns)
+        # The state topics are encoded from the state (the same values the owner's messages
+        # hold); only the names of ``published`` matter for them. Others are written as given.
+        names = (
+            tuple(name for name in BULK_TOPICS if name in published)
+            if published is not None
+            else STATE_TOPICS
+        )
+        extra = (
+            [(name, msg) for name, msg in published.items() if name not in BULK_TOPICS]
+            if published is not None
+            else None
+        )
 
         def write() -> None:
             if self._layout is None:
                 self._layout = StateLayout.from_state(state)
                 self._write_metadata()
-            state_messages = published
-            if state_messages is None:
-                with_markers = (
+            vector = self._layout.encode(state)
+            given = extra
+            if given is None:  # markers, built here at most every marker period
+                given = []
+                if (
                     self.marker_period_ns is None
                     or self._last_marker_ns is None
                     or stamp - self._last_marker_ns >= self.marker_period_ns
-                )
-                if with_markers:
+                ):
                     self._last_marker_ns = stamp
-                state_messages = self.builder.state_messages(
-                    state, messages.stamp_from_ns(stamp), with_markers=with_markers
-                )
-            for name, msg in state_messages.items():
-                self._write(self.topic(name), msg, stamp)
-            self._write(self.topic(STATE_TOPIC), to_message(self._layout.encode(state)), stamp)
+                    markers = self.builder.markers(state, messages.stamp_from_ns(stamp))
+                    given = [("markers", markers)]
+            self._pend((_STATE, stamp, vector, names, given))
 
         self._submit(write)
 
@@ -335,13 +357,15 @@ class RunRecorder:
         """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic;
         ``qos``: the profile it is offered with (default: the node's for a known topic)."""
         name = self.topic(topic)
+        if name in (TF_TOPIC, TF_STATIC_TOPIC):
+            return  # the recorder writes TF itself, from the states (see record_state)
 
         def write() -> None:
             if name not in self._writer.topics:
                 self._writer.add_topic(
                     name, type_name_of(msg), (qos or self._known_qos(topic) or Qos(),)
                 )
-            self._write(name, msg, int(stamp_ns))
+            self._pend((_MESSAGE, name, msg, int(stamp_ns)))
 
         self._submit(write)
 
@@ -351,7 +375,8 @@ class RunRecorder:
 
         text = self._dump({"event": event, **plain(data)})
         msg = String(data=text)
-        self._submit(lambda: self._write(self.topic(EVENTS_TOPIC), msg, int(stamp_ns)))
+        entry = (_MESSAGE, self.topic(EVENTS_TOPIC), msg, int(stamp_ns))
+        self._submit(lambda: self._pend(entry))
 
     def record_reset(
         self,
@@ -369,14 +394,19 @@ class RunRecorder:
 
     def release(self, stamp_ns: int) -> None:
         """With ``ordered``: nothing logged before ``stamp_ns`` will follow; write up to it."""
-        self._submit(lambda: self._writer.release(int(stamp_ns)))
+
+        def write() -> None:
+            self._flush_pending()
+            self._writer.release(int(stamp_ns))
+
+        self._submit(write)
 
     def poll(self) -> None:
         """Close an open chunk older than a second; call from a timer if writes may pause.
 
         (In background mode the writer thread does this by itself.)"""
         if self._queue is None:
-            self._guard(self._writer.poll)
+            self._guard(self._flush_and_poll)
         else:
             self._submit(lambda: None)
 
@@ -397,6 +427,7 @@ class RunRecorder:
                 self._reported = True
                 raise self._error
             return
+        self._guard(self._flush_pending)
         self._guard(self._writer.finish)
 
     close = finish
@@ -446,7 +477,7 @@ class RunRecorder:
             try:
                 first = q.get(timeout=self._poll_period)
             except queue.Empty:
-                self._run_action(self._writer.poll)
+                self._run_action(self._flush_and_poll)
                 continue
             batch = [first]
             deadline = time.monotonic() + self._max_batch_delay
@@ -457,9 +488,10 @@ class RunRecorder:
                     break
             for action in batch:
                 if action is _STOP:
+                    self._run_action(self._flush_pending)
                     return
                 self._run_action(action)
-            self._run_action(self._writer.poll)
+            self._run_action(self._flush_and_poll)
 
     def _run_action(self, action: Callable[[], Any]) -> None:
         if self._worker_error is not None:
@@ -490,11 +522,104 @@ class RunRecorder:
     def _dump(value: Any) -> str:
         return yaml.safe_dump(value, default_flow_style=False, sort_keys=False)
 
-    def _write(self, topic: str, msg: Any, log_time_ns: int) -> None:
-        """Serialise ``msg`` and append it on ``topic`` (registered on first use)."""
+    def _pend(self, entry: tuple[Any, ...]) -> None:
+        """Queue one entry for the next bulk write (written at once if the batch is full)."""
+        self._pending.append(entry)
+        if len(self._pending) >= BATCH_ENTRIES:
+            self._flush_pending()
+
+    def _flush_and_poll(self) -> None:
+        self._flush_pending()
+        self._writer.poll()
+
+    def _flush_pending(self) -> None:
+        """Encode the pending entries in bulk and write their messages in call order.
+
+        A state writes its state topics (those named), the messages given with it, the
+        complete state and ``/tf`` (``/tf_static`` before the first); an applied input the
+        travel speeds then the drive's input; a command its ``drum_speed_cmd``.
+        """
+        pending, self._pending = self._pending, []
+        if not pending:
+            return
+        states = [e for e in pending if e[0] == _STATE]
+        applied = [e for e in pending if e[0] == _APPLIED]
+        commands = [e for e in pending if e[0] == _COMMAND]
+        state_data: dict[str, Any] = {}
+        if states:
+            if self._states is None:
+                assert self._layout is not None
+                self._states = StateEncoder(self.crane, self._layout, self.frames)
+            stamps = np.fromiter((e[1] for e in states), dtype=np.int64, count=len(states))
+            matrix = np.vstack([e[2] for e in states])
+            wanted = sorted({name for e in states for name in e[3]}) + ["state", "tf"]
+            for name in wanted:
+                layout = self._states.layouts.get(name)
+                if layout is not None and self.topic(name) not in self._writer.topics:
+                    qos = self._known_qos(name) or Qos()
+                    self._writer.add_topic(self.topic(name), layout.type_name, (qos,))
+            encoded: dict[str, Sequence[bytes | None]] = dict(
+                self._states.encode(stamps, matrix, wanted)
+            )
+            if STATIC_POSE in encoded:  # only where the equilibrium was computed
+                finite = np.isfinite(matrix[:, self._states.static_columns]).all(axis=1)
+                encoded[STATIC_POSE] = [
+                    data if ok else None
+                    for data, ok in zip(encoded[STATIC_POSE], finite.tolist(), strict=True)
+                ]
+            state_data = {name: iter(values) for name, values in encoded.items()}
+        drive_data: Any = iter(())
+        travel_data: Any = iter(())
+        if applied:
+            stamps = np.fromiter((e[1] for e in applied), dtype=np.int64, count=len(applied))
+            rows = np.array([e[2] for e in applied], dtype=np.float64).reshape(-1, 4)
+            drive, travel = self._applied.encode(stamps, rows, self.drive == HOOK_HEIGHT)
+            drive_data, travel_data = iter(drive), iter(travel)
+        command_data: Any = iter(())
+        if commands:
+            command_data = iter(
+                self._applied.commands(np.array([e[2] for e in commands], dtype=np.float64))
+            )
+        out: list[tuple[str, bytes, int]] = []
+        add = out.append
+        topic = self.topic
+        command_topic = topic(topics.COMMAND_TOPIC.name)
+        drive_topic = topic(APPLIED_TOPICS[self.drive])
+        travel_topic = topic(APPLIED_TRAVEL_TOPIC)
+        state_topic = topic(STATE_TOPIC)
+        resolved = {name: topic(name) for name in BULK_TOPICS}
+        for entry in pending:
+            kind = entry[0]
+            if kind == _STATE:
+                _, stamp, _, names, given = entry
+                if not self._static_written:
+                    assert self._states is not None
+                    add((TF_STATIC_TOPIC, self._states.static_tf(stamp), stamp))
+                    self._static_written = True
+                for name in BULK_TOPICS:  # every row has one of each encoded topic
+                    if name in state_data:
+                        data = next(state_data[name])
+                        if data is not None and name in names:
+                            add((resolved[name], data, stamp))
+                for name, msg in given:
+                    add(self._serialised(topic(name), msg, stamp))
+                add((state_topic, next(state_data["state"]), stamp))
+                add((TF_TOPIC, next(state_data["tf"]), stamp))
+            elif kind == _APPLIED:
+                add((travel_topic, next(travel_data), entry[1]))
+                add((drive_topic, next(drive_data), entry[1]))
+            elif kind == _COMMAND:
+                add((command_topic, next(command_data), entry[1]))
+            else:
+                _, name, msg, stamp = entry
+                add(self._serialised(name, msg, stamp))
+        self._writer.write_many(out)
+
+    def _serialised(self, topic: str, msg: Any, log_time_ns: int) -> tuple[str, bytes, int]:
+        """``msg`` CDR-encoded for ``topic`` (registered on first use)."""
         if topic not in self._writer.topics:
             self._writer.add_topic(topic, type_name_of(msg), (Qos(),))
-        self._writer.write(topic, serialize(msg), log_time_ns)
+        return (topic, serialize(msg), log_time_ns)
 
     @staticmethod
     def _known_qos(name: str) -> Qos | None:
@@ -524,6 +649,8 @@ class RunRecorder:
         add(self.topic(APPLIED_TOPICS[self.drive]), applied.type_name, (applied.qos,))
         add(self.topic(STATE_TOPIC), "std_msgs/msg/Float64MultiArray", (applied.qos,))
         add(self.topic(EVENTS_TOPIC), "std_msgs/msg/String", (applied.qos,))
+        add(TF_TOPIC, TF_TYPE, (TF_QOS,))
+        add(TF_STATIC_TOPIC, TF_TYPE, (TF_STATIC_QOS,))
 
     def _write_metadata(self) -> None:
         crane = self.crane
@@ -591,6 +718,8 @@ def open_recorder(request: RecordingRequest) -> RunRecorder:
         frame_id=request.frame_id,
         block_frame=request.block_frame,
         trolley_frame=request.trolley_frame,
+        bridge_frame=request.bridge_frame,
+        frame_prefix=request.frame_prefix,
         namespace=request.namespace,
         node_name=request.node_name,
         drive=request.drive,

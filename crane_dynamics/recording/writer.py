@@ -288,6 +288,26 @@ class McapRos2Writer:
             else:
                 self._emit(topic, data, log_time_ns, publish_ns, sequence)
 
+    def write_many(self, messages: Sequence[tuple[str, bytes, int]]) -> None:
+        """Append CDR-serialised messages, each ``(topic, data, log time ns)``, in order (as
+        :meth:`write` one by one, under one lock)."""
+        with self._guard("write"):
+            known = self._topics
+            for topic, _, log_time_ns in messages:
+                if topic not in known:
+                    raise KeyError(f"topic {topic} is not registered")
+                if not isinstance(log_time_ns, int) or log_time_ns < 0:
+                    raise ValueError(f"log_time_ns = {log_time_ns!r}: must be a non-negative int")
+            if self._ordered:
+                held = self._held
+                for topic, data, log_time_ns in messages:
+                    heapq.heappush(held, (log_time_ns, self._arrivals, topic, data, log_time_ns, 0))
+                    self._arrivals += 1
+            else:
+                emit = self._emit
+                for topic, data, log_time_ns in messages:
+                    emit(topic, data, log_time_ns, log_time_ns, 0)
+
     def release(self, until_ns: int) -> None:
         """Write the held messages logged before ``until_ns``, in log-time order.
 
