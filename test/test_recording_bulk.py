@@ -290,3 +290,20 @@ def test_a_scenario_recording_resolves_every_frame_to_the_world(tmp_path: Path) 
     assert set(chains) == expected
     for child, chain in chains.items():
         assert chain[-1] == "world", (child, chain)
+
+
+def test_markers_in_bulk_are_the_builders_to_rounding(example_crane, states) -> None:
+    from crane_dynamics.recording.bulk import MarkerEncoder
+
+    layout = StateLayout.from_state(states[0])
+    builder = messages.StateMessages(example_crane)
+    stamps = np.array([50_000_000 * i for i in range(len(states))])
+    encoder = MarkerEncoder(builder, builder.markers(states[0], _stamp(0)))
+    bulk = encoder.encode(stamps, layout.decode_many(np.vstack([layout.encode(s) for s in states])))
+    one_by_one = [
+        serialize(builder.markers(s, _stamp(int(t)))) for s, t in zip(states, stamps, strict=True)
+    ]
+    got, want = encoder.layout.decode(bulk), encoder.layout.decode(one_by_one)
+    for name in encoder.layout.slots:
+        assert np.allclose(got[name], want[name], rtol=0.0, atol=1e-12), name
+    assert sum(a == b for a, b in zip(bulk, one_by_one, strict=True)) >= len(states) // 2

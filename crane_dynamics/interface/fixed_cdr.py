@@ -285,3 +285,127 @@ def tf_message(frames: Sequence[tuple[str, str]]) -> FixedLayout:
         layout.header(parent, f"{name}.header").string(child)
         layout.float64(f"{name}.translation", 3).float64(f"{name}.rotation", 4)
     return layout
+
+
+# -- any message of fixed strings and lengths, from a prototype -------------------------------
+
+_PRIMITIVE_SLOTS = {
+    "double": ("<f8", 8),
+    "float": ("<f4", 4),
+    "int32": ("<i4", 4),
+    "uint32": ("<u4", 4),
+    "int64": ("<i8", 8),
+    "uint64": ("<u8", 8),
+    "int16": ("<i2", 2),
+    "uint16": ("<u2", 2),
+}
+_ONE_BYTE = frozenset({"boolean", "octet", "uint8", "int8", "char"})
+
+
+def _element_type(kind: str) -> tuple[str, bool]:
+    """``sequence<T>``/``sequence<T, N>`` -> (T, True); ``T[N]`` -> (T, False)."""
+    if kind.startswith("sequence<"):
+        return kind[len("sequence<") :].rsplit(">", 1)[0].split(",")[0].strip(), True
+    return kind.split("[", 1)[0], False
+
+
+def _uniform_float(msg: Any) -> tuple[str, int] | None:
+    """(format, count) if every field of ``msg`` (recursively) is a double, or every one a
+    float: such a struct lies in the CDR as one array (a Point, a Pose, a ColorRGBA)."""
+    kinds: list[str] = []
+
+    def walk(value: Any) -> bool:
+        for name, kind in value.get_fields_and_field_types().items():
+            if "/" in kind and "<" not in kind and "[" not in kind:
+                if not walk(getattr(value, name)):
+                    return False
+            elif kind in ("double", "float"):
+                kinds.append(kind)
+            else:
+                return False
+        return True
+
+    if not walk(msg) or not kinds or len(set(kinds)) != 1:
+        return None
+    fmt, _ = _PRIMITIVE_SLOTS[kinds[0]]
+    return fmt, len(kinds)
+
+
+def layout_of(msg: Any, type_name: str | None = None) -> FixedLayout:
+    """The layout of messages shaped like ``msg`` (a generated rclpy message): its strings,
+    one-byte fields and sequence lengths fixed as they are in ``msg``; every other number a
+    slot named by its dotted path (``markers.3.pose.position``; a struct of doubles only, or
+    of floats only, is one array slot, and so is a sequence of them:
+    ``markers.14.points`` of shape ``(3 * len,)``).
+
+    The template is ``msg``'s own encoding, so a slot not filled keeps ``msg``'s value.
+    """
+    from crane_dynamics.interface.cdr import serialize
+    from crane_dynamics.interface.topics import type_name_of
+
+    layout = FixedLayout(type_name or type_name_of(msg))
+
+    def nested(value: Any, path: str) -> None:
+        uniform = _uniform_float(value)
+        if uniform is not None:
+            fmt, count = uniform
+            layout._slot(path, fmt, int(fmt[-1]), count)
+            return
+        for name, kind in value.get_fields_and_field_types().items():
+            field(getattr(value, name), kind, f"{path}.{name}" if path else name)
+
+    def primitive(value: Any, kind: str, path: str) -> None:
+        if kind == "string":
+            layout.string(value)
+        elif kind in _ONE_BYTE:
+            if isinstance(value, bytes):
+                layout.constant_bytes(value[:1])
+            elif isinstance(value, str):
+                layout.constant_bytes(value.encode("latin-1")[:1])
+            else:
+                layout.constant_bytes(struct.pack("<B" if kind != "int8" else "<b", int(value)))
+        elif kind in _PRIMITIVE_SLOTS:
+            fmt, size = _PRIMITIVE_SLOTS[kind]
+            layout._slot(path, fmt, size, None)
+        else:
+            raise ValueError(f"{path}: no fixed layout for a field of type {kind}")
+
+    def field(value: Any, kind: str, path: str) -> None:
+        if "<" not in kind and "[" not in kind:
+            if "/" in kind:
+                nested(value, path)
+            else:
+                primitive(value, kind, path)
+            return
+        element, counted = _element_type(kind)
+        items = list(value)
+        if counted:
+            layout.constant_uint32(len(items))
+        if not items:
+            return
+        if element in _ONE_BYTE:
+            for item in items:
+                primitive(item, element, path)
+        elif element in _PRIMITIVE_SLOTS:
+            fmt, size = _PRIMITIVE_SLOTS[element]
+            layout._slot(path, fmt, size, len(items))
+        elif "/" in element:
+            uniform = _uniform_float(items[0])
+            if uniform is not None:
+                fmt, count = uniform
+                layout._slot(path, fmt, int(fmt[-1]), count * len(items))
+            else:
+                for i, item in enumerate(items):
+                    nested(item, f"{path}.{i}")
+        else:
+            for item in items:
+                primitive(item, element, path)
+
+    nested(msg, "")
+    encoded = serialize(msg)
+    if len(encoded) != layout.size:
+        raise ValueError(
+            f"layout of {layout.type_name}: {layout.size} bytes, encoded {len(encoded)}"
+        )
+    layout.__dict__["template"] = np.frombuffer(encoded, dtype=np.uint8)
+    return layout

@@ -16,12 +16,19 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from crane_dynamics.interface import fixed_cdr as fc
 from crane_dynamics.interface.format import BRIDGE_JOINT, HOOK_JOINT, TROLLEY_JOINT
-from crane_dynamics.interface.messages import DRUM_JOINT, pulley_joint_name, tensions_label
+from crane_dynamics.interface.messages import (
+    DRUM_JOINT,
+    StateMessages,
+    pulley_joint_name,
+    tensions_label,
+    yaw_quaternion,
+)
 from crane_dynamics.interface.tf import static_frames
 from crane_dynamics.model.config import Crane
 from crane_dynamics.recording.state_codec import LABEL, StateLayout
@@ -255,3 +262,58 @@ class AppliedEncoder:
     def commands(self, values: np.ndarray) -> list[bytes]:
         """``drum_speed_cmd`` messages of drum-speed commands (rad/s)."""
         return self.command.encode({"data": values}, len(values))
+
+
+class MarkerEncoder:
+    """Encodes batches of states into ``markers`` messages, placed as
+    :meth:`crane_dynamics.interface.messages.StateMessages.markers` places them (the same
+    rotations, applied to all the batch's states at once)."""
+
+    def __init__(self, builder: StateMessages, prototype: Any):
+        self.builder = builder
+        self.layout = fc.layout_of(prototype)
+        self.count = len(prototype.markers)
+
+    def encode(self, stamps_ns: np.ndarray, f: dict[str, np.ndarray]) -> list[bytes]:
+        from scipy.spatial.transform import Rotation
+
+        b = self.builder
+        n = len(stamps_ns)
+        columns: dict[str, Any] = {}
+        stamp = fc.stamp_columns(stamps_ns)
+        for i in range(self.count):
+            columns[f"markers.{i}.header.stamp.sec"] = stamp["header.stamp.sec"]
+            columns[f"markers.{i}.header.stamp.nanosec"] = stamp["header.stamp.nanosec"]
+        block = Rotation.from_quat(f["hook_orientation"])
+        origin = f["hook_position"]
+        angle, along = f["bridge_angle"].tolist(), f["trolley_position"].tolist()
+        trolley_origin = np.array(
+            [(a * math.cos(t), a * math.sin(t), 0.0) for a, t in zip(along, angle, strict=True)]
+        ).reshape(n, 3)
+        trolley = Rotation.from_quat(
+            np.array([yaw_quaternion(t) for t in angle], dtype=np.float64).reshape(n, 4)
+        )
+        for index, pulley in enumerate(b._pulleys):
+            local = b._local_rotations[index]
+            if pulley.on_block:
+                centre = origin + block.apply(b._local_centres[index])
+                quat = (block * local).as_quat()
+            else:
+                centre = trolley_origin + trolley.apply(b._local_centres[index])
+                quat = (trolley * local).as_quat()
+            columns[f"markers.{index}.pose"] = np.column_stack((centre, quat))
+        drum = len(b._pulleys)
+        drum_centre = trolley_origin + trolley.apply(b._drum_pose[0])
+        drum_quat = (trolley * Rotation.from_quat(b._drum_pose[1])).as_quat()
+        columns[f"markers.{drum}.pose"] = np.column_stack((drum_centre, drum_quat))
+        rope = drum + 1
+        starts, ends = f["span_starts"], f["span_ends"]
+        columns[f"markers.{rope}.points"] = np.stack((starts, ends), axis=2).reshape(n, -1)
+        limit = b.crane.limits.max_tension
+        if math.isfinite(limit) and limit > 0.0:
+            ratio = np.minimum(np.maximum(f["span_tensions"] / limit, 0.0), 1.0)
+            colour = np.stack(
+                (ratio, 1.0 - ratio, np.zeros_like(ratio), np.ones_like(ratio)), axis=2
+            )
+            columns[f"markers.{rope}.colors"] = np.repeat(colour, 2, axis=1).reshape(n, -1)
+        return self.layout.encode(columns, n)

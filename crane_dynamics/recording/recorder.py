@@ -82,6 +82,7 @@ from crane_dynamics.recording.bulk import (
     STATIC_POSE,
     AppliedEncoder,
     Frames,
+    MarkerEncoder,
     StateEncoder,
 )
 from crane_dynamics.recording.state_codec import StateLayout
@@ -196,6 +197,7 @@ class RunRecorder:
         )
         self._layout: StateLayout | None = None
         self._states: StateEncoder | None = None
+        self._markers: MarkerEncoder | None = None
         self._applied = AppliedEncoder(drive)
         # Work in call order, bulk-encoded and written by _flush_pending.
         self._pending: list[tuple[Any, ...]] = []
@@ -338,18 +340,17 @@ class RunRecorder:
                 self._layout = StateLayout.from_state(state)
                 self._write_metadata()
             vector = self._layout.encode(state)
-            given = extra
-            if given is None:  # markers, built here at most every marker period
-                given = []
-                if (
-                    self.marker_period_ns is None
-                    or self._last_marker_ns is None
-                    or stamp - self._last_marker_ns >= self.marker_period_ns
-                ):
-                    self._last_marker_ns = stamp
-                    markers = self.builder.markers(state, messages.stamp_from_ns(stamp))
-                    given = [("markers", markers)]
-            self._pend((_STATE, stamp, vector, names, given))
+            with_markers = extra is None and (  # built here at most every marker period
+                self.marker_period_ns is None
+                or self._last_marker_ns is None
+                or stamp - self._last_marker_ns >= self.marker_period_ns
+            )
+            if with_markers:
+                self._last_marker_ns = stamp
+                if self._markers is None:
+                    prototype = self.builder.markers(state, messages.stamp_from_ns(stamp))
+                    self._markers = MarkerEncoder(self.builder, prototype)
+            self._pend((_STATE, stamp, vector, names, extra or (), with_markers))
 
         self._submit(write)
 
@@ -567,6 +568,17 @@ class RunRecorder:
                     data if ok else None
                     for data, ok in zip(encoded[STATIC_POSE], finite.tolist(), strict=True)
                 ]
+            marked = np.flatnonzero([e[5] for e in states])
+            if marked.size:
+                assert self._markers is not None
+                if self.topic("markers") not in self._writer.topics:
+                    qos = self._known_qos("markers") or Qos()
+                    self._writer.add_topic(
+                        self.topic("markers"), self._markers.layout.type_name, (qos,)
+                    )
+                encoded["markers"] = self._markers.encode(
+                    stamps[marked], self._states.layout.decode_many(matrix[marked])
+                )
             state_data = {name: iter(values) for name, values in encoded.items()}
         drive_data: Any = iter(())
         travel_data: Any = iter(())
@@ -588,10 +600,11 @@ class RunRecorder:
         travel_topic = topic(APPLIED_TRAVEL_TOPIC)
         state_topic = topic(STATE_TOPIC)
         resolved = {name: topic(name) for name in BULK_TOPICS}
+        resolved_markers = topic("markers")
         for entry in pending:
             kind = entry[0]
             if kind == _STATE:
-                _, stamp, _, names, given = entry
+                _, stamp, _, names, given, with_markers = entry
                 if not self._static_written:
                     assert self._states is not None
                     add((TF_STATIC_TOPIC, self._states.static_tf(stamp), stamp))
@@ -601,6 +614,8 @@ class RunRecorder:
                         data = next(state_data[name])
                         if data is not None and name in names:
                             add((resolved[name], data, stamp))
+                if with_markers:
+                    add((resolved_markers, next(state_data["markers"]), stamp))
                 for name, msg in given:
                     add(self._serialised(topic(name), msg, stamp))
                 add((state_topic, next(state_data["state"]), stamp))

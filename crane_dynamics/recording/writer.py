@@ -304,9 +304,7 @@ class McapRos2Writer:
                     heapq.heappush(held, (log_time_ns, self._arrivals, topic, data, log_time_ns, 0))
                     self._arrivals += 1
             else:
-                emit = self._emit
-                for topic, data, log_time_ns in messages:
-                    emit(topic, data, log_time_ns, log_time_ns, 0)
+                self._emit_many(messages)
 
     def release(self, until_ns: int) -> None:
         """Write the held messages logged before ``until_ns``, in log-time order.
@@ -352,6 +350,56 @@ class McapRos2Writer:
         info.last_ns = log_time_ns if info.last_ns is None else max(info.last_ns, log_time_ns)
         self._span.add(log_time_ns)
         self._maybe_close_chunk(now, log_time_ns)
+
+    def _emit_many(self, messages: Sequence[tuple[str, bytes, int]]) -> None:
+        """:meth:`_emit` for many messages: the wall clock read once, the log-time span of
+        the chunk checked per message, the counts and spans kept per topic."""
+        now = self._clock()
+        add = self._mcap.add_message
+        topics = self._topics
+        span_limit = self._max_log_span
+        chunk = self._chunk
+        spans: dict[str, list[int]] = {}
+        for topic, data, log_time_ns in messages:
+            if chunk.opened_wall is None:
+                chunk.opened_wall = now
+                chunk.first_log_ns = log_time_ns
+            add(
+                channel_id=topics[topic].channel_id,
+                log_time=log_time_ns,
+                data=data,
+                publish_time=log_time_ns,
+                sequence=0,
+            )
+            span = spans.get(topic)
+            if span is None:
+                spans[topic] = [1, log_time_ns, log_time_ns]
+            else:
+                span[0] += 1
+                if log_time_ns < span[1]:
+                    span[1] = log_time_ns
+                if log_time_ns > span[2]:
+                    span[2] = log_time_ns
+            if (
+                span_limit is not None
+                and chunk.first_log_ns is not None
+                and log_time_ns - chunk.first_log_ns >= span_limit
+            ):
+                self._flush_now()
+                chunk = self._chunk
+        for topic, (count, first, last) in spans.items():
+            info = topics[topic]
+            info.message_count += count
+            info.first_ns = first if info.first_ns is None else min(info.first_ns, first)
+            info.last_ns = last if info.last_ns is None else max(info.last_ns, last)
+            self._span.count += count
+            self._span.first_ns = (
+                first if self._span.first_ns is None else min(self._span.first_ns, first)
+            )
+            self._span.last_ns = (
+                last if self._span.last_ns is None else max(self._span.last_ns, last)
+            )
+        self._maybe_close_chunk(self._clock(), None)
 
     def add_attachment(self, name: str, data: bytes, media_type: str, log_time_ns: int = 0) -> None:
         """Embed a file (e.g. the crane config) as an MCAP attachment."""
