@@ -226,6 +226,7 @@ def test_background_failure_is_reported_once(tmp_path: Path, monkeypatch) -> Non
         raise RecordingError(self.path, "write failed (No space left on device)")
 
     monkeypatch.setattr(McapRos2Writer, "write", full_disk)
+    monkeypatch.setattr(McapRos2Writer, "write_many", full_disk)
     state = cd.Simulator(crane).reset()
     rec.record_state(state)  # queued; the writer thread hits the error
     deadline = time.monotonic() + 10.0

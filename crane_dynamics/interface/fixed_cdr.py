@@ -180,11 +180,20 @@ class FixedLayout:
         if not len(messages):
             return np.zeros(0, dtype=self.dtype)
         raw = np.frombuffer(b"".join(messages), dtype=np.uint8).reshape(len(messages), size)
+        return self.decode_matrix(raw)
+
+    def decode_matrix(self, raw: np.ndarray) -> np.ndarray:
+        """:meth:`decode` of messages given as the rows of an ``(n, size)`` uint8 matrix."""
+        if raw.ndim != 2 or raw.shape[1] != self.size:
+            raise LayoutMismatch(0, f"{raw.shape[-1]} bytes, the layout has {self.size}")
         mask = self._constant
         differs = np.flatnonzero((raw[:, mask] != self.template[mask]).any(axis=1))
         if differs.size:
             raise LayoutMismatch(int(differs[0]), f"not a {self.type_name} of this layout")
-        return raw.reshape(-1).view(self.dtype).copy()
+        raw = np.ascontiguousarray(raw)
+        if not raw.flags.writeable:  # a view of a read-only buffer: the caller keeps a copy
+            raw = raw.copy()
+        return raw.reshape(-1).view(self.dtype)
 
 
 def stamp_columns(stamp_ns: np.ndarray, name: str = "header.stamp") -> dict[str, np.ndarray]:

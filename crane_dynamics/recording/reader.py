@@ -406,6 +406,30 @@ class Run:
             )
         return names, values
 
+    def dataframe(self, names: tuple[str, ...] | None = None) -> Any:
+        """The states as a pandas DataFrame: ``stamp_ns``, ``time`` and a named column per
+        element of every field (or of ``names``), units in ``attrs["units"]``
+        (:mod:`crane_dynamics.recording.tables`)."""
+        from crane_dynamics.recording.tables import state_frame
+
+        return state_frame(self, names)
+
+    def topic_dataframe(self, topic: str) -> Any:
+        """One recorded topic's messages as a DataFrame (``hook_pose``, ``joint_states``,
+        ``rope_tensions``, ...; :func:`crane_dynamics.recording.tables.topic_frame`)."""
+        from crane_dynamics.recording.tables import topic_frame
+
+        return topic_frame(self, topic)
+
+    def to_parquet(self, path: str | Path, topic: str | None = None) -> Path:
+        """:meth:`dataframe` (or :meth:`topic_dataframe` of ``topic``) as a Parquet file,
+        units kept in the columns' metadata (read back with
+        :func:`crane_dynamics.recording.tables.read_parquet`)."""
+        from crane_dynamics.recording.tables import write_parquet
+
+        frame = self.dataframe() if topic is None else self.topic_dataframe(topic)
+        return write_parquet(frame, path, self)
+
     def to_csv(self, path: str | Path, fmt: str = "%.9g") -> Path:
         """Write the state table as CSV (the columns and format of ``simulate --csv``), to a
         temporary name first, renamed when complete."""
@@ -518,11 +542,16 @@ def event_of(path: Path, text: str) -> dict[str, Any]:
     return _mapping(parse_metadata_yaml(path, "events", text))
 
 
-def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> Run:
+def load_run(
+    path: str | Path, progress: bool = False, inputs: bool = True, indexed: bool = True
+) -> Run:
     """Load a recorded run: every state as arrays by field, the inputs and the events.
 
-    ``progress`` shows a tqdm bar (messages read); ``inputs=False`` skips the commands and
-    applied inputs (faster). Raises :class:`RecordingError` (one line) if the file cannot be
+    ``progress`` shows a tqdm bar; ``inputs=False`` skips the commands and applied inputs.
+    A finished file is read through its chunk index, each channel decoded in bulk
+    (:mod:`crane_dynamics.recording.channels`); a file cut short, or one whose messages are
+    not of one shape per channel, record by record (``indexed=False`` forces that path; both
+    give the same arrays). Raises :class:`RecordingError` (one line) if the file cannot be
     read, is not a crane run, or was edited or damaged so that it cannot be understood.
     """
     path = Path(path)
@@ -536,6 +565,139 @@ def load_run(path: str | Path, progress: bool = False, inputs: bool = True) -> R
     roles = {topics[r]: r for r in wanted if r in topics}
     layout = state_layout(scan)
     decode = decoder()
+    if indexed and scan.complete:
+        from crane_dynamics.interface.fixed_cdr import LayoutMismatch
+        from crane_dynamics.recording.channels import ChunkIndexError
+
+        try:
+            return _load_indexed(path, scan, roles, layout, decode, progress)
+        except (LayoutMismatch, ChunkIndexError):
+            pass  # read record by record, which names what is wrong if anything is
+    return _load_streamed(path, scan, roles, layout, decode, progress)
+
+
+def _load_indexed(
+    path: Path,
+    scan: ScanResult,
+    roles: dict[str, str],
+    layout: StateLayout,
+    decode: Callable[[bytes, str], Any],
+    progress: bool,
+) -> Run:
+    """:func:`load_run` through the chunk index, each channel decoded in bulk."""
+    from crane_dynamics.recording.channels import column, decode_channel, read_channels
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        chunks = scan.statistics.chunk_count if scan.statistics is not None else None
+        bar = tqdm(total=chunks, unit="chunk", desc=f"reading {path.name}", leave=False)
+    try:
+        channels = read_channels(path, roles, (lambda: bar.update()) if bar is not None else None)
+    except Exception as exc:  # noqa: BLE001 - a damaged chunk: the record-by-record path names it
+        from crane_dynamics.recording.channels import ChunkIndexError
+
+        raise ChunkIndexError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    by_role = {roles[topic]: data for topic, data in channels.items()}
+    stamps = np.zeros(0, dtype=np.int64)
+    matrix = np.zeros((0, layout.width))
+    loaded: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    events: list[tuple[int, dict[str, Any]]] = []
+    for role, channel in by_role.items():
+        n = len(channel)
+        if role == "events":
+            for t, data in zip(channel.log_time_ns.tolist(), channel.messages(), strict=True):
+                msg = RawMessage(channel.topic, channel.type_name, t, t, data)
+                events.append(
+                    (t, event_of(path, getattr(decode_message(path, decode, msg), "data", "")))
+                )
+            continue
+        if not n:
+            continue
+        times, groups = decode_channel(channel, decode)
+        if role == "state":
+            if len(groups) != 1:
+                raise _mismatch()
+            ((positions, records),) = groups.values()
+            values = records["data"]
+            if values.ndim != 2 or values.shape[1] != layout.width:
+                raise _mismatch()
+            if positions.size == n and (positions == np.arange(n)).all():
+                matrix = np.ascontiguousarray(values)
+            else:
+                matrix = np.empty((n, layout.width))
+                matrix[positions] = values
+            stamps = times
+        elif role == "command":
+            loaded["command"] = (times, column(n, groups, lambda r: r["data"]))
+        elif role == "applied":
+            loaded["applied"] = (times, column(n, groups, _first_applied))
+        else:
+            for joint in (TROLLEY_JOINT, BRIDGE_JOINT):
+                loaded[f"applied_{joint}"] = (
+                    times,
+                    _joint_velocities(channel, groups, decode, joint),
+                )
+    for key, (t_arr, v_arr) in loaded.items():
+        loaded[key] = _in_time_order(t_arr, v_arr)
+    events.sort(key=lambda item: item[0])
+    stamps, matrix = _in_time_order(stamps, matrix)
+    return Run(scan, layout, stamps, matrix, loaded, events)
+
+
+def _in_time_order(stamps: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows sorted by log time, ties in file order (no copy if they are already)."""
+    if stamps.size < 2 or (stamps[1:] >= stamps[:-1]).all():
+        return stamps, values
+    order = np.argsort(stamps, kind="stable")
+    return stamps[order], values[order]
+
+
+def _mismatch() -> Exception:
+    from crane_dynamics.interface.fixed_cdr import LayoutMismatch
+
+    return LayoutMismatch(0, "not one state layout")
+
+
+def _first_applied(records: np.ndarray) -> np.ndarray:
+    """:func:`applied_values`' first value of JointState records: the position if there is
+    one, else the velocity."""
+    names = records.dtype.names or ()
+    key = "position" if "position" in names else "velocity"
+    if key not in names:
+        return np.full(records.size, np.nan)
+    return records[key][:, 0]
+
+
+def _joint_velocities(
+    channel: Any,
+    groups: dict[int, tuple[np.ndarray, np.ndarray]],
+    decode: Callable[[bytes, str], Any],
+    joint: str,
+) -> np.ndarray:
+    """The velocity of ``joint`` in each JointState of a channel (NaN where it is missing);
+    a group's joint names are its first message's (all of a group's are equal)."""
+    out = np.full(len(channel), np.nan)
+    for size, (positions, records) in groups.items():
+        names = list(decode(channel.groups[size][1][0].tobytes(), channel.type_name).name)
+        if joint in names and "velocity" in (records.dtype.names or ()):
+            out[positions] = records["velocity"][:, names.index(joint)]
+    return out
+
+
+def _load_streamed(
+    path: Path,
+    scan: ScanResult,
+    roles: dict[str, str],
+    layout: StateLayout,
+    decode: Callable[[bytes, str], Any],
+    progress: bool,
+) -> Run:
+    """:func:`load_run` record by record (any file, finished or cut short)."""
     bar = message_progress(scan, roles, f"reading {path.name}") if progress else None
     vectors: list[np.ndarray] = []
     stamps: list[int] = []

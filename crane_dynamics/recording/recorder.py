@@ -95,6 +95,7 @@ TF_TYPE = "tf2_msgs/msg/TFMessage"
 _STATE, _APPLIED, _COMMAND, _MESSAGE = range(4)
 # Pending entries written in one bulk-encoded batch at most (and at least every poll).
 BATCH_ENTRIES = 512
+BATCH_AGE = 0.1  # s of wall time
 
 
 def plain(value: Any) -> Any:
@@ -201,6 +202,8 @@ class RunRecorder:
         self._applied = AppliedEncoder(drive)
         # Work in call order, bulk-encoded and written by _flush_pending.
         self._pending: list[tuple[Any, ...]] = []
+        self._pending_since = 0.0  # time.monotonic() of the first pending entry
+        self._batch_age = min(BATCH_AGE, max_chunk_interval / 4.0)
         self._static_written = False
         self._last_marker_ns: int | None = None
         self._error: RecordingError | None = None
@@ -524,9 +527,14 @@ class RunRecorder:
         return yaml.safe_dump(value, default_flow_style=False, sort_keys=False)
 
     def _pend(self, entry: tuple[Any, ...]) -> None:
-        """Queue one entry for the next bulk write (written at once if the batch is full)."""
+        """Queue one entry for the next bulk write: written once the batch is full or its
+        first entry is ``batch_age`` s old (a chunk's age counts from that first entry, so
+        SIGKILL still loses at most ``max_chunk_interval``)."""
+        now = time.monotonic()
+        if not self._pending:
+            self._pending_since = now
         self._pending.append(entry)
-        if len(self._pending) >= BATCH_ENTRIES:
+        if len(self._pending) >= BATCH_ENTRIES or now - self._pending_since >= self._batch_age:
             self._flush_pending()
 
     def _flush_and_poll(self) -> None:
@@ -628,7 +636,7 @@ class RunRecorder:
             else:
                 _, name, msg, stamp = entry
                 add(self._serialised(name, msg, stamp))
-        self._writer.write_many(out)
+        self._writer.write_many(out, since=self._pending_since)
 
     def _serialised(self, topic: str, msg: Any, log_time_ns: int) -> tuple[str, bytes, int]:
         """``msg`` CDR-encoded for ``topic`` (registered on first use)."""

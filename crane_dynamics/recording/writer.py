@@ -288,9 +288,12 @@ class McapRos2Writer:
             else:
                 self._emit(topic, data, log_time_ns, publish_ns, sequence)
 
-    def write_many(self, messages: Sequence[tuple[str, bytes, int]]) -> None:
+    def write_many(
+        self, messages: Sequence[tuple[str, bytes, int]], since: float | None = None
+    ) -> None:
         """Append CDR-serialised messages, each ``(topic, data, log time ns)``, in order (as
-        :meth:`write` one by one, under one lock)."""
+        :meth:`write` one by one, under one lock). ``since``: the wall clock (``clock``) when
+        the first of them was produced, from which a chunk they open counts its age."""
         with self._guard("write"):
             known = self._topics
             for topic, _, log_time_ns in messages:
@@ -304,7 +307,7 @@ class McapRos2Writer:
                     heapq.heappush(held, (log_time_ns, self._arrivals, topic, data, log_time_ns, 0))
                     self._arrivals += 1
             else:
-                self._emit_many(messages)
+                self._emit_many(messages, since)
 
     def release(self, until_ns: int) -> None:
         """Write the held messages logged before ``until_ns``, in log-time order.
@@ -351,10 +354,10 @@ class McapRos2Writer:
         self._span.add(log_time_ns)
         self._maybe_close_chunk(now, log_time_ns)
 
-    def _emit_many(self, messages: Sequence[tuple[str, bytes, int]]) -> None:
+    def _emit_many(self, messages: Sequence[tuple[str, bytes, int]], since: float | None) -> None:
         """:meth:`_emit` for many messages: the wall clock read once, the log-time span of
         the chunk checked per message, the counts and spans kept per topic."""
-        now = self._clock()
+        now = self._clock() if since is None else min(since, self._clock())
         add = self._mcap.add_message
         topics = self._topics
         span_limit = self._max_log_span
