@@ -2,10 +2,12 @@
 
 Two evaluations (the study file's ``evaluate``):
 
-- ``scenario`` runs the scenario's lift through :func:`crane_dynamics.scenario.run_scenario`
-  and reads the figures with :class:`~crane_dynamics.scenario.SummaryBuilder`, exactly as
-  ``crane-dynamics simulate`` prints them; the swing is the hook's lateral motion about the
-  static path at the output steps.
+- ``scenario`` runs the scenario's lift through :func:`crane_dynamics.scenario.run_scenario`,
+  keeps each output state's readout (one array) and computes the figures of
+  :class:`~crane_dynamics.scenario.SummaryBuilder` from them at the end, bit for bit as
+  ``crane-dynamics simulate`` prints them (the builder's per-state numpy calls cost more than
+  the step); the swing is the hook's lateral motion about the static path at the output
+  steps.
 - ``statics`` solves the static equilibrium every ``statics_step`` along the lift (m of hook
   height, or rad of drum) with the sheave friction of a lift in the scenario's direction. It
   gives the static deviation and the static tensions only, for a quick tolerance study.
@@ -26,8 +28,10 @@ import numpy as np
 
 from crane_dynamics.errors import ConfigError, CraneFault
 from crane_dynamics.model.config import Crane
+from crane_dynamics.model.readout import ReadoutLayout
 from crane_dynamics.model.simulator import Simulator
-from crane_dynamics.scenario import Scenario, SummaryBuilder, run_scenario
+from crane_dynamics.model.state import readout
+from crane_dynamics.scenario import Scenario, Summary, run_scenario
 from crane_dynamics.study.fields import FieldError, check_value, replace_field
 
 if TYPE_CHECKING:
@@ -189,27 +193,32 @@ def _put(
 
 
 def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], CraneFault | None]:
-    builder = SummaryBuilder()
+    """A dynamic case: the scenario stepped, its output states' readouts kept (one array
+    each, the fields' own bits) and the metrics computed from them at the end, in arrays."""
+    rows: list[np.ndarray] = []
+    length_errors: list[float] = []
     times: list[float] = []
-    lateral: list[np.ndarray] = []
-    highest = -math.inf
     fault = None
     try:
         for record in run_scenario(scenario, crane):
             if record.is_output:
                 state = record.state
-                builder.add(state)
+                rows.append(readout(state).copy())  # not a view: the step's buffers go
+                length_errors.append(state.rope_length_error)
                 times.append(state.t)
-                lateral.append(state.hook_position[:2] - state.static_position[:2])
-                highest = max(highest, float(state.hook_position[2]))
     except CraneFault as exc:
         fault = exc
     if not times:
         return {}, fault
-    summary = builder.build()
-    offsets = np.asarray(lateral)
+    at = ReadoutLayout(len(crane.span_names)).slices
+    values = np.vstack(rows)
+    hook = values[:, at["hook_position"]]
+    static = values[:, at["static_position"]]
+    summary = _summary(values, at, np.asarray(length_errors), times[-1])
+    offsets = hook[:, :2] - static[:, :2]
     finite = np.all(np.isfinite(offsets), axis=1)
-    values = {
+    highest = float(np.max(hook[:, 2]))
+    result = {
         "static_deviation_per_10m": summary.static_deviation_per_10m,
         "dynamic_deviation_per_10m": summary.dynamic_deviation_per_10m,
         "peak_tension": float(np.max(summary.peak_tensions)),
@@ -225,7 +234,50 @@ def _run_scenario(crane: Crane, scenario: Scenario) -> tuple[dict[str, Any], Cra
         "lift": summary.lift,
         "rope_length_error": summary.max_rope_length_error,
     }
-    return values, fault
+    return result, fault
+
+
+def _largest_norm_ratio(offsets: np.ndarray, scale: np.ndarray) -> float:
+    """max over rows of ``np.linalg.norm(row) / scale``, with the builder's bits: the norms
+    are estimated in one vectorised step, and the rows that may hold the largest (within a
+    relative 1e-9 of it, far more than rounding) computed exactly as the builder does."""
+    estimate = np.sqrt(np.sum(offsets * offsets, axis=1)) / scale
+    if not np.isfinite(estimate).all():  # a NaN or an overflow: every row as the builder
+        return float(np.max([np.linalg.norm(d) / k for d, k in zip(offsets, scale, strict=True)]))
+    top = float(np.max(estimate))
+    candidates = np.flatnonzero(estimate >= top * (1.0 - 1e-9))
+    return float(max(np.linalg.norm(offsets[i]) / scale[i] for i in candidates))
+
+
+def _summary(
+    values: np.ndarray, at: dict[str, slice], length_errors: np.ndarray, t_end: float
+) -> Summary:
+    """:class:`crane_dynamics.scenario.SummaryBuilder`'s summary of the readouts ``values``
+    (one row per output state), computed over all rows at once with the same floating-point
+    operations per row, so that a case with zero tolerances gives ``simulate``'s summary bit
+    for bit (``test_zero_tolerances_reproduce_the_nominal_lift_exactly``)."""
+    hook = values[:, at["hook_position_trolley"]]
+    world = values[:, at["static_position"]]
+    bridge = values[:, at["bridge_angle"].start].tolist()
+    trolley = values[:, at["trolley_position"].start]
+    c = np.fromiter(map(math.cos, bridge), dtype=np.float64, count=len(bridge))
+    s = np.fromiter(map(math.sin, bridge), dtype=np.float64, count=len(bridge))
+    x, y = world[:, 0], world[:, 1]
+    static = np.column_stack((c * x + s * y - trolley, -s * x + c * y))  # to_trolley_frame
+    lift = hook[:, 2] - hook[0, 2]
+    scale = np.maximum(np.abs(lift) / 10.0, 1.0)  # per 10 m; over shorter lifts, the offset
+    usable = np.all(np.isfinite(static), axis=1) & bool(np.all(np.isfinite(static[0])))
+    return Summary(
+        max(0.0, float(np.max(lift))),
+        max(0.0, _largest_norm_ratio(hook[:, :2] - hook[0, :2], scale)),
+        max(0.0, _largest_norm_ratio(static[usable] - static[0], scale[usable]))
+        if usable.any()
+        else 0.0,
+        np.max(values[:, at["span_tensions"]], axis=0),
+        np.max(np.abs(values[:, at["pulley_speeds"]]), axis=0),
+        max(0.0, float(np.max(np.abs(length_errors)))),
+        t_end,
+    )
 
 
 def _run_statics(
