@@ -128,3 +128,17 @@ def test_topic_dataframes_are_the_messages(slew: Path, tmp_path: Path) -> None:
     assert tensions.attrs["units"][f"data.{run.span_names[0]}"] == "N"
     again = read_parquet(run.to_parquet(tmp_path / "pose.parquet", "hook_pose"))
     assert again.equals(pose)
+
+
+def test_the_docs_notebook_example_runs(slew: Path, tmp_path: Path, monkeypatch) -> None:
+    """docs/recording.md's notebook example, as written, on a fresh recording."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    text = (REPO / "docs" / "recording.md").read_text()
+    block = text.split("In a notebook, the swing of a recorded lift:", 1)[1]
+    code = block.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "run.mcap").symlink_to(slew)
+    exec(compile(code, "docs/recording.md", "exec"), {})  # the docs' own code
+    assert (tmp_path / "lift.parquet").stat().st_size > 0
