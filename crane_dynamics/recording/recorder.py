@@ -324,21 +324,23 @@ class RunRecorder:
         node's topic names (as :meth:`StateMessages.state_messages` returns them); without it
         they are built here with :class:`~crane_dynamics.interface.messages.StateMessages`.
         """
-        stamp = self.stamp_ns(state.t) if stamp_ns is None else int(stamp_ns)
-        # The state topics are encoded from the state (the same values the owner's messages
-        # hold); only the names of ``published`` matter for them. Others are written as given.
-        names = (
-            tuple(name for name in BULK_TOPICS if name in published)
-            if published is not None
-            else STATE_TOPICS
-        )
-        extra = (
-            [(name, msg) for name, msg in published.items() if name not in BULK_TOPICS]
-            if published is not None
-            else None
-        )
 
+        # Everything but queueing is done in write(): in background mode, in the writer thread.
         def write() -> None:
+            stamp = self.stamp_ns(state.t) if stamp_ns is None else int(stamp_ns)
+            # The state topics are encoded from the state (the same values the owner's
+            # messages hold): only the names of ``published`` matter for them. Other entries
+            # are written as given.
+            names = (
+                tuple(name for name in BULK_TOPICS if name in published)
+                if published is not None
+                else STATE_TOPICS
+            )
+            extra = (
+                [(name, msg) for name, msg in published.items() if name not in BULK_TOPICS]
+                if published is not None
+                else None
+            )
             if self._layout is None:
                 self._layout = StateLayout.from_state(state)
                 self._write_metadata()
@@ -360,11 +362,11 @@ class RunRecorder:
     def record_message(self, topic: str, msg: Any, stamp_ns: int, qos: Qos | None = None) -> None:
         """Any other message (e.g. ``/diagnostics``), on a node-relative or absolute topic;
         ``qos``: the profile it is offered with (default: the node's for a known topic)."""
-        name = self.topic(topic)
-        if name in (TF_TOPIC, TF_STATIC_TOPIC):
-            return  # the recorder writes TF itself, from the states (see record_state)
 
         def write() -> None:
+            name = self.topic(topic)
+            if name in (TF_TOPIC, TF_STATIC_TOPIC):
+                return  # the recorder writes TF itself, from the states (see record_state)
             if name not in self._writer.topics:
                 self._writer.add_topic(
                     name, type_name_of(msg), (qos or self._known_qos(topic) or Qos(),)
