@@ -94,11 +94,21 @@ class StateLayout:
     def slices(self) -> dict[str, tuple[slice, tuple[int, ...]]]:
         return {name: (slice(a, b), shape) for name, a, b, shape in self._slices}
 
+    @cached_property
+    def _scalars(self) -> tuple[tuple[str, int], ...]:
+        return tuple((name, a) for name, a, _, shape in self._slices if shape == ())
+
+    @cached_property
+    def _arrays(self) -> tuple[tuple[str, int, int], ...]:
+        return tuple((name, a, b) for name, a, b, shape in self._slices if shape != ())
+
     def encode(self, state: CraneState) -> np.ndarray:
         """The state as a (width,) float64 vector."""
         out = np.empty(self.width, dtype=np.float64)
-        for name, a, b, _ in self._slices:
-            out[a:b] = np.ravel(getattr(state, name))
+        for name, a in self._scalars:
+            out[a] = getattr(state, name)
+        for name, a, b in self._arrays:
+            out[a:b] = np.asarray(getattr(state, name)).reshape(-1)
         return out
 
     def decode(self, vector: Sequence[float] | np.ndarray) -> dict[str, Any]:
