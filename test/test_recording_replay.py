@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import threading
 import time
 from pathlib import Path
@@ -61,7 +62,12 @@ def test_replay_republishes_hook_poses_with_timing(ros_context, run_file: Path) 
     run = load_run(run_file)
     stats, received = _replay_into_subscriber(ros_context, run_file, rate=2.0)
     counts = {k: v.count for k, v in scan_file(run_file).topics.items() if v.count}
-    assert stats.published == counts and stats.loops == 1 and not stats.stopped
+    # Topics of a type this environment lacks (/tf without tf2_msgs) are skipped and said so.
+    assert set(stats.skipped) == {t for t in counts if t not in stats.published}
+    if importlib.util.find_spec("tf2_msgs") is None:
+        assert set(stats.skipped) == {"/tf", "/tf_static"}
+    assert stats.published == {t: n for t, n in counts.items() if t not in stats.skipped}
+    assert stats.loops == 1 and not stats.stopped
     assert len(received) == len(run)
     # The poses are the recorded ones, in order.
     assert [m.pose.position.z for _, m in received] == list(run.hook_position[:, 2])

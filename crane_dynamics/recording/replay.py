@@ -31,6 +31,7 @@ class ReplayStats:
     log_span_s: float = 0.0
     stopped: bool = False
     clock_ticks: int = 0
+    skipped: dict[str, str] = field(default_factory=dict)  # topic -> type not installed
 
     @property
     def total(self) -> int:
@@ -97,13 +98,22 @@ def replay(
         raise RecordingError(path, "has no messages to replay")
     start_ns = first + int(round(start_offset * 1e9))
     publishers = {}
+    skipped: dict[str, str] = {}
     for name, info in selected.items():
         try:
             cls = message_class(info.type_name)
         except LookupError as exc:
-            raise RecordingError(path, str(exc)) from None
+            if wanted is not None:  # asked for by name: say why it cannot be
+                raise RecordingError(path, str(exc)) from None
+            # e.g. /tf where tf2_msgs is not installed: the rest is replayed
+            skipped[name] = info.type_name
+            continue
         qos = to_rclpy(info.qos[0] if info.qos else Qos())
         publishers[name] = node.create_publisher(cls, name, qos)
+    if not publishers:
+        raise RecordingError(
+            path, f"has no topic whose message type is installed ({', '.join(sorted(skipped))})"
+        )
     clock_pub = None
     clock_every_ns = 0
     if clock_rate > 0.0 and "/clock" not in publishers:
@@ -116,7 +126,12 @@ def replay(
         clock_every_ns = int(1e9 / clock_rate)
     if delay > 0.0:
         wait(delay)
-    stats = ReplayStats(published={name: 0 for name in publishers})
+    stats = ReplayStats(published={name: 0 for name in publishers}, skipped=skipped)
+    if skipped:
+        node.get_logger().warning(
+            "not replayed (message type not installed): "
+            + ", ".join(f"{name} ({kind})" for name, kind in sorted(skipped.items()))
+        )
     last_clock: int | None = None
     begin = time.monotonic()
     while not stop():
