@@ -158,3 +158,31 @@ def tick_clock(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
 def spin():
     """:func:`spin_until` as a fixture."""
     return spin_until
+
+
+def recorded_tf_tree(path: Path) -> dict[str, list[str]]:
+    """Every child frame of a recording's ``/tf`` and ``/tf_static`` with its chain of parents
+    up to the root, read as Foxglove reads them (the mcap reader, mcap_ros2's decoder)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    parents: dict[str, str] = {}
+    with open(path, "rb") as handle:
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=["/tf", "/tf_static"]):
+            for transform in msg.transforms:
+                parents[transform.child_frame_id] = transform.header.frame_id
+    chains: dict[str, list[str]] = {}
+    for child in parents:
+        chain, frame = [], child
+        while frame in parents and len(chain) < 20:
+            frame = parents[frame]
+            chain.append(frame)
+        chains[child] = chain
+    return chains
+
+
+@pytest.fixture
+def tf_tree():
+    """:func:`recorded_tf_tree` as a fixture."""
+    return recorded_tf_tree

@@ -14,7 +14,7 @@ from crane_dynamics.recording.reader import load_run, scan_file
 from crane_dynamics.recording.resimulate import resimulate
 
 
-def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
+def test_recorded_run_resimulates_exactly(world, tmp_path, tf_tree):  # noqa: F811
     path = tmp_path / "run.mcap"
     node = world.crane(
         record_path=str(path),
@@ -42,6 +42,12 @@ def test_recorded_run_resimulates_exactly(world, tmp_path):  # noqa: F811
     run = load_run(path)
     assert run.span_tensions.shape[1] == 12
     assert np.all(np.isfinite(run.hook_position))
+    # TF is recorded whether or not tf2_msgs is installed: every frame resolves to the world.
+    chains = tf_tree(path)
+    world_frame = run.meta["frame_id"]
+    assert {run.meta["block_frame"], run.meta["trolley_frame"]} <= set(chains)
+    assert sum(name.endswith("_axle") for name in chains) == 1 + len(run.pulley_ids)
+    assert all(chain[-1] == world_frame for chain in chains.values()), chains
 
 
 def test_unwritable_record_path_keeps_the_node_running_with_error(world, tmp_path):  # noqa: F811

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 from nav_msgs.msg import Odometry
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
@@ -245,27 +244,7 @@ def test_state_topics_are_the_node_builders_messages(example_crane, states) -> N
     ]
 
 
-def resolve_tf(path: Path) -> dict[str, list[str]]:
-    """Every child frame of the recording's TF (read with Foxglove's mcap reader and the
-    mcap_ros2 decoder) with its chain of parents up to the root."""
-    parents: dict[str, str] = {}
-    with open(path, "rb") as handle:
-        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
-        for _, channel, _, msg in reader.iter_decoded_messages(topics=["/tf", "/tf_static"]):
-            assert channel.message_encoding == "cdr"
-            for transform in msg.transforms:
-                parents[transform.child_frame_id] = transform.header.frame_id
-    chains = {}
-    for child in parents:
-        chain, frame = [], child
-        while frame in parents and len(chain) < 20:
-            frame = parents[frame]
-            chain.append(frame)
-        chains[child] = chain
-    return chains
-
-
-def test_a_scenario_recording_resolves_every_frame_to_the_world(tmp_path: Path) -> None:
+def test_a_scenario_recording_resolves_every_frame_to_the_world(tmp_path: Path, tf_tree) -> None:
     """Recorded in this venv (no tf2_msgs): /tf and /tf_static with the standard schema."""
     from crane_dynamics.cli import main
 
@@ -281,7 +260,7 @@ def test_a_scenario_recording_resolves_every_frame_to_the_world(tmp_path: Path) 
         .data.decode()
         .startswith("geometry_msgs/TransformStamped[] transforms\n")
     )
-    chains = resolve_tf(out)
+    chains = tf_tree(out)
     import crane_dynamics as cd
 
     crane = cd.load_crane(Path(__file__).resolve().parents[1] / "config" / "polar_crane.yaml")
