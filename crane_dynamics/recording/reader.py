@@ -1,16 +1,20 @@
-"""Reading run files: one scanning path for finished and cut files, and the analysis API.
+"""Reading run files: record by record for any file, through the chunk index for finished
+ones, and the analysis API.
 
-Every file, finished or not, is read the same way: record by record with the mcap library's
-``StreamReader`` (CRCs checked), in write order, which is log-time order for the files this
-package writes. A file that was never finished (the process was killed) has no summary or
-footer: every complete chunk is read and the partial tail is reported in
+:func:`iter_messages` reads any file, finished or not, the same way: record by record with the
+mcap library's ``StreamReader`` (CRCs checked), in write order, which is log-time order for the
+files this package writes. A file that was never finished (the process was killed) has no
+summary or footer: every complete chunk is read and the partial tail is reported in
 :attr:`ScanResult.truncated` instead of raising. Damage in the middle of a file ends the scan
 there too. A file that is not MCAP at all, or not a crane run, raises :class:`RecordingError`
 with one line; where ``crane-dynamics repair`` can help, the line says so. A message's
 ``publish_time_ns`` is the one recorded, ``log_time_ns`` the log time.
 
-Messages are decoded with rosbags' CDR deserializer (numpy arrays for numeric sequences), so
-the analysis API needs neither rclpy nor a ROS installation.
+:func:`load_run` reads a finished file through its chunk index instead, each channel cut out
+of the decompressed chunks and decoded in bulk (:mod:`crane_dynamics.recording.channels`), and
+falls back to the record-by-record path for a cut file, a damaged chunk or a channel not of
+the package's layouts; both give the same arrays. Messages are decoded with numpy and
+rosbags' CDR deserializer, so the analysis API needs neither rclpy nor a ROS installation.
 
 :func:`load_run` reads a run recorded by :class:`~crane_dynamics.recording.recorder.RunRecorder`
 into numpy arrays by field, e.g.::
@@ -215,7 +219,7 @@ def iter_messages(
     on_message: Callable[[], None] | None = None,
 ) -> Iterator[RawMessage]:
     """Yield the messages of ``topics`` (all if None) in write order (see the module
-    docstring); the one reading path, for finished and cut files alike.
+    docstring), record by record: finished and cut files alike.
 
     ``result`` (if given) is filled with what :func:`scan_file` reports. ``on_message()`` is
     called per message yielded (for progress). Raises :class:`RecordingError` if the file

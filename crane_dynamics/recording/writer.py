@@ -363,17 +363,12 @@ class McapRos2Writer:
         span_limit = self._max_log_span
         chunk = self._chunk
         spans: dict[str, list[int]] = {}
+        ids = {name: info.channel_id for name, info in topics.items()}
         for topic, data, log_time_ns in messages:
             if chunk.opened_wall is None:
                 chunk.opened_wall = now
                 chunk.first_log_ns = log_time_ns
-            add(
-                channel_id=topics[topic].channel_id,
-                log_time=log_time_ns,
-                data=data,
-                publish_time=log_time_ns,
-                sequence=0,
-            )
+            add(ids[topic], log_time_ns, data, log_time_ns, 0)  # channel, log, data, publish, seq
             span = spans.get(topic)
             if span is None:
                 spans[topic] = [1, log_time_ns, log_time_ns]
