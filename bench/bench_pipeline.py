@@ -91,9 +91,10 @@ def main() -> int:
     crane = cd.load_crane(scenario.crane_path)
     rows: list[tuple[str, str, str, str, str]] = []
 
-    def row(stage: str, wall: float, cpu: float | None, ratio: str, target: str) -> None:
-        rows.append((stage, f"{wall:.2f} s", "" if cpu is None else f"{cpu:.2f} s", ratio, target))
-        print(f"  {stage}: {wall:.2f} s wall" + ("" if cpu is None else f", {cpu:.2f} s CPU"))
+    def row(stage: str, wall: float | str, cpu: float | None, ratio: str, target: str) -> None:
+        shown = wall if isinstance(wall, str) else f"{wall:.2f} s"
+        rows.append((stage, shown, "" if cpu is None else f"{cpu:.2f} s", ratio, target))
+        print(f"  {stage}: {shown} wall" + ("" if cpu is None else f", {cpu:.2f} s CPU"))
 
     def step_only() -> None:
         for _ in run_scenario(scenario, crane):
@@ -149,7 +150,7 @@ def main() -> int:
         base, _, calls = bench_recording.overhead(args.periods, tmp, background=True, paced=True)
         row(
             "node tick, recorder's share",
-            calls * 1e-3,
+            f"{calls:.3f} ms",
             None,
             f"{calls / base:.3f}",
             f"{100 * calls / base:.1f} % of a {base:.2f} ms tick (< 5 %)",
