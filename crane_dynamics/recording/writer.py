@@ -307,6 +307,27 @@ class McapRos2Writer:
             else:
                 self._emit(topic, data, log_time_ns, publish_ns, sequence)
 
+    def write_many(
+        self, messages: Sequence[tuple[str, bytes, int]], since: float | None = None
+    ) -> None:
+        """Append CDR-serialised messages, each ``(topic, data, log time ns)``, in order (as
+        :meth:`write` one by one, under one lock). ``since``: the wall clock (``clock``) when
+        the first of them was produced, from which a chunk they open counts its age."""
+        with self._guard("write"):
+            known = self._topics
+            for topic, _, log_time_ns in messages:
+                if topic not in known:
+                    raise KeyError(f"topic {topic} is not registered")
+                if not isinstance(log_time_ns, int) or log_time_ns < 0:
+                    raise ValueError(f"log_time_ns = {log_time_ns!r}: must be a non-negative int")
+            if self._ordered:
+                held = self._held
+                for topic, data, log_time_ns in messages:
+                    heapq.heappush(held, (log_time_ns, self._arrivals, topic, data, log_time_ns, 0))
+                    self._arrivals += 1
+            else:
+                self._emit_many(messages, since)
+
     def release(self, until_ns: int) -> None:
         """Write the held messages logged before ``until_ns``, in log-time order.
 
@@ -351,6 +372,51 @@ class McapRos2Writer:
         info.last_ns = log_time_ns if info.last_ns is None else max(info.last_ns, log_time_ns)
         self._span.add(log_time_ns)
         self._maybe_close_chunk(now, log_time_ns)
+
+    def _emit_many(self, messages: Sequence[tuple[str, bytes, int]], since: float | None) -> None:
+        """:meth:`_emit` for many messages: the wall clock read once, the log-time span of
+        the chunk checked per message, the counts and spans kept per topic."""
+        now = self._clock() if since is None else min(since, self._clock())
+        add = self._mcap.add_message
+        topics = self._topics
+        span_limit = self._max_log_span
+        chunk = self._chunk
+        spans: dict[str, list[int]] = {}
+        ids = {name: info.channel_id for name, info in topics.items()}
+        for topic, data, log_time_ns in messages:
+            if chunk.opened_wall is None:
+                chunk.opened_wall = now
+                chunk.first_log_ns = log_time_ns
+            add(ids[topic], log_time_ns, data, log_time_ns, 0)  # channel, log, data, publish, seq
+            span = spans.get(topic)
+            if span is None:
+                spans[topic] = [1, log_time_ns, log_time_ns]
+            else:
+                span[0] += 1
+                if log_time_ns < span[1]:
+                    span[1] = log_time_ns
+                if log_time_ns > span[2]:
+                    span[2] = log_time_ns
+            if (
+                span_limit is not None
+                and chunk.first_log_ns is not None
+                and log_time_ns - chunk.first_log_ns >= span_limit
+            ):
+                self._flush_now()
+                chunk = self._chunk
+        for topic, (count, first, last) in spans.items():
+            info = topics[topic]
+            info.message_count += count
+            info.first_ns = first if info.first_ns is None else min(info.first_ns, first)
+            info.last_ns = last if info.last_ns is None else max(info.last_ns, last)
+            self._span.count += count
+            self._span.first_ns = (
+                first if self._span.first_ns is None else min(self._span.first_ns, first)
+            )
+            self._span.last_ns = (
+                last if self._span.last_ns is None else max(self._span.last_ns, last)
+            )
+        self._maybe_close_chunk(self._clock(), None)
 
     def add_attachment(self, name: str, data: bytes, media_type: str, log_time_ns: int = 0) -> None:
         """Embed a file (e.g. the crane config) as an MCAP attachment."""
