@@ -131,6 +131,14 @@ from crane_dynamics.model.layout import (
     BRIDGE_SPEED,
     StateArrays,
 )
+from crane_dynamics.model.integrator import (
+    DEFAULT_ACCURACY,
+    DEFAULT_HORIZON,
+    DEFAULT_INTEGRATOR,
+    RATTLE,
+    Integrator,
+    check_integrator,
+)
 from crane_dynamics.model.modes import Modes, simulator_modes
 from crane_dynamics.model.state import CraneState, StateConstants, from_trolley_frame, lazy_state
 from crane_dynamics.model.statics import (
@@ -217,17 +225,37 @@ class Simulator:
         track_equilibrium: compute the static equilibrium at the current drum angle after every
             step (``CraneState.static_position``); switch off for speed and call
             :meth:`equilibrium` when needed.
+        integrator: how each step's ``dt`` is integrated (:mod:`crane_dynamics.model.integrator`):
+            ``auto`` (default), ``suzuki``, ``substeps`` (sized for ``accuracy``), or ``rattle``,
+            one second-order RATTLE step per ``dt``, bit for bit the step of older recordings.
+        accuracy: the hook position error (m) the sized integrators keep within over
+            ``horizon`` seconds of simulated time (their estimate, which the states report:
+            ``CraneState.error_estimate``).
     """
 
-    def __init__(self, crane: Crane, track_equilibrium: bool = True):
+    def __init__(
+        self,
+        crane: Crane,
+        track_equilibrium: bool = True,
+        *,
+        integrator: str = DEFAULT_INTEGRATOR,
+        accuracy: float = DEFAULT_ACCURACY,
+        horizon: float = DEFAULT_HORIZON,
+    ):
         if not isinstance(crane, Crane):
             raise ConfigError("crane", type(crane).__name__, "must be a Crane (load_crane)")
+        self.integrator, self.accuracy, self.horizon = check_integrator(
+            integrator, accuracy, horizon
+        )
+        self._integrator: Integrator | None = None
         self._command = np.zeros(COMMAND_SIZE)
         self._brake_pending = False
         self._command[CMD_TRACK_TOLERANCE] = TRACKING_TOLERANCES[0]
         self._command[CMD_TRACK_RESIDUAL] = TRACKING_TOLERANCES[1]
         self.track_equilibrium = bool(track_equilibrium)
         self._set_crane(crane, keep_reference=False)
+        if self.integrator != RATTLE:
+            self._integrator = Integrator(self, self.integrator, self.accuracy, self.horizon)
         self._start_height = float(crane.block.start_position[2])
         self.reset()
 
@@ -258,6 +286,8 @@ class Simulator:
         # Views into self._model (kept: cutting them costs microseconds per call).
         self._model_views: Any = model_views(model, self._n, self._d)
         self._constants = StateConstants.from_compiled(compiled)
+        if self._integrator is not None:
+            self._integrator.refresh()
 
     @property
     def track_equilibrium(self) -> bool:
@@ -349,6 +379,8 @@ class Simulator:
         equilibrium reached with that rope (holding), which is what a settled crane looks like.
         Raises ConfigError if no rope can be reeved there, SolverFault if no equilibrium.
         """
+        if self._integrator is not None:
+            self._integrator.reset()
         travel = self.crane.travel
         carrier = (travel.bridge_start, travel.trolley_start)
         if hook_position is None:
@@ -620,6 +652,15 @@ class Simulator:
         trolley_speed: float,
         bridge_speed: float,
     ) -> CraneState:
+        if self._integrator is not None:
+            record = self._integrator.advance(
+                hoist_mode, drum_speed, dt, trolley_speed, bridge_speed
+            )
+            if self._brake_pending:
+                self._command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
+                self._brake_pending = False
+            self._commit_record(record, self._tracking)
+            return self._state
         old = self._record
         record = np.empty(self._record_size)
         command = self._command
@@ -726,6 +767,14 @@ class Simulator:
             self._track(record[: self._state_size])
         self._record = record
         self._state: CraneState = lazy_state(self._constants, record, track, self._start_height)
+        integrator = self._integrator
+        if integrator is not None:
+            # What the step took and how far off it may be (CraneState.internal_steps, ...).
+            self._state.__dict__["_integration"] = (
+                integrator.steps,
+                integrator.position_bound,
+                integrator.orientation_bound,
+            )
 
     @property
     def _buffer(self) -> np.ndarray:

@@ -142,6 +142,28 @@ class CraneState:
                 to_trolley_frame(self.hook_position, self.bridge_angle, self.trolley_position),
             )
 
+    # How the step that made the state was integrated (the simulator's integrator: not
+    # fields, so a recording's layout and a state's equality are the physics' alone).
+    @property
+    def internal_steps(self) -> int:
+        """RATTLE steps (substeps or composition stages) the step took, its companion for the
+        estimate not counted: 1 for ``integrator="rattle"``, 0 for a reset's state."""
+        report = self.__dict__.get("_integration")
+        return 1 if report is None else int(report[0])
+
+    @property
+    def error_estimate(self) -> float:
+        """The integrator's bound on the hook position's error (m) since the reset, against
+        the converged motion of the same model; NaN where not estimated (``rattle``)."""
+        report = self.__dict__.get("_integration")
+        return math.nan if report is None else float(report[1])
+
+    @property
+    def orientation_error_estimate(self) -> float:
+        """The same bound for the block's orientation (rad)."""
+        report = self.__dict__.get("_integration")
+        return math.nan if report is None else float(report[2])
+
     def as_dict(self) -> dict[str, float | np.ndarray]:
         """The fields by name (arrays are not copied)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
