@@ -12,8 +12,9 @@ it runs a converged reference (``rattle`` at dt 1e-4 s; its own convergence show
 count at the outer dt (0.02 s; the stop at its scenario's 0.05 s), and the sized default
 (``auto``) at several accuracies. For each it prints the largest hook position error (m)
 and orientation error (rad) against the reference at the outer steps, the error estimate
-the states report at the end (a bound: it must be at least the error), the dynamic factor
-(the stop), and the CPU time per simulated second, and writes the frontier as a log-log PNG
+the states report at the end (a bound: it must be at least the error at every sample), the
+dynamic factor (the stop; from each state's peak span tensions over its internal steps, so
+that a peak between two outer steps counts), and the CPU time per simulated second, and writes the frontier as a log-log PNG
 (error against CPU per simulated second). Then the real-time factor of the default at
 dt 0.02 s (the free swing, eta = 1, and the hoist at the crane's eta 0.98), best of a few runs
 on one core, interleaved with ``rattle``.
@@ -105,7 +106,7 @@ def run(c: Case, integrator: str, dt: float, count: int | None = None, accuracy:
                     state.hook_orientation,
                     state.error_estimate,
                     state.orientation_error_estimate,
-                    state.span_tensions if c.stop is not None else None,
+                    state.peak_span_tensions if c.stop is not None else None,
                 )
             )
     cpu = time.process_time() - start

@@ -224,7 +224,8 @@ def test_a_held_drum_does_no_work(crane):
 
 
 def free_swing_energy_error(lossless, dt: float, seconds: float) -> np.ndarray:
-    sim = cd.Simulator(lossless, track_equilibrium=False)
+    # The RATTLE step's own properties: one step per dt (the default sizes dt's steps).
+    sim = cd.Simulator(lossless, track_equilibrium=False, integrator="rattle")
     start = sim.reset(hook_position=(0.0771118, -0.0000603, -30.0000782))
     total = start.kinetic_energy + start.potential_energy
     errors = []
@@ -270,7 +271,7 @@ def crossing_period(t: np.ndarray, q: np.ndarray) -> float:
 def simulated_period(lossless, height: float, label: str, dt: float, periods: int) -> tuple:
     modes = cd.modes(lossless, height)
     shape = modes.shapes[modes.labels.index(label)]
-    sim = cd.Simulator(lossless, track_equilibrium=False)
+    sim = cd.Simulator(lossless, track_equilibrium=False, integrator="rattle")  # one step per dt
     rest0 = sim.equilibrium(hook_height=height, drum_speed=0.0)
     # Start displaced along the mode (the rope's length is fixed by the start pose), then
     # measure about the equilibrium that rope length has.

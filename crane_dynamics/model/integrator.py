@@ -44,34 +44,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from crane_dynamics.errors import ConfigError, DrumLimitFault
-from crane_dynamics.model.dynamics import (
-    CMD_BRAKE,
-    CMD_HEIGHT,
-    CMD_HOIST_SPEED,
-    CMD_TRACK,
-    drive_step,
-    follow,
-)
+from crane_dynamics.errors import ConfigError, CraneFault, DrumLimitFault
+from crane_dynamics.model.composition import sized_step
 from crane_dynamics.model.jit_cache import direct_entry
 from crane_dynamics.model.layout import (
-    BRAKE,
-    BRAKE_DECELERATION,
-    BRIDGE_SPEED,
     COM,
     COMPLIANCE,
     DRUM_SPEED_NOW,
     EFFICIENCY,
-    MAX_BRIDGE_ACCELERATION,
-    MAX_BRIDGE_SPEED,
-    MAX_DRUM_ACCELERATION,
-    MAX_DRUM_SPEED,
-    MAX_TROLLEY_ACCELERATION,
-    MAX_TROLLEY_SPEED,
-    ORIENTATION,
     TROLLEY_SPEED,
-    VELOCITY,
-    XI_NOW,
     T,
 )
 
@@ -97,6 +78,10 @@ SUBSTEP_REACH = 0.5
 SUZUKI_REACH = 1.0
 RATE_TIME = 5.0  # s: the sizing follows the estimate's rate averaged over about this long
 SPIKE = 10.0
+# The bounds start at the motion's resolution (m, rad), not 0: the step's tolerances (the rope
+# length's 1e-10 m, its Newton's) leave differences of 1e-8 m at most between any two step
+# sizes of the same motion (the lossless hoist, which no oscillation's phase error reaches).
+RESOLUTION = 1e-7
 MODES_SPACING = 2.0  # m of hook height between the fastest mode's evaluations
 
 
@@ -134,49 +119,6 @@ def phase_error(stages: tuple[float, ...], x: float) -> float:
     return math.acos(half_trace) / x - 1.0
 
 
-def _centroid_z_rate(record: np.ndarray, centre_of_mass: np.ndarray) -> float:
-    """The block centroid's vertical speed (m/s) in a record: the centre of mass's less
-    omega x (R c)."""
-    rx, ry, _ = _rotated(record, centre_of_mass)
-    wx, wy = float(record[XI_NOW + 3]), float(record[XI_NOW + 4])
-    return float(record[VELOCITY + 2]) - (wx * ry - wy * rx)
-
-
-def _rotated(record: np.ndarray, c: np.ndarray) -> tuple[float, float, float]:
-    """R c for the record's orientation (the centre of mass's offset in the world)."""
-    x, y, z, w = (float(v) for v in record[ORIENTATION : ORIENTATION + 4])
-    c0, c1, c2 = float(c[0]), float(c[1]), float(c[2])
-    return (
-        (1.0 - 2.0 * (y * y + z * z)) * c0
-        + 2.0 * (x * y - z * w) * c1
-        + 2.0 * (x * z + y * w) * c2,
-        2.0 * (x * y + z * w) * c0
-        + (1.0 - 2.0 * (x * x + z * z)) * c1
-        + 2.0 * (y * z - x * w) * c2,
-        2.0 * (x * z - y * w) * c0
-        + 2.0 * (y * z + x * w) * c1
-        + (1.0 - 2.0 * (x * x + y * y)) * c2,
-    )
-
-
-def _differences(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[float, float]:
-    """The hook centroid's distance (m) and the orientations' angle (rad) between records."""
-    ra, rb = _rotated(a, c), _rotated(b, c)
-    squared = 0.0
-    for i in range(3):
-        delta = float(a[COM + i] - b[COM + i]) - (ra[i] - rb[i])
-        squared += delta * delta
-    qa, qb = a[ORIENTATION : ORIENTATION + 4], b[ORIENTATION : ORIENTATION + 4]
-    # The vector part of qb^-1 qa: sin of half the angle between them (accurate near 0).
-    ax, ay, az, aw = (float(v) for v in qa)
-    bx, by, bz, bw = (float(v) for v in qb)
-    vx = bw * ax - bx * aw - by * az + bz * ay
-    vy = bw * ay - by * aw - bz * ax + bx * az
-    vz = bw * az - bz * aw - bx * ay + by * ax
-    sine = math.sqrt(vx * vx + vy * vy + vz * vz)
-    return math.sqrt(squared), 2.0 * math.asin(min(1.0, sine))
-
-
 class Integrator:
     """One simulator's outer steps (see the module docstring)."""
 
@@ -208,15 +150,21 @@ class Integrator:
         self.method = name
         self.order = 1 if self.elastic else 2
         self._ratios: dict[tuple[str, int, float, float], float] = {}
-        self.scratch = [np.empty(sim._record_size) for _ in range(2)]
-        self.kernel: Any = drive_step
+        self.scratch = np.empty((2, sim._record_size))
+        self.companion = np.empty(sim._record_size)
+        self.peaks = np.empty(sim._n)
+        self.kernel: Any = sized_step
+        self._stage_arrays: dict[tuple[str, int], np.ndarray] = {}
         self._fastest: dict[int, float] = {}
+        self._last_fastest = 0.0
+        self._leasts: dict[tuple[float, float, str], int] = {}
 
     def reset(self) -> None:
         """A new run: the bounds start at zero, the step count from the modes."""
-        self.position_bound = 0.0
-        self.orientation_bound = 0.0
+        self.position_bound = RESOLUTION
+        self.orientation_bound = RESOLUTION
         self.steps = 0
+        self.step_peaks: np.ndarray | None = None
         self.count: int | None = None  # n: substeps or compositions per outer step
         self.rate = 0.0  # the estimate's recent rate (m per s of simulated time)
         self.elapsed = 0.0  # s of simulated time since the reset
@@ -226,20 +174,27 @@ class Integrator:
     def fastest_frequency(self) -> float:
         """The fastest mode's frequency (rad/s) at about the current hook height."""
         sim = self.sim
-        height = sim._centroid_height()
-        key = int(round(height / MODES_SPACING))
+        # Binned by the centre of mass's height (a float read; the centroid's costs a few us).
+        key = int(round(float(sim._record[COM + 2]) / MODES_SPACING))
         cached = self._fastest.get(key)
         if cached is None:
-            try:
-                frequencies = sim.modes(key * MODES_SPACING).frequencies
+            cached = self._last_fastest
+            # At the bin's height; where the block cannot hang there (near a drum limit), at
+            # the current drum angle; where neither has an equilibrium, the last one found.
+            for at in (key * MODES_SPACING, None):
+                try:
+                    frequencies = sim.modes(at).frequencies
+                except CraneFault:
+                    continue
                 finite = frequencies[np.isfinite(frequencies)]
                 cached = float(finite.max()) if finite.size else 0.0
-            except Exception:  # noqa: BLE001  (a height without an equilibrium: here's)
-                frequencies = sim.modes().frequencies
-                finite = frequencies[np.isfinite(frequencies)]
-                cached = float(finite.max()) if finite.size else 0.0
-            self._fastest[key] = cached
+                break
+            self._fastest[key] = self._last_fastest = cached
         return cached
+
+    def accuracy_met(self) -> bool:
+        """Whether the bound so far is within the accuracy (per horizon, past the horizon)."""
+        return self.position_bound <= self.accuracy * max(1.0, self.elapsed / self.horizon)
 
     def _least(self, dt: float, omega: float, method: str) -> int:
         reach = SUZUKI_REACH if method == SUZUKI else SUBSTEP_REACH
@@ -273,6 +228,17 @@ class Integrator:
 
     # ---------------------------------------------------------------- stepping
 
+    def _stages(self, method: str, count: int) -> np.ndarray:
+        key = (method, count)
+        stages = self._stage_arrays.get(key)
+        if stages is None:
+            if method == SUZUKI:
+                fractions = [c / count for _ in range(count) for c in SUZUKI_STAGES]
+            else:
+                fractions = [1.0 / count] * count
+            stages = self._stage_arrays[key] = np.array(fractions)
+        return stages
+
     def advance(
         self,
         hoist_mode: float,
@@ -285,166 +251,45 @@ class Integrator:
         commits it). Raises a CraneFault on a fault, keeping the last good state."""
         sim = self.sim
         old = sim._record
-        body = sim._model_views.body
-        command = sim._command
         method = self.method
         if method == SUZUKI and (trolley_speed != 0.0 or old[TROLLEY_SPEED] != 0.0):
             method = SUBSTEPS  # a backward stage cannot move the trolley (module docstring)
         omega = self.fastest_frequency()
-        least = self._least(dt, omega, method)
+        key = (dt, omega, method)
+        least = self._leasts.get(key)
+        if least is None:
+            least = self._leasts[key] = self._least(dt, omega, method)
         count = least if self.count is None else max(least, self.count)
         if self.fixed is not None:
             count = self.fixed
-        if method == SUZUKI:
-            stages = tuple(c / count for _ in range(count) for c in SUZUKI_STAGES)
-        else:
-            stages = (1.0 / count,) * count
-        model = sim._model
-        limits = (
-            float(model[MAX_DRUM_ACCELERATION]),
-            float(model[MAX_TROLLEY_ACCELERATION]),
-            float(model[MAX_BRIDGE_ACCELERATION]),
-        )
-        prescribed = method == SUZUKI
-        braking = sim.brake_engaged
-        s0 = float(old[DRUM_SPEED_NOW])
-        dec = float(body[BRAKE_DECELERATION])
-        target = follow(
-            drum_speed, s0, float(body[MAX_DRUM_SPEED]), float(body[MAX_DRUM_ACCELERATION]) * dt
-        )
-        b0 = float(old[BRIDGE_SPEED])
-        bridge_target = follow(
-            bridge_speed,
-            b0,
-            float(body[MAX_BRIDGE_SPEED]),
-            float(body[MAX_BRIDGE_ACCELERATION]) * dt,
-        )
-        t0 = float(old[TROLLEY_SPEED])
-        trolley_target = follow(
+        stages = self._stages(method, count)
+        record = np.empty(sim._record_size)
+        arguments = (
+            sim._model,
+            sim._n,
+            sim._d,
+            old,
+            record,
+            self.companion,
+            self.scratch,
+            sim._command,
+            sim._work,
+            stages,
+            hoist_mode,
+            drum_speed,
+            dt,
             trolley_speed,
-            t0,
-            float(body[MAX_TROLLEY_SPEED]),
-            float(body[MAX_TROLLEY_ACCELERATION]) * dt,
+            bridge_speed,
+            1.0 if method == SUZUKI else 0.0,
+            1.0 if sim.brake_engaged else 0.0,
+            self.peaks,
         )
-        if hoist_mode:
-            z0 = sim._centroid_height()
-            v0 = _centroid_z_rate(old, sim.body.centre_of_mass)
-            z1 = float(command[CMD_HEIGHT])
-            v1 = float(command[CMD_HOIST_SPEED])
-        brake_command = float(command[CMD_BRAKE])
-        tracking = float(command[CMD_TRACK])
         kernel = self.kernel
-        n, d = sim._n, sim._d
-        work = sim._work
-        current = old
-        tau = 0.0
-        last = len(stages) - 1
-        record = old
-        try:
-            command[CMD_TRACK] = 0.0
-            if prescribed:
-                command[CMD_BRAKE] = -1.0
-            for k, c in enumerate(stages):
-                tau += c
-                if prescribed:
-                    # Limits that let the prescribed request through, forward or backward
-                    # (follow's largest change is the limit times the stage's signed h); the
-                    # trolley keeps its own forward (it stands still in a composition).
-                    through = math.inf if c > 0.0 else -math.inf
-                    model[MAX_DRUM_ACCELERATION] = through
-                    model[MAX_BRIDGE_ACCELERATION] = through
-                    model[MAX_TROLLEY_ACCELERATION] = limits[1] if c > 0.0 else -math.inf
-                if braking:
-                    request = s0 - math.copysign(min(abs(s0), dec * tau * dt), s0)
-                else:
-                    request = s0 + tau * (target - s0)
-                if hoist_mode:
-                    # The cubic Hermite through (z0, v0) and (z1, v1) at tau.
-                    h00 = (1.0 + 2.0 * tau) * (1.0 - tau) ** 2
-                    h10 = tau * (1.0 - tau) ** 2
-                    h01 = tau * tau * (3.0 - 2.0 * tau)
-                    h11 = tau * tau * (tau - 1.0)
-                    command[CMD_HEIGHT] = h00 * z0 + h10 * dt * v0 + h01 * z1 + h11 * dt * v1
-                    command[CMD_HOIST_SPEED] = (
-                        (6.0 * tau * tau - 6.0 * tau) * (z0 - z1) / dt
-                        + (3.0 * tau * tau - 4.0 * tau + 1.0) * v0
-                        + (3.0 * tau * tau - 2.0 * tau) * v1
-                    )
-                if k == last:
-                    command[CMD_TRACK] = tracking
-                    record = np.empty(sim._record_size)
-                else:
-                    record = self.scratch[k % 2]
-                status, where, value = kernel(
-                    model,
-                    n,
-                    d,
-                    current,
-                    record,
-                    command,
-                    work,
-                    hoist_mode,
-                    request if (prescribed or not braking) else drum_speed,
-                    c * dt,
-                    t0 + tau * (trolley_target - t0),
-                    b0 + tau * (bridge_target - b0),
-                )
-                if kernel is drive_step:
-                    kernel = self.kernel = direct_entry(
-                        drive_step,
-                        model,
-                        n,
-                        d,
-                        current,
-                        record,
-                        command,
-                        work,
-                        hoist_mode,
-                        request,
-                        c * dt,
-                        trolley_speed,
-                        bridge_speed,
-                    )
-                if status:
-                    sim._raise_fault(status, where, value, float(old[T] + dt), sim.state)
-                if k == 0 and not prescribed and brake_command != 0.0:
-                    command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
-                current = record
-            record[T] = old[T] + dt
-            record[BRAKE] = 1.0 if braking else 0.0
-            # The companion: the single RATTLE step of dt from the same start.
-            model[MAX_DRUM_ACCELERATION] = limits[0]
-            model[MAX_TROLLEY_ACCELERATION] = limits[1]
-            model[MAX_BRIDGE_ACCELERATION] = limits[2]
-            companion = self.scratch[0]
-            command[CMD_TRACK] = 0.0
-            command[CMD_BRAKE] = brake_command
-            if hoist_mode:
-                command[CMD_HEIGHT] = z1
-                command[CMD_HOIST_SPEED] = v1
-            status, where, value = kernel(
-                model,
-                n,
-                d,
-                old,
-                companion,
-                command,
-                work,
-                hoist_mode,
-                drum_speed,
-                dt,
-                trolley_speed,
-                bridge_speed,
-            )
-        finally:
-            model[MAX_DRUM_ACCELERATION] = limits[0]
-            model[MAX_TROLLEY_ACCELERATION] = limits[1]
-            model[MAX_BRIDGE_ACCELERATION] = limits[2]
-            command[CMD_TRACK] = tracking
-            command[CMD_BRAKE] = brake_command
-            if hoist_mode:
-                command[CMD_HEIGHT] = z1
-                command[CMD_HOIST_SPEED] = v1
+        status, where, value, companion_status, position, angle = kernel(*arguments)
+        if kernel is sized_step:
+            self.kernel = direct_entry(sized_step, *arguments)
+        if status:
+            sim._raise_fault(status, where, value, float(old[T] + dt), sim.state)
         if hoist_mode:
             speed = record[DRUM_SPEED_NOW]
             if abs(speed) > sim.max_drum_speed * (1.0 + 1e-9):
@@ -453,17 +298,14 @@ class Integrator:
                     f"{old[T] + dt:.4f} s, beyond its limit {sim.max_drum_speed:.3f} rad/s",
                     sim.state,
                 )
+        # A companion that failed where the sized step did not: no estimate (inf).
         ratio = SAFETY * self._ratio(method, count, omega, dt)
-        if status:
-            # The single step failed where the sized one did not: no estimate of it.
-            position, angle = math.inf, math.inf
-        else:
-            position, angle = _differences(record, companion, sim.body.centre_of_mass)
-            position *= ratio
-            angle *= ratio
+        position *= ratio
+        angle *= ratio
         self.position_bound += position
         self.orientation_bound += angle
         self.steps = len(stages)
+        self.step_peaks = self.peaks.copy()
         self._size_next(method, count, least, position / dt, dt)
         return record
 

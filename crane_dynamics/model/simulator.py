@@ -290,6 +290,18 @@ class Simulator:
             self._integrator.refresh()
 
     @property
+    def accuracy_met(self) -> bool | None:
+        """Whether the error estimate since the reset is within ``accuracy`` (per
+        ``horizon`` once past it); None for ``integrator="rattle"``, which estimates none."""
+        return None if self._integrator is None else self._integrator.accuracy_met()
+
+    @property
+    def integrator_settings(self) -> dict[str, Any]:
+        """What a recording needs to make the same steps again: the integrator's name, the
+        accuracy (m) and the horizon (s)."""
+        return {"integrator": self.integrator, "accuracy": self.accuracy, "horizon": self.horizon}
+
+    @property
     def track_equilibrium(self) -> bool:
         """Whether each step also tracks the static equilibrium (may be switched any time)."""
         return self._tracking
@@ -774,6 +786,7 @@ class Simulator:
                 integrator.steps,
                 integrator.position_bound,
                 integrator.orientation_bound,
+                integrator.step_peaks,
             )
 
     @property

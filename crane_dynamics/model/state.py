@@ -164,6 +164,16 @@ class CraneState:
         report = self.__dict__.get("_integration")
         return math.nan if report is None else float(report[2])
 
+    @property
+    def peak_span_tensions(self) -> np.ndarray:
+        """(n_spans,) each span's largest tension (N) over the step's internal steps (a peak
+        between two states, such as an emergency stop's, is in it); ``span_tensions`` where
+        the step was one (``rattle``) or the state a reset's."""
+        report = self.__dict__.get("_integration")
+        if report is None or report[3] is None:
+            return np.asarray(self.span_tensions)
+        return np.asarray(report[3])
+
     def as_dict(self) -> dict[str, float | np.ndarray]:
         """The fields by name (arrays are not copied)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
