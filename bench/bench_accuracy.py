@@ -194,10 +194,26 @@ def frontier(names: tuple[str, ...], png: Path | None) -> None:
                 f"{res['internal']:6.1f} {res['cpu'] * 1e3:8.2f}  {extra}",
                 flush=True,
             )
-            family = label.split(" ")[0]
+            family = label.split(" ")[0].rstrip(",")
             curves.setdefault(f"{name} {family}", []).append((label, res["cpu"], p))
+    cheapest(curves)
     if png is not None:
         plot(curves, png)
+
+
+def cheapest(curves: dict) -> None:
+    """For each error level from 1 mm to 0.01 mm: the cheapest option that meets it, beside
+    the cheapest single step (``rattle`` at some dt)."""
+    print("\ncheapest option per error level (CPU ms per simulated second):")
+    for name in sorted({key.split(" ")[0] for key in curves}):
+        points = [p for key, ps in curves.items() if key.split(" ")[0] == name for p in ps]
+        single = [p for p in points if p[0].startswith("rattle")]
+        for level in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5):
+            best = min((p for p in points if p[2] <= level), key=lambda p: p[1], default=None)
+            plain = min((p for p in single if p[2] <= level), key=lambda p: p[1], default=None)
+            text = "none" if best is None else f"{best[0]} ({best[1] * 1e3:.2f})"
+            other = "none" if plain is None else f"{plain[0]} ({plain[1] * 1e3:.2f})"
+            print(f"  {name:<8} <= {level:7.0e} m: {text:<36} single step: {other}")
 
 
 def plot(curves: dict, png: Path) -> None:

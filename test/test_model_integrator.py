@@ -20,7 +20,9 @@ from crane_dynamics.model.integrator import SUZUKI_STAGES, phase_error
 from crane_dynamics.recording.analysis import braking_summary
 from crane_dynamics.scenario import load_scenario
 
-pytestmark = pytest.mark.slow
+# The reference runs (60 s at dt 1e-4 s) take tens of seconds each: those tests are slow, the
+# rest fast.
+pytestmark: list[pytest.MarkDecorator] = []
 
 REFERENCE_DT = 1e-4
 OUTER = 0.02  # s: the node's 50 Hz
@@ -76,21 +78,25 @@ def lossless(example_crane):
     return dataclasses.replace(example_crane, efficiency=1.0)
 
 
+@pytest.mark.slow
 def test_default_free_swing_lossless_is_within_0_1_mm_at_50_hz(lossless) -> None:
     check_against_reference(lossless, SWING_START, lambda t: 0.0, 1e-4, 1e-4)
 
 
+@pytest.mark.slow
 def test_default_free_swing_with_friction_is_within_0_3_mm_at_50_hz(example_crane) -> None:
     assert example_crane.efficiency == 0.98
     check_against_reference(example_crane, SWING_START, lambda t: 0.0, 3e-4, 3e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("efficiency", [1.0, 0.98])
 def test_default_trapezoidal_hoist_is_within_0_1_mm_at_50_hz(example_crane, efficiency) -> None:
     crane = dataclasses.replace(example_crane, efficiency=efficiency)
     check_against_reference(crane, HOIST_START, hoist_speed, 1e-4, 1e-4)
 
 
+@pytest.mark.slow
 def test_the_single_step_is_not_within_the_accuracy(lossless) -> None:
     """What the default buys: the single RATTLE step at 50 Hz is off by more than 0.5 mm."""
     reference = run(lossless, SWING_START, lambda t: 0.0, 60.0, REFERENCE_DT, integrator="rattle")
@@ -103,6 +109,7 @@ def test_the_single_step_is_not_within_the_accuracy(lossless) -> None:
     assert all(math.isnan(s.error_estimate) and s.internal_steps == 1 for s in single[1:])
 
 
+@pytest.mark.slow
 def test_elastic_emergency_stop_dynamic_factor_within_1_percent(repo_root) -> None:
     """At the scenario's 0.05 s, from the peaks over the internal steps, against the
     converged run's peak over every 1e-4 s step."""

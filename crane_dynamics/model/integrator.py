@@ -6,7 +6,8 @@ motion's accuracy at that ``dt`` is this module's. :class:`Integrator` advances 
 :data:`INTEGRATORS`:
 
 - ``rattle``: one RATTLE step of ``dt`` (:func:`~crane_dynamics.model.dynamics.rattle_step`),
-  second order, no estimate: bit for bit the step every recording before the option made;
+  second order, no estimate (the step alone, for speed studies and bit-for-bit comparisons
+  with recordings made with it);
 - ``substeps``: ``n`` RATTLE steps of ``dt / n``;
 - ``suzuki``: ``n`` times Suzuki's fourth-order five-stage composition of the RATTLE step
   (stages ``p, p, 1 - 4p, p, p`` of ``dt / n``, ``p = 1 / (4 - 4^(1/3))``; the middle one runs
@@ -20,8 +21,9 @@ values at its start to the ones the drive's limits allow at its end, as the sing
 trapezoidal angles do; a braking drum ramps down at the brake's deceleration; a prescribed hook
 height follows the cubic through its start and end heights and rates. A stage that runs
 backward cannot go through the step's rate limiters (they take the step's sign), so each
-composition stage gets its speed prescribed (a copy of the model whose acceleration limits
-let the request through); a trolley that moves makes that outer step ``substeps``.
+composition stage gets its speeds prescribed (the model's acceleration limits are set, for
+the call, to infinities of the stage's sign, which let any request through; the compiled
+loop restores them); a trolley that moves makes that outer step ``substeps``.
 
 **The estimate.** Every sized step also takes one RATTLE step of ``dt`` from the same start
 (the companion, 1 kernel step more). Its difference from the result, in the hook position
@@ -29,10 +31,10 @@ let the request through); a trolley that moves makes that outer step ``substeps`
 times the ratio of the two methods' errors: ``1 / (n^q - 1)`` for ``n`` substeps of order
 ``q`` (2; 1 on the elastic rope), and for the composition the ratio of the two frequency
 errors of a harmonic oscillator at the fastest mode's ``omega dt`` (:func:`phase_error`;
-lossless sheaves), or ``1 / n^2`` (friction: measured). Times :data:`SAFETY`, the per-step
-estimates are summed over the run (the phase errors of the block's oscillations add up, step
-after step): :attr:`Integrator.position_bound` and :attr:`Integrator.orientation_bound` are
-what the states report. ``n`` is chosen for the next step from this one's estimate so that
+lossless sheaves) over ``n^2``, or ``1 / n^2`` (friction: measured). Times :data:`SAFETY`, the per-step
+estimates are summed over the run from :data:`RESOLUTION` (the phase errors of the block's
+oscillations add up, step after step): :attr:`Integrator.position_bound` and
+:attr:`Integrator.orientation_bound` are what the states report. ``n`` is chosen for the next step from this one's estimate so that
 the sum stays within ``accuracy`` over ``horizon`` seconds, and never below what the fastest
 mode (:func:`~crane_dynamics.model.modes.simulator_modes`, at the current height) needs.
 """
@@ -160,7 +162,9 @@ class Integrator:
         self._leasts: dict[tuple[float, float, str], int] = {}
 
     def reset(self) -> None:
-        """A new run: the bounds start at zero, the step count from the modes."""
+        """A new run: the bounds start at the resolution, the count from the modes (of the
+        rope as this reset reeves it)."""
+        self._fastest.clear()
         self.position_bound = RESOLUTION
         self.orientation_bound = RESOLUTION
         self.steps = 0
