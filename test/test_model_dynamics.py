@@ -255,11 +255,13 @@ def mirrored(crane):
 
 def test_mirror_symmetry(crane):
     """Reflecting the whole crane reflects the motion: y -> -y, x and z and every tension
-    unchanged, pulley speeds about the mirrored shafts change sign. Exact up to rounding."""
+    unchanged, pulley speeds about the mirrored shafts change sign. Exact up to rounding: the
+    step's, at dt (integrator="rattle"; the default's substeps amplify the rounding of the
+    pose into the tension as 1 / h^2, 4e-9 of it at h = 0.025 s)."""
     start = np.array([0.03, 0.02, -25.0])
-    original = cd.Simulator(crane, track_equilibrium=False)
+    original = cd.Simulator(crane, track_equilibrium=False, integrator="rattle")
     original.reset(hook_position=start)
-    image = cd.Simulator(mirrored(crane), track_equilibrium=False)
+    image = cd.Simulator(mirrored(crane), track_equilibrium=False, integrator="rattle")
     image.reset(hook_position=start * np.array([1, -1, 1]))
     for a, b in zip(lift(original, 15.0, 0.9), lift(image, 15.0, 0.9)):
         assert np.allclose(a.hook_position * [1, -1, 1], b.hook_position, atol=1e-9)

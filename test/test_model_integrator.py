@@ -112,17 +112,19 @@ def test_the_single_step_is_not_within_the_accuracy(lossless) -> None:
 @pytest.mark.slow
 def test_elastic_emergency_stop_dynamic_factor_within_1_percent(repo_root) -> None:
     """At the scenario's 0.05 s, from the peaks over the internal steps, against the
-    converged run's peak over every 1e-4 s step."""
+    converged run's peak over every 1e-4 s step; the estimate bounds the position error
+    (the converged run's own is some 4e-5 m: the elastic step is first order)."""
     scenario = load_scenario(repo_root / "config" / "scenarios" / "emergency_stop.yaml")
     crane = dataclasses.replace(
         cd.load_crane(scenario.crane_path), rope=Rope(axial_stiffness=5.9e7)
     )
     start = {"hook_position": scenario.hook_position, "at_equilibrium": True}
+    every = scenario.step
 
-    def dynamic_factor(dt, **options):
+    def stop(dt, **options):
         sim = cd.Simulator(crane, track_equilibrium=False, **options)
         sim.reset(**start)
-        times, heights, peaks = [], [], []
+        times, heights, peaks, sampled = [], [], [], []
         for k in range(1, round(32.0 / dt) + 1):
             if k == round(30.0 / dt) + 1:
                 sim.emergency_stop()
@@ -131,13 +133,18 @@ def test_elastic_emergency_stop_dynamic_factor_within_1_percent(repo_root) -> No
             heights.append(state.hook_position[2])
             peaks.append(state.peak_span_tensions)
             assert abs(state.rope_length_error) <= 1e-6
+            if k % round(every / dt) == 0:
+                sampled.append(state)
         summary = braking_summary(crane, 30.0, np.array(times), np.array(heights), np.array(peaks))
-        return summary.dynamic_factor
+        return summary.dynamic_factor, sampled
 
-    converged = dynamic_factor(REFERENCE_DT, integrator="rattle")
+    converged, exact = stop(REFERENCE_DT, integrator="rattle")
     assert converged > 1.03  # the rope's spring overshoots
-    sized = dynamic_factor(scenario.step)
+    sized, states = stop(scenario.step)
     assert abs(sized - converged) <= 0.01 * (converged - 1.0)
+    for state, reference in zip(states, exact, strict=True):
+        error = float(np.linalg.norm(state.hook_position - reference.hook_position))
+        assert error <= state.error_estimate, state.t
 
 
 def test_each_integrator_is_deterministic(lossless) -> None:

@@ -319,6 +319,7 @@ class Integrator:
         horizon (at least RATE_TIME seconds) is to stay within the accuracy (past the
         horizon, within the accuracy per horizon)."""
         order = 2 if method == SUZUKI else self.order  # as the estimate falls (_ratio_of)
+        self.elapsed += dt
         if not math.isfinite(rate):
             self.count = min(MAX_STEPS, 2 * count)
             return
@@ -328,22 +329,20 @@ class Integrator:
         # for at most SPIKE times the accuracy's rate, which a lasting rate still exceeds.
         capped = min(rate, SPIKE * self.accuracy / self.horizon)
         self.rate += (capped - self.rate) * min(1.0, dt / RATE_TIME)
-        self.elapsed += dt
+        allowed = self.accuracy / self.horizon
         ahead = max(self.horizon - self.elapsed, RATE_TIME)
         budget = self.accuracy * max(1.0, self.elapsed / self.horizon)
-        projected = self.position_bound + self.rate * ahead
-        if projected > budget:
-            grow = min(
-                2.0,
-                (self.rate * ahead / max(budget - self.position_bound, 1e-3 * budget))
-                ** (1.0 / order),
-            )
-            self.count = min(MAX_STEPS, max(count + 1, math.ceil(count * grow)))
-        elif (
-            count > least
-            and self.position_bound + self.rate * ahead * (count / (count - 1.0)) ** order
-            < 0.5 * budget
-        ):
-            self.count = count - 1
-        else:
-            self.count = count
+        # The rate that keeps the bound within the budget over what is left of the horizon;
+        # never below half the accuracy's own rate (a budget spent is not chased).
+        target = max((budget - self.position_bound) / ahead, 0.5 * allowed)
+        new = count
+        if self.rate > target:
+            grow = min(2.0, (self.rate / target) ** (1.0 / order))
+            new = min(MAX_STEPS, max(count + 1, math.ceil(count * grow)))
+        elif count > least and self.rate * (count / (count - 1.0)) ** order < 0.5 * target:
+            new = count - 1
+        if new != count:
+            # The smoothed rate as it will be at the new count (else it would take RATE_TIME
+            # seconds to show the change, and the count would run away meanwhile).
+            self.rate *= (count / new) ** order
+        self.count = new
