@@ -346,19 +346,27 @@ def test_the_step_keeps_nothing_in_its_work_buffer(crane):
     assert np.array_equal(plain_eq.span_tensions, poisoned_eq.span_tensions)
 
 
-def test_the_direct_entry_gives_the_dispatchers_states(crane):
-    """After its first step the simulator calls the compiled step without numba's dispatcher
-    (jit_cache.direct_entry); through the dispatcher every step, the states are the same."""
+@pytest.mark.parametrize("integrator", ["rattle", "auto"])
+def test_the_direct_entry_gives_the_dispatchers_states(crane, integrator):
+    """After its first step the simulator calls the compiled step (the single step, or the
+    sized one's stage loop) without numba's dispatcher (jit_cache.direct_entry); through the
+    dispatcher every step, the states are the same."""
+    from crane_dynamics.model.composition import sized_step
     from crane_dynamics.model.dynamics import drive_step
 
     def through_dispatcher(sim):
         sim._step_kernel = drive_step
+        if sim._integrator is not None:
+            sim._integrator.kernel = sized_step
 
-    direct_sim = cd.Simulator(crane)
+    direct_sim = cd.Simulator(crane, integrator=integrator)
     direct, _ = _travelling_lift(direct_sim)
-    dispatched, _ = _travelling_lift(cd.Simulator(crane), through_dispatcher)
+    dispatched, _ = _travelling_lift(cd.Simulator(crane, integrator=integrator), through_dispatcher)
     if getattr(drive_step, "overloads", None):  # compiled (not NUMBA_DISABLE_JIT)
-        assert direct_sim._step_kernel is not drive_step
+        if integrator == "rattle":
+            assert direct_sim._step_kernel is not drive_step
+        else:
+            assert direct_sim._integrator.kernel is not sized_step
     for a, b in zip(direct, dispatched):
         for name, value in a.as_dict().items():
             assert np.array_equal(value, b.as_dict()[name], equal_nan=True), name

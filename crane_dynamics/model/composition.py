@@ -3,9 +3,8 @@ sizes it and words its results).
 
 :func:`sized_step` takes the stages (fractions of the outer ``dt``, a negative one running
 backward in time) one :func:`~crane_dynamics.model.dynamics.drive_step` each, with the drive's
-speeds prescribed along the outer step, then the companion (one step of ``dt`` from the same
-start, as the caller asked it), and the two results' differences in the hook position and the
-orientation. One compiled call: from Python each kernel call costs some microseconds of
+speeds interpolated along the outer step, then the companion's (fewer, from the same start),
+and the two results' differences in the hook position and the orientation. One compiled call: from Python each kernel call costs some microseconds of
 dispatch and argument handling, a tenth of a step.
 """
 
@@ -108,13 +107,12 @@ def differences(a, b, fm):
 
 
 @numba.njit(**KERNEL_OPTIONS)
-def sized_step(
+def _run_stages(
     fm,
     n,
     d,
     old,
-    record,
-    companion,
+    final,
     scratch,
     command,
     work,
@@ -126,19 +124,13 @@ def sized_step(
     bridge_speed,
     prescribed,
     braking,
+    track_last,
     peaks,
+    keep_peaks,
 ):
-    """The stages of one outer step from ``old`` into ``record``, then the companion into
-    ``companion``; ``scratch`` (2, record size) holds the stages between. ``prescribed``
-    (1.0): every stage gets its speeds through limits that let them pass (a composition);
-    else the step's own limits and brake act (substeps, all forward). ``braking``: the brake
-    holds the drum this step. The command's height and rate are the outer step's end's.
-    ``peaks`` (n,) gets each span's largest tension (N) over the stages' ends (a peak between
-    the outer steps, an emergency stop's, is then not missed by the caller's sampling).
-
-    Returns (status, span or drum end, value) of the first stage that failed (STEP_OK if
-    none), the companion's status, and the hook position's (m) and the orientation's (rad)
-    difference between the result and the companion."""
+    """The stages (fractions of ``dt``) from ``old`` into ``final``, the ones between in
+    ``scratch`` (2, record size); the command, the model's limits and the heights are as they
+    were after it. Returns the first failed stage's (status, span or drum end, value)."""
     drum_limit = fm[MAX_DRUM_ACCELERATION]
     trolley_limit = fm[MAX_TROLLEY_ACCELERATION]
     bridge_limit = fm[MAX_BRIDGE_ACCELERATION]
@@ -194,9 +186,9 @@ def sized_step(
             fm[MAX_TROLLEY_ACCELERATION] = trolley_limit if c > 0.0 else -math.inf
         elif braking > 0.5:
             request = drum_speed  # the step's brake ramps the drum down itself
-        out = record if k == last else scratch[k % 2]
+        out = final if k == last else scratch[k % 2]
         if k == last:
-            command[CMD_TRACK] = tracking
+            command[CMD_TRACK] = track_last
         status, where, value = drive_step(
             fm,
             n,
@@ -215,10 +207,11 @@ def sized_step(
             command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
         if status != STEP_OK:
             break
-        for span in range(n):
-            tension = out[TENSION] * out[ratios + span]
-            if k == 0 or tension > peaks[span]:
-                peaks[span] = tension
+        if keep_peaks > 0.5:
+            for span in range(n):
+                tension = out[TENSION] * out[ratios + span]
+                if k == 0 or tension > peaks[span]:
+                    peaks[span] = tension
         current = out
     fm[MAX_DRUM_ACCELERATION] = drum_limit
     fm[MAX_TROLLEY_ACCELERATION] = trolley_limit
@@ -226,27 +219,92 @@ def sized_step(
     command[CMD_HEIGHT] = z1
     command[CMD_HOIST_SPEED] = v1
     command[CMD_BRAKE] = brake_command
-    command[CMD_TRACK] = 0.0
-    if status != STEP_OK:
-        command[CMD_TRACK] = tracking
-        return status, where, value, STEP_OK, math.inf, math.inf
-    record[T] = old[T] + dt
-    record[BRAKE] = 1.0 if braking > 0.5 else 0.0
-    companion_status, _, _ = drive_step(
+    command[CMD_TRACK] = tracking
+    if status == STEP_OK:
+        final[T] = old[T] + dt
+        final[BRAKE] = 1.0 if braking > 0.5 else 0.0
+    return status, where, value
+
+
+@numba.njit(**KERNEL_OPTIONS)
+def sized_step(
+    fm,
+    n,
+    d,
+    old,
+    record,
+    companion,
+    scratch,
+    command,
+    work,
+    stages,
+    companion_stages,
+    hoist_mode,
+    drum_speed,
+    dt,
+    trolley_speed,
+    bridge_speed,
+    prescribed,
+    braking,
+    peaks,
+):
+    """The stages of one outer step from ``old`` into ``record``, then the companion's
+    (``companion_stages``, all forward, through the step's own limits and brake) into
+    ``companion``; ``scratch`` (2, record size) holds the stages between. ``prescribed``
+    (1.0): every stage gets its speeds through limits that let them pass (a composition);
+    else the step's own limits and brake act (substeps, all forward). ``braking``: the brake
+    holds the drum this step. The command's height and rate are the outer step's end's.
+    ``peaks`` (n,) gets each span's largest tension (N) over the stages' ends (a peak between
+    the outer steps, an emergency stop's, is then not missed by the caller's sampling).
+
+    Returns (status, span or drum end, value) of the first stage that failed (STEP_OK if
+    none), the companion's status, and the hook position's (m) and the orientation's (rad)
+    difference between the result and the companion."""
+    tracking = command[CMD_TRACK]
+    status, where, value = _run_stages(
         fm,
         n,
         d,
         old,
-        companion,
+        record,
+        scratch,
         command,
         work,
+        stages,
         hoist_mode,
         drum_speed,
         dt,
         trolley_speed,
         bridge_speed,
+        prescribed,
+        braking,
+        tracking,
+        peaks,
+        1.0,
     )
-    command[CMD_TRACK] = tracking
+    if status != STEP_OK:
+        return status, where, value, STEP_OK, math.inf, math.inf
+    companion_status, _, _ = _run_stages(
+        fm,
+        n,
+        d,
+        old,
+        companion,
+        scratch,
+        command,
+        work,
+        companion_stages,
+        hoist_mode,
+        drum_speed,
+        dt,
+        trolley_speed,
+        bridge_speed,
+        0.0,
+        braking,
+        0.0,
+        peaks,
+        0.0,
+    )
     if companion_status != STEP_OK:
         return status, where, value, companion_status, math.inf, math.inf
     position, angle = differences(record, companion, fm)

@@ -25,11 +25,11 @@ composition stage gets its speeds prescribed (the model's acceleration limits ar
 the call, to infinities of the stage's sign, which let any request through; the compiled
 loop restores them); a trolley that moves makes that outer step ``substeps``.
 
-**The estimate.** Every sized step also takes one RATTLE step of ``dt`` from the same start
-(the companion, 1 kernel step more). Its difference from the result, in the hook position
-(m) and the orientation (rad), measures the single step's local error; the result's is that
-times the ratio of the two methods' errors: ``1 / (n^q - 1)`` for ``n`` substeps of order
-``q`` (2; 1 on the elastic rope), and for the composition the ratio of the two frequency
+**The estimate.** Every sized step also takes a companion from the same start: one RATTLE
+step of ``dt``, or ``m = n // 2`` substeps from ``n = 4`` on (:func:`companion_count`). Its
+difference from the result, in the hook position (m) and the orientation (rad), measures the
+companion's local error; the result's is that times the ratio of the two methods' errors:
+``1 / ((n / m)^q - 1)`` for ``n`` substeps of order ``q`` (2; 1 on the elastic rope), and for the composition the ratio of the two frequency
 errors of a harmonic oscillator at the fastest mode's ``omega dt`` (:func:`phase_error`;
 lossless sheaves) over ``n^2``, or ``1 / n^2`` (friction: measured). Times :data:`SAFETY`, the per-step
 estimates are summed over the run from :data:`RESOLUTION` (the phase errors of the block's
@@ -78,6 +78,10 @@ MAX_STEPS = 100  # internal steps of one outer step at most; beyond, the estimat
 # the RATTLE step's frequency error there is 1 % (x^2 / 24), the composition's 8e-4.
 SUBSTEP_REACH = 0.5
 SUZUKI_REACH = 1.0
+# The elastic rope's step damps the bounce by (omega h)^2 / 2 of its energy a step (first
+# order): at omega h = 0.04 an emergency stop's dynamic factor is within 1 % of DF - 1 of the
+# converged one (bench/bench_accuracy.py: 0.7 % at h = 2.5 ms, 6.9 % at 5 ms, omega 21 rad/s).
+ELASTIC_REACH = 0.04
 RATE_TIME = 5.0  # s: the sizing follows the estimate's rate averaged over about this long
 SPIKE = 10.0
 # The bounds start at the motion's resolution (m, rad), not 0: the step's tolerances (the rope
@@ -119,6 +123,13 @@ def phase_error(stages: tuple[float, ...], x: float) -> float:
     if not abs(half_trace) < 1.0:
         return math.inf
     return math.acos(half_trace) / x - 1.0
+
+
+def companion_count(method: str, count: int) -> int:
+    """The companion's substeps: one step of dt, or half the substeps from four on (a step of
+    dt then lies outside the range where its error is its leading term: the elastic rope's
+    bounce at 0.05 s, omega dt = 1)."""
+    return 1 if method == SUZUKI or count < 4 else count // 2
 
 
 class Integrator:
@@ -202,6 +213,8 @@ class Integrator:
 
     def _least(self, dt: float, omega: float, method: str) -> int:
         reach = SUZUKI_REACH if method == SUZUKI else SUBSTEP_REACH
+        if self.elastic:
+            reach = ELASTIC_REACH
         least = max(1, math.ceil(omega * dt / reach))
         if method == SUBSTEPS:
             least = max(2, least)  # the companion is then a different step
@@ -217,7 +230,7 @@ class Integrator:
 
     def _ratio_of(self, method: str, count: int, omega: float, dt: float) -> float:
         if method == SUBSTEPS:
-            return 1.0 / (count**self.order - 1.0)
+            return 1.0 / ((count / companion_count(method, count)) ** self.order - 1.0)
         if not self.lossless:
             return 1.0 / (count * count)
         # Lossless: the ratio of the harmonic oscillator's frequency errors at the fastest
@@ -267,6 +280,7 @@ class Integrator:
         if self.fixed is not None:
             count = self.fixed
         stages = self._stages(method, count)
+        companion = self._stages(SUBSTEPS, companion_count(method, count))
         record = np.empty(sim._record_size)
         arguments = (
             sim._model,
@@ -279,6 +293,7 @@ class Integrator:
             sim._command,
             sim._work,
             stages,
+            companion,
             hoist_mode,
             drum_speed,
             dt,
