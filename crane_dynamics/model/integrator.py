@@ -26,7 +26,8 @@ the call, to infinities of the stage's sign, which let any request through; the 
 loop restores them); a trolley that moves makes that outer step ``substeps``.
 
 **The estimate.** Every sized step also takes a companion from the same start: one RATTLE
-step of ``dt``, or ``m = n // 2`` substeps from ``n = 4`` on (:func:`companion_count`). Its
+step of ``dt``, or ``m = n // 2`` substeps from ``n = 4`` on where the fastest mode's
+``omega dt`` exceeds 0.5 (:func:`companion_count`). Its
 difference from the result, in the hook position (m) and the orientation (rad), measures the
 companion's local error; the result's is that times the ratio of the two methods' errors:
 ``1 / ((n / m)^q - 1)`` for ``n`` substeps of order ``q`` (2; 1 on the elastic rope), and for the composition the ratio of the two frequency
@@ -125,11 +126,14 @@ def phase_error(stages: tuple[float, ...], x: float) -> float:
     return math.acos(half_trace) / x - 1.0
 
 
-def companion_count(method: str, count: int) -> int:
-    """The companion's substeps: one step of dt, or half the substeps from four on (a step of
-    dt then lies outside the range where its error is its leading term: the elastic rope's
-    bounce at 0.05 s, omega dt = 1)."""
-    return 1 if method == SUZUKI or count < 4 else count // 2
+def companion_count(method: str, count: int, reach: float) -> int:
+    """The companion's substeps: one step of dt, or, from four substeps on where the fastest
+    mode's ``reach = omega dt`` is beyond :data:`SUBSTEP_REACH`, half as many (a step of dt
+    there is outside the range where its error is its leading term: the elastic rope's bounce
+    at 0.05 s, omega dt = 1)."""
+    if method == SUZUKI or count < 4 or reach <= SUBSTEP_REACH:
+        return 1
+    return count // 2
 
 
 class Integrator:
@@ -230,7 +234,8 @@ class Integrator:
 
     def _ratio_of(self, method: str, count: int, omega: float, dt: float) -> float:
         if method == SUBSTEPS:
-            return 1.0 / ((count / companion_count(method, count)) ** self.order - 1.0)
+            companion = companion_count(method, count, omega * dt)
+            return 1.0 / ((count / companion) ** self.order - 1.0)
         if not self.lossless:
             return 1.0 / (count * count)
         # Lossless: the ratio of the harmonic oscillator's frequency errors at the fastest
@@ -280,7 +285,7 @@ class Integrator:
         if self.fixed is not None:
             count = self.fixed
         stages = self._stages(method, count)
-        companion = self._stages(SUBSTEPS, companion_count(method, count))
+        companion = self._stages(SUBSTEPS, companion_count(method, count, omega * dt))
         record = np.empty(sim._record_size)
         arguments = (
             sim._model,

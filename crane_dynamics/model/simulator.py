@@ -227,10 +227,11 @@ class Simulator:
             :meth:`equilibrium` when needed.
         integrator: how each step's ``dt`` is integrated (:mod:`crane_dynamics.model.integrator`):
             ``auto`` (default), ``suzuki``, ``substeps`` (sized for ``accuracy``), or ``rattle``,
-            one second-order RATTLE step per ``dt``, bit for bit the step of older recordings.
-        accuracy: the hook position error (m) the sized integrators keep within over
-            ``horizon`` seconds of simulated time (their estimate, which the states report:
-            ``CraneState.error_estimate``).
+            one second-order RATTLE step per ``dt`` (what a recording made with it replays bit
+            for bit).
+        accuracy: the hook position error (m) the sized integrators keep their estimate within
+            (``CraneState.error_estimate``) over ``horizon`` seconds of simulated time.
+        horizon: that time (s); past it, ``accuracy`` per ``horizon``.
     """
 
     def __init__(
