@@ -147,6 +147,40 @@ def test_elastic_emergency_stop_dynamic_factor_within_1_percent(repo_root) -> No
         assert error <= state.error_estimate, state.t
 
 
+def test_prescribed_height_drive_is_met_and_closer_to_the_converged_motion(example_crane):
+    """The paper's drive (the hook height prescribed, 0.1 m/s trapezoid) at 0.05 s: the sized
+    step meets each height as the single step does, and is nearer the motion at 1 ms (its
+    stages follow the cubic through the heights and rates), its estimate bounding that."""
+    from crane_dynamics.scenario import Profile
+
+    profile = Profile(((0.0, 0.0), (5.0, 0.1), (20.0, 0.1), (25.0, 0.0), (30.0, 0.0)))
+
+    def run_hoist(dt, **options):
+        sim = cd.Simulator(example_crane, track_equilibrium=False, **options)
+        z0 = sim.reset(hook_position=[0.05, 0.0, -30.0]).hook_position[2]
+        states = []
+        for k in range(1, round(30.0 / dt) + 1):
+            t = k * dt
+            state = sim.step_hoist(z0 + profile.distance(t), dt, hoist_speed=profile.speed(t))
+            if k % round(0.05 / dt) == 0:
+                assert abs(state.hook_position[2] - (z0 + profile.distance(t))) < 1e-9
+                states.append(state)
+        return states
+
+    fine = run_hoist(1e-3, integrator="rattle")
+    single = run_hoist(0.05, integrator="rattle")
+    sized = run_hoist(0.05)
+
+    def worst(states):
+        return max(
+            float(np.linalg.norm(a.hook_position - b.hook_position))
+            for a, b in zip(states, fine, strict=True)
+        )
+
+    assert worst(sized) < 0.2 * worst(single)
+    assert worst(sized) <= sized[-1].error_estimate
+
+
 def test_each_integrator_is_deterministic(lossless) -> None:
     def states(integrator):
         return run(lossless, SWING_START, lambda t: 0.3, 4.0, OUTER, integrator=integrator)
