@@ -172,6 +172,7 @@ class Integrator:
         self.peaks = np.empty(sim._n)
         self.kernel: Any = sized_step
         self._stage_arrays: dict[tuple[str, int], np.ndarray] = {}
+        self._plans: dict[tuple[str, int, float, float], tuple[Any, ...]] = {}
         self._fastest: dict[int, float] = {}
         self._last_fastest = 0.0
         self._leasts: dict[tuple[float, float, str], int] = {}
@@ -284,8 +285,18 @@ class Integrator:
         count = least if self.count is None else max(least, self.count)
         if self.fixed is not None:
             count = self.fixed
-        stages = self._stages(method, count)
-        companion = self._stages(SUBSTEPS, companion_count(method, count, omega * dt))
+        plan_key = (method, count, omega, dt)
+        plan = self._plans.get(plan_key)
+        if plan is None:
+            # The stages, the companion's, and the estimate's factor (the ratio of the two
+            # methods' errors, with the margin), once per count and mode.
+            plan = self._plans[plan_key] = (
+                self._stages(method, count),
+                self._stages(SUBSTEPS, companion_count(method, count, omega * dt)),
+                1.0 if method == SUZUKI else 0.0,
+                SAFETY * self._ratio(method, count, omega, dt),
+            )
+        stages, companion, prescribed, ratio = plan
         record = np.empty(sim._record_size)
         arguments = (
             sim._model,
@@ -304,7 +315,7 @@ class Integrator:
             dt,
             trolley_speed,
             bridge_speed,
-            1.0 if method == SUZUKI else 0.0,
+            prescribed,
             1.0 if sim.brake_engaged else 0.0,
             self.peaks,
         )
@@ -323,12 +334,11 @@ class Integrator:
                     sim.state,
                 )
         # A companion that failed where the sized step did not: no estimate (inf).
-        ratio = SAFETY * self._ratio(method, count, omega, dt)
         position *= ratio
         angle *= ratio
         self.position_bound += position
         self.orientation_bound += angle
-        self.steps = len(stages)
+        self.steps = stages.shape[0]
         self.step_peaks = self.peaks.copy()
         self._size_next(method, count, least, position / dt, dt)
         return record
