@@ -86,7 +86,7 @@ ELASTIC_REACH = 0.04
 RATE_TIME = 5.0  # s: the sizing follows the estimate's rate averaged over about this long
 SPIKE = 10.0
 # The bounds start at the motion's resolution (m, rad), not 0: the step's tolerances (the rope
-# length's 1e-10 m, its Newton's) leave differences of 1e-8 m at most between any two step
+# length's 1e-10 m, its Newton's) leave differences of 2e-8 m at most between any two step
 # sizes of the same motion (the lossless hoist, which no oscillation's phase error reaches).
 RESOLUTION = 1e-7
 MODES_SPACING = 2.0  # m of hook height between the fastest mode's evaluations
