@@ -3,7 +3,7 @@ types, QoS and what each carries. docs/node.md documents the same table for user
 
 Types are ``pkg/msg/Type`` names; :func:`message_class` imports the generated class (message
 packages, not rclpy). QoS profiles are :class:`~crane_dynamics.interface.qos.Qos` data; the node
-converts them with :func:`~crane_dynamics.interface.qos.to_rclpy`.
+converts them with :func:`~crane_dynamics.interface.rclpy_qos.to_rclpy`.
 """
 
 from __future__ import annotations

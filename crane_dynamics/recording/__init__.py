@@ -1,15 +1,23 @@
 """Recording, replay and analysis of crane runs as MCAP files in the ROS 2 (``ros2``) profile.
 
-Layers:
+The run file's vocabulary (schemas, QoS, topics, metadata names, CDR) is the interface layer's
+(:mod:`crane_dynamics.interface`); this package writes, reads and uses the files:
 
-- format (no rclpy): :mod:`.msgdefs` (``ros2msg`` schemas), :mod:`.qos` (``offered_qos_profiles``),
-  :mod:`.writer` (:class:`McapRos2Writer`), :mod:`.reader` (raw messages, robust to files cut
-  short; the analysis API :func:`load_run`);
-- ROS: :mod:`.ros` (rclpy serialisation, QoS), :mod:`.recorder` (:class:`RunRecorder`, used by
-  the node and ``crane-dynamics simulate --out``), :mod:`.replay`, :mod:`.resimulate`;
-- tools: :mod:`.plots`, :mod:`.cli` (``replay``, ``resimulate``, ``analyze`` subcommands).
+- writing: :mod:`.writer` (:class:`~.writer.McapRos2Writer`, bytes in, no rclpy),
+  :mod:`.state_codec` (the complete state as one vector), :mod:`.recorder`
+  (:class:`RunRecorder`, what the node and ``crane-dynamics simulate --out`` record through),
+  :mod:`.scenario_recorder` (a scenario's steps into a recorder), :mod:`.signals` (finishing
+  a file on SIGINT and SIGTERM in a plain loop);
+- reading: :mod:`.reader` (one scanning path for finished and cut files; the analysis API
+  :func:`load_run`), :mod:`.repair` (a cut file rewritten complete);
+- using: :mod:`.replay` (republish with the recorded timing; rclpy, on call),
+  :mod:`.resimulate` (the model re-run on the recorded inputs), :mod:`.analysis` and
+  :mod:`.plots` (``analyze``: figures, CSV, summary);
+- :mod:`.cli` (the ``replay``, ``resimulate``, ``analyze`` and ``repair`` subcommands) and
+  :mod:`.errors` (:class:`RecordingError`).
 
-See docs/recording.md.
+Importing the package imports no rclpy: its exports below load on first use. See
+docs/recording.md.
 """
 
 from typing import Any
