@@ -6,7 +6,7 @@ The run is written as the node records it (states of a simulated minute of hoist
 lowering, cycled; the commands applied; markers at 10 Hz), once: ``--keep FILE`` keeps it for
 later runs. Then ``analyze`` runs as the CLI does (the 8 figures, the travel figures, the CSV,
 the summary), timed as a whole and by stage: loading (the reader's), the summary, the static
-path of Figs. 18-19, the figures, the CSV. Target (issue 24): the whole under 10 s.
+path of Figs. 18-19, the figures, the CSV. Target: the whole under 10 s.
 ``--profile`` prints cProfile's top 25 functions by cumulative time.
 """
 

@@ -6,7 +6,7 @@ publishes ``drum_speed_cmd`` at 1 kHz (a slow sine, so the crane moves without f
 the run it prints:
 
 - latency: from each publish period's boundary (the state is due) to the end of its
-  publication, wall time, p50 / p99 / max (issue 7's target: p99 < 1 ms);
+  publication, wall time, p50 / p99 / max (target: p99 < 1 ms);
 - the tick's work (wall time), its CPU time in the node's thread, the model step alone, the
   time inside rclpy's ``publish`` calls, and the tick's start delay from the last boundary it
   is due for (the executor's wake-up) (p50 / p99);

@@ -1,4 +1,4 @@
-"""Benchmark of the ROS tool-chain additions (issue 9). Prints the figures.
+"""Benchmark of the ROS tool-chain additions (TF, odometry, URDF, repair). Prints the figures.
 
 1. What TF and odometry add to each publish period: building ``hook_odom`` and the
    ``frame_id -> block`` transform from a state (median and p99, microseconds), next to

@@ -10,7 +10,8 @@ echo "== ruff format --check"
 "$bin/ruff" format --check crane_dynamics test bench examples scripts launch setup.py
 echo "== mypy"
 if [ -n "${CRANE_MYPY_SKIP_MODEL:-}" ]; then
-  # While the model is reworked elsewhere: check the rest, reading the model silently.
+  # CRANE_MYPY_SKIP_MODEL set: type-check everything but the model, whose modules are then
+  # read for their types without being checked (for a branch whose model is not typed yet).
   "$bin/mypy" --follow-imports=silent \
       $(find crane_dynamics -name '*.py' -not -path 'crane_dynamics/model/*' | sort) \
       crane_dynamics/model/yaml_source.py

@@ -1,10 +1,11 @@
 """Property-based fuzzing (hypothesis) of the Python API's arguments.
 
-The contract (docs/api.md, the Simulator's docstrings): a bad argument is a ConfigError naming
-it in one line, a state the model cannot continue from is a CraneFault that keeps the last good
-state, and every state returned is finite where it is dynamic (the tracked static pose may show
-NaN when no equilibrium exists, which is documented). No other exception, whatever the
-argument: None, booleans, numpy scalars, strings, nested lists, huge or tiny numbers, NaN.
+The contract (the README's "Python API", ``crane_dynamics/errors.py`` and the Simulator's
+docstrings): a bad argument is a ConfigError naming it in one line, a state the model cannot
+continue from is a CraneFault that keeps the last good state, and every state returned is
+finite where it is dynamic (the tracked static pose may show NaN when no equilibrium exists,
+which is documented). No other exception, whatever the argument: None, booleans, numpy
+scalars, strings, nested lists, huge or tiny numbers, NaN.
 Example counts are bounded so the suite stays fast; the seed is fixed (derandomize).
 """
 

@@ -1,4 +1,4 @@
-"""Every bad input refused in one line, nothing lost (issue 10): one test per kind found.
+"""Every bad input refused in one line, nothing lost: one test per kind of bad input.
 
 The command runs in-process (``crane_dynamics.cli.main``): an exception escaping it would be a
 traceback for the user, and fails the test.

@@ -1,4 +1,4 @@
-"""The whole polar crane in motion (issue 11): trolley travel, bridge slewing, the hoist brake.
+"""The whole polar crane in motion: trolley travel, bridge slewing, the hoist brake.
 
 The trolley and the bridge are prescribed kinematically; the block stays a free body in the
 inertial frame, so the swing that follows is the model's own. The tests compare it with the

@@ -1,4 +1,5 @@
-"""The tools' last tracebacks and hangs (issue 25, item 9): each is one line and an exit code.
+"""Bad input to the tools where a traceback or a hang could come: each is one line and an
+exit code.
 
 The commands run in-process (``crane_dynamics.cli.main``): an exception escaping would be a
 traceback for the user and fails the test; a hang would time out.

@@ -33,8 +33,8 @@ WRAP_SENSES = ("ccw", "cw")
 DRUM_TYPES = ("duplex", "single")
 TRAVEL_CHOICES = ("toward_centre", "away_from_centre")
 BODIES = ("trolley", "block")
-# Physical ranges of the numbers (issue 10): far beyond any real crane, so that a typo (or a
-# 1e300) is refused with its field instead of overflowing the physics.
+# Physical ranges of the numbers: far beyond any real crane, so that a typo (or a 1e300)
+# is refused with its field instead of overflowing the physics.
 MAX_COORDINATE = 1e4  # m
 MAX_MASS = 1e7  # kg
 MAX_LENGTH = 100.0  # m: pulley diameter, drum radius
