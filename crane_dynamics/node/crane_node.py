@@ -293,8 +293,8 @@ class CraneNode(Node):
         Why: on a machine whose cores the node shares (a controller, a recorder, a
         visualiser), a normal thread waits behind them at every tick; FIFO scheduling lets
         it preempt them. Measured on the 2-core development machine (docs/node.md, bench_node
-        with no subscriber): the latency's p99 fell from 4.4 to 1.7 ms; with a subscriber
-        less, since the tick then waits inside the middleware. Threads this one starts later
+        with no subscriber): the latency's p99 is 1.7 ms with it and 4.4 ms without; with a
+        subscriber it helps less, since the tick then waits inside the middleware. Threads this one starts later
         inherit the priority; the middleware's, started earlier, keep theirs."""
         priority = self.settings.thread_priority
         if priority <= 0:
