@@ -5,7 +5,8 @@ under a name of its own (``cd_a``, ``cd_b``: its imports renamed), so both live 
 process and step the paper's crane in alternating turns of 250 steps: both see the machine
 at the same speed, and the median of the paired turn ratios is the comparison. It prints the
 per-step time of each and the ratio B / A, with the drum driven at dt 0.02 s, tracking on and
-off. The first run of a version compiles its kernels (minutes; cached after).
+off, one RATTLE step a ``dt`` (``integrator="rattle"`` where the version has integrators).
+The first run of a version compiles its kernels (minutes; cached after).
 
     .venv/bin/python bench/bench_ab.py HEAD~3 HEAD      # or folders holding crane_dynamics/
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import shutil
 import subprocess
 import sys
@@ -49,9 +51,16 @@ def materialise(version: str, name: str, root: Path) -> None:
 
 
 def lift(package: object, track: bool) -> object:
-    sim = package.Simulator(  # type: ignore[attr-defined]
+    """The paper's crane reset at rest, stepped one RATTLE step a ``dt`` in either version
+    (a version with integrator options is asked for its plain step)."""
+    simulator = package.Simulator  # type: ignore[attr-defined]
+    options = (
+        {"integrator": "rattle"} if "integrator" in inspect.signature(simulator).parameters else {}
+    )
+    sim = simulator(
         package.load_crane(REPO / "config" / "polar_crane.yaml"),  # type: ignore[attr-defined]
         track_equilibrium=track,
+        **options,
     )
     sim.reset(at_equilibrium=True)
     return sim

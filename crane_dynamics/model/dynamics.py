@@ -328,7 +328,7 @@ Velocity = namedtuple(
 )
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _pose(of, multiplier, h, kick, com_offset, pose):
     """The drift at a trial multiplier into ``pose``: the half-kicked velocity and angular
     momentum, the new centre of mass, spin, centroid offset and centroid, and the new
@@ -348,7 +348,7 @@ def _pose(of, multiplier, h, kick, com_offset, pose):
         pose.centroid[i] = pose.com[i] - pose.offset[i]
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def drive_stage(body, of, command, drive):
     """The step's drive (DRIVE_*) from ``command`` and the limits in ``body``: the trolley and
     the bridge follow their requests within their limits (kinematically, as the drum does;
@@ -411,7 +411,7 @@ def drive_stage(body, of, command, drive):
     drive[DRIVE_HOIST_SPEED] = command[CMD_HOIST_SPEED]
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def predict_stage(old, old_rope, drive, new, beta, old_xi):
     """Predicts the tangent angles ``beta`` (2, n) forward (second order, from the last two
     rates) to start each Newton close to its root, and records the rates at the step's start
@@ -432,7 +432,7 @@ def predict_stage(old, old_rope, drive, new, beta, old_xi):
             new.spans[BETA_SPEED, e, k] = speed
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def kick_stage(body, of, old_rope, drive, kick, rotation, turned, scratch):
     """The rigid rope's first half kick, linearised (``kick``): the old geometry's mobilities,
     the slope of the rope-length residual in the multiplier (a Newton slope only), the free
@@ -494,7 +494,7 @@ def kick_stage(body, of, old_rope, drive, kick, rotation, turned, scratch):
     drive[DRIVE_DRUM_ANGLE] = old_angle - (linear + of[CURVATURE]) / jac_old[6]
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _exact_last_step(model, of, rope, rope_work, h, kick, pose, previous):
     """The last Newton step on the rope length's exact gradient at ``pose``, without solving
     the tangents again: the step moves the block by nanometres, and the length after it is
@@ -525,7 +525,7 @@ def _exact_last_step(model, of, rope, rope_work, h, kick, pose, previous):
     return rope.totals[RESIDUAL]
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def position_stage(model, old, old_rope, rope, rope_work, drive, kick, pose, beta, previous):
     """The rigid rope's position stage: the first half kick's multiplier (and, with a
     prescribed height, the drum angle) that hold the rope length at the drifted pose, by
@@ -565,7 +565,7 @@ def position_stage(model, old, old_rope, rope, rope_work, drive, kick, pose, bet
     return STEP_CONSTRAINT_NOT_CONVERGED, -1, residual
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _velocity_start(model, of, drive, kick, pose, vel):
     """The velocity stage's unknowns at their first guess (the half kick with the position
     stage's multiplier), its constant terms and its row scales."""
@@ -609,7 +609,7 @@ def _velocity_start(model, of, drive, kick, pose, vel):
     )
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _residual_at(model, rope, drive, vel, xi, mu, ratios, force, residual):
     """:func:`_velocity_residual` at ``xi`` and ``mu`` with the stage's constants."""
     body = model.body
@@ -634,7 +634,7 @@ def _residual_at(model, rope, drive, vel, xi, mu, ratios, force, residual):
     )
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _newton_system(model, rope, drive, vel, ratios, mu):
     """The velocity stage's Newton matrix at the current iterate, into ``vel.system``, and its
     right-hand side, into ``vel.rhs`` (the solve eliminates in place, so both are built
@@ -663,7 +663,7 @@ def _newton_system(model, rope, drive, vel, ratios, mu):
         vel.rhs[r] = -vel.residual[r]
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def velocity_stage(model, old, new, rope, drive, kick, pose, vel):
     """The rigid rope's velocity stage, implicit: xi = (v, omega, drum speed) and the tension
     mu (``kick.linear[KICK_MU]``) at the new velocity, with the friction ratios evaluated
@@ -725,7 +725,7 @@ def velocity_stage(model, old, new, rope, drive, kick, pose, vel):
     return STEP_OK, 0.0
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def commit_stage(model, old, new, rope, drive, kick, pose, vel):
     """The rigid rope's step into ``new``: the block's pose and velocities, the pulleys, and
     the work and power of the drum, the sheaves and the travel drives."""
@@ -784,7 +784,7 @@ def commit_stage(model, old, new, rope, drive, kick, pose, vel):
     nf[TRAVEL_POWER] = travel_power
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def kick_views(work, at):
     force_dir, at = take(work, at, (3,))
     base_velocity, at = take(work, at, (3,))
@@ -795,7 +795,7 @@ def kick_views(work, at):
     return Kick(force_dir, base_velocity, inverse_old, moment_mobility, spin_old, linear), at
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def velocity_views(work, at, n):
     xi, at = take(work, at, (XI,))
     momentum_free, at = take(work, at, (6,))
@@ -848,7 +848,7 @@ def rigid_work_size(n):
     return kick + pose + velocity + 7 + 9 + 9 + 13
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def rigid_stages(model, old, old_rope, new, rope, rope_work, drive, beta, work):
     """The inextensible rope's stages (the module docstring's 1-4): kick, position, velocity,
     commit, with ``work`` (:func:`rigid_work_size`) as their scratch. Returns (status, span,
@@ -936,7 +936,7 @@ def rattle_step(fm, n, d, old_record, new_record, command, work):
     return _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work)
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def _finish(fm, n, d, model, new_buffer, new, rope, drive, command, track_work):
     """The step's last stage, for either rope: the clock, the drum, the trolley and the bridge
     (``drive``, DRIVE_SIZE), the brake, the fault checks, and the tracked equilibrium at the

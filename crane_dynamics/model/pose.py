@@ -22,7 +22,7 @@ Pose = namedtuple(
 )
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def pose_views(work, at):
     """A :data:`Pose` cut from ``work`` at ``at``, and the offset after it."""
     velocity, at = take(work, at, (3,))
@@ -39,7 +39,7 @@ def pose_views(work, at):
 POSE_SIZE = 6 * 3 + 4 + 9  # the floats pose_views takes
 
 
-@numba.njit(**KERNEL_OPTIONS)
+@numba.njit(inline="always", **KERNEL_OPTIONS)
 def rope_at(model, pose, drive, beta, rope, rope_work):
     """The rope at ``pose`` with the drive's drum angle and trolley pose (``drive``,
     layout.DRIVE_*), its tangents solved from ``beta`` (2, n) into ``rope``; returns the
