@@ -71,6 +71,7 @@ FIELD_UNITS: dict[str, str] = {
     "hook_position_trolley": "m",
     "brake_engaged": "",
     "rope_stretch": "m",
+    "elastic_energy": "J",
 }
 assert set(FIELD_UNITS) == {f.name for f in fields(CraneState)}, "a CraneState field has no unit"
 
