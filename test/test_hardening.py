@@ -193,7 +193,7 @@ def test_full_disk_ends_the_recording_but_not_the_run(tmp_path: Path, capsys, mo
         capsys, "simulate", _scenario(tmp_path), "--quiet", "--csv", csv_path, "--out", out
     )
     assert code == 4
-    assert "No space left" in err and "recording stopped" in err
+    assert "No space left" in err and "recording failed" in _one_line(err)
     assert "lift:" in outtext  # the summary of the whole run
     rows = csv_path.read_text().splitlines()
     assert len(rows) == 1 + 1 + int(round((2 * 1.0 + 2.0 + 0.5) / 0.1))

@@ -166,9 +166,20 @@ def add_commands(
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from crane_dynamics.recording.errors import RecordingError
     from crane_dynamics.recording.reader import scan_file
 
-    scan_file(_input_file(args.file))  # a damaged or foreign file is refused before rclpy starts
+    # A damaged or foreign file is refused before rclpy starts.
+    scan = scan_file(_input_file(args.file))
+    if scan.profile != "ros2":
+        raise RecordingError(
+            args.file,
+            f"is not a ROS 2 recording (MCAP profile {scan.profile!r}): nothing to replay",
+        )
+    if scan.truncated is not None:
+        raise RecordingError(
+            args.file, f"is cut short ({scan.truncated}): `crane-dynamics repair` mends it"
+        )
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
