@@ -299,3 +299,10 @@ def test_a_fifo_crane_file_is_a_config_error(fifo: Path) -> None:
 
     with pytest.raises(ConfigError, match="is a FIFO, not a regular file"):
         cd.load_crane(fifo)
+
+
+def test_a_fifo_as_study_file_is_refused_unread(tmp_path: Path, capsys, fifo: Path) -> None:
+    """`crane-dynamics study FIFO` answers in one line (exit 2) instead of blocking on it."""
+    code, line = _run(capsys, "study", fifo, "--out", tmp_path / "out")
+    assert code == 2
+    assert str(fifo) in line and "FIFO" in line

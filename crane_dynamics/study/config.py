@@ -52,7 +52,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from crane_dynamics.errors import ConfigError
 from crane_dynamics.model.compiled import load_crane
@@ -378,18 +377,18 @@ def parameter_value(apply: str, nominal: Value, value: Value) -> Value:
 
 
 def _read(path: Path) -> tuple[str, Any]:
+    """The study file's text and value, through the project's one YAML reader (its numbers as
+    YAML 1.2 reads them, special files refused unread, the size and depth bounded)."""
+    from crane_dynamics.model.yaml_source import YamlSourceError, read_yaml
+
     try:
-        text = path.read_text(encoding="utf-8")
+        raw, text = read_yaml(path)
     except OSError as exc:
         raise ConfigError("study", str(path), f"cannot be read ({exc.strerror})") from None
-    try:
-        return text, yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "file"
-        raise ConfigError(
-            where, str(path), f"is not valid YAML ({getattr(exc, 'problem', exc)})", str(path)
-        ) from None
+    except YamlSourceError as exc:
+        where = f"line {exc.line}" if exc.line is not None else "file"
+        raise ConfigError(where, str(path), exc.reason, str(path)) from None
+    return text, raw
 
 
 def load_study(path: str | Path) -> Study:
