@@ -231,7 +231,7 @@ def test_the_elastic_stages_hold_every_segment_to_hookes_law(example_crane):
     material = stage.new.spans[layout.UNSTRETCHED, 0]
     assert np.allclose(lengths, material * (1.0 + tensions / stiffness), rtol=0.0, atol=1e-12)
     of = stage.old.fixed
-    before = of[layout.FREE_MATERIAL] + of[layout.WOUND_MATERIAL]
-    after = nf[layout.FREE_MATERIAL] + nf[layout.WOUND_MATERIAL]
+    before = stage.old.spans[layout.UNSTRETCHED, 0].sum() + of[layout.WOUND_MATERIAL]
+    after = material.sum() + nf[layout.WOUND_MATERIAL]
     assert after == pytest.approx(before, abs=1e-12)
     assert math.isfinite(nf[layout.WOUND_ENERGY])

@@ -53,7 +53,6 @@ from crane_dynamics.model.layout import (
     DRUM_TORQUE,
     DRUM_WORK,
     EFFICIENCY,
-    FREE_MATERIAL,
     FRICTION_LOSS,
     FRICTION_POWER,
     GRADIENT,
@@ -416,11 +415,9 @@ def elastic_stages(model, old, old_rope, new, rope, rope_work, drive, beta, work
         nf[XI_NOW + c] = xi[c]
     for c in range(6):
         nf[WRENCH + c] = force[c]
-    free = 0.0
     stretch = 0.0
     for k in range(n):
         new.spans[UNSTRETCHED, 0, k] = best.material[k]
-        free += best.material[k]
         stretch += best.lengths[k] - best.material[k]
     loss = 0.0
     pulley = model.pulley
@@ -448,7 +445,6 @@ def elastic_stages(model, old, old_rope, new, rope, rope_work, drive, beta, work
         wound_material += material
         wound_energy += 0.5 * compliance * mean * mean * material
         wound_now += rope.drum[WOUND, j]
-    nf[FREE_MATERIAL] = free
     nf[WOUND_NOW] = wound_now
     nf[WOUND_MATERIAL] = of[WOUND_MATERIAL] + wound_material
     nf[WOUND_ENERGY] = of[WOUND_ENERGY] + wound_energy

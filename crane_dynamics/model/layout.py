@@ -66,7 +66,7 @@ CARRIER_BRIDGE = 0  # rad, the bridge angle
 CARRIER_TROLLEY = 1  # m, the trolley position
 CARRIER_FIELD = 2  # (3,) m/s^2: gravity minus the trolley's acceleration
 CARRIER_MATERIAL = 5  # m, an elastic rope's unstretched free length (spans and wraps) in the
-# state the equilibrium is sought from (FREE_MATERIAL); 0: hold LENGTH_REF instead
+# state the equilibrium is sought from (the sum of its UNSTRETCHED); 0: hold LENGTH_REF instead
 CARRIER_WOUND = 6  # m, that state's geometric wound length (WOUND_NOW)
 CARRIER_SIZE = 7
 
@@ -241,11 +241,10 @@ OLDEST_TROLLEY = 172
 OLDEST_VALID = 173
 STATIC_FOURTH = 174  # a 24th of the fourth derivative (per rad^4 or s^4), as
 # STATIC_CURVATURE: the cubic's remainder
-FREE_MATERIAL = 175  # m, the elastic rope's unstretched free length: the sum of UNSTRETCHED
-WOUND_NOW = 176  # m, the geometric wound length (both drum ends) at this state's pose
-WOUND_MATERIAL = 177  # m, the unstretched rope wound on since the reset (at the tension it came)
-WOUND_ENERGY = 178  # J, the elastic energy the wound rope took onto the drum
-FIXED_SIZE = 179
+WOUND_NOW = 175  # m, the geometric wound length (both drum ends) at this state's pose
+WOUND_MATERIAL = 176  # m, the unstretched rope wound on since the reset (at the tension it came)
+WOUND_ENERGY = 177  # J, the elastic energy the wound rope took onto the drum
+FIXED_SIZE = 178
 
 CLOCK_DRUM_ANGLE = 0.0  # the inputs but the drum angle held: the curve in the drum angle
 CLOCK_TIME = 1.0  # the inputs on a polynomial in time (a ramp): the curve in time

@@ -110,7 +110,6 @@ from crane_dynamics.model.layout import (
     CARRIER_MATERIAL,
     CARRIER_SIZE,
     CARRIER_WOUND,
-    FREE_MATERIAL,
     WOUND_MATERIAL,
     WOUND_NOW,
     CARRIER_TROLLEY,
@@ -481,7 +480,6 @@ class Simulator:
             rest = self.compiled.rope_arrays(rope_buffer)
             strain = model.body[COMPLIANCE] * views.fixed[TENSION] * views.ratios
             views.unstretched[:] = self._segments(rest) / (1.0 + strain)
-            views.fixed[FREE_MATERIAL] = float(views.unstretched.sum())
             views.fixed[WOUND_NOW] = float(rest.wound.sum())
             # The rope on the drum at the start (the reset's reference turn and this pose's
             # entry angles) is counted as wound unstretched: its stretch starts at 0.
@@ -554,7 +552,7 @@ class Simulator:
         stretch takes up the rope-length residual (Hooke's law, solved by Newton)."""
         compliance = float(self._model_views.body[COMPLIANCE])
         lengths = self._segments(rope)
-        if views.fixed[FREE_MATERIAL] > 0.0:
+        if views.unstretched.sum() > 0.0:  # a state of segments (after its reset)
             tensions = (lengths / views.unstretched - 1.0) / compliance
             views.fixed[TENSION] = float(tensions[0])
             views.ratios[:] = tensions / tensions[0]
@@ -666,7 +664,7 @@ class Simulator:
         carrier[CARRIER_BRIDGE] = buffer[BRIDGE_ANGLE]
         carrier[CARRIER_TROLLEY] = buffer[TROLLEY_POSITION]
         carrier[CARRIER_FIELD + 2] = -self.crane.gravity
-        carrier[CARRIER_MATERIAL] = buffer[FREE_MATERIAL]
+        carrier[CARRIER_MATERIAL] = float(StateArrays(buffer, self._n, self._d).unstretched.sum())
         carrier[CARRIER_WOUND] = buffer[WOUND_NOW]
         if acceleration is not None:
             carrier[CARRIER_FIELD : CARRIER_FIELD + 3] -= acceleration
@@ -736,15 +734,14 @@ class Simulator:
         old = self._record
         # Zeroed, so that a record is reproducible to the bit in every slot, unused included.
         record = np.zeros(self._record_size)
-        command = self._command
         kernel = self._step_kernel
-        status, where, value = kernel(
+        arguments = (
             self._model,
             self._n,
             self._d,
             old,
             record,
-            command,
+            self._command,
             self._work,
             hoist_mode,
             drum_speed,
@@ -752,22 +749,9 @@ class Simulator:
             trolley_speed,
             bridge_speed,
         )
+        status, where, value = kernel(*arguments)
         if kernel is drive_step:
-            self._step_kernel = direct_entry(
-                drive_step,
-                self._model,
-                self._n,
-                self._d,
-                old,
-                record,
-                command,
-                self._work,
-                hoist_mode,
-                drum_speed,
-                dt,
-                trolley_speed,
-                bridge_speed,
-            )
+            self._step_kernel = direct_entry(drive_step, *arguments)
         if status:  # STEP_OK is 0
             self._raise_fault(status, where, value, float(old[T] + dt), self._state)
         if hoist_mode:
@@ -780,7 +764,7 @@ class Simulator:
                     self._state,
                 )
         if self._brake_pending:
-            command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
+            self._command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
             self._brake_pending = False
         self._commit_record(record, self._tracking)
         return self._state

@@ -40,7 +40,7 @@ from crane_dynamics.model.layout import (
     CARRIER_MATERIAL,
     CARRIER_SIZE,
     CARRIER_WOUND,
-    FREE_MATERIAL,
+    UNSTRETCHED,
     LENGTH_REF,
     WOUND,
     WOUND_NOW,
@@ -899,7 +899,10 @@ def track_equilibrium(
     carrier[CARRIER_BRIDGE] = bridge_angle
     carrier[CARRIER_TROLLEY] = trolley_position
     carrier[CARRIER_FIELD + 2] = -fm[GRAVITY]  # the model buffer starts with its body
-    carrier[CARRIER_MATERIAL] = fixed[FREE_MATERIAL]
+    material = 0.0  # the elastic rope's unstretched free length (0 for the inextensible)
+    for k in range(n):
+        material += spans[UNSTRETCHED, 0, k]
+    carrier[CARRIER_MATERIAL] = material
     carrier[CARRIER_WOUND] = fixed[WOUND_NOW]
     status, iterations, worst, inverse_valid = solve_equilibrium(
         fm,
