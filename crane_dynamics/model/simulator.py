@@ -734,14 +734,17 @@ class Simulator:
         old = self._record
         # Zeroed, so that a record is reproducible to the bit in every slot, unused included.
         record = np.zeros(self._record_size)
+        command = self._command
         kernel = self._step_kernel
-        arguments = (
+        # The arguments are written out, not packed once into a tuple: packing costs 85 ns a
+        # step (1 % of it); the first call's copy below only loads the compiled entry.
+        status, where, value = kernel(
             self._model,
             self._n,
             self._d,
             old,
             record,
-            self._command,
+            command,
             self._work,
             hoist_mode,
             drum_speed,
@@ -749,9 +752,22 @@ class Simulator:
             trolley_speed,
             bridge_speed,
         )
-        status, where, value = kernel(*arguments)
         if kernel is drive_step:
-            self._step_kernel = direct_entry(drive_step, *arguments)
+            self._step_kernel = direct_entry(
+                drive_step,
+                self._model,
+                self._n,
+                self._d,
+                old,
+                record,
+                command,
+                self._work,
+                hoist_mode,
+                drum_speed,
+                dt,
+                trolley_speed,
+                bridge_speed,
+            )
         if status:  # STEP_OK is 0
             self._raise_fault(status, where, value, float(old[T] + dt), self._state)
         if hoist_mode:
@@ -764,7 +780,7 @@ class Simulator:
                     self._state,
                 )
         if self._brake_pending:
-            self._command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
+            command[CMD_BRAKE] = 0.0  # engaged or released: the state holds it now
             self._brake_pending = False
         self._commit_record(record, self._tracking)
         return self._state
